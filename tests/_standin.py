@@ -78,20 +78,25 @@ def standin_solution(n: int = 4, dim: int = 2, K: int = 4, T: float = 20.0, seed
     p = _polyval(pos, ts)
     iu, ju = np.triu_indices(n, 1)
     dist = np.linalg.norm(p[:, iu] - p[:, ju], axis=-1)
-    m, q = np.unravel_index(np.argmin(dist), dist.shape)
+    if n > 1:
+        m, q = np.unravel_index(np.argmin(dist), dist.shape)
+        sep, pair, t_sep = float(dist[m, q]), (int(iu[q]), int(ju[q])), float(ts[m])
+    else:
+        sep, pair, t_sep = np.inf, (-1, -1), 0.0
     speed = np.linalg.norm(_polyval(vel, ts), axis=-1)
     acc = np.linalg.norm(_polyval(a, ts), axis=-1)
     ms, vs = np.unravel_index(np.argmax(speed), speed.shape)
     ma, va = np.unravel_index(np.argmax(acc), acc.shape)
     cert = Certificate(
-        min_separation=float(dist[m, q]), pair=(int(iu[q]), int(ju[q])), time=float(ts[m]),
+        min_separation=sep, pair=pair, time=t_sep,
         max_speed=float(speed.max()), speed_vehicle=int(vs), speed_time=float(ts[ms]),
         max_accel=float(acc.max()), accel_vehicle=int(va), accel_time=float(ts[ma]),
         region_violation=-np.inf, region_vehicle=-1, region_time=0.0, boundary_error=0.0,
         eps=problem.eps, v_max=problem.v_max, a_max=problem.a_max, holds=True,
     )
     cost = float(np.mean(np.sum(acc**2, axis=-1)))
-    return StandInSolution(problem, a, pos, cost, cert, history=[{"cost": cost, "violation": 0.0, "rows": 12}])
+    history = [{"cost": cost, "violation": 0.0, "rows": 12}]
+    return StandInSolution(problem, a, pos, cost, cert, history=history)
 
 
 def have_solver() -> bool:
