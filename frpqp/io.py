@@ -42,7 +42,8 @@ Solution document (``"frpqp.solution"``)::
      "accel_coeffs": [N][D][K+1], "pos_coeffs": [N][D][K+3],   # ascending powers of t (s)
      "cost": J, "status": "...", "iterations": n, "solve_time": seconds,
      "certificate": {every field of frpqp.certificate.Certificate, see CERTIFICATE_SCHEMA},
-     "history": [{"cost": .., "violation": .., "rows": ..}, ...]}          # optional
+     "history": [{"cost": .., "violation": .., "rows": ..}, ...],         # optional
+     "backend": "osqp", "permutation": null | [slot of each vehicle]}     # optional
 
 The loader also checks that ``pos_coeffs`` integrates ``accel_coeffs`` and meets
 the problem's boundary conditions, so a solution cannot be paired with the wrong
@@ -409,11 +410,21 @@ def _tolist(arr: ArrayLike) -> Any:
     return np.asarray(arr, dtype=float).tolist()
 
 
-def _finite_or_none(value: Any) -> float | None:
-    if value is None:
-        return None
-    x = float(value)
-    return x if math.isfinite(x) else None
+HistoryValue = float | int | bool | str | None
+
+
+def _history_value(value: Any) -> HistoryValue:
+    # History entries are scalars of the solve's log; JSON has no infinities: null.
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    return str(value)
 
 
 # --------------------------------------------------------------------------- problems
@@ -756,6 +767,10 @@ class SolutionRecord:
     solve_time : float
     history : tuple of dict
         Per-iteration records of the solve (``cost``, ``violation``, ``rows``, ...).
+    backend : str
+        The QP backend that produced it.
+    permutation : tuple of int or None
+        With goal assignment, the ``final`` slot of each vehicle.
     """
 
     problem: Problem
@@ -766,7 +781,9 @@ class SolutionRecord:
     status: str = "loaded"
     iterations: int = 0
     solve_time: float = 0.0
-    history: tuple[dict[str, float | None], ...] = field(default=())
+    history: tuple[dict[str, HistoryValue], ...] = field(default=())
+    backend: str = ""
+    permutation: tuple[int, ...] | None = None
 
     @property
     def T(self) -> float:
@@ -815,6 +832,8 @@ class SolutionRecord:
             and self.iterations == other.iterations
             and self.solve_time == other.solve_time
             and self.history == other.history
+            and self.backend == other.backend
+            and self.permutation == other.permutation
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -865,14 +884,20 @@ def solution_to_dict(solution: Any) -> dict[str, Any]:
         "solve_time": float(getattr(solution, "solve_time", 0.0)),
         "certificate": certificate,
         "history": [
-            {str(k): _finite_or_none(v) for k, v in dict(h).items()} for h in getattr(solution, "history", ())
+            {str(k): _history_value(v) for k, v in dict(h).items()} for h in getattr(solution, "history", ())
         ],
+        "backend": str(getattr(solution, "backend", "") or ""),
+        "permutation": _permutation_to_list(getattr(solution, "permutation", None)),
     }
+
+
+def _permutation_to_list(perm: Any) -> list[int] | None:
+    return None if perm is None else [int(i) for i in np.asarray(perm).ravel()]
 
 
 _SOLUTION_REQUIRED = ("format", "version", "problem", "accel_coeffs", "pos_coeffs", "cost", "certificate",
                       "status")
-_SOLUTION_OPTIONAL = ("iterations", "solve_time", "history")
+_SOLUTION_OPTIONAL = ("iterations", "solve_time", "history", "backend", "permutation")
 def _certificate_to_dict(cert: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, kind in CERTIFICATE_SCHEMA.items():
@@ -949,20 +974,41 @@ def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Sol
     solve_time = ctx.number(d.get("solve_time", 0.0), "$.solve_time")
     cert = _certificate(d["certificate"], ctx, "$.certificate", n)
     history = _history(d.get("history", []), ctx)
+    backend = ctx.string(d.get("backend", ""), "$.backend")
+    permutation = _permutation(d.get("permutation"), ctx, n)
     _check_consistent(problem, accel, pos, ctx)
     for arr in (accel, pos):
         arr.setflags(write=False)
-    return SolutionRecord(problem, accel, pos, cost, cert, status, iterations, solve_time, history)
+    return SolutionRecord(
+        problem, accel, pos, cost, cert, status, iterations, solve_time, history, backend, permutation
+    )
 
 
-def _history(value: Any, ctx: _Doc) -> tuple[dict[str, float | None], ...]:
+def _history(value: Any, ctx: _Doc) -> tuple[dict[str, HistoryValue], ...]:
     if not isinstance(value, list):
         raise ctx.fail("$.history", f"expected an array, got {_json_type(value)}")
     out = []
     for k, entry in enumerate(value):
         entry = ctx.obj(entry, f"$.history[{k}]")
-        out.append({key: ctx.optional_number(v, f"$.history[{k}].{key}") for key, v in entry.items()})
+        for key, v in entry.items():
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                ctx.number(v, f"$.history[{k}].{key}")
+            elif not (v is None or isinstance(v, (bool, str))):
+                raise ctx.fail(f"$.history[{k}].{key}", f"expected a number, string, boolean or null, "
+                                                        f"got {_json_type(v)}")
+        out.append(dict(entry))
     return tuple(out)
+
+
+def _permutation(value: Any, ctx: _Doc, n: int) -> tuple[int, ...] | None:
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) != n:
+        raise ctx.fail("$.permutation", f"expected null or an array of {n} vehicle indices")
+    perm = tuple(ctx.vehicle(v, f"$.permutation[{k}]", n) for k, v in enumerate(value))
+    if len(set(perm)) != n:
+        raise ctx.fail("$.permutation", "expected a permutation (every index once)")
+    return perm
 
 
 def _check_consistent(problem: Problem, accel: Array, pos: Array, ctx: _Doc) -> None:

@@ -123,12 +123,20 @@ def test_solution_round_trip(tmp_path, solution):
     assert load_solution(dump_solution(loaded, tmp_path / "again.json")) == loaded
 
 
-def test_real_solution_round_trip(tmp_path):
-    sol = paper_solution("line", "diamond")
+@pytest.mark.parametrize("start, goal", paper.reconfigurations())
+def test_real_solution_round_trip(tmp_path, start, goal):
+    sol = paper_solution(start, goal)
     loaded = load_solution(dump_solution(sol, tmp_path / "s.json"))
     np.testing.assert_array_equal(loaded.pos_coeffs, sol.pos_coeffs)
+    np.testing.assert_array_equal(loaded.accel_coeffs, sol.accel_coeffs)
     assert loaded.certificate == sol.certificate
-    np.testing.assert_allclose(loaded.position(sol.T), sol.position(sol.T), atol=1e-9)
+    assert loaded.cost == sol.cost and loaded.status == sol.status
+    assert list(loaded.history) == list(sol.history)
+    assert loaded.backend == getattr(sol, "backend", "")
+    t = np.linspace(0.0, sol.T, 61)
+    np.testing.assert_allclose(loaded.position(t), sol.position(t), atol=1e-9)
+    np.testing.assert_allclose(loaded.velocity(t), sol.velocity(t), atol=1e-9)
+    np.testing.assert_allclose(loaded.acceleration(t), sol.acceleration(t), atol=1e-9)
 
 
 def test_infinite_certificate_values_round_trip(tmp_path):
@@ -361,7 +369,11 @@ SOLUTION_CASES = [
     (("status",), 3, r"\$\.status: expected a string, got a number"),
     (("iterations",), -2, r"\$\.iterations: must be >= 0"),
     (("history",), {}, r"\$\.history: expected an array, got an object"),
-    (("history", 0, "cost"), "x", r"\$\.history\[0\]\.cost: expected a number"),
+    (("history", 0, "cost"), [1.0], r"\$\.history\[0\]\.cost: expected a number, string, boolean or null"),
+    (("backend",), 1, r"\$\.backend: expected a string, got a number"),
+    (("permutation",), [0, 0, 1, 2], r"\$\.permutation: expected a permutation"),
+    (("permutation",), [0, 1], r"\$\.permutation: expected null or an array of 4 vehicle indices"),
+    (("permutation",), [0, 1, 2, 4], r"\$\.permutation\[3\]: vehicle 4 out of range"),
     (("certificate", "holds"), DELETE, r"\$\.certificate\.holds: missing required field"),
     (("certificate", "holds"), 1, r"\$\.certificate\.holds: expected true or false, got a number"),
     (("certificate", "pair"), [0, 9], r"\$\.certificate\.pair\[1\]: vehicle 9 out of range for 4 vehicles"),
