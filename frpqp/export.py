@@ -194,10 +194,13 @@ def _frame(
 def _scaled_states(sol: Any, s: Array, tau: float, scale: float, offset: Array,
                    altitude: float | None) -> tuple[Array, Array, Array]:
     """Position, velocity, acceleration (..., N, 3 or D) of the flown trajectory at times s."""
-    t = np.minimum(np.asarray(s, dtype=float) * tau, sol.T)
-    p = offset + scale * np.asarray(sol.position(t))
-    v = scale * tau * np.asarray(sol.velocity(t))
-    a = scale * tau**2 * np.asarray(sol.acceleration(t))
+    s = np.asarray(s, dtype=float)
+    # Solutions evaluate 1-D arrays of times: flatten, then restore the shape of s.
+    t = np.minimum(s.ravel() * tau, sol.T)
+    shape = s.shape + (sol.n_vehicles, sol.dim)
+    p = offset + scale * np.asarray(sol.position(t)).reshape(shape)
+    v = scale * tau * np.asarray(sol.velocity(t)).reshape(shape)
+    a = scale * tau**2 * np.asarray(sol.acceleration(t)).reshape(shape)
     if altitude is None:
         return p, v, a
     zero = np.zeros(p.shape[:-1] + (1,))
