@@ -61,7 +61,8 @@ class Formation:
         try:
             off = np.array(self.offsets, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise InputError(f"offsets: expected an array of numbers, got {type(self.offsets).__name__}") from exc
+            kind = type(self.offsets).__name__
+            raise InputError(f"offsets: expected an array of numbers, got {kind}") from exc
         if off.ndim != 2 or off.shape[0] < 1 or off.shape[1] < 1:
             raise ShapeError(f"offsets: expected shape (N, D), got {off.shape}")
         if not np.all(np.isfinite(off)):
@@ -160,7 +161,7 @@ def line(n: int, spacing: float, *, dimension: int = 2, name: str = "line") -> F
 def wedge(
     n: int, spacing: float, *, half_angle: float = np.pi / 4, dimension: int = 2, name: str = "wedge"
 ) -> Formation:
-    """A V with the leader at the apex (pointing +y) and the others alternating on two arms.
+    """Place a V with the leader at the apex (pointing +y) and the others alternating on two arms.
 
     Parameters
     ----------
@@ -221,7 +222,7 @@ def circle(
 
 
 def diamond(n: int, spacing: float, *, dimension: int = 2, name: str = "diamond") -> Formation:
-    """A circle that starts at the top: for ``n = 4``, top, left, bottom and right vertices.
+    """Place a circle that starts at the top: for ``n = 4``, top, left, bottom and right vertices.
 
     See :func:`circle` for the parameters.
     """
@@ -262,7 +263,7 @@ def grid(
 def rectangle(
     n: int, spacing: float, *, columns: int | None = None, dimension: int = 2, name: str = "rectangle"
 ) -> Formation:
-    """A :func:`grid` named ``"rectangle"`` (for ``n = 4``: a 2 x 2 square)."""
+    """Place a :func:`grid` named ``"rectangle"`` (for ``n = 4``: a 2 x 2 square)."""
     return grid(n, spacing, columns=columns, dimension=dimension, name=name)
 
 
@@ -298,7 +299,7 @@ def sphere(n: int, spacing: float, *, name: str = "sphere") -> Formation:
 
 
 def paper_formations() -> dict[str, Formation]:
-    """The paper's four formations (line, diamond, wedge, rectangle), from :mod:`frpqp.paper`."""
+    """Return the paper's four formations (line, diamond, wedge, rectangle), from :mod:`frpqp.paper`."""
     from . import paper
 
     return {k: Formation(k, v) for k, v in paper.formations.items()}

@@ -1,0 +1,338 @@
+"""Group controller: time scaling, set points and a moving group center.
+
+A stored reconfiguration p(t_e), t_e in [0, T], is executed as q(t) = p(tau t), so
+q' = tau p' and q'' = tau^2 p''. The scale that keeps ``max ||q'|| <= v_max`` and
+``max ||q''|| <= a_max`` is
+
+    tau = min(v_max / max ||p'||, sqrt(a_max / max ||p''||))
+
+(DESIGN.md section 5). The paper's eq. (13) takes ``tau_a = a_max / max ||p''||``
+without the square root; it is kept as ``rule="paper"`` for comparison: when it slows
+a trajectory down (tau < 1) it slows it more than needed, and when it speeds one up
+(tau > 1) the acceleration exceeds ``a_max`` by the factor ``tau_a``.
+
+Set points follow the paper's eqs. (15)-(16): at time t a reconfiguration started at
+t0 is evaluated at ``t_e = (t - t0 + dt) tau``, held at ``t_e = T`` once it gets there,
+where dt is the set-point delivery period (the set point is sent one period ahead).
+
+A group center c(t) (a polynomial of absolute time) is added to every vehicle:
+separations are unchanged, speed and acceleration limits are not (use
+:func:`scaled_limits` with the center to certify them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from math import comb
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .certificate import poly_norm_max
+from .errors import InputError
+from .library import derivative, polyval
+
+__all__ = [
+    "time_scale",
+    "scale_coeffs",
+    "compose_affine",
+    "scaled_limits",
+    "setpoint_time",
+    "ScaledTrajectory",
+    "ReferenceTable",
+]
+
+Array = NDArray[np.float64]
+
+
+def _positive(x: Any, name: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a positive number, got {x!r}") from None
+    if not np.isfinite(v) or v <= 0:
+        raise InputError(f"{name}: expected a positive finite number, got {x!r}")
+    return v
+
+
+def _extrema(sol: Any) -> tuple[float, float]:
+    """Exact max speed and max acceleration of ``sol`` over [0, T]: the certificate's, else computed."""
+    cert = getattr(sol, "certificate", None)
+    speed = getattr(cert, "max_speed", None)
+    accel = getattr(cert, "max_accel", None)
+    if speed is None or accel is None or not (np.isfinite(speed) and np.isfinite(accel)):
+        pos = np.asarray(sol.pos_coeffs, dtype=float)
+        speed = float(np.max(poly_norm_max(derivative(pos), 0.0, float(sol.T))[0]))
+        accel = float(np.max(poly_norm_max(np.asarray(sol.accel_coeffs, dtype=float), 0.0, float(sol.T))[0]))
+    return float(speed), float(accel)
+
+
+def time_scale(sol: Any, v_max: float, a_max: float, rule: str = "exact") -> float:
+    """Time scale tau that brings a trajectory to the speed and acceleration limits.
+
+    Parameters
+    ----------
+    sol : solution or Reconfiguration
+        Anything with ``T``, ``pos_coeffs``, ``accel_coeffs`` and, preferably, a
+        ``certificate`` with the exact ``max_speed`` and ``max_accel`` over [0, T].
+    v_max, a_max : float
+        Limits (> 0).
+    rule : {"exact", "paper"}
+        ``"exact"``: ``min(v_max / max||v||, sqrt(a_max / max||a||))``, the largest tau
+        that keeps both limits. ``"paper"``: eq. (13), ``min(v_max / max||v||, a_max / max||a||)``.
+
+    Returns
+    -------
+    float
+        tau > 0; ``inf`` for a trajectory that does not move (any speed-up keeps the limits).
+    """
+    v_max = _positive(v_max, "v_max")
+    a_max = _positive(a_max, "a_max")
+    if rule not in ("exact", "paper"):
+        raise InputError(f"rule: expected 'exact' or 'paper', got {rule!r}")
+    speed, accel = _extrema(sol)
+    tau_v = v_max / speed if speed > 0 else np.inf
+    if accel > 0:
+        tau_a = np.sqrt(a_max / accel) if rule == "exact" else a_max / accel
+    else:
+        tau_a = np.inf
+    return float(min(tau_v, tau_a))
+
+
+def compose_affine(coeffs: Array, a: float, b: float) -> Array:
+    """Coefficients of ``g(t) = f(a t + b)`` for ascending-power ``f`` (..., n), shape (..., n)."""
+    c = np.asarray(coeffs, dtype=float)
+    n = c.shape[-1]
+    m = np.zeros((n, n))
+    for k in range(n):
+        for j in range(k + 1):
+            m[k, j] = comb(k, j) * a**j * b ** (k - j)
+    return c @ m
+
+
+def scale_coeffs(coeffs: Array, tau: float) -> Array:
+    """Coefficients of ``q(t) = p(tau t)`` from those of ``p`` (..., n), ascending powers."""
+    c = np.asarray(coeffs, dtype=float)
+    return c * float(tau) ** np.arange(c.shape[-1])
+
+
+def _center_coeffs(center: ArrayLike | None, dim: int) -> Array:
+    if center is None:
+        return np.zeros((dim, 1))
+    c = np.asarray(center, dtype=float)
+    if c.ndim == 1:
+        c = c[:, None]
+    if c.ndim != 2 or c.shape[0] != dim:
+        raise InputError(f"center: expected shape ({dim},) or ({dim}, n) polynomial coefficients, "
+                         f"got {c.shape}")
+    if not np.all(np.isfinite(c)):
+        raise InputError("center: contains NaN or inf")
+    return c
+
+
+def scaled_limits(
+    sol: Any, tau: float, *, center: ArrayLike | None = None, t0: float = 0.0, dt: float = 0.0
+) -> tuple[float, float]:
+    """Certified max speed and max acceleration of the executed reference over its motion.
+
+    The reference is ``c(t) + p(tau (t - t0 + dt))`` for t in ``[t0 - dt, t0 - dt + T / tau]``;
+    the maxima are exact (:func:`frpqp.certificate.poly_norm_max` on the composed
+    coefficients), not sampled.
+
+    Parameters
+    ----------
+    sol : solution or Reconfiguration
+    tau : float
+        Time scale (> 0).
+    center : array_like, shape (D,) or (D, n), optional
+        Group center, constant or a polynomial of absolute time (ascending powers).
+    t0, dt : float
+        Start time of the reconfiguration and set-point period.
+
+    Returns
+    -------
+    max_speed, max_accel : float
+    """
+    tau = _positive(tau, "tau")
+    pos = np.asarray(sol.pos_coeffs, dtype=float)
+    n_veh, dim, n = pos.shape
+    c = _center_coeffs(center, dim)
+    q = compose_affine(pos, tau, tau * (dt - t0))
+    width = max(n, c.shape[1])
+    total = np.zeros((n_veh, dim, width))
+    total[:, :, :n] += q
+    total[:, :, : c.shape[1]] += c
+    lo = t0 - dt
+    hi = lo + float(sol.T) / tau
+    vel = derivative(total)
+    acc = derivative(vel)
+    return float(np.max(poly_norm_max(vel, lo, hi)[0])), float(np.max(poly_norm_max(acc, lo, hi)[0]))
+
+
+def setpoint_time(t: ArrayLike, t0: ArrayLike, tau: ArrayLike, T: ArrayLike, dt: float = 0.0) -> Array:
+    """Return the evaluation time of the stored trajectory, the paper's eqs. (15)-(16).
+
+    ``t_e = (t - t0 + dt) tau``, clamped to ``[0, T]`` (held at T once reached).
+    Every argument broadcasts.
+    """
+    return np.clip((np.asarray(t, dtype=float) - t0 + dt) * tau, 0.0, T)
+
+
+@dataclass(frozen=True, eq=False)
+class ScaledTrajectory:
+    """A stored trajectory executed with time scale tau from t0, around a group center.
+
+    Parameters
+    ----------
+    sol : solution or Reconfiguration
+        Relative trajectories (``pos_coeffs`` (N, D, n), ``T``).
+    tau : float
+        Time scale (> 0), e.g. from :func:`time_scale`.
+    t0 : float
+        Start time (s).
+    dt : float
+        Set-point delivery period (s), >= 0.
+    center : array_like, shape (D,) or (D, n), optional
+        Group center, constant or ascending polynomial coefficients in absolute time.
+    """
+
+    sol: Any
+    tau: float
+    t0: float = 0.0
+    dt: float = 0.0
+    center: Array = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tau", _positive(self.tau, "tau"))
+        if not self.dt >= 0:
+            raise InputError(f"dt: expected a period >= 0, got {self.dt!r}")
+        dim = int(np.shape(self.sol.pos_coeffs)[1])
+        object.__setattr__(self, "center", _center_coeffs(self.center, dim))
+
+    @property
+    def duration(self) -> float:
+        """Time (s) the scaled reconfiguration takes, ``T / tau``."""
+        return float(self.sol.T) / self.tau
+
+    @property
+    def end(self) -> float:
+        """Time (s) at which the set point reaches T: ``t0 - dt + T / tau``."""
+        return self.t0 - self.dt + self.duration
+
+    def _eval(self, t: ArrayLike, order: int) -> Array:
+        t_arr = np.asarray(t, dtype=float)
+        te = setpoint_time(t_arr, self.t0, self.tau, self.sol.T, self.dt)
+        coeffs = np.asarray(self.sol.pos_coeffs, dtype=float)
+        c = self.center
+        for _ in range(order):
+            coeffs = derivative(coeffs)
+            c = derivative(c)
+        rel = polyval(coeffs, te) * self.tau**order
+        if order:
+            # The clamped set point is constant outside the motion: its derivatives vanish there.
+            moving = (t_arr - self.t0 + self.dt) * self.tau
+            inside = (moving >= 0) & (moving <= float(self.sol.T))
+            rel = rel * inside.reshape(inside.shape + (1, 1))
+        return rel + polyval(c, t_arr)[..., None, :]
+
+    def position(self, t: ArrayLike) -> Array:
+        """Return reference positions, (N, D) for scalar t, (M, N, D) for M times."""
+        return self._eval(t, 0)
+
+    def velocity(self, t: ArrayLike) -> Array:
+        """Return reference velocities ``c'(t) + tau p'(t_e)``."""
+        return self._eval(t, 1)
+
+    def acceleration(self, t: ArrayLike) -> Array:
+        """Return reference accelerations ``c''(t) + tau^2 p''(t_e)``."""
+        return self._eval(t, 2)
+
+    def limits(self) -> tuple[float, float]:
+        """Certified (max speed, max acceleration) of the reference; see :func:`scaled_limits`."""
+        return scaled_limits(self.sol, self.tau, center=self.center, t0=self.t0, dt=self.dt)
+
+
+class ReferenceTable:
+    """Stacked, time-scaled references of many modes, evaluated per (run, vehicle) at once.
+
+    Mode q holds relative position coefficients (N, D, n) in t_e, a duration ``T_q`` and
+    a scale ``tau_q``; a keeping mode is a constant polynomial with ``T_q = 0``. Every
+    vehicle of every run may be in its own mode (asynchronous switching), and the
+    evaluation stays one vectorised Horner pass.
+
+    Parameters
+    ----------
+    coeffs : sequence of ndarray, shape (N, D, n_q)
+        Relative position coefficients per mode (ascending powers of t_e).
+    T : sequence of float
+        Durations in t_e (0 for a keeping mode).
+    tau : sequence of float
+        Time scales (> 0).
+    """
+
+    def __init__(self, coeffs: Sequence[ArrayLike], T: Sequence[float], tau: Sequence[float]) -> None:
+        arrs = [np.asarray(c, dtype=float) for c in coeffs]
+        if not arrs:
+            raise InputError("coeffs: expected at least one mode")
+        shapes = {a.shape[:2] for a in arrs}
+        if len(shapes) != 1 or any(a.ndim != 3 for a in arrs):
+            raise InputError(f"coeffs: every mode needs shape (N, D, n) with the same N, D, got {shapes}")
+        if len(T) != len(arrs) or len(tau) != len(arrs):
+            raise InputError(f"T, tau: expected {len(arrs)} values each, got {len(T)} and {len(tau)}")
+        n = max(a.shape[2] for a in arrs)
+        table = np.zeros((len(arrs),) + arrs[0].shape[:2] + (n,))
+        for q, a in enumerate(arrs):
+            table[q, :, :, : a.shape[2]] = a
+        self.coeffs = table
+        self.T = np.asarray(T, dtype=float)
+        self.tau = np.asarray(tau, dtype=float)
+        if np.any(self.tau <= 0) or not np.all(np.isfinite(self.tau)):
+            raise InputError("tau: every time scale must be positive and finite")
+        if n < 3:
+            table = np.concatenate([table, np.zeros(table.shape[:3] + (3 - n,))], axis=3)
+            self.coeffs = table
+        self._vel = derivative(table)
+        self._acc = derivative(self._vel)
+        self._exponents = np.arange(table.shape[3])
+        self._cached: tuple[Array, ...] | None = None
+
+    @property
+    def n_modes(self) -> int:
+        """Number of modes Q."""
+        return int(self.coeffs.shape[0])
+
+    def finished(self, modes: Array, t: float, t0: Array, dt: float = 0.0) -> Array:
+        """Whether the set point of each (run, vehicle) has reached its mode's T, shape of ``modes``."""
+        return (t - t0 + dt) * self.tau[modes] >= self.T[modes]
+
+    def __call__(self, modes: Array, t: float, t0: Array, dt: float = 0.0) -> tuple[Array, Array, Array]:
+        """Relative reference (p, v, a), each (R, N, D), for modes and start times (R, N).
+
+        Parameters
+        ----------
+        modes : ndarray of int, shape (R, N)
+            Mode of each vehicle of each run.
+        t : float
+            Current time (s).
+        t0 : ndarray, shape (R, N)
+            When each vehicle entered its mode.
+        dt : float
+            Set-point delivery period.
+        """
+        if self._cached is None or not np.array_equal(self._cached[0], modes):
+            # Modes change rarely (at switches): gather each vehicle's coefficients once per change.
+            rows = np.arange(self.coeffs.shape[1])
+            self._cached = (modes.copy(), self.coeffs[modes, rows], self._vel[modes, rows],
+                            self._acc[modes, rows], self.tau[modes], self.T[modes])
+        _, c, cv, ca, tau, T = self._cached
+        raw = (t - t0 + dt) * tau
+        te = np.clip(raw, 0.0, T)
+        moving = (raw >= 0) & (raw <= T)
+        powers = te[..., None] ** self._exponents
+        p = np.einsum("rndk,rnk->rnd", c, powers)
+        v = np.einsum("rndk,rnk->rnd", cv, powers[..., :-1])
+        a = np.einsum("rndk,rnk->rnd", ca, powers[..., :-2])
+        scale = np.where(moving, tau, 0.0)[..., None]
+        return p, v * scale, a * (scale * scale)
