@@ -1,0 +1,37 @@
+"""frpqp: certified formation reconfiguration planning by sequential convex QPs.
+
+>>> import frpqp
+>>> sol = frpqp.solve(initial, final, T=30, eps=10)   # doctest: +SKIP
+
+The layers, each importing only from those before it: basis -> problem ->
+trajectory -> certificate -> qp -> scp -> solve; the hybrid system (formations,
+library, graph, controller, automaton, simulator) builds on ``solve``.
+"""
+
+from __future__ import annotations
+
+from . import paper
+from .api import solve, solve_problem
+from .certificate import Certificate, certify
+from .errors import (
+    BackendError,
+    BackendNotInstalledError,
+    FrpqpError,
+    InfeasibleError,
+    InputError,
+    SeparationError,
+    ShapeError,
+    SolverError,
+)
+from .problem import Configuration, Problem, Region
+from .qp import available_backends
+from .solution import Solution
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "solve", "solve_problem", "Configuration", "Problem", "Region", "Solution", "Certificate", "certify",
+    "available_backends", "paper", "FrpqpError", "InputError", "ShapeError", "SeparationError",
+    "BackendError", "BackendNotInstalledError", "SolverError", "InfeasibleError", "__version__",
+]
+

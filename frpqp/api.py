@@ -1,0 +1,106 @@
+"""The user's first contact: ``frpqp.solve(initial, final, T=30, eps=10)``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from numpy.typing import ArrayLike
+
+from .errors import InputError
+from .problem import Configuration, Problem
+from .scp import SCPOptions, run_scp
+from .solution import Solution
+
+__all__ = ["solve", "solve_problem"]
+
+
+def solve_problem(
+    problem: Problem,
+    *,
+    backend: str | tuple[str, ...] = "osqp",
+    tol: float = 1e-6,
+    max_iter: int = 100,
+) -> Solution:
+    """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords)."""
+    if not isinstance(problem, Problem):
+        raise InputError(f"problem: expected a frpqp.Problem, got {type(problem).__name__}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise InputError(f"max_iter: expected a positive integer, got {max_iter!r}")
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError):
+        raise InputError(f"tol: expected a number, got {tol!r}") from None
+    if not 0 < tol < 1:
+        raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
+    return run_scp(problem, SCPOptions(backend=backend, tol=tol, max_iter=max_iter))
+
+
+def solve(
+    initial: Configuration | ArrayLike,
+    final: Configuration | ArrayLike,
+    T: float,
+    eps: float,
+    *,
+    K: int = 4,
+    W: Any = None,
+    a_max: float | None = None,
+    v_max: float | None = None,
+    regions: Any = None,
+    samples: int | None = None,
+    backend: str | tuple[str, ...] = "osqp",
+    tol: float = 1e-6,
+    max_iter: int = 100,
+) -> Solution:
+    """Plan certified minimum-energy trajectories from one group configuration to another.
+
+    Parameters
+    ----------
+    initial, final : Configuration or array_like, shape (N, D)
+        Configurations at t = 0 and t = T; a plain array means rest (zero velocity
+        and acceleration) at those positions.
+    T : float
+        Duration (s).
+    eps : float
+        Minimum separation between every pair, for all t in [0, T] (m).
+    K : int, default 4
+        Order of the input (acceleration) polynomial, >= 4.
+    W : None, float, array_like (N,) or (N, D)
+        Diagonal input weights; default identity.
+    a_max, v_max : float, optional
+        Bounds on ||a_i(t)|| and ||v_i(t)|| for all t.
+    regions : sequence of Region, dict or (vehicle, lower, upper), optional
+        Axis-aligned boxes that vehicles must not leave, for all t.
+    samples : int, optional
+        Uniform sample times before lazy refinement (default ``max(16, 4 (K + 2))``).
+    backend : str or tuple of str, default "osqp"
+        ``"osqp"``, ``"clarabel"`` or any qpsolvers solver name; a tuple gives fallbacks.
+    tol : float, default 1e-6
+        Relative cost decrease below which a certified iterate stops the iteration.
+    max_iter : int, default 100
+        QPs at most.
+
+    Returns
+    -------
+    Solution
+        With ``accel_coeffs``, ``pos_coeffs``, ``position(t)``, ``cost``, and a
+        ``certificate`` that holds over continuous time.
+
+    Raises
+    ------
+    InputError, ShapeError, SeparationError
+        Bad input, named by argument.
+    BackendError, BackendNotInstalledError
+        Unknown or missing QP backend.
+    InfeasibleError
+        No certified solution; names the pair, the time and the violation left.
+
+    Examples
+    --------
+    >>> import frpqp
+    >>> sol = frpqp.solve([[0.0, 0.0], [20.0, 0.0]], [[20.0, 0.0], [0.0, 0.0]], T=30, eps=10)
+    >>> bool(sol.certificate.holds)
+    True
+    """
+    problem = Problem(initial=initial, final=final, T=T, eps=eps, K=K, W=W, a_max=a_max, v_max=v_max,
+                      regions=regions, samples=samples)
+    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter)

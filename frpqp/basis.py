@@ -1,0 +1,231 @@
+"""Polynomial basis: normalised time and shifted-Legendre input coefficients.
+
+Internally time is normalised, ``s = t / T`` in [0, 1], written ``x = 2 s - 1`` in
+[-1, 1] for the Legendre routines. The input of each (vehicle, axis) is
+
+    a(s) = sum_{n=0..K} c_n P_n(2 s - 1)
+
+with P_n the Legendre polynomials. The energy ``(1/T) int_0^T a(t)^2 dt`` equals
+``sum_n c_n^2 / (2 n + 1)``: the Hessian is diagonal, its condition number 2K+1
+(the monomial basis gives a Hilbert matrix, ~5e5 at K = 4).
+
+The four boundary conditions per (vehicle, axis), a(0), a(T), v(T) and p(T), are
+linear in c and the same for every block. They are eliminated once: every
+admissible input is ``c = G r + Z z`` with ``r`` the 4 boundary data, ``G r`` the
+minimum-energy particular solution and ``Z`` an energy-orthonormal basis of the
+K-3 free directions (``Z^T H Z = I``, ``(G r)^T H Z = 0``). The energy of a block
+is then ``r^T G^T H G r + ||z||^2``.
+
+Positions and velocities are Legendre series in x too, of degree K+2 and K+1,
+obtained by exact integration (:func:`numpy.polynomial.legendre.legint`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+from math import comb
+
+import numpy as np
+from numpy.polynomial import legendre as L
+from numpy.typing import NDArray
+
+__all__ = ["Basis", "basis", "legendre_to_monomial", "to_paper", "from_paper"]
+
+Array = NDArray[np.float64]
+
+
+def legendre_to_monomial(n: int) -> Array:
+    """Matrix M, shape (n+1, n+1), with monomial coefficients in s of the shifted Legendre basis.
+
+    ``P_k(2 s - 1) = sum_j M[j, k] s**j`` (exact integers, stored as floats).
+    """
+    m = np.zeros((n + 1, n + 1))
+    for k in range(n + 1):
+        for j in range(k + 1):
+            m[j, k] = (-1) ** (k + j) * comb(k, j) * comb(k + j, j)
+    return m
+
+
+@dataclass(frozen=True)
+class Basis:
+    """Precomputed matrices for input order K and duration T.
+
+    Parameters
+    ----------
+    K : int
+        Order of the input polynomial (>= 4).
+    T : float
+        Duration in seconds.
+    """
+
+    K: int
+    T: float
+
+    @property
+    def n_coef(self) -> int:
+        """Number of input coefficients per (vehicle, axis), K+1."""
+        return self.K + 1
+
+    @property
+    def n_free(self) -> int:
+        """Free coefficients per (vehicle, axis) once the 4 boundary conditions hold, K-3."""
+        return self.K - 3
+
+    @cached_property
+    def energy_diag(self) -> Array:
+        """Diagonal of the energy Hessian H in c, shape (K+1,): 1 / (2 n + 1)."""
+        return 1.0 / (2.0 * np.arange(self.K + 1) + 1.0)
+
+    @cached_property
+    def boundary_matrix(self) -> Array:
+        """E, shape (4, K+1): rows a(0), a(T), v(T) - v(0) over T, and p(T) - p(0) - v(0) T over T^2."""
+        n = np.arange(self.K + 1)
+        e = np.zeros((4, self.K + 1))
+        e[0] = (-1.0) ** n
+        e[1] = 1.0
+        e[2, 0] = 1.0
+        e[3, 0] = 0.5
+        e[3, 1] = -1.0 / 6.0
+        return e
+
+    @cached_property
+    def _elimination(self) -> tuple[Array, Array]:
+        h = self.energy_diag
+        e = self.boundary_matrix
+        hinv = 1.0 / h
+        ehe = (e * hinv) @ e.T
+        g = (hinv[:, None] * e.T) @ np.linalg.inv(ehe)
+        # Energy-orthonormal null space: null(E H^-1/2) mapped back by H^-1/2.
+        _, _, vt = np.linalg.svd(e * np.sqrt(hinv))
+        y = vt[4:].T
+        z = np.sqrt(hinv)[:, None] * y
+        # A deterministic sign for each free direction (SVD signs are arbitrary).
+        sign = np.sign(z[np.argmax(np.abs(z), axis=0), np.arange(z.shape[1])])
+        return g, z * sign
+
+    @property
+    def particular(self) -> Array:
+        """G, shape (K+1, 4): minimum-energy input coefficients for boundary data r."""
+        return self._elimination[0]
+
+    @property
+    def nullspace(self) -> Array:
+        """Z, shape (K+1, K-3): energy-orthonormal free directions of the input."""
+        return self._elimination[1]
+
+    def boundary_data(self, p0: Array, v0: Array, a0: Array, pT: Array, vT: Array, aT: Array) -> Array:
+        """Right-hand sides r, shape (..., 4), of ``E c = r`` for boundary states of shape (...)."""
+        T = self.T
+        return np.stack([a0, aT, (vT - v0) / T, (pT - p0 - v0 * T) / T**2], axis=-1)
+
+    # ---- evaluation matrices at normalised times s ------------------------------------------
+    @cached_property
+    def _int1(self) -> Array:
+        # Legendre coefficients (in x) of the first integral of each basis function, from s = 0.
+        return L.legint(np.eye(self.K + 1), m=1, lbnd=-1, scl=0.5, axis=0)
+
+    @cached_property
+    def _int2(self) -> Array:
+        return L.legint(np.eye(self.K + 1), m=2, lbnd=-1, scl=0.5, axis=0)
+
+    def input_matrices(self, s: Array) -> tuple[Array, Array, Array]:
+        """Matrices mapping c to p, v, a at normalised times s.
+
+        Parameters
+        ----------
+        s : ndarray, shape (M,)
+            Normalised times in [0, 1].
+
+        Returns
+        -------
+        Phi_p, Phi_v, Phi_a : ndarray, shape (M, K+1)
+            ``p(s) = p0 + v0 T s + Phi_p c``, ``v(s) = v0 + Phi_v c``, ``a(s) = Phi_a c``.
+        """
+        x = 2.0 * np.asarray(s, dtype=float) - 1.0
+        K = self.K
+        phi_a = L.legvander(x, K)
+        phi_v = self.T * (L.legvander(x, K + 1) @ self._int1)
+        phi_p = self.T**2 * (L.legvander(x, K + 2) @ self._int2)
+        return phi_p, phi_v, phi_a
+
+    # ---- Legendre series (in x) of p, v, a ------------------------------------------------
+    def series(self, c: Array, p0: Array, v0: Array) -> tuple[Array, Array, Array]:
+        """Legendre series in x of position, velocity and acceleration.
+
+        Parameters
+        ----------
+        c : ndarray, shape (..., K+1)
+            Input coefficients.
+        p0, v0 : ndarray, shape (...)
+            Initial positions and velocities.
+
+        Returns
+        -------
+        P, V, A : ndarray, shapes (..., K+3), (..., K+2), (..., K+1)
+        """
+        T = self.T
+        A = np.asarray(c, dtype=float)
+        V = T * (A @ self._int1.T)
+        V[..., 0] += v0
+        P = T**2 * (A @ self._int2.T)
+        P[..., 0] += p0 + 0.5 * v0 * T
+        P[..., 1] += 0.5 * v0 * T
+        return P, V, A
+
+
+@lru_cache(maxsize=128)
+def basis(K: int, T: float) -> Basis:
+    """The shared :class:`Basis` for (K, T): its matrices are computed once."""
+    return Basis(K, T)
+
+
+def to_paper(c: Array, p0: Array, v0: Array, T: float) -> tuple[Array, Array]:
+    """Paper coefficients from internal ones.
+
+    Parameters
+    ----------
+    c : ndarray, shape (..., K+1)
+        Shifted-Legendre input coefficients in normalised time.
+    p0, v0 : ndarray, shape (...)
+        Initial positions and velocities.
+    T : float
+        Duration (s).
+
+    Returns
+    -------
+    a_coeffs : ndarray, shape (..., K+1)
+        ``a(t) = sum_k a_coeffs[..., k] t**k`` (t in seconds, ascending powers).
+    p_coeffs : ndarray, shape (..., K+3)
+        ``p(t) = sum_k p_coeffs[..., k] t**k``; ``p_(k+2) = a_k / ((k+1)(k+2))``.
+    """
+    c = np.asarray(c, dtype=float)
+    K = c.shape[-1] - 1
+    alpha = c @ legendre_to_monomial(K).T  # monomials in s
+    k = np.arange(K + 1)
+    a_coeffs = alpha / T**k
+    p_coeffs = np.zeros(c.shape[:-1] + (K + 3,))
+    p_coeffs[..., 0] = p0
+    p_coeffs[..., 1] = v0
+    p_coeffs[..., 2:] = a_coeffs / ((k + 1) * (k + 2))
+    return a_coeffs, p_coeffs
+
+
+def from_paper(a_coeffs: Array, T: float) -> Array:
+    """Internal shifted-Legendre coefficients from the paper's a_k (inverse of :func:`to_paper`).
+
+    Parameters
+    ----------
+    a_coeffs : ndarray, shape (..., K+1)
+        ``a(t) = sum_k a_coeffs[..., k] t**k``.
+    T : float
+        Duration (s).
+
+    Returns
+    -------
+    ndarray, shape (..., K+1)
+    """
+    a_coeffs = np.asarray(a_coeffs, dtype=float)
+    K = a_coeffs.shape[-1] - 1
+    alpha = a_coeffs * T ** np.arange(K + 1)
+    return np.linalg.solve(legendre_to_monomial(K), alpha[..., None])[..., 0]

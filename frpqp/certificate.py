@@ -1,0 +1,455 @@
+"""Continuous-time certificates: exact extrema of polynomial trajectories over [0, T].
+
+Samples say nothing between samples. The certificate finds, for every pair, the
+minimum over the whole interval of ``||p_i(t) - p_j(t)||^2`` (a polynomial of degree
+2K+4) from the real roots of its derivative plus the end points, vectorised over
+pairs with batched companion-matrix eigenvalues; likewise the maxima of
+``||v_i||`` and ``||a_i||`` and the extrema of each position axis for region bounds.
+
+Roots are taken of polynomials in x = 2 t / T - 1 on [-1, 1] (monomials there are
+well-scaled) and joined by a fixed grid of candidate points, so a root lost to rounding can only shift the reported extremum by the
+grid's resolution, never hide a violation larger than that (tests compare against
+dense sampling).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from math import comb
+
+import numpy as np
+from numpy.polynomial import legendre as L
+from numpy.typing import NDArray
+
+from .errors import InputError
+from .problem import Problem
+from .trajectory import Trajectory
+
+__all__ = ["Certificate", "Checks", "check", "pair_dips", "certificate_from", "certify", "poly_norm_max", "poly_norm_min", "pair_minima"]
+
+Array = NDArray[np.float64]
+_CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
+
+
+@lru_cache(maxsize=64)
+def _leg2mono(n: int) -> Array:
+    """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k)."""
+    m = np.zeros((n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = 1.0
+        m[: k + 1, k] = L.leg2poly(e)
+    return m
+
+
+def _squared_norm(c: Array) -> Array:
+    """Monomial coefficients of ``sum_d c[:, d](x)^2``; c shape (B, D, n) gives (B, 2n-1)."""
+    b, _, n = c.shape
+    f = np.zeros((b, 2 * n - 1))
+    for i in range(n):  # loop over degree, vectorised over batch and axes
+        f[:, i : i + n] += np.einsum("bd,bdk->bk", c[:, :, i], c)
+    return f
+
+
+def _horner(c: Array, x: Array) -> Array:
+    """Evaluate polynomials c (B, m), ascending, at points x (B, C)."""
+    out = np.broadcast_to(c[:, -1:], x.shape).copy()
+    for k in range(c.shape[1] - 2, -1, -1):
+        out = out * x + c[:, k : k + 1]
+    return out
+
+
+def _roots_in_interval(g: Array) -> Array:
+    """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1)."""
+    b, m = g.shape
+    out = np.full((b, max(m - 1, 1)), np.nan)
+    scale = np.max(np.abs(g), axis=1)
+    significant = np.abs(g) > 1e-13 * scale[:, None]
+    deg = np.where(significant.any(axis=1), m - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
+    for d in np.unique(deg):
+        if d < 1:
+            continue
+        rows = np.flatnonzero(deg == d)
+        monic = g[rows, :d] / g[rows, d : d + 1]
+        comp = np.zeros((rows.size, d, d))
+        comp[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+        comp[:, :, -1] = -monic
+        r = np.linalg.eigvals(comp)
+        keep = (np.abs(r.imag) <= 1e-6 * (1.0 + np.abs(r.real))) & (np.abs(r.real) <= 1.0 + 1e-9)
+        out[rows, :d] = np.where(keep, np.clip(r.real, -1.0, 1.0), np.nan)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _grid(m: int, grid: int) -> tuple[Array, Array]:
+    """Fixed candidate points (Chebyshev extrema, end points included) and their Vandermonde (m, G)."""
+    x = np.cos(np.linspace(0.0, np.pi, max(grid, 2 * m + 1)))
+    return x, np.vander(x, m, increasing=True).T
+
+
+def _extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, ...]:
+    """Minimum and maximum over [-1, 1] of polynomials f (B, m), ascending in x.
+
+    Returns
+    -------
+    fmin, xmin, fmax, xmax : ndarray, shape (B,)
+    roots, root_values : ndarray, shape (B, m-2), only with ``keep_roots``
+        Stationary points (NaN-padded) and f there.
+    """
+    b, m = f.shape
+    if m == 1:
+        x = np.full(b, -1.0)
+        none = np.full((b, 1), np.nan)
+        out = (f[:, 0].copy(), x, f[:, 0].copy(), x.copy())
+        return out + (none, none) if keep_roots else out
+    g = f[:, 1:] * np.arange(1, m)
+    roots = _roots_in_interval(g)
+    fixed, vander = _grid(m, grid)
+    cand = np.concatenate([roots, np.broadcast_to(fixed, (b, fixed.size))], axis=1)
+    root_vals = _horner(f, np.nan_to_num(roots))
+    vals = np.concatenate([root_vals, f @ vander], axis=1)
+    vals_min = np.where(np.isnan(cand), np.inf, vals)
+    vals_max = np.where(np.isnan(cand), -np.inf, vals)
+    imin = np.argmin(vals_min, axis=1)
+    imax = np.argmax(vals_max, axis=1)
+    rows = np.arange(b)
+    out = (vals_min[rows, imin], cand[rows, imin], vals_max[rows, imax], cand[rows, imax])
+    return out + (roots, root_vals) if keep_roots else out
+
+
+def _to_mono(series: Array) -> Array:
+    """Legendre series (..., n) in x to monomials in x."""
+    return series @ _leg2mono(series.shape[-1]).T
+
+
+def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Array, Array, Array]:
+    """Exact minimum distance over [-1, 1] for the given pairs, and their lowest dips.
+
+    Parameters
+    ----------
+    pos_series : ndarray, shape (N, D, n)
+        Legendre series in x of the positions.
+    pairs : ndarray of int, shape (P, 2)
+    n_local : int
+        How many of the lowest interior stationary points of each pair's distance to return.
+
+    Returns
+    -------
+    dist : ndarray, shape (P,)
+        Minimum of ``||p_i - p_j||`` over the interval.
+    x : ndarray, shape (P,)
+        Where it is attained (in x = 2 t / T - 1).
+    local : ndarray, shape (P, n_local)
+        The ``n_local`` lowest interior stationary points (x); pairs with fewer repeat
+        their lowest, and pairs with none give their minimiser ``x``.
+    """
+    mono = _to_mono(pos_series)
+    n_pairs = pairs.shape[0]
+    dist = np.empty(n_pairs)
+    xs = np.empty(n_pairs)
+    local = np.empty((n_pairs, n_local))
+    for start in range(0, n_pairs, _CHUNK):  # chunks bound memory, each chunk vectorised
+        sl = slice(start, start + _CHUNK)
+        i, j = pairs[sl, 0], pairs[sl, 1]
+        f = _squared_norm(mono[i] - mono[j])
+        fmin, xmin, _, _, roots, rvals = _extrema(f, keep_roots=True)
+        dist[sl] = np.sqrt(np.maximum(fmin, 0.0))
+        xs[sl] = xmin
+        if n_local:
+            rvals = np.where(np.isnan(roots), np.inf, rvals)
+            order = np.argsort(rvals, axis=1)[:, :n_local]
+            picked = np.take_along_axis(roots, order, axis=1)
+            first = np.where(np.isnan(picked[:, :1]), xmin[:, None], picked[:, :1])
+            local[sl] = np.where(np.isnan(picked), first, picked)
+    return dist, xs, local
+
+
+def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array, Array]:
+    """Every stationary point of ``||p_i - p_j||`` below ``threshold``, for the given pairs.
+
+    Used for lazy refinement: one new row per dip, not only at each pair's global minimum.
+
+    Returns
+    -------
+    index : ndarray of int, shape (Q,)
+        Row of ``pairs`` of each dip.
+    x : ndarray, shape (Q,)
+        Where (in x = 2 t / T - 1).
+    """
+    mono = _to_mono(pos_series)
+    f = _squared_norm(mono[pairs[:, 0]] - mono[pairs[:, 1]])
+    g = f[:, 1:] * np.arange(1, f.shape[1])
+    roots = _roots_in_interval(g)
+    vals = _horner(f, np.nan_to_num(roots))
+    below = ~np.isnan(roots) & (vals < threshold**2)
+    index, k = np.nonzero(below)
+    return index, roots[index, k]
+
+
+def _norm_max(series: Array) -> tuple[Array, Array]:
+    """Max of ||.|| over [-1, 1] per vehicle; series (N, D, n) Legendre in x."""
+    _, _, fmax, xmax = _extrema(_squared_norm(_to_mono(series)))
+    return np.sqrt(np.maximum(fmax, 0.0)), xmax
+
+
+def _affine_mono(coeffs: Array, t0: float, t1: float) -> Array:
+    """Monomials in t (..., n) to monomials in x where t = (t0 + t1)/2 + (t1 - t0)/2 x."""
+    n = coeffs.shape[-1]
+    alpha, beta = 0.5 * (t1 - t0), 0.5 * (t1 + t0)
+    m = np.zeros((n, n))
+    for k in range(n):
+        for j in range(k + 1):
+            m[j, k] = comb(k, j) * alpha**j * beta ** (k - j)
+    return coeffs @ m.T
+
+
+def _check_interval(coeffs: Array, t0: float, t1: float) -> Array:
+    c = np.asarray(coeffs, dtype=float)
+    if c.ndim != 3:
+        raise InputError(f"coeffs: expected shape (B, D, n), got {c.shape}")
+    if not t1 > t0:
+        raise InputError(f"t1 must exceed t0, got [{t0}, {t1}]")
+    return c
+
+
+def poly_norm_max(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
+    """Exact maximum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||``.
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (B, D, n)
+        Ascending monomial coefficients in t of B vector polynomials.
+    t0, t1 : float
+        The interval.
+
+    Returns
+    -------
+    values, times : ndarray, shape (B,)
+    """
+    c = _check_interval(coeffs, t0, t1)
+    _, _, fmax, xmax = _extrema(_squared_norm(_affine_mono(c, t0, t1)))
+    return np.sqrt(np.maximum(fmax, 0.0)), 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * xmax
+
+
+def poly_norm_min(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
+    """Exact minimum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||`` (see :func:`poly_norm_max`)."""
+    c = _check_interval(coeffs, t0, t1)
+    fmin, xmin, _, _ = _extrema(_squared_norm(_affine_mono(c, t0, t1)))
+    return np.sqrt(np.maximum(fmin, 0.0)), 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * xmin
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """What holds for a trajectory over all of [0, T], not only at samples.
+
+    Attributes
+    ----------
+    min_separation : float
+        Minimum over t in [0, T] and all pairs of ``||p_i(t) - p_j(t)||`` (inf for one vehicle).
+    pair : tuple of int
+        The pair (i, j), i < j, where it is attained.
+    time : float
+        When (seconds).
+    max_speed, max_accel : float
+        Maxima over [0, T] and vehicles of ``||v_i(t)||`` and ``||a_i(t)||``.
+    speed_vehicle, accel_vehicle : int
+        Which vehicle attains them.
+    speed_time, accel_time : float
+        When.
+    region_violation : float
+        Largest excess of any region-bound vehicle over its box (<= 0 when all hold;
+        -inf when there are no regions).
+    region_vehicle : int
+        The vehicle of that excess (-1 without regions).
+    region_time : float
+        When.
+    boundary_error : float
+        Largest relative mismatch of p, v, a at t = 0 and t = T with the problem's.
+    eps, v_max, a_max : float or None
+        The bounds that were checked.
+    holds : bool
+        Every bound holds (separation >= eps, limits, regions, boundary error <= 1e-8).
+    """
+
+    min_separation: float
+    pair: tuple[int, int]
+    time: float
+    max_speed: float
+    speed_vehicle: int
+    speed_time: float
+    max_accel: float
+    accel_vehicle: int
+    accel_time: float
+    region_violation: float
+    region_vehicle: int
+    region_time: float
+    boundary_error: float
+    eps: float
+    v_max: float | None
+    a_max: float | None
+    holds: bool
+
+    def describe(self) -> str:
+        """One line per checked bound, for people."""
+        i, j = self.pair
+        lines = [
+            f"min separation {self.min_separation:.6g} (eps {self.eps:g}) between {i} and {j} at t = {self.time:.4g} s",
+            f"max speed {self.max_speed:.6g}" + (f" (v_max {self.v_max:g})" if self.v_max else ""),
+            f"max accel {self.max_accel:.6g}" + (f" (a_max {self.a_max:g})" if self.a_max else ""),
+        ]
+        if self.region_vehicle >= 0:
+            lines.append(f"region excess {self.region_violation:.3g} (vehicle {self.region_vehicle})")
+        lines.append("holds" if self.holds else "DOES NOT HOLD")
+        return "\n".join(lines)
+
+
+def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> float:
+    err = 0.0
+    for cfg, x in ((problem.initial, -1.0), (problem.final, 1.0)):
+        for ser, target in zip(series, (cfg.p, cfg.v, cfg.a), strict=True):
+            val = L.legval(x, np.moveaxis(ser, -1, 0))
+            scale = 1.0 + np.max(np.abs(target))
+            err = max(err, float(np.max(np.abs(val - target)) / scale))
+    return err
+
+
+def region_extrema(problem: Problem, pos_series: Array) -> tuple[Array, Array, Array]:
+    """Per region: the largest excess over its box, the vehicle and x where it is attained.
+
+    Returns
+    -------
+    excess, x : ndarray, shape (R,)
+        ``max(lower - min p, max p - upper)`` over axes and [-1, 1], and its x.
+    vehicles : ndarray of int, shape (R,)
+    """
+    if not problem.regions:
+        return np.empty(0), np.empty(0), np.empty(0, dtype=int)
+    veh = np.array([r.vehicle for r in problem.regions])
+    lo = np.stack([r.lower for r in problem.regions])
+    hi = np.stack([r.upper for r in problem.regions])
+    d = lo.shape[1]
+    mono = _to_mono(pos_series[veh]).reshape(len(veh) * d, -1)
+    fmin, xmin, fmax, xmax = _extrema(mono)
+    below = lo.ravel() - fmin
+    above = fmax - hi.ravel()
+    exc = np.maximum(below, above).reshape(-1, d)
+    xs = np.where(below >= above, xmin, xmax).reshape(-1, d)
+    k = np.argmax(exc, axis=1)
+    rows = np.arange(len(veh))
+    return exc[rows, k], xs[rows, k], veh
+
+
+@dataclass(frozen=True)
+class Checks:
+    """Per-pair and per-vehicle extrema over [0, T], from which a certificate is built.
+
+    Attributes
+    ----------
+    pairs : ndarray of int, shape (P, 2)
+    pair_dist, pair_time : ndarray, shape (P,)
+        Minimum distance of each pair and when (s).
+    speed, speed_time, accel, accel_time : ndarray, shape (N,)
+        Maximum speed and acceleration norm of each vehicle and when.
+    region_excess, region_time : ndarray, shape (R,)
+        Largest excess of each region's vehicle over its box (<= 0 holds) and when.
+    region_vehicle : ndarray of int, shape (R,)
+    boundary_error : float
+    pair_local : ndarray, shape (P, n_local)
+        Times (s) of each pair's lowest interior dips (see :func:`pair_minima`).
+    """
+
+    pairs: Array
+    pair_dist: Array
+    pair_time: Array
+    speed: Array
+    speed_time: Array
+    accel: Array
+    accel_time: Array
+    region_excess: Array
+    region_time: Array
+    region_vehicle: Array
+    boundary_error: float
+    pair_local: Array
+
+
+def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_local: int = 0) -> Checks:
+    """Exact extrema over [0, T] for the given pairs (default all) and every vehicle.
+
+    With ``full=False``, the cheaper check used between iterations, the speed and
+    acceleration maxima are computed only where the problem bounds them (NaN
+    otherwise) and the boundary conditions, which hold by construction, are not
+    re-evaluated (``boundary_error`` 0).
+    """
+    problem = traj.problem
+    T = problem.T
+    series = traj.series
+    if pairs is None:
+        iu, ju = np.triu_indices(problem.n_vehicles, k=1)
+        pairs = np.stack([iu, ju], axis=1)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if len(pairs):
+        dist, xs, local = pair_minima(series[0], pairs, n_local)
+    else:
+        dist, xs, local = np.empty(0), np.empty(0), np.empty((0, n_local))
+    nan = np.full(problem.n_vehicles, np.nan)
+    speed, xv = _norm_max(series[1]) if full or problem.v_max is not None else (nan, nan)
+    accel, xa = _norm_max(series[2]) if full or problem.a_max is not None else (nan, nan)
+    exc, xr, veh = region_extrema(problem, series[0])
+    to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
+    return Checks(
+        pairs=pairs, pair_dist=dist, pair_time=to_t(xs), speed=speed, speed_time=to_t(xv), accel=accel,
+        accel_time=to_t(xa), region_excess=exc, region_time=to_t(xr), region_vehicle=veh,
+        boundary_error=_boundary_error(problem, series) if full else 0.0, pair_local=to_t(local),
+    )
+
+
+def certificate_from(problem: Problem, ch: Checks) -> Certificate:
+    """Summarise :class:`Checks` into a :class:`Certificate` for ``problem``'s bounds."""
+    if ch.pair_dist.size:
+        k = int(np.argmin(ch.pair_dist))
+        min_sep, pair, t_sep = float(ch.pair_dist[k]), (int(ch.pairs[k, 0]), int(ch.pairs[k, 1])), ch.pair_time[k]
+    else:
+        min_sep, pair, t_sep = float("inf"), (-1, -1), 0.0
+    iv = int(np.argmax(ch.speed)) if not np.isnan(ch.speed).all() else 0
+    ia = int(np.argmax(ch.accel)) if not np.isnan(ch.accel).all() else 0
+    if ch.region_excess.size:
+        r = int(np.argmax(ch.region_excess))
+        region_violation, region_vehicle, region_time = (
+            float(ch.region_excess[r]), int(ch.region_vehicle[r]), float(ch.region_time[r]))
+    else:
+        region_violation, region_vehicle, region_time = float("-inf"), -1, 0.0
+    scale = 1.0 + max(float(np.max(np.abs(problem.initial.p))), float(np.max(np.abs(problem.final.p))))
+    holds = (
+        min_sep >= problem.eps * (1.0 - 1e-12)
+        and (problem.v_max is None or ch.speed[iv] <= problem.v_max * (1.0 + 1e-12))
+        and (problem.a_max is None or ch.accel[ia] <= problem.a_max * (1.0 + 1e-12))
+        and region_violation <= 1e-12 * scale
+        and ch.boundary_error <= 1e-8
+    )
+    return Certificate(
+        min_separation=min_sep, pair=pair, time=float(t_sep),
+        max_speed=float(ch.speed[iv]), speed_vehicle=iv, speed_time=float(ch.speed_time[iv]),
+        max_accel=float(ch.accel[ia]), accel_vehicle=ia, accel_time=float(ch.accel_time[ia]),
+        region_violation=region_violation, region_vehicle=region_vehicle, region_time=region_time,
+        boundary_error=ch.boundary_error, eps=problem.eps, v_max=problem.v_max, a_max=problem.a_max,
+        holds=bool(holds),
+    )
+
+
+def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
+    """Certify a trajectory against its problem's bounds over all of [0, T].
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Trajectories (a solution is one).
+    pairs : ndarray of int, shape (P, 2), optional
+        Pairs to check; default all N (N-1) / 2. A caller that passes fewer must
+        have proved the others apart by other means.
+
+    Returns
+    -------
+    Certificate
+    """
+    return certificate_from(traj.problem, check(traj, pairs))

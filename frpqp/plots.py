@@ -1,0 +1,496 @@
+"""Figures of FRP solutions, written to files (never shown).
+
+Every function draws on its own :class:`matplotlib.figure.Figure` with the Agg
+canvas, so nothing here touches pyplot's global state or opens a window, whatever
+backend the caller uses; each returns the path it wrote. The format follows the
+file's suffix (``.png``, ``.pdf``, ``.svg``, ...; ``.gif`` for :func:`animate`).
+
+- :func:`plot_paths`: paths in 2-D or 3-D, start and goal markers, region boxes; one
+  panel per solution when given several (the paper's Figure 1);
+- :func:`plot_separation`: pairwise distances over time, the eps line, and the
+  certified continuous-time minimum marked;
+- :func:`plot_limits`: speed and acceleration norms against their limits, with the
+  certified maxima marked, optionally under time scaling;
+- :func:`animate`: a GIF of the reconfiguration, each vehicle with a disc of radius
+  eps / 2 (discs that never overlap mean the separation holds).
+
+Needs the ``plot`` extra (``pip install 'frpqp[plot]'``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import FrpqpError, InputError
+
+try:
+    import matplotlib
+    from matplotlib import animation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Rectangle
+    from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
+except ImportError as _exc:  # pragma: no cover - exercised only without matplotlib
+
+    class PlotDependencyError(FrpqpError, ImportError):
+        """matplotlib is not installed."""
+
+    raise PlotDependencyError(
+        "frpqp.plots needs matplotlib: pip install 'frpqp[plot]'"
+    ) from _exc
+
+__all__ = ["plot_paths", "plot_separation", "plot_limits", "animate"]
+
+Array = NDArray[np.float64]
+PathLike = str | os.PathLike[str]
+
+_DPI = 150
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _target(path: PathLike, fig: Figure | None = None, suffixes: Sequence[str] | None = None) -> Path:
+    out = Path(path)
+    suffix = out.suffix.lower().lstrip(".")
+    allowed = suffixes if suffixes is not None else list(FigureCanvasAgg.get_supported_filetypes())
+    if suffix not in allowed:
+        raise InputError(f"path: unsupported file type {out.suffix or '(none)'!r}; use one of {sorted(allowed)}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _save(fig: Figure, out: Path) -> Path:
+    fig.savefig(out, dpi=_DPI)
+    return out
+
+
+def _check_solution(sol: Any, name: str = "sol") -> None:
+    for attr in ("problem", "position", "T", "n_vehicles", "dim"):
+        if not hasattr(sol, attr):
+            raise InputError(f"{name}: expected a frpqp solution (missing {attr!r}), got {type(sol).__name__}")
+    if sol.dim not in (2, 3):
+        raise InputError(f"{name}: can plot 2-D and 3-D solutions, got D = {sol.dim}")
+
+
+def _names(names: Sequence[str] | None, n: int) -> list[str]:
+    if names is None:
+        return [f"vehicle {i}" for i in range(n)]
+    names = [str(s) for s in names]
+    if len(names) != n:
+        raise InputError(f"names: expected {n} names (one per vehicle), got {len(names)}")
+    return names
+
+
+def _colors(n: int) -> list[Any]:
+    cmap = matplotlib.colormaps["tab10" if n <= 10 else "viridis"]
+    return [cmap(i if n <= 10 else i / max(n - 1, 1)) for i in range(n)]
+
+
+def _samples(count: Any, name: str = "samples", minimum: int = 2) -> int:
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < minimum:
+        raise InputError(f"{name}: expected an integer >= {minimum}, got {count!r}")
+    return int(count)
+
+
+def _positive(value: Any, name: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise InputError(f"{name}: must be positive and finite, got {value!r}")
+    return x
+
+
+def _box_edges(lo: Array, hi: Array) -> list[Array]:
+    """The 12 edges of an axis-aligned box, each a (2, 3) array."""
+    corners = np.array([[lo[0] if i & 1 == 0 else hi[0], lo[1] if i & 2 == 0 else hi[1],
+                         lo[2] if i & 4 == 0 else hi[2]] for i in range(8)])
+    return [corners[[a, b]] for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
+
+
+def _draw_regions(ax: Any, sol: Any, colors: list[Any], names: list[str], three_d: bool) -> list[Any]:
+    handles = []
+    for r in sol.problem.regions:
+        color = colors[r.vehicle]
+        label = f"region of {names[r.vehicle]}"
+        if three_d:
+            for edge in _box_edges(r.lower, r.upper):
+                ax.plot(*edge.T, color=color, lw=1.0, ls="--", alpha=0.8)
+        else:
+            ax.add_patch(Rectangle(tuple(r.lower), *(r.upper - r.lower), fill=True, facecolor=color,
+                                   alpha=0.08, edgecolor=color, lw=1.2, ls="--"))
+            ax.add_patch(Rectangle(tuple(r.lower), *(r.upper - r.lower), fill=False, edgecolor=color,
+                                   lw=1.2, ls="--"))
+        handles.append(Line2D([], [], color=color, ls="--", lw=1.2, label=label))
+    return handles
+
+
+# --------------------------------------------------------------------------- paths
+
+
+def plot_paths(
+    solutions: Any,
+    path: PathLike,
+    *,
+    names: Sequence[str] | None = None,
+    titles: Sequence[str] | None = None,
+    regions: bool = True,
+    samples: int = 400,
+    columns: int | None = None,
+) -> Path:
+    """Draw the vehicles' paths, start and goal, in 2-D or 3-D.
+
+    Parameters
+    ----------
+    solutions : Solution, SolutionRecord, or sequence of them
+        One panel per solution (same number of vehicles and dimension).
+    path : str or os.PathLike
+        Output file (``.png``, ``.pdf``, ``.svg``, ...).
+    names : sequence of str, optional
+        Vehicle names for the legend (default ``vehicle 0``, ...).
+    titles : sequence of str, optional
+        Panel titles, one per solution.
+    regions : bool
+        Draw the problems' region boxes.
+    samples : int
+        Points per path.
+    columns : int, optional
+        Panels per row (default: up to 2).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    sols = list(solutions) if isinstance(solutions, (list, tuple)) else [solutions]
+    if not sols:
+        raise InputError("solutions: expected at least one solution")
+    for k, sol in enumerate(sols):
+        _check_solution(sol, f"solutions[{k}]")
+    n, dim = sols[0].n_vehicles, sols[0].dim
+    if any((s.n_vehicles, s.dim) != (n, dim) for s in sols):
+        raise InputError("solutions: every solution needs the same number of vehicles and dimension")
+    if titles is not None and len(titles) != len(sols):
+        raise InputError(f"titles: expected {len(sols)} titles (one per solution), got {len(titles)}")
+    samples = _samples(samples)
+    labels = _names(names, n)
+    colors = _colors(n)
+    ncol = columns if columns is not None else min(len(sols), 2)
+    ncol = _samples(ncol, "columns", minimum=1)
+    nrow = math.ceil(len(sols) / ncol)
+    out = _target(path)
+    three_d = dim == 3
+    fig = _figure(5.2 * ncol + (1.6 if n <= 10 else 0.0), 4.6 * nrow)
+    handles: list[Any] = []
+    for k, sol in enumerate(sols):
+        ax = fig.add_subplot(nrow, ncol, k + 1, **({"projection": "3d"} if three_d else {}))
+        t = np.linspace(0.0, sol.T, samples)
+        p = np.asarray(sol.position(t))  # (M, N, D)
+        for i in range(n):
+            ax.plot(*p[:, i].T, color=colors[i], lw=1.8, label=labels[i])
+        # markers for all vehicles at once: start hollow circle, goal filled square
+        ax.scatter(*p[0].T, s=42, facecolors="white", edgecolors=colors, linewidths=1.6, zorder=3)
+        ax.scatter(*p[-1].T, s=42, marker="s", c=colors, edgecolors="black", linewidths=0.6, zorder=3)
+        region_handles = _draw_regions(ax, sol, colors, labels, three_d) if regions else []
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        if three_d:
+            ax.set_zlabel("z (m)")
+            span = np.ptp(p.reshape(-1, 3), axis=0)
+            ax.set_box_aspect(np.maximum(span, 1e-3 * max(span.max(), 1.0)))
+        else:
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.grid(True, alpha=0.3)
+        ax.set_title(titles[k] if titles is not None else f"T = {sol.T:g} s, eps = {sol.problem.eps:g} m")
+        if k == 0:
+            vehicle_handles = [Line2D([], [], color=colors[i], lw=1.8, label=labels[i]) for i in range(n)]
+            markers = [
+                Line2D([], [], marker="o", ls="", mfc="white", mec="0.3", label="start"),
+                Line2D([], [], marker="s", ls="", mfc="0.5", mec="black", label="goal"),
+            ]
+            handles = (vehicle_handles if n <= 10 else []) + markers + region_handles
+    fig.legend(handles=handles, loc="outside right upper", frameon=False)
+    return _save(fig, out)
+
+
+# --------------------------------------------------------------------------- separation
+
+
+def plot_separation(
+    sol: Any,
+    path: PathLike,
+    *,
+    names: Sequence[str] | None = None,
+    samples: int = 600,
+    max_pairs: int = 12,
+) -> Path:
+    """Pairwise separation over time, the eps line and the certified minimum.
+
+    Every pair is drawn when there are at most ``max_pairs``; otherwise the
+    ``max_pairs`` closest pairs and the envelope (closest pair at each time). The
+    certified minimum (``sol.certificate``: pair, time, value, exact over [0, T]) is
+    marked and annotated.
+
+    Parameters
+    ----------
+    sol : Solution or SolutionRecord
+    path : str or os.PathLike
+        Output file.
+    names : sequence of str, optional
+        Vehicle names.
+    samples : int
+        Time samples of the curves.
+    max_pairs : int
+        Most pairs drawn individually.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    _check_solution(sol)
+    n = sol.n_vehicles
+    if n < 2:
+        raise InputError("sol: a separation plot needs at least two vehicles")
+    labels = _names(names, n)
+    samples = _samples(samples)
+    max_pairs = _samples(max_pairs, "max_pairs", minimum=1)
+    out = _target(path)
+    t = np.linspace(0.0, sol.T, samples)
+    p = np.asarray(sol.position(t))
+    iu, ju = np.triu_indices(n, 1)
+    dist = np.linalg.norm(p[:, iu] - p[:, ju], axis=-1)  # (M, P)
+    eps = sol.problem.eps
+    cert = sol.certificate
+    fig = _figure(8.0, 4.6)
+    ax = fig.add_subplot()
+    order = np.argsort(dist.min(axis=0))
+    shown = order[:max_pairs]
+    cmap = matplotlib.colormaps["tab20" if len(shown) > 10 else "tab10"]
+    for c, q in enumerate(shown):
+        ax.plot(t, dist[:, q], lw=1.4, color=cmap(c), label=f"{labels[iu[q]]} – {labels[ju[q]]}")
+    if len(order) > max_pairs:
+        ax.plot(t, dist.min(axis=1), color="black", lw=1.0, ls=":", label=f"closest of all {len(order)} pairs")
+    ax.axhline(eps, color="crimson", ls="--", lw=1.5, label=f"eps = {eps:g} m")
+    top = max(float(np.max(dist[:, shown])), eps) * 1.05
+    ax.axhspan(0.0, eps, color="crimson", alpha=0.07, lw=0)
+    i, j = (int(x) for x in cert.pair)
+    if i >= 0 and math.isfinite(cert.min_separation):
+        ax.plot(cert.time, cert.min_separation, marker="v", ms=10, color="black", ls="", zorder=5,
+                label=f"certified minimum {cert.min_separation:.4g} m")
+        ax.annotate(
+            f"{cert.min_separation:.4g} m\n{labels[i]} – {labels[j]}\nt = {cert.time:.3g} s",
+            xy=(cert.time, cert.min_separation), xytext=(0, -14), textcoords="offset points",
+            ha="center", va="top", fontsize=8, bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85},
+        )
+    ax.set_xlim(0.0, sol.T)
+    ax.set_ylim(0.0, top)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("separation ||p_i - p_j|| (m)")
+    verdict = "holds" if cert.holds else "DOES NOT HOLD"
+    ax.set_title(f"Pairwise separation (certificate {verdict})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    return _save(fig, out)
+
+
+# --------------------------------------------------------------------------- limits
+
+
+def plot_limits(
+    sol: Any,
+    path: PathLike,
+    *,
+    v_max: float | None = None,
+    a_max: float | None = None,
+    tau: float = 1.0,
+    names: Sequence[str] | None = None,
+    samples: int = 600,
+) -> Path:
+    """Speed and acceleration norms of every vehicle against their limits.
+
+    Parameters
+    ----------
+    sol : Solution or SolutionRecord
+    path : str or os.PathLike
+        Output file.
+    v_max, a_max : float, optional
+        Limits to draw (default: the problem's, if it has them).
+    tau : float
+        Time scale of the flight (p(tau t)): time runs to T / tau, speeds scale by tau
+        and accelerations by tau**2.
+    names : sequence of str, optional
+        Vehicle names.
+    samples : int
+        Time samples.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    _check_solution(sol)
+    tau = _positive(tau, "tau")
+    v_lim = sol.problem.v_max if v_max is None else _positive(v_max, "v_max")
+    a_lim = sol.problem.a_max if a_max is None else _positive(a_max, "a_max")
+    n = sol.n_vehicles
+    labels = _names(names, n)
+    samples = _samples(samples)
+    out = _target(path)
+    t = np.linspace(0.0, sol.T, samples)
+    speed = tau * np.linalg.norm(np.asarray(sol.velocity(t)), axis=-1)
+    accel = tau**2 * np.linalg.norm(np.asarray(sol.acceleration(t)), axis=-1)
+    cert = sol.certificate
+    colors = _colors(n)
+    fig = _figure(8.0, 6.2)
+    axes = fig.subplots(2, 1, sharex=True)
+    rows = (
+        (axes[0], speed, v_lim, "speed ||v_i|| (m/s)", "v_max",
+         tau * cert.max_speed, cert.speed_time, cert.speed_vehicle),
+        (axes[1], accel, a_lim, "acceleration ||a_i|| (m/s²)", "a_max",
+         tau**2 * cert.max_accel, cert.accel_time, cert.accel_vehicle),
+    )
+    for ax, values, limit, ylabel, lname, peak, peak_t, peak_i in rows:
+        for i in range(n):
+            ax.plot(t / tau, values[:, i], color=colors[i], lw=1.4, label=labels[i] if n <= 10 else None)
+        top = float(np.max(values))
+        if limit is not None:
+            ax.axhline(limit, color="crimson", ls="--", lw=1.5, label=f"{lname} = {limit:g}")
+            ax.axhspan(limit, max(limit, top) * 1.15, color="crimson", alpha=0.07, lw=0)
+            top = max(top, limit)
+        if int(peak_i) >= 0 and math.isfinite(peak):
+            ax.plot(peak_t / tau, peak, marker="^", ms=9, color="black", ls="", zorder=5,
+                    label=f"certified max {peak:.4g} ({labels[int(peak_i)]})")
+        ax.set_ylim(0.0, top * 1.15 if top > 0 else 1.0)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    axes[1].set_xlim(0.0, sol.T / tau)
+    axes[1].set_xlabel("time (s)" if tau == 1.0 else f"flight time t / tau (s), tau = {tau:g}")
+    axes[0].set_title("Speed and acceleration against their limits")
+    return _save(fig, out)
+
+
+# --------------------------------------------------------------------------- animation
+
+
+def animate(
+    sol: Any,
+    path: PathLike,
+    *,
+    frames: int = 60,
+    fps: float = 15.0,
+    names: Sequence[str] | None = None,
+    trail: bool = True,
+    dpi: int = 80,
+) -> Path:
+    """A GIF of the reconfiguration (matplotlib's PillowWriter).
+
+    In 2-D every vehicle carries a disc of radius eps / 2: the separation holds
+    exactly when no two discs overlap. Region boxes are drawn; the time is shown.
+
+    Parameters
+    ----------
+    sol : Solution or SolutionRecord
+    path : str or os.PathLike
+        Output ``.gif`` file.
+    frames : int
+        Frames over [0, T] (both ends included).
+    fps : float
+        Frames per second of the GIF.
+    names : sequence of str, optional
+        Vehicle names for the legend.
+    trail : bool
+        Draw each vehicle's path so far.
+    dpi : int
+        Resolution.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    _check_solution(sol)
+    frames = _samples(frames, "frames")
+    fps = _positive(fps, "fps")
+    dpi = _samples(dpi, "dpi", minimum=10)
+    out = _target(path, suffixes=["gif"])
+    n, dim = sol.n_vehicles, sol.dim
+    labels = _names(names, n)
+    colors = _colors(n)
+    t = np.linspace(0.0, sol.T, frames)
+    dense = np.linspace(0.0, sol.T, max(4 * frames, 200))
+    p = np.asarray(sol.position(t))
+    pd = np.asarray(sol.position(dense))
+    eps = sol.problem.eps
+    three_d = dim == 3
+    fig = _figure(6.4 + (1.6 if n <= 10 else 0.0), 5.2)
+    ax = fig.add_subplot(**({"projection": "3d"} if three_d else {}))
+    lo = pd.reshape(-1, dim).min(axis=0) - 0.5 * eps
+    hi = pd.reshape(-1, dim).max(axis=0) + 0.5 * eps
+    for r in sol.problem.regions:
+        lo, hi = np.minimum(lo, r.lower), np.maximum(hi, r.upper)
+    pad = 0.05 * (hi - lo)
+    ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
+    ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    handles = _draw_regions(ax, sol, colors, labels, three_d)
+    if three_d:
+        ax.set_zlim(lo[2] - pad[2], hi[2] + pad[2])
+        ax.set_zlabel("z (m)")
+        ax.set_box_aspect(np.maximum(hi - lo, 1e-3))
+        dots = ax.scatter(*p[0].T, c=colors, s=40, depthshade=False)
+        trails = [ax.plot([], [], [], color=colors[i], lw=1.0, alpha=0.7)[0] for i in range(n)]
+        ax.plot(*p[-1].T, ls="", marker="s", mfc="none", mec="0.4")
+    else:
+        ax.set_aspect("equal")
+        ax.grid(True, alpha=0.3)
+        ax.plot(*p[-1].T, ls="", marker="s", ms=5, mfc="none", mec="0.4")
+        discs = [Circle(tuple(p[0, i]), eps / 2, facecolor=colors[i], alpha=0.25, edgecolor=colors[i])
+                 for i in range(n)]
+        for disc in discs:
+            ax.add_patch(disc)
+        dots = ax.scatter(*p[0].T, c=colors, s=18, zorder=4)
+        trails = [ax.plot([], [], color=colors[i], lw=1.0, alpha=0.7)[0] for i in range(n)]
+        handles.append(Line2D([], [], marker="o", ls="", ms=10, mfc="0.8", mec="0.5", alpha=0.6,
+                              label=f"disc of radius eps/2 = {eps / 2:g} m"))
+    handles.append(Line2D([], [], marker="s", ls="", mfc="none", mec="0.4", label="goal"))
+    if n <= 10:
+        handles = [Line2D([], [], marker="o", ls="", color=colors[i], label=labels[i]) for i in range(n)] + handles
+    fig.legend(handles=handles, loc="outside right upper", fontsize=8, frameon=False)
+    clock = ax.set_title("")
+
+    def draw(k: int) -> list[Any]:
+        upto = dense <= t[k]
+        for i, line in enumerate(trails):
+            seg = pd[upto, i] if trail else pd[:0, i]
+            if three_d:
+                line.set_data_3d(*seg.T)
+            else:
+                line.set_data(*seg.T)
+        if three_d:
+            dots._offsets3d = tuple(p[k].T)  # the public 3-D scatter API has no setter
+        else:
+            dots.set_offsets(p[k])
+            for i, disc in enumerate(discs):
+                disc.center = tuple(p[k, i])
+        clock.set_text(f"t = {t[k]:5.1f} s of {sol.T:g} s")
+        return [dots, *trails]
+
+    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
+    anim.save(out, writer=animation.PillowWriter(fps=fps), dpi=dpi)
+    return out

@@ -1,0 +1,84 @@
+"""QP backends: persistent OSQP (default), Clarabel and DAQP, and any solver qpsolvers knows.
+
+``make_backend(name)`` returns a fresh backend; an unknown name is a
+:class:`~frpqp.errors.BackendError`, a known one whose package is missing a
+:class:`~frpqp.errors.BackendNotInstalledError` that says what to install.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+from ..errors import BackendError, BackendNotInstalledError
+from .base import QPBackend, QPResult
+
+__all__ = ["QPBackend", "QPResult", "make_backend", "available_backends", "QPSOLVERS_PACKAGES"]
+
+# qpsolvers solver name -> the pip package that provides it.
+QPSOLVERS_PACKAGES: dict[str, str] = {
+    "clarabel": "clarabel", "cvxopt": "cvxopt", "daqp": "daqp", "ecos": "ecos", "gurobi": "gurobipy",
+    "highs": "highspy", "hpipm": "hpipm_python", "jaxopt_osqp": "jaxopt", "kvxopt": "kvxopt",
+    "mosek": "mosek", "osqp": "osqp", "pdhcg": "pdhcg", "piqp": "piqp", "proxqp": "proxsuite",
+    "qpalm": "qpalm", "qpax": "qpax", "qpoases": "qpoases", "qpswift": "qpSWIFT",
+    "quadprog": "quadprog", "scs": "scs", "sip": "sip-python",
+}
+_PERSISTENT = {
+    "osqp": ("osqp", "osqp_", "OSQPBackend"),
+    "clarabel": ("clarabel", "clarabel_", "ClarabelBackend"),
+    "daqp": ("daqp", "daqp_", "DAQPBackend"),
+}
+
+
+def _installed(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+def available_backends() -> list[str]:
+    """Names that :func:`make_backend` accepts on this machine (persistent ones first)."""
+    names = [n for n, (mod, _, _) in _PERSISTENT.items() if _installed(mod)]
+    if _installed("qpsolvers"):
+        import qpsolvers
+
+        names += [f"qpsolvers:{s}" for s in qpsolvers.available_solvers]
+    return names
+
+
+def make_backend(name: str, **settings: object) -> QPBackend:
+    """A new backend.
+
+    Parameters
+    ----------
+    name : str
+        ``"osqp"``, ``"clarabel"`` or ``"daqp"`` (persistent: set up once, values updated), or any
+        solver name qpsolvers knows, optionally written ``"qpsolvers:<name>"`` (also for
+        osqp/clarabel through the generic path).
+    **settings
+        Passed to the solver.
+    """
+    if not isinstance(name, str):
+        raise BackendError(f"backend: expected a solver name, got {name!r}")
+    key = name.strip().lower()
+    generic = key.startswith("qpsolvers:")
+    if generic:
+        key = key.split(":", 1)[1]
+    if not generic and key in _PERSISTENT:
+        module, file, cls = _PERSISTENT[key]
+        if not _installed(module):
+            raise BackendNotInstalledError(f"backend {name!r} needs the {module} package: pip install {module}")
+        mod = importlib.import_module(f".{file}", __name__)
+        return getattr(mod, cls)(**settings)  # type: ignore[no-any-return]
+    if key not in QPSOLVERS_PACKAGES:
+        known = ", ".join(sorted(set(_PERSISTENT) | set(QPSOLVERS_PACKAGES)))
+        raise BackendError(f"backend: unknown QP solver {name!r}; known: {known}")
+    if not _installed("qpsolvers"):
+        raise BackendNotInstalledError(f"backend {name!r} goes through qpsolvers: pip install qpsolvers")
+    import qpsolvers
+
+    if key not in qpsolvers.available_solvers:
+        pkg = QPSOLVERS_PACKAGES[key]
+        raise BackendNotInstalledError(
+            f"backend {name!r} is not installed: pip install {pkg} (or pip install 'qpsolvers[{key}]')"
+        )
+    from .generic import QpsolversBackend
+
+    return QpsolversBackend(key, **settings)

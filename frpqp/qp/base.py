@@ -1,0 +1,135 @@
+"""What every QP backend offers: set up once, update values, solve.
+
+The QP is ``minimise 1/2 x^T P x + q^T x  subject to  l <= A x <= u`` with P and A
+in CSC form. The sparsity pattern of A is fixed at :meth:`QPBackend.setup`; later
+calls to :meth:`QPBackend.update` pass ``Ax``, new values in the order of
+``A.data`` of that matrix, so a persistent solver refactorises numerically only.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+__all__ = ["QPBackend", "QPResult"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class QPResult:
+    """Outcome of one QP solve.
+
+    Attributes
+    ----------
+    x : ndarray, shape (n,) or None
+        The primal point (None when the solver gave none).
+    ok : bool
+        The solver reports an (approximately) optimal point.
+    status : str
+        The solver's own status text.
+    infeasible : bool
+        The solver proved the QP primal infeasible.
+    """
+
+    x: Array | None
+    ok: bool
+    status: str
+    infeasible: bool = False
+
+
+class QPBackend(ABC):
+    """A QP solver behind one small interface; one subclass per solver."""
+
+    name: str = ""
+    persistent: bool = False
+
+    def __init__(self) -> None:
+        self.P: sp.csc_matrix | None = None
+        self.q: Array | None = None
+        self.A: sp.csc_matrix | None = None
+        self.l: Array | None = None
+        self.u: Array | None = None
+
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None:
+        """Take a new problem (and its sparsity pattern)."""
+        self.P, self.q, self.A, self.l, self.u = P.copy(), q.copy(), A.copy(), l.copy(), u.copy()
+        self._setup()
+
+    def update(
+        self,
+        *,
+        q: Array | None = None,
+        Ax: Array | None = None,
+        l: Array | None = None,
+        u: Array | None = None,
+        Px: Array | None = None,
+    ) -> None:
+        """Replace values; the sparsity patterns of P and A stay."""
+        assert self.A is not None and self.P is not None, "setup() first"
+        if Px is not None:
+            self.P.data[:] = Px
+        if q is not None:
+            self.q = q.copy()
+        if Ax is not None:
+            self.A.data[:] = Ax
+        if l is not None:
+            self.l = l.copy()
+        if u is not None:
+            self.u = u.copy()
+        self._update(q=q, Ax=Ax, l=l, u=u, Px=Px)
+
+    @abstractmethod
+    def _setup(self) -> None: ...
+
+    def _update(
+        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
+    ) -> None:
+        # Non-persistent backends read the stored problem at solve time.
+        return None
+
+    @abstractmethod
+    def solve(self, x0: Array | None = None) -> QPResult:
+        """Solve the current problem, warm-started at x0 where the solver can."""
+
+
+def split_bounds(
+    A: sp.csc_matrix, l: Array, u: Array
+) -> tuple[sp.csc_matrix, Array, sp.csc_matrix, Array]:
+    """Rewrite ``l <= A x <= u`` as ``G x <= h`` (finite sides) and ``E x = b`` (where l == u).
+
+    Returns
+    -------
+    G, h, E, b
+        G and E hold *tags*, not values: each stored entry is the signed 1-based index
+        of its source in ``A.data``, so that :func:`take_values` maps any later ``Ax``
+        to their values without a rebuild. Rows: G = [A rows with finite u; -A rows
+        with finite l], E = A rows with l == u.
+    """
+    eq, up, lo = bound_masks(l, u)
+    tagged = sp.csc_matrix((np.arange(1, A.nnz + 1, dtype=float), A.indices, A.indptr), shape=A.shape).tocsr()
+    G = sp.vstack([tagged[up], -tagged[lo]], format="csc")
+    E = sp.csc_matrix(tagged[eq])
+    return G, np.concatenate([u[up], -l[lo]]), E, l[eq]
+
+
+def bound_masks(l: Array, u: Array) -> tuple[Array, Array, Array]:
+    """Boolean masks of the rows that are equalities, have a finite upper, a finite lower side."""
+    eq = np.isfinite(l) & np.isfinite(u) & (l == u)
+    return eq, np.isfinite(u) & ~eq, np.isfinite(l) & ~eq
+
+
+def stacked_rhs(l: Array, u: Array, masks: tuple[Array, Array, Array]) -> Array:
+    """Right-hand side ``[b; h]`` of the split of :func:`split_bounds` for new bounds."""
+    eq, up, lo = masks
+    return np.concatenate([l[eq], u[up], -l[lo]])
+
+
+def take_values(tags: Array, Ax: Array) -> Array:
+    """Values of a tagged matrix (see :func:`split_bounds`) for the values ``Ax`` of A."""
+    idx = tags.astype(np.int64)
+    return np.sign(idx) * Ax[np.abs(idx) - 1]

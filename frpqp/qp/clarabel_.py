@@ -1,0 +1,75 @@
+"""Persistent Clarabel backend (interior point): data updates without a new solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .base import Array, QPBackend, QPResult, bound_masks, split_bounds, stacked_rhs, take_values
+
+__all__ = ["ClarabelBackend"]
+
+
+class ClarabelBackend(QPBackend):
+    """Clarabel; ``l <= A x <= u`` becomes zero- and nonnegative-cone rows once, then values update."""
+
+    name = "clarabel"
+    persistent = True
+
+    def __init__(self, **settings: object) -> None:
+        super().__init__()
+        import clarabel
+
+        self._clarabel = clarabel
+        self._settings = settings
+        self._solver: object | None = None
+
+    def _make_settings(self) -> object:
+        st = self._clarabel.DefaultSettings()
+        st.verbose = False
+        st.presolve_enable = False  # data updates need the whole problem kept
+        st.input_sparse_dropzeros = False
+        st.tol_gap_abs = 1e-10
+        st.tol_gap_rel = 1e-10
+        st.tol_feas = 1e-10
+        for k, v in self._settings.items():
+            setattr(st, k, v)
+        return st
+
+    def _setup(self) -> None:
+        G, h, E, b = split_bounds(self.A, self.l, self.u)
+        self._masks = bound_masks(self.l, self.u)  # which sides are finite stays fixed
+        tagged = sp.vstack([E, G], format="csc")
+        self._tags = tagged.data.copy()
+        M = sp.csc_matrix((take_values(self._tags, self.A.data), tagged.indices, tagged.indptr), shape=tagged.shape)
+        cones = []
+        if E.shape[0]:
+            cones.append(self._clarabel.ZeroConeT(E.shape[0]))
+        if G.shape[0]:
+            cones.append(self._clarabel.NonnegativeConeT(G.shape[0]))
+        self._solver = self._clarabel.DefaultSolver(
+            sp.triu(self.P, format="csc"), self.q, M, np.concatenate([b, h]), cones, self._make_settings()
+        )
+
+    def _update(
+        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
+    ) -> None:
+        kwargs: dict[str, object] = {}
+        if Px is not None:
+            kwargs["P"] = sp.triu(self.P, format="csc").data
+        if q is not None:
+            kwargs["q"] = self.q
+        if Ax is not None:
+            kwargs["A"] = take_values(self._tags, self.A.data)
+        if l is not None or u is not None:
+            kwargs["b"] = stacked_rhs(self.l, self.u, self._masks)
+        if kwargs:
+            self._solver.update(**kwargs)
+
+    def solve(self, x0: Array | None = None) -> QPResult:
+        """Solve (interior point: no warm start)."""
+        sol = self._solver.solve()
+        st = self._clarabel.SolverStatus
+        ok = sol.status in (st.Solved, st.AlmostSolved)
+        infeasible = sol.status in (st.PrimalInfeasible, st.AlmostPrimalInfeasible)
+        return QPResult(x=np.array(sol.x) if ok else None, ok=ok, status=str(sol.status), infeasible=infeasible)

@@ -1,0 +1,71 @@
+"""DAQP backend (dual active set, dense): for the small QPs of formation-size problems.
+
+DAQP solves a QP of a few dozen variables and a few hundred rows in tens of
+microseconds, where an operator-splitting method needs thousands of iterations on
+the same degenerate separation rows. It works on dense matrices, so it suits
+problems up to a few hundred variables; the swarm scale is OSQP's. Warm start:
+the previous active set is passed back as DAQP's ``sense`` flags.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Array, QPBackend, QPResult
+
+__all__ = ["DAQPBackend"]
+
+_BIG = 1e30  # DAQP's "no bound"
+_ACTIVE = 1  # DAQP sense flag: start with this row in the working set
+
+
+class DAQPBackend(QPBackend):
+    """DAQP on dense copies of P and A, updated in place from the CSC values."""
+
+    name = "daqp"
+    persistent = True
+    max_dense = 4_000_000  # entries of A beyond which dense storage is refused
+
+    def __init__(self, **settings: object) -> None:
+        super().__init__()
+        import daqp
+
+        self._daqp = daqp
+        self._settings = settings
+
+    def _setup(self) -> None:
+        m, n = self.A.shape
+        if m * n > self.max_dense:
+            from ...errors import SolverError
+
+            raise SolverError(f"the daqp backend is dense and this QP has {m} x {n} constraints; use 'osqp'")
+        self._H = self.P.toarray()
+        self._A = self.A.toarray()
+        self._rows = self.A.indices.copy()
+        self._cols = np.repeat(np.arange(n), np.diff(self.A.indptr))
+        self._sense = np.zeros(m, dtype=np.int32)
+        self._bounds()
+
+    def _bounds(self) -> None:
+        self._lo = np.where(np.isfinite(self.l), self.l, -_BIG)
+        self._up = np.where(np.isfinite(self.u), self.u, _BIG)
+
+    def _update(
+        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
+    ) -> None:
+        if Ax is not None:
+            self._A[self._rows, self._cols] = self.A.data
+        if Px is not None:
+            self._H = self.P.toarray()
+        if l is not None or u is not None:
+            self._bounds()
+
+    def solve(self, x0: Array | None = None) -> QPResult:
+        """Solve, starting from the previous active set."""
+        sense = self._sense if x0 is not None else np.zeros_like(self._sense)
+        x, _, flag, info = self._daqp.solve(self._H, self.q, self._A, self._up, self._lo, sense)
+        ok = flag in (1, 2)  # optimal, or optimal with a soft-constraint violation
+        lam = np.asarray(info.get("lam", np.zeros(0)))
+        if ok and lam.size == self._sense.size:
+            self._sense = np.where(lam != 0, _ACTIVE, 0).astype(np.int32)
+        return QPResult(x=np.asarray(x) if ok else None, ok=ok, status=f"exitflag {flag}", infeasible=flag == -1)

@@ -1,0 +1,67 @@
+"""Persistent OSQP backend: set up once, then ``update`` values and warm start."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .base import Array, QPBackend, QPResult
+
+__all__ = ["OSQPBackend"]
+
+_SETTINGS = dict(
+    verbose=False,
+    eps_abs=1e-6,
+    eps_rel=1e-6,
+    eps_prim_inf=1e-7,
+    eps_dual_inf=1e-7,
+    max_iter=4000,
+    polishing=True,
+    polish_refine_iter=10,
+    warm_starting=True,
+    check_termination=10,
+    adaptive_rho_interval=25,
+)
+
+
+class OSQPBackend(QPBackend):
+    """OSQP 1.x, kept alive across SCP iterations (numeric refactorisation only)."""
+
+    name = "osqp"
+    persistent = True
+
+    def __init__(self, **settings: object) -> None:
+        super().__init__()
+        import osqp
+
+        self._osqp = osqp
+        self._settings = {**_SETTINGS, **settings}
+        self._solver: object | None = None
+        self._y: Array | None = None
+
+    def _setup(self) -> None:
+        self._y: Array | None = None
+        self._solver = self._osqp.OSQP()
+        self._solver.setup(P=sp.triu(self.P, format="csc"), q=self.q, A=self.A, l=self.l, u=self.u, **self._settings)
+
+    def _update(
+        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
+    ) -> None:
+        # P is diagonal here, so its upper triangle is P itself.
+        kwargs = {k: v for k, v in (("q", q), ("Ax", Ax), ("l", l), ("u", u), ("Px", Px)) if v is not None}
+        if kwargs:
+            self._solver.update(**kwargs)
+
+    def solve(self, x0: Array | None = None) -> QPResult:
+        """Solve, warm-started at x0."""
+        if x0 is not None:
+            # Duals too: between SCP iterations the active set barely moves.
+            self._solver.warm_start(x=x0, y=self._y) if self._y is not None else self._solver.warm_start(x=x0)
+        res = self._solver.solve(raise_error=False)
+        status = self._osqp.SolverStatus
+        val = res.info.status_val
+        ok = val in (status.OSQP_SOLVED, status.OSQP_SOLVED_INACCURATE)
+        infeasible = val in (status.OSQP_PRIMAL_INFEASIBLE, status.OSQP_PRIMAL_INFEASIBLE_INACCURATE)
+        x = np.array(res.x) if ok else None
+        self._y = np.array(res.y) if ok else None
+        return QPResult(x=x, ok=ok, status=str(res.info.status), infeasible=infeasible)

@@ -1,0 +1,579 @@
+"""Sequential convexification of the FRP problem (DESIGN.md 3).
+
+Variables are the free input coefficients ``z`` (N, D, K-3) left once the boundary
+conditions are eliminated (:mod:`frpqp.basis`), plus one slack per constrained pair.
+With the energy-orthonormal elimination the cost is ``sum W ||z||^2`` + a constant,
+so ``z = 0`` is the unconstrained optimum and the Hessian is diagonal.
+
+At iterate z̄, each separation row (pair i, j at normalised time s) is the half-space
+``n̄^T (p_i(s) - p_j(s)) + slack_ij >= eps`` with ``n̄`` the unit vector of the iterate's
+separation: it lies inside ``||p_i - p_j|| >= eps``, so once an iterate is feasible
+at the rows every later one is, and the cost does not rise. Slacks carry an exact
+L1 penalty raised tenfold while they stay positive. The rows' sparsity pattern does
+not depend on n̄: between refinements only values change, and a persistent backend
+refactorises numerically only.
+
+Every candidate is certified in continuous time (:mod:`frpqp.certificate`); where
+the certificate finds a violation, the pair's (or vehicle's) worst time becomes a
+new row (lazy constraint generation) and the pattern is rebuilt once.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from .basis import basis
+from .certificate import Checks, certificate_from, check, pair_dips
+from .errors import FrpqpError, InfeasibleError, SolverError
+from .problem import Problem
+from .qp import QPBackend, make_backend
+from .screening import Grid
+from .solution import Solution
+from .trajectory import Trajectory
+
+__all__ = ["SCPOptions", "run_scp", "BackendFallbackWarning"]
+
+Array = NDArray[np.float64]
+
+_MARGIN = 1e-7  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
+_SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
+_DIPS = 2  # dips per pair followed by moving rows (3 rows each)
+_PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right
+
+
+class BackendFallbackWarning(UserWarning):
+    """A QP backend failed mid-iteration and the next installed one took over."""
+
+
+@dataclass(frozen=True)
+class SCPOptions:
+    """Settings of the iteration.
+
+    Attributes
+    ----------
+    backend : str or sequence of str
+        QP backend name(s); after a failure the next one takes over (with a warning).
+    tol : float
+        Stop when a certified iterate lowers the cost by less than ``tol`` (relative).
+    max_iter : int
+        QPs at most.
+    """
+
+    backend: str | tuple[str, ...] = "osqp"
+    tol: float = 1e-6
+    max_iter: int = 100
+
+
+@lru_cache(maxsize=8)
+def norm_directions(dim: int) -> tuple[Array, float]:
+    """Unit directions U (n, D) and factor h: ``U a <= h r`` for all rows implies ``||a|| <= r``.
+
+    The polytope is an inner approximation of the ball: h = cos(covering angle of U).
+    """
+    if dim == 1:
+        return np.array([[1.0], [-1.0]]), 1.0
+    if dim == 2:
+        n = 16
+        ang = 2 * np.pi * np.arange(n) / n
+        return np.stack([np.cos(ang), np.sin(ang)], axis=1), float(np.cos(np.pi / n))
+    if dim == 3:
+        from scipy.spatial import SphericalVoronoi
+
+        n = 48
+        k = np.arange(n) + 0.5
+        phi = np.arccos(1 - 2 * k / n)
+        theta = np.pi * (1 + 5**0.5) * k
+        u = np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], axis=1)
+        sv = SphericalVoronoi(u)
+        # Covering angle: the farthest Voronoi vertex from its nearest direction.
+        cosines = np.max(sv.vertices @ u.T, axis=1)
+        return u, float(np.min(cosines))
+    from .errors import InputError
+
+    raise InputError(f"a_max / v_max: polyhedral norm bounds are implemented for D <= 3, got D = {dim}")
+
+
+def _lateral(chord: Array) -> Array:
+    """Deterministic unit vector to the right of each chord (N, D); zero where undefined."""
+    n, d = chord.shape
+    out = np.zeros_like(chord)
+    if d == 2:
+        out = np.stack([chord[:, 1], -chord[:, 0]], axis=1)
+    elif d >= 3:
+        up = np.zeros(d)
+        up[2] = 1.0
+        out = np.zeros_like(chord)
+        out[:, :3] = np.cross(chord[:, :3], up)
+        flat = np.linalg.norm(out, axis=1) < 1e-12 * (1 + np.linalg.norm(chord, axis=1))
+        out[flat, :3] = np.cross(chord[flat, :3], np.array([1.0, 0.0, 0.0]))
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)
+
+
+class _Rows:
+    """Sample rows of the QP and the fixed sparse pattern they give.
+
+    Separation rows are *static* (uniform samples, plus refinements) or *moving*:
+    ``n_moving`` rows per constrained pair whose time follows the current iterate's
+    lowest dips. A moving row changes values only, never the pattern, and puts a
+    half-space exactly where the next violation would be.
+    """
+
+    def __init__(self, scp: "_SCP", n_moving: int = 3 * _DIPS) -> None:
+        self.scp = scp
+        pr = scp.problem
+        m = pr.n_samples
+        s = (np.arange(m) + 1.0) / (m + 1.0)
+        self.s_range = (s[0], s[-1])  # moving rows stay off the fixed end points
+        self.pairs = scp.pairs  # (P, 2) constrained pairs
+        n_pairs = len(self.pairs)
+        self.n_moving = n_moving
+        self.sep_pair = np.repeat(np.arange(n_pairs), m)
+        self.sep_s = np.tile(s, n_pairs)
+        n = pr.n_vehicles
+        lim = pr.v_max is not None or pr.a_max is not None
+        self.lim_vehicle = np.repeat(np.arange(n), m) if lim else np.empty(0, dtype=int)
+        self.lim_s = np.tile(s, n) if lim else np.empty(0)
+        self.reg_index = np.repeat(np.arange(len(pr.regions)), m)
+        self.reg_s = np.tile(s, len(pr.regions))
+        self.build()
+
+    def add(self, kind: str, index: Array, s: Array) -> int:
+        """Add static rows (skipping times within 1e-9 of a row of the same owner)."""
+        owner_attr, s_attr = {"sep": ("sep_pair", "sep_s"), "lim": ("lim_vehicle", "lim_s"),
+                              "reg": ("reg_index", "reg_s")}[kind]
+        owner, times = getattr(self, owner_attr), getattr(self, s_attr)
+        s = np.clip(np.atleast_1d(s), *self.s_range)
+        new_o, new_s = [], []
+        for o, t in zip(np.atleast_1d(index), s, strict=True):
+            mine = times[owner == o]
+            if mine.size == 0 or np.min(np.abs(mine - t)) > 1e-9:
+                new_o.append(o)
+                new_s.append(t)
+        if new_o:
+            setattr(self, owner_attr, np.concatenate([owner, np.asarray(new_o, dtype=owner.dtype)]))
+            setattr(self, s_attr, np.concatenate([times, np.asarray(new_s)]))
+        return len(new_o)
+
+    def _geometry(self, owner: Array, s: Array) -> tuple[Array, Array]:
+        """psi (R, nz) and base separation (R, D) of separation rows."""
+        scp = self.scp
+        phi_p, _, _ = scp.basis.input_matrices(s)
+        I, J = self.pairs[owner, 0], self.pairs[owner, 1]
+        dbase = scp.base_position(I, s, phi_p) - scp.base_position(J, s, phi_p)
+        return phi_p @ scp.basis.nullspace, dbase
+
+    def build(self) -> None:
+        """Precompute static row geometry and the CSC pattern of A."""
+        scp = self.scp
+        pr, b = scp.problem, scp.basis
+        D, nz = pr.dim, b.n_free
+        Z = b.nullspace
+        col = scp.col  # (N, D, nz) column of each free coefficient
+        n_z = scp.n_z
+        rows: list[Array] = []
+        cols: list[Array] = []
+        vals: list[Array] = []
+        lo: list[Array] = []
+        hi: list[Array] = []
+
+        # Separation rows, static then moving (values change every iteration).
+        P = len(self.pairs)
+        self.dyn_pair = np.repeat(np.arange(P), self.n_moving)
+        self.static_psi, self.static_dbase = self._geometry(self.sep_pair, self.sep_s)
+        owner = np.concatenate([self.sep_pair, self.dyn_pair])
+        self.sep_I, self.sep_J = self.pairs[owner, 0], self.pairs[owner, 1]
+        R = len(owner)
+        rr = np.arange(R)
+        block = D * nz
+        rows += [np.repeat(rr, block), np.repeat(rr, block), rr]
+        cols += [col[self.sep_I].reshape(R, block).ravel(), col[self.sep_J].reshape(R, block).ravel(), n_z + owner]
+        vals += [np.zeros(2 * R * block + R)]
+        lo.append(np.zeros(R))
+        hi.append(np.full(R, np.inf))
+        r0 = R
+
+        # Slacks are nonnegative.
+        rows.append(r0 + np.arange(P))
+        cols.append(n_z + np.arange(P))
+        vals.append(np.ones(P))
+        lo.append(np.zeros(P))
+        hi.append(np.full(P, np.inf))
+        r0 += P
+
+        # Speed and acceleration: U y <= h limit at each (vehicle, time), y = v or a.
+        if self.lim_vehicle.size:
+            U, h = norm_directions(D)
+            _, phi_v, phi_a = b.input_matrices(self.lim_s)
+            V = self.lim_vehicle
+            L = len(V)
+            nu = len(U)
+            for limit, phi, base in (
+                (pr.v_max, phi_v, scp.base_velocity(V, phi_v)),
+                (pr.a_max, phi_a, scp.base_accel(V, phi_a)),
+            ):
+                if limit is None:
+                    continue
+                coef = U[None, :, :, None] * (phi @ Z)[:, None, None, :]  # (L, nu, D, nz)
+                rows.append(np.repeat(r0 + np.arange(L * nu), block))
+                cols.append(np.broadcast_to(col[V][:, None], (L, nu, D, nz)).ravel())
+                vals.append(coef.ravel())
+                lo.append(np.full(L * nu, -np.inf))
+                hi.append((h * limit - base @ U.T).ravel())
+                r0 += L * nu
+
+        # Regions: lower <= p <= upper per axis at each (region, time).
+        if self.reg_index.size:
+            veh = np.array([r.vehicle for r in pr.regions])[self.reg_index]
+            lower = np.stack([r.lower for r in pr.regions])[self.reg_index]
+            upper = np.stack([r.upper for r in pr.regions])[self.reg_index]
+            phi_p, _, _ = b.input_matrices(self.reg_s)
+            base = scp.base_position(veh, self.reg_s, phi_p)  # (G, D)
+            G = len(veh)
+            shrink = _MARGIN * (upper - lower)
+            rows.append(np.repeat(r0 + np.arange(G * D), nz))
+            cols.append(col[veh].ravel())
+            vals.append(np.broadcast_to((phi_p @ Z)[:, None, :], (G, D, nz)).ravel())
+            lo.append((lower + shrink - base).ravel())
+            hi.append((upper - shrink - base).ravel())
+            r0 += G * D
+
+        r = np.concatenate(rows)
+        c = np.concatenate(cols)
+        self.const_vals = np.concatenate(vals[1:])
+        self.perm = np.lexsort((r, c))
+        n_var = n_z + P
+        indptr = np.zeros(n_var + 1, dtype=np.int64)
+        np.cumsum(np.bincount(c, minlength=n_var), out=indptr[1:])
+        self.indices = r[self.perm].astype(np.int32)
+        self.indptr = indptr
+        self.shape = (r0, n_var)
+        self.l = np.concatenate(lo)
+        self.u = np.concatenate(hi)
+        self.n_sep = R
+
+    def linearise(self, z: Array, moving_s: Array) -> tuple[Array, Array]:
+        """A values (CSC order) and lower bounds at iterate z, moving rows at times ``moving_s``.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+        moving_s : ndarray, shape (P, n_moving)
+            Normalised times of the moving rows.
+        """
+        scp = self.scp
+        eps_qp = scp.problem.eps * (1.0 + _MARGIN)
+        dyn_psi, dyn_dbase = self._geometry(self.dyn_pair, np.clip(moving_s.ravel(), *self.s_range))
+        psi = np.concatenate([self.static_psi, dyn_psi])
+        dbase = np.concatenate([self.static_dbase, dyn_dbase])
+        d = dbase + np.einsum("rk,rdk->rd", psi, z[self.sep_I] - z[self.sep_J])
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        tiny = norm[:, 0] <= 1e-12 * scp.length_scale
+        n = np.divide(d, norm, out=np.zeros_like(d), where=~tiny[:, None])
+        if np.any(tiny):
+            n[tiny] = scp.tie_direction(self.sep_I[tiny], self.sep_J[tiny])
+        coef = (n[:, :, None] * psi[:, None, :]).ravel()  # (R, D, nz)
+        Ax = np.concatenate([coef, -coef, np.ones(len(d)), self.const_vals])[self.perm]
+        l = self.l.copy()
+        l[: len(d)] = eps_qp - np.einsum("rd,rd->r", n, dbase)
+        return Ax, l
+
+    def matrix(self, Ax: Array) -> sp.csc_matrix:
+        """A as CSC with the fixed pattern (explicit zeros kept)."""
+        return sp.csc_matrix((Ax, self.indices, self.indptr), shape=self.shape)
+
+
+class _SCP:
+    """State of one sequential-convexification solve."""
+
+    def __init__(self, problem: Problem, options: SCPOptions) -> None:
+        self.problem = problem
+        self.options = options
+        self.basis = b = basis(problem.K, problem.T)
+        N, D, nz = problem.n_vehicles, problem.dim, b.n_free
+        init, fin = problem.initial, problem.final
+        r = b.boundary_data(init.p, init.v, init.a, fin.p, fin.v, fin.a)  # (N, D, 4)
+        self.c_part = r @ b.particular.T  # (N, D, K+1)
+        self.cost_const = float(np.sum(problem.W * np.sum(self.c_part**2 * b.energy_diag, axis=-1)))
+        self.n_z = N * D * nz
+        self.col = np.arange(self.n_z).reshape(N, D, nz)
+        iu, ju = np.triu_indices(N, k=1)
+        self.pairs = np.stack([iu, ju], axis=1)
+        self.length_scale = 1.0 + float(np.max(np.abs(np.concatenate([init.p, fin.p]))))
+        self.chord = fin.p - init.p
+        self.right = _lateral(self.chord)
+
+    # ---- iterate geometry --------------------------------------------------------------
+    def base_position(self, veh: Array, s: Array, phi_p: Array) -> Array:
+        """Position of the particular solution of vehicles veh at times s (aligned): (R, D)."""
+        init = self.problem.initial
+        return init.p[veh] + init.v[veh] * (self.problem.T * s)[:, None] + np.einsum(
+            "rk,rdk->rd", phi_p, self.c_part[veh]
+        )
+
+    def base_velocity(self, veh: Array, phi_v: Array) -> Array:
+        """Velocity of the particular solution at the rows: (R, D)."""
+        return self.problem.initial.v[veh] + np.einsum("rk,rdk->rd", phi_v, self.c_part[veh])
+
+    def base_accel(self, veh: Array, phi_a: Array) -> Array:
+        """Acceleration of the particular solution at the rows: (R, D)."""
+        return np.einsum("rk,rdk->rd", phi_a, self.c_part[veh])
+
+    def tie_direction(self, I: Array, J: Array) -> Array:
+        """Deterministic normal where p_i = p_j exactly: their right-hand directions' difference."""
+        d = self.right[I] - self.right[J]
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        e0 = np.zeros_like(d)
+        e0[:, 0] = 1.0
+        return np.where(norm > 1e-12, d / np.where(norm > 0, norm, 1.0), e0)
+
+    def perturbed_start(self) -> Array:
+        """First linearisation point: the unconstrained optimum bent eps/4 to each vehicle's right."""
+        b = self.basis
+        phi_p, _, _ = b.input_matrices(np.array([0.5]))
+        psi = (phi_p @ b.nullspace)[0]
+        amp = _PERTURB * self.problem.eps
+        return amp * self.right[:, :, None] * (psi / (psi @ psi))[None, None, :]
+
+    def coef(self, z: Array) -> Array:
+        """Input coefficients (N, D, K+1) for free coefficients z."""
+        return self.c_part + z @ self.basis.nullspace.T
+
+    def cost(self, z: Array) -> float:
+        """J for free coefficients z."""
+        return self.cost_const + float(np.sum(self.problem.W * np.sum(z**2, axis=-1)))
+
+
+class _BackendChain:
+    """The requested backend, and the next installed ones should it fail."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.names = list(names)
+        self.backend: QPBackend = make_backend(self.names[0])
+        self._rest = self.names[1:]
+
+    def setup(self, *args: Any) -> None:
+        self._args = args
+        self.backend.setup(*args)
+
+    def update(self, **kwargs: Array) -> None:
+        self.backend.update(**kwargs)
+
+    def solve(self, x0: Array | None) -> Any:
+        while True:
+            try:
+                res = self.backend.solve(x0)
+                if res.ok and res.x is not None and np.all(np.isfinite(res.x)):
+                    return res
+                if res.infeasible:
+                    return res
+                reason = f"returned no usable point (status {res.status!r})"
+            except FrpqpError:
+                raise
+            except Exception as exc:  # a backend's own failure, whatever its type
+                reason = f"raised {type(exc).__name__}: {exc}"
+            failed = self.backend.name
+            if not self._rest:
+                raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
+            nxt = self._rest.pop(0)
+            warnings.warn(f"QP backend {failed!r} {reason}; falling back to {nxt!r}", BackendFallbackWarning,
+                          stacklevel=4)
+            self.backend = make_backend(nxt)
+            P, q, A, l, u = self._args
+            self.backend.setup(P, q, A.copy(), l, u)
+            self.backend.update(Ax=A.data, l=l, Px=P.data)
+
+
+def _backend_names(backend: str | tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    names = (backend,) if isinstance(backend, str) else tuple(backend)
+    if not names:
+        raise SolverError("backend: no backend given")
+    return names
+
+
+def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
+    """Solve ``problem`` by sequential convexification and certify the answer.
+
+    Returns
+    -------
+    Solution
+        Certified (``solution.certificate.holds``).
+
+    Raises
+    ------
+    InfeasibleError
+        No certified iterate within ``max_iter``, slacks that never vanish, or limits
+        that cannot hold; the error names the pair (or vehicle), the time and the
+        violation left.
+    """
+    options = options or SCPOptions()
+    t_start = time.perf_counter()
+    scp = _SCP(problem, options)
+    rows = _Rows(scp)
+    chain = _BackendChain(_backend_names(options.backend))
+    N, D, nz = problem.n_vehicles, problem.dim, scp.basis.n_free
+    n_pairs = len(scp.pairs)
+    n_var = scp.n_z + n_pairs
+    rho = 10.0 * max(scp.cost_const, 1e-12) / problem.eps * max(1.0, problem.n_samples / 4)
+    rho_max = rho * 1e8
+    # Slack s of a pair costs rho s + (rho / eps) s^2 / 2: the L1 part keeps the penalty exact
+    # (s = 0 whenever the row multipliers stay below rho), the small quadratic part keeps the
+    # QP strongly convex, which first-order solvers (OSQP) need to converge fast.
+    p_diag = np.concatenate([np.repeat(2.0 * problem.W.ravel(), nz), np.full(n_pairs, rho / problem.eps)])
+    P = sp.csc_matrix((p_diag, np.arange(n_var, dtype=np.int32), np.arange(n_var + 1)), shape=(n_var, n_var))
+    q = np.concatenate([np.zeros(scp.n_z), np.full(n_pairs, rho)])
+    T = problem.T
+
+    grid = Grid(problem, scp.basis, scp.c_part, scp.pairs, 4 * (problem.n_samples + 1) + 1)
+    spread = 0.5 * grid.h  # moving rows sit at each dip and half a grid step either side
+
+    def moving_rows(dips: Array) -> Array:
+        return np.concatenate([dips - spread, dips, dips + spread], axis=1)
+
+    z_lin = scp.perturbed_start()
+    moving = moving_rows(grid.screen(z_lin, _DIPS).dips)
+    x_prev: Array | None = None
+    history: list[dict[str, Any]] = []
+    best: tuple[float, Array] | None = None
+    closest: tuple[float, Array] | None = None
+    prev_cost = np.inf
+    stuck = 0
+    converged = False
+    need_setup = True
+    it = 0
+    for it in range(1, options.max_iter + 1):
+        Ax, l = rows.linearise(z_lin, moving)
+        if need_setup:
+            chain.setup(P, q, rows.matrix(Ax), l, rows.u)
+            need_setup = False
+        else:
+            chain.update(Ax=Ax, l=l, q=q, Px=P.data)
+        res = chain.solve(x_prev)
+        if res.infeasible:
+            raise InfeasibleError(
+                "the speed, acceleration or region bounds cannot all hold at the sample times "
+                f"(QP backend {chain.backend.name!r}: {res.status}); relax a_max, v_max, the regions or T",
+                kind="limits",
+            )
+        x = res.x
+        z = x[: scp.n_z].reshape(N, D, nz)
+        slack = float(np.max(x[scp.n_z :], initial=0.0))
+        cost = scp.cost(z)
+        screen = grid.screen(z, _DIPS)
+        moving = moving_rows(screen.dips)
+        violation = problem.eps - screen.min_dist
+        holds: bool | None = None
+        if screen.feasible:  # worth the exact check
+            traj = Trajectory(problem, scp.coef(z))
+            ch = check(traj, scp.pairs, full=False, n_local=_DIPS)
+            cert = certificate_from(problem, ch)
+            holds = cert.holds
+            violation = problem.eps - cert.min_separation
+            moving = moving_rows(ch.pair_local / T)
+        history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
+                            rows=rows.n_sep, slack=slack, rho=float(q[scp.n_z]) if n_pairs else 0.0))
+        if holds:
+            converged = best is not None and best[0] - cost <= options.tol * max(abs(cost), 1e-300)
+            if best is None or cost <= best[0]:
+                best = (cost, z)
+            if converged:
+                break
+        else:
+            if closest is None or violation < closest[0]:
+                closest = (float(violation), z)
+            if slack > _SAMPLE_TOL * problem.eps:
+                if q[scp.n_z] < rho_max:
+                    q[scp.n_z :] *= 10.0
+                    P.data[scp.n_z :] *= 10.0
+                else:
+                    stuck += 1
+                    if stuck >= 5:
+                        break
+            elif holds is False and abs(prev_cost - cost) <= options.tol * max(abs(cost), 1e-300) and _refine(
+                rows, problem, ch, traj
+            ):
+                # Settled, yet a violation the moving rows do not reach: add static rows there.
+                rows.build()
+                need_setup = True
+        x_prev = None if need_setup else x
+        z_lin = z
+        prev_cost = cost
+    elapsed = time.perf_counter() - t_start
+    if best is None:
+        raise _infeasible(problem, scp, closest, it)
+    final = Trajectory(problem, scp.coef(best[1]))
+    cert = certificate_from(problem, check(final, scp.pairs))
+    return Solution(problem=problem, coef=final.coef, certificate=cert, iterations=it, history=history,
+                    status="converged" if converged else "max_iter", solve_time=elapsed,
+                    backend=chain.backend.name)
+
+
+def _refine(rows: _Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
+    """Add rows where bounds are violated; return how many were added.
+
+    A violating pair gets a row at every dip of its distance below eps (1 + 1e-4),
+    not only at its worst one, so one round usually settles it.
+    """
+    T = problem.T
+    added = 0
+    bad = np.flatnonzero(ch.pair_dist < problem.eps)
+    if bad.size:
+        idx, x = pair_dips(traj.series[0], ch.pairs[bad], problem.eps * (1.0 + 1e-4))
+        # ch.pairs are the constrained pairs in order: a checked pair's index is its row owner.
+        owner = np.concatenate([bad, bad[idx]])
+        s = np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0])
+        added += rows.add("sep", owner, s)
+    for limit, val, tt in ((problem.v_max, ch.speed, ch.speed_time), (problem.a_max, ch.accel, ch.accel_time)):
+        if limit is not None and np.any(val > limit):
+            over = np.flatnonzero(val > limit)
+            added += rows.add("lim", over, tt[over] / T)
+    reg_bad = np.flatnonzero(ch.region_excess > 0)
+    if reg_bad.size:
+        added += rows.add("reg", reg_bad, ch.region_time[reg_bad] / T)
+    return added
+
+
+def _infeasible(problem: Problem, scp: _SCP, closest: tuple[float, Array] | None,
+                iterations: int) -> InfeasibleError:
+    if closest is None:
+        return InfeasibleError(f"no QP solution in {iterations} iterations", kind="separation")
+    _, z = closest
+    traj = Trajectory(problem, scp.coef(z))
+    cert = certificate_from(problem, check(traj, scp.pairs))
+    if cert.min_separation < problem.eps:
+        i, j = cert.pair
+        left = problem.eps - cert.min_separation
+        return InfeasibleError(
+            f"no certified solution after {iterations} iterations: vehicles {i} and {j} come within "
+            f"{cert.min_separation:.6g} of each other at t = {cert.time:.4g} s, {left:.3g} short of eps = "
+            f"{problem.eps:g}; try a larger T, a larger K or a smaller eps",
+            kind="separation", pair=(i, j), time=cert.time, violation=left, solution=traj,
+        )
+    if problem.v_max is not None and cert.max_speed > problem.v_max:
+        return InfeasibleError(
+            f"no certified solution: vehicle {cert.speed_vehicle} reaches speed {cert.max_speed:.6g} > v_max "
+            f"{problem.v_max:g} at t = {cert.speed_time:.4g} s",
+            kind="speed", vehicle=cert.speed_vehicle, time=cert.speed_time,
+            violation=cert.max_speed - problem.v_max, solution=traj,
+        )
+    if problem.a_max is not None and cert.max_accel > problem.a_max:
+        return InfeasibleError(
+            f"no certified solution: vehicle {cert.accel_vehicle} reaches acceleration {cert.max_accel:.6g} > "
+            f"a_max {problem.a_max:g} at t = {cert.accel_time:.4g} s",
+            kind="accel", vehicle=cert.accel_vehicle, time=cert.accel_time,
+            violation=cert.max_accel - problem.a_max, solution=traj,
+        )
+    return InfeasibleError(
+        f"no certified solution: vehicle {cert.region_vehicle} leaves its region by {cert.region_violation:.3g} "
+        f"at t = {cert.region_time:.4g} s",
+        kind="region", vehicle=cert.region_vehicle, time=cert.region_time,
+        violation=cert.region_violation, solution=traj,
+    )

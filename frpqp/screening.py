@@ -1,0 +1,115 @@
+"""Cheap per-iteration screening of an iterate on a dense time grid.
+
+Exact certification needs polynomial roots; between SCP iterations a dense grid
+is enough to tell whether an iterate is worth certifying and where each pair's
+dips are (the moving rows of the next QP go there). Nothing here certifies: the
+exact check of :mod:`frpqp.certificate` has the last word.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .basis import Basis
+from .problem import Problem
+
+__all__ = ["Grid", "Screen"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Screen:
+    """What the grid sees of an iterate.
+
+    Attributes
+    ----------
+    min_dist : float
+        Smallest pair distance on the grid.
+    dips : ndarray, shape (P, n_dips)
+        Normalised times of each pair's lowest local minima (parabola-refined).
+    feasible : bool
+        Separation, regions and limits hold at every grid point.
+    """
+
+    min_dist: float
+    dips: Array
+    feasible: bool
+
+
+class Grid:
+    """Dense uniform grid of normalised times with the iterate-independent parts precomputed.
+
+    Parameters
+    ----------
+    problem : Problem
+    basis : Basis
+    c_part : ndarray, shape (N, D, K+1)
+        Particular (boundary-condition) part of the input coefficients.
+    pairs : ndarray of int, shape (P, 2)
+    n_grid : int
+        Grid points on [0, 1], end points included.
+    """
+
+    def __init__(self, problem: Problem, basis: Basis, c_part: Array, pairs: Array, n_grid: int) -> None:
+        self.problem = problem
+        self.pairs = pairs
+        s = np.linspace(0.0, 1.0, n_grid)
+        self.h = s[1] - s[0]
+        self.s = s
+        phi_p, phi_v, phi_a = basis.input_matrices(s)
+        Z = basis.nullspace
+        init = problem.initial
+        self.psi = phi_p @ Z
+        self.base = (init.p[:, None, :] + init.v[:, None, :] * (problem.T * s)[None, :, None]
+                     + np.einsum("gk,ndk->ngd", phi_p, c_part))
+        self.limits = []
+        for limit, phi, v0 in ((problem.v_max, phi_v, init.v), (problem.a_max, phi_a, None)):
+            if limit is not None:
+                base = np.einsum("gk,ndk->ngd", phi, c_part)
+                if v0 is not None:
+                    base = base + v0[:, None, :]
+                self.limits.append((limit, phi @ Z, base))
+
+    def screen(self, z: Array, n_dips: int) -> Screen:
+        """Screen free coefficients z (N, D, nz); return the lowest ``n_dips`` dips per pair."""
+        pr = self.problem
+        pos = self.base + np.einsum("gk,ndk->ngd", self.psi, z)
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        dist = np.linalg.norm(pos[i] - pos[j], axis=-1)  # (P, G)
+        feasible = True
+        min_dist = float(dist.min()) if dist.size else np.inf
+        if min_dist < pr.eps:
+            feasible = False
+        for r in pr.regions:
+            p = pos[r.vehicle]
+            if np.any(p < r.lower) or np.any(p > r.upper):
+                feasible = False
+        for limit, psi, base in self.limits:
+            y = base + np.einsum("gk,ndk->ngd", psi, z)
+            if np.max(np.linalg.norm(y, axis=-1)) > limit:
+                feasible = False
+        return Screen(min_dist=min_dist, dips=self._dips(dist, n_dips), feasible=feasible)
+
+    def _dips(self, dist: Array, n_dips: int) -> Array:
+        """Lowest interior local minima of each row of dist (P, G), refined by a parabola."""
+        n_pairs, G = dist.shape
+        if n_pairs == 0:
+            return np.empty((0, n_dips))
+        mid = dist[:, 1:-1]
+        is_min = (mid <= dist[:, :-2]) & (mid <= dist[:, 2:])
+        masked = np.where(is_min, mid, np.inf)
+        order = np.argsort(masked, axis=1)[:, :n_dips]  # indices into mid
+        found = np.isfinite(np.take_along_axis(masked, order, axis=1))
+        g = order + 1
+        # Pairs with fewer dips repeat their lowest; with none, their grid minimum.
+        fallback = np.where(found[:, :1], g[:, :1], np.argmin(dist, axis=1)[:, None])
+        g = np.where(found, g, fallback)
+        gl, gr = np.clip(g - 1, 0, G - 1), np.clip(g + 1, 0, G - 1)
+        dl, d0, dr = (np.take_along_axis(dist, k, axis=1) for k in (gl, g, gr))
+        curv = dl - 2 * d0 + dr
+        offset = np.divide(0.5 * (dl - dr), curv, out=np.zeros_like(curv), where=curv > 0)
+        return self.s[g] + np.clip(offset, -0.5, 0.5) * self.h

@@ -1,0 +1,118 @@
+"""Trajectories of a vehicle group, evaluated from their input coefficients.
+
+A :class:`Trajectory` holds the shifted-Legendre input coefficients of every
+(vehicle, axis) and the initial state, and evaluates p, v and a at physical times.
+The paper's monomial coefficients (``accel_coeffs``, ``pos_coeffs``) are derived
+for the user; evaluation itself uses the Legendre series (Clenshaw-free
+Vandermonde products in x = 2 t / T - 1), which stay accurate for large K and T.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+import numpy as np
+from numpy.polynomial import legendre as L
+from numpy.typing import ArrayLike, NDArray
+
+from .basis import Basis, basis, to_paper
+from .errors import InputError
+from .problem import Problem
+
+__all__ = ["Trajectory"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Polynomial trajectories of N vehicles in R^D over [0, T].
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem the trajectories answer (T, K, boundary states).
+    coef : ndarray, shape (N, D, K+1)
+        Shifted-Legendre input coefficients in normalised time s = t / T.
+    """
+
+    problem: Problem
+    coef: Array = field(repr=False)
+
+    @property
+    def basis(self) -> Basis:
+        """The basis for (K, T)."""
+        return basis(self.problem.K, self.problem.T)
+
+    @property
+    def T(self) -> float:
+        """Duration (s)."""
+        return self.problem.T
+
+    @property
+    def n_vehicles(self) -> int:
+        """Number of vehicles N."""
+        return self.problem.n_vehicles
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension D."""
+        return self.problem.dim
+
+    @cached_property
+    def series(self) -> tuple[Array, Array, Array]:
+        """Legendre series in x of (p, v, a), shapes (N, D, K+3), (N, D, K+2), (N, D, K+1)."""
+        init = self.problem.initial
+        return self.basis.series(self.coef, init.p, init.v)
+
+    @cached_property
+    def _paper(self) -> tuple[Array, Array]:
+        init = self.problem.initial
+        a, p = to_paper(self.coef, init.p, init.v, self.T)
+        a.setflags(write=False)
+        p.setflags(write=False)
+        return a, p
+
+    @property
+    def accel_coeffs(self) -> Array:
+        """ndarray, shape (N, D, K+1): ``a_i(t) = sum_k accel_coeffs[i, :, k] t**k``, t in seconds."""
+        return self._paper[0]
+
+    @property
+    def pos_coeffs(self) -> Array:
+        """ndarray, shape (N, D, K+3): ``p_i(t) = sum_k pos_coeffs[i, :, k] t**k``, t in seconds."""
+        return self._paper[1]
+
+    def _evaluate(self, which: int, t: ArrayLike) -> Array:
+        t_arr = np.asarray(t, dtype=float)
+        if t_arr.ndim > 1:
+            raise InputError(f"t: expected a scalar or a 1-D array of times, got shape {t_arr.shape}")
+        if not np.all(np.isfinite(t_arr)):
+            raise InputError("t: contains NaN or inf")
+        T = self.T
+        tol = 1e-9 * T
+        if np.any(t_arr < -tol) or np.any(t_arr > T + tol):
+            raise InputError(f"t: times must lie in [0, T] = [0, {T:g}], got {t_arr.min():g}..{t_arr.max():g}")
+        x = np.clip(2.0 * t_arr / T - 1.0, -1.0, 1.0)
+        ser = self.series[which]
+        vander = L.legvander(np.atleast_1d(x), ser.shape[-1] - 1)
+        out = np.einsum("mk,ndk->mnd", vander, ser)
+        return out[0] if t_arr.ndim == 0 else out
+
+    def position(self, t: ArrayLike) -> Array:
+        """Positions at time(s) t (s): a scalar gives (N, D), an array of M times (M, N, D)."""
+        return self._evaluate(0, t)
+
+    def velocity(self, t: ArrayLike) -> Array:
+        """Velocities at time(s) t: a scalar gives (N, D), an array of M times (M, N, D)."""
+        return self._evaluate(1, t)
+
+    def acceleration(self, t: ArrayLike) -> Array:
+        """Accelerations at time(s) t: a scalar gives (N, D), an array of M times (M, N, D)."""
+        return self._evaluate(2, t)
+
+    @cached_property
+    def cost(self) -> float:
+        """J = sum_i (1/T) int_0^T a_i(t)^T W_i a_i(t) dt (the paper's eq. (7))."""
+        h = self.basis.energy_diag
+        return float(np.sum(self.problem.W * np.sum(self.coef**2 * h, axis=-1)))
