@@ -126,11 +126,10 @@ def _finish(name: str, xy: Array, dimension: int, spacing: float) -> Formation:
     off[np.abs(off) < 1e-12 * max(1.0, float(np.abs(off).max(initial=0.0)))] = 0.0
     # Trigonometry and centring can leave the nearest pair a few ulps short of ``spacing``:
     # stretch by that much, so that "at least spacing apart" holds in floating point too.
-    for _ in range(4):
-        dmin = pairwise_min_distance(off)[0]
-        if dmin >= spacing:
-            break
-        off = off * (spacing / dmin) * (1.0 + 4.0 * np.finfo(float).eps)
+    nudge = 4.0 * np.finfo(float).eps
+    while (dmin := pairwise_min_distance(off)[0]) < spacing:
+        off = off * (spacing / dmin) * (1.0 + nudge)
+        nudge *= 2.0
     return Formation(name, off)
 
 

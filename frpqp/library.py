@@ -589,7 +589,7 @@ def load_library(path: str | os.PathLike[str]) -> Library:
     try:
         with open(path, encoding="utf-8") as fh:
             doc = json.load(fh)
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LibraryError(f"$: {path} is not valid JSON ({exc})") from None
     return Library.from_json(doc)
 
@@ -715,13 +715,25 @@ def build_library(
             pool = ProcessPoolExecutor(max_workers=workers) if executor is None else executor
             try:
                 futures: list[Future[dict[str, Any]]] = [pool.submit(fn, task) for task in tasks]
+                error: BaseException | None = None
                 try:
                     for fut in as_completed(futures):
-                        record(fut.result())
-                        bar.update()
+                        if fut.cancelled():
+                            continue
+                        exc = fut.exception()
+                        if exc is None:
+                            record(fut.result())
+                            bar.update()
+                        elif error is None:
+                            # Keep every edge that did finish; stop starting new ones; raise at the end.
+                            error = exc
+                            for other in futures:
+                                other.cancel()
                 finally:
                     for fut in futures:
                         fut.cancel()
+                if error is not None:
+                    raise error
             finally:
                 if own:
                     pool.shutdown(wait=True, cancel_futures=True)

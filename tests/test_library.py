@@ -1,0 +1,206 @@
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from concurrent.futures import Executor, Future
+
+import numpy as np
+import pytest
+
+import frpqp
+from frpqp import paper
+from frpqp.formations import paper_formations
+from frpqp.library import LibraryError, Reconfiguration, build_library, load_library
+from frpqp.progress import Progress
+
+PAIRS = paper.reconfigurations()  # four edges the solver certifies quickly
+KW = dict(T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
+
+
+def _strip(doc):
+    """The library document without wall-clock times (which differ between builds)."""
+    doc = json.loads(json.dumps(doc))
+    for e in doc["edges"]:
+        e.pop("solve_time", None)
+    return doc
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    path = tmp_path_factory.mktemp("lib") / "paper.json"
+    lib = build_library(paper_formations(), PAIRS, path=path, workers=1, **KW)
+    return lib, path
+
+
+def test_build_and_evaluate_like_a_solution(reference):
+    lib, _ = reference
+    assert lib.pairs == [("line", "diamond"), ("diamond", "wedge"), ("wedge", "rectangle"), ("rectangle", "line")]
+    sol = frpqp.solve_problem(paper.problem("line", "diamond"))
+    rec = lib[("line", "diamond")]
+    t = np.linspace(0, paper.T, 41)
+    np.testing.assert_allclose(rec.position(t) + paper.center, sol.position(t), atol=1e-8)
+    np.testing.assert_allclose(rec.velocity(t), sol.velocity(t), atol=1e-9)
+    np.testing.assert_allclose(rec.acceleration(t), sol.acceleration(t), atol=1e-9)
+    assert rec.position(0.0).shape == (4, 2)
+    assert rec.cost == pytest.approx(sol.cost, rel=1e-9)
+    assert rec.accel_coeffs.shape == (4, 2, paper.K + 1) and rec.pos_coeffs.shape == (4, 2, paper.K + 3)
+    assert rec.certificate.holds and rec.certificate.min_separation >= paper.eps * (1 - 1e-9)
+    assert rec.certificate.max_speed == pytest.approx(sol.certificate.max_speed)
+
+
+def test_file_is_versioned_json_and_round_trips(reference):
+    lib, path = reference
+    with open(path, encoding="utf-8") as fh:
+        doc = json.load(fh)
+    assert doc["format"] == "frpqp.library" and doc["version"] == 1
+    assert doc["params"]["center"] == paper.center.tolist()
+    back = load_library(path)
+    assert back.to_json() == lib.to_json()
+    rec = back[("wedge", "rectangle")]
+    assert isinstance(rec, Reconfiguration) and not rec.pos_coeffs.flags.writeable
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda d: d.update(version=2), r"\$\.version"),
+        (lambda d: d.update(format="x"), r"\$\.format"),
+        (lambda d: d["edges"][0].update(pos_coeffs=[[[0.0]]]), r"\$\.edges\[0\]\.pos_coeffs: expected shape"),
+        (lambda d: d["edges"][1].update(cost="cheap"), r"\$\.edges\[1\]\.cost"),
+        (lambda d: d["edges"][0]["certificate"].pop("max_speed"), r"\$\.edges\[0\]\.certificate\.max_speed"),
+        (lambda d: d["edges"][2].update(to="hexagon"), r"\$\.edges\[2\]\.to"),
+        (lambda d: d["params"].update(T="long"), r"\$\.params\.T"),
+        (lambda d: d.update(extra=1), r"\$\.extra: unknown"),
+        (lambda d: d["edges"].append(dict(d["edges"][0])), r"duplicate edge"),
+    ],
+)
+def test_load_validation_names_the_field(reference, tmp_path, edit, match):
+    _, path = reference
+    doc = json.loads(path.read_text())
+    edit(doc)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(LibraryError, match=match):
+        load_library(bad)
+    assert issubclass(LibraryError, frpqp.FrpqpError)
+
+
+def test_not_json_is_a_library_error(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_bytes(b"\x80\x04pickle")
+    with pytest.raises(LibraryError, match="not valid JSON"):
+        load_library(bad)
+
+
+class FailAfter(Executor):
+    """Runs k tasks inline, then every later one fails as if the build were interrupted."""
+
+    def __init__(self, k):
+        self.k = k
+        self.calls = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        fut = Future()
+        self.calls += 1
+        if self.calls <= self.k:
+            fut.set_result(fn(*args, **kwargs))
+        else:
+            fut.set_exception(KeyboardInterrupt("interrupted"))
+        return fut
+
+
+def test_interrupted_build_resumes_to_the_same_library(reference, tmp_path):
+    lib, _ = reference
+    path = tmp_path / "lib.json"
+    with pytest.raises(KeyboardInterrupt):
+        build_library(paper_formations(), PAIRS, path=path, executor=FailAfter(2), **KW)
+    partial = load_library(path)
+    assert len(partial) == 2
+    ex = FailAfter(10**6)
+    resumed = build_library(paper_formations(), PAIRS, path=path, executor=ex, **KW)
+    assert ex.calls == 2  # only the missing edges are solved again
+    assert _strip(resumed.to_json()) == _strip(lib.to_json())
+    assert _strip(load_library(path).to_json()) == _strip(lib.to_json())
+
+
+SCRIPT = textwrap.dedent(
+    """
+    import sys, time
+    import frpqp
+    from frpqp import paper
+    from frpqp.formations import paper_formations
+    from frpqp.library import build_library
+
+    def slow(problem, **kw):
+        time.sleep(0.4)
+        return frpqp.solve_problem(problem, **kw)
+
+    build_library(paper_formations(), paper.reconfigurations(), path=sys.argv[1], workers=1, solve=slow,
+                  T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
+    """
+)
+
+
+def test_sigkilled_build_resumes_to_the_same_library(reference, tmp_path):
+    lib, _ = reference
+    path = tmp_path / "lib.json"
+    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(path)])
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if path.exists() and len(json.loads(path.read_text())["edges"]) >= 1:
+                break
+            time.sleep(0.02)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    partial = load_library(path)  # atomic writes: never a torn file
+    assert 1 <= len(partial) < len(PAIRS)
+    resumed = build_library(paper_formations(), PAIRS, path=path, workers=1, **KW)
+    assert _strip(resumed.to_json()) == _strip(lib.to_json())
+
+
+def test_process_pool_gives_the_same_library(reference):
+    lib, _ = reference
+    pooled = build_library(paper_formations(), PAIRS, workers=2, **KW)
+    assert _strip(pooled.to_json()) == _strip(lib.to_json())
+
+
+def test_resume_refuses_other_parameters(reference, tmp_path):
+    _, path = reference
+    with pytest.raises(LibraryError, match=r"params\.T"):
+        build_library(paper_formations(), PAIRS, path=path, workers=1, **{**KW, "T": 40.0})
+
+
+def test_infeasible_edges_are_recorded_not_raised():
+    forms = {"a": [[0.0, 0.0], [20.0, 0.0]], "b": [[20.0, 0.0], [0.0, 0.0]]}
+    # A head-on swap in 1 s with eps 15 while both must stay in tight boxes: no certified solution.
+    lib = build_library(forms, [("a", "b")], workers=1, T=1.0, eps=15.0, max_iter=5,
+                        regions=[(0, [-1.0, -1.0], [21.0, 1.0]), (1, [-1.0, -1.0], [21.0, 1.0])])
+    assert ("a", "b") in lib.failures and ("a", "b") not in lib
+    with pytest.raises(KeyError, match="infeasible"):
+        lib[("a", "b")]
+
+
+def test_bad_arguments():
+    with pytest.raises(frpqp.InputError, match="pairs: unknown formation"):
+        build_library(paper_formations(), [("line", "hexagon")], workers=1, **KW)
+    with pytest.raises(frpqp.InputError, match="formations: every formation needs the same"):
+        build_library({"a": [[0.0, 0.0]], "b": [[0.0, 0.0], [1.0, 1.0]]}, workers=1)
+
+
+def test_progress_bar():
+    out = io.StringIO()
+    with Progress(3, "lib", enable=True, stream=out, min_interval=0.0) as bar:
+        for _ in range(3):
+            bar.update()
+    assert "3/3" in out.getvalue() and out.getvalue().endswith("\n")
+    quiet = io.StringIO()
+    with Progress(3, stream=quiet) as bar:  # not a terminal: silent unless forced
+        bar.update(3)
+    assert quiet.getvalue() == ""
