@@ -37,6 +37,7 @@ try:
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, Rectangle
+    from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 except ImportError as _exc:  # pragma: no cover - exercised only without matplotlib
 
@@ -53,6 +54,7 @@ Array = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
 
 _DPI = 150
+_DASHES = ["-", (0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2))]
 
 
 # --------------------------------------------------------------------------- helpers
@@ -69,7 +71,8 @@ def _target(path: PathLike, fig: Figure | None = None, suffixes: Sequence[str] |
     suffix = out.suffix.lower().lstrip(".")
     allowed = suffixes if suffixes is not None else list(FigureCanvasAgg.get_supported_filetypes())
     if suffix not in allowed:
-        raise InputError(f"path: unsupported file type {out.suffix or '(none)'!r}; use one of {sorted(allowed)}")
+        given = out.suffix or "(none)"
+        raise InputError(f"path: unsupported file type {given!r}; use one of {sorted(allowed)}")
     out.parent.mkdir(parents=True, exist_ok=True)
     return out
 
@@ -82,7 +85,9 @@ def _save(fig: Figure, out: Path) -> Path:
 def _check_solution(sol: Any, name: str = "sol") -> None:
     for attr in ("problem", "position", "T", "n_vehicles", "dim"):
         if not hasattr(sol, attr):
-            raise InputError(f"{name}: expected a frpqp solution (missing {attr!r}), got {type(sol).__name__}")
+            raise InputError(
+                f"{name}: expected a frpqp solution (missing {attr!r}), got {type(sol).__name__}"
+            )
     if sol.dim not in (2, 3):
         raise InputError(f"{name}: can plot 2-D and 3-D solutions, got D = {sol.dim}")
 
@@ -117,8 +122,17 @@ def _positive(value: Any, name: str) -> float:
     return x
 
 
+def _aspect_3d(ax: Any, points: Array) -> None:
+    # True scale, except that no axis shrinks below a third of the longest: a flat
+    # manoeuvre stays readable instead of collapsing onto a sliver with crowded ticks.
+    span = np.ptp(points, axis=0)
+    ax.set_box_aspect(np.maximum(span, max(float(span.max()), 1e-9) / 3.0))
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
+
+
 def _box_edges(lo: Array, hi: Array) -> list[Array]:
-    """The 12 edges of an axis-aligned box, each a (2, 3) array."""
+    """Return the 12 edges of an axis-aligned box, each a (2, 3) array."""
     corners = np.array([[lo[0] if i & 1 == 0 else hi[0], lo[1] if i & 2 == 0 else hi[1],
                          lo[2] if i & 4 == 0 else hi[2]] for i in range(8)])
     return [corners[[a, b]] for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
@@ -199,7 +213,7 @@ def plot_paths(
     fig = _figure(5.2 * ncol + (1.6 if n <= 10 else 0.0), 4.6 * nrow)
     handles: list[Any] = []
     for k, sol in enumerate(sols):
-        ax = fig.add_subplot(nrow, ncol, k + 1, **({"projection": "3d"} if three_d else {}))
+        ax: Any = fig.add_subplot(nrow, ncol, k + 1, **({"projection": "3d"} if three_d else {}))
         t = np.linspace(0.0, sol.T, samples)
         p = np.asarray(sol.position(t))  # (M, N, D)
         for i in range(n):
@@ -212,8 +226,7 @@ def plot_paths(
         ax.set_ylabel("y (m)")
         if three_d:
             ax.set_zlabel("z (m)")
-            span = np.ptp(p.reshape(-1, 3), axis=0)
-            ax.set_box_aspect(np.maximum(span, 1e-3 * max(span.max(), 1.0)))
+            _aspect_3d(ax, p.reshape(-1, 3))
         else:
             ax.set_aspect("equal", adjustable="datalim")
             ax.grid(True, alpha=0.3)
@@ -283,18 +296,21 @@ def plot_separation(
     shown = order[:max_pairs]
     cmap = matplotlib.colormaps["tab20" if len(shown) > 10 else "tab10"]
     for c, q in enumerate(shown):
-        ax.plot(t, dist[:, q], lw=1.4, color=cmap(c), label=f"{labels[iu[q]]} – {labels[ju[q]]}")
+        # symmetric formations give identical curves: vary the dash so none hides another
+        ax.plot(t, dist[:, q], lw=1.4, color=cmap(c), ls=_DASHES[c % len(_DASHES)],
+                label=f"{labels[iu[q]]} – {labels[ju[q]]}")
     if len(order) > max_pairs:
-        ax.plot(t, dist.min(axis=1), color="black", lw=1.0, ls=":", label=f"closest of all {len(order)} pairs")
+        ax.plot(t, dist.min(axis=1), color="black", lw=1.0, ls=":",
+                label=f"closest of all {len(order)} pairs")
     ax.axhline(eps, color="crimson", ls="--", lw=1.5, label=f"eps = {eps:g} m")
     top = max(float(np.max(dist[:, shown])), eps) * 1.05
     ax.axhspan(0.0, eps, color="crimson", alpha=0.07, lw=0)
     i, j = (int(x) for x in cert.pair)
     if i >= 0 and math.isfinite(cert.min_separation):
         ax.plot(cert.time, cert.min_separation, marker="v", ms=10, color="black", ls="", zorder=5,
-                label=f"certified minimum {cert.min_separation:.4g} m")
+                label=f"certified minimum {cert.min_separation:.4f} m")
         ax.annotate(
-            f"{cert.min_separation:.4g} m\n{labels[i]} – {labels[j]}\nt = {cert.time:.3g} s",
+            f"{cert.min_separation:.4f} m\n{labels[i]} – {labels[j]}\nt = {cert.time:.2f} s",
             xy=(cert.time, cert.min_separation), xytext=(0, -14), textcoords="offset points",
             ha="center", va="top", fontsize=8, bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85},
         )
@@ -366,7 +382,8 @@ def plot_limits(
     )
     for ax, values, limit, ylabel, lname, peak, peak_t, peak_i in rows:
         for i in range(n):
-            ax.plot(t / tau, values[:, i], color=colors[i], lw=1.4, label=labels[i] if n <= 10 else None)
+            ax.plot(t / tau, values[:, i], color=colors[i], lw=1.4, ls=_DASHES[i % len(_DASHES)],
+                    label=labels[i] if n <= 10 else None)
         top = float(np.max(values))
         if limit is not None:
             ax.axhline(limit, color="crimson", ls="--", lw=1.5, label=f"{lname} = {limit:g}")
@@ -393,12 +410,12 @@ def animate(
     path: PathLike,
     *,
     frames: int = 60,
-    fps: float = 15.0,
+    fps: int = 15,
     names: Sequence[str] | None = None,
     trail: bool = True,
     dpi: int = 80,
 ) -> Path:
-    """A GIF of the reconfiguration (matplotlib's PillowWriter).
+    """Write a GIF of the reconfiguration (matplotlib's PillowWriter).
 
     In 2-D every vehicle carries a disc of radius eps / 2: the separation holds
     exactly when no two discs overlap. Region boxes are drawn; the time is shown.
@@ -410,7 +427,7 @@ def animate(
         Output ``.gif`` file.
     frames : int
         Frames over [0, T] (both ends included).
-    fps : float
+    fps : int
         Frames per second of the GIF.
     names : sequence of str, optional
         Vehicle names for the legend.
@@ -425,7 +442,7 @@ def animate(
     """
     _check_solution(sol)
     frames = _samples(frames, "frames")
-    fps = _positive(fps, "fps")
+    fps = _samples(fps, "fps", minimum=1)
     dpi = _samples(dpi, "dpi", minimum=10)
     out = _target(path, suffixes=["gif"])
     n, dim = sol.n_vehicles, sol.dim
@@ -437,8 +454,8 @@ def animate(
     pd = np.asarray(sol.position(dense))
     eps = sol.problem.eps
     three_d = dim == 3
-    fig = _figure(6.4 + (1.6 if n <= 10 else 0.0), 5.2)
-    ax = fig.add_subplot(**({"projection": "3d"} if three_d else {}))
+    fig = _figure(6.4, 6.0)
+    ax: Any = fig.add_subplot(**({"projection": "3d"} if three_d else {}))
     lo = pd.reshape(-1, dim).min(axis=0) - 0.5 * eps
     hi = pd.reshape(-1, dim).max(axis=0) + 0.5 * eps
     for r in sol.problem.regions:
@@ -452,7 +469,7 @@ def animate(
     if three_d:
         ax.set_zlim(lo[2] - pad[2], hi[2] + pad[2])
         ax.set_zlabel("z (m)")
-        ax.set_box_aspect(np.maximum(hi - lo, 1e-3))
+        _aspect_3d(ax, np.stack([lo, hi]))
         dots = ax.scatter(*p[0].T, c=colors, s=40, depthshade=False)
         trails = [ax.plot([], [], [], color=colors[i], lw=1.0, alpha=0.7)[0] for i in range(n)]
         ax.plot(*p[-1].T, ls="", marker="s", mfc="none", mec="0.4")
@@ -467,14 +484,18 @@ def animate(
         dots = ax.scatter(*p[0].T, c=colors, s=18, zorder=4)
         trails = [ax.plot([], [], color=colors[i], lw=1.0, alpha=0.7)[0] for i in range(n)]
         handles.append(Line2D([], [], marker="o", ls="", ms=10, mfc="0.8", mec="0.5", alpha=0.6,
-                              label=f"disc of radius eps/2 = {eps / 2:g} m"))
+                              label=f"eps/2 = {eps / 2:g} m disc"))
+    ax.scatter(*p[0].T, s=30, facecolors="none", edgecolors=colors, linewidths=1.0, zorder=3)
+    handles.append(Line2D([], [], marker="o", ls="", mfc="none", mec="0.4", label="start"))
     handles.append(Line2D([], [], marker="s", ls="", mfc="none", mec="0.4", label="goal"))
     if n <= 10:
-        handles = [Line2D([], [], marker="o", ls="", color=colors[i], label=labels[i]) for i in range(n)] + handles
-    fig.legend(handles=handles, loc="outside right upper", fontsize=8, frameon=False)
+        dots_legend = [Line2D([], [], marker="o", ls="", color=colors[i], label=labels[i]) for i in range(n)]
+        handles = dots_legend + handles
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(4, len(handles)), fontsize=8,
+               frameon=False)
     clock = ax.set_title("")
 
-    def draw(k: int) -> list[Any]:
+    def draw(k: int) -> None:
         upto = dense <= t[k]
         for i, line in enumerate(trails):
             seg = pd[upto, i] if trail else pd[:0, i]
@@ -489,8 +510,14 @@ def animate(
             for i, disc in enumerate(discs):
                 disc.center = tuple(p[k, i])
         clock.set_text(f"t = {t[k]:5.1f} s of {sol.T:g} s")
-        return [dots, *trails]
 
-    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
-    anim.save(out, writer=animation.PillowWriter(fps=fps), dpi=dpi)
+    # Lay the figure out once: constrained layout would redo it on every frame.
+    draw(0)
+    fig.draw_without_rendering()
+    fig.set_layout_engine("none")
+    writer = animation.PillowWriter(fps=fps)
+    with writer.saving(fig, str(out), dpi):
+        for k in range(frames):
+            draw(k)
+            writer.grab_frame()
     return out
