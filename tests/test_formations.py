@@ -3,7 +3,17 @@ import pytest
 
 from frpqp import paper
 from frpqp.errors import InputError, ShapeError
-from frpqp.formations import Formation, circle, diamond, grid, line, paper_formations, rectangle, sphere, wedge
+from frpqp.formations import (
+    Formation,
+    circle,
+    diamond,
+    grid,
+    line,
+    paper_formations,
+    rectangle,
+    sphere,
+    wedge,
+)
 
 GENERATORS = [line, wedge, circle, diamond, grid, rectangle]
 
