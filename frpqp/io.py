@@ -206,7 +206,7 @@ def write_json_atomic(doc: Mapping[str, Any], path: PathLike) -> Path:
     doc : Mapping
         A JSON-serialisable document (finite numbers only).
     path : str or os.PathLike
-        Destination file; its directory must exist.
+        Destination file; missing parent directories are created.
 
     Returns
     -------
@@ -243,6 +243,7 @@ def _format(value: Any, indent: str) -> str:
 def write_text_atomic(text: str, path: PathLike) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically, as :func:`write_json_atomic` does."""
     target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:

@@ -498,3 +498,29 @@ def test_fuzz_random_arrays(field, arr):
     doc = problem_to_dict(rich_problem())
     set_at(doc, field, arr.tolist())
     only_frpqp_errors(load_problem, doc)
+
+
+@FUZZ
+@given(
+    which=st.sampled_from([("accel_coeffs",), ("pos_coeffs",), ("pos_coeffs", 1), ("certificate", "pair")]),
+    arr=hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=4, max_side=4),
+                   elements=st.floats(allow_nan=True, allow_infinity=True, width=64)),
+)
+def test_fuzz_random_arrays_in_solutions(which, arr):
+    doc = copy.deepcopy(VALID[2][1])
+    set_at(doc, which, arr.tolist())
+    only_frpqp_errors(load_solution, doc)
+
+
+@FUZZ
+@given(arr=hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=3, max_side=5),
+                      elements=st.floats(allow_nan=True, allow_infinity=True, width=64)))
+def test_fuzz_random_arrays_in_formations(arr):
+    doc = formations_doc()
+    doc["formations"]["wedge"] = arr.tolist()
+    only_frpqp_errors(load_formations, doc)
+
+
+def test_dump_creates_missing_directories(tmp_path):
+    path = dump_problem(paper.problem("line", "wedge"), tmp_path / "a" / "b" / "p.json")
+    assert load_problem(path).K == paper.K
