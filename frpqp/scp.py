@@ -24,6 +24,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -34,7 +35,7 @@ from .basis import basis
 from .certificate import Checks, certificate_from, check, pair_dips
 from .errors import FrpqpError, InfeasibleError, SolverError
 from .problem import Problem
-from .qp import QPBackend, make_backend
+from .qp import QPBackend, available_backends, make_backend
 from .screening import Grid
 from .solution import Solution
 from .trajectory import Trajectory
@@ -65,11 +66,15 @@ class SCPOptions:
         Stop when a certified iterate lowers the cost by less than ``tol`` (relative).
     max_iter : int
         QPs at most.
+    callback : callable, optional
+        Called as ``callback(iteration, trajectory)`` after every QP (for progress
+        displays and tests); its return value is ignored.
     """
 
     backend: str | tuple[str, ...] = "osqp"
     tol: float = 1e-6
     max_iter: int = 100
+    callback: Callable[[int, Trajectory], object] | None = None
 
 
 @lru_cache(maxsize=8)
@@ -393,7 +398,11 @@ class _BackendChain:
 
 
 def _backend_names(backend: str | tuple[str, ...] | list[str]) -> tuple[str, ...]:
-    names = (backend,) if isinstance(backend, str) else tuple(backend)
+    """The requested backend(s), then the other installed persistent ones as fallbacks."""
+    if isinstance(backend, str):
+        others = [b for b in available_backends() if ":" not in b and b != backend.strip().lower()]
+        return (backend, *others)
+    names = tuple(backend)
     if not names:
         raise SolverError("backend: no backend given")
     return names
@@ -442,7 +451,8 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     moving = moving_rows(grid.screen(z_lin, _DIPS).dips)
     x_prev: Array | None = None
     history: list[dict[str, Any]] = []
-    best: tuple[float, Array] | None = None
+    best: Array | None = None
+    last_feasible: Array | None = None
     closest: tuple[float, Array] | None = None
     prev_cost = np.inf
     stuck = 0
@@ -470,8 +480,13 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         screen = grid.screen(z, _DIPS)
         moving = moving_rows(screen.dips)
         violation = problem.eps - screen.min_dist
+        settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
         holds: bool | None = None
-        if screen.feasible:  # worth the exact check
+        ch: Checks | None = None
+        if screen.feasible:
+            last_feasible = z
+        if screen.feasible and (settled or it == options.max_iter):
+            # A candidate answer: certify it exactly.
             traj = Trajectory(problem, scp.coef(z))
             ch = check(traj, scp.pairs, full=False, n_local=_DIPS)
             cert = certificate_from(problem, ch)
@@ -480,36 +495,36 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
             moving = moving_rows(ch.pair_local / T)
         history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
                             rows=rows.n_sep, slack=slack, rho=float(q[scp.n_z]) if n_pairs else 0.0))
+        if options.callback is not None:
+            options.callback(it, Trajectory(problem, scp.coef(z)))
         if holds:
-            converged = best is not None and best[0] - cost <= options.tol * max(abs(cost), 1e-300)
-            if best is None or cost <= best[0]:
-                best = (cost, z)
-            if converged:
-                break
-        else:
-            if closest is None or violation < closest[0]:
-                closest = (float(violation), z)
-            if slack > _SAMPLE_TOL * problem.eps:
-                if q[scp.n_z] < rho_max:
-                    q[scp.n_z :] *= 10.0
-                    P.data[scp.n_z :] *= 10.0
-                else:
-                    stuck += 1
-                    if stuck >= 5:
-                        break
-            elif holds is False and abs(prev_cost - cost) <= options.tol * max(abs(cost), 1e-300) and _refine(
-                rows, problem, ch, traj
-            ):
-                # Settled, yet a violation the moving rows do not reach: add static rows there.
-                rows.build()
-                need_setup = True
+            best, converged = z, settled
+            break
+        if closest is None or violation < closest[0]:
+            closest = (float(violation), z)
+        if slack > _SAMPLE_TOL * problem.eps:
+            if q[scp.n_z] < rho_max:
+                q[scp.n_z :] *= 10.0
+                P.data[scp.n_z :] *= 10.0
+            else:
+                stuck += 1
+                if stuck >= 5:
+                    break
+        elif ch is not None and _refine(rows, problem, ch, traj):
+            # Settled, yet a violation the moving rows do not reach: add static rows there.
+            rows.build()
+            need_setup = True
         x_prev = None if need_setup else x
         z_lin = z
         prev_cost = cost
+    if best is None and last_feasible is not None:
+        final = Trajectory(problem, scp.coef(last_feasible))
+        if certificate_from(problem, check(final, scp.pairs, full=False)).holds:
+            best = last_feasible
     elapsed = time.perf_counter() - t_start
     if best is None:
         raise _infeasible(problem, scp, closest, it)
-    final = Trajectory(problem, scp.coef(best[1]))
+    final = Trajectory(problem, scp.coef(best))
     cert = certificate_from(problem, check(final, scp.pairs))
     return Solution(problem=problem, coef=final.coef, certificate=cert, iterations=it, history=history,
                     status="converged" if converged else "max_iter", solve_time=elapsed,

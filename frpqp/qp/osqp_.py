@@ -60,7 +60,10 @@ class OSQPBackend(QPBackend):
         res = self._solver.solve(raise_error=False)
         status = self._osqp.SolverStatus
         val = res.info.status_val
-        ok = val in (status.OSQP_SOLVED, status.OSQP_SOLVED_INACCURATE)
+        # At the iteration limit ADMM's point is still a usable SCP step: the continuous-time
+        # certificate, not the QP solver, decides what is returned.
+        ok = val in (status.OSQP_SOLVED, status.OSQP_SOLVED_INACCURATE, status.OSQP_MAX_ITER_REACHED)
+        ok = ok and res.x is not None and bool(np.all(np.isfinite(res.x)))
         infeasible = val in (status.OSQP_PRIMAL_INFEASIBLE, status.OSQP_PRIMAL_INFEASIBLE_INACCURATE)
         x = np.array(res.x) if ok else None
         self._y = np.array(res.y) if ok else None

@@ -1,0 +1,97 @@
+"""Basis and coefficient conversion, against numerical integration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.polynomial import legendre as L
+from scipy.integrate import quad, solve_ivp
+
+from frpqp.basis import Basis, from_paper, legendre_to_monomial, to_paper
+
+
+@pytest.mark.parametrize("K", [4, 5, 6, 8, 10])
+def test_energy_is_diagonal_and_matches_quadrature(K):
+    b = Basis(K, 30.0)
+    rng = np.random.default_rng(K)
+    c = rng.normal(size=K + 1)
+    exact = float(np.sum(c**2 * b.energy_diag))
+    T = 30.0
+    num, _ = quad(lambda t: L.legval(2 * t / T - 1, c) ** 2, 0, T, limit=200)
+    assert exact == pytest.approx(num / T, rel=1e-10)
+
+
+@pytest.mark.parametrize("K", [4, 6, 9])
+def test_elimination_is_energy_orthonormal(K):
+    b = Basis(K, 12.0)
+    E, G, Z = b.boundary_matrix, b.particular, b.nullspace
+    H = np.diag(b.energy_diag)
+    assert Z.shape == (K + 1, K - 3)
+    np.testing.assert_allclose(E @ Z, 0, atol=1e-13)
+    np.testing.assert_allclose(E @ G, np.eye(4), atol=1e-13)
+    np.testing.assert_allclose(Z.T @ H @ Z, np.eye(K - 3), atol=1e-13)
+    np.testing.assert_allclose(G.T @ H @ Z, 0, atol=1e-13)
+
+
+@pytest.mark.parametrize("K", [4, 7])
+def test_series_match_ode_integration(K):
+    """p and v from the Legendre series equal a numerical integration of the input."""
+    T = 17.0
+    b = Basis(K, T)
+    rng = np.random.default_rng(1)
+    c = rng.normal(size=K + 1)
+    p0, v0 = 1.5, -0.3
+    P, V, A = b.series(c, p0, v0)
+    sol = solve_ivp(lambda t, y: [y[1], L.legval(2 * t / T - 1, c)], (0, T), [p0, v0], rtol=1e-12, atol=1e-12,
+                    dense_output=True)
+    t = np.linspace(0, T, 41)
+    np.testing.assert_allclose(L.legval(2 * t / T - 1, P), sol.sol(t)[0], rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(L.legval(2 * t / T - 1, V), sol.sol(t)[1], rtol=1e-8, atol=1e-8)
+    phi_p, phi_v, phi_a = b.input_matrices(t / T)
+    np.testing.assert_allclose(p0 + v0 * t + phi_p @ c, sol.sol(t)[0], rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(v0 + phi_v @ c, sol.sol(t)[1], rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("K", [4, 6, 8])
+def test_paper_coefficients_round_trip_and_evaluate(K):
+    T = 30.0
+    rng = np.random.default_rng(2)
+    c = rng.normal(size=(3, 2, K + 1))
+    p0, v0 = rng.normal(size=(3, 2)), rng.normal(size=(3, 2))
+    a, p = to_paper(c, p0, v0, T)
+    assert a.shape == (3, 2, K + 1) and p.shape == (3, 2, K + 3)
+    np.testing.assert_allclose(from_paper(a, T), c, rtol=1e-9, atol=1e-9)
+    k = np.arange(K + 1)
+    np.testing.assert_allclose(p[..., 2:], a / ((k + 1) * (k + 2)))  # the paper's p_(k+2) = a_k/((k+1)(k+2))
+    b = Basis(K, T)
+    P, _, _ = b.series(c, p0, v0)
+    t = np.linspace(0, T, 9)
+    mono = np.polynomial.polynomial.polyval(t, p[..., :].reshape(-1, K + 3).T, tensor=True)
+    leg = L.legval(2 * t / T - 1, P.reshape(-1, K + 3).T, tensor=True)
+    np.testing.assert_allclose(mono, leg, rtol=1e-9, atol=1e-7)
+
+
+def test_shifted_legendre_monomials():
+    m = legendre_to_monomial(5)
+    s = np.linspace(0, 1, 7)
+    for k in range(6):
+        e = np.zeros(6)
+        e[k] = 1
+        np.testing.assert_allclose(np.polynomial.polynomial.polyval(s, m[:, k]), L.legval(2 * s - 1, e), atol=1e-12)
+
+
+@pytest.mark.parametrize("K", [4, 6])
+def test_boundary_conditions_hold_to_1e8(K):
+    """Any z gives trajectories meeting all boundary conditions (1e-8 relative)."""
+    T = 20.0
+    b = Basis(K, T)
+    rng = np.random.default_rng(3)
+    p0, v0, a0, pT, vT, aT = rng.normal(size=(6, 4, 3)) * np.array([50, 1, 0.2, 50, 1, 0.2])[:, None, None]
+    r = b.boundary_data(p0, v0, a0, pT, vT, aT)
+    z = rng.normal(size=(4, 3, K - 3))
+    c = r @ b.particular.T + z @ b.nullspace.T
+    P, V, A = b.series(c, p0, v0)
+    for ser, start, end in ((P, p0, pT), (V, v0, vT), (A, a0, aT)):
+        for x, target in ((-1.0, start), (1.0, end)):
+            val = L.legval(x, np.moveaxis(ser, -1, 0))
+            assert np.max(np.abs(val - target)) <= 1e-8 * (1 + np.max(np.abs(target)))

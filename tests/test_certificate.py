@@ -1,0 +1,88 @@
+"""The continuous-time certificate against dense sampling (hypothesis)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import frpqp
+from frpqp.certificate import certify, poly_norm_max, poly_norm_min
+from frpqp.trajectory import Trajectory
+
+
+def random_trajectory(seed: int, n: int, d: int, K: int, T: float, spread: float) -> Trajectory:
+    rng = np.random.default_rng(seed)
+    p0 = rng.uniform(-spread, spread, size=(n, d))
+    pT = rng.uniform(-spread, spread, size=(n, d))
+    problem = frpqp.Problem(p0, pT, T=T, eps=1e-9, K=K, regions=[(0, p0[0] - 5 * spread, p0[0] + 5 * spread)])
+    coef = rng.normal(scale=spread / T**2, size=(n, d, K + 1))
+    return Trajectory(problem, coef)
+
+
+def dense(traj: Trajectory, m: int = 20001):
+    t = np.linspace(0, traj.T, m)
+    p, v, a = traj.position(t), traj.velocity(t), traj.acceleration(t)
+    iu, ju = np.triu_indices(traj.n_vehicles, 1)
+    dist = np.linalg.norm(p[:, iu] - p[:, ju], axis=-1)
+    return t, dist, np.linalg.norm(v, axis=-1), np.linalg.norm(a, axis=-1), p
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 6), d=st.sampled_from([1, 2, 3]), K=st.integers(4, 9),
+       T=st.floats(0.5, 60.0), spread=st.floats(0.1, 100.0))
+def test_certificate_matches_dense_sampling(seed, n, d, K, T, spread):
+    traj = random_trajectory(seed, n, d, K, T, spread)
+    cert = certify(traj)
+    t, dist, speed, accel, p = dense(traj)
+    scale = 1e-9 * (1 + spread)
+    # Nothing sampled lies below the certified minimum ...
+    assert cert.min_separation <= dist.min() + scale
+    # ... and the certified minimum is attained where it says.
+    i, j = cert.pair
+    at = np.linalg.norm(np.diff(traj.position(cert.time)[[i, j]], axis=0))
+    assert at == pytest.approx(cert.min_separation, rel=1e-7, abs=scale)
+    # Maxima: no sample above, attained at the reported time.
+    assert cert.max_speed >= speed.max() - scale
+    assert np.linalg.norm(traj.velocity(cert.speed_time)[cert.speed_vehicle]) == pytest.approx(
+        cert.max_speed, rel=1e-7, abs=scale)
+    assert cert.max_accel >= accel.max() - scale
+    # Region excess of vehicle 0: at least the sampled one.
+    box = traj.problem.regions[0]
+    sampled = np.max(np.maximum(box.lower - p[:, 0], p[:, 0] - box.upper))
+    assert cert.region_violation >= sampled - scale
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), d=st.integers(1, 3), n=st.integers(1, 9), t0=st.floats(-5, 5),
+       length=st.floats(0.1, 20))
+def test_poly_norm_extrema_match_sampling(seed, d, n, t0, length):
+    rng = np.random.default_rng(seed)
+    c = rng.normal(size=(4, d, n)) / (1 + abs(t0) + length) ** np.arange(n)
+    t1 = t0 + length
+    vmax, tmax = poly_norm_max(c, t0, t1)
+    vmin, tmin = poly_norm_min(c, t0, t1)
+    t = np.linspace(t0, t1, 20001)
+    vals = np.linalg.norm(np.stack([np.polynomial.polynomial.polyval(t, c[b].T).T for b in range(4)]), axis=-1)
+    tol = 1e-9 * (1 + np.abs(vals).max())
+    assert np.all(vmax >= vals.max(axis=1) - tol)
+    assert np.all(vmin <= vals.min(axis=1) + tol)
+    assert np.all((tmax >= t0 - 1e-12) & (tmax <= t1 + 1e-12))
+
+
+def test_paper_solution_certified_against_dense_sampling():
+    """A solution's certificate agrees with 20,001 samples of the same trajectories."""
+    from frpqp import paper
+
+    sol = frpqp.solve_problem(paper.problem("line", "diamond"))
+    cert = sol.certificate
+    t, dist, *_ = dense(sol)
+    assert cert.holds
+    assert cert.min_separation >= 10.0
+    assert dist.min() >= cert.min_separation - 1e-9
+
+
+def test_poly_norm_rejects_bad_interval():
+    with pytest.raises(frpqp.InputError, match="t1 must exceed t0"):
+        poly_norm_max(np.zeros((1, 2, 3)), 1.0, 1.0)
