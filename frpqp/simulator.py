@@ -594,7 +594,10 @@ def simulate(
         ra = ra + ca
 
         # Held transitions: log the first moment, stop the run after `timeout`.
-        any_blocked = np.any(blocked & active[:, None], axis=1)
+        # Waiting: an enabled transition is held, or a command to leave a keeping mode is unanswered
+        # (asynchronous vehicles may never have received it).
+        unanswered = active & in_keep & (command >= 0) & (modes == old).all(axis=1)
+        any_blocked = np.any(blocked & active[:, None], axis=1) | unanswered
         held_since = np.where(any_blocked, np.where(np.isnan(held_since), t, held_since), np.nan)
         held_logged &= any_blocked
         # Asynchronous vehicles routinely wait a message or two: only a longer wait is news.

@@ -1,0 +1,57 @@
+import dataclasses
+
+import pytest
+
+import frpqp
+from frpqp import paper
+from frpqp.formations import paper_formations
+from frpqp.graph import FormationGraph, UnreachableError
+from frpqp.library import Library, build_library
+
+
+@pytest.fixture(scope="module")
+def base():
+    return build_library(paper_formations(), [("line", "diamond")], workers=1, T=paper.T, eps=paper.eps,
+                         center=paper.center, regions=[paper.region])
+
+
+def _library(base, weights, broken=()):
+    """A library with the given edges, costs and durations (copies of one solved edge)."""
+    rec = base[("line", "diamond")]
+    entries = {}
+    for (a, b), (cost, T) in weights.items():
+        cert = dataclasses.replace(rec.certificate, holds=(a, b) not in broken)
+        entries[(a, b)] = dataclasses.replace(rec, start=a, goal=b, cost=cost, T=T, certificate=cert)
+    return Library(base.formations, base.params, entries, {})
+
+
+def test_cheapest_path_for_a_non_adjacent_command(base):
+    lib = _library(base, {("line", "diamond"): (1.0, 30.0), ("diamond", "wedge"): (1.0, 30.0),
+                          ("line", "wedge"): (5.0, 10.0), ("wedge", "rectangle"): (0.0, 30.0)})
+    g = FormationGraph(lib)
+    assert g.shortest_path("line", "wedge") == (["line", "diamond", "wedge"], 2.0)
+    assert g.shortest_path("line", "rectangle") == (["line", "diamond", "wedge", "rectangle"], 2.0)
+    assert FormationGraph(lib, "duration").shortest_path("line", "wedge") == (["line", "wedge"], 10.0)
+    by_hops = FormationGraph(lib, lambda r: 1.0)
+    assert by_hops.shortest_path("line", "wedge")[0] == ["line", "wedge"]
+    assert g.shortest_path("line", "line") == (["line"], 0.0)
+    assert g.plan("line", ["wedge", "rectangle"]) == ["diamond", "wedge", "rectangle"]
+    assert g.neighbours("line") == ["diamond", "wedge"]
+
+
+def test_uncertified_edges_are_left_out(base):
+    lib = _library(base, {("line", "diamond"): (1.0, 30.0), ("diamond", "wedge"): (1.0, 30.0),
+                          ("line", "wedge"): (0.5, 30.0)}, broken={("line", "wedge")})
+    assert FormationGraph(lib).shortest_path("line", "wedge")[0] == ["line", "diamond", "wedge"]
+
+
+def test_unreachable_is_a_clear_error(base):
+    lib = _library(base, {("line", "diamond"): (1.0, 30.0), ("wedge", "line"): (1.0, 30.0)})
+    g = FormationGraph(lib)
+    with pytest.raises(UnreachableError, match=r"from 'line' to 'wedge'; reachable from 'line': \['diamond'\]"):
+        g.shortest_path("line", "wedge")
+    assert issubclass(UnreachableError, frpqp.FrpqpError) and issubclass(UnreachableError, ValueError)
+    with pytest.raises(frpqp.InputError, match="unknown formation 'hexagon'"):
+        g.shortest_path("line", "hexagon")
+    with pytest.raises(frpqp.InputError, match="weight"):
+        FormationGraph(lib, "speed")
