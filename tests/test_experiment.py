@@ -97,3 +97,12 @@ def test_async_with_every_message_lost_stops_in_keep_line(library):
     stop = [e for e in rec.log if e.kind == "stopped"]
     assert len(stop) == 1 and "keep:line" in stop[0].message and "messages lost or late" in stop[0].message
     assert not [e for e in rec.log if e.kind in ("switch", "vehicle-switch")]
+
+
+def test_figures_are_written(sync, tmp_path):
+    pytest.importorskip("matplotlib")
+    from frpqp.paper.figures import all_figures
+
+    paths = all_figures(sync, tmp_path)
+    assert [p.name for p in paths] == ["figure5_sync.png", "figure6_sync.png", "automaton_sync.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
