@@ -302,7 +302,7 @@ def crazyswarm_pieces(
 
     Parameters
     ----------
-    sol : Solution or frpqp.io.SolutionRecord
+    sol : Solution
         A solution (anything with ``T``, ``dim``, ``problem`` and ``position``,
         ``velocity``, ``acceleration`` at times t).
     tau : float
@@ -391,7 +391,7 @@ def export_crazyswarm(
 
     Parameters
     ----------
-    sol : Solution or frpqp.io.SolutionRecord
+    sol : Solution
         The solution to fly.
     directory : str or os.PathLike
         Output directory (created if missing).
@@ -478,7 +478,7 @@ def export_samples(
 
     Parameters
     ----------
-    sol : Solution or frpqp.io.SolutionRecord
+    sol : Solution
     path : str or os.PathLike
         The CSV file.
     rate : float

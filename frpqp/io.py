@@ -40,6 +40,7 @@ Solution document (``"frpqp.solution"``)::
     {"format": "frpqp.solution", "version": 1,
      "problem": {... a problem document ...},
      "accel_coeffs": [N][D][K+1], "pos_coeffs": [N][D][K+3],   # ascending powers of t (s)
+     "legendre_coeffs": [N][D][K+1],                          # optional, see below
      "cost": J, "status": "...", "iterations": n, "solve_time": seconds,
      "certificate": {every field of frpqp.certificate.Certificate, see CERTIFICATE_SCHEMA},
      "history": [{"cost": .., "violation": .., "rows": ..}, ...],         # optional
@@ -47,8 +48,12 @@ Solution document (``"frpqp.solution"``)::
 
 The loader also checks that ``pos_coeffs`` integrates ``accel_coeffs`` and meets
 the problem's boundary conditions, so a solution cannot be paired with the wrong
-problem unnoticed. A loaded solution is a :class:`SolutionRecord`: it evaluates
-positions, velocities and accelerations without re-solving. The certificate's
+problem unnoticed. A loaded solution is a :class:`frpqp.Solution`, as
+:func:`frpqp.solve` returns it: it evaluates positions, velocities and
+accelerations without re-solving. ``legendre_coeffs`` (optional) are the solver's
+own shifted-Legendre input coefficients in s = t / T; with them the loaded solution
+is bit for bit the saved one, without them they are recomputed from ``accel_coeffs``.
+The stored ``cost`` must be the energy of the coefficients. The certificate's
 infinities (minimum separation of one vehicle, region excess without regions)
 are written as the strings ``"inf"`` and ``"-inf"``; non-finite history entries
 as ``null``.
@@ -61,24 +66,24 @@ import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .basis import from_paper, to_paper
 from .certificate import Certificate
 from .errors import InputError
 from .formations import Formation
 from .problem import Configuration, Problem, Region
+from .solution import Solution
 
 __all__ = [
     "VERSION",
     "DocumentError",
     "DocumentNotFoundError",
     "CERTIFICATE_SCHEMA",
-    "SolutionRecord",
     "load_problem",
     "dump_problem",
     "problem_to_dict",
@@ -746,102 +751,8 @@ def _polyval(coeffs: Array, t: ArrayLike) -> Array:
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class SolutionRecord:
-    """A stored FRP solution: coefficients, cost and certificate, evaluable without re-solving.
-
-    It has the read-only surface of the solver's solution (``position``, ``velocity``,
-    ``acceleration``, ``accel_coeffs``, ``pos_coeffs``, ``cost``, ``certificate``,
-    ``status``, ``iterations``, ``solve_time``), so plots and exports accept either.
-
-    Attributes
-    ----------
-    problem : Problem
-    accel_coeffs : ndarray, shape (N, D, K+1)
-        a_i(t) = sum_k accel_coeffs[i, :, k] t**k, t in seconds.
-    pos_coeffs : ndarray, shape (N, D, K+3)
-        p_i(t), likewise.
-    cost : float
-    certificate : frpqp.certificate.Certificate
-    status : str
-    iterations : int
-    solve_time : float
-    history : tuple of dict
-        Per-iteration records of the solve (``cost``, ``violation``, ``rows``, ...).
-    backend : str
-        The QP backend that produced it.
-    permutation : tuple of int or None
-        With goal assignment, the ``final`` slot of each vehicle.
-    """
-
-    problem: Problem
-    accel_coeffs: Array
-    pos_coeffs: Array
-    cost: float
-    certificate: Certificate
-    status: str = "loaded"
-    iterations: int = 0
-    solve_time: float = 0.0
-    history: tuple[dict[str, HistoryValue], ...] = field(default=())
-    backend: str = ""
-    permutation: tuple[int, ...] | None = None
-
-    @property
-    def T(self) -> float:
-        """Duration (s)."""
-        return self.problem.T
-
-    @property
-    def n_vehicles(self) -> int:
-        """Number of vehicles N."""
-        return self.problem.n_vehicles
-
-    @property
-    def dim(self) -> int:
-        """Spatial dimension D."""
-        return self.problem.dim
-
-    def _check_t(self, t: ArrayLike) -> NDArray[np.float64]:
-        arr = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.any(arr > self.T * (1 + 1e-12)):
-            raise InputError(f"t: times must lie in [0, T] = [0, {self.T:g}]")
-        return arr
-
-    def position(self, t: ArrayLike) -> Array:
-        """Positions at ``t``: a scalar gives (N, D), an array of M times (M, N, D)."""
-        return _polyval(self.pos_coeffs, self._check_t(t))
-
-    def velocity(self, t: ArrayLike) -> Array:
-        """Velocities at ``t``, shaped as :meth:`position`."""
-        c = self.pos_coeffs
-        return _polyval(c[:, :, 1:] * np.arange(1, c.shape[2]), self._check_t(t))
-
-    def acceleration(self, t: ArrayLike) -> Array:
-        """Accelerations at ``t``, shaped as :meth:`position`."""
-        return _polyval(self.accel_coeffs, self._check_t(t))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, SolutionRecord):
-            return NotImplemented
-        return (
-            problem_to_dict(self.problem) == problem_to_dict(other.problem)
-            and np.array_equal(self.accel_coeffs, other.accel_coeffs)
-            and np.array_equal(self.pos_coeffs, other.pos_coeffs)
-            and self.cost == other.cost
-            and self.certificate == other.certificate
-            and self.status == other.status
-            and self.iterations == other.iterations
-            and self.solve_time == other.solve_time
-            and self.history == other.history
-            and self.backend == other.backend
-            and self.permutation == other.permutation
-        )
-
-    __hash__ = None  # type: ignore[assignment]
-
-
 def solution_to_dict(solution: Any) -> dict[str, Any]:
-    """Return the solution document of a solver solution or a :class:`SolutionRecord`.
+    """Return the solution document of a solution.
 
     Parameters
     ----------
@@ -879,6 +790,7 @@ def solution_to_dict(solution: Any) -> dict[str, Any]:
         "problem": problem_to_dict(problem),
         "accel_coeffs": accel.tolist(),
         "pos_coeffs": pos.tolist(),
+        **({"legendre_coeffs": _tolist(solution.coef)} if hasattr(solution, "coef") else {}),
         "cost": cost,
         "status": str(getattr(solution, "status", "unknown")),
         "iterations": int(getattr(solution, "iterations", 0)),
@@ -898,7 +810,7 @@ def _permutation_to_list(perm: Any) -> list[int] | None:
 
 _SOLUTION_REQUIRED = ("format", "version", "problem", "accel_coeffs", "pos_coeffs", "cost", "certificate",
                       "status")
-_SOLUTION_OPTIONAL = ("iterations", "solve_time", "history", "backend", "permutation")
+_SOLUTION_OPTIONAL = ("iterations", "solve_time", "history", "backend", "permutation", "legendre_coeffs")
 def _certificate_to_dict(cert: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, kind in CERTIFICATE_SCHEMA.items():
@@ -940,8 +852,8 @@ def _certificate(value: Any, ctx: _Doc, root: str, n: int) -> Certificate:
     return Certificate(**out)
 
 
-def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> SolutionRecord:
-    """Validate a solution document and build its :class:`SolutionRecord`.
+def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Solution:
+    """Validate a solution document and build its :class:`frpqp.Solution`.
 
     Besides the schema, the loader checks that ``pos_coeffs`` is the double
     integral of ``accel_coeffs`` from the initial position and velocity, and that it
@@ -957,7 +869,7 @@ def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Sol
 
     Returns
     -------
-    SolutionRecord
+    Solution
     """
     ctx = _Doc(source)
     d = ctx.obj(dict(doc) if isinstance(doc, Mapping) else doc, "$")
@@ -978,11 +890,26 @@ def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Sol
     backend = ctx.string(d.get("backend", ""), "$.backend")
     permutation = _permutation(d.get("permutation"), ctx, n)
     _check_consistent(problem, accel, pos, ctx)
-    for arr in (accel, pos):
-        arr.setflags(write=False)
-    return SolutionRecord(
-        problem, accel, pos, cost, cert, status, iterations, solve_time, history, backend, permutation
+    if d.get("legendre_coeffs") is not None:
+        coef = ctx.array(d["legendre_coeffs"], "$.legendre_coeffs", (n, dim, K + 1))
+        again, _ = to_paper(coef, problem.initial.p, problem.initial.v, problem.T)
+        # compare in normalised time s = t / T, where every coefficient is an acceleration
+        powers = problem.T ** np.arange(K + 1)
+        bad = np.abs(again - accel) * powers > 1e-9 * (1.0 + float(np.max(np.abs(accel) * powers)))
+        if np.any(bad):
+            i, a, c = (int(x) for x in np.argwhere(bad)[0])
+            raise ctx.fail(f"$.legendre_coeffs[{i}][{a}]", f"does not give $.accel_coeffs[{i}][{a}][{c}]")
+    else:
+        coef = from_paper(accel, problem.T)
+    coef.setflags(write=False)
+    solution = Solution(
+        problem=problem, coef=coef, certificate=cert, iterations=iterations, history=list(history),
+        status=status, solve_time=solve_time, backend=backend,
+        permutation=None if permutation is None else np.array(permutation),
     )
+    if abs(solution.cost - cost) > 1e-8 * max(cost, 1e-12) + 1e-15:
+        raise ctx.fail("$.cost", f"{cost:.12g} is not the energy of the coefficients ({solution.cost:.12g})")
+    return solution
 
 
 def _history(value: Any, ctx: _Doc) -> tuple[dict[str, HistoryValue], ...]:
@@ -1036,7 +963,7 @@ def _check_consistent(problem: Problem, accel: Array, pos: Array, ctx: _Doc) -> 
         )
 
 
-def load_solution(path_or_dict: PathLike | Mapping[str, Any]) -> SolutionRecord:
+def load_solution(path_or_dict: PathLike | Mapping[str, Any]) -> Solution:
     """Load a solution document (file or decoded dict); see :func:`solution_from_dict`."""
     doc, source = read_document(path_or_dict)
     return solution_from_dict(doc, source)

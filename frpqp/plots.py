@@ -172,7 +172,7 @@ def plot_paths(
 
     Parameters
     ----------
-    solutions : Solution, SolutionRecord, or sequence of them
+    solutions : Solution or sequence of them
         One panel per solution (same number of vehicles and dimension).
     path : str or os.PathLike
         Output file (``.png``, ``.pdf``, ``.svg``, ...).
@@ -262,7 +262,7 @@ def plot_separation(
 
     Parameters
     ----------
-    sol : Solution or SolutionRecord
+    sol : Solution
     path : str or os.PathLike
         Output file.
     names : sequence of str, optional
@@ -342,7 +342,7 @@ def plot_limits(
 
     Parameters
     ----------
-    sol : Solution or SolutionRecord
+    sol : Solution
     path : str or os.PathLike
         Output file.
     v_max, a_max : float, optional
@@ -422,7 +422,7 @@ def animate(
 
     Parameters
     ----------
-    sol : Solution or SolutionRecord
+    sol : Solution
     path : str or os.PathLike
         Output ``.gif`` file.
     frames : int

@@ -21,7 +21,6 @@ from frpqp.io import (
     VERSION,
     DocumentError,
     DocumentNotFoundError,
-    SolutionRecord,
     dump_formations,
     dump_problem,
     dump_solution,
@@ -33,6 +32,7 @@ from frpqp.io import (
     solution_to_dict,
 )
 from frpqp.problem import Configuration, Problem, Region
+from frpqp.solution import Solution
 
 
 @pytest.fixture(scope="module")
@@ -106,21 +106,33 @@ def test_formations_round_trip(tmp_path):
 def test_solution_round_trip(tmp_path, solution):
     path = dump_solution(solution, tmp_path / "s.json")
     loaded = load_solution(path)
-    assert isinstance(loaded, SolutionRecord)
+    assert isinstance(loaded, Solution)
+    np.testing.assert_array_equal(loaded.coef, solution.coef)
     np.testing.assert_array_equal(loaded.accel_coeffs, solution.accel_coeffs)
     np.testing.assert_array_equal(loaded.pos_coeffs, solution.pos_coeffs)
     assert loaded.cost == solution.cost
     assert loaded.certificate == solution.certificate
     assert (loaded.status, loaded.iterations, loaded.solve_time) == (
         solution.status, solution.iterations, solution.solve_time)
-    assert list(loaded.history) == solution.history
+    assert loaded.history == solution.history and loaded.backend == "standin"
     # the record evaluates without re-solving, as the original does
     t = np.linspace(0, solution.T, 17)
     for name in ("position", "velocity", "acceleration"):
         np.testing.assert_allclose(getattr(loaded, name)(t), getattr(solution, name)(t), atol=1e-12)
     assert loaded.position(3.0).shape == (4, 2)
-    # a record saves and loads to an equal record
-    assert load_solution(dump_solution(loaded, tmp_path / "again.json")) == loaded
+    # a loaded solution saves to the same document
+    assert solution_to_dict(load_solution(dump_solution(loaded, tmp_path / "again.json"))) == \
+        solution_to_dict(solution)
+
+
+def test_solution_without_legendre_coefficients(solution_doc):
+    doc = copy.deepcopy(solution_doc)
+    del doc["legendre_coeffs"]
+    loaded = load_solution(doc)
+    t = np.linspace(0, loaded.T, 9)
+    reference = load_solution(solution_doc)
+    np.testing.assert_allclose(loaded.position(t), reference.position(t), rtol=1e-12, atol=1e-9)
+    assert loaded.cost == pytest.approx(reference.cost, rel=1e-9)
 
 
 @pytest.mark.parametrize("start, goal", paper.reconfigurations())
@@ -131,8 +143,9 @@ def test_real_solution_round_trip(tmp_path, start, goal):
     np.testing.assert_array_equal(loaded.accel_coeffs, sol.accel_coeffs)
     assert loaded.certificate == sol.certificate
     assert loaded.cost == sol.cost and loaded.status == sol.status
-    assert list(loaded.history) == list(sol.history)
-    assert loaded.backend == getattr(sol, "backend", "")
+    assert loaded.history == sol.history
+    assert loaded.backend == sol.backend
+    np.testing.assert_array_equal(loaded.coef, sol.coef)
     t = np.linspace(0.0, sol.T, 61)
     np.testing.assert_allclose(loaded.position(t), sol.position(t), atol=1e-9)
     np.testing.assert_allclose(loaded.velocity(t), sol.velocity(t), atol=1e-9)
@@ -178,7 +191,7 @@ def test_failed_write_leaves_the_old_file(tmp_path, monkeypatch, solution):
 
 
 def test_dump_refuses_non_finite_and_wrong_objects(tmp_path, solution):
-    bad = dataclasses.replace(solution, cost=float("nan"))
+    bad = dataclasses.replace(solution, coef=np.full_like(solution.coef, np.nan))
     with pytest.raises(InputError, match="must be finite"):
         dump_solution(bad, tmp_path / "s.json")
     with pytest.raises(InputError, match="expected a frpqp solution, missing 'problem'"):
@@ -365,6 +378,10 @@ SOLUTION_CASES = [
     (("accel_coeffs",), [[[0.0] * 5] * 2] * 3, r"\$\.accel_coeffs: expected 4 entries, got 3"),
     (("pos_coeffs", 1, 0), [0.0] * 6, r"\$\.pos_coeffs\[1\]\[0\]: expected 7 numbers, got 6"),
     (("cost",), -1.0, r"\$\.cost: the input energy cannot be negative"),
+    (("cost",), 123.0, r"\$\.cost: 123 is not the energy of the coefficients"),
+    (("legendre_coeffs", 0, 1), [0.0] * 5,
+     r"\$\.legendre_coeffs\[0\]\[1\]: does not give \$\.accel_coeffs\[0\]\[1\]"),
+    (("legendre_coeffs",), "x", r"\$\.legendre_coeffs: expected a 3-D array"),
     (("cost",), None, r"\$\.cost: expected a number, got null"),
     (("status",), 3, r"\$\.status: expected a string, got a number"),
     (("iterations",), -2, r"\$\.iterations: must be >= 0"),
