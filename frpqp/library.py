@@ -95,6 +95,13 @@ def polyval(coeffs: Array, t: ArrayLike) -> Array:
     ndarray, shape (...) for scalar t, (M, ...) for M times
     """
     t_arr = np.asarray(t, dtype=float)
+    if t_arr.ndim == 0:  # the simulators' hot path: one time, no broadcasting needed
+        x = float(t_arr)
+        out = coeffs[..., -1].astype(float)
+        for k in range(coeffs.shape[-1] - 2, -1, -1):
+            out *= x
+            out += coeffs[..., k]
+        return out
     tt = t_arr.reshape(t_arr.shape + (1,) * (coeffs.ndim - 1))
     out = np.broadcast_to(coeffs[..., -1], t_arr.shape + coeffs.shape[:-1]).copy()
     for k in range(coeffs.shape[-1] - 2, -1, -1):

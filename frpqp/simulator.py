@@ -129,11 +129,13 @@ class Tracker:
             raise InputError("omega_n, eta, a_max: must be positive")
         gains = np.stack([self.omega_n, self.eta], axis=1)
         uniq, inv = np.unique(gains, axis=0, return_inverse=True)
-        maps = np.stack([closed_loop_step(w, z, self.dt) for w, z in uniq])
-        phi = maps[inv.ravel()]  # (N, 2, 8)
-        # Coefficients as (8, N, 1) columns so that a step is broadcast multiply-adds over (R, N, D).
-        self._p = np.ascontiguousarray(phi[:, 0, :].T)  # (8, N)
-        self._v = np.ascontiguousarray(phi[:, 1, :].T)
+        inv = inv.ravel()
+        # One (2, 8) map per distinct set of gains, applied as one matrix product to its vehicles.
+        self._groups: list[tuple[slice | NDArray[np.intp], Array]] = []
+        for g, (w, z) in enumerate(uniq):
+            members = np.flatnonzero(inv == g)
+            idx = slice(None) if members.size == n_vehicles else members
+            self._groups.append((idx, closed_loop_step(w, z, self.dt)))
         self._kp = (self.omega_n**2)[:, None]
         self._kd = (2.0 * self.eta * self.omega_n)[:, None]
         self._amax = self.a_max[:, None]
@@ -162,8 +164,14 @@ class Tracker:
         x = np.empty((8,) + shape)
         for j, term in enumerate((p, v, rp, rv, ra, w, npos, nvel)):
             x[j] = term
-        p_new = np.einsum("jn,jrnd->rnd", self._p, x)
-        v_new = np.einsum("jn,jrnd->rnd", self._v, x)
+        if len(self._groups) == 1:
+            out = (self._groups[0][1] @ x.reshape(8, -1)).reshape((2,) + shape)
+        else:
+            out = np.empty((2,) + shape)
+            for idx, phi in self._groups:
+                part = x[:, :, idx]
+                out[:, :, idx] = (phi @ part.reshape(8, -1)).reshape((2,) + part.shape[1:])
+        p_new, v_new = out[0], out[1]
         if self._limited:
             cmd = ra - self._kd * (v + nvel - rv) - self._kp * (p + npos - rp)
             norm = np.linalg.norm(cmd, axis=-1, keepdims=True)
