@@ -149,6 +149,15 @@ class Basis:
         phi_p = self.T**2 * (L.legvander(x, K + 2) @ self._int2)
         return phi_p, phi_v, phi_a
 
+    def position_matrix(self, s: Array) -> Array:
+        """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows."""
+        x = 2.0 * np.asarray(s, dtype=float) - 1.0
+        return L.legvander(x, self.K + 2) @ self._int2_scaled
+
+    @cached_property
+    def _int2_scaled(self) -> Array:
+        return self.T**2 * self._int2
+
     # ---- Legendre series (in x) of p, v, a ------------------------------------------------
     def series(self, c: Array, p0: Array, v0: Array) -> tuple[Array, Array, Array]:
         """Legendre series in x of position, velocity and acceleration.

@@ -53,32 +53,33 @@ def _squared_norm(c: Array) -> Array:
 
 
 def _horner(c: Array, x: Array) -> Array:
-    """Evaluate polynomials c (B, m), ascending, at points x (B, C)."""
-    out = np.broadcast_to(c[:, -1:], x.shape).copy()
-    for k in range(c.shape[1] - 2, -1, -1):
-        out = out * x + c[:, k : k + 1]
-    return out
+    """Evaluate polynomials c (B, m), ascending, at points x (B, C) in [-1, 1]."""
+    return np.einsum("bk,bck->bc", c, x[..., None] ** np.arange(c.shape[1]))
 
 
 def _roots_in_interval(g: Array) -> Array:
-    """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1)."""
+    """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1).
+
+    Rows of lower effective degree d are multiplied by x^(m-1-d), so that one batched
+    eigenvalue call serves every row; the extra roots at x = 0 are points of the
+    interval and only add candidates.
+    """
     b, m = g.shape
-    out = np.full((b, max(m - 1, 1)), np.nan)
+    if m < 2:
+        return np.full((b, 1), np.nan)
     scale = np.max(np.abs(g), axis=1)
     significant = np.abs(g) > 1e-13 * scale[:, None]
     deg = np.where(significant.any(axis=1), m - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
-    for d in np.unique(deg):
-        if d < 1:
-            continue
-        rows = np.flatnonzero(deg == d)
-        monic = g[rows, :d] / g[rows, d : d + 1]
-        comp = np.zeros((rows.size, d, d))
-        comp[:, np.arange(1, d), np.arange(d - 1)] = 1.0
-        comp[:, :, -1] = -monic
-        r = np.linalg.eigvals(comp)
-        keep = (np.abs(r.imag) <= 1e-6 * (1.0 + np.abs(r.real))) & (np.abs(r.real) <= 1.0 + 1e-9)
-        out[rows, :d] = np.where(keep, np.clip(r.real, -1.0, 1.0), np.nan)
-    return out
+    idx = np.arange(m) - (m - 1 - deg)[:, None]
+    shifted = np.where(idx >= 0, np.take_along_axis(g, np.maximum(idx, 0), axis=1), 0.0)
+    lead = shifted[:, -1:]
+    n = m - 1
+    comp = np.zeros((b, n, n))
+    comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+    comp[:, :, -1] = -np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
+    r = np.linalg.eigvals(comp)
+    keep = (np.abs(r.imag) <= 1e-6 * (1.0 + np.abs(r.real))) & (np.abs(r.real) <= 1.0 + 1e-9) & (deg >= 1)[:, None]
+    return np.where(keep, np.clip(r.real, -1.0, 1.0), np.nan)
 
 
 @lru_cache(maxsize=64)
@@ -152,17 +153,31 @@ def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Arra
     for start in range(0, n_pairs, _CHUNK):  # chunks bound memory, each chunk vectorised
         sl = slice(start, start + _CHUNK)
         i, j = pairs[sl, 0], pairs[sl, 1]
-        f = _squared_norm(mono[i] - mono[j])
-        fmin, xmin, _, _, roots, rvals = _extrema(f, keep_roots=True)
-        dist[sl] = np.sqrt(np.maximum(fmin, 0.0))
+        diff = mono[i] - mono[j]
+        fmin, xmin, _, _, roots, rvals = _extrema(_squared_norm(diff), keep_roots=True)
+        dist[sl] = _distance_at(diff, xmin)
         xs[sl] = xmin
         if n_local:
-            rvals = np.where(np.isnan(roots), np.inf, rvals)
-            order = np.argsort(rvals, axis=1)[:, :n_local]
-            picked = np.take_along_axis(roots, order, axis=1)
-            first = np.where(np.isnan(picked[:, :1]), xmin[:, None], picked[:, :1])
-            local[sl] = np.where(np.isnan(picked), first, picked)
+            local[sl] = _lowest(roots, rvals, xmin, n_local)
     return dist, xs, local
+
+
+def _distance_at(diff: Array, x: Array) -> Array:
+    """``||diff_b(x_b)||`` for vector polynomials diff (B, D, n) in x: accurate where sqrt(f) is not (f ~ 0)."""
+    return np.linalg.norm(np.einsum("bdk,bk->bd", diff, x[:, None] ** np.arange(diff.shape[-1])), axis=1)
+
+
+def _lowest(roots: Array, values: Array, fallback: Array, n_local: int) -> Array:
+    """The n_local stationary points (B, n_local) of lowest value; missing ones repeat the lowest."""
+    if roots.shape[1] < n_local:
+        pad = n_local - roots.shape[1]
+        roots = np.pad(roots, ((0, 0), (0, pad)), constant_values=np.nan)
+        values = np.pad(values, ((0, 0), (0, pad)))
+    values = np.where(np.isnan(roots), np.inf, values)
+    order = np.argsort(values, axis=1)[:, :n_local]
+    picked = np.take_along_axis(roots, order, axis=1)
+    first = np.where(np.isnan(picked[:, :1]), fallback[:, None], picked[:, :1])
+    return np.where(np.isnan(picked), first, picked)
 
 
 def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array, Array]:
@@ -185,12 +200,6 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
     below = ~np.isnan(roots) & (vals < threshold**2)
     index, k = np.nonzero(below)
     return index, roots[index, k]
-
-
-def _norm_max(series: Array) -> tuple[Array, Array]:
-    """Max of ||.|| over [-1, 1] per vehicle; series (N, D, n) Legendre in x."""
-    _, _, fmax, xmax = _extrema(_squared_norm(_to_mono(series)))
-    return np.sqrt(np.maximum(fmax, 0.0)), xmax
 
 
 def _affine_mono(coeffs: Array, t0: float, t1: float) -> Array:
@@ -314,30 +323,17 @@ def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> flo
     return err
 
 
-def region_extrema(problem: Problem, pos_series: Array) -> tuple[Array, Array, Array]:
-    """Per region: the largest excess over its box, the vehicle and x where it is attained.
-
-    Returns
-    -------
-    excess, x : ndarray, shape (R,)
-        ``max(lower - min p, max p - upper)`` over axes and [-1, 1], and its x.
-    vehicles : ndarray of int, shape (R,)
-    """
-    if not problem.regions:
-        return np.empty(0), np.empty(0), np.empty(0, dtype=int)
-    veh = np.array([r.vehicle for r in problem.regions])
-    lo = np.stack([r.lower for r in problem.regions])
-    hi = np.stack([r.upper for r in problem.regions])
-    d = lo.shape[1]
-    mono = _to_mono(pos_series[veh]).reshape(len(veh) * d, -1)
-    fmin, xmin, fmax, xmax = _extrema(mono)
-    below = lo.ravel() - fmin
-    above = fmax - hi.ravel()
+def _region_excess(problem: Problem, fmin: Array, xmin: Array, fmax: Array, xmax: Array) -> tuple[Array, Array]:
+    """Per region, from the axis extrema (R * D,) of its vehicle: the largest excess and its x."""
+    lo = np.stack([r.lower for r in problem.regions]).ravel()
+    hi = np.stack([r.upper for r in problem.regions]).ravel()
+    d = problem.dim
+    below, above = lo - fmin, fmax - hi
     exc = np.maximum(below, above).reshape(-1, d)
     xs = np.where(below >= above, xmin, xmax).reshape(-1, d)
     k = np.argmax(exc, axis=1)
-    rows = np.arange(len(veh))
-    return exc[rows, k], xs[rows, k], veh
+    rows = np.arange(exc.shape[0])
+    return exc[rows, k], xs[rows, k]
 
 
 @dataclass(frozen=True)
@@ -373,6 +369,19 @@ class Checks:
     pair_local: Array
 
 
+def _stacked_extrema(polys: list[Array], keep_roots: bool = False) -> list[tuple[Array, ...]]:
+    """:func:`_extrema` of several batches of polynomials in one vectorised pass."""
+    m = max(p.shape[1] for p in polys)
+    f = np.zeros((sum(p.shape[0] for p in polys), m))
+    r0 = 0
+    for p in polys:
+        f[r0 : r0 + p.shape[0], : p.shape[1]] = p
+        r0 += p.shape[0]
+    out = _extrema(f, keep_roots=keep_roots)
+    ends = np.cumsum([p.shape[0] for p in polys])
+    return [tuple(o[e - p.shape[0] : e] for o in out) for p, e in zip(polys, ends, strict=True)]
+
+
 def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_local: int = 0) -> Checks:
     """Exact extrema over [0, T] for the given pairs (default all) and every vehicle.
 
@@ -383,19 +392,52 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
     """
     problem = traj.problem
     T = problem.T
+    n = problem.n_vehicles
     series = traj.series
     if pairs is None:
-        iu, ju = np.triu_indices(problem.n_vehicles, k=1)
+        iu, ju = np.triu_indices(n, k=1)
         pairs = np.stack([iu, ju], axis=1)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    if len(pairs):
+    mono_p = _to_mono(series[0])
+    # Speed, acceleration and region axes (and the pairs, when few) share one root-finding pass.
+    polys: list[Array] = []
+    want_v = full or problem.v_max is not None
+    want_a = full or problem.a_max is not None
+    if want_v:
+        polys.append(_squared_norm(_to_mono(series[1])))
+    if want_a:
+        polys.append(_squared_norm(_to_mono(series[2])))
+    veh = np.array([r.vehicle for r in problem.regions], dtype=np.int64)
+    if veh.size:
+        polys.append(mono_p[veh].reshape(veh.size * problem.dim, -1))
+    few = 0 < len(pairs) <= _CHUNK
+    if few:
+        diff = mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]
+        polys.append(_squared_norm(diff))
+    results = _stacked_extrema(polys, keep_roots=few and n_local > 0) if polys else []
+    nan = np.full(n, np.nan)
+    k = 0
+    speed = xv = accel = xa = nan
+    if want_v:
+        speed, xv = np.sqrt(np.maximum(results[k][2], 0.0)), results[k][3]
+        k += 1
+    if want_a:
+        accel, xa = np.sqrt(np.maximum(results[k][2], 0.0)), results[k][3]
+        k += 1
+    if veh.size:
+        exc, xr = _region_excess(problem, *results[k][:4])
+        k += 1
+    else:
+        exc, xr = np.empty(0), np.empty(0)
+    if few:
+        res = results[k]
+        xs = res[1]
+        dist = _distance_at(diff, xs)
+        local = _lowest(res[4], res[5], xs, n_local) if n_local else np.empty((len(pairs), 0))
+    elif len(pairs):
         dist, xs, local = pair_minima(series[0], pairs, n_local)
     else:
         dist, xs, local = np.empty(0), np.empty(0), np.empty((0, n_local))
-    nan = np.full(problem.n_vehicles, np.nan)
-    speed, xv = _norm_max(series[1]) if full or problem.v_max is not None else (nan, nan)
-    accel, xa = _norm_max(series[2]) if full or problem.a_max is not None else (nan, nan)
-    exc, xr, veh = region_extrema(problem, series[0])
     to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
     return Checks(
         pairs=pairs, pair_dist=dist, pair_time=to_t(xs), speed=speed, speed_time=to_t(xv), accel=accel,

@@ -54,6 +54,7 @@ Array = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
 
 _DPI = 150
+# Symmetric formations give identical curves: dashes (drawn above solid lines) keep both visible.
 _DASHES = ["-", (0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2))]
 
 
@@ -296,9 +297,8 @@ def plot_separation(
     shown = order[:max_pairs]
     cmap = matplotlib.colormaps["tab20" if len(shown) > 10 else "tab10"]
     for c, q in enumerate(shown):
-        # symmetric formations give identical curves: vary the dash so none hides another
         ax.plot(t, dist[:, q], lw=1.4, color=cmap(c), ls=_DASHES[c % len(_DASHES)],
-                label=f"{labels[iu[q]]} – {labels[ju[q]]}")
+                zorder=2 + 0.1 * (c % len(_DASHES)), label=f"{labels[iu[q]]} – {labels[ju[q]]}")
     if len(order) > max_pairs:
         ax.plot(t, dist.min(axis=1), color="black", lw=1.0, ls=":",
                 label=f"closest of all {len(order)} pairs")
@@ -383,7 +383,7 @@ def plot_limits(
     for ax, values, limit, ylabel, lname, peak, peak_t, peak_i in rows:
         for i in range(n):
             ax.plot(t / tau, values[:, i], color=colors[i], lw=1.4, ls=_DASHES[i % len(_DASHES)],
-                    label=labels[i] if n <= 10 else None)
+                    zorder=2 + 0.1 * (i % len(_DASHES)), label=labels[i] if n <= 10 else None)
         top = float(np.max(values))
         if limit is not None:
             ax.axhline(limit, color="crimson", ls="--", lw=1.5, label=f"{lname} = {limit:g}")

@@ -23,7 +23,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from collections.abc import Callable
 from typing import Any
 
@@ -171,9 +171,9 @@ class _Rows:
     def _geometry(self, owner: Array, s: Array) -> tuple[Array, Array]:
         """psi (R, nz) and base separation (R, D) of separation rows."""
         scp = self.scp
-        phi_p, _, _ = scp.basis.input_matrices(s)
-        I, J = self.pairs[owner, 0], self.pairs[owner, 1]
-        dbase = scp.base_position(I, s, phi_p) - scp.base_position(J, s, phi_p)
+        phi_p = scp.basis.position_matrix(s)
+        dp0, dv0, dc = scp.pair_differences
+        dbase = dp0[owner] + dv0[owner] * (scp.problem.T * s)[:, None] + np.einsum("rk,rdk->rd", phi_p, dc[owner])
         return phi_p @ scp.basis.nullspace, dbase
 
     def build(self) -> None:
@@ -315,6 +315,13 @@ class _SCP:
         self.length_scale = 1.0 + float(np.max(np.abs(np.concatenate([init.p, fin.p]))))
         self.chord = fin.p - init.p
         self.right = _lateral(self.chord)
+
+    @cached_property
+    def pair_differences(self) -> tuple[Array, Array, Array]:
+        """Per constrained pair: p0_i - p0_j (P, D), v0_i - v0_j (P, D), c_part_i - c_part_j (P, D, K+1)."""
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        init = self.problem.initial
+        return init.p[i] - init.p[j], init.v[i] - init.v[j], self.c_part[i] - self.c_part[j]
 
     # ---- iterate geometry --------------------------------------------------------------
     def base_position(self, veh: Array, s: Array, phi_p: Array) -> Array:
@@ -488,7 +495,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         if screen.feasible and (settled or it == options.max_iter):
             # A candidate answer: certify it exactly.
             traj = Trajectory(problem, scp.coef(z))
-            ch = check(traj, scp.pairs, full=False, n_local=_DIPS)
+            ch = check(traj, scp.pairs, n_local=_DIPS)
             cert = certificate_from(problem, ch)
             holds = cert.holds
             violation = problem.eps - cert.min_separation
@@ -498,7 +505,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         if options.callback is not None:
             options.callback(it, Trajectory(problem, scp.coef(z)))
         if holds:
-            best, converged = z, settled
+            best, converged, best_cert = z, settled, cert
             break
         if closest is None or violation < closest[0]:
             closest = (float(violation), z)
@@ -519,14 +526,13 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         prev_cost = cost
     if best is None and last_feasible is not None:
         final = Trajectory(problem, scp.coef(last_feasible))
-        if certificate_from(problem, check(final, scp.pairs, full=False)).holds:
+        best_cert = certificate_from(problem, check(final, scp.pairs))
+        if best_cert.holds:
             best = last_feasible
     elapsed = time.perf_counter() - t_start
     if best is None:
         raise _infeasible(problem, scp, closest, it)
-    final = Trajectory(problem, scp.coef(best))
-    cert = certificate_from(problem, check(final, scp.pairs))
-    return Solution(problem=problem, coef=final.coef, certificate=cert, iterations=it, history=history,
+    return Solution(problem=problem, coef=scp.coef(best), certificate=best_cert, iterations=it, history=history,
                     status="converged" if converged else "max_iter", solve_time=elapsed,
                     backend=chain.backend.name)
 
