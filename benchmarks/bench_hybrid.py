@@ -76,7 +76,7 @@ def test_simulator_1000_vehicles_3000_steps(benchmark):
     peer_final = simulate_solve_ivp(range(PEER_SUBSET))
     t_peer = (time.perf_counter() - start) * N / PEER_SUBSET  # extrapolated linearly to N vehicles
     np.testing.assert_allclose(peer_final, res.p[0, :PEER_SUBSET], atol=1e-5)
-    benchmark.extra_info.update(vehicle_steps=N * STEPS, solve_ivp_extrapolated_s=t_peer, ratio=t_peer / t_vec)
+    benchmark.extra_info.update(vehicle_steps=N * STEPS, solve_ivp_s=t_peer, ratio=t_peer / t_vec)
     print(f"\nsimulator {N} x {STEPS}: {t_vec:.3f} s (best of 3); solve_ivp per vehicle, {PEER_SUBSET} "
           f"vehicles timed, extrapolated to {N}: {t_peer:.1f} s; ratio {t_peer / t_vec:.0f}x")
 
@@ -107,5 +107,6 @@ def test_library_12_pairs_process_pool(benchmark, workers):
         lib = benchmark.pedantic(
             lambda: build_library(paper_formations(), executor=pool, **KW), rounds=3, iterations=1
         )
-    print(f"\nlibrary, 12 pairs, process pool of {workers} (warm): {benchmark.stats.stats.min * 1e3:.0f} ms; "
+    best = benchmark.stats.stats.min * 1e3
+    print(f"\nlibrary, 12 pairs, process pool of {workers} (warm): {best:.0f} ms; "
           f"{len(lib.entries)} certified")

@@ -23,7 +23,8 @@ P1 = np.array([[27.0, 0.0], [20.0, 10.0]])  # vehicle 0 moves 27 m: max speed 1.
 def certified(coeffs_pos, t1):
     """Exact (max speed, max accel) of position coefficients over [0, t1]."""
     vel = derivative(coeffs_pos)
-    return float(np.max(poly_norm_max(vel, 0.0, t1)[0])), float(np.max(poly_norm_max(derivative(vel), 0.0, t1)[0]))
+    speed = float(np.max(poly_norm_max(vel, 0.0, t1)[0]))
+    return speed, float(np.max(poly_norm_max(derivative(vel), 0.0, t1)[0]))
 
 
 def test_exact_rule_formula():

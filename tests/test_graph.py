@@ -48,7 +48,8 @@ def test_uncertified_edges_are_left_out(base):
 def test_unreachable_is_a_clear_error(base):
     lib = _library(base, {("line", "diamond"): (1.0, 30.0), ("wedge", "line"): (1.0, 30.0)})
     g = FormationGraph(lib)
-    with pytest.raises(UnreachableError, match=r"from 'line' to 'wedge'; reachable from 'line': \['diamond'\]"):
+    msg = r"from 'line' to 'wedge'; reachable from 'line': \['diamond'\]"
+    with pytest.raises(UnreachableError, match=msg):
         g.shortest_path("line", "wedge")
     assert issubclass(UnreachableError, frpqp.FrpqpError) and issubclass(UnreachableError, ValueError)
     with pytest.raises(frpqp.InputError, match="unknown formation 'hexagon'"):

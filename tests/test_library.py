@@ -38,7 +38,7 @@ def reference(tmp_path_factory):
 
 def test_build_and_evaluate_like_a_solution(reference):
     lib, _ = reference
-    assert lib.pairs == [("line", "diamond"), ("diamond", "wedge"), ("wedge", "rectangle"), ("rectangle", "line")]
+    assert lib.pairs == PAIRS
     sol = frpqp.solve_problem(paper.problem("line", "diamond"))
     rec = lib[("line", "diamond")]
     t = np.linspace(0, paper.T, 41)

@@ -56,8 +56,8 @@ def test_virtual_vehicles_track_within_1e_3():
 
 def test_wind_offset_of_the_slow_loop_and_saturation():
     mean = np.array([0.3, -0.2])
-    out = track(lambda t: (0.0, 0.0, 0.0), np.zeros((1, 2, 2)), dt=0.05, steps=600, omega_n=[1.0, W], eta=0.7,
-                wind=[Wind((0,), mean)])
+    out = track(lambda t: (0.0, 0.0, 0.0), np.zeros((1, 2, 2)), dt=0.05, steps=600, omega_n=[1.0, W],
+                eta=0.7, wind=[Wind((0,), mean)])
     np.testing.assert_allclose(out.p[0, 0], mean / 1.0**2, rtol=1e-3)  # steady error w / omega_n^2
     np.testing.assert_allclose(out.p[0, 1], 0.0, atol=1e-12)  # no wind on vehicle 1
     # A far-off start: the actuator limit caps the acceleration.
@@ -101,9 +101,10 @@ def test_synthetic_run_completes_and_logs_every_switch():
     aut, table = _paper_table()
     run = simulate(aut, table, commands=paper.sequence[1:], hold=2.0, **GAINS)
     assert run.status == ["completed"]
-    assert run.modes() == ["keep:line", "reconf:line->diamond", "keep:diamond", "reconf:diamond->wedge",
-                           "keep:wedge", "reconf:wedge->rectangle", "keep:rectangle", "reconf:rectangle->line",
-                           "keep:line"]
+    seq = paper.sequence
+    reconf = [f"reconf:{a}->{b}" for a, b in zip(seq[:-1], seq[1:], strict=True)]
+    keep = [f"keep:{f}" for f in seq]
+    assert run.modes() == [m for pair in zip(keep, reconf + [None], strict=True) for m in pair if m]
     assert len(run.switches()) == 8
     assert run.actual.shape == run.desired.shape == (len(run.t), 1, 4, 2)
 

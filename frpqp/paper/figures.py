@@ -117,7 +117,7 @@ def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
 
 
 def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
-    """Keeping modes on a circle, reconfiguration modes between them; visited transitions bold."""
+    """Draw keeping modes on a circle, reconfiguration modes between them; visited transitions bold."""
     plt = _pyplot()
     aut = rec.automaton
     forms = aut.formations
