@@ -177,7 +177,8 @@ def setpoint_time(t: ArrayLike, t0: ArrayLike, tau: ArrayLike, T: ArrayLike, dt:
     ``t_e = (t - t0 + dt) tau``, clamped to ``[0, T]`` (held at T once reached).
     Every argument broadcasts.
     """
-    return np.clip((np.asarray(t, dtype=float) - t0 + dt) * tau, 0.0, T)
+    start = np.asarray(t0, dtype=float)
+    return np.clip((np.asarray(t, dtype=float) - start + dt) * np.asarray(tau, dtype=float), 0.0, T)
 
 
 @dataclass(frozen=True, eq=False)
@@ -202,7 +203,7 @@ class ScaledTrajectory:
     tau: float
     t0: float = 0.0
     dt: float = 0.0
-    center: Array = field(default=None)  # type: ignore[assignment]
+    center: Array = field(default=None)  # type: ignore[arg-type]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tau", _positive(self.tau, "tau"))
@@ -282,7 +283,8 @@ class ReferenceTable:
         if len(T) != len(arrs) or len(tau) != len(arrs):
             raise InputError(f"T, tau: expected {len(arrs)} values each, got {len(T)} and {len(tau)}")
         n = max(a.shape[2] for a in arrs)
-        table = np.zeros((len(arrs),) + arrs[0].shape[:2] + (n,))
+        n_veh, dim = arrs[0].shape[0], arrs[0].shape[1]
+        table: Array = np.zeros((len(arrs), n_veh, dim, n))
         for q, a in enumerate(arrs):
             table[q, :, :, : a.shape[2]] = a
         self.coeffs = table
@@ -291,23 +293,25 @@ class ReferenceTable:
         if np.any(self.tau <= 0) or not np.all(np.isfinite(self.tau)):
             raise InputError("tau: every time scale must be positive and finite")
         if n < 3:
-            table = np.concatenate([table, np.zeros(table.shape[:3] + (3 - n,))], axis=3)
+            table = np.concatenate([table, np.zeros(table.shape[:-1] + (3 - n,))], axis=-1)
             self.coeffs = table
         self._vel = derivative(table)
         self._acc = derivative(self._vel)
-        self._exponents = np.arange(table.shape[3])
-        self._cached: tuple[Array, ...] | None = None
+        self._exponents = np.arange(self.coeffs.shape[-1])
+        self._cached: tuple[Any, ...] | None = None
 
     @property
     def n_modes(self) -> int:
         """Number of modes Q."""
         return int(self.coeffs.shape[0])
 
-    def finished(self, modes: Array, t: float, t0: Array, dt: float = 0.0) -> Array:
+    def finished(self, modes: NDArray[np.int64], t: float, t0: Array, dt: float = 0.0) -> NDArray[np.bool_]:
         """Whether the set point of each (run, vehicle) has reached its mode's T, shape of ``modes``."""
         return (t - t0 + dt) * self.tau[modes] >= self.T[modes]
 
-    def __call__(self, modes: Array, t: float, t0: Array, dt: float = 0.0) -> tuple[Array, Array, Array]:
+    def __call__(
+        self, modes: NDArray[np.int64], t: float, t0: Array, dt: float = 0.0
+    ) -> tuple[Array, Array, Array]:
         """Relative reference (p, v, a), each (R, N, D), for modes and start times (R, N).
 
         Parameters

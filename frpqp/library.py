@@ -401,14 +401,16 @@ def _problem(params: Mapping[str, Any], initial: Array, final: Array) -> Problem
     center = np.zeros(initial.shape[1]) if params["center"] is None else np.asarray(params["center"])
     regions = [Region(r["vehicle"], np.asarray(r["lower"]) - center, np.asarray(r["upper"]) - center)
                for r in params["regions"]]
-    return Problem(initial, final, T=params["T"], eps=params["eps"], K=params["K"], W=params["W"],
-                   a_max=params["a_max"], v_max=params["v_max"], regions=regions)
+    return Problem(initial, final, T=params["T"], eps=params["eps"], K=params["K"],  # type: ignore[arg-type]
+                   W=params["W"], a_max=params["a_max"], v_max=params["v_max"], regions=tuple(regions))
 
 
 def _solve_edge(task: dict[str, Any], solve: Callable[..., Any] | None = None) -> dict[str, Any]:
     """Solve one edge; runs in a worker process, so it takes and returns plain data."""
     if solve is None:
-        from . import solve_problem as solve  # type: ignore[attr-defined]
+        from . import solve_problem
+
+        solve = solve_problem
     params = task["params"]
     problem = _problem(params, np.asarray(task["initial"]), np.asarray(task["final"]))
     try:

@@ -305,7 +305,7 @@ def track(
         if k == steps:
             break
         p, v = tracker.step(p, v, ref, winds(float(t[k])), _noise(std, p.shape, rng))
-    return Track(t, desired, actual, p, v)
+    return Track(t.astype(float), desired, actual, p, v)
 
 
 @dataclass(frozen=True)
@@ -466,7 +466,7 @@ def simulate(
     if table.n_modes != len(automaton.modes):
         raise InputError(f"table: expected {len(automaton.modes)} modes (as the automaton), "
                          f"got {table.n_modes}")
-    n, d = table.coeffs.shape[1:3]
+    n, d = int(table.coeffs.shape[1]), int(table.coeffs.shape[2])
     c = np.asarray(center, dtype=float)
     c = c[:, None] if c.ndim == 1 else c
     if c.shape[0] != d:
@@ -516,7 +516,7 @@ def simulate(
         peer_ch = Channel(runs, n, n, (lo, hi), loss, rng)
         fresh_steps = int(round(freshness / dt))
 
-    t_rec = np.arange(steps + 1) * dt
+    t_rec: Array = np.arange(steps + 1, dtype=float) * dt
     c_vel = derivative(c)
     c_acc = derivative(c_vel)
     moving_center = c.shape[1] > 1
@@ -589,7 +589,7 @@ def simulate(
             fresh = (stamp >= 0) & (k - stamp <= fresh_steps)
             own = automaton.deltas(modes, dist)
             modes, switched, blocked = async_step(
-                automaton, modes, cmd_local, own, peer_mode, peer_delta, fresh, finished
+                automaton, modes, cmd_local, own, peer_mode, peer_delta, fresh, finished.astype(bool)
             )
         switched &= active[:, None]
         modes = np.where(active[:, None], modes, old)

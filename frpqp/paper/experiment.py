@@ -165,7 +165,7 @@ def experiment(
     durations = [0.0] * len(names) + [lib.entries[e].T for e in edges]
     table = ReferenceTable(coeffs, durations, [1.0] * len(names) + [taus[e] for e in edges])
     if winds is None:
-        winds = [Wind((0,), [0.15, -0.1], gust=0.2, gust_time=3.0)] if wind else []
+        winds = [Wind((0,), np.array([0.15, -0.1]), gust=0.2, gust_time=3.0)] if wind else []
     omega = np.full(n, paper.omega_n)
     omega[0] = REAL_OMEGA_N
     noise_std = np.zeros(n)
