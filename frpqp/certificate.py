@@ -314,12 +314,13 @@ class Certificate:
 
 
 def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> float:
+    """Largest relative mismatch of p, v, a at t = 0 and T (P_k(1) = 1, P_k(-1) = (-1)^k)."""
     err = 0.0
-    for cfg, x in ((problem.initial, -1.0), (problem.final, 1.0)):
-        for ser, target in zip(series, (cfg.p, cfg.v, cfg.a), strict=True):
-            val = L.legval(x, np.moveaxis(ser, -1, 0))
-            scale = 1.0 + np.max(np.abs(target))
-            err = max(err, float(np.max(np.abs(val - target)) / scale))
+    for ser, start, end in zip(series, (problem.initial.p, problem.initial.v, problem.initial.a),
+                               (problem.final.p, problem.final.v, problem.final.a), strict=True):
+        sign = (-1.0) ** np.arange(ser.shape[-1])
+        for val, target in ((ser @ sign, start), (ser.sum(axis=-1), end)):
+            err = max(err, float(np.max(np.abs(val - target)) / (1.0 + np.max(np.abs(target)))))
     return err
 
 

@@ -60,8 +60,9 @@ class SCPOptions:
 
     Attributes
     ----------
-    backend : str or sequence of str
-        QP backend name(s); after a failure the next one takes over (with a warning).
+    backend : str, QPBackend or sequence of them
+        QP backend name(s) or instance(s); after a failure the next one takes over (with a
+        warning). A single name also brings the other installed persistent backends as fallbacks.
     tol : float
         Stop when a certified iterate lowers the cost by less than ``tol`` (relative).
     max_iter : int
@@ -71,7 +72,7 @@ class SCPOptions:
         displays and tests); its return value is ignored.
     """
 
-    backend: str | tuple[str, ...] = "osqp"
+    backend: str | QPBackend | tuple[str | QPBackend, ...] = "osqp"
     tol: float = 1e-6
     max_iter: int = 100
     callback: Callable[[int, Trajectory], object] | None = None
@@ -132,7 +133,7 @@ class _Rows:
     half-space exactly where the next violation would be.
     """
 
-    def __init__(self, scp: "_SCP", n_moving: int = 3 * _DIPS) -> None:
+    def __init__(self, scp: "_SCP", n_moving: int = _DIPS) -> None:
         self.scp = scp
         pr = scp.problem
         m = pr.n_samples
@@ -367,10 +368,9 @@ class _SCP:
 class _BackendChain:
     """The requested backend, and the next installed ones should it fail."""
 
-    def __init__(self, names: tuple[str, ...]) -> None:
-        self.names = list(names)
-        self.backend: QPBackend = make_backend(self.names[0])
-        self._rest = self.names[1:]
+    def __init__(self, names: tuple[str | QPBackend, ...]) -> None:
+        first, *self._rest = names
+        self.backend: QPBackend = first if isinstance(first, QPBackend) else make_backend(first)
 
     def setup(self, *args: Any) -> None:
         self._args = args
@@ -396,16 +396,22 @@ class _BackendChain:
             if not self._rest:
                 raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
             nxt = self._rest.pop(0)
-            warnings.warn(f"QP backend {failed!r} {reason}; falling back to {nxt!r}", BackendFallbackWarning,
-                          stacklevel=4)
-            self.backend = make_backend(nxt)
+            self.backend = nxt if isinstance(nxt, QPBackend) else make_backend(nxt)
+            warnings.warn(f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
+                          BackendFallbackWarning, stacklevel=4)
             P, q, A, l, u = self._args
             self.backend.setup(P, q, A.copy(), l, u)
             self.backend.update(Ax=A.data, l=l, Px=P.data)
 
 
-def _backend_names(backend: str | tuple[str, ...] | list[str]) -> tuple[str, ...]:
-    """The requested backend(s), then the other installed persistent ones as fallbacks."""
+def _backend_names(backend: str | QPBackend | tuple[str | QPBackend, ...]) -> tuple[str | QPBackend, ...]:
+    """The requested backend(s), then the other installed persistent ones as fallbacks.
+
+    A :class:`~frpqp.qp.QPBackend` instance is used as it is (no fallbacks): the way to
+    plug in a solver of one's own.
+    """
+    if isinstance(backend, QPBackend):
+        return (backend,)
     if isinstance(backend, str):
         others = [b for b in available_backends() if ":" not in b and b != backend.strip().lower()]
         return (backend, *others)
@@ -452,14 +458,14 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     spread = 0.5 * grid.h  # moving rows sit at each dip and half a grid step either side
 
     def moving_rows(dips: Array) -> Array:
-        return np.concatenate([dips - spread, dips, dips + spread], axis=1)
+        return dips
 
     z_lin = scp.perturbed_start()
     moving = moving_rows(grid.screen(z_lin, _DIPS).dips)
     x_prev: Array | None = None
     history: list[dict[str, Any]] = []
     best: Array | None = None
-    last_feasible: Array | None = None
+    candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
     closest: tuple[float, Array] | None = None
     prev_cost = np.inf
     stuck = 0
@@ -491,7 +497,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         holds: bool | None = None
         ch: Checks | None = None
         if screen.feasible:
-            last_feasible = z
+            candidates.append((cost, it, z))
         if screen.feasible and (settled or it == options.max_iter):
             # A candidate answer: certify it exactly.
             traj = Trajectory(problem, scp.coef(z))
@@ -521,14 +527,22 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
             # Settled, yet a violation the moving rows do not reach: add static rows there.
             rows.build()
             need_setup = True
+        elif settled and not screen.feasible:
+            # Settled while still infeasible on the grid: the iterates alternate between
+            # linearisations. Pinning rows at the violating dips breaks the cycle.
+            bad = np.flatnonzero(screen.pair_min < problem.eps)
+            if bad.size and rows.add("sep", np.repeat(bad, _DIPS), screen.dips[bad].ravel()):
+                rows.build()
+                need_setup = True
         x_prev = None if need_setup else x
         z_lin = z
         prev_cost = cost
-    if best is None and last_feasible is not None:
-        final = Trajectory(problem, scp.coef(last_feasible))
-        best_cert = certificate_from(problem, check(final, scp.pairs))
-        if best_cert.holds:
-            best = last_feasible
+    if best is None:  # no settled iterate certified: the cheapest grid-feasible one that certifies
+        for _, _, z in sorted(candidates, key=lambda c: c[:2])[:20]:
+            best_cert = certificate_from(problem, check(Trajectory(problem, scp.coef(z)), scp.pairs))
+            if best_cert.holds:
+                best = z
+                break
     elapsed = time.perf_counter() - t_start
     if best is None:
         raise _infeasible(problem, scp, closest, it)
@@ -592,9 +606,14 @@ def _infeasible(problem: Problem, scp: _SCP, closest: tuple[float, Array] | None
             kind="accel", vehicle=cert.accel_vehicle, time=cert.accel_time,
             violation=cert.max_accel - problem.a_max, solution=traj,
         )
+    if cert.region_vehicle >= 0 and cert.region_violation > 0:
+        return InfeasibleError(
+            f"no certified solution: vehicle {cert.region_vehicle} leaves its region by "
+            f"{cert.region_violation:.3g} at t = {cert.region_time:.4g} s",
+            kind="region", vehicle=cert.region_vehicle, time=cert.region_time,
+            violation=cert.region_violation, solution=traj,
+        )
     return InfeasibleError(
-        f"no certified solution: vehicle {cert.region_vehicle} leaves its region by {cert.region_violation:.3g} "
-        f"at t = {cert.region_time:.4g} s",
-        kind="region", vehicle=cert.region_vehicle, time=cert.region_time,
-        violation=cert.region_violation, solution=traj,
+        f"no certified solution within {iterations} iterations (the closest iterate: {cert.describe()})",
+        kind="max_iter", solution=traj,
     )

@@ -29,6 +29,8 @@ class Screen:
     ----------
     min_dist : float
         Smallest pair distance on the grid.
+    pair_min : ndarray, shape (P,)
+        Each pair's smallest distance on the grid.
     dips : ndarray, shape (P, n_dips)
         Normalised times of each pair's lowest local minima (parabola-refined).
     feasible : bool
@@ -36,6 +38,7 @@ class Screen:
     """
 
     min_dist: float
+    pair_min: Array
     dips: Array
     feasible: bool
 
@@ -81,7 +84,8 @@ class Grid:
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         dist = np.linalg.norm(pos[i] - pos[j], axis=-1)  # (P, G)
         feasible = True
-        min_dist = float(dist.min()) if dist.size else np.inf
+        pair_min = dist.min(axis=1) if dist.size else np.full(len(self.pairs), np.inf)
+        min_dist = float(pair_min.min()) if pair_min.size else np.inf
         if min_dist < pr.eps:
             feasible = False
         for r in pr.regions:
@@ -92,7 +96,7 @@ class Grid:
             y = base + np.einsum("gk,ndk->ngd", psi, z)
             if np.max(np.linalg.norm(y, axis=-1)) > limit:
                 feasible = False
-        return Screen(min_dist=min_dist, dips=self._dips(dist, n_dips), feasible=feasible)
+        return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible)
 
     def _dips(self, dist: Array, n_dips: int) -> Array:
         """Lowest interior local minima of each row of dist (P, G), refined by a parabola."""
