@@ -16,6 +16,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) examples/demo.py
+	$(PY) examples/experiment.py
 
 test: $(STAMP)
 	$(PY) -m pytest -q

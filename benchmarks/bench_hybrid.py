@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 from frpqp import paper
 from frpqp.formations import grid, sphere
 from frpqp.library import build_library, derivative, polyval
-from frpqp.paper.experiment import paper_library
+from frpqp.paper.hybrid import paper_library
 from frpqp.simulator import track
 
 N, STEPS, DT = 1000, 3000, 0.01

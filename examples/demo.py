@@ -3,7 +3,7 @@
 Prints one row per reconfiguration (from, to, cost J, certified minimum separation,
 SCP iterations, milliseconds) and writes ``out/figure1_reconfigurations.png``: the
 four reconfiguration paths with UAV1's safety rectangle, like the paper's Figure 1.
-Then runs the paper's experiment (hybrid automaton and simulator) if it is there.
+``make demo`` then runs ``examples/experiment.py`` (the hybrid system in the loop).
 """
 
 from __future__ import annotations
@@ -83,11 +83,6 @@ def main() -> int:
     rows = solve_all()
     print(table(rows))
     print(f"wrote {figure1(rows, OUT / 'figure1_reconfigurations.png')}")
-    experiment = Path(__file__).with_name("experiment.py")
-    if experiment.exists():
-        import runpy
-
-        runpy.run_path(str(experiment), run_name="__main__")
     return 0
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from frpqp import paper
-from frpqp.paper.experiment import paper_library
+from frpqp.paper.hybrid import paper_library
 from frpqp.paper.figures import all_figures
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 from . import paper
 from .api import solve, solve_problem
 from .certificate import Certificate, certify
+from .controller import time_scale
 from .errors import (
     BackendError,
     BackendNotInstalledError,
@@ -30,7 +31,7 @@ from .solution import Solution
 __version__ = "0.1.0"
 
 __all__ = [
-    "solve", "solve_problem", "Configuration", "Problem", "Region", "Solution", "Certificate", "certify",
+    "solve", "solve_problem", "time_scale", "Configuration", "Problem", "Region", "Solution", "Certificate", "certify",
     "available_backends", "paper", "FrpqpError", "InputError", "ShapeError", "SeparationError",
     "BackendError", "BackendNotInstalledError", "SolverError", "InfeasibleError", "__version__",
 ]

@@ -44,7 +44,7 @@ __all__ = ["SCPOptions", "run_scp", "BackendFallbackWarning"]
 
 Array = NDArray[np.float64]
 
-_MARGIN = 1e-7  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
+_MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
 _PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right

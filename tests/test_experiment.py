@@ -6,7 +6,7 @@ import pytest
 from frpqp import paper
 from frpqp.automaton import keep_mode
 from frpqp.controller import scaled_limits
-from frpqp.paper.experiment import BALL_RADIUS, paper_library
+from frpqp.paper.hybrid import BALL_RADIUS, paper_library
 
 VISITED = ["keep:line", "reconf:line->diamond", "keep:diamond", "reconf:diamond->wedge", "keep:wedge",
            "reconf:wedge->rectangle", "keep:rectangle", "reconf:rectangle->line", "keep:line"]

@@ -104,9 +104,10 @@ def reconfigurations() -> list[tuple[str, str]]:
 
 
 def __getattr__(attr: str) -> Any:
-    # The experiment sits on the simulator, a layer above the solver: import it on first use.
+    # The experiment (frpqp/paper/hybrid.py) sits on the simulator, a layer above the solver:
+    # import it on first use.
     if attr == "experiment":
-        from .experiment import experiment
+        from .hybrid import experiment
 
         return experiment
     raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .experiment import ExperimentRecord
+from .hybrid import ExperimentRecord
 
 __all__ = ["figure5", "figure6", "state_diagram", "all_figures"]
 

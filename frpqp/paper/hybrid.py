@@ -10,8 +10,6 @@ with the exact time scale that keeps v_max and a_max (DESIGN.md 5).
 
 from __future__ import annotations
 
-import sys
-import types
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -205,14 +203,3 @@ def experiment(
         automaton=automaton,
         communication=communication,
     )
-
-
-class _CallableModule(types.ModuleType):
-    # ``frpqp.paper.experiment`` is both this module and, by the public contract, a function.
-    # Importing the module rebinds the package attribute to the module, whatever the package's
-    # lazy __getattr__ returned first; so the module itself calls through to the function.
-    def __call__(self, *args: object, **kwargs: object) -> ExperimentRecord:
-        return experiment(*args, **kwargs)  # type: ignore[arg-type]
-
-
-sys.modules[__name__].__class__ = _CallableModule
