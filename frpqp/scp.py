@@ -23,7 +23,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
 from collections.abc import Callable
 from typing import Any
 
@@ -32,7 +32,8 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from .basis import basis
-from .certificate import Checks, certificate_from, check, pair_dips
+from .certificate import Certificate, Checks, certificate_from, check, pair_dips
+from .culling import near_pairs, swept_boxes
 from .errors import FrpqpError, InfeasibleError, SolverError
 from .problem import Problem
 from .qp import QPBackend, available_backends, make_backend
@@ -40,13 +41,15 @@ from .screening import Grid
 from .solution import Solution
 from .trajectory import Trajectory
 
-__all__ = ["SCPOptions", "run_scp", "BackendFallbackWarning"]
+__all__ = ["SCPOptions", "run_scp", "certify_all", "near_pairs_of", "BackendFallbackWarning"]
 
 Array = NDArray[np.float64]
 
 _MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
+_NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
+_ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
 _PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right
 
 
@@ -133,24 +136,59 @@ class _Rows:
     half-space exactly where the next violation would be.
     """
 
-    def __init__(self, scp: "_SCP", n_moving: int = _DIPS) -> None:
+    def __init__(self, scp: "_SCP", grid: Grid, pairs: Array, z: Array, n_moving: int = _DIPS) -> None:
         self.scp = scp
+        self.grid = grid
         pr = scp.problem
         m = pr.n_samples
-        s = (np.arange(m) + 1.0) / (m + 1.0)
-        self.s_range = (s[0], s[-1])  # moving rows stay off the fixed end points
-        self.pairs = scp.pairs  # (P, 2) constrained pairs
-        n_pairs = len(self.pairs)
+        self.samples = (np.arange(m) + 1.0) / (m + 1.0)
+        self.s_range = (self.samples[0], self.samples[-1])  # rows stay off the fixed end points
         self.n_moving = n_moving
-        self.sep_pair = np.repeat(np.arange(n_pairs), m)
-        self.sep_s = np.tile(s, n_pairs)
+        self.pairs = np.empty((0, 2), dtype=np.int64)  # constrained pairs, in the order they came
+        self._keys = np.empty(0, dtype=np.int64)  # sorted keys i * N + j of self.pairs
+        self.sep_pair = np.empty(0, dtype=np.int64)
+        self.sep_s = np.empty(0)
         n = pr.n_vehicles
         lim = pr.v_max is not None or pr.a_max is not None
         self.lim_vehicle = np.repeat(np.arange(n), m) if lim else np.empty(0, dtype=int)
-        self.lim_s = np.tile(s, n) if lim else np.empty(0)
+        self.lim_s = np.tile(self.samples, n) if lim else np.empty(0)
         self.reg_index = np.repeat(np.arange(len(pr.regions)), m)
-        self.reg_s = np.tile(s, len(pr.regions))
+        self.reg_s = np.tile(self.samples, len(pr.regions))
+        self.add_pairs(pairs, z)
         self.build()
+
+    def index_of(self, pairs: Array) -> Array:
+        """Position in :attr:`pairs` of each given pair (i < j), -1 where it is not constrained."""
+        if not self._keys.size:
+            return np.full(len(pairs), -1, dtype=np.int64)
+        keys = pairs[:, 0] * self.scp.problem.n_vehicles + pairs[:, 1]
+        pos = np.minimum(np.searchsorted(self._keys, keys), self._keys.size - 1)
+        return np.where(self._keys[pos] == keys, self._order[pos], -1)
+
+    def add_pairs(self, pairs: Array, z: Array) -> int:
+        """Constrain new pairs (ignoring known ones): static rows at the samples where they are near.
+
+        Near means closer than ``eps (1 + _NEAR)`` at the iterate z; a pair that comes
+        near elsewhere later gets rows there from its moving rows and refinements.
+        """
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        if len(self.pairs):
+            pairs = pairs[self.index_of(pairs) < 0]
+        if not len(pairs):
+            return 0
+        first = len(self.pairs)
+        self.pairs = np.concatenate([self.pairs, pairs])
+        keys = self.pairs[:, 0] * self.scp.problem.n_vehicles + self.pairs[:, 1]
+        self._order = np.argsort(keys)
+        self._keys = keys[self._order]
+        pos = self.grid.positions(z)
+        g = self.grid.index(self.samples)
+        dist = np.linalg.norm(pos[pairs[:, 0]][:, g] - pos[pairs[:, 1]][:, g], axis=-1)  # (new, M)
+        near = dist < self.scp.problem.eps * (1.0 + _NEAR)
+        owner, k = np.nonzero(near)
+        self.sep_pair = np.concatenate([self.sep_pair, first + owner])
+        self.sep_s = np.concatenate([self.sep_s, self.samples[k]])
+        return len(pairs)
 
     def add(self, kind: str, index: Array, s: Array) -> int:
         """Add static rows (skipping times within 1e-9 of a row of the same owner)."""
@@ -173,7 +211,7 @@ class _Rows:
         """psi (R, nz) and base separation (R, D) of separation rows."""
         scp = self.scp
         phi_p = scp.basis.position_matrix(s)
-        dp0, dv0, dc = scp.pair_differences
+        dp0, dv0, dc = self._pair_diff
         dbase = dp0[owner] + dv0[owner] * (scp.problem.T * s)[:, None] + np.einsum("rk,rdk->rd", phi_p, dc[owner])
         return phi_p @ scp.basis.nullspace, dbase
 
@@ -193,6 +231,9 @@ class _Rows:
 
         # Separation rows, static then moving (values change every iteration).
         P = len(self.pairs)
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        init = pr.initial
+        self._pair_diff = (init.p[i] - init.p[j], init.v[i] - init.v[j], scp.c_part[i] - scp.c_part[j])
         self.dyn_pair = np.repeat(np.arange(P), self.n_moving)
         self.static_psi, self.static_dbase = self._geometry(self.sep_pair, self.sep_s)
         owner = np.concatenate([self.sep_pair, self.dyn_pair])
@@ -311,18 +352,9 @@ class _SCP:
         self.cost_const = float(np.sum(problem.W * np.sum(self.c_part**2 * b.energy_diag, axis=-1)))
         self.n_z = N * D * nz
         self.col = np.arange(self.n_z).reshape(N, D, nz)
-        iu, ju = np.triu_indices(N, k=1)
-        self.pairs = np.stack([iu, ju], axis=1)
         self.length_scale = 1.0 + float(np.max(np.abs(np.concatenate([init.p, fin.p]))))
         self.chord = fin.p - init.p
         self.right = _lateral(self.chord)
-
-    @cached_property
-    def pair_differences(self) -> tuple[Array, Array, Array]:
-        """Per constrained pair: p0_i - p0_j (P, D), v0_i - v0_j (P, D), c_part_i - c_part_j (P, D, K+1)."""
-        i, j = self.pairs[:, 0], self.pairs[:, 1]
-        init = self.problem.initial
-        return init.p[i] - init.p[j], init.v[i] - init.v[j], self.c_part[i] - self.c_part[j]
 
     # ---- iterate geometry --------------------------------------------------------------
     def base_position(self, veh: Array, s: Array, phi_p: Array) -> Array:
@@ -421,6 +453,39 @@ def _backend_names(backend: str | QPBackend | tuple[str | QPBackend, ...]) -> tu
     return names
 
 
+def _all_pairs(n: int) -> Array:
+    iu, ju = np.triu_indices(n, k=1)
+    return np.stack([iu, ju], axis=1).astype(np.int64)
+
+
+def near_pairs_of(traj: Trajectory, radius: float) -> Array:
+    """Pairs that may come within ``radius`` (all pairs for small groups, else swept-box culling)."""
+    n = traj.n_vehicles
+    if n * (n - 1) // 2 <= _ALL_PAIRS:
+        return _all_pairs(n)
+    lower, upper = swept_boxes(traj.series[0])
+    return near_pairs(lower, upper, radius)
+
+
+def certify_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
+    """Exact checks over every pair that the boxes cannot prove at least min-distance apart.
+
+    Culled pairs are at least the culling radius apart; the radius is raised to the
+    exact minimum found until that minimum is no larger than the radius, so the
+    reported minimum is the minimum over all pairs.
+    """
+    problem = traj.problem
+    radius = problem.eps
+    while True:
+        pairs = near_pairs_of(traj, radius)
+        ch = check(traj, pairs, n_local=n_local)
+        cert = certificate_from(problem, ch)
+        n = problem.n_vehicles
+        if cert.min_separation <= radius or len(pairs) == n * (n - 1) // 2:
+            return ch, cert
+        radius = cert.min_separation * (1.0 + 1e-9) if np.isfinite(cert.min_separation) else 2.0 * radius
+
+
 def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     """Solve ``problem`` by sequential convexification and certify the answer.
 
@@ -439,32 +504,36 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     options = options or SCPOptions()
     t_start = time.perf_counter()
     scp = _SCP(problem, options)
-    rows = _Rows(scp)
-    chain = _BackendChain(_backend_names(options.backend))
     N, D, nz = problem.n_vehicles, problem.dim, scp.basis.n_free
-    n_pairs = len(scp.pairs)
-    n_var = scp.n_z + n_pairs
-    rho = 10.0 * max(scp.cost_const, 1e-12) / problem.eps * max(1.0, problem.n_samples / 4)
+    T, eps = problem.T, problem.eps
+    near = eps * (1.0 + _NEAR)
+    grid = Grid(problem, scp.basis, scp.c_part, 4 * (problem.n_samples + 1) + 1)
+    chain = _BackendChain(_backend_names(options.backend))
+    rho = 10.0 * max(scp.cost_const, 1e-12) / eps * max(1.0, problem.n_samples / 4)
     rho_max = rho * 1e8
-    # Slack s of a pair costs rho s + (rho / eps) s^2 / 2: the L1 part keeps the penalty exact
-    # (s = 0 whenever the row multipliers stay below rho), the small quadratic part keeps the
-    # QP strongly convex, which first-order solvers (OSQP) need to converge fast.
-    p_diag = np.concatenate([np.repeat(2.0 * problem.W.ravel(), nz), np.full(n_pairs, rho / problem.eps)])
-    P = sp.csc_matrix((p_diag, np.arange(n_var, dtype=np.int32), np.arange(n_var + 1)), shape=(n_var, n_var))
-    q = np.concatenate([np.zeros(scp.n_z), np.full(n_pairs, rho)])
-    T = problem.T
 
-    grid = Grid(problem, scp.basis, scp.c_part, scp.pairs, 4 * (problem.n_samples + 1) + 1)
-    spread = 0.5 * grid.h  # moving rows sit at each dip and half a grid step either side
+    def objective(n_pairs: int) -> tuple[sp.csc_matrix, Array]:
+        # Slack s of a pair costs rho s + (rho / eps) s^2 / 2: the L1 part keeps the penalty exact
+        # (s = 0 whenever the row multipliers stay below rho), the small quadratic part keeps the
+        # QP strongly convex, which first-order solvers (OSQP) need to converge fast.
+        n_var = scp.n_z + n_pairs
+        diag = np.concatenate([np.repeat(2.0 * problem.W.ravel(), nz), np.full(n_pairs, rho / eps)])
+        P = sp.csc_matrix((diag, np.arange(n_var, dtype=np.int32), np.arange(n_var + 1)), shape=(n_var, n_var))
+        return P, np.concatenate([np.zeros(scp.n_z), np.full(n_pairs, rho)])
 
-    def moving_rows(dips: Array) -> Array:
-        return dips
+    def screen_near(z: Array) -> tuple[Array, Any]:
+        cand = near_pairs_of(Trajectory(problem, scp.coef(z)), near)
+        return cand, grid.screen(z, cand, _DIPS)
 
     z_lin = scp.perturbed_start()
-    moving = moving_rows(grid.screen(z_lin, _DIPS).dips)
+    cand, screen = screen_near(z_lin)
+    rows = _Rows(scp, grid, cand[screen.pair_min < near], z_lin)
+    moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), _DIPS), 0.5))
+    P, q = objective(len(rows.pairs))
     x_prev: Array | None = None
     history: list[dict[str, Any]] = []
     best: Array | None = None
+    best_cert: Certificate | None = None
     candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
     closest: tuple[float, Array] | None = None
     prev_cost = np.inf
@@ -490,9 +559,9 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         z = x[: scp.n_z].reshape(N, D, nz)
         slack = float(np.max(x[scp.n_z :], initial=0.0))
         cost = scp.cost(z)
-        screen = grid.screen(z, _DIPS)
-        moving = moving_rows(screen.dips)
-        violation = problem.eps - screen.min_dist
+        cand, screen = screen_near(z)
+        moving = _moving(rows, cand, screen.dips, moving)
+        violation = eps - screen.min_dist
         settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
         holds: bool | None = None
         ch: Checks | None = None
@@ -501,13 +570,13 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         if screen.feasible and (settled or it == options.max_iter):
             # A candidate answer: certify it exactly.
             traj = Trajectory(problem, scp.coef(z))
-            ch = check(traj, scp.pairs, n_local=_DIPS)
-            cert = certificate_from(problem, ch)
+            ch, cert = certify_all(traj, n_local=_DIPS)
             holds = cert.holds
-            violation = problem.eps - cert.min_separation
-            moving = moving_rows(ch.pair_local / T)
+            violation = eps - cert.min_separation
+            moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
         history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
-                            rows=rows.n_sep, slack=slack, rho=float(q[scp.n_z]) if n_pairs else 0.0))
+                            rows=rows.n_sep, pairs=len(rows.pairs), slack=slack,
+                            rho=float(q[scp.n_z]) if len(q) > scp.n_z else 0.0))
         if options.callback is not None:
             options.callback(it, Trajectory(problem, scp.coef(z)))
         if holds:
@@ -515,43 +584,60 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
             break
         if closest is None or violation < closest[0]:
             closest = (float(violation), z)
-        if slack > _SAMPLE_TOL * problem.eps:
-            if q[scp.n_z] < rho_max:
+        grow = rows.add_pairs(cand[screen.pair_min < near], z)  # pairs that came near
+        if slack > _SAMPLE_TOL * eps:
+            if rho < rho_max:
+                rho *= 10.0
                 q[scp.n_z :] *= 10.0
                 P.data[scp.n_z :] *= 10.0
             else:
                 stuck += 1
                 if stuck >= 5:
                     break
-        elif ch is not None and _refine(rows, problem, ch, traj):
+        elif ch is not None:
             # Settled, yet a violation the moving rows do not reach: add static rows there.
-            rows.build()
-            need_setup = True
+            grow += _refine(rows, problem, ch, traj, z)
         elif settled and not screen.feasible:
             # Settled while still infeasible on the grid: the iterates alternate between
             # linearisations. Pinning rows at the violating dips breaks the cycle.
-            bad = np.flatnonzero(screen.pair_min < problem.eps)
-            if bad.size and rows.add("sep", np.repeat(bad, _DIPS), screen.dips[bad].ravel()):
-                rows.build()
-                need_setup = True
+            bad = screen.pair_min < eps
+            owner = rows.index_of(cand[bad])
+            ok = owner >= 0
+            grow += rows.add("sep", np.repeat(owner[ok], _DIPS), screen.dips[bad][ok].ravel())
+        if grow:
+            n_old = len(moving)
+            rows.build()
+            P, q = objective(len(rows.pairs))
+            fresh = np.full((len(rows.pairs) - n_old, rows.n_moving), 0.5)  # until their dips are seen
+            moving = _moving(rows, cand, screen.dips, np.concatenate([moving, fresh]))
+            need_setup = True
         x_prev = None if need_setup else x
         z_lin = z
         prev_cost = cost
     if best is None:  # no settled iterate certified: the cheapest grid-feasible one that certifies
         for _, _, z in sorted(candidates, key=lambda c: c[:2])[:20]:
-            best_cert = certificate_from(problem, check(Trajectory(problem, scp.coef(z)), scp.pairs))
+            _, best_cert = certify_all(Trajectory(problem, scp.coef(z)))
             if best_cert.holds:
                 best = z
                 break
     elapsed = time.perf_counter() - t_start
-    if best is None:
+    if best is None or best_cert is None:
         raise _infeasible(problem, scp, closest, it)
     return Solution(problem=problem, coef=scp.coef(best), certificate=best_cert, iterations=it, history=history,
                     status="converged" if converged else "max_iter", solve_time=elapsed,
                     backend=chain.backend.name)
 
 
-def _refine(rows: _Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
+def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:
+    """Moving-row times (P_rows, n_moving) from dips found for ``pairs``; other pairs keep theirs."""
+    out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
+    idx = rows.index_of(pairs)
+    ok = idx >= 0
+    out[idx[ok]] = dips[ok]
+    return out
+
+
+def _refine(rows: _Rows, problem: Problem, ch: Checks, traj: Trajectory, z: Array) -> int:
     """Add rows where bounds are violated; return how many were added.
 
     A violating pair gets a row at every dip of its distance below eps (1 + 1e-4),
@@ -561,11 +647,12 @@ def _refine(rows: _Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
     added = 0
     bad = np.flatnonzero(ch.pair_dist < problem.eps)
     if bad.size:
-        idx, x = pair_dips(traj.series[0], ch.pairs[bad], problem.eps * (1.0 + 1e-4))
-        # ch.pairs are the constrained pairs in order: a checked pair's index is its row owner.
-        owner = np.concatenate([bad, bad[idx]])
-        s = np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0])
-        added += rows.add("sep", owner, s)
+        pairs = ch.pairs[bad]
+        added += rows.add_pairs(pairs, z)
+        idx, x = pair_dips(traj.series[0], pairs, problem.eps * (1.0 + 1e-4))
+        owner = rows.index_of(pairs)
+        added += rows.add("sep", np.concatenate([owner, owner[idx]]),
+                          np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0]))
     for limit, val, tt in ((problem.v_max, ch.speed, ch.speed_time), (problem.a_max, ch.accel, ch.accel_time)):
         if limit is not None and np.any(val > limit):
             over = np.flatnonzero(val > limit)
@@ -582,7 +669,7 @@ def _infeasible(problem: Problem, scp: _SCP, closest: tuple[float, Array] | None
         return InfeasibleError(f"no QP solution in {iterations} iterations", kind="separation")
     _, z = closest
     traj = Trajectory(problem, scp.coef(z))
-    cert = certificate_from(problem, check(traj, scp.pairs))
+    _, cert = certify_all(traj)
     if cert.min_separation < problem.eps:
         i, j = cert.pair
         left = problem.eps - cert.min_separation

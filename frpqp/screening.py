@@ -52,14 +52,12 @@ class Grid:
     basis : Basis
     c_part : ndarray, shape (N, D, K+1)
         Particular (boundary-condition) part of the input coefficients.
-    pairs : ndarray of int, shape (P, 2)
     n_grid : int
         Grid points on [0, 1], end points included.
     """
 
-    def __init__(self, problem: Problem, basis: Basis, c_part: Array, pairs: Array, n_grid: int) -> None:
+    def __init__(self, problem: Problem, basis: Basis, c_part: Array, n_grid: int) -> None:
         self.problem = problem
-        self.pairs = pairs
         s = np.linspace(0.0, 1.0, n_grid)
         self.h = s[1] - s[0]
         self.s = s
@@ -77,14 +75,26 @@ class Grid:
                     base = base + v0[:, None, :]
                 self.limits.append((limit, phi @ Z, base))
 
-    def screen(self, z: Array, n_dips: int) -> Screen:
-        """Screen free coefficients z (N, D, nz); return the lowest ``n_dips`` dips per pair."""
+    def index(self, s: Array) -> Array:
+        """Nearest grid index of normalised times s."""
+        return np.clip(np.rint(np.asarray(s) / self.h).astype(np.int64), 0, self.s.size - 1)
+
+    def positions(self, z: Array) -> Array:
+        """Positions (N, G, D) on the grid for free coefficients z (N, D, nz)."""
+        return self.base + np.einsum("gk,ndk->ngd", self.psi, z)
+
+    def screen(self, z: Array, pairs: Array, n_dips: int) -> Screen:
+        """Screen free coefficients z (N, D, nz) for ``pairs`` (P, 2); the lowest ``n_dips`` dips per pair.
+
+        Pairs not given must be known apart by other means (culling); regions and limits
+        are screened for every vehicle.
+        """
         pr = self.problem
-        pos = self.base + np.einsum("gk,ndk->ngd", self.psi, z)
-        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        pos = self.positions(z)
+        i, j = pairs[:, 0], pairs[:, 1]
         dist = np.linalg.norm(pos[i] - pos[j], axis=-1)  # (P, G)
         feasible = True
-        pair_min = dist.min(axis=1) if dist.size else np.full(len(self.pairs), np.inf)
+        pair_min = dist.min(axis=1) if dist.size else np.full(len(pairs), np.inf)
         min_dist = float(pair_min.min()) if pair_min.size else np.inf
         if min_dist < pr.eps:
             feasible = False

@@ -66,19 +66,28 @@ def test_cost_is_eq7_by_quadrature(paper_solutions):
 
 
 def test_cost_never_rises_once_feasible():
-    """Once an iterate is certified feasible, no later QP raises the cost (1e-6 relative)."""
+    """Once an iterate is feasible for the QP's rows, the next QP does not raise the cost.
+
+    The rows ask eps (1 + margin) and regions shrunk by the same margin, so "feasible"
+    here means the certified minimum separation and region excess clear that margin.
+    """
+    from frpqp.scp import _MARGIN
+
     compared = 0
     for a, b in paper.reconfigurations():
         seen: list[tuple[float, bool]] = []
 
         def record(it, traj, seen=seen):
-            seen.append((traj.cost, frpqp.certify(traj).holds))
+            cert = frpqp.certify(traj)
+            box = traj.problem.regions[0]
+            inside = cert.region_violation <= -_MARGIN * float(np.min(box.upper - box.lower))
+            seen.append((traj.cost, cert.min_separation >= paper.eps * (1 + _MARGIN) and inside))
 
         # tol = 0: iterate as long as the cost strictly falls, to see many feasible iterates.
         run_scp(paper.problem(a, b), SCPOptions(tol=0.0, max_iter=15, callback=record))
         for (before, feasible), (after, _) in zip(seen, seen[1:], strict=False):
             if feasible:  # the previous iterate lies in the next QP's feasible set
-                assert after <= before * (1 + 1e-6)
+                assert after <= before * (1 + 1e-9)
                 compared += 1
     assert compared >= 1  # the property was exercised, not vacuous
 

@@ -1,0 +1,108 @@
+"""Pair culling: which pairs can come within a radius, decided conservatively.
+
+Over each of W time windows, a vehicle's position polynomial lies in the convex hull
+of its Bernstein control points on that window, so inside their axis-aligned box.
+Two vehicles whose boxes are at least ``radius`` apart in every window are at least
+``radius`` apart for all t: that pair needs no separation row, and the certificate
+may rely on the boxes for it. The boxes are matched window by window with a
+k-d tree (scipy.spatial.cKDTree), so the work grows with the number of near pairs,
+not with N^2.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from math import comb
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+__all__ = ["swept_boxes", "near_pairs"]
+
+Array = NDArray[np.float64]
+
+
+@lru_cache(maxsize=32)
+def _bernstein_matrices(n: int, windows: int) -> Array:
+    """(W, n, n): Legendre coefficients in x on [-1, 1] to Bernstein coefficients on each window."""
+    from numpy.polynomial import legendre as L
+
+    leg2mono = np.zeros((n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = 1.0
+        leg2mono[: k + 1, k] = L.leg2poly(e)
+    # Monomials in u in [0, 1] to Bernstein: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k.
+    mono2bern = np.zeros((n, n))
+    for j in range(n):
+        for k in range(j + 1):
+            mono2bern[j, k] = comb(j, k) / comb(n - 1, k)
+    edges = np.linspace(-1.0, 1.0, windows + 1)
+    out = np.empty((windows, n, n))
+    for w in range(windows):
+        a, h = edges[w], edges[w + 1] - edges[w]
+        # x = a + h u: monomials in x to monomials in u.
+        shift = np.zeros((n, n))
+        for k in range(n):
+            for j in range(k + 1):
+                shift[j, k] = comb(k, j) * h**j * a ** (k - j)
+        out[w] = mono2bern @ shift @ leg2mono
+    return out
+
+
+def swept_boxes(pos_series: Array, windows: int = 16) -> tuple[Array, Array]:
+    """Boxes that contain each vehicle's path over each time window.
+
+    Parameters
+    ----------
+    pos_series : ndarray, shape (N, D, n)
+        Legendre series in x = 2 t / T - 1 of the positions.
+    windows : int
+        Equal time windows over [0, T].
+
+    Returns
+    -------
+    lower, upper : ndarray, shape (N, W, D)
+    """
+    B = _bernstein_matrices(pos_series.shape[-1], windows)
+    ctrl = np.einsum("wjk,ndk->nwdj", B, pos_series)
+    return ctrl.min(axis=-1), ctrl.max(axis=-1)
+
+
+def near_pairs(lower: Array, upper: Array, radius: float) -> Array:
+    """Pairs (i < j) whose boxes come closer than ``radius`` in some window.
+
+    Every pair left out is at least ``radius`` apart at all times.
+
+    Parameters
+    ----------
+    lower, upper : ndarray, shape (N, W, D)
+        Boxes from :func:`swept_boxes`.
+    radius : float
+
+    Returns
+    -------
+    ndarray of int, shape (P, 2), sorted
+    """
+    n, w_count, _ = lower.shape
+    if n < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    center = 0.5 * (lower + upper)
+    half = 0.5 * (upper - lower)
+    keys: list[Array] = []
+    for w in range(w_count):  # a loop over windows; each window is one vectorised tree query
+        c, hw = center[:, w], half[:, w]
+        reach = radius + 2.0 * float(np.max(np.linalg.norm(hw, axis=1)))
+        cand = cKDTree(c).query_pairs(reach, output_type="ndarray")
+        if cand.size == 0:
+            continue
+        i, j = cand[:, 0], cand[:, 1]
+        gap = np.maximum(np.abs(c[i] - c[j]) - hw[i] - hw[j], 0.0)
+        close = np.einsum("pd,pd->p", gap, gap) < radius**2
+        a, b = np.minimum(i, j)[close], np.maximum(i, j)[close]
+        keys.append(a.astype(np.int64) * n + b)
+    if not keys:
+        return np.empty((0, 2), dtype=np.int64)
+    key = np.unique(np.concatenate(keys))
+    return np.stack([key // n, key % n], axis=1)
