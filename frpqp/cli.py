@@ -1,0 +1,573 @@
+"""The ``frpqp`` command line: solve, build libraries, simulate, plot, export, the paper.
+
+Exit codes
+    ``0`` done; ``1`` infeasible (the diagnosis on stderr: kind, pair or vehicle,
+    time, violation); ``2`` bad input (one line naming the field and the fix);
+    ``3`` a QP backend failed (:class:`frpqp.SolverError`); ``4`` an internal error
+    (a bug: rerun with ``--debug`` and report the traceback).
+
+Errors are one line on stderr, never a traceback, unless ``--debug`` is given.
+Documents go to the files named by ``-o`` (or, for ``solve`` without ``-o``, to
+stdout); summaries and progress bars go to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, NoReturn
+
+from .errors import FrpqpError, InfeasibleError, InputError, SolverError
+
+__all__ = ["main", "EXIT_OK", "EXIT_INFEASIBLE", "EXIT_INPUT", "EXIT_SOLVER", "EXIT_INTERNAL"]
+
+EXIT_OK = 0
+EXIT_INFEASIBLE = 1
+EXIT_INPUT = 2
+EXIT_SOLVER = 3
+EXIT_INTERNAL = 4
+
+PROG = "frpqp"
+
+
+class _UsageError(Exception):
+    """An argument the parser refused (exit 2, one line)."""
+
+    def __init__(self, prog: str, message: str) -> None:
+        super().__init__(message)
+        self.prog = prog
+
+
+class _Parser(argparse.ArgumentParser):
+    # argparse prints the usage block and exits; a user error here is one line instead.
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(self.prog, message)
+
+
+def _fmt(examples: str) -> dict[str, Any]:
+    return {"epilog": "examples:\n" + examples, "formatter_class": argparse.RawDescriptionHelpFormatter}
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+@contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """Send file descriptor 1 to stderr while solving.
+
+    Some QP libraries print from C (OSQP's "Polishing not needed"); stdout carries
+    the solution document and must hold nothing else.
+    """
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no real stdout (embedded interpreters): nothing to protect
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _note(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def _backend(value: str) -> str | tuple[str, ...]:
+    names = tuple(v.strip() for v in value.split(",") if v.strip())
+    if not names:
+        raise InputError("--backend: expected a backend name, e.g. osqp or daqp,osqp")
+    return names[0] if len(names) == 1 else names
+
+
+def _progress(args: argparse.Namespace) -> bool | None:
+    return False if args.no_progress else None
+
+
+def _pairs(values: Sequence[str] | None) -> list[tuple[str, str]] | None:
+    if not values:
+        return None
+    out = []
+    for v in values:
+        a, sep, b = v.partition(":")
+        if not sep or not a or not b:
+            raise InputError(f"--pairs: expected FROM:TO (e.g. line:diamond), got {v!r}")
+        out.append((a, b))
+    return out
+
+
+def _describe_infeasible(exc: InfeasibleError) -> str:
+    parts = [f"infeasible ({exc.kind})"]
+    if exc.pair is not None:
+        parts.append(f"pair {exc.pair[0]}-{exc.pair[1]}")
+    if exc.vehicle is not None:
+        parts.append(f"vehicle {exc.vehicle}")
+    if exc.time is not None:
+        parts.append(f"t = {exc.time:.6g} s")
+    if exc.violation == exc.violation:  # not NaN
+        parts.append(f"violation {exc.violation:.6g}")
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    return ", ".join(parts) + (f": {first}" if first else "")
+
+
+def _hint(exc: BaseException) -> str:
+    from .io import DocumentError, DocumentNotFoundError
+    from .library import LibraryError
+
+    if isinstance(exc, DocumentNotFoundError) or "no such file" in str(exc):
+        return " (check the path)"
+    if isinstance(exc, (DocumentError, LibraryError)):
+        return " (fix that field; the schemas are in docs/file-formats.md)"
+    from .errors import BackendError, BackendNotInstalledError, SeparationError
+
+    if isinstance(exc, SeparationError):
+        return " (move the vehicles apart or lower eps)"
+    if isinstance(exc, BackendError) and not isinstance(exc, BackendNotInstalledError):
+        from .qp import available_backends
+
+        return f" (installed backends: {', '.join(available_backends())})"
+    return ""
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+# --------------------------------------------------------------------------- verbs
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from . import solve_problem
+    from .io import dump_solution, dumps, load_problem, solution_to_dict
+    from .units import check_units
+
+    problem = load_problem(args.problem)
+    if not args.no_unit_check:
+        check_units(problem)
+    with _stdout_to_stderr():
+        sol = solve_problem(problem, backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter)
+    c = sol.certificate
+    if args.output:
+        dump_solution(sol, args.output)
+    else:
+        sys.stdout.write(dumps(solution_to_dict(sol)) + "\n")
+    if not args.quiet:
+        where = f" -> {args.output}" if args.output else ""
+        _note(f"solved{where}: J = {sol.cost:.6g}, min separation {c.min_separation:.6g} m "
+              f"(pair {c.pair[0]}-{c.pair[1]} at t = {c.time:.4g} s, eps {problem.eps:g}), "
+              f"{sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms, backend {sol.backend}")
+    return EXIT_OK
+
+
+def _cmd_library_build(args: argparse.Namespace) -> int:
+    from .distributed import executor_for
+    from .io import load_formations
+    from .library import build_library
+
+    forms = load_formations(args.formations)
+    with executor_for(args.scheduler, args.workers) as ex, _stdout_to_stderr():
+        lib = build_library(
+            forms, _pairs(args.pairs), path=args.output, T=args.T, eps=args.eps, K=args.K,
+            a_max=args.a_max, v_max=args.v_max, center=args.center, backend=args.backend,
+            tol=args.tol, max_iter=args.max_iter, executor=ex, workers=1 if ex is None else None,
+            progress=_progress(args),
+        )
+    _note(f"library -> {args.output}: {len(lib.entries)} certified edges, {len(lib.failures)} infeasible")
+    for (a, b), why in lib.failures.items():
+        _note(f"  infeasible {a} -> {b}: {_one_line(why)}")
+    return EXIT_OK
+
+
+def _cmd_library_show(args: argparse.Namespace) -> int:
+    lib = _load_library(args.library)
+    n, d = next(iter(lib.formations.values())).offsets.shape
+    p = lib.params
+    print(f"{args.library}: {len(lib.formations)} formations of {n} vehicles in {d}-D; "
+          f"T = {p['T']:g} s, eps = {p['eps']:g} m, K = {p['K']}")
+    for (a, b), r in lib.entries.items():
+        c = r.certificate
+        print(f"  {a} -> {b}: J = {r.cost:.6g}, min separation {c.min_separation:.6g} m, "
+              f"max speed {c.max_speed:.4g} m/s, max accel {c.max_accel:.4g} m/s^2")
+    for (a, b), why in lib.failures.items():
+        print(f"  {a} -> {b}: infeasible ({_one_line(why)})")
+    return EXIT_OK
+
+
+def _load_library(path: str) -> Any:
+    from .library import LibraryError, load_library
+
+    if not Path(path).is_file():
+        raise LibraryError(f"$: {path}: no such file")
+    return load_library(path)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .batch import simulate_batch
+    from .distributed import executor_for
+    from .io import write_json_atomic
+    from .simulator import Wind
+
+    lib = _load_library(args.library)
+    seeds = args.seeds if args.seeds else list(range(args.runs))
+    winds = []
+    if args.wind is not None:
+        n = next(iter(lib.formations.values())).n_vehicles
+        vehicles = args.wind_vehicles if args.wind_vehicles else list(range(n))
+        winds = [Wind(tuple(vehicles), np.asarray(args.wind, dtype=float), gust=args.gust)]
+    options: dict[str, Any] = {
+        "communication": args.communication, "loss": args.loss, "dt": args.dt, "hold": args.hold,
+        "noise": args.noise,
+    }
+    for key in ("center", "v_max", "a_max", "radius"):
+        if getattr(args, key) is not None:
+            options[key] = getattr(args, key)
+    with executor_for(args.scheduler, args.workers) as ex:
+        runs = simulate_batch(lib, args.sequence, seeds, executor=ex, progress=_progress(args),
+                              wind=winds, **options)
+    for r in runs:
+        errs = ", ".join(f"{e:.3g}" for e in r.max_error)
+        _note(f"seed {r.seed}: {r.status} after {r.duration:.2f} s, {len(r.switch_times)} switches, "
+              f"{r.violations} invariant violations, max tracking error [{errs}] m")
+    if args.output:
+        write_json_atomic({"format": "frpqp.runs", "version": 1, "library": str(args.library),
+                           "sequence": list(args.sequence), "runs": [r.to_json() for r in runs]}, args.output)
+        _note(f"wrote {args.output}")
+    return EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_INFEASIBLE
+
+
+_PLOTS = ("paths", "separation", "limits", "animation")
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .io import load_solution
+
+    sol = load_solution(args.solution)
+    from . import plots  # matplotlib only now: the rest of the CLI starts without it
+
+    kinds = list(_PLOTS[:3]) if not args.kind else list(dict.fromkeys(args.kind))
+    if "all" in kinds:
+        kinds = list(_PLOTS)
+    out = Path(args.output)
+    stem = Path(args.solution).stem
+    p = sol.problem
+    for kind in kinds:
+        if kind == "paths":
+            path = plots.plot_paths(sol, out / f"{stem}_paths.{args.format}")
+        elif kind == "separation":
+            path = plots.plot_separation(sol, out / f"{stem}_separation.{args.format}")
+        elif kind == "limits":
+            path = plots.plot_limits(sol, out / f"{stem}_limits.{args.format}",
+                                     v_max=args.v_max if args.v_max is not None else p.v_max,
+                                     a_max=args.a_max if args.a_max is not None else p.a_max, tau=args.tau)
+        else:
+            path = plots.animate(sol, out / f"{stem}.gif", frames=args.frames)
+        _note(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_crazyswarm, export_samples
+    from .io import load_solution
+
+    sol = load_solution(args.solution)
+    if args.target == "crazyswarm":
+        res = export_crazyswarm(sol, args.output, names=args.names, tau=args.tau, tol=args.tol,
+                                altitude=args.altitude, scale=args.scale, offset=args.offset)
+        _note(f"wrote {len(res.paths)} Crazyswarm CSV files and {res.summary.name} to {args.output}: "
+              f"{res.pieces.n_pieces} pieces of {res.pieces.duration:.4g} s in total, "
+              f"max position error {res.max_error:.3g} m")
+    else:
+        path = export_samples(sol, args.output, rate=args.rate, tau=args.tau, altitude=args.altitude,
+                              scale=args.scale, offset=args.offset)
+        _note(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from . import paper
+    from .paper.hybrid import paper_library
+    from .progress import Progress
+
+    out = Path(args.output)
+    if args.library:
+        lib = _load_library(args.library)
+    else:
+        with _stdout_to_stderr():
+            lib = paper_library(progress=_progress(args))
+        lib.save(out / "library.json")
+        _note(f"wrote {out / 'library.json'}")
+    for (a, b), r in lib.entries.items():
+        _note(f"  {a} -> {b}: J = {r.cost:.6g}, min separation {r.certificate.min_separation:.6g} m "
+              f"(eps {paper.eps:g}), {r.iterations} iterations")
+    records = []
+    with Progress(len(args.communication), "experiment", enable=_progress(args)) as bar:
+        for communication in args.communication:
+            records.append(paper.experiment(seed=args.seed, wind=not args.no_wind,
+                                            communication=communication, library=lib))
+            bar.update()
+    status = EXIT_OK
+    for rec in records:
+        err = np.linalg.norm(rec.actual - rec.desired, axis=-1)
+        _note(f"{rec.communication}: {rec.status} after {rec.t[-1]:.1f} s; modes {' -> '.join(rec.modes)}; "
+              f"max tracking error UAV1 {err[:, 0].max():.3f} m, virtual {err[:, 1:].max():.2e} m")
+        if rec.status != "completed":
+            status = EXIT_INFEASIBLE
+        if not args.no_figures:
+            from .paper.figures import all_figures
+
+            for path in all_figures(rec, out):
+                _note(f"wrote {path}")
+    return status
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def _number_list(n: int | str, metavar: str) -> dict[str, Any]:
+    return {"nargs": n, "type": float, "metavar": metavar, "default": None}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Make the ``frpqp`` argument parser (every verb with examples in its ``--help``)."""
+    from . import __version__
+
+    parser = _Parser(
+        prog=PROG,
+        description="Certified formation reconfiguration planning (FRP) of vehicle groups.",
+        **_fmt(
+            "  frpqp solve problem.json -o solution.json\n"
+            "  frpqp library build formations.json -o library.json --workers 2\n"
+            "  frpqp simulate library.json --sequence line diamond wedge --runs 4\n"
+            "  frpqp plot solution.json -o figures/\n"
+            "  frpqp export crazyswarm solution.json -o flight/\n"
+            "  frpqp paper -o out/\n\n"
+            "exit codes: 0 done, 1 infeasible, 2 bad input, 3 QP backend failure, 4 internal error"
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"frpqp {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
+    parser.add_argument("--no-progress", action="store_true", help="never draw progress bars")
+    verbs = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+
+    s = verbs.add_parser("solve", help="solve a problem document; write the solution document",
+                         description="Solve the FRP of a problem document (JSON) and write the certified "
+                                     "solution document.",
+                         **_fmt("  frpqp solve problem.json -o solution.json\n"
+                                "  frpqp solve problem.json --backend daqp,osqp > solution.json\n"
+                                "  frpqp solve problem.json -o sol.json --tol 1e-8 --max-iter 200"))
+    s.add_argument("problem", metavar="PROBLEM.json")
+    s.add_argument("-o", "--output", metavar="SOLUTION.json", help="solution file (default: stdout)")
+    s.add_argument("--backend", default="osqp",
+                   help="QP backend, or a comma-separated list tried in order (default osqp)")
+    s.add_argument("--tol", type=float, default=1e-6, help="relative cost decrease that stops (default 1e-6)")
+    s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
+    s.add_argument("--no-unit-check", action="store_true",
+                   help="skip the checks of frpqp.units (moves needing > 1000 g, limits no trajectory meets)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no summary line on stderr")
+    s.set_defaults(run=_cmd_solve)
+
+    lib = verbs.add_parser("library", help="build or show a reconfiguration library",
+                           description="Reconfiguration libraries: FRP solutions between formations.",
+                           **_fmt("  frpqp library build formations.json -o library.json\n"
+                                  "  frpqp library show library.json"))
+    lib_verbs = lib.add_subparsers(dest="library_verb", metavar="ACTION", required=True)
+    b = lib_verbs.add_parser(
+        "build", help="solve every ordered pair of formations (resumes an existing file)",
+        description="Solve the FRP between every ordered pair of the formations of a formation-set "
+                    "document. The library file is rewritten after every edge, so an interrupted "
+                    "build resumes where it stopped.",
+        **_fmt("  frpqp library build formations.json -o library.json\n"
+               "  frpqp library build formations.json -o library.json --T 20 --eps 5 --pairs line:wedge\n"
+               "  frpqp library build formations.json -o library.json --workers 8\n"
+               "  frpqp library build formations.json -o library.json --scheduler tcp://10.0.0.5:8786\n"
+               "  frpqp library build formations.json -o library.json --scheduler local --workers 2"))
+    b.add_argument("formations", metavar="FORMATIONS.json")
+    b.add_argument("-o", "--output", metavar="LIB.json", required=True,
+                   help="library file (resumed if it exists)")
+    b.add_argument("--pairs", nargs="+", metavar="FROM:TO",
+                   help="edges to solve (default: every ordered pair)")
+    b.add_argument("--T", type=float, default=30.0, help="duration of every reconfiguration, s (default 30)")
+    b.add_argument("--eps", type=float, default=10.0, help="minimum separation, m (default 10)")
+    b.add_argument("--K", type=int, default=4, help="order of the input polynomial (default 4)")
+    b.add_argument("--a-max", type=float, default=None, help="acceleration limit, m/s^2")
+    b.add_argument("--v-max", type=float, default=None, help="speed limit, m/s")
+    b.add_argument("--center", **_number_list("+", "X"), help="group center, absolute")
+    b.add_argument("--backend", default="osqp", help="QP backend (default osqp)")
+    b.add_argument("--tol", type=float, default=1e-6)
+    b.add_argument("--max-iter", type=int, default=100)
+    b.add_argument("--workers", type=int, default=None,
+                   help="processes (default: one per core; 1 solves in this process)")
+    b.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="Dask scheduler address (tcp://host:port), or 'local' for a local Dask cluster")
+    b.set_defaults(run=_cmd_library_build)
+    sh = lib_verbs.add_parser("show", help="list a library's edges and certificates",
+                              **_fmt("  frpqp library show library.json"))
+    sh.add_argument("library", metavar="LIB.json")
+    sh.set_defaults(run=_cmd_library_show)
+
+    sim = verbs.add_parser(
+        "simulate", help="fly a formation sequence with a library (hybrid automaton, wind, lossy links)",
+        description="Fly a sequence of formations with a library's reconfigurations: the hybrid "
+                    "automaton switches on its guards, the controller time-scales to the limits, "
+                    "one run per seed. Exit 1 if a run does not complete.",
+        **_fmt("  frpqp simulate library.json --sequence line diamond wedge rectangle line\n"
+               "  frpqp simulate library.json --sequence line wedge --wind 0.15 -0.1 --gust 0.2 "
+               "--wind-vehicles 0\n"
+               "  frpqp simulate library.json --sequence line diamond --communication async --loss 0.3 "
+               "--runs 16 --workers 4 -o runs.json\n"
+               "  frpqp simulate library.json --sequence line diamond --seeds 3 7 --scheduler tcp://head:8786"))
+    sim.add_argument("library", metavar="LIB.json")
+    sim.add_argument("--sequence", nargs="+", required=True, metavar="FORMATION",
+                     help="formations to fly, the first kept at t = 0")
+    sim.add_argument("--runs", type=int, default=1, help="runs, with seeds 0..RUNS-1 (default 1)")
+    sim.add_argument("--seeds", type=int, nargs="+", default=None, help="explicit seeds, one run each")
+    sim.add_argument("--communication", choices=("sync", "async"), default="sync")
+    sim.add_argument("--loss", type=float, default=0.2, help="message loss probability (async)")
+    sim.add_argument("--wind", **_number_list("+", "A"), help="mean wind acceleration, m/s^2 per axis")
+    sim.add_argument("--gust", type=float, default=0.0, help="gust standard deviation, m/s^2")
+    sim.add_argument("--wind-vehicles", type=int, nargs="+", default=None,
+                     help="vehicles in the wind (default all)")
+    sim.add_argument("--noise", type=float, default=0.0, help="sensor noise standard deviation (m, m/s)")
+    sim.add_argument("--center", **_number_list("+", "X"), help="group center (default the library's)")
+    sim.add_argument("--v-max", type=float, default=None,
+                     help="speed limit for time scaling (default the library's)")
+    sim.add_argument("--a-max", type=float, default=None, help="acceleration limit (default the library's)")
+    sim.add_argument("--radius", type=float, default=None, help="guard ball radius, m (default eps/4)")
+    sim.add_argument("--dt", type=float, default=0.02, help="step, s (default 0.02)")
+    sim.add_argument("--hold", type=float, default=5.0, help="time kept in each formation, s (default 5)")
+    sim.add_argument("--workers", type=int, default=1, help="processes (default 1: this process)")
+    sim.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                     help="Dask scheduler address, or 'local'")
+    sim.add_argument("-o", "--output", metavar="RUNS.json", help="write the run summaries (JSON)")
+    sim.set_defaults(run=_cmd_simulate)
+
+    pl = verbs.add_parser("plot", help="figures of a solution (paths, separation, limits, GIF)",
+                          description="Draw a solution document's figures into a directory "
+                                      "(files, no windows).",
+                          **_fmt("  frpqp plot solution.json -o figures/\n"
+                                 "  frpqp plot solution.json -o figures/ --kind separation --format pdf\n"
+                                 "  frpqp plot solution.json -o figures/ --kind all --frames 30"))
+    pl.add_argument("solution", metavar="SOLUTION.json")
+    pl.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
+    pl.add_argument("--kind", nargs="+", choices=(*_PLOTS, "all"), default=None,
+                    help="figures to draw (default paths separation limits)")
+    pl.add_argument("--format", default="png", choices=("png", "pdf", "svg"),
+                    help="file format (default png)")
+    pl.add_argument("--v-max", type=float, default=None, help="speed limit line (default the problem's)")
+    pl.add_argument("--a-max", type=float, default=None,
+                    help="acceleration limit line (default the problem's)")
+    pl.add_argument("--tau", type=float, default=1.0, help="time scale of the limits plot")
+    pl.add_argument("--frames", type=int, default=60, help="frames of the GIF")
+    pl.set_defaults(run=_cmd_plot)
+
+    ex = verbs.add_parser("export", help="files a fleet can fly (Crazyswarm CSV, sampled set points)",
+                          description="Export a solution document for flight.",
+                          **_fmt("  frpqp export crazyswarm solution.json -o flight/\n"
+                                 "  frpqp export crazyswarm solution.json -o flight/ --tau 0.5 --scale 0.05 "
+                                 "--altitude 1.0\n"
+                                 "  frpqp export samples solution.json -o setpoints.csv --rate 50"))
+    ex_verbs = ex.add_subparsers(dest="target", metavar="TARGET", required=True)
+    for target, helptext, example in (
+        ("crazyswarm", "one uav_trajectory CSV per vehicle and summary.json (max position error)",
+         "  frpqp export crazyswarm solution.json -o flight/ --tol 1e-3\n"
+         "  frpqp export crazyswarm solution.json -o flight/ --names cf1 cf2 cf3"),
+        ("samples", "one CSV of t, vehicle, position, velocity, acceleration at a rate",
+         "  frpqp export samples solution.json -o setpoints.csv --rate 100"),
+    ):
+        e = ex_verbs.add_parser(target, help=helptext, description=helptext, **_fmt(example))
+        e.add_argument("solution", metavar="SOLUTION.json")
+        e.add_argument("-o", "--output", required=True,
+                       metavar="DIR" if target == "crazyswarm" else "FILE.csv")
+        e.add_argument("--tau", type=float, default=1.0, help="time scale: solution time t flown at t / tau")
+        e.add_argument("--scale", type=float, default=1.0, help="spatial scale (e.g. 0.05 for a lab)")
+        e.add_argument("--offset", **_number_list("+", "X"), help="added to the scaled positions")
+        e.add_argument("--altitude", type=float, default=None, help="z of a 2-D solution (default 1 m)")
+        if target == "crazyswarm":
+            e.add_argument("--tol", type=float, default=1e-3, help="position tolerance of the refit, m")
+            e.add_argument("--names", nargs="+", default=None, help="file stems, one per vehicle")
+        else:
+            e.add_argument("--rate", type=float, default=100.0, help="samples per second (default 100)")
+        e.set_defaults(run=_cmd_export)
+
+    pp = verbs.add_parser(
+        "paper", help="the paper's experiment end to end (library, runs, figures)",
+        description="Build the paper's library (line, diamond, wedge, rectangle), fly the experiment "
+                    "with UAV1 in wind (synchronous and asynchronous switching) and write Figures 5, 6 "
+                    "and the automaton's state diagram.",
+        **_fmt("  frpqp paper -o out/\n"
+               "  frpqp paper -o out/ --communication async --seed 3\n"
+               "  frpqp paper -o out/ --library out/library.json --no-figures"))
+    pp.add_argument("-o", "--output", metavar="DIR", default="out", help="output directory (default out)")
+    pp.add_argument("--communication", nargs="+", choices=("sync", "async"), default=["sync", "async"])
+    pp.add_argument("--seed", type=int, default=0)
+    pp.add_argument("--no-wind", action="store_true", help="no wind on UAV1")
+    pp.add_argument("--library", metavar="LIB.json", help="use this library instead of building it")
+    pp.add_argument("--no-figures", action="store_true", help="only the runs and their summary")
+    pp.set_defaults(run=_cmd_paper)
+    return parser
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code (see the module docstring)."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(args_list)
+    except _UsageError as exc:
+        _note(f"{exc.prog}: error: {exc} (see '{exc.prog} --help')")
+        return EXIT_INPUT
+    except SystemExit as exc:  # --help, --version
+        return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_INPUT
+    run: Callable[[argparse.Namespace], int] = args.run
+    debug = bool(args.debug)
+    start = time.perf_counter()
+    try:
+        return run(args)
+    except InfeasibleError as exc:
+        if debug:
+            raise
+        _note(f"{PROG} {args.verb}: {_one_line(_describe_infeasible(exc))}")
+        return EXIT_INFEASIBLE
+    except SolverError as exc:
+        if debug:
+            raise
+        _note(f"{PROG} {args.verb}: solver failure: {_one_line(str(exc))}")
+        return EXIT_SOLVER
+    except (FrpqpError, OSError, json.JSONDecodeError) as exc:
+        if debug:
+            raise
+        text = str(exc)
+        if isinstance(exc, OSError) and not isinstance(exc, FrpqpError):
+            text = f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": ")
+        _note(f"{PROG} {args.verb}: error: {_one_line(text)}{_hint(exc)}")
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        _note(f"{PROG} {args.verb}: interrupted after {time.perf_counter() - start:.1f} s")
+        return 130
+    except Exception as exc:  # a bug: say so in one line, keep the traceback for --debug
+        if debug:
+            raise
+        _note(f"{PROG} {args.verb}: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+              "(rerun with --debug and report the traceback)")
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""Dask distributed glue: library builds and simulation batches on a cluster.
+
+Everything in frpqp that fans out work takes a :class:`concurrent.futures.Executor`
+(:func:`frpqp.library.build_library`, :func:`frpqp.batch.simulate_batch`), so a Dask
+cluster enters through ``distributed.Client.get_executor()``. This module makes that
+executor from a scheduler address (or a local cluster), with errors that say what
+to do, and maps a function over tasks in order with a progress bar::
+
+    from frpqp.distributed import dask_executor
+    with dask_executor("tcp://10.0.0.5:8786") as ex:
+        lib = build_library(formations, executor=ex, path="lib.json")
+
+Tasks travel as plain data (dicts, lists, numbers); results come back the same way
+and are validated where they land. Needs the ``dask`` extra
+(``pip install 'frpqp[dask]'``).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from contextlib import contextmanager
+from typing import Any, TypeVar
+
+from .errors import FrpqpError, InputError
+from .progress import Progress
+
+__all__ = ["DaskNotInstalledError", "ClusterError", "dask_executor", "executor_for", "map_tasks"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+# tcp://host:port, tls://host:port, host:port, or an in-process inproc:// address.
+_ADDRESS = re.compile(r"^(?:(tcp|tls|inproc|ucx)://)?[^\s:/]+(?::\d{1,5})?(?:/\S*)?$")
+
+
+class DaskNotInstalledError(FrpqpError, ImportError):
+    """Dask distributed is asked for but not installed."""
+
+
+class ClusterError(FrpqpError, ConnectionError):
+    """A Dask scheduler address that is malformed or cannot be reached."""
+
+
+def _client_class() -> Any:
+    try:
+        from distributed import Client
+    except ImportError as exc:
+        raise DaskNotInstalledError(
+            "scheduler: Dask distributed is not installed; pip install 'frpqp[dask]'"
+        ) from exc
+    return Client
+
+
+@contextmanager
+def dask_executor(
+    address: str | None = None,
+    *,
+    n_workers: int = 2,
+    timeout: float = 10.0,
+) -> Iterator[Executor]:
+    """Yield a :class:`concurrent.futures.Executor` on a Dask cluster, closed on exit.
+
+    Parameters
+    ----------
+    address : str or None
+        Scheduler address (``tcp://host:8786``, ``host:8786``). ``None`` or
+        ``"local"`` starts a :class:`distributed.LocalCluster` of ``n_workers``
+        single-threaded worker processes on the loopback interface.
+    n_workers : int
+        Workers of the local cluster (ignored for a remote scheduler).
+    timeout : float
+        Seconds to wait for the scheduler.
+
+    Yields
+    ------
+    concurrent.futures.Executor
+        ``client.get_executor()``; its futures are standard ones.
+
+    Raises
+    ------
+    DaskNotInstalledError
+        ``distributed`` is missing.
+    ClusterError
+        The address is malformed or no scheduler answers there in ``timeout`` s.
+    """
+    client_cls = _client_class()
+    cluster = None
+    if address is None or address == "local":
+        if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
+            raise InputError(f"workers: expected a positive integer, got {n_workers!r}")
+        from distributed import LocalCluster
+
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        target: Any = cluster
+    else:
+        if not isinstance(address, str) or not _ADDRESS.match(address.strip()):
+            raise ClusterError(
+                f"scheduler: {address!r} is not a scheduler address; expected tcp://HOST:PORT"
+            )
+        target = address.strip()
+    try:
+        try:
+            client = client_cls(target, timeout=timeout)
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(
+                f"scheduler: no Dask scheduler answers at {target} ({type(exc).__name__}); "
+                "start one with 'dask scheduler' or check the address"
+            ) from None
+        try:
+            yield client.get_executor()
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+@contextmanager
+def executor_for(scheduler: str | None = None, workers: int | None = None) -> Iterator[Executor | None]:
+    """Yield the executor a command line asked for: Dask, a process pool, or none (inline).
+
+    Parameters
+    ----------
+    scheduler : str or None
+        A Dask scheduler address, or ``"local"`` for a local Dask cluster of
+        ``workers`` processes (see :func:`dask_executor`).
+    workers : int or None
+        Without a scheduler: ``1`` runs inline (yields ``None``), more a process pool
+        of that size, ``None`` a pool of ``os.cpu_count()`` processes.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"workers: expected a positive integer, got {workers!r}")
+    if scheduler is not None:
+        with dask_executor(scheduler, n_workers=workers or 2) as ex:
+            yield ex
+    elif workers == 1:
+        yield None
+    else:
+        pool = ProcessPoolExecutor(max_workers=workers)
+        try:
+            yield pool
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def map_tasks(
+    fn: Callable[[T], R],
+    tasks: Iterable[T],
+    *,
+    executor: Executor | None = None,
+    progress: bool | None = None,
+    desc: str = "",
+) -> list[R]:
+    """``[fn(t) for t in tasks]``, through ``executor`` when given, in task order.
+
+    Parameters
+    ----------
+    fn : callable
+        Picklable (a module-level function or a :func:`functools.partial` of one)
+        when ``executor`` runs in other processes.
+    tasks : iterable
+        Plain-data arguments, one call each.
+    executor : concurrent.futures.Executor, optional
+        Where to run (not shut down here); ``None`` runs inline.
+    progress : bool or None
+        Progress bar on stderr (``None``: only on a terminal).
+    desc : str
+        Label of the bar.
+
+    Returns
+    -------
+    list
+        The results, in the order of ``tasks``. The first task that raised has its
+        exception re-raised once every other task has been cancelled or finished.
+    """
+    items: Sequence[T] = list(tasks)
+    with Progress(len(items), desc, enable=progress) as bar:
+        if executor is None:
+            out = []
+            for item in items:
+                out.append(fn(item))
+                bar.update()
+            return out
+        futures: list[Future[R]] = [executor.submit(fn, item) for item in items]
+        for fut in futures:
+            fut.add_done_callback(lambda _f: bar.update())
+        try:
+            return [fut.result() for fut in futures]
+        finally:
+            for fut in futures:
+                fut.cancel()
