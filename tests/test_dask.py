@@ -9,8 +9,8 @@ from frpqp import paper  # noqa: E402
 from frpqp.batch import simulate_batch  # noqa: E402
 from frpqp.cli import main  # noqa: E402
 from frpqp.distributed import ClusterError, dask_executor, map_tasks  # noqa: E402
-from frpqp.io import dump_formations  # noqa: E402
 from frpqp.formations import paper_formations  # noqa: E402
+from frpqp.io import dump_formations  # noqa: E402
 from frpqp.library import build_library, load_library  # noqa: E402
 from frpqp.paper.hybrid import paper_library  # noqa: E402
 from frpqp.simulator import Wind  # noqa: E402
