@@ -137,7 +137,8 @@ def test_malformed_files_exit_2(tmp_path, capsys, text, match):
     (["solve", "{problem}", "--max-iter", "0"], "max_iter: expected a positive integer"),
     (["solve", "{problem}", "--tol", "x"], "argument --tol: invalid float value"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
-    (["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line-wedge"], "--pairs: expected FROM:TO"),
+    (["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line-wedge"],
+     "--pairs: expected FROM:TO"),
     (["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line:hexagon"],
      "unknown formation 'hexagon'"),
     (["library", "show", "missing.json"], "no such file"),
@@ -232,7 +233,8 @@ def test_console_script_in_a_subprocess(files, tmp_path):
                         timeout=120)
     assert ok.returncode == 0, ok.stderr
     doc = json.loads(ok.stdout)
-    np.testing.assert_allclose(doc["pos_coeffs"], load_solution(files / "solution.json").pos_coeffs, atol=1e-12)
+    expected = load_solution(files / "solution.json").pos_coeffs
+    np.testing.assert_allclose(doc["pos_coeffs"], expected, rtol=0, atol=1e-12)
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "frpqp.problem", "version": 1, "initial": ')
     res = subprocess.run([*cmd, "solve", str(bad)], capture_output=True, text=True, timeout=120)
