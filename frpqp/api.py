@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import InputError
@@ -11,7 +13,27 @@ from .problem import Configuration, Problem
 from .scp import SCPOptions, run_scp
 from .solution import Solution
 
-__all__ = ["solve", "solve_problem"]
+__all__ = ["solve", "solve_problem", "assign_goals"]
+
+
+def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
+    """Reassign final slots to minimise the sum of squared start-goal distances.
+
+    Returns
+    -------
+    problem : Problem
+        The same problem with the final configuration permuted.
+    permutation : ndarray of int, shape (N,)
+        Vehicle i goes to slot ``permutation[i]`` of the original final configuration.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    start, goal = problem.initial.p, problem.final.p
+    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
+    _, perm = linear_sum_assignment(cost)
+    fin = problem.final
+    final = Configuration(fin.p[perm], fin.v[perm], fin.a[perm])
+    return replace(problem, final=final), perm
 
 
 def solve_problem(
@@ -20,6 +42,7 @@ def solve_problem(
     backend: str | tuple[str, ...] = "osqp",
     tol: float = 1e-6,
     max_iter: int = 100,
+    assign: bool = False,
 ) -> Solution:
     """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords)."""
     if not isinstance(problem, Problem):
@@ -32,7 +55,13 @@ def solve_problem(
         raise InputError(f"tol: expected a number, got {tol!r}") from None
     if not 0 < tol < 1:
         raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
-    return run_scp(problem, SCPOptions(backend=backend, tol=tol, max_iter=max_iter))
+    if not isinstance(assign, bool):
+        raise InputError(f"assign: expected True or False, got {assign!r}")
+    if not assign:
+        return run_scp(problem, SCPOptions(backend=backend, tol=tol, max_iter=max_iter))
+    assigned, perm = assign_goals(problem)
+    sol = run_scp(assigned, SCPOptions(backend=backend, tol=tol, max_iter=max_iter))
+    return replace(sol, permutation=perm)
 
 
 def solve(
@@ -50,6 +79,7 @@ def solve(
     backend: str | tuple[str, ...] = "osqp",
     tol: float = 1e-6,
     max_iter: int = 100,
+    assign: bool = False,
 ) -> Solution:
     """Plan certified minimum-energy trajectories from one group configuration to another.
 
@@ -78,6 +108,11 @@ def solve(
         Relative cost decrease below which a certified iterate stops the iteration.
     max_iter : int, default 100
         QPs at most.
+    assign : bool, default False
+        Reassign the final slots first to minimise the sum of squared distances
+        (``scipy.optimize.linear_sum_assignment``); ``solution.permutation[i]`` is the
+        slot of ``final`` that vehicle i goes to, and the solution's problem carries the
+        permuted final configuration.
 
     Returns
     -------
@@ -103,4 +138,4 @@ def solve(
     """
     problem = Problem(initial=initial, final=final, T=T, eps=eps, K=K, W=W, a_max=a_max, v_max=v_max,
                       regions=regions, samples=samples)
-    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter)
+    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign)

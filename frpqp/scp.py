@@ -48,7 +48,9 @@ Array = NDArray[np.float64]
 _MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
+_SPREAD = (-0.5, 0.0, 0.5)  # moving rows per dip, in grid steps around it
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
+_STATIC_NEAR = -1.0  # static rows go to the samples where a new pair is closer than eps (1 + this)
 _ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
 _PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right
 
@@ -136,7 +138,8 @@ class _Rows:
     half-space exactly where the next violation would be.
     """
 
-    def __init__(self, scp: "_SCP", grid: Grid, pairs: Array, z: Array, n_moving: int = _DIPS) -> None:
+    def __init__(self, scp: "_SCP", grid: Grid, pairs: Array, z: Array,
+                 n_moving: int = _DIPS * len(_SPREAD)) -> None:
         self.scp = scp
         self.grid = grid
         pr = scp.problem
@@ -184,7 +187,7 @@ class _Rows:
         pos = self.grid.positions(z)
         g = self.grid.index(self.samples)
         dist = np.linalg.norm(pos[pairs[:, 0]][:, g] - pos[pairs[:, 1]][:, g], axis=-1)  # (new, M)
-        near = dist < self.scp.problem.eps * (1.0 + _NEAR)
+        near = dist < self.scp.problem.eps * (1.0 + _STATIC_NEAR)
         owner, k = np.nonzero(near)
         self.sep_pair = np.concatenate([self.sep_pair, first + owner])
         self.sep_s = np.concatenate([self.sep_s, self.samples[k]])
@@ -528,7 +531,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     z_lin = scp.perturbed_start()
     cand, screen = screen_near(z_lin)
     rows = _Rows(scp, grid, cand[screen.pair_min < near], z_lin)
-    moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), _DIPS), 0.5))
+    moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
     P, q = objective(len(rows.pairs))
     x_prev: Array | None = None
     history: list[dict[str, Any]] = []
@@ -629,11 +632,16 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
 
 
 def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:
-    """Moving-row times (P_rows, n_moving) from dips found for ``pairs``; other pairs keep theirs."""
+    """Moving-row times (P_rows, n_moving) from dips (P, _DIPS) found for ``pairs``; others keep theirs.
+
+    Each dip gets rows at the dip and at ``_SPREAD`` grid steps around it, so that a dip
+    that shifts a little in the next iterate still meets a half-space.
+    """
     out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
     idx = rows.index_of(pairs)
     ok = idx >= 0
-    out[idx[ok]] = dips[ok]
+    times = (dips[ok][:, :, None] + rows.grid.h * np.asarray(_SPREAD)).reshape(int(ok.sum()), -1)
+    out[idx[ok]] = times
     return out
 
 
