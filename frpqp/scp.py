@@ -640,7 +640,7 @@ def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:
     out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
     idx = rows.index_of(pairs)
     ok = idx >= 0
-    times = (dips[ok][:, :, None] + rows.grid.h * np.asarray(_SPREAD)).reshape(int(ok.sum()), -1)
+    times = (dips[ok][:, :, None] + rows.grid.h * np.asarray(_SPREAD)).reshape(int(ok.sum()), rows.n_moving)
     out[idx[ok]] = times
     return out
 
