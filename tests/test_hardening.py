@@ -354,12 +354,8 @@ def test_backend_of_a_wrong_type_is_a_backend_error():
 FAR = np.array([[0.0, 0.0], [100.0, 0.0]])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="no pair ever comes near (one vehicle, or vehicles far apart): scp._moving reshapes 0 rows "
-    "with -1 (ValueError: cannot reshape array of size 0)",
-)
+# A regression guard: with lazily constrained pairs, a group none of whose pairs comes near
+# (one vehicle, vehicles far apart, a drone show after goal assignment) must still solve.
 @pytest.mark.parametrize(
     "start, goal",
     [(S[:1], G[:1]), (FAR, FAR), (FAR, FAR + [[5.0, 0.0], [0.0, 5.0]])],
@@ -391,7 +387,7 @@ _anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
 _plausible = st.floats(-100, 100, allow_nan=False)
 
 
-KNOWN_ESCAPES = ("cannot reshape array of size 0", "incompatible dimensions for cross product")
+KNOWN_ESCAPES = ("incompatible dimensions for cross product",)
 
 
 @FUZZ
@@ -416,7 +412,7 @@ def test_fuzz_random_arrays_into_solve(data):
     except FrpqpError:
         return
     except ValueError as exc:
-        # The two escapes tracked by the strict xfails above; any other one fails here.
+        # The escape tracked by the strict xfail above (D > 3); any other one fails here.
         if any(k in str(exc) for k in KNOWN_ESCAPES):
             return
         raise
