@@ -368,6 +368,16 @@ def test_groups_whose_pairs_never_come_near_solve(start, goal):
 
 @pytest.mark.xfail(
     strict=True,
+    raises=(OverflowError, np.linalg.LinAlgError),
+    reason="T = 1e-200 overflows T**-2 in basis.boundary_data; Problem should refuse it (InputError)",
+)
+def test_denormal_T_is_an_input_error():
+    with pytest.raises(FrpqpError):
+        solve(T=1e-200)
+
+
+@pytest.mark.xfail(
+    strict=True,
     raises=ValueError,
     reason="D = 4: scp._lateral takes np.cross of 4-vectors; Problem should refuse D > 3 (ShapeError) "
     "or the first linearisation point handle it",
@@ -387,7 +397,11 @@ _anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
 _plausible = st.floats(-100, 100, allow_nan=False)
 
 
-KNOWN_ESCAPES = ("incompatible dimensions for cross product",)
+KNOWN_ESCAPES = (
+    (ValueError, "incompatible dimensions for cross product"),  # D > 3
+    (OverflowError, "Numerical result out of range"),  # T below ~1e-150
+    (np.linalg.LinAlgError, "must not contain infs or NaNs"),  # T below ~1e-150
+)
 
 
 @FUZZ
@@ -411,9 +425,9 @@ def test_fuzz_random_arrays_into_solve(data):
         sol = frpqp.solve(p0, p1, max_iter=3, **kw)
     except FrpqpError:
         return
-    except ValueError as exc:
-        # The escape tracked by the strict xfail above (D > 3); any other one fails here.
-        if any(k in str(exc) for k in KNOWN_ESCAPES):
+    except (ValueError, ArithmeticError) as exc:
+        # The escapes tracked by the strict xfails above; any other one fails here.
+        if any(isinstance(exc, kind) and text in str(exc) for kind, text in KNOWN_ESCAPES):
             return
         raise
     assert sol.certificate.holds
@@ -457,6 +471,22 @@ def test_fuzz_mutated_library_documents(data):
         Library.from_json(doc)
     except FrpqpError:
         pass
+    except TypeError as exc:  # tracked by test_library_edge_name_of_a_wrong_type
+        if "unhashable type" not in str(exc):
+            raise
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=TypeError,
+    reason="Library.from_json looks an edge's 'from' up in a dict: a list there is a TypeError, "
+    "not a LibraryError",
+)
+def test_library_edge_name_of_a_wrong_type():
+    doc = copy.deepcopy(library_doc())
+    doc["edges"][0]["from"] = []
+    with pytest.raises(LibraryError, match=r"\$\.edges\[0\]\.from"):
+        Library.from_json(doc)
 
 
 # --------------------------------------------------------------------------- backend faults
