@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from collections.abc import Callable
 from typing import Any
@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from .basis import basis
 from .certificate import Certificate, Checks, certificate_from, check, pair_dips
 from .culling import near_pairs, swept_boxes
-from .errors import FrpqpError, InfeasibleError, SolverError
+from .errors import FrpqpError, InfeasibleError, InputError, SolverError
 from .problem import Problem
 from .qp import QPBackend, available_backends, make_backend
 from .screening import Grid
@@ -52,6 +52,8 @@ _SPREAD = (-0.5, 0.0, 0.5)  # moving rows per dip, in grid steps around it
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 _STATIC_NEAR = -1.0  # static rows go to the samples where a new pair is closer than eps (1 + this)
 _ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
+_CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
+_BIG = 1e30  # "no bound" for DAQP
 _PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right
 
 
@@ -75,12 +77,17 @@ class SCPOptions:
     callback : callable, optional
         Called as ``callback(iteration, trajectory)`` after every QP (for progress
         displays and tests); its return value is ignored.
+    method : {"auto", "central", "split"}
+        "central": one QP over all vehicles, solved by ``backend``; "split": one QP per
+        vehicle with every separation half-space split at the pair's midpoint (see
+        :class:`_SplitStep`); "auto": central up to 300 free coefficients, split beyond.
     """
 
     backend: str | QPBackend | tuple[str | QPBackend, ...] = "osqp"
     tol: float = 1e-6
     max_iter: int = 100
     callback: Callable[[int, Trajectory], object] | None = None
+    method: str = "auto"
 
 
 @lru_cache(maxsize=8)
@@ -237,6 +244,8 @@ class _Rows:
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         init = pr.initial
         self._pair_diff = (init.p[i] - init.p[j], init.v[i] - init.v[j], scp.c_part[i] - scp.c_part[j])
+        self._pair_sum = (init.p[i] + init.p[j], init.v[i] + init.v[j], scp.c_part[i] + scp.c_part[j])
+        veh_rows: list[tuple[Array, Array, Array, Array]] = []  # per-vehicle constant rows, for split QPs
         self.dyn_pair = np.repeat(np.arange(P), self.n_moving)
         self.static_psi, self.static_dbase = self._geometry(self.sep_pair, self.sep_s)
         owner = np.concatenate([self.sep_pair, self.dyn_pair])
@@ -273,6 +282,8 @@ class _Rows:
                 if limit is None:
                     continue
                 coef = U[None, :, :, None] * (phi @ Z)[:, None, None, :]  # (L, nu, D, nz)
+                veh_rows.append((np.repeat(V, nu), coef.reshape(L * nu, block), np.full(L * nu, -np.inf),
+                                 (h * limit - base @ U.T).ravel()))
                 rows.append(np.repeat(r0 + np.arange(L * nu), block))
                 cols.append(np.broadcast_to(col[V][:, None], (L, nu, D, nz)).ravel())
                 vals.append(coef.ravel())
@@ -289,6 +300,9 @@ class _Rows:
             base = scp.base_position(veh, self.reg_s, phi_p)  # (G, D)
             G = len(veh)
             shrink = _MARGIN * (upper - lower)
+            axis_coef = np.einsum("de,gk->gdek", np.eye(D), phi_p @ Z).reshape(G * D, block)
+            veh_rows.append((np.repeat(veh, D), axis_coef, (lower + shrink - base).ravel(),
+                             (upper - shrink - base).ravel()))
             rows.append(np.repeat(r0 + np.arange(G * D), nz))
             cols.append(col[veh].ravel())
             vals.append(np.broadcast_to((phi_p @ Z)[:, None, :], (G, D, nz)).ravel())
@@ -309,6 +323,37 @@ class _Rows:
         self.l = np.concatenate(lo)
         self.u = np.concatenate(hi)
         self.n_sep = R
+        self.vehicle_rows = tuple(np.concatenate(parts) for parts in zip(*veh_rows, strict=True)) if veh_rows \
+            else (np.empty(0, dtype=np.int64), np.empty((0, block)), np.empty(0), np.empty(0))
+
+    def separation(self, z: Array, moving_s: Array) -> tuple[Array, Array, Array, Array]:
+        """Geometry of every separation row at iterate z: psi (R, nz), base difference and sum (R, D), d (R, D).
+
+        ``base`` is the boundary-condition part of p_i(s) -+ p_j(s); ``d`` the iterate's p_i - p_j.
+        """
+        dyn_psi, dyn_dbase = self._geometry(self.dyn_pair, np.clip(moving_s.ravel(), *self.s_range))
+        psi = np.concatenate([self.static_psi, dyn_psi])
+        dbase = np.concatenate([self.static_dbase, dyn_dbase])
+        d = dbase + np.einsum("rk,rdk->rd", psi, z[self.sep_I] - z[self.sep_J])
+        return psi, dbase, d, np.concatenate([self.sep_s, np.clip(moving_s.ravel(), *self.s_range)])
+
+    def normals(self, d: Array) -> Array:
+        """Unit normals of separation vectors d (R, D), with the deterministic tie break at d = 0."""
+        scp = self.scp
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        tiny = norm[:, 0] <= 1e-12 * scp.length_scale
+        n = np.divide(d, norm, out=np.zeros_like(d), where=~tiny[:, None])
+        if np.any(tiny):
+            n[tiny] = scp.tie_direction(self.sep_I[tiny], self.sep_J[tiny])
+        return n
+
+    def pair_sum_base(self, s: Array) -> Array:
+        """Boundary-condition part of p_i(s) + p_j(s) at every separation row: (R, D)."""
+        owner = np.concatenate([self.sep_pair, self.dyn_pair])
+        phi_p = self.scp.basis.position_matrix(s)
+        sp0, sv0, sc = self._pair_sum
+        return sp0[owner] + sv0[owner] * (self.scp.problem.T * s)[:, None] + np.einsum(
+            "rk,rdk->rd", phi_p, sc[owner])
 
     def linearise(self, z: Array, moving_s: Array) -> tuple[Array, Array]:
         """A values (CSC order) and lower bounds at iterate z, moving rows at times ``moving_s``.
@@ -319,17 +364,9 @@ class _Rows:
         moving_s : ndarray, shape (P, n_moving)
             Normalised times of the moving rows.
         """
-        scp = self.scp
-        eps_qp = scp.problem.eps * (1.0 + _MARGIN)
-        dyn_psi, dyn_dbase = self._geometry(self.dyn_pair, np.clip(moving_s.ravel(), *self.s_range))
-        psi = np.concatenate([self.static_psi, dyn_psi])
-        dbase = np.concatenate([self.static_dbase, dyn_dbase])
-        d = dbase + np.einsum("rk,rdk->rd", psi, z[self.sep_I] - z[self.sep_J])
-        norm = np.linalg.norm(d, axis=1, keepdims=True)
-        tiny = norm[:, 0] <= 1e-12 * scp.length_scale
-        n = np.divide(d, norm, out=np.zeros_like(d), where=~tiny[:, None])
-        if np.any(tiny):
-            n[tiny] = scp.tie_direction(self.sep_I[tiny], self.sep_J[tiny])
+        eps_qp = self.scp.problem.eps * (1.0 + _MARGIN)
+        psi, dbase, d, _ = self.separation(z, moving_s)
+        n = self.normals(d)
         coef = (n[:, :, None] * psi[:, None, :]).ravel()  # (R, D, nz)
         Ax = np.concatenate([coef, -coef, np.ones(len(d)), self.const_vals])[self.perm]
         l = self.l.copy()
@@ -398,6 +435,88 @@ class _SCP:
     def cost(self, z: Array) -> float:
         """J for free coefficients z."""
         return self.cost_const + float(np.sum(self.problem.W * np.sum(z**2, axis=-1)))
+
+
+class _SplitStep:
+    """One small QP per vehicle: every separation half-space split at the pair's midpoint.
+
+    At iterate p̄, the row ``n̄ᵀ(p_i - p_j) >= eps`` is replaced by ``n̄ᵀ(p_i - c) >= eps/2``
+    for vehicle i and ``n̄ᵀ(c - p_j) >= eps/2`` for vehicle j, with c the midpoint of p̄_i and
+    p̄_j: the two halves sum to the original row, so every answer stays inside the non-convex
+    set, and p̄ itself satisfies both halves when it is feasible (the cost still does not
+    rise). The QP then falls apart into N independent QPs of D (K-3) variables and one
+    slack, each solved by DAQP: the work grows with N, not with the coupled KKT system's
+    fill-in. The price: each vehicle gives way by at most half of every conflict, a
+    more conservative convexification than the central QP's (measured in
+    benchmarks/RESULTS.md). The loop over vehicles below dispatches one compiled solve
+    per vehicle; all arithmetic is vectorised.
+    """
+
+    name = "split+daqp"
+
+    def __init__(self, scp: "_SCP") -> None:
+        import daqp
+
+        self._daqp = daqp
+        self.scp = scp
+
+    def solve(self, rows: "_Rows", z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
+        scp = self.scp
+        pr = scp.problem
+        N, D, nz = pr.n_vehicles, pr.dim, scp.basis.n_free
+        m = D * nz
+        eps_qp = pr.eps * (1.0 + _MARGIN)
+        share = 0.5
+        psi, dbase, d, s_rows = rows.separation(z_lin, moving)
+        n = rows.normals(d)
+        sum_base = rows.pair_sum_base(s_rows)
+        I, J = rows.sep_I, rows.sep_J
+        mid = 0.5 * (sum_base + np.einsum("rk,rdk->rd", psi, z_lin[I] + z_lin[J]))
+        a = (n[:, :, None] * psi[:, None, :]).reshape(-1, m)
+        nc = np.einsum("rd,rd->r", n, mid)
+        b_i = nc + share * eps_qp - np.einsum("rd,rd->r", n, 0.5 * (sum_base + dbase))
+        b_j = -nc + (1.0 - share) * eps_qp + np.einsum("rd,rd->r", n, 0.5 * (sum_base - dbase))
+        cveh, ccoef, clo, chi = rows.vehicle_rows
+        veh = np.concatenate([I, J, cveh])
+        A = np.concatenate([a, -a, ccoef])
+        lo = np.concatenate([b_i, b_j, clo])
+        hi = np.concatenate([np.full(2 * len(a), np.inf), chi])
+        soft = np.concatenate([np.ones(2 * len(a)), np.zeros(len(cveh))])
+        order = np.argsort(veh, kind="stable")
+        veh, A, lo, hi, soft = veh[order], A[order], np.maximum(lo[order], -_BIG), np.minimum(hi[order], _BIG), \
+            soft[order]
+        A = np.concatenate([A, soft[:, None]], axis=1)  # the slack column
+        starts = np.searchsorted(veh, np.arange(N + 1))
+        w = 2.0 * np.repeat(pr.W, nz, axis=1)  # (N, m)
+        simple_lo = np.concatenate([np.full(m, -_BIG), [0.0]])
+        simple_hi = np.full(m + 1, _BIG)
+        f = np.concatenate([np.zeros(m), [rho]])
+        z = np.zeros((N, m))
+        slacks = np.zeros(N)
+        for v in np.flatnonzero(np.diff(starts)):  # one compiled QP per vehicle with rows
+            k = slice(starts[v], starts[v + 1])
+            H = np.diag(np.concatenate([w[v], [rho / pr.eps]]))
+            up, low = np.concatenate([simple_hi, hi[k]]), np.concatenate([simple_lo, lo[k]])
+            x, _, flag, _ = self._daqp.solve(H, f, A[k], up, low)
+            if flag not in (1, 2):  # dual active sets can stall on near-parallel rows: interior point then
+                x = self._fallback(H, f, A[k], low[m + 1 :], up[m + 1 :], v)
+            z[v] = x[:m]
+            slacks[v] = x[m]
+        return z.reshape(N, D, nz), float(slacks.max(initial=0.0))
+
+    def _fallback(self, H: Array, f: Array, A: Array, lo: Array, hi: Array, vehicle: int) -> Array:
+        from .qp.clarabel_ import ClarabelBackend
+
+        n = H.shape[0]
+        bound = sp.eye(n, format="csr")[n - 1 :]  # slack >= 0
+        backend = ClarabelBackend()
+        backend.setup(sp.csc_matrix(H), f, sp.vstack([sp.csr_matrix(A), bound], format="csc"),
+                      np.where(np.abs(np.append(lo, 0.0)) >= _BIG, -np.inf, np.append(lo, 0.0)),
+                      np.where(np.append(hi, _BIG) >= _BIG, np.inf, np.append(hi, _BIG)))
+        res = backend.solve()
+        if not res.ok or res.x is None:
+            raise SolverError(f"the split QP of vehicle {vehicle} failed in DAQP and Clarabel ({res.status})")
+        return res.x
 
 
 class _BackendChain:
@@ -492,6 +611,10 @@ def certify_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate
 def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     """Solve ``problem`` by sequential convexification and certify the answer.
 
+    With ``method="auto"``, groups beyond 300 free coefficients are solved by split
+    (per-vehicle) QPs first; should those not reach a certified answer, the central QP
+    takes over from scratch (its time adds to ``solve_time``).
+
     Returns
     -------
     Solution
@@ -505,13 +628,31 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         violation left.
     """
     options = options or SCPOptions()
+    if options.method not in ("auto", "central", "split"):
+        raise InputError(f"method: expected 'auto', 'central' or 'split', got {options.method!r}")
+    n_z = problem.n_vehicles * problem.dim * (problem.K - 3)
+    if options.method == "central" or (options.method == "auto" and n_z <= _CENTRAL_MAX):
+        return _run(problem, options, split=False)
+    t0 = time.perf_counter()
+    try:
+        return _run(problem, options, split=True)
+    except InfeasibleError:
+        if options.method == "split":
+            raise
+    sol = _run(problem, options, split=False)
+    return replace(sol, solve_time=time.perf_counter() - t0)
+
+
+def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
+    """One sequential-convexification solve, with split (per-vehicle) or central QPs."""
     t_start = time.perf_counter()
     scp = _SCP(problem, options)
     N, D, nz = problem.n_vehicles, problem.dim, scp.basis.n_free
     T, eps = problem.T, problem.eps
     near = eps * (1.0 + _NEAR)
     grid = Grid(problem, scp.basis, scp.c_part, 4 * (problem.n_samples + 1) + 1)
-    chain = _BackendChain(_backend_names(options.backend))
+    chain = _BackendChain(_backend_names(options.backend)) if not split else None
+    step = _SplitStep(scp) if split else None
     rho = 10.0 * max(scp.cost_const, 1e-12) / eps * max(1.0, problem.n_samples / 4)
     rho_max = rho * 1e8
 
@@ -545,22 +686,26 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     need_setup = True
     it = 0
     for it in range(1, options.max_iter + 1):
-        Ax, l = rows.linearise(z_lin, moving)
-        if need_setup:
-            chain.setup(P, q, rows.matrix(Ax), l, rows.u)
-            need_setup = False
+        if step is not None:
+            z, slack = step.solve(rows, z_lin, moving, rho)
+            x = None
         else:
-            chain.update(Ax=Ax, l=l, q=q, Px=P.data)
-        res = chain.solve(x_prev)
-        if res.infeasible:
-            raise InfeasibleError(
-                "the speed, acceleration or region bounds cannot all hold at the sample times "
-                f"(QP backend {chain.backend.name!r}: {res.status}); relax a_max, v_max, the regions or T",
-                kind="limits",
-            )
-        x = res.x
-        z = x[: scp.n_z].reshape(N, D, nz)
-        slack = float(np.max(x[scp.n_z :], initial=0.0))
+            Ax, l = rows.linearise(z_lin, moving)
+            if need_setup:
+                chain.setup(P, q, rows.matrix(Ax), l, rows.u)
+                need_setup = False
+            else:
+                chain.update(Ax=Ax, l=l, q=q, Px=P.data)
+            res = chain.solve(x_prev)
+            if res.infeasible:
+                raise InfeasibleError(
+                    "the speed, acceleration or region bounds cannot all hold at the sample times "
+                    f"(QP backend {chain.backend.name!r}: {res.status}); relax a_max, v_max, the regions or T",
+                    kind="limits",
+                )
+            x = res.x
+            z = x[: scp.n_z].reshape(N, D, nz)
+            slack = float(np.max(x[scp.n_z :], initial=0.0))
         cost = scp.cost(z)
         cand, screen = screen_near(z)
         moving = _moving(rows, cand, screen.dips, moving)
@@ -579,7 +724,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
             moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
         history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
                             rows=rows.n_sep, pairs=len(rows.pairs), slack=slack,
-                            rho=float(q[scp.n_z]) if len(q) > scp.n_z else 0.0))
+                            rho=rho))
         if options.callback is not None:
             options.callback(it, Trajectory(problem, scp.coef(z)))
         if holds:
@@ -588,7 +733,11 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         if closest is None or violation < closest[0]:
             closest = (float(violation), z)
         grow = rows.add_pairs(cand[screen.pair_min < near], z)  # pairs that came near
-        if slack > _SAMPLE_TOL * eps:
+        if slack > _SAMPLE_TOL * eps and step is not None:
+            # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
+            # the penalty grows slowly and the iteration goes on.
+            rho = min(rho * 2.0, rho_max)
+        elif slack > _SAMPLE_TOL * eps:
             if rho < rho_max:
                 rho *= 10.0
                 q[scp.n_z :] *= 10.0
@@ -628,7 +777,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         raise _infeasible(problem, scp, closest, it)
     return Solution(problem=problem, coef=scp.coef(best), certificate=best_cert, iterations=it, history=history,
                     status="converged" if converged else "max_iter", solve_time=elapsed,
-                    backend=chain.backend.name)
+                    backend=step.name if step is not None else chain.backend.name)
 
 
 def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:

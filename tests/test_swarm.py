@@ -1,0 +1,91 @@
+"""Swarm scale: culling never hides a pair, lazy rows, split QPs, goal assignment, the protocol generator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import frpqp
+from frpqp.certificate import pair_minima
+from frpqp.culling import near_pairs, swept_boxes
+from frpqp.scp import SCPOptions, certify_all, run_scp
+from frpqp.swarm import protocol_problem, random_transition
+from frpqp.trajectory import Trajectory
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 40), K=st.integers(4, 8), radius=st.floats(0.05, 3.0),
+       windows=st.integers(1, 24))
+def test_culling_is_conservative(seed, n, K, radius, windows):
+    """Every pair that comes within the radius (exact minimum) is among the near pairs."""
+    rng = np.random.default_rng(seed)
+    p0, pT = rng.uniform(0, 6, size=(2, n, 3))
+    traj = Trajectory(frpqp.Problem(p0, pT, T=10.0, eps=1e-9, K=K), rng.normal(scale=0.1, size=(n, 3, K + 1)))
+    lo, hi = swept_boxes(traj.series[0], windows)
+    t = np.linspace(0, 10, 401)
+    w = np.minimum((t / 10 * windows).astype(int), windows - 1)
+    p = traj.position(t)
+    assert np.all(p >= lo[:, w].transpose(1, 0, 2) - 1e-9) and np.all(p <= hi[:, w].transpose(1, 0, 2) + 1e-9)
+    near = {tuple(x) for x in near_pairs(lo, hi, radius)}
+    iu, ju = np.triu_indices(n, 1)
+    dist, _, _ = pair_minima(traj.series[0], np.stack([iu, ju], 1))
+    assert {(int(i), int(j)) for i, j, d in zip(iu, ju, dist, strict=True) if d < radius} <= near
+
+
+def test_certificate_over_culled_pairs_equals_all_pairs():
+    sol = frpqp.solve(*random_transition(80, 5.0, seed=3), T=10, eps=0.35, K=6, assign=True)
+    _, cert = certify_all(sol)
+    full = frpqp.certify(sol)  # every one of the 3160 pairs, exactly
+    assert cert.holds and full.holds
+    assert cert.min_separation == pytest.approx(full.min_separation, rel=1e-12)
+    assert cert.pair == full.pair
+
+
+def test_only_near_pairs_get_rows():
+    problem = protocol_problem(60, 1.0, seed=0)
+    sol = frpqp.solve_problem(problem, assign=True)
+    assert sol.certificate.holds
+    assert sol.history[-1]["pairs"] < 60 * 59 // 2 / 4  # far fewer than all pairs
+
+
+@pytest.mark.parametrize("method", ["split", "central"])
+def test_protocol_instance_certified(method):
+    problem = protocol_problem(20, 5.0, seed=2)
+    sol = run_scp(problem, SCPOptions(method=method, backend="daqp", tol=1e-4))
+    assert sol.certificate.holds and sol.certificate.min_separation >= 0.35
+    t = np.linspace(0, 10, 2001)
+    p = sol.position(t)
+    iu, ju = np.triu_indices(20, 1)
+    assert np.linalg.norm(p[:, iu] - p[:, ju], axis=-1).min() >= 0.35 - 1e-12
+    assert sol.backend == ("split+daqp" if method == "split" else "daqp")
+
+
+def test_assignment_permutation_reaches_the_goals():
+    start, goal = random_transition(30, 5.0, seed=1)
+    sol = frpqp.solve(start, goal, T=10, eps=0.35, K=6, assign=True, backend="daqp")
+    perm = sol.permutation
+    assert sorted(perm) == list(range(30))
+    np.testing.assert_allclose(sol.position(10.0), goal[perm], atol=1e-8)
+    fixed = np.sum((start - goal) ** 2)
+    assert np.sum((start - goal[perm]) ** 2) <= fixed
+
+
+def test_generator_is_seeded_and_spaced():
+    a = random_transition(50, 5.0, seed=7)
+    b = random_transition(50, 5.0, seed=7)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    side = (50 / 5.0) ** (1 / 3)
+    for pts in a:
+        assert pts.shape == (50, 3) and pts.min() >= 0 and pts.max() <= side
+        d = np.linalg.norm(pts[:, None] - pts[None], axis=-1) + np.eye(50) * 9
+        assert d.min() >= 0.35
+    with pytest.raises(frpqp.InputError, match="lower the density"):
+        random_transition(200, 200.0, seed=0)
+
+
+def test_bad_method():
+    with pytest.raises(frpqp.InputError, match="method: expected 'auto', 'central' or 'split'"):
+        run_scp(protocol_problem(4, 5.0, 0), SCPOptions(method="fast"))
