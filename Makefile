@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+# pdoc lists only the submodules named in frpqp.__all__: name every module
+API_MODULES := $(subst /,.,$(patsubst %.py,%,$(filter-out %/__init__.py,$(wildcard frpqp/*.py frpqp/paper/*.py)))) frpqp.qp
 
 .PHONY: install demo test bench lint docs clean
 
@@ -30,7 +32,7 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy
 
 docs: $(STAMP)
-	$(VENV)/bin/pdoc -o docs/api frpqp
+	$(VENV)/bin/pdoc -o docs/api frpqp $(API_MODULES)
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .benchmarks docs/api
