@@ -40,7 +40,7 @@ def solve_problem(
     problem: Problem,
     *,
     backend: str | tuple[str, ...] = "osqp",
-    tol: float = 1e-6,
+    tol: float = 1e-4,
     max_iter: int = 100,
     assign: bool = False,
 ) -> Solution:
@@ -77,7 +77,7 @@ def solve(
     regions: Any = None,
     samples: int | None = None,
     backend: str | tuple[str, ...] = "osqp",
-    tol: float = 1e-6,
+    tol: float = 1e-4,
     max_iter: int = 100,
     assign: bool = False,
 ) -> Solution:
@@ -104,7 +104,7 @@ def solve(
         Uniform sample times before lazy refinement (default ``max(16, 4 (K + 2))``).
     backend : str or tuple of str, default "osqp"
         ``"osqp"``, ``"clarabel"`` or any qpsolvers solver name; a tuple gives fallbacks.
-    tol : float, default 1e-6
+    tol : float, default 1e-4
         Relative cost decrease below which a certified iterate stops the iteration.
     max_iter : int, default 100
         QPs at most.

@@ -373,7 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", metavar="SOLUTION.json", help="solution file (default: stdout)")
     s.add_argument("--backend", default="osqp",
                    help="QP backend, or a comma-separated list tried in order (default osqp)")
-    s.add_argument("--tol", type=float, default=1e-6, help="relative cost decrease that stops (default 1e-6)")
+    s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
     s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
     s.add_argument("--no-unit-check", action="store_true",
                    help="skip the checks of frpqp.units (moves needing > 1000 g, limits no trajectory meets)")
@@ -407,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--v-max", type=float, default=None, help="speed limit, m/s")
     b.add_argument("--center", **_number_list("+", "X"), help="group center, absolute")
     b.add_argument("--backend", default="osqp", help="QP backend (default osqp)")
-    b.add_argument("--tol", type=float, default=1e-6)
+    b.add_argument("--tol", type=float, default=1e-4)
     b.add_argument("--max-iter", type=int, default=100)
     b.add_argument("--workers", type=int, default=None,
                    help="processes (default: one per core; 1 solves in this process)")

@@ -519,7 +519,7 @@ class Library:
             if not isinstance(e, dict):
                 raise LibraryError(f"{where}: expected an object")
             for key in ("from", "to"):
-                if e.get(key) not in forms:
+                if not isinstance(e.get(key), str) or e.get(key) not in forms:
                     raise LibraryError(f"{where}.{key}: expected one of {list(forms)}, got {e.get(key)!r}")
             pair = (e["from"], e["to"])
             if pair[0] == pair[1]:
@@ -635,7 +635,7 @@ def build_library(
     center: ArrayLike | None = None,
     regions: Iterable[Region] | None = None,
     backend: str = "osqp",
-    tol: float = 1e-6,
+    tol: float = 1e-4,
     max_iter: int = 100,
     executor: Executor | None = None,
     workers: int | None = None,

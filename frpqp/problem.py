@@ -238,6 +238,9 @@ class Problem:
         T = _finite_scalar(self.T, "T")
         if T <= 0:
             raise InputError(f"T: the duration must be positive, got {T}")
+        if not 1e-6 <= T <= 1e9:
+            raise InputError(f"T: {T:g} s cannot be right (a reconfiguration lasts between 1e-6 s and 1e9 s); "
+                             "give T in seconds")
         eps = _finite_scalar(self.eps, "eps")
         if eps <= 0:
             raise InputError(f"eps: the minimum separation must be positive, got {eps}")

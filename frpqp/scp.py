@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from .basis import basis
 from .certificate import Certificate, Checks, certificate_from, check, pair_dips
 from .culling import near_pairs, swept_boxes
-from .errors import FrpqpError, InfeasibleError, InputError, SolverError
+from .errors import BackendError, FrpqpError, InfeasibleError, InputError, SolverError
 from .problem import Problem
 from .qp import QPBackend, available_backends, make_backend
 from .screening import Grid
@@ -84,7 +84,7 @@ class SCPOptions:
     """
 
     backend: str | QPBackend | tuple[str | QPBackend, ...] = "osqp"
-    tol: float = 1e-6
+    tol: float = 1e-4
     max_iter: int = 100
     callback: Callable[[int, Trajectory], object] | None = None
     method: str = "auto"
@@ -125,11 +125,9 @@ def _lateral(chord: Array) -> Array:
     out = np.zeros_like(chord)
     if d == 2:
         out = np.stack([chord[:, 1], -chord[:, 0]], axis=1)
-    elif d >= 3:
-        up = np.zeros(d)
-        up[2] = 1.0
+    elif d >= 3:  # to the right in the (x, y, z) subspace
         out = np.zeros_like(chord)
-        out[:, :3] = np.cross(chord[:, :3], up)
+        out[:, :3] = np.cross(chord[:, :3], np.array([0.0, 0.0, 1.0]))
         flat = np.linalg.norm(out, axis=1) < 1e-12 * (1 + np.linalg.norm(chord, axis=1))
         out[flat, :3] = np.cross(chord[flat, :3], np.array([1.0, 0.0, 0.0]))
     norm = np.linalg.norm(out, axis=1, keepdims=True)
@@ -520,18 +518,47 @@ class _SplitStep:
 
 
 class _BackendChain:
-    """The requested backend, and the next installed ones should it fail."""
+    """The requested backend, and the next installed ones should it fail (in setup, update or solve)."""
 
     def __init__(self, names: tuple[str | QPBackend, ...]) -> None:
         first, *self._rest = names
         self.backend: QPBackend = first if isinstance(first, QPBackend) else make_backend(first)
+        self._args: tuple[Any, ...] = ()
 
-    def setup(self, *args: Any) -> None:
-        self._args = args
-        self.backend.setup(*args)
+    def _switch(self, reason: str) -> None:
+        failed = self.backend.name
+        if not self._rest:
+            raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
+        nxt = self._rest.pop(0)
+        self.backend = nxt if isinstance(nxt, QPBackend) else make_backend(nxt)
+        warnings.warn(f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
+                      BackendFallbackWarning, stacklevel=5)
+        self._setup_current()
 
-    def update(self, **kwargs: Array) -> None:
-        self.backend.update(**kwargs)
+    def _setup_current(self) -> None:
+        P, q, A, l, u = self._args
+        try:
+            self.backend.setup(P, q, A.copy(), l, u)
+        except FrpqpError:
+            raise
+        except Exception as exc:  # a backend's own failure, whatever its type
+            self._switch(f"failed in setup ({type(exc).__name__}: {exc})")
+
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None:
+        self._args = (P.copy(), q.copy(), A.copy(), l.copy(), u)
+        self._setup_current()
+
+    def update(self, *, q: Array, Ax: Array, l: Array, Px: Array) -> None:
+        P, _, A, _, u = self._args
+        P.data[:] = Px
+        A.data[:] = Ax
+        self._args = (P, q.copy(), A, l.copy(), u)
+        try:
+            self.backend.update(q=q, Ax=Ax, l=l, Px=Px)
+        except FrpqpError:
+            raise
+        except Exception as exc:
+            self._switch(f"failed in update ({type(exc).__name__}: {exc})")
 
     def solve(self, x0: Array | None) -> Any:
         while True:
@@ -544,18 +571,10 @@ class _BackendChain:
                 reason = f"returned no usable point (status {res.status!r})"
             except FrpqpError:
                 raise
-            except Exception as exc:  # a backend's own failure, whatever its type
+            except Exception as exc:
                 reason = f"raised {type(exc).__name__}: {exc}"
-            failed = self.backend.name
-            if not self._rest:
-                raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
-            nxt = self._rest.pop(0)
-            self.backend = nxt if isinstance(nxt, QPBackend) else make_backend(nxt)
-            warnings.warn(f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
-                          BackendFallbackWarning, stacklevel=4)
-            P, q, A, l, u = self._args
-            self.backend.setup(P, q, A.copy(), l, u)
-            self.backend.update(Ax=A.data, l=l, Px=P.data)
+            self._switch(reason)
+            x0 = None
 
 
 def _backend_names(backend: str | QPBackend | tuple[str | QPBackend, ...]) -> tuple[str | QPBackend, ...]:
@@ -566,6 +585,10 @@ def _backend_names(backend: str | QPBackend | tuple[str | QPBackend, ...]) -> tu
     """
     if isinstance(backend, QPBackend):
         return (backend,)
+    if not isinstance(backend, (str, tuple, list)) or (
+        not isinstance(backend, str) and not all(isinstance(b, (str, QPBackend)) for b in backend)
+    ):
+        raise BackendError(f"backend: expected a solver name, a QPBackend or a sequence of them, got {backend!r}")
     if isinstance(backend, str):
         others = [b for b in available_backends() if ":" not in b and b != backend.strip().lower()]
         return (backend, *others)

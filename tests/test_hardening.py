@@ -53,8 +53,12 @@ from frpqp.units import UnitsError, check_units
 ROOT = Path(__file__).resolve().parents[1]
 S = paper.center + paper.formations["line"]
 G = paper.center + paper.formations["diamond"]
+# Derandomised: the same examples every run, so a red suite means a change, not luck. Raise
+# max_examples (or drop derandomize) locally to hunt for new escapes.
 FUZZ = settings(
-    max_examples=40,
+    max_examples=60,
+    derandomize=True,
+    database=None,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
@@ -341,11 +345,6 @@ def test_catalogue_is_documented():
     assert not missing, f"docs/bad-inputs.md lacks {missing}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="scp._backend_names iterates a non-string backend: should be a BackendError",
-)
 def test_backend_of_a_wrong_type_is_a_backend_error():
     with pytest.raises(BackendError):
         solve(backend=3)
@@ -366,22 +365,11 @@ def test_groups_whose_pairs_never_come_near_solve(start, goal):
     assert sol.certificate.holds
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(OverflowError, np.linalg.LinAlgError),
-    reason="T = 1e-200 overflows T**-2 in basis.boundary_data; Problem should refuse it (InputError)",
-)
 def test_denormal_T_is_an_input_error():
-    with pytest.raises(FrpqpError):
+    with pytest.raises(InputError, match="T: 1e-200 s cannot be right"):
         solve(T=1e-200)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="D = 4: scp._lateral takes np.cross of 4-vectors; Problem should refuse D > 3 (ShapeError) "
-    "or the first linearisation point handle it",
-)
 def test_four_dimensions_are_refused_or_solved():
     p0 = np.array([[0.0, 0, 0, 0], [20.0, 0, 0, 0]])
     try:
@@ -397,11 +385,7 @@ _anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
 _plausible = st.floats(-100, 100, allow_nan=False)
 
 
-KNOWN_ESCAPES = (
-    (ValueError, "incompatible dimensions for cross product"),  # D > 3
-    (OverflowError, "Numerical result out of range"),  # T below ~1e-150
-    (np.linalg.LinAlgError, "must not contain infs or NaNs"),  # T below ~1e-150
-)
+KNOWN_ESCAPES: tuple[tuple[type[Exception], str], ...] = ()  # none left: both fuzz finds are fixed
 
 
 @FUZZ
@@ -476,12 +460,6 @@ def test_fuzz_mutated_library_documents(data):
             raise
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="Library.from_json looks an edge's 'from' up in a dict: a list there is a TypeError, "
-    "not a LibraryError",
-)
 def test_library_edge_name_of_a_wrong_type():
     doc = copy.deepcopy(library_doc())
     doc["edges"][0]["from"] = []
