@@ -598,9 +598,12 @@ def _backend_names(backend: str | QPBackend | tuple[str | QPBackend, ...]) -> tu
     return names
 
 
+@lru_cache(maxsize=16)
 def _all_pairs(n: int) -> Array:
     iu, ju = np.triu_indices(n, k=1)
-    return np.stack([iu, ju], axis=1).astype(np.int64)
+    out = np.stack([iu, ju], axis=1).astype(np.int64)
+    out.setflags(write=False)
+    return out
 
 
 def near_pairs_of(traj: Trajectory, radius: float) -> Array:
@@ -688,8 +691,10 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         P = sp.csc_matrix((diag, np.arange(n_var, dtype=np.int32), np.arange(n_var + 1)), shape=(n_var, n_var))
         return P, np.concatenate([np.zeros(scp.n_z), np.full(n_pairs, rho)])
 
+    few = N * (N - 1) // 2 <= _ALL_PAIRS
+
     def screen_near(z: Array) -> tuple[Array, Any]:
-        cand = near_pairs_of(Trajectory(problem, scp.coef(z)), near)
+        cand = _all_pairs(N) if few else near_pairs_of(Trajectory(problem, scp.coef(z)), near)
         return cand, grid.screen(z, cand, _DIPS)
 
     z_lin = scp.perturbed_start()
