@@ -169,6 +169,12 @@ CATALOGUE = [
     ),
     # values
     ("T-zero", lambda t: solve(T=0), InputError, r"T: the duration must be positive, got 0"),
+    (
+        "T-not-seconds",
+        lambda t: solve(T=1e-200),
+        InputError,
+        r"T: 1e-200 s cannot be right \(a reconfiguration lasts between 1e-6 s and 1e9 s\)",
+    ),
     ("eps-negative", lambda t: solve(eps=-1), InputError, r"eps: the minimum separation must be positive"),
     ("K-below-4", lambda t: solve(K=3), InputError, r"K: must be >= 4, got 3: each axis has 4 boundary"),
     ("K-not-integer", lambda t: solve(K=4.5), InputError, r"K: expected an integer, got 4.5"),
@@ -201,6 +207,12 @@ CATALOGUE = [
         lambda t: solve(backend="nosuch"),
         BackendError,
         r"backend: unknown QP solver 'nosuch'",
+    ),
+    (
+        "backend-wrong-type",
+        lambda t: solve(backend=3),
+        BackendError,
+        r"backend: expected a solver name, a QPBackend or a sequence of them, got 3",
     ),
     # vehicles and eps
     (
@@ -328,6 +340,12 @@ CATALOGUE = [
         ),
         DocumentError,
         r"\$\.formations\.b: expected 2 entries, got 1",
+    ),
+    (
+        "library-edge-name-type",
+        lambda t: Library.from_json({**library_doc(), "edges": [{**library_doc()["edges"][0], "from": []}]}),
+        LibraryError,
+        r"\$\.edges\[0\]\.from: expected one of \['line', 'diamond', 'wedge', 'rectangle'\], got \[\]",
     ),
 ]
 
