@@ -175,7 +175,7 @@ def _cmd_library_build(args: argparse.Namespace) -> int:
     from .library import build_library
 
     forms = load_formations(args.formations)
-    with executor_for(args.scheduler, args.workers) as ex, _stdout_to_stderr():
+    with executor_for(args.scheduler, args.workers, args.scheduler_timeout) as ex, _stdout_to_stderr():
         lib = build_library(
             forms, _pairs(args.pairs), path=args.output, T=args.T, eps=args.eps, K=args.K,
             a_max=args.a_max, v_max=args.v_max, center=args.center, backend=args.backend,
@@ -233,7 +233,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for key in ("center", "v_max", "a_max", "radius"):
         if getattr(args, key) is not None:
             options[key] = getattr(args, key)
-    with executor_for(args.scheduler, args.workers) as ex:
+    with executor_for(args.scheduler, args.workers, args.scheduler_timeout) as ex:
         runs = simulate_batch(lib, args.sequence, seeds, executor=ex, progress=_progress(args),
                               wind=winds, **options)
     for r in runs:
@@ -413,6 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="processes (default: one per core; 1 solves in this process)")
     b.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="Dask scheduler address (tcp://host:port), or 'local' for a local Dask cluster")
+    b.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for the scheduler (default 10)")
     b.set_defaults(run=_cmd_library_build)
     sh = lib_verbs.add_parser("show", help="list a library's edges and certificates",
                               **_fmt("  frpqp library show library.json"))
@@ -452,6 +454,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--workers", type=int, default=1, help="processes (default 1: this process)")
     sim.add_argument("--scheduler", metavar="ADDRESS", default=None,
                      help="Dask scheduler address, or 'local'")
+    sim.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
+                     help="seconds to wait for the scheduler (default 10)")
     sim.add_argument("-o", "--output", metavar="RUNS.json", help="write the run summaries (JSON)")
     sim.set_defaults(run=_cmd_simulate)
 

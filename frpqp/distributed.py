@@ -119,7 +119,9 @@ def dask_executor(
 
 
 @contextmanager
-def executor_for(scheduler: str | None = None, workers: int | None = None) -> Iterator[Executor | None]:
+def executor_for(
+    scheduler: str | None = None, workers: int | None = None, timeout: float = 10.0
+) -> Iterator[Executor | None]:
     """Yield the executor a command line asked for: Dask, a process pool, or none (inline).
 
     Parameters
@@ -130,11 +132,13 @@ def executor_for(scheduler: str | None = None, workers: int | None = None) -> It
     workers : int or None
         Without a scheduler: ``1`` runs inline (yields ``None``), more a process pool
         of that size, ``None`` a pool of ``os.cpu_count()`` processes.
+    timeout : float
+        Seconds to wait for the scheduler.
     """
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InputError(f"workers: expected a positive integer, got {workers!r}")
     if scheduler is not None:
-        with dask_executor(scheduler, n_workers=workers or 2) as ex:
+        with dask_executor(scheduler, n_workers=workers or 2, timeout=timeout) as ex:
             yield ex
     elif workers == 1:
         yield None

@@ -96,7 +96,8 @@ def test_bad_scheduler_is_a_cluster_error(address, match):
 def test_cli_bad_scheduler_is_one_line_exit_2(tmp_path, capsys):
     forms = tmp_path / "forms.json"
     dump_formations(paper.formations, forms)
-    code = main(["library", "build", str(forms), "-o", str(tmp_path / "l.json"), "--scheduler", "tcp://127.0.0.1:9"])
+    code = main(["library", "build", str(forms), "-o", str(tmp_path / "l.json"), "--scheduler", "tcp://127.0.0.1:9",
+                 "--scheduler-timeout", "1"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "no Dask scheduler answers" in err[0]
     assert not (tmp_path / "l.json").exists()
