@@ -155,7 +155,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if not args.no_unit_check:
         check_units(problem)
     with _stdout_to_stderr():
-        sol = solve_problem(problem, backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter)
+        sol = solve_problem(problem, backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter,
+                            assign=args.assign)
     c = sol.certificate
     if args.output:
         dump_solution(sol, args.output)
@@ -368,6 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      "solution document.",
                          **_fmt("  frpqp solve problem.json -o solution.json\n"
                                 "  frpqp solve problem.json --backend daqp,osqp > solution.json\n"
+                                "  frpqp solve show.json -o show_solution.json --assign\n"
                                 "  frpqp solve problem.json -o sol.json --tol 1e-8 --max-iter 200"))
     s.add_argument("problem", metavar="PROBLEM.json")
     s.add_argument("-o", "--output", metavar="SOLUTION.json", help="solution file (default: stdout)")
@@ -375,6 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="QP backend, or a comma-separated list tried in order (default osqp)")
     s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
     s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
+    s.add_argument("--assign", action="store_true",
+                   help="assign the goals (min sum of squared distances); the solution holds the permutation")
     s.add_argument("--no-unit-check", action="store_true",
                    help="skip the checks of frpqp.units (moves needing > 1000 g, limits no trajectory meets)")
     s.add_argument("-q", "--quiet", action="store_true", help="no summary line on stderr")

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import frpqp
 from frpqp import paper
 from frpqp.cli import build_parser, main
 from frpqp.io import dump_formations, dump_problem, load_solution, problem_to_dict, write_json_atomic
@@ -75,6 +76,18 @@ def test_solve_to_stdout_is_only_the_document(files, capsys):
     assert code == 0 and err == ""
     doc = json.loads(out)
     assert doc["format"] == "frpqp.solution" and doc["backend"] == "daqp"
+
+
+def test_solve_with_goal_assignment(tmp_path, capsys):
+    start = paper.center + paper.formations["line"]
+    goal = start[::-1]  # every vehicle to the far end: assignment keeps them in place
+    path = write_json_atomic(problem_to_dict(frpqp.Problem(start, goal, T=30, eps=10)), tmp_path / "p.json")
+    code, _, _ = run(["solve", path, "-o", tmp_path / "s.json", "--assign", "-q"], capsys)
+    assert code == 0
+    sol = load_solution(tmp_path / "s.json")
+    assert sorted(sol.permutation.tolist()) == [0, 1, 2, 3]
+    assert sol.permutation.tolist() == [3, 2, 1, 0]
+    assert sol.certificate.holds
 
 
 def _problem_doc(**changes):
