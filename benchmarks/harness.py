@@ -1,0 +1,304 @@
+"""Shared machinery of the benchmark scripts: instances, solvers by name, a wall-clock budget per case.
+
+Every case runs in a forked child process (``multiprocessing`` "fork" context): the child
+inherits the imported modules, times the solve itself with ``time.perf_counter`` and
+reports ``ru_maxrss``; the parent kills it when the case's wall-clock budget runs out and
+records a timeout (a failure). Results are plain dicts, written as JSON under
+``benchmarks/results/`` for ``benchmarks/run.py`` to render.
+
+Solver names
+------------
+- ``"osqp"``, ``"clarabel"``, ``"daqp"``: frpqp's persistent backends (no fallbacks);
+- ``"qpsolvers:<name>"``: frpqp's generic backend (problem rebuilt through qpsolvers each QP);
+- ``"peer:piqp"``, ``"peer:proxqp"``: persistent PIQP / ProxQP (benchmarks/peers/persistent_qp.py);
+- ``"peer:cvxpy"``: the same SCP with each QP modelled in CVXPY (benchmarks/peers/cvxpy_scp.py);
+- ``"peer:casadi"``: the non-convex problem handed to CasADi + IPOPT (benchmarks/peers/casadi_ipopt.py);
+- ``"auto"``: the swarm default (:func:`swarm_backend`), with frpqp's default method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import math
+import multiprocessing as mp
+import os
+import resource
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RESULTS_DIR = HERE / "results"
+QUICK = os.environ.get("FRPQP_BENCH_QUICK", "") not in ("", "0")
+
+if str(HERE) not in sys.path:
+    sys.path.insert(0, str(HERE))
+
+
+def swarm_backend(n: int) -> str:
+    """The backend the swarm benchmarks use (override: FRPQP_BENCH_SWARM_BACKEND)."""
+    forced = os.environ.get("FRPQP_BENCH_SWARM_BACKEND")
+    if forced:
+        return forced
+    return "daqp" if n < 64 else "clarabel"
+
+
+# ---- instances -------------------------------------------------------------------------------
+
+def make_problems(spec: dict[str, Any]) -> list[Any]:
+    """The problems of a case: the paper's four reconfigurations, or one protocol instance."""
+    if spec["instance"] == "paper":
+        from frpqp import paper
+
+        return [paper.problem(a, b) for a, b in paper.reconfigurations()]
+    from frpqp.swarm import protocol_problem
+
+    return [protocol_problem(int(spec["n"]), float(spec["rho"]), int(spec.get("seed", 0)))]
+
+
+# ---- one solve -------------------------------------------------------------------------------
+
+def _make_backend(name: str) -> Any:
+    if name == "peer:cvxpy":
+        from peers.cvxpy_scp import CvxpyBackend
+
+        return CvxpyBackend()
+    if name == "peer:piqp":
+        from peers.persistent_qp import PIQPBackend
+
+        return PIQPBackend()
+    if name == "peer:proxqp":
+        from peers.persistent_qp import ProxQPBackend
+
+        return ProxQPBackend()
+    from frpqp.qp import make_backend
+
+    return make_backend(name)
+
+
+def _scp_solve(problem: Any, backend: str, assign: bool, max_iter: int) -> Any:
+    """frpqp's SCP with exactly one QP backend (central QP: the backend does the work)."""
+    import frpqp
+    from frpqp.api import assign_goals
+    from frpqp.scp import SCPOptions, run_scp
+
+    if backend == "auto":
+        n = problem.n_vehicles
+        return frpqp.solve_problem(problem, backend=swarm_backend(n), assign=assign, max_iter=max_iter)
+    fields = {f.name for f in dataclasses.fields(SCPOptions)}
+    tol = inspect.signature(frpqp.solve_problem).parameters["tol"].default
+    kw: dict[str, Any] = dict(backend=(_make_backend(backend),), tol=tol, max_iter=max_iter)
+    if "method" in fields:
+        kw["method"] = "central"
+    perm = None
+    if assign:
+        problem, perm = assign_goals(problem)
+    sol = run_scp(problem, SCPOptions(**kw))
+    return dataclasses.replace(sol, permutation=perm) if perm is not None else sol
+
+
+def _failure_fields(exc: BaseException) -> dict[str, Any]:
+    out: dict[str, Any] = {"error": f"{type(exc).__name__}: {str(exc)[:300]}"}
+    for attr in ("kind", "pair", "time", "violation"):
+        v = getattr(exc, attr, None)
+        if v is not None:
+            out[f"fail_{attr}"] = _plain(v)
+    traj = getattr(exc, "solution", None)
+    if traj is not None:
+        try:
+            from frpqp import certify
+
+            cert = certify(traj)
+            out.update(min_separation=cert.min_separation, worst_pair=list(cert.pair), worst_time=cert.time,
+                       slack=cert.eps - cert.min_separation, cost=float(traj.cost))
+        except Exception as e2:  # noqa: BLE001 - inspection only
+            out["inspect_error"] = repr(e2)[:200]
+    return out
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating,)):
+        return float(v)
+    if isinstance(v, (tuple, list, np.ndarray)):
+        return [_plain(x) for x in v]
+    return v
+
+
+def execute(spec: dict[str, Any]) -> dict[str, Any]:
+    """Run a case in this process: ``rounds`` repetitions, the last one's answers kept."""
+    problems = make_problems(spec)
+    solver, assign = spec["solver"], bool(spec.get("assign", False))
+    max_iter = int(spec.get("max_iter", 100))
+    times: list[float] = []
+    out: dict[str, Any] = {}
+    profile = spec.get("profile")
+    for r in range(int(spec.get("rounds", 1))):
+        sols: list[Any] = []
+        failure: dict[str, Any] | None = None
+        prof = None
+        if profile and r == 0:
+            import cProfile
+
+            prof = cProfile.Profile()
+            prof.enable()
+        t0 = time.perf_counter()
+        for p in problems:
+            try:
+                if solver == "peer:casadi":
+                    from peers.casadi_ipopt import solve_ipopt
+
+                    sols.append(solve_ipopt(p, assign=assign))
+                else:
+                    sols.append(_scp_solve(p, solver, assign, max_iter))
+            except Exception as exc:  # an uncertified answer or a solver failure is a result
+                failure = _failure_fields(exc)
+                if spec.get("trace"):
+                    failure["traceback"] = traceback.format_exc()[-2000:]
+                break
+        times.append(time.perf_counter() - t0)
+        if prof is not None:
+            prof.disable()
+            out["profile"] = _profile_text(prof, int(spec.get("profile_top", 25)))
+        if failure is not None:
+            out.update(failure)
+            out["certified"] = False
+            break
+        out.update(_summary(sols))
+    out["times"] = times
+    out["time"] = float(np.median(times))
+    return out
+
+
+def _summary(sols: list[Any]) -> dict[str, Any]:
+    certs = [s.certificate for s in sols]
+    worst = min(range(len(certs)), key=lambda k: certs[k].min_separation)
+    c = certs[worst]
+    hist = [h for s in sols for h in getattr(s, "history", [])]
+    rows = [h.get("rows") for h in hist if h.get("rows") is not None]
+    pairs = [h.get("pairs") for h in hist if h.get("pairs") is not None]
+    return dict(
+        certified=all(bool(x.holds) for x in certs),
+        cost=float(sum(s.cost for s in sols)),
+        iterations=int(sum(getattr(s, "iterations", 0) for s in sols)),
+        min_separation=float(c.min_separation), worst_pair=[int(x) for x in c.pair], worst_time=float(c.time),
+        slack=float(c.eps - c.min_separation), status=",".join(str(getattr(s, "status", "")) for s in sols),
+        backend_used=",".join(sorted({str(getattr(s, "backend", "")) for s in sols})),
+        max_rows=int(max(rows)) if rows else None, max_pairs=int(max(pairs)) if pairs else None,
+    )
+
+
+def _profile_text(prof: Any, top: int) -> str:
+    import io
+    import pstats
+
+    buf = io.StringIO()
+    st = pstats.Stats(prof, stream=buf)
+    st.sort_stats("cumulative").print_stats(top)
+    buf.write("\n--- by internal time ---\n")
+    st.sort_stats("tottime").print_stats(top)
+    text = buf.getvalue()
+    root = str(Path(__file__).resolve().parents[1]) + "/"
+    return text.replace(root, "")
+
+
+def _child(spec: dict[str, Any], conn: Any) -> None:
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    try:
+        out = execute(spec)
+    except BaseException as exc:  # noqa: BLE001 - report, never hang the parent
+        out = {"certified": False, "error": f"{type(exc).__name__}: {str(exc)[:300]}",
+               "traceback": traceback.format_exc()[-2000:]}
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    out["base_rss_mb"] = base / 1024.0
+    conn.send(out)
+    conn.close()
+
+
+def run_case(spec: dict[str, Any], budget: float) -> dict[str, Any]:
+    """Run ``spec`` in a forked child with a wall-clock budget (s); a timeout is a failure."""
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    t0 = time.perf_counter()
+    proc = ctx.Process(target=_child, args=(spec, child), daemon=True)
+    proc.start()
+    child.close()
+    out: dict[str, Any]
+    if parent.poll(budget):
+        try:
+            out = parent.recv()
+        except EOFError:
+            out = {"certified": False, "error": "child died without an answer"}
+        proc.join(10)
+    else:
+        proc.kill()
+        proc.join()
+        out = {"certified": False, "timeout": True, "time": None,
+               "error": f"timeout: no answer within the {budget:g} s budget"}
+    if proc.exitcode not in (0, None) and "error" not in out:
+        out["error"] = f"child exit code {proc.exitcode}"
+    out["wall"] = time.perf_counter() - t0
+    out["budget"] = budget
+    out["spec"] = {k: v for k, v in spec.items() if k != "profile"}
+    out.setdefault("timeout", False)
+    return out
+
+
+# ---- records ---------------------------------------------------------------------------------
+
+class Recorder:
+    """Collects the records of one bench script and rewrites its JSON after every case."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.path = RESULTS_DIR / f"{name}.json"
+        self.records: list[dict[str, Any]] = []
+        self.started = time.perf_counter()
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
+
+    def add(self, key: str, record: dict[str, Any], **extra: Any) -> dict[str, Any]:
+        rec = {"key": key, **extra, **record}
+        self.records.append(rec)
+        self.write()
+        return rec
+
+    def write(self) -> None:
+        RESULTS_DIR.mkdir(exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"name": self.name, "quick": QUICK, "records": self.records},
+                                  indent=1, default=_json_default))
+        tmp.replace(self.path)
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, (np.integer, np.floating, np.ndarray)):
+        return _plain(o)
+    if isinstance(o, float) and not math.isfinite(o):
+        return str(o)
+    return str(o)
+
+
+def sgm(values: list[float], shift: float) -> float:
+    """Shifted geometric mean, as qpbenchmark's ``shgeom``: exp(mean(log(v + shift))) - shift."""
+    v = np.asarray(values, dtype=float)
+    return float(np.exp(np.mean(np.log(v + shift))) - shift)
+
+
+def fmt_time(t: float | None) -> str:
+    """Seconds, with a readable unit."""
+    if t is None or not math.isfinite(t):
+        return "-"
+    if t < 1e-3:
+        return f"{t * 1e6:.0f} us"
+    if t < 1:
+        return f"{t * 1e3:.1f} ms"
+    return f"{t:.2f} s"
