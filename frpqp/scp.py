@@ -37,6 +37,7 @@ from .culling import near_pairs, swept_boxes
 from .errors import BackendError, FrpqpError, InfeasibleError, InputError, SolverError
 from .problem import Problem
 from .qp import QPBackend, available_backends, make_backend
+from .qp.base import SOCBlocks
 from .screening import Grid
 from .solution import Solution
 from .trajectory import Trajectory
@@ -144,9 +145,11 @@ class _Rows:
     """
 
     def __init__(self, scp: "_SCP", grid: Grid, pairs: Array, z: Array,
-                 n_moving: int = _DIPS * len(_SPREAD)) -> None:
+                 n_moving: int = _DIPS * len(_SPREAD), use_soc: bool = False) -> None:
         self.scp = scp
         self.grid = grid
+        self.use_soc = use_soc  # speed/acceleration bounds as exact cones instead of polytopes
+        self.soc: SOCBlocks | None = None
         pr = scp.problem
         m = pr.n_samples
         self.samples = (np.arange(m) + 1.0) / (m + 1.0)
@@ -266,8 +269,12 @@ class _Rows:
         hi.append(np.full(P, np.inf))
         r0 += P
 
-        # Speed and acceleration: U y <= h limit at each (vehicle, time), y = v or a.
-        if self.lim_vehicle.size:
+        # Speed and acceleration: cones ||y|| <= limit, or the polytope U y <= h limit, at each
+        # (vehicle, time), y = v or a.
+        self.soc = None
+        if self.lim_vehicle.size and self.use_soc:
+            self.soc = self._cones()
+        elif self.lim_vehicle.size:
             U, h = norm_directions(D)
             _, phi_v, phi_a = b.input_matrices(self.lim_s)
             V = self.lim_vehicle
@@ -323,6 +330,33 @@ class _Rows:
         self.n_sep = R
         self.vehicle_rows = tuple(np.concatenate(parts) for parts in zip(*veh_rows, strict=True)) if veh_rows \
             else (np.empty(0, dtype=np.int64), np.empty((0, block)), np.empty(0), np.empty(0))
+
+    def _cones(self) -> SOCBlocks:
+        """``(limit, y(t))`` in SOC(D+1) for every limit row: ``b - G z`` with b = (limit, base)."""
+        scp = self.scp
+        pr, b = scp.problem, scp.basis
+        D, nz = pr.dim, b.n_free
+        _, phi_v, phi_a = b.input_matrices(self.lim_s)
+        V = self.lim_vehicle
+        L = len(V)
+        rows, cols, vals, rhs, dims = [], [], [], [], []
+        r0 = 0
+        for limit, phi, base in ((pr.v_max, phi_v, scp.base_velocity(V, phi_v)),
+                                 (pr.a_max, phi_a, scp.base_accel(V, phi_a))):
+            if limit is None:
+                continue
+            psi = phi @ b.nullspace  # (L, nz)
+            cone = r0 + (D + 1) * np.arange(L)  # first row of each cone
+            rows.append((cone[:, None, None] + 1 + np.arange(D)[None, :, None]) + 0 * psi[:, None, :])
+            cols.append(scp.col[V])
+            vals.append(-np.broadcast_to(psi[:, None, :], (L, D, nz)))
+            rhs.append(np.concatenate([np.full((L, 1), limit), base], axis=1).ravel())
+            dims += [D + 1] * L
+            r0 += (D + 1) * L
+        G = sp.csc_matrix((np.concatenate([v.ravel() for v in vals]),
+                           (np.concatenate([r.ravel() for r in rows]).astype(np.int64),
+                            np.concatenate([c.ravel() for c in cols]))), shape=(r0, scp.n_z + len(self.pairs)))
+        return SOCBlocks(G=G, b=np.concatenate(rhs), dims=tuple(dims))
 
     def separation(self, z: Array, moving_s: Array) -> tuple[Array, Array, Array, Array]:
         """Geometry of every separation row at iterate z: psi (R, nz), base difference and sum (R, D), d (R, D).
@@ -527,32 +561,38 @@ class _BackendChain:
 
     def _switch(self, reason: str) -> None:
         failed = self.backend.name
-        if not self._rest:
-            raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
-        nxt = self._rest.pop(0)
-        self.backend = nxt if isinstance(nxt, QPBackend) else make_backend(nxt)
+        soc = self._args[5] if len(self._args) > 5 else None
+        while True:
+            if not self._rest:
+                raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
+            nxt = self._rest.pop(0)
+            candidate = nxt if isinstance(nxt, QPBackend) else make_backend(nxt)
+            if soc is None or candidate.supports_soc:
+                break
+        self.backend = candidate
         warnings.warn(f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
                       BackendFallbackWarning, stacklevel=5)
         self._setup_current()
 
     def _setup_current(self) -> None:
-        P, q, A, l, u = self._args
+        P, q, A, l, u, soc = self._args
         try:
-            self.backend.setup(P, q, A.copy(), l, u)
+            self.backend.setup(P, q, A.copy(), l, u, soc)
         except FrpqpError:
             raise
         except Exception as exc:  # a backend's own failure, whatever its type
             self._switch(f"failed in setup ({type(exc).__name__}: {exc})")
 
-    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None:
-        self._args = (P.copy(), q.copy(), A.copy(), l.copy(), u)
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array,
+              soc: SOCBlocks | None = None) -> None:
+        self._args = (P.copy(), q.copy(), A.copy(), l.copy(), u, soc)
         self._setup_current()
 
     def update(self, *, q: Array, Ax: Array, l: Array, Px: Array) -> None:
-        P, _, A, _, u = self._args
+        P, _, A, _, u, soc = self._args
         P.data[:] = Px
         A.data[:] = Ax
-        self._args = (P, q.copy(), A, l.copy(), u)
+        self._args = (P, q.copy(), A, l.copy(), u, soc)
         try:
             self.backend.update(q=q, Ax=Ax, l=l, Px=Px)
         except FrpqpError:
@@ -699,7 +739,9 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
 
     z_lin = scp.perturbed_start()
     cand, screen = screen_near(z_lin)
-    rows = _Rows(scp, grid, cand[screen.pair_min < near], z_lin)
+    use_soc = chain is not None and chain.backend.supports_soc and (problem.v_max is not None
+                                                                    or problem.a_max is not None)
+    rows = _Rows(scp, grid, cand[screen.pair_min < near], z_lin, use_soc=use_soc)
     moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
     P, q = objective(len(rows.pairs))
     x_prev: Array | None = None
@@ -720,7 +762,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         else:
             Ax, l = rows.linearise(z_lin, moving)
             if need_setup:
-                chain.setup(P, q, rows.matrix(Ax), l, rows.u)
+                chain.setup(P, q, rows.matrix(Ax), l, rows.u, rows.soc)
                 need_setup = False
             else:
                 chain.update(Ax=Ax, l=l, q=q, Px=P.data)
@@ -778,12 +820,15 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
             # Settled, yet a violation the moving rows do not reach: add static rows there.
             grow += _refine(rows, problem, ch, traj, z)
         elif settled and not screen.feasible:
-            # Settled while still infeasible on the grid: the iterates alternate between
-            # linearisations. Pinning rows at the violating dips breaks the cycle.
+            # Settled while still infeasible on the grid: a limit or region broken between
+            # samples, or iterates that alternate between linearisations. Rows at the worst
+            # grid times (limits, regions) and at the violating dips (pairs) settle both.
             bad = screen.pair_min < eps
             owner = rows.index_of(cand[bad])
             ok = owner >= 0
             grow += rows.add("sep", np.repeat(owner[ok], _DIPS), screen.dips[bad][ok].ravel())
+            for kind, owners, times in screen.over:
+                grow += rows.add(kind, owners, times)
         if grow:
             n_old = len(moving)
             rows.build()

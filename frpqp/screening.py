@@ -35,12 +35,16 @@ class Screen:
         Normalised times of each pair's lowest local minima (parabola-refined).
     feasible : bool
         Separation, regions and limits hold at every grid point.
+    over : list of (kind, owners, times)
+        Broken regions ("reg": region indices) and limits ("lim": vehicles) with the
+        normalised grid times of their worst excess.
     """
 
     min_dist: float
     pair_min: Array
     dips: Array
     feasible: bool
+    over: list[tuple[str, Array, Array]]
 
 
 class Grid:
@@ -98,15 +102,21 @@ class Grid:
         min_dist = float(pair_min.min()) if pair_min.size else np.inf
         if min_dist < pr.eps:
             feasible = False
-        for r in pr.regions:
-            p = pos[r.vehicle]
-            if np.any(p < r.lower) or np.any(p > r.upper):
-                feasible = False
+        # Worst grid times of every region and limit that is broken: where refinement rows go.
+        over: list[tuple[str, Array, Array]] = []
+        for k, r in enumerate(pr.regions):
+            excess = np.max(np.maximum(r.lower - pos[r.vehicle], pos[r.vehicle] - r.upper), axis=-1)  # (G,)
+            g = int(np.argmax(excess))
+            if excess[g] > 0:
+                over.append(("reg", np.array([k]), self.s[[g]]))
         for limit, psi, base in self.limits:
-            y = base + np.einsum("gk,ndk->ngd", psi, z)
-            if np.max(np.linalg.norm(y, axis=-1)) > limit:
-                feasible = False
-        return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible)
+            norm = np.linalg.norm(base + np.einsum("gk,ndk->ngd", psi, z), axis=-1)  # (N, G)
+            bad = np.flatnonzero(norm.max(axis=1) > limit)
+            if bad.size:
+                over.append(("lim", bad, self.s[np.argmax(norm[bad], axis=1)]))
+        feasible = feasible and not over
+        return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible,
+                      over=over)
 
     def _dips(self, dist: Array, n_dips: int) -> Array:
         """Lowest interior local minima of each row of dist (P, G), refined by a parabola."""

@@ -146,3 +146,21 @@ def test_infeasible_names_pair_time_and_violation():
     err = info.value
     assert err.pair == (0, 1) and 0 < err.time < 10 and err.violation > 0
     assert err.kind == "separation"
+
+
+def test_second_order_cones_where_the_backend_has_them():
+    """Clarabel takes ||v|| <= v_max, ||a|| <= a_max as exact cones; others the inner polytope."""
+    start = np.array([[0.0, 0, 0], [10, 0, 0], [0, 10, 0]])
+    goal = start[[1, 2, 0]] + [0, 0, 3]
+    cone = frpqp.solve(start, goal, T=20, eps=4, K=5, a_max=0.3, v_max=1.08, backend="clarabel")
+    poly = frpqp.solve(start, goal, T=20, eps=4, K=5, a_max=0.3, v_max=1.08, backend="daqp")
+    for sol in (cone, poly):
+        assert sol.certificate.holds and sol.certificate.max_speed <= 1.08
+    assert cone.certificate.max_speed == pytest.approx(1.08, rel=1e-6)  # the cone is reached exactly
+    assert poly.certificate.max_speed < 1.08 * 0.99  # the inner polytope stops short of it
+    assert cone.cost < poly.cost
+    # A bound only the exact cone can meet: the 3-D polytope (48 directions) is 8 % inside the ball.
+    tight = frpqp.solve(start, goal, T=20, eps=4, K=5, a_max=0.215, v_max=1.2, backend="clarabel")
+    assert tight.certificate.holds and tight.certificate.max_accel <= 0.215
+    with pytest.raises(frpqp.InfeasibleError, match="cannot all hold"):
+        frpqp.solve(start, goal, T=20, eps=4, K=5, a_max=0.215, v_max=1.2, backend="daqp")

@@ -15,9 +15,27 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-__all__ = ["QPBackend", "QPResult"]
+__all__ = ["QPBackend", "QPResult", "SOCBlocks"]
 
 Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SOCBlocks:
+    """Second-order cone constraints ``b - G x`` in SOC(d) for consecutive blocks of rows.
+
+    Attributes
+    ----------
+    G : scipy.sparse.csc_matrix, shape (r, n)
+        Constant rows (their values never change between updates).
+    b : ndarray, shape (r,)
+    dims : tuple of int
+        Sizes of the consecutive cones (summing to r); ``(t, y)`` with ``||y|| <= t``.
+    """
+
+    G: sp.csc_matrix
+    b: Array
+    dims: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -47,6 +65,7 @@ class QPBackend(ABC):
 
     name: str = ""
     persistent: bool = False
+    supports_soc: bool = False  # takes second-order cone blocks besides l <= A x <= u
 
     def __init__(self) -> None:
         self.P: sp.csc_matrix | None = None
@@ -55,9 +74,13 @@ class QPBackend(ABC):
         self.l: Array | None = None
         self.u: Array | None = None
 
-    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None:
-        """Take a new problem (and its sparsity pattern)."""
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array,
+              soc: SOCBlocks | None = None) -> None:
+        """Take a new problem (and its sparsity pattern); ``soc`` only where :attr:`supports_soc`."""
+        if soc is not None and not self.supports_soc:
+            raise ValueError(f"backend {self.name!r} takes no second-order cones")
         self.P, self.q, self.A, self.l, self.u = P.copy(), q.copy(), A.copy(), l.copy(), u.copy()
+        self.soc = soc
         self._setup()
 
     def update(

@@ -15,6 +15,7 @@ class ClarabelBackend(QPBackend):
 
     name = "clarabel"
     persistent = True
+    supports_soc = True
 
     def __init__(self, **settings: object) -> None:
         super().__init__()
@@ -39,17 +40,33 @@ class ClarabelBackend(QPBackend):
     def _setup(self) -> None:
         G, h, E, b = split_bounds(self.A, self.l, self.u)
         self._masks = bound_masks(self.l, self.u)  # which sides are finite stays fixed
-        tagged = sp.vstack([E, G], format="csc")
+        blocks = [E, G]
+        soc = self.soc
+        self._soc_b = np.empty(0)
+        if soc is not None:  # constant cone rows, tagged after A's own entries
+            S = sp.csc_matrix(soc.G)
+            blocks.append(sp.csc_matrix((self.A.nnz + 1 + np.arange(S.nnz, dtype=float), S.indices, S.indptr),
+                                        shape=S.shape))
+            self._soc_values = S.data.copy()
+            self._soc_b = soc.b
+        tagged = sp.vstack(blocks, format="csc")
         self._tags = tagged.data.copy()
-        M = sp.csc_matrix((take_values(self._tags, self.A.data), tagged.indices, tagged.indptr), shape=tagged.shape)
+        M = sp.csc_matrix((take_values(self._tags, self._values()), tagged.indices, tagged.indptr), shape=tagged.shape)
         cones = []
         if E.shape[0]:
             cones.append(self._clarabel.ZeroConeT(E.shape[0]))
         if G.shape[0]:
             cones.append(self._clarabel.NonnegativeConeT(G.shape[0]))
+        if soc is not None:
+            cones += [self._clarabel.SecondOrderConeT(d) for d in soc.dims]
         self._solver = self._clarabel.DefaultSolver(
-            sp.triu(self.P, format="csc"), self.q, M, np.concatenate([b, h]), cones, self._make_settings()
+            sp.triu(self.P, format="csc"), self.q, M, np.concatenate([b, h, self._soc_b]), cones,
+            self._make_settings()
         )
+
+    def _values(self) -> Array:
+        """A's values, then the constant cone rows' values (what the tags index)."""
+        return self.A.data if self.soc is None else np.concatenate([self.A.data, self._soc_values])
 
     def _update(
         self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
@@ -60,9 +77,9 @@ class ClarabelBackend(QPBackend):
         if q is not None:
             kwargs["q"] = self.q
         if Ax is not None:
-            kwargs["A"] = take_values(self._tags, self.A.data)
+            kwargs["A"] = take_values(self._tags, self._values())
         if l is not None or u is not None:
-            kwargs["b"] = stacked_rhs(self.l, self.u, self._masks)
+            kwargs["b"] = np.concatenate([stacked_rhs(self.l, self.u, self._masks), self._soc_b])
         if kwargs:
             self._solver.update(**kwargs)
 
