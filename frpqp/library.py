@@ -80,6 +80,10 @@ class LibraryError(InputError):
     """A library file or its arguments are invalid; the message starts with the offending field."""
 
 
+class LibraryNotFoundError(LibraryError, FileNotFoundError):
+    """A library file that does not exist."""
+
+
 def polyval(coeffs: Array, t: ArrayLike) -> Array:
     """Evaluate ascending-power polynomials by Horner's rule.
 
@@ -598,6 +602,8 @@ def load_library(path: str | os.PathLike[str]) -> Library:
     try:
         with open(path, encoding="utf-8") as fh:
             doc = json.load(fh)
+    except FileNotFoundError:
+        raise LibraryNotFoundError(f"$: no library file at {path}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LibraryError(f"$: {path} is not valid JSON ({exc})") from None
     return Library.from_json(doc)
