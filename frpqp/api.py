@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -43,6 +44,7 @@ def solve_problem(
     tol: float = 1e-4,
     max_iter: int = 100,
     assign: bool = False,
+    callback: Callable[[int, Any], object] | None = None,
 ) -> Solution:
     """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords)."""
     if not isinstance(problem, Problem):
@@ -57,10 +59,11 @@ def solve_problem(
         raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
     if not isinstance(assign, bool):
         raise InputError(f"assign: expected True or False, got {assign!r}")
+    options = SCPOptions(backend=backend, tol=tol, max_iter=max_iter, callback=callback)
     if not assign:
-        return run_scp(problem, SCPOptions(backend=backend, tol=tol, max_iter=max_iter))
+        return run_scp(problem, options)
     assigned, perm = assign_goals(problem)
-    sol = run_scp(assigned, SCPOptions(backend=backend, tol=tol, max_iter=max_iter))
+    sol = run_scp(assigned, options)
     return replace(sol, permutation=perm)
 
 
@@ -80,6 +83,7 @@ def solve(
     tol: float = 1e-4,
     max_iter: int = 100,
     assign: bool = False,
+    callback: Callable[[int, Any], object] | None = None,
 ) -> Solution:
     """Plan certified minimum-energy trajectories from one group configuration to another.
 
@@ -113,6 +117,8 @@ def solve(
         (``scipy.optimize.linear_sum_assignment``); ``solution.permutation[i]`` is the
         slot of ``final`` that vehicle i goes to, and the solution's problem carries the
         permuted final configuration.
+    callback : callable, optional
+        ``callback(iteration, trajectory)`` after every QP, e.g. to drive a progress bar.
 
     Returns
     -------
@@ -138,4 +144,4 @@ def solve(
     """
     problem = Problem(initial=initial, final=final, T=T, eps=eps, K=K, W=W, a_max=a_max, v_max=v_max,
                       regions=regions, samples=samples)
-    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign)
+    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, callback=callback)

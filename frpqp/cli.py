@@ -154,9 +154,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     if not args.no_unit_check:
         check_units(problem)
-    with _stdout_to_stderr():
+    from .progress import Progress
+
+    with _stdout_to_stderr(), Progress(args.max_iter, "SCP iterations", enable=_progress(args)) as bar:
         sol = solve_problem(problem, backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter,
-                            assign=args.assign)
+                            assign=args.assign, callback=lambda it, traj: bar.update())
     c = sol.certificate
     if args.output:
         dump_solution(sol, args.output)
