@@ -167,6 +167,8 @@ def execute(spec: dict[str, Any]) -> dict[str, Any]:
         if prof is not None:
             prof.disable()
             out["profile"] = _profile_text(prof, int(spec.get("profile_top", 25)))
+            out["profile_top"] = _profile_rows(prof, int(spec.get("profile_top", 25)))
+            out["profile_cum"] = _profile_rows(prof, int(spec.get("profile_top", 25)), cumulative=True)
         if failure is not None:
             out.update(failure)
             out["certified"] = False
@@ -209,6 +211,23 @@ def _profile_text(prof: Any, top: int) -> str:
     return text.replace(root, "")
 
 
+def _profile_rows(prof: Any, top: int, cumulative: bool = False) -> list[dict[str, Any]]:
+    """Top functions by internal time (or, with ``cumulative``, frpqp's own by cumulative time)."""
+    import pstats
+
+    st = pstats.Stats(prof)
+    root = str(Path(__file__).resolve().parents[1]) + "/"
+    rows = []
+    for (file, line, func), (cc, nc, tt, ct, _) in st.stats.items():  # type: ignore[attr-defined]
+        rows.append(dict(function=f"{file.replace(root, '')}:{line}({func})", calls=nc, tottime=tt, cumtime=ct))
+    if cumulative:
+        rows = [r for r in rows if r["function"].startswith("frpqp/")]
+        rows.sort(key=lambda r: -r["cumtime"])
+    else:
+        rows.sort(key=lambda r: -r["tottime"])
+    return rows[:top]
+
+
 def _child(spec: dict[str, Any], conn: Any) -> None:
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     try:
@@ -222,8 +241,29 @@ def _child(spec: dict[str, Any], conn: Any) -> None:
     conn.close()
 
 
+_WARM: set[tuple[str, bool]] = set()
+
+
+def warm(solver: str, assign: bool) -> None:
+    """Solve a 4-vehicle protocol instance in this process once per (solver, assign).
+
+    Forked children inherit what this imported and cached (lazily imported modules, bases),
+    so a case's time is the solve, not first-call set-up.
+    """
+    if (solver, assign) in _WARM:
+        return
+    _WARM.add((solver, assign))
+    names = [solver] + (["daqp", "clarabel"] if solver == "auto" else [])
+    for name in names:
+        try:
+            execute(dict(instance="protocol", n=4, rho=5.0, seed=0, assign=assign, solver=name))
+        except Exception:  # noqa: BLE001 - warming only; the case itself reports failures
+            pass
+
+
 def run_case(spec: dict[str, Any], budget: float) -> dict[str, Any]:
     """Run ``spec`` in a forked child with a wall-clock budget (s); a timeout is a failure."""
+    warm(str(spec["solver"]), bool(spec.get("assign", False)))
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     t0 = time.perf_counter()
