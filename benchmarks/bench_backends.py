@@ -22,7 +22,6 @@ from __future__ import annotations
 import importlib.util
 
 import pytest
-
 from harness import QUICK, Recorder
 
 from frpqp.qp import available_backends
@@ -37,8 +36,10 @@ INSTANCES = [
     ("N256 optimal", dict(instance="protocol", n=256, rho=5, seed=0, assign=True), 40.0, 1),
 ]
 if QUICK:
-    INSTANCES = [("paper", dict(instance="paper"), 30.0, 2),
-                 ("N16 fixed", dict(instance="protocol", n=16, rho=5, seed=0, assign=False), 10.0, 1)]
+    INSTANCES = [
+        ("paper", dict(instance="paper"), 30.0, 2),
+        ("N16 fixed", dict(instance="protocol", n=16, rho=5, seed=0, assign=False), 10.0, 1),
+    ]
 
 
 def _solvers() -> list[str]:
@@ -63,7 +64,7 @@ TIMED_OUT: dict[str, str] = {}
 @pytest.mark.benchmark(group="backends")
 @pytest.mark.parametrize("inst,solver", CASES, ids=[f"{i[0]}|{s}" for i, s in CASES])
 def test_backend(benchmark, inst, solver):
-    from harness import run_case
+    from harness import run_case, warm
 
     key, spec, budget, rounds = inst
     meta = dict(instance=key, solver=solver, budget=budget)
@@ -74,9 +75,14 @@ def test_backend(benchmark, inst, solver):
         REC.add(f"{key}|{solver}", dict(certified=False, skipped="file budget spent"), **meta)
         pytest.skip("file budget spent")
     full = dict(spec, solver=solver, rounds=rounds)
+    warm(solver, bool(spec.get("assign", False)))
     rec = benchmark.pedantic(run_case, args=(full, budget), rounds=1, iterations=1)
     if rec.get("timeout"):
         TIMED_OUT[solver] = key
     rec = REC.add(f"{key}|{solver}", rec, **meta)
-    benchmark.extra_info.update({k: rec.get(k) for k in ("certified", "time", "iterations", "cost", "error",
-                                                         "min_separation", "timeout")})
+    benchmark.extra_info.update(
+        {
+            k: rec.get(k)
+            for k in ("certified", "time", "iterations", "cost", "error", "min_separation", "timeout")
+        }
+    )

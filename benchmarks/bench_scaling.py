@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from harness import HERE, QUICK, Recorder, run_case
+from harness import HERE, QUICK, Recorder, run_case, warm
 
 NS = [4, 8, 16, 32, 64, 128, 256, 512, 1024]
 BUDGET = 120.0
@@ -39,9 +38,12 @@ def test_scaling(benchmark, assign, n):
 
     meta = dict(kind="case", assign=assign, n=n, solver=swarm_backend(n))
     if assign in TIMED_OUT:
-        REC.add(f"{assign}|{n}", dict(certified=False, skipped=f"timed out at N = {TIMED_OUT[assign]}"), **meta)
+        REC.add(
+            f"{assign}|{n}", dict(certified=False, skipped=f"timed out at N = {TIMED_OUT[assign]}"), **meta
+        )
         pytest.skip(f"{assign} timed out at N = {TIMED_OUT[assign]}")
     spec = dict(instance="protocol", n=n, rho=5.0, seed=0, assign=assign == "optimal", solver="auto")
+    warm("auto", assign == "optimal")
     rec = benchmark.pedantic(run_case, args=(spec, BUDGET), rounds=1, iterations=1)
     if rec.get("timeout"):
         TIMED_OUT[assign] = n
@@ -50,8 +52,16 @@ def test_scaling(benchmark, assign, n):
 
 
 def test_profile_largest_optimal():
-    spec = dict(instance="protocol", n=PROFILE_N, rho=5.0, seed=0, assign=True, solver="auto", profile=True,
-                profile_top=30)
+    spec = dict(
+        instance="protocol",
+        n=PROFILE_N,
+        rho=5.0,
+        seed=0,
+        assign=True,
+        solver="auto",
+        profile=True,
+        profile_top=30,
+    )
     rec = run_case(spec, 2.5 * BUDGET)
     REC.add(f"profile|{PROFILE_N}", rec, kind="profile", assign="optimal", n=PROFILE_N)
 
@@ -83,8 +93,14 @@ def plot(records: list[dict], path: Path = PLOT) -> dict[str, float | None]:
         label = f"{assign}" + (f" (fit N^{fit:.2f}, N >= 16)" if fit is not None else "")
         ax.loglog(ns, ts, "o-", color=colour, label=label)
         if bad:
-            ax.loglog([r["n"] for r in bad], [r["budget"] for r in bad], "x", color=colour, ms=10,
-                      label=f"{assign}: timeout (at budget)")
+            ax.loglog(
+                [r["n"] for r in bad],
+                [r["budget"] for r in bad],
+                "x",
+                color=colour,
+                ms=10,
+                label=f"{assign}: timeout (at budget)",
+            )
         mem = [(r["n"], r["peak_rss_mb"]) for r in ok if r.get("peak_rss_mb")]
         if mem:
             ax2.loglog(*zip(*mem, strict=True), "o-", color=colour, label=f"{assign}: peak RSS")

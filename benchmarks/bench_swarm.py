@@ -17,13 +17,12 @@ the slack left (eps - min separation). Records: benchmarks/results/bench_swarm.j
 from __future__ import annotations
 
 import pytest
-
-from harness import QUICK, Recorder, run_case, swarm_backend
+from harness import QUICK, Recorder, run_case, swarm_backend, warm
 
 CASES = [
     # key, n, rho, assign, seeds, budget per seed (s), target (s), memory target (MB)
     ("rho5 fixed N20", 20, 5.0, False, list(range(20)), 30.0, 0.5, None),
-    ("rho5 fixed N100", 100, 5.0, False, list(range(5)), 120.0, 3.0, None),
+    ("rho5 fixed N100", 100, 5.0, False, list(range(5)), 60.0, 3.0, None),
     ("rho1 fixed N256", 256, 1.0, False, [0], 180.0, 60.0, None),
     ("rho5 optimal N1024", 1024, 5.0, True, [0], 180.0, 60.0, 4096.0),
 ]
@@ -45,15 +44,38 @@ TIMED_OUT: set[str] = set()
 def test_swarm(benchmark, case, seed):
     key, n, rho, assign, seeds, budget, target, mem = case
     backend = swarm_backend(n)
-    meta = dict(case=key, n=n, rho=rho, assign="optimal" if assign else "fixed", seed=seed, target_s=target,
-                target_mb=mem, n_seeds=len(seeds), solver=backend)
+    meta = dict(
+        case=key,
+        n=n,
+        rho=rho,
+        assign="optimal" if assign else "fixed",
+        seed=seed,
+        target_s=target,
+        target_mb=mem,
+        n_seeds=len(seeds),
+        solver=backend,
+    )
     if key in TIMED_OUT:
         REC.add(f"{key}|{seed}", dict(certified=False, skipped="an earlier seed timed out"), **meta)
         pytest.skip("an earlier seed of this case timed out")
     spec = dict(instance="protocol", n=n, rho=rho, seed=seed, assign=assign, solver="auto")
+    warm("auto", assign)
     rec = benchmark.pedantic(run_case, args=(spec, budget), rounds=1, iterations=1)
     if rec.get("timeout"):
         TIMED_OUT.add(key)
     rec = REC.add(f"{key}|{seed}", rec, **meta)
-    benchmark.extra_info.update({k: rec.get(k) for k in ("certified", "time", "iterations", "cost", "slack",
-                                                         "worst_pair", "peak_rss_mb", "timeout")})
+    benchmark.extra_info.update(
+        {
+            k: rec.get(k)
+            for k in (
+                "certified",
+                "time",
+                "iterations",
+                "cost",
+                "slack",
+                "worst_pair",
+                "peak_rss_mb",
+                "timeout",
+            )
+        }
+    )

@@ -51,6 +51,7 @@ def swarm_backend(n: int) -> str:
 
 # ---- instances -------------------------------------------------------------------------------
 
+
 def make_problems(spec: dict[str, Any]) -> list[Any]:
     """The problems of a case: the paper's four reconfigurations, or one protocol instance."""
     if spec["instance"] == "paper":
@@ -63,6 +64,7 @@ def make_problems(spec: dict[str, Any]) -> list[Any]:
 
 
 # ---- one solve -------------------------------------------------------------------------------
+
 
 def _make_backend(name: str) -> Any:
     if name == "peer:cvxpy":
@@ -115,8 +117,13 @@ def _failure_fields(exc: BaseException) -> dict[str, Any]:
             from frpqp import certify
 
             cert = certify(traj)
-            out.update(min_separation=cert.min_separation, worst_pair=list(cert.pair), worst_time=cert.time,
-                       slack=cert.eps - cert.min_separation, cost=float(traj.cost))
+            out.update(
+                min_separation=cert.min_separation,
+                worst_pair=list(cert.pair),
+                worst_time=cert.time,
+                slack=cert.eps - cert.min_separation,
+                cost=float(traj.cost),
+            )
         except Exception as e2:  # noqa: BLE001 - inspection only
             out["inspect_error"] = repr(e2)[:200]
     return out
@@ -190,10 +197,14 @@ def _summary(sols: list[Any]) -> dict[str, Any]:
         certified=all(bool(x.holds) for x in certs),
         cost=float(sum(s.cost for s in sols)),
         iterations=int(sum(getattr(s, "iterations", 0) for s in sols)),
-        min_separation=float(c.min_separation), worst_pair=[int(x) for x in c.pair], worst_time=float(c.time),
-        slack=float(c.eps - c.min_separation), status=",".join(str(getattr(s, "status", "")) for s in sols),
+        min_separation=float(c.min_separation),
+        worst_pair=[int(x) for x in c.pair],
+        worst_time=float(c.time),
+        slack=float(c.eps - c.min_separation),
+        status=",".join(str(getattr(s, "status", "")) for s in sols),
         backend_used=",".join(sorted({str(getattr(s, "backend", "")) for s in sols})),
-        max_rows=int(max(rows)) if rows else None, max_pairs=int(max(pairs)) if pairs else None,
+        max_rows=int(max(rows)) if rows else None,
+        max_pairs=int(max(pairs)) if pairs else None,
     )
 
 
@@ -218,8 +229,10 @@ def _profile_rows(prof: Any, top: int, cumulative: bool = False) -> list[dict[st
     st = pstats.Stats(prof)
     root = str(Path(__file__).resolve().parents[1]) + "/"
     rows = []
-    for (file, line, func), (cc, nc, tt, ct, _) in st.stats.items():  # type: ignore[attr-defined]
-        rows.append(dict(function=f"{file.replace(root, '')}:{line}({func})", calls=nc, tottime=tt, cumtime=ct))
+    for (file, line, func), (_cc, nc, tt, ct, _) in st.stats.items():  # type: ignore[attr-defined]
+        rows.append(
+            dict(function=f"{file.replace(root, '')}:{line}({func})", calls=nc, tottime=tt, cumtime=ct)
+        )
     if cumulative:
         rows = [r for r in rows if r["function"].startswith("frpqp/")]
         rows.sort(key=lambda r: -r["cumtime"])
@@ -233,8 +246,11 @@ def _child(spec: dict[str, Any], conn: Any) -> None:
     try:
         out = execute(spec)
     except BaseException as exc:  # noqa: BLE001 - report, never hang the parent
-        out = {"certified": False, "error": f"{type(exc).__name__}: {str(exc)[:300]}",
-               "traceback": traceback.format_exc()[-2000:]}
+        out = {
+            "certified": False,
+            "error": f"{type(exc).__name__}: {str(exc)[:300]}",
+            "traceback": traceback.format_exc()[-2000:],
+        }
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     out["base_rss_mb"] = base / 1024.0
     conn.send(out)
@@ -280,8 +296,12 @@ def run_case(spec: dict[str, Any], budget: float) -> dict[str, Any]:
     else:
         proc.kill()
         proc.join()
-        out = {"certified": False, "timeout": True, "time": None,
-               "error": f"timeout: no answer within the {budget:g} s budget"}
+        out = {
+            "certified": False,
+            "timeout": True,
+            "time": None,
+            "error": f"timeout: no answer within the {budget:g} s budget",
+        }
     if proc.exitcode not in (0, None) and "error" not in out:
         out["error"] = f"child exit code {proc.exitcode}"
     out["wall"] = time.perf_counter() - t0
@@ -292,6 +312,7 @@ def run_case(spec: dict[str, Any], budget: float) -> dict[str, Any]:
 
 
 # ---- records ---------------------------------------------------------------------------------
+
 
 class Recorder:
     """Collects the records of one bench script and rewrites its JSON after every case."""
@@ -314,8 +335,11 @@ class Recorder:
     def write(self) -> None:
         RESULTS_DIR.mkdir(exist_ok=True)
         tmp = self.path.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"name": self.name, "quick": QUICK, "records": self.records},
-                                  indent=1, default=_json_default))
+        tmp.write_text(
+            json.dumps(
+                {"name": self.name, "quick": QUICK, "records": self.records}, indent=1, default=_json_default
+            )
+        )
         tmp.replace(self.path)
 
 

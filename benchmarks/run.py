@@ -36,13 +36,29 @@ RESULTS = HERE / "results"
 OUT = HERE / "RESULTS.md"
 SCRIPTS = ["bench_core", "bench_hybrid", "bench_backends", "bench_swarm", "bench_scaling"]
 SHIFT = 10.0  # qpbenchmark's shift for run times (s)
-PACKAGES = ["numpy", "scipy", "osqp", "clarabel", "daqp", "qpsolvers", "cvxpy", "casadi", "piqp", "proxsuite",
-            "highspy", "quadprog", "scs", "pytest-benchmark", "matplotlib"]
+PACKAGES = [
+    "numpy",
+    "scipy",
+    "osqp",
+    "clarabel",
+    "daqp",
+    "qpsolvers",
+    "cvxpy",
+    "casadi",
+    "piqp",
+    "proxsuite",
+    "highspy",
+    "quadprog",
+    "scs",
+    "pytest-benchmark",
+    "matplotlib",
+]
 
 sys.path.insert(0, str(HERE))
 
 
 # ---- running ---------------------------------------------------------------------------------
+
 
 def run_scripts(names: list[str], quick: bool) -> dict[str, dict[str, Any]]:
     RESULTS.mkdir(exist_ok=True)
@@ -51,9 +67,21 @@ def run_scripts(names: list[str], quick: bool) -> dict[str, dict[str, Any]]:
     for name in names:
         for stale in (RESULTS / f"{name}.json", RESULTS / f"{name}.pytest.json"):
             stale.unlink(missing_ok=True)
-        cmd = [sys.executable, "-m", "pytest", str(HERE / f"{name}.py"), "-q", "-s", "-p", "no:cacheprovider",
-               "--rootdir", str(HERE), f"--benchmark-json={RESULTS / f'{name}.pytest.json'}",
-               "--benchmark-sort=name", "--benchmark-columns=min,median,max,rounds"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pytest",
+            str(HERE / f"{name}.py"),
+            "-q",
+            "-s",
+            "-p",
+            "no:cacheprovider",
+            "--rootdir",
+            str(HERE),
+            f"--benchmark-json={RESULTS / f'{name}.pytest.json'}",
+            "--benchmark-sort=name",
+            "--benchmark-columns=min,median,max,rounds",
+        ]
         print(f"[bench] {name} ...", flush=True)
         t0 = time.perf_counter()
         with open(RESULTS / f"{name}.log", "w") as log:
@@ -66,6 +94,7 @@ def run_scripts(names: list[str], quick: bool) -> dict[str, dict[str, Any]]:
 
 
 # ---- loading ---------------------------------------------------------------------------------
+
 
 def _load(name: str) -> Any:
     path = RESULTS / name
@@ -82,6 +111,7 @@ def _bench(pyjson: Any, name: str) -> dict[str, Any] | None:
 
 
 # ---- formatting ------------------------------------------------------------------------------
+
 
 def t_fmt(t: float | None) -> str:
     if t is None or (isinstance(t, float) and not math.isfinite(t)):
@@ -109,13 +139,20 @@ def _now() -> str:
 
 # ---- machine and versions --------------------------------------------------------------------
 
+
 def machine() -> dict[str, str]:
     info: dict[str, str] = {}
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
         for line in out.splitlines():
             k, _, v = line.partition(":")
-            if k.strip() in ("Model name", "CPU(s)", "Thread(s) per core", "Core(s) per socket", "Architecture"):
+            if k.strip() in (
+                "Model name",
+                "CPU(s)",
+                "Thread(s) per core",
+                "Core(s) per socket",
+                "Architecture",
+            ):
                 info[k.strip()] = v.strip()
     except (OSError, subprocess.SubprocessError):
         pass
@@ -144,16 +181,23 @@ def versions() -> dict[str, str]:
 
 def git_commit() -> str:
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                             timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "frpqp"], cwd=ROOT,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "frpqp"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
         return rev + (" (frpqp/ with uncommitted changes)" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return "?"
 
 
 # ---- sections --------------------------------------------------------------------------------
+
 
 def default_backend() -> str:
     import frpqp
@@ -176,33 +220,82 @@ def section_issue2() -> list[str]:
     peer = _bench(core, "test_paper_cvxpy_peer")
     for be, b in sorted(frp.items()):
         ex = b.get("extra_info", {})
-        rows.append([f"frpqp, {be}" + (" (default)" if be == dflt else ""), t_fmt(b["stats"]["median"]),
-                     t_fmt(b["stats"]["min"]), b["stats"]["rounds"], ex.get("certified"), f"{ex.get('cost', 0):.6g}",
-                     ex.get("iterations"), f"{ex.get('min_separation', 0):.6g}"])
+        rows.append(
+            [
+                f"frpqp, {be}" + (" (default)" if be == dflt else ""),
+                t_fmt(b["stats"]["median"]),
+                t_fmt(b["stats"]["min"]),
+                b["stats"]["rounds"],
+                ex.get("certified"),
+                f"{ex.get('cost', 0):.6g}",
+                ex.get("iterations"),
+                f"{ex.get('min_separation', 0):.6g}",
+            ]
+        )
     if peer:
         ex = peer.get("extra_info", {})
-        rows.append(["CVXPY peer (same SCP, QPs in CVXPY + Clarabel)", t_fmt(peer["stats"]["median"]),
-                     t_fmt(peer["stats"]["min"]), peer["stats"]["rounds"], ex.get("certified"),
-                     f"{ex.get('cost', 0):.6g}", ex.get("iterations"), f"{ex.get('min_separation', 0):.6g}"])
-    out.append(table(["solver", "median (4 solves + certificates)", "min", "rounds", "certified", "sum of J",
-                      "SCP iterations", "min separation (eps = 10)"], rows))
+        rows.append(
+            [
+                "CVXPY peer (same SCP, QPs in CVXPY + Clarabel)",
+                t_fmt(peer["stats"]["median"]),
+                t_fmt(peer["stats"]["min"]),
+                peer["stats"]["rounds"],
+                ex.get("certified"),
+                f"{ex.get('cost', 0):.6g}",
+                ex.get("iterations"),
+                f"{ex.get('min_separation', 0):.6g}",
+            ]
+        )
+    out.append(
+        table(
+            [
+                "solver",
+                "median (4 solves + certificates)",
+                "min",
+                "rounds",
+                "certified",
+                "sum of J",
+                "SCP iterations",
+                "min separation (eps = 10)",
+            ],
+            rows,
+        )
+    )
     out.append("")
     tg = []
     d = frp.get(dflt) or (min(frp.values(), key=lambda b: b["stats"]["median"]) if frp else None)
     if d:
         med = d["stats"]["median"]
         best = min(frp.values(), key=lambda b: b["stats"]["median"])
-        tg.append([f"4 reconfigurations, solved and certified (default backend {dflt})", t_fmt(med), "<= 10 ms",
-                   met(med <= 0.010)])
-        tg.append([f"same, fastest backend ({best['params']['backend']})", t_fmt(best["stats"]["median"]),
-                   "<= 10 ms", met(best["stats"]["median"] <= 0.010)])
+        tg.append(
+            [
+                f"4 reconfigurations, solved and certified (default backend {dflt})",
+                t_fmt(med),
+                "<= 10 ms",
+                met(med <= 0.010),
+            ]
+        )
+        tg.append(
+            [
+                f"same, fastest backend ({best['params']['backend']})",
+                t_fmt(best["stats"]["median"]),
+                "<= 10 ms",
+                met(best["stats"]["median"] <= 0.010),
+            ]
+        )
         if peer:
             ratio = peer["stats"]["median"] / med
             c_f, c_p = d["extra_info"].get("cost"), peer["extra_info"].get("cost")
             rel = (c_f - c_p) / c_p if c_f and c_p else None
             tg.append([f"CVXPY peer / frpqp ({dflt}), medians", f"{ratio:.1f}x", ">= 50x", met(ratio >= 50)])
-            tg.append(["frpqp cost above the peer's", f"{100 * rel:+.4f} %" if rel is not None else "-",
-                       "<= +0.1 %", met(rel is not None and rel <= 1e-3)])
+            tg.append(
+                [
+                    "frpqp cost above the peer's",
+                    f"{100 * rel:+.4f} %" if rel is not None else "-",
+                    "<= +0.1 %",
+                    met(rel is not None and rel <= 1e-3),
+                ]
+            )
     out += [table(["figure", "median", "target", ""], tg), ""]
     return out
 
@@ -239,28 +332,69 @@ def swarm_targets() -> list[str]:
         ok = rate == 1.0 and ok_time and (mem_t is None or peak <= mem_t)
         med_s = t_fmt(med) if math.isfinite(med) else f"> {recs[0].get('budget', '?')} s (budget)"
         tgt = f"100 % certified, median <= {target:g} s" + (f", peak <= {mem_t / 1024:g} GB" if mem_t else "")
-        rows.append([key, f"{len(ran)}/{len(recs)}", f"{100 * rate:.0f} %", med_s,
-                     t_fmt(min((r["time"] for r in cert), default=None)) + " / "
-                     + t_fmt(max((r["time"] for r in cert), default=None)),
-                     its if its is not None else "-", f"{peak:.0f} MB" if peak else "-", recs[0].get("solver"), tgt,
-                     met(ok)])
+        rows.append(
+            [
+                key,
+                f"{len(ran)}/{len(recs)}",
+                f"{100 * rate:.0f} %",
+                med_s,
+                t_fmt(min((r["time"] for r in cert), default=None))
+                + " / "
+                + t_fmt(max((r["time"] for r in cert), default=None)),
+                its if its is not None else "-",
+                f"{peak:.0f} MB" if peak else "-",
+                recs[0].get("solver"),
+                tgt,
+                met(ok),
+            ]
+        )
         for r in recs:
             if not r.get("certified"):
                 why = r.get("skipped") or r.get("error") or "certificate does not hold"
                 pair = r.get("worst_pair")
                 slack = r.get("slack")
-                fails.append([key, r.get("seed"), why[:120], pair if pair else "-",
-                              f"{slack:.3g} m" if isinstance(slack, (int, float)) else "-"])
-    out.append(table(["case", "seeds run", "certified", "median time", "min / max (certified)", "median SCP its",
-                      "peak RSS", "backend", "target", ""], rows))
-    out += ["", "Timeouts and uncertified answers count as failures; the median treats them as +inf. "
-            "Peak RSS is the solving process's maximum resident set (interpreter and imports included). "
-            "Published figures for the fixed-assignment protocol at rho = 5 (MATLAB, unrecorded hardware): "
-            "N = 20: SCP 345 s, DMPC 9.57 s (96 %); N = 100: C++ DMPC 12.4 s.", ""]
+                fails.append(
+                    [
+                        key,
+                        r.get("seed"),
+                        why[:120],
+                        pair if pair else "-",
+                        f"{slack:.3g} m" if isinstance(slack, (int, float)) else "-",
+                    ]
+                )
+    out.append(
+        table(
+            [
+                "case",
+                "seeds run",
+                "certified",
+                "median time",
+                "min / max (certified)",
+                "median SCP its",
+                "peak RSS",
+                "backend",
+                "target",
+                "",
+            ],
+            rows,
+        )
+    )
+    out += [
+        "",
+        "Timeouts and uncertified answers count as failures; the median treats them as +inf. "
+        "Peak RSS is the solving process's maximum resident set (interpreter and imports included). "
+        "Published figures for the fixed-assignment protocol at rho = 5 (MATLAB, unrecorded hardware): "
+        "N = 20: SCP 345 s, DMPC 9.57 s (96 %); N = 100: C++ DMPC 12.4 s.",
+        "",
+    ]
     if fails:
-        out += ["Failures (worst pair and slack left, eps - min separation, from frpqp.certify on the best "
-                "uncertified iterate where the solver returned one):", "",
-                table(["case", "seed", "what", "worst pair", "slack"], fails), ""]
+        out += [
+            "Failures (worst pair and slack left, eps - min separation, from frpqp.certify on the best "
+            "uncertified iterate where the solver returned one):",
+            "",
+            table(["case", "seed", "what", "worst pair", "slack"], fails),
+            "",
+        ]
     return out
 
 
@@ -290,17 +424,37 @@ def backends() -> list[str]:
     for s in sorted(solvers, key=lambda s: means[s]):
         rs = [by.get((i, s)) for i in insts]
         ok = sum(1 for r in rs if r and r.get("certified"))
-        rows.append([_solver_label(s), f"{ok}/{len(insts)} ({100 * ok / len(insts):.0f} %)",
-                     f"{means[s] / best:.3f}", t_fmt(means[s]),
-                     t_fmt(_sgm([t_eff(r) for r in rs if r is not None], 1e-3))])
-    out += [table(["solver", "certified", "shifted geo. mean (qpbenchmark: shift 10 s, relative to best)",
-                   "same, absolute", "shifted geo. mean, shift 1 ms"], rows), ""]
-    out += [f"Instances: {', '.join(insts)} (protocol: rho = 5, seed 0; the paper case is its four "
-            "reconfigurations in sequence). Shifted geometric mean as qpbenchmark's `shgeom`: "
-            "exp(mean(log(t + shift))) - shift over the instances, failures (uncertified, error, timeout, or "
-            "not run after a timeout on a smaller instance) counted at the case's time limit, then divided by "
-            "the best solver's. With qpbenchmark's shift of 10 s and run times well below 1 s the relative "
-            "figure sits near 1 for every solver, so the table adds the same mean with a 1 ms shift.", ""]
+        rows.append(
+            [
+                _solver_label(s),
+                f"{ok}/{len(insts)} ({100 * ok / len(insts):.0f} %)",
+                f"{means[s] / best:.3f}",
+                t_fmt(means[s]),
+                t_fmt(_sgm([t_eff(r) for r in rs if r is not None], 1e-3)),
+            ]
+        )
+    out += [
+        table(
+            [
+                "solver",
+                "certified",
+                "shifted geo. mean (qpbenchmark: shift 10 s, relative to best)",
+                "same, absolute",
+                "shifted geo. mean, shift 1 ms",
+            ],
+            rows,
+        ),
+        "",
+    ]
+    out += [
+        f"Instances: {', '.join(insts)} (protocol: rho = 5, seed 0; the paper case is its four "
+        "reconfigurations in sequence). Shifted geometric mean as qpbenchmark's `shgeom`: "
+        "exp(mean(log(t + shift))) - shift over the instances, failures (uncertified, error, timeout, or "
+        "not run after a timeout on a smaller instance) counted at the case's time limit, then divided by "
+        "the best solver's. With qpbenchmark's shift of 10 s and run times well below 1 s the relative "
+        "figure sits near 1 for every solver, so the table adds the same mean with a 1 ms shift.",
+        "",
+    ]
     for inst in insts:
         rows = []
         ref = _reference(by, inst, solvers)
@@ -308,24 +462,53 @@ def backends() -> list[str]:
             r = by.get((inst, s))
             if r is None:
                 continue
-            status = "certified" if r.get("certified") else (r.get("skipped") or r.get("error")
-                                                             or f"not certified (slack {r.get('slack', 0):.3g})")
+            status = (
+                "certified"
+                if r.get("certified")
+                else (r.get("skipped") or r.get("error") or f"not certified (slack {r.get('slack', 0):.3g})")
+            )
             ratio = f"{r['time'] / ref['time']:.1f}x" if ref and r.get("time") else "-"
-            dcost = (f"{100 * (r['cost'] - ref['cost']) / ref['cost']:+.3f} %"
-                     if ref and r.get("cost") is not None and ref.get("cost") else "-")
-            rows.append([_solver_label(s), t_fmt(r.get("time")), r.get("iterations", "-"),
-                         f"{r['cost']:.6g}" if r.get("cost") is not None else "-", status[:90], ratio, dcost])
-        out += [f"**{inst}** (time: median of {_rounds(by, inst)} run(s) inside the case's process; budget "
-                f"{_budget(by, inst):g} s; ratios and cost differences against "
-                f"{_solver_label(ref['solver']) if ref else '-'}, the fastest certified frpqp backend):", "",
-                table(["solver", "time", "SCP iterations", "final cost J", "result", "time ratio", "cost vs ref"],
-                      rows), ""]
+            dcost = (
+                f"{100 * (r['cost'] - ref['cost']) / ref['cost']:+.3f} %"
+                if ref and r.get("cost") is not None and ref.get("cost")
+                else "-"
+            )
+            rows.append(
+                [
+                    _solver_label(s),
+                    t_fmt(r.get("time")),
+                    r.get("iterations", "-"),
+                    f"{r['cost']:.6g}" if r.get("cost") is not None else "-",
+                    status[:90],
+                    ratio,
+                    dcost,
+                ]
+            )
+        out += [
+            f"**{inst}** (time: median of {_rounds(by, inst)} run(s) inside the case's process; budget "
+            f"{_budget(by, inst):g} s; ratios and cost differences against "
+            f"{_solver_label(ref['solver']) if ref else '-'}, the fastest certified frpqp backend):",
+            "",
+            table(
+                ["solver", "time", "SCP iterations", "final cost J", "result", "time ratio", "cost vs ref"],
+                rows,
+            ),
+            "",
+        ]
     return out
 
 
-def _reference(by: dict[tuple[str, str], dict[str, Any]], inst: str, solvers: list[str]) -> dict[str, Any] | None:
-    cands = [by[(inst, s)] for s in solvers if (inst, s) in by and by[(inst, s)].get("certified")
-             and not s.startswith("peer:cvxpy") and not s.startswith("peer:casadi")]
+def _reference(
+    by: dict[tuple[str, str], dict[str, Any]], inst: str, solvers: list[str]
+) -> dict[str, Any] | None:
+    cands = [
+        by[(inst, s)]
+        for s in solvers
+        if (inst, s) in by
+        and by[(inst, s)].get("certified")
+        and not s.startswith("peer:cvxpy")
+        and not s.startswith("peer:casadi")
+    ]
     return min(cands, key=lambda r: r["time"]) if cands else None
 
 
@@ -344,11 +527,12 @@ def _budget(by: dict, inst: str) -> float:
 
 
 def _solver_label(s: str) -> str:
-    return {"peer:piqp": "piqp (persistent, peers/persistent_qp.py)",
-            "peer:proxqp": "proxqp (persistent, peers/persistent_qp.py)",
-            "peer:cvxpy": "peer: same SCP, QPs in CVXPY (+Clarabel)",
-            "peer:casadi": "peer: non-convex NLP in CasADi + IPOPT"}.get(
-        s, f"{s} (generic, rebuilt each QP)" if s.startswith("qpsolvers:") else f"{s} (persistent)")
+    return {
+        "peer:piqp": "piqp (persistent, peers/persistent_qp.py)",
+        "peer:proxqp": "proxqp (persistent, peers/persistent_qp.py)",
+        "peer:cvxpy": "peer: same SCP, QPs in CVXPY (+Clarabel)",
+        "peer:casadi": "peer: non-convex NLP in CasADi + IPOPT",
+    }.get(s, f"{s} (generic, rebuilt each QP)" if s.startswith("qpsolvers:") else f"{s} (persistent)")
 
 
 def _sgm(vals: list[float], shift: float) -> float:
@@ -374,26 +558,58 @@ def scaling() -> list[str]:
             if r is None:
                 row += ["-"] * 4
             elif r.get("certified"):
-                row += [t_fmt(r["time"]), r.get("iterations"), f"{r.get('peak_rss_mb', 0):.0f}",
-                        r.get("max_pairs") if r.get("max_pairs") is not None else "-"]
+                row += [
+                    t_fmt(r["time"]),
+                    r.get("iterations"),
+                    f"{r.get('peak_rss_mb', 0):.0f}",
+                    r.get("max_pairs") if r.get("max_pairs") is not None else "-",
+                ]
             else:
-                why = r.get("skipped") or ("timeout" if r.get("timeout") else (r.get("error") or "not certified"))
+                why = r.get("skipped") or (
+                    "timeout" if r.get("timeout") else (r.get("error") or "not certified")
+                )
                 row += [why[:60], "-", f"{r['peak_rss_mb']:.0f}" if r.get("peak_rss_mb") else "-", "-"]
         row.append(by.get(("fixed", n), by.get(("optimal", n), {})).get("solver", "-"))
         rows.append(row)
-    out.append(table(["N", "fixed: time", "its", "peak RSS (MB)", "pairs in QP", "optimal: time", "its",
-                      "peak RSS (MB)", "pairs in QP", "backend"], rows))
+    out.append(
+        table(
+            [
+                "N",
+                "fixed: time",
+                "its",
+                "peak RSS (MB)",
+                "pairs in QP",
+                "optimal: time",
+                "its",
+                "peak RSS (MB)",
+                "pairs in QP",
+                "backend",
+            ],
+            rows,
+        )
+    )
     budget = cases[0].get("budget") if cases else None
     base = min((r.get("base_rss_mb") or math.inf for r in cases), default=math.inf)
-    out += ["", f"Budget {budget:g} s per case; after a timeout the larger N of that assignment are not run. "
-            + (f"The solving process starts at about {base:.0f} MB (interpreter, numpy, solvers). "
-               if math.isfinite(base) else ""), ""]
+    out += [
+        "",
+        f"Budget {budget:g} s per case; after a timeout the larger N of that assignment are not run. "
+        + (
+            f"The solving process starts at about {base:.0f} MB (interpreter, numpy, solvers). "
+            if math.isfinite(base)
+            else ""
+        ),
+        "",
+    ]
     fit = next((r for r in recs if r.get("kind") == "fit"), None)
     if fit:
         fits = fit.get("fits", {})
         txt = ", ".join(f"{a}: time ~ N^{v:.2f}" for a, v in fits.items() if v is not None)
-        out += [f"Fitted exponents (least squares on log t against log N, certified cases with N >= 16): {txt}.",
-                "", f"![scaling](scaling.png)", ""]
+        out += [
+            f"Fitted exponents (least squares on log t against log N, certified cases with N >= 16): {txt}.",
+            "",
+            "![scaling](scaling.png)",
+            "",
+        ]
     prof = next((r for r in recs if r.get("kind") == "profile"), None)
     if prof:
         out += profile_section(prof)
@@ -406,16 +622,30 @@ def profile_section(prof: dict[str, Any]) -> list[str]:
     if not prof.get("profile_top"):
         return out + [f"No profile: {prof.get('error', 'the profiled run gave none')}.", ""]
     total = prof.get("time") or 1.0
-    out.append(f"Profiled run: {t_fmt(prof.get('time'))} under the profiler (certified: {prof.get('certified')}, "
-               f"{prof.get('iterations')} SCP iterations, peak RSS {prof.get('peak_rss_mb', 0):.0f} MB).")
+    out.append(
+        f"Profiled run: {t_fmt(prof.get('time'))} under the profiler (certified: {prof.get('certified')}, "
+        f"{prof.get('iterations')} SCP iterations, peak RSS {prof.get('peak_rss_mb', 0):.0f} MB)."
+    )
     out += ["", "frpqp functions by cumulative time:", ""]
-    out.append(table(["function", "calls", "cumulative", "% of run"],
-                     [[f"`{r['function']}`", r["calls"], t_fmt(r["cumtime"]), f"{100 * r['cumtime'] / total:.0f} %"]
-                      for r in prof.get("profile_cum", [])[:15]]))
+    out.append(
+        table(
+            ["function", "calls", "cumulative", "% of run"],
+            [
+                [f"`{r['function']}`", r["calls"], t_fmt(r["cumtime"]), f"{100 * r['cumtime'] / total:.0f} %"]
+                for r in prof.get("profile_cum", [])[:15]
+            ],
+        )
+    )
     out += ["", "All functions by internal time (time spent in the function itself):", ""]
-    out.append(table(["function", "calls", "internal", "% of run"],
-                     [[f"`{r['function']}`", r["calls"], t_fmt(r["tottime"]), f"{100 * r['tottime'] / total:.0f} %"]
-                      for r in prof.get("profile_top", [])[:15]]))
+    out.append(
+        table(
+            ["function", "calls", "internal", "% of run"],
+            [
+                [f"`{r['function']}`", r["calls"], t_fmt(r["tottime"]), f"{100 * r['tottime'] / total:.0f} %"]
+                for r in prof.get("profile_top", [])[:15]
+            ],
+        )
+    )
     return out + [""]
 
 
@@ -426,31 +656,55 @@ def section_issue4() -> list[str]:
         return out + ["bench_hybrid.py did not produce results.", ""]
     sim = _bench(hy, "test_simulator_1000_vehicles_3000_steps")
     lib = _bench(hy, "test_library_12_pairs_inline")
-    pool = next((b for b in hy["benchmarks"] if b["name"].startswith("test_library_12_pairs_process_pool")), None)
+    pool = next(
+        (b for b in hy["benchmarks"] if b["name"].startswith("test_library_12_pairs_process_pool")), None
+    )
     rows = []
     if sim:
         ex = sim["extra_info"]
-        rows.append(["simulator: 1,000 vehicles x 3,000 steps (3e6 vehicle-steps), exact-ZOH PD loop",
-                     t_fmt(sim["stats"]["median"]) + f" (min {t_fmt(sim['stats']['min'])})", "<= 1 s",
-                     met(sim["stats"]["median"] <= 1.0)])
+        rows.append(
+            [
+                "simulator: 1,000 vehicles x 3,000 steps (3e6 vehicle-steps), exact-ZOH PD loop",
+                t_fmt(sim["stats"]["median"]) + f" (min {t_fmt(sim['stats']['min'])})",
+                "<= 1 s",
+                met(sim["stats"]["median"] <= 1.0),
+            ]
+        )
         if "ratio" in ex:
             ratio = ex["solve_ivp_s"] / sim["stats"]["median"]
-            rows.append(["same closed loop, scipy solve_ivp (RK45, rtol 1e-6) per vehicle; 5 vehicles timed, "
-                         "extrapolated linearly to 1,000", f"{t_fmt(ex['solve_ivp_s'])}; ratio {ratio:.0f}x",
-                         ">= 100x", met(ratio >= 100)])
+            rows.append(
+                [
+                    "same closed loop, scipy solve_ivp (RK45, rtol 1e-6) per vehicle; 5 vehicles timed, "
+                    "extrapolated linearly to 1,000",
+                    f"{t_fmt(ex['solve_ivp_s'])}; ratio {ratio:.0f}x",
+                    ">= 100x",
+                    met(ratio >= 100),
+                ]
+            )
     if lib:
         ex = lib["extra_info"]
         failed = ex.get("failed_pairs") or []
-        rows.append([f"library of the paper's 4 formations, 12 ordered pairs, inline ({ex.get('edges')} certified"
-                     + (f"; without a certificate: {', '.join(failed)}" if failed else "") + ")",
-                     t_fmt(lib["stats"]["median"]), "<= 50 ms", met(lib["stats"]["median"] <= 0.050)])
+        rows.append(
+            [
+                f"library of the paper's 4 formations, 12 ordered pairs, inline ({ex.get('edges')} certified"
+                + (f"; without a certificate: {', '.join(failed)}" if failed else "")
+                + ")",
+                t_fmt(lib["stats"]["median"]),
+                "<= 50 ms",
+                met(lib["stats"]["median"] <= 0.050),
+            ]
+        )
     if pool:
         rows.append(["same, process pool of 2 (workers warm)", t_fmt(pool["stats"]["median"]), "", ""])
     out += [table(["figure", "median", "target", ""], rows), ""]
     if lib and lib["extra_info"].get("edge_ms"):
         e = lib["extra_info"]["edge_ms"]
-        out += ["Per-edge solve times of the library (ms, last round): "
-                + ", ".join(f"{k} {v:.0f}" for k, v in e.items()) + ".", ""]
+        out += [
+            "Per-edge solve times of the library (ms, last round): "
+            + ", ".join(f"{k} {v:.0f}" for k, v in e.items())
+            + ".",
+            "",
+        ]
     return out
 
 
@@ -459,17 +713,25 @@ def render(quick: bool | None = None) -> str:
     if quick is None:
         quick = bool(runs.get("quick"))
     cmd = "make bench" if not quick else ".venv/bin/python benchmarks/run.py --quick"
-    head = ["# Benchmark results", "",
-            "Rewritten by `benchmarks/run.py` (`make bench`); do not edit by hand." + (
-                " **This is a --quick run: small sizes only, not the targets' sizes.**" if quick else ""), "",
-            f"- Command: `{cmd}`",
-            f"- Date: {runs.get('date', _now())}; frpqp commit {git_commit()}",
-            "- Machine: " + "; ".join(f"{k} {v}" for k, v in machine().items()),
-            "- Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()),
-            "- The machine is shared (other jobs may run while this does); times are wall-clock medians.", ""]
+    head = [
+        "# Benchmark results",
+        "",
+        "Rewritten by `benchmarks/run.py` (`make bench`); do not edit by hand."
+        + (" **This is a --quick run: small sizes only, not the targets' sizes.**" if quick else ""),
+        "",
+        f"- Command: `{cmd}`",
+        f"- Date: {runs.get('date', _now())}; frpqp commit {git_commit()}",
+        "- Machine: " + "; ".join(f"{k} {v}" for k, v in machine().items()),
+        "- Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()),
+        "- The machine is shared (other jobs may run while this does); times are wall-clock medians.",
+        "",
+    ]
     if runs.get("runs"):
-        head += ["Scripts: " + ", ".join(f"`{k}.py` {v['seconds']:.0f} s (exit {v['rc']})"
-                                         for k, v in runs["runs"].items()), ""]
+        head += [
+            "Scripts: "
+            + ", ".join(f"`{k}.py` {v['seconds']:.0f} s (exit {v['rc']})" for k, v in runs["runs"].items()),
+            "",
+        ]
     body = section_issue2() + section_issue3() + section_issue4()
     return "\n".join(head + body).rstrip() + "\n"
 

@@ -47,8 +47,9 @@ class IpoptResult:
     history: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _pairs(problem: Any, phi_p: np.ndarray, base: np.ndarray, c0: np.ndarray, max_rows: int,
-           cull: float) -> np.ndarray:
+def _pairs(
+    problem: Any, phi_p: np.ndarray, base: np.ndarray, c0: np.ndarray, max_rows: int, cull: float
+) -> np.ndarray:
     n = problem.n_vehicles
     iu, ju = np.triu_indices(n, 1)
     m = phi_p.shape[0]
@@ -63,9 +64,16 @@ def _pairs(problem: Any, phi_p: np.ndarray, base: np.ndarray, c0: np.ndarray, ma
     return np.array(sorted(near), dtype=np.int64).reshape(-1, 2)
 
 
-def solve_ipopt(problem: Any, *, assign: bool = False, max_rows: int = 150_000, cull: float = 4.0,
-                tol: float = 1e-8, max_iter: int = 3000,
-                ipopt_options: dict[str, Any] | None = None) -> IpoptResult:
+def solve_ipopt(
+    problem: Any,
+    *,
+    assign: bool = False,
+    max_rows: int = 150_000,
+    cull: float = 4.0,
+    tol: float = 1e-8,
+    max_iter: int = 3000,
+    ipopt_options: dict[str, Any] | None = None,
+) -> IpoptResult:
     """Model ``problem`` in CasADi, solve it with IPOPT, certify the answer with frpqp."""
     import time
 
@@ -103,7 +111,9 @@ def solve_ipopt(problem: Any, *, assign: bool = False, max_rows: int = 150_000, 
     ubg = [np.zeros(4 * N * D)]
     if P:
         pos = ca.DM(base.reshape(M, N * D)) + ca.mtimes(ca.DM(phi_p), C)  # (M, N D)
-        rows = np.concatenate([pairs[:, 0:1] * D + np.arange(D), pairs[:, 1:2] * D + np.arange(D)], axis=0).ravel()
+        rows = np.concatenate(
+            [pairs[:, 0:1] * D + np.arange(D), pairs[:, 1:2] * D + np.arange(D)], axis=0
+        ).ravel()
         cols = np.tile(np.arange(P * D), 2)
         vals = np.concatenate([np.ones(P * D), -np.ones(P * D)])
         S = sp.csc_matrix((vals, (rows, cols)), shape=(N * D, P * D))
@@ -114,8 +124,17 @@ def solve_ipopt(problem: Any, *, assign: bool = False, max_rows: int = 150_000, 
         lbg.append(np.full(M * P, problem.eps**2))
         ubg.append(np.full(M * P, np.inf))
     g = ca.vertcat(*g_list)
-    opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter,
-                                             "constr_viol_tol": 1e-9, **(ipopt_options or {})}}
+    opts = {
+        "print_time": False,
+        "ipopt": {
+            "print_level": 0,
+            "sb": "yes",
+            "tol": tol,
+            "max_iter": max_iter,
+            "constr_viol_tol": 1e-9,
+            **(ipopt_options or {}),
+        },
+    }
     solver = ca.nlpsol("frp", "ipopt", {"x": x, "f": f, "g": g}, opts)
     x0 = np.concatenate([c0[i, d] for i in range(N) for d in range(D)])
     build = time.perf_counter() - t_build
@@ -125,9 +144,16 @@ def solve_ipopt(problem: Any, *, assign: bool = False, max_rows: int = 150_000, 
     coef = xs.reshape(N, D, nk)
     traj = Trajectory(problem, coef)
     cert = certify(traj)
-    return IpoptResult(trajectory=traj, cost=float(traj.cost), certificate=cert,
-                       iterations=int(stats.get("iter_count", -1)), status=str(stats.get("return_status")),
-                       n_pairs=P, n_constraints=int(g.shape[0]), build_time=build)
+    return IpoptResult(
+        trajectory=traj,
+        cost=float(traj.cost),
+        certificate=cert,
+        iterations=int(stats.get("iter_count", -1)),
+        status=str(stats.get("return_status")),
+        n_pairs=P,
+        n_constraints=int(g.shape[0]),
+        build_time=build,
+    )
 
 
 def _dm(A: sp.csc_matrix) -> Any:

@@ -18,7 +18,7 @@ from frpqp.qp.base import QPBackend, QPResult
 _INF = 1e20  # ProxQP's "no bound"
 
 
-def _split(A: sp.csc_matrix, l: np.ndarray, u: np.ndarray):
+def _split(A: sp.csc_matrix, l: np.ndarray, u: np.ndarray):  # noqa: E741
     """Equality and inequality row blocks of A, with maps from A.data to their .data."""
     eq = np.isfinite(l) & np.isfinite(u) & (l == u)
     tagged = sp.csc_matrix((np.arange(1, A.nnz + 1, dtype=float), A.indices, A.indptr), shape=A.shape).tocsr()
@@ -55,7 +55,7 @@ class PIQPBackend(QPBackend):
         s.setup(sp.triu(self.P, format="csc"), self.q, E, self.l[self._eq], G, self.l[ineq], self.u[ineq])
         self._solver = s
 
-    def _update(self, *, q, Ax, l, u, Px) -> None:
+    def _update(self, *, q, Ax, l, u, Px) -> None:  # noqa: E741
         kw: dict[str, object] = {}
         if Px is not None:
             kw["P"] = sp.triu(self.P, format="csc")
@@ -115,7 +115,7 @@ class ProxQPBackend(QPBackend):
         self._qp = qp
         self._first = True
 
-    def _update(self, *, q, Ax, l, u, Px) -> None:
+    def _update(self, *, q, Ax, l, u, Px) -> None:  # noqa: E741
         kw: dict[str, object] = {}
         if Px is not None:
             kw["H"] = sp.csc_matrix(self.P)
