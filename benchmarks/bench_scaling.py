@@ -104,6 +104,9 @@ def plot(records: list[dict], path: Path = PLOT) -> dict[str, float | None]:
         mem = [(r["n"], r["peak_rss_mb"]) for r in ok if r.get("peak_rss_mb")]
         if mem:
             ax2.loglog(*zip(*mem, strict=True), "o-", color=colour, label=f"{assign}: peak RSS")
+    for a in (ax, ax2):
+        a.set_xticks(NS, [str(n) for n in NS])
+        a.minorticks_off()
     ax.set_xlabel("vehicles N")
     ax.set_ylabel("solve time (s)")
     ax.set_title("certified solve time, rho = 5, seed 0")
