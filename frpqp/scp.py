@@ -47,6 +47,7 @@ __all__ = ["SCPOptions", "run_scp", "certify_all", "near_pairs_of", "BackendFall
 Array = NDArray[np.float64]
 
 _MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
+_SPLIT_MARGIN = 1e-3  # split QPs ask more: their iterates move more between linearisations
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
 _SPREAD = (-0.5, 0.0, 0.5)  # moving rows per dip, in grid steps around it
@@ -54,7 +55,8 @@ _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 _STATIC_NEAR = -1.0  # static rows go to the samples where a new pair is closer than eps (1 + this)
 _ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
 _CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
-_BIG = 1e30  # "no bound" for DAQP
+_BIG = 1e30
+_SPLIT_MODE = "auto"  # "no bound" for DAQP
 _PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right
 
 
@@ -486,18 +488,19 @@ class _SplitStep:
 
     name = "split+daqp"
 
-    def __init__(self, scp: "_SCP") -> None:
+    def __init__(self, scp: "_SCP", sequential: bool = True) -> None:
         import daqp
 
         self._daqp = daqp
         self.scp = scp
+        self.sequential = sequential
 
     def solve(self, rows: "_Rows", z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
         scp = self.scp
         pr = scp.problem
         N, D, nz = pr.n_vehicles, pr.dim, scp.basis.n_free
         m = D * nz
-        eps_qp = pr.eps * (1.0 + _MARGIN)
+        eps_qp = pr.eps * (1.0 + _SPLIT_MARGIN)
         share = 0.5
         psi, dbase, d, s_rows = rows.separation(z_lin, moving)
         n = rows.normals(d)
@@ -509,31 +512,65 @@ class _SplitStep:
         b_i = nc + share * eps_qp - np.einsum("rd,rd->r", n, 0.5 * (sum_base + dbase))
         b_j = -nc + (1.0 - share) * eps_qp + np.einsum("rd,rd->r", n, 0.5 * (sum_base - dbase))
         cveh, ccoef, clo, chi = rows.vehicle_rows
+        n_c = len(cveh)
         veh = np.concatenate([I, J, cveh])
         A = np.concatenate([a, -a, ccoef])
         lo = np.concatenate([b_i, b_j, clo])
         hi = np.concatenate([np.full(2 * len(a), np.inf), chi])
-        soft = np.concatenate([np.ones(2 * len(a)), np.zeros(len(cveh))])
+        soft = np.concatenate([np.ones(2 * len(a)), np.zeros(n_c)])
+        # Per row, for the sequential sweep: the partner, and both boundary parts seen from the owner.
+        partner = np.concatenate([J, I, np.full(n_c, -1)])
+        base_i, base_j = 0.5 * (sum_base + dbase), 0.5 * (sum_base - dbase)
+        base_own = np.concatenate([base_i, base_j, np.zeros((n_c, D))])
+        base_other = np.concatenate([base_j, base_i, np.zeros((n_c, D))])
+        psi2 = np.concatenate([psi, psi, np.zeros((n_c, nz))])
         order = np.argsort(veh, kind="stable")
         veh, A, lo, hi, soft = veh[order], A[order], np.maximum(lo[order], -_BIG), np.minimum(hi[order], _BIG), \
             soft[order]
+        partner, base_own, base_other, psi2 = partner[order], base_own[order], base_other[order], psi2[order]
         A = np.concatenate([A, soft[:, None]], axis=1)  # the slack column
         starts = np.searchsorted(veh, np.arange(N + 1))
         w = 2.0 * np.repeat(pr.W, nz, axis=1)  # (N, m)
         simple_lo = np.concatenate([np.full(m, -_BIG), [0.0]])
         simple_hi = np.full(m + 1, _BIG)
         f = np.concatenate([np.zeros(m), [rho]])
-        z = np.zeros((N, m))
+        z = z_lin.reshape(N, m).copy()
+        done = np.zeros(N, dtype=bool)
         slacks = np.zeros(N)
-        for v in np.flatnonzero(np.diff(starts)):  # one compiled QP per vehicle with rows
+        todo = np.flatnonzero(np.diff(starts))
+        self.sweeps = getattr(self, "sweeps", 0) + 1
+        if self.sequential and self.sweeps % 2 == 0:
+            todo = todo[::-1]  # alternate the sweep order, so no vehicle always yields last
+        for v in todo:  # one compiled QP per vehicle with rows
             k = slice(starts[v], starts[v + 1])
+            Ak, lok = A[k], lo[k]
+            if self.sequential:
+                # Gauss-Seidel: against a partner already solved in this sweep the whole row is
+                # this vehicle's, linearised at (own iterate, partner's new trajectory).
+                pk = partner[k]
+                new = np.flatnonzero((pk >= 0) & done[np.maximum(pk, 0)])
+                if new.size:
+                    Ak, lok = Ak.copy(), lok.copy()
+                    ps = psi2[k][new]
+                    own = base_own[k][new] + np.einsum("rk,dk->rd", ps, z_lin[v])
+                    other = base_other[k][new] + np.einsum("rk,rdk->rd", ps, z[pk[new]].reshape(-1, D, nz))
+                    dn = own - other
+                    nn = np.linalg.norm(dn, axis=1, keepdims=True)
+                    keep = nn[:, 0] > 1e-12 * scp.length_scale  # else the split row's normal stays
+                    nv = np.where(keep[:, None], dn / np.where(nn > 0, nn, 1.0), Ak[new, :m].reshape(-1, D, nz)[:, :, 0]
+                                  / np.maximum(np.linalg.norm(Ak[new, :m].reshape(-1, D, nz)[:, :, 0], axis=1,
+                                                              keepdims=True), 1e-300))
+                    Ak[new, :m] = (nv[:, :, None] * ps[:, None, :]).reshape(-1, m)
+                    lok[new] = eps_qp + np.einsum("rd,rd->r", nv, other - base_own[k][new])
             H = np.diag(np.concatenate([w[v], [rho / pr.eps]]))
-            up, low = np.concatenate([simple_hi, hi[k]]), np.concatenate([simple_lo, lo[k]])
-            x, _, flag, _ = self._daqp.solve(H, f, A[k], up, low)
+            up, low = np.concatenate([simple_hi, hi[k]]), np.concatenate([simple_lo, lok])
+            x, _, flag, _ = self._daqp.solve(H, f, Ak, up, low)
             if flag not in (1, 2):  # dual active sets can stall on near-parallel rows: interior point then
-                x = self._fallback(H, f, A[k], low[m + 1 :], up[m + 1 :], v)
+                x = self._fallback(H, f, Ak, low[m + 1 :], up[m + 1 :], v)
             z[v] = x[:m]
+            done[v] = True
             slacks[v] = x[m]
+        z[np.diff(starts) == 0] = 0.0  # vehicles without rows: their unconstrained optimum
         return z.reshape(N, D, nz), float(slacks.max(initial=0.0))
 
     def _fallback(self, H: Array, f: Array, A: Array, lo: Array, hi: Array, vehicle: int) -> Array:
@@ -779,6 +816,10 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         cost = scp.cost(z)
         cand, screen = screen_near(z)
         moving = _moving(rows, cand, screen.dips, moving)
+        if step is not None and _SPLIT_MODE == "auto":
+            # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
+            # the first untangles crossings, the second then lowers the cost without raising it.
+            step.sequential = not screen.feasible
         violation = eps - screen.min_dist
         settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
         holds: bool | None = None

@@ -36,7 +36,7 @@ class DAQPBackend(QPBackend):
     def _setup(self) -> None:
         m, n = self.A.shape
         if m * n > self.max_dense:
-            from ...errors import SolverError
+            from ..errors import SolverError
 
             raise SolverError(f"the daqp backend is dense and this QP has {m} x {n} constraints; use 'osqp'")
         self._H = self.P.toarray()
