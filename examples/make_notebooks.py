@@ -157,7 +157,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 fig, axes = plt.subplots(1, 3, figsize=(12, 3), sharey=True)
-for ax, (loss, run) in zip(axes, results.items()):
+for ax, (loss, run) in zip(axes, results.items(), strict=True):
     err = np.linalg.norm(run.actual[:, 0] - run.desired[:, 0], axis=-1)
     ax.plot(run.t, err)
     for t, *_ in run.switches(0):

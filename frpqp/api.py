@@ -142,6 +142,6 @@ def solve(
     >>> bool(sol.certificate.holds)
     True
     """
-    problem = Problem(initial=initial, final=final, T=T, eps=eps, K=K, W=W, a_max=a_max, v_max=v_max,
-                      regions=regions, samples=samples)
+    problem = Problem(initial=initial, final=final, T=T, eps=eps,  # type: ignore[arg-type]  # coerced there
+                      K=K, W=W, a_max=a_max, v_max=v_max, regions=regions, samples=samples)
     return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, callback=callback)

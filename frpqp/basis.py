@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from math import comb
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as L
@@ -32,7 +33,7 @@ from numpy.typing import NDArray
 
 __all__ = ["Basis", "basis", "legendre_to_monomial", "to_paper", "from_paper"]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 def legendre_to_monomial(n: int) -> Array:

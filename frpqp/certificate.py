@@ -7,9 +7,9 @@ pairs with batched companion-matrix eigenvalues; likewise the maxima of
 ``||v_i||`` and ``||a_i||`` and the extrema of each position axis for region bounds.
 
 Roots are taken of polynomials in x = 2 t / T - 1 on [-1, 1] (monomials there are
-well-scaled) and joined by a fixed grid of candidate points, so a root lost to rounding can only shift the reported extremum by the
-grid's resolution, never hide a violation larger than that (tests compare against
-dense sampling).
+well-scaled) and joined by a fixed grid of candidate points (2 deg + 1 Chebyshev
+points): a root lost to rounding could only make the reported extremum that of the
+nearest grid point. Tests compare the certificate against dense sampling.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 from math import comb
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as L
@@ -26,9 +27,12 @@ from .errors import InputError
 from .problem import Problem
 from .trajectory import Trajectory
 
-__all__ = ["Certificate", "Checks", "check", "pair_dips", "certificate_from", "certify", "poly_norm_max", "poly_norm_min", "pair_minima"]
+__all__ = [
+    "Certificate", "Checks", "check", "pair_dips", "certificate_from", "certify", "poly_norm_max",
+    "poly_norm_min", "pair_minima",
+]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from math import comb
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +21,7 @@ from scipy.spatial import cKDTree
 
 __all__ = ["swept_boxes", "near_pairs"]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 @lru_cache(maxsize=32)

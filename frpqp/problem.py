@@ -16,7 +16,7 @@ from .errors import InputError, SeparationError, ShapeError
 
 __all__ = ["Configuration", "Problem", "Region"]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 def _finite_array(value: ArrayLike, name: str) -> Array:
@@ -54,8 +54,8 @@ class Configuration:
     """
 
     p: Array
-    v: Array = field(default=None)  # type: ignore[assignment]
-    a: Array = field(default=None)  # type: ignore[assignment]
+    v: Array = field(default=None)  # type: ignore[assignment,arg-type]
+    a: Array = field(default=None)  # type: ignore[assignment,arg-type]
 
     def __post_init__(self) -> None:
         p = _finite_array(self.p, "p")
@@ -84,7 +84,7 @@ class Configuration:
         return int(self.p.shape[1])
 
     @classmethod
-    def coerce(cls, value: "Configuration | ArrayLike", name: str) -> "Configuration":
+    def coerce(cls, value: Configuration | ArrayLike, name: str) -> Configuration:
         """Return ``value`` as a configuration; an (N, D) array means rest at those positions."""
         if isinstance(value, Configuration):
             return value
@@ -222,7 +222,7 @@ class Problem:
     T: float
     eps: float
     K: int = 4
-    W: Array = field(default=None)  # type: ignore[assignment]
+    W: Array = field(default=None)  # type: ignore[assignment,arg-type]
     a_max: float | None = None
     v_max: float | None = None
     regions: tuple[Region, ...] = ()

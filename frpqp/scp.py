@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -44,7 +44,7 @@ from .trajectory import Trajectory
 
 __all__ = ["SCPOptions", "run_scp", "certify_all", "near_pairs_of", "BackendFallbackWarning"]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 _MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
 _SPLIT_MARGIN = 1e-3  # split QPs ask more: their iterates move more between linearisations
@@ -146,7 +146,7 @@ class _Rows:
     half-space exactly where the next violation would be.
     """
 
-    def __init__(self, scp: "_SCP", grid: Grid, pairs: Array, z: Array,
+    def __init__(self, scp: _SCP, grid: Grid, pairs: Array, z: Array,
                  n_moving: int = _DIPS * len(_SPREAD), use_soc: bool = False) -> None:
         self.scp = scp
         self.grid = grid
@@ -221,7 +221,7 @@ class _Rows:
         return len(new_o)
 
     def _geometry(self, owner: Array, s: Array) -> tuple[Array, Array]:
-        """psi (R, nz) and base separation (R, D) of separation rows."""
+        """Psi (R, nz) and base separation (R, D) of separation rows."""
         scp = self.scp
         phi_p = scp.basis.position_matrix(s)
         dp0, dv0, dc = self._pair_diff
@@ -488,14 +488,14 @@ class _SplitStep:
 
     name = "split+daqp"
 
-    def __init__(self, scp: "_SCP", sequential: bool = True) -> None:
+    def __init__(self, scp: _SCP, sequential: bool = True) -> None:
         import daqp
 
         self._daqp = daqp
         self.scp = scp
         self.sequential = sequential
 
-    def solve(self, rows: "_Rows", z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
+    def solve(self, rows: _Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
         scp = self.scp
         pr = scp.problem
         N, D, nz = pr.n_vehicles, pr.dim, scp.basis.n_free
@@ -566,7 +566,7 @@ class _SplitStep:
             up, low = np.concatenate([simple_hi, hi[k]]), np.concatenate([simple_lo, lok])
             x, _, flag, _ = self._daqp.solve(H, f, Ak, up, low)
             if flag not in (1, 2):  # dual active sets can stall on near-parallel rows: interior point then
-                x = self._fallback(H, f, Ak, low[m + 1 :], up[m + 1 :], v)
+                x = self._fallback(H, f, Ak, low[m + 1 :], up[m + 1 :], int(v))
             z[v] = x[:m]
             done[v] = True
             slacks[v] = x[m]
@@ -797,6 +797,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
             z, slack = step.solve(rows, z_lin, moving, rho)
             x = None
         else:
+            assert chain is not None
             Ax, l = rows.linearise(z_lin, moving)
             if need_setup:
                 chain.setup(P, q, rows.matrix(Ax), l, rows.u, rows.soc)
@@ -891,7 +892,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         raise _infeasible(problem, scp, closest, it)
     return Solution(problem=problem, coef=scp.coef(best), certificate=best_cert, iterations=it, history=history,
                     status="converged" if converged else "max_iter", solve_time=elapsed,
-                    backend=step.name if step is not None else chain.backend.name)
+                    backend=step.name if step is not None else chain.backend.name if chain else "")
 
 
 def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:

@@ -9,6 +9,7 @@ exact check of :mod:`frpqp.certificate` has the last word.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,7 +19,7 @@ from .problem import Problem
 
 __all__ = ["Grid", "Screen"]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 @dataclass(frozen=True)

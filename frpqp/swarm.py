@@ -25,7 +25,7 @@ PROTOCOL = {"eps": 0.35, "T": 10.0, "K": 6, "dim": 3}
 
 def random_points(rng: np.random.Generator, n: int, side: float, eps: float, dim: int = 3,
                   max_draws: int | None = None) -> Array:
-    """n points uniform in [0, side]^dim, drawn one at a time, each kept if eps from all kept ones.
+    """N points uniform in [0, side]^dim, drawn one at a time, each kept if eps from all kept ones.
 
     Raises
     ------

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
+
 import numpy as np
 from numpy.polynomial import legendre as L
 from numpy.typing import ArrayLike, NDArray
@@ -21,7 +23,7 @@ from .problem import Problem
 
 __all__ = ["Trajectory"]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,8 +6,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import frpqp  # noqa: E402
 import pytest  # noqa: E402
+
+import frpqp  # noqa: E402
 from frpqp import paper  # noqa: E402
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -17,7 +18,7 @@ from numpy.typing import NDArray
 
 __all__ = ["QPBackend", "QPResult", "SOCBlocks"]
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 @dataclass(frozen=True)
@@ -67,12 +68,16 @@ class QPBackend(ABC):
     persistent: bool = False
     supports_soc: bool = False  # takes second-order cone blocks besides l <= A x <= u
 
+    # The problem as last set up and updated (valid after setup()).
+    P: sp.csc_matrix
+    q: Array
+    A: sp.csc_matrix
+    l: Array
+    u: Array
+    soc: SOCBlocks | None = None
+
     def __init__(self) -> None:
-        self.P: sp.csc_matrix | None = None
-        self.q: Array | None = None
-        self.A: sp.csc_matrix | None = None
-        self.l: Array | None = None
-        self.u: Array | None = None
+        self._ready = False
 
     def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array,
               soc: SOCBlocks | None = None) -> None:
@@ -81,6 +86,7 @@ class QPBackend(ABC):
             raise ValueError(f"backend {self.name!r} takes no second-order cones")
         self.P, self.q, self.A, self.l, self.u = P.copy(), q.copy(), A.copy(), l.copy(), u.copy()
         self.soc = soc
+        self._ready = True
         self._setup()
 
     def update(
@@ -93,7 +99,8 @@ class QPBackend(ABC):
         Px: Array | None = None,
     ) -> None:
         """Replace values; the sparsity patterns of P and A stay."""
-        assert self.A is not None and self.P is not None, "setup() first"
+        if not self._ready:
+            raise RuntimeError("QPBackend.update before setup")
         if Px is not None:
             self.P.data[:] = Px
         if q is not None:

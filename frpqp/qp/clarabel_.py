@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -23,7 +25,7 @@ class ClarabelBackend(QPBackend):
 
         self._clarabel = clarabel
         self._settings = settings
-        self._solver: object | None = None
+        self._solver: Any = None
 
     def _make_settings(self) -> object:
         st = self._clarabel.DefaultSettings()

@@ -47,6 +47,7 @@ class QpsolversBackend(QPBackend):
         )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            sol = self._qpsolvers.solve_problem(problem, solver=self.name, initvals=x0, **self._settings)
-        ok = bool(sol.found) and sol.x is not None and np.all(np.isfinite(sol.x))
+            sol = self._qpsolvers.solve_problem(problem, solver=self.name, initvals=x0,
+                                                **self._settings)  # type: ignore[arg-type]
+        ok = bool(sol.found) and sol.x is not None and bool(np.all(np.isfinite(sol.x)))
         return QPResult(x=np.asarray(sol.x) if ok else None, ok=ok, status="found" if ok else "not found")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -36,11 +38,11 @@ class OSQPBackend(QPBackend):
 
         self._osqp = osqp
         self._settings = {**_SETTINGS, **settings}
-        self._solver: object | None = None
+        self._solver: Any = None
         self._y: Array | None = None
 
     def _setup(self) -> None:
-        self._y: Array | None = None
+        self._y = None
         self._solver = self._osqp.OSQP()
         self._solver.setup(P=sp.triu(self.P, format="csc"), q=self.q, A=self.A, l=self.l, u=self.u, **self._settings)
 
