@@ -534,6 +534,7 @@ class _SplitStep:
         simple_lo = np.concatenate([np.full(m, -_BIG), [0.0]])
         simple_hi = np.full(m + 1, _BIG)
         f = np.concatenate([np.zeros(m), [rho]])
+        hdiag = np.concatenate([w, np.full((N, 1), rho / pr.eps)], axis=1)
         z = z_lin.reshape(N, m).copy()
         done = np.zeros(N, dtype=bool)
         slacks = np.zeros(N)
@@ -562,7 +563,7 @@ class _SplitStep:
                                                               keepdims=True), 1e-300))
                     Ak[new, :m] = (nv[:, :, None] * ps[:, None, :]).reshape(-1, m)
                     lok[new] = eps_qp + np.einsum("rd,rd->r", nv, other - base_own[k][new])
-            H = np.diag(np.concatenate([w[v], [rho / pr.eps]]))
+            H = np.diag(hdiag[v])
             up, low = np.concatenate([simple_hi, hi[k]]), np.concatenate([simple_lo, lok])
             x, _, flag, _ = self._daqp.solve(H, f, Ak, up, low)
             if flag not in (1, 2):  # dual active sets can stall on near-parallel rows: interior point then

@@ -127,7 +127,11 @@ class Grid:
         mid = dist[:, 1:-1]
         is_min = (mid <= dist[:, :-2]) & (mid <= dist[:, 2:])
         masked = np.where(is_min, mid, np.inf)
-        order = np.argsort(masked, axis=1)[:, :n_dips]  # indices into mid
+        if masked.shape[1] > n_dips:  # the n_dips smallest, in order, without a full sort
+            part = np.argpartition(masked, n_dips - 1, axis=1)[:, :n_dips]
+            order = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
+        else:
+            order = np.argsort(masked, axis=1)[:, :n_dips]  # indices into mid
         found = np.isfinite(np.take_along_axis(masked, order, axis=1))
         g = order + 1
         # Pairs with fewer dips repeat their lowest; with none, their grid minimum.
