@@ -89,6 +89,9 @@ def run_scripts(names: list[str], quick: bool) -> dict[str, dict[str, Any]]:
         took = time.perf_counter() - t0
         print(f"[bench] {name}: exit {rc}, {took:.0f} s", flush=True)
         runs[name] = dict(rc=rc, seconds=took)
+    prev = _load("runs.json") or {}
+    if set(names) != set(SCRIPTS) and prev.get("runs"):  # a subset: keep the other scripts' entries
+        runs = {**prev["runs"], **runs}
     (RESULTS / "runs.json").write_text(json.dumps(dict(quick=quick, runs=runs, date=_now()), indent=1))
     return runs
 
@@ -99,6 +102,13 @@ def run_scripts(names: list[str], quick: bool) -> dict[str, dict[str, Any]]:
 def _load(name: str) -> Any:
     path = RESULTS / name
     return json.loads(path.read_text()) if path.exists() else None
+
+
+QUICK_NOTE = "**From a --quick run: small sizes only, not the sizes of the targets.**"
+
+
+def _quick_note(data: Any) -> list[str]:
+    return [QUICK_NOTE, ""] if data and data.get("quick") else []
 
 
 def _bench(pyjson: Any, name: str) -> dict[str, Any] | None:
@@ -316,6 +326,7 @@ def swarm_targets() -> list[str]:
     out = ["### Targets (rho in vehicles per m^3; eps = 0.35 m, T = 10 s, K = 6; median over seeds)", ""]
     if not data:
         return out + ["bench_swarm.py did not produce results.", ""]
+    out += _quick_note(data)
     cases: dict[str, list[dict[str, Any]]] = {}
     for r in data["records"]:
         cases.setdefault(r["case"], []).append(r)
@@ -403,6 +414,7 @@ def backends() -> list[str]:
     out = ["### QP backends and peers on the same FRP problems", ""]
     if not data:
         return out + ["bench_backends.py did not produce results.", ""]
+    out += _quick_note(data)
     recs = data["records"]
     insts = list(dict.fromkeys(r["instance"] for r in recs))
     solvers = list(dict.fromkeys(r["solver"] for r in recs))
@@ -451,8 +463,8 @@ def backends() -> list[str]:
         "reconfigurations in sequence). Shifted geometric mean as qpbenchmark's `shgeom`: "
         "exp(mean(log(t + shift))) - shift over the instances, failures (uncertified, error, timeout, or "
         "not run after a timeout on a smaller instance) counted at the case's time limit, then divided by "
-        "the best solver's. With qpbenchmark's shift of 10 s and run times well below 1 s the relative "
-        "figure sits near 1 for every solver, so the table adds the same mean with a 1 ms shift.",
+        "the best solver's. A 10 s shift weighs run times well below 1 s (the paper and N = 16 cases) "
+        "hardly at all, so the last column gives the same mean with a 1 ms shift.",
         "",
     ]
     for inst in insts:
@@ -546,6 +558,7 @@ def scaling() -> list[str]:
     out = ["### Scaling against N (rho = 5, seed 0)", ""]
     if not data:
         return out + ["bench_scaling.py did not produce results.", ""]
+    out += _quick_note(data)
     recs = data["records"]
     cases = [r for r in recs if r.get("kind") == "case"]
     ns = sorted({r["n"] for r in cases})
