@@ -52,11 +52,9 @@ _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feas
 _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
 _SPREAD = (-0.5, 0.0, 0.5)  # moving rows per dip, in grid steps around it
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
-_STATIC_NEAR = -1.0  # static rows go to the samples where a new pair is closer than eps (1 + this)
 _ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
 _CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
-_BIG = 1e30
-_SPLIT_MODE = "auto"  # "no bound" for DAQP
+_BIG = 1e30  # "no bound" for DAQP
 _PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right
 
 
@@ -146,7 +144,7 @@ class _Rows:
     half-space exactly where the next violation would be.
     """
 
-    def __init__(self, scp: _SCP, grid: Grid, pairs: Array, z: Array,
+    def __init__(self, scp: _SCP, grid: Grid, pairs: Array,
                  n_moving: int = _DIPS * len(_SPREAD), use_soc: bool = False) -> None:
         self.scp = scp
         self.grid = grid
@@ -167,7 +165,7 @@ class _Rows:
         self.lim_s = np.tile(self.samples, n) if lim else np.empty(0)
         self.reg_index = np.repeat(np.arange(len(pr.regions)), m)
         self.reg_s = np.tile(self.samples, len(pr.regions))
-        self.add_pairs(pairs, z)
+        self.add_pairs(pairs)
         self.build()
 
     def index_of(self, pairs: Array) -> Array:
@@ -178,29 +176,20 @@ class _Rows:
         pos = np.minimum(np.searchsorted(self._keys, keys), self._keys.size - 1)
         return np.where(self._keys[pos] == keys, self._order[pos], -1)
 
-    def add_pairs(self, pairs: Array, z: Array) -> int:
-        """Constrain new pairs (ignoring known ones): static rows at the samples where they are near.
+    def add_pairs(self, pairs: Array) -> int:
+        """Constrain new pairs (ignoring known ones); they start with moving rows only.
 
-        Near means closer than ``eps (1 + _NEAR)`` at the iterate z; a pair that comes
-        near elsewhere later gets rows there from its moving rows and refinements.
+        Static rows come later, where a settled iterate still breaks the pair's bound.
         """
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         if len(self.pairs):
             pairs = pairs[self.index_of(pairs) < 0]
         if not len(pairs):
             return 0
-        first = len(self.pairs)
         self.pairs = np.concatenate([self.pairs, pairs])
         keys = self.pairs[:, 0] * self.scp.problem.n_vehicles + self.pairs[:, 1]
         self._order = np.argsort(keys)
         self._keys = keys[self._order]
-        pos = self.grid.positions(z)
-        g = self.grid.index(self.samples)
-        dist = np.linalg.norm(pos[pairs[:, 0]][:, g] - pos[pairs[:, 1]][:, g], axis=-1)  # (new, M)
-        near = dist < self.scp.problem.eps * (1.0 + _STATIC_NEAR)
-        owner, k = np.nonzero(near)
-        self.sep_pair = np.concatenate([self.sep_pair, first + owner])
-        self.sep_s = np.concatenate([self.sep_s, self.samples[k]])
         return len(pairs)
 
     def add(self, kind: str, index: Array, s: Array) -> int:
@@ -494,6 +483,7 @@ class _SplitStep:
         self._daqp = daqp
         self.scp = scp
         self.sequential = sequential
+        self.sweeps = 0
 
     def solve(self, rows: _Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
         scp = self.scp
@@ -539,7 +529,7 @@ class _SplitStep:
         done = np.zeros(N, dtype=bool)
         slacks = np.zeros(N)
         todo = np.flatnonzero(np.diff(starts))
-        self.sweeps = getattr(self, "sweeps", 0) + 1
+        self.sweeps += 1
         if self.sequential and self.sweeps % 2 == 0:
             todo = todo[::-1]  # alternate the sweep order, so no vehicle always yields last
         for v in todo:  # one compiled QP per vehicle with rows
@@ -779,7 +769,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
     cand, screen = screen_near(z_lin)
     use_soc = chain is not None and chain.backend.supports_soc and (problem.v_max is not None
                                                                     or problem.a_max is not None)
-    rows = _Rows(scp, grid, cand[screen.pair_min < near], z_lin, use_soc=use_soc)
+    rows = _Rows(scp, grid, cand[screen.pair_min < near], use_soc=use_soc)
     moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
     P, q = objective(len(rows.pairs))
     x_prev: Array | None = None
@@ -818,7 +808,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         cost = scp.cost(z)
         cand, screen = screen_near(z)
         moving = _moving(rows, cand, screen.dips, moving)
-        if step is not None and _SPLIT_MODE == "auto":
+        if step is not None:
             # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
             # the first untangles crossings, the second then lowers the cost without raising it.
             step.sequential = not screen.feasible
@@ -845,7 +835,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
             break
         if closest is None or violation < closest[0]:
             closest = (float(violation), z)
-        grow = rows.add_pairs(cand[screen.pair_min < near], z)  # pairs that came near
+        grow = rows.add_pairs(cand[screen.pair_min < near])  # pairs that came near
         if slack > _SAMPLE_TOL * eps and step is not None:
             # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
             # the penalty grows slowly and the iteration goes on.
@@ -861,7 +851,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
                     break
         elif ch is not None:
             # Settled, yet a violation the moving rows do not reach: add static rows there.
-            grow += _refine(rows, problem, ch, traj, z)
+            grow += _refine(rows, problem, ch, traj)
         elif settled and not screen.feasible:
             # Settled while still infeasible on the grid: a limit or region broken between
             # samples, or iterates that alternate between linearisations. Rows at the worst
@@ -910,7 +900,7 @@ def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:
     return out
 
 
-def _refine(rows: _Rows, problem: Problem, ch: Checks, traj: Trajectory, z: Array) -> int:
+def _refine(rows: _Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
     """Add rows where bounds are violated; return how many were added.
 
     A violating pair gets a row at every dip of its distance below eps (1 + 1e-4),
@@ -921,7 +911,7 @@ def _refine(rows: _Rows, problem: Problem, ch: Checks, traj: Trajectory, z: Arra
     bad = np.flatnonzero(ch.pair_dist < problem.eps)
     if bad.size:
         pairs = ch.pairs[bad]
-        added += rows.add_pairs(pairs, z)
+        added += rows.add_pairs(pairs)
         idx, x = pair_dips(traj.series[0], pairs, problem.eps * (1.0 + 1e-4))
         owner = rows.index_of(pairs)
         added += rows.add("sep", np.concatenate([owner, owner[idx]]),

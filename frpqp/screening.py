@@ -80,10 +80,6 @@ class Grid:
                     base = base + v0[:, None, :]
                 self.limits.append((limit, phi @ Z, base))
 
-    def index(self, s: Array) -> Array:
-        """Nearest grid index of normalised times s."""
-        return np.clip(np.rint(np.asarray(s) / self.h).astype(np.int64), 0, self.s.size - 1)
-
     def positions(self, z: Array) -> Array:
         """Positions (N, G, D) on the grid for free coefficients z (N, D, nz)."""
         return self.base + np.einsum("gk,ndk->ngd", self.psi, z)
