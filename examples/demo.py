@@ -80,6 +80,7 @@ def figure1(rows: list[tuple[str, str, frpqp.Solution]], path: Path) -> Path:
 
 
 def main() -> int:
+    solve_all()  # the first solve loads and compiles the solvers; time the second
     rows = solve_all()
     print(table(rows))
     print(f"wrote {figure1(rows, OUT / 'figure1_reconfigurations.png')}")
