@@ -479,7 +479,8 @@ def backends() -> list[str]:
                 if r.get("certified")
                 else (r.get("skipped") or r.get("error") or f"not certified (slack {r.get('slack', 0):.3g})")
             )
-            ratio = f"{r['time'] / ref['time']:.1f}x" if ref and r.get("time") else "-"
+            answered = r.get("time") and r.get("cost") is not None  # certified, or an uncertified answer
+            ratio = f"{r['time'] / ref['time']:.1f}x" if ref and answered else "-"
             dcost = (
                 f"{100 * (r['cost'] - ref['cost']) / ref['cost']:+.3f} %"
                 if ref and r.get("cost") is not None and ref.get("cost")
@@ -499,7 +500,7 @@ def backends() -> list[str]:
         out += [
             f"**{inst}** (time: median of {_rounds(by, inst)} run(s) inside the case's process; budget "
             f"{_budget(by, inst):g} s; ratios and cost differences against "
-            f"{_solver_label(ref['solver']) if ref else '-'}, the fastest certified frpqp backend):",
+            f"{_solver_label(ref['solver']) if ref else '-'}, the fastest certified QP backend of frpqp):",
             "",
             table(
                 ["solver", "time", "SCP iterations", "final cost J", "result", "time ratio", "cost vs ref"],
