@@ -354,7 +354,7 @@ def swarm_targets() -> list[str]:
                 + t_fmt(max((r["time"] for r in cert), default=None)),
                 its if its is not None else "-",
                 f"{peak:.0f} MB" if peak else "-",
-                recs[0].get("solver"),
+                ", ".join(sorted({str(r.get("backend_used") or r.get("solver")) for r in ran})) or "-",
                 tgt,
                 met(ok),
             ]
@@ -583,7 +583,9 @@ def scaling() -> list[str]:
                     "timeout" if r.get("timeout") else (r.get("error") or "not certified")
                 )
                 row += [why[:60], "-", f"{r['peak_rss_mb']:.0f}" if r.get("peak_rss_mb") else "-", "-"]
-        row.append(by.get(("fixed", n), by.get(("optimal", n), {})).get("solver", "-"))
+        used = {str(r.get("backend_used") or r.get("solver")) for a in ("fixed", "optimal")
+                if (r := by.get((a, n))) and r.get("certified")}
+        row.append(", ".join(sorted(used)) or "-")
         rows.append(row)
     out.append(
         table(
