@@ -121,20 +121,21 @@ class Grid:
         if n_pairs == 0:
             return np.empty((0, n_dips))
         mid = dist[:, 1:-1]
-        is_min = (mid <= dist[:, :-2]) & (mid <= dist[:, 2:])
-        masked = np.where(is_min, mid, np.inf)
-        if masked.shape[1] > n_dips:  # the n_dips smallest, in order, without a full sort
+        masked = np.where((mid <= dist[:, :-2]) & (mid <= dist[:, 2:]), mid, np.inf)
+        if G - 2 > 4 * n_dips:  # the n_dips smallest, in order, without a full sort of long rows
             part = np.argpartition(masked, n_dips - 1, axis=1)[:, :n_dips]
             order = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
         else:
-            order = np.argsort(masked, axis=1)[:, :n_dips]  # indices into mid
-        found = np.isfinite(np.take_along_axis(masked, order, axis=1))
+            order = np.argsort(masked, axis=1)[:, :n_dips]
+        rows = np.arange(n_pairs)[:, None]
         g = order + 1
-        # Pairs with fewer dips repeat their lowest; with none, their grid minimum.
-        fallback = np.where(found[:, :1], g[:, :1], np.argmin(dist, axis=1)[:, None])
-        g = np.where(found, g, fallback)
-        gl, gr = np.clip(g - 1, 0, G - 1), np.clip(g + 1, 0, G - 1)
-        dl, d0, dr = (np.take_along_axis(dist, k, axis=1) for k in (gl, g, gr))
-        curv = dl - 2 * d0 + dr
+        found = np.isfinite(masked[rows, order])
+        if not found.all():  # fewer dips repeat the lowest; none, the grid minimum
+            fallback = np.where(found[:, :1], g[:, :1], np.argmin(dist, axis=1)[:, None])
+            g = np.where(found, g, fallback)
+        flat = dist.ravel()
+        at = rows * G + g
+        dl, d0, dr = flat[np.maximum(at - 1, rows * G)], flat[at], flat[np.minimum(at + 1, rows * G + G - 1)]
+        curv = dl - 2.0 * d0 + dr
         offset = np.divide(0.5 * (dl - dr), curv, out=np.zeros_like(curv), where=curv > 0)
         return self.s[g] + np.clip(offset, -0.5, 0.5) * self.h
