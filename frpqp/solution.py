@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .certificate import Certificate
-from .trajectory import Trajectory
+from .problem import Problem  # noqa: F401  (named by the inherited annotations; pdoc resolves them here)
+from .trajectory import Array, Trajectory  # noqa: F401
 
 __all__ = ["Solution"]
 

@@ -103,11 +103,13 @@ def reconfigurations() -> list[tuple[str, str]]:
     return list(zip(sequence[:-1], sequence[1:], strict=True))
 
 
-def __getattr__(attr: str) -> Any:
-    # The experiment (frpqp/paper/hybrid.py) sits on the simulator, a layer above the solver:
-    # import it on first use.
-    if attr == "experiment":
-        from .hybrid import experiment
+def experiment(*args: Any, **kwargs: Any) -> Any:
+    """Run the paper's experiment; see :func:`frpqp.paper.hybrid.experiment` for the arguments.
 
-        return experiment
-    raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")
+    ``frpqp.paper.experiment(seed=0, wind=True, communication="sync")`` returns a record with
+    ``t``, ``desired``, ``actual``, ``switches`` and ``modes``. The experiment sits on the
+    simulator, a layer above the solver, so it is imported on first use.
+    """
+    from .hybrid import experiment as run
+
+    return run(*args, **kwargs)
