@@ -11,8 +11,8 @@ library, graph, controller, automaton, simulator) builds on ``solve``.
 from __future__ import annotations
 
 from . import paper
-from .api import solve, solve_problem
-from .certificate import Certificate, certify
+from .api import certify, solve, solve_problem
+from .certificate import Certificate
 from .controller import time_scale
 from .errors import (
     BackendError,

@@ -9,12 +9,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .certificate import Certificate
 from .errors import InputError
 from .problem import Configuration, Problem
-from .scp import SCPOptions, run_scp
+from .scp import SCPOptions, certify_all, run_scp
 from .solution import Solution
+from .trajectory import Trajectory
 
-__all__ = ["solve", "solve_problem", "assign_goals"]
+__all__ = ["solve", "solve_problem", "assign_goals", "certify"]
 
 
 def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
@@ -145,3 +147,15 @@ def solve(
     problem = Problem(initial=initial, final=final, T=T, eps=eps,  # type: ignore[arg-type]  # coerced there
                       K=K, W=W, a_max=a_max, v_max=v_max, regions=regions, samples=samples)
     return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, callback=callback)
+
+
+def certify(traj: Trajectory) -> Certificate:
+    """Certify trajectories (a solution, a library entry's trajectory, ...) over all of [0, T].
+
+    Every pair is covered: exactly where the swept boxes of :mod:`frpqp.culling` cannot prove
+    the pair farther apart than the minimum found, by those boxes elsewhere; small groups are
+    checked pair by pair.
+    """
+    if not isinstance(traj, Trajectory):
+        raise InputError(f"traj: expected a frpqp Trajectory or Solution, got {type(traj).__name__}")
+    return certify_all(traj)[1]

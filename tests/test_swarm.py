@@ -8,9 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import frpqp
+from frpqp.certificate import certify as certify_every_pair
 from frpqp.certificate import pair_minima
 from frpqp.culling import near_pairs, swept_boxes
-from frpqp.scp import SCPOptions, certify_all, run_scp
+from frpqp.scp import SCPOptions, run_scp
 from frpqp.swarm import protocol_problem, random_transition
 from frpqp.trajectory import Trajectory
 
@@ -36,8 +37,8 @@ def test_culling_is_conservative(seed, n, K, radius, windows):
 
 def test_certificate_over_culled_pairs_equals_all_pairs():
     sol = frpqp.solve(*random_transition(80, 5.0, seed=3), T=10, eps=0.35, K=6, assign=True)
-    _, cert = certify_all(sol)
-    full = frpqp.certify(sol)  # every one of the 3160 pairs, exactly
+    cert = frpqp.certify(sol)  # culled pairs proven by their boxes
+    full = certify_every_pair(sol)  # every one of the 3160 pairs, exactly
     assert cert.holds and full.holds
     assert cert.min_separation == pytest.approx(full.min_separation, rel=1e-12)
     assert cert.pair == full.pair
