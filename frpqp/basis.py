@@ -22,7 +22,7 @@ obtained by exact integration (:func:`numpy.polynomial.legendre.legint`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from math import comb
 from typing import Any
@@ -62,6 +62,7 @@ class Basis:
 
     K: int
     T: float
+    _memo: dict[bytes, tuple[Array, Array, Array]] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def n_coef(self) -> int:
@@ -143,12 +144,23 @@ class Basis:
         Phi_p, Phi_v, Phi_a : ndarray, shape (M, K+1)
             ``p(s) = p0 + v0 T s + Phi_p c``, ``v(s) = v0 + Phi_v c``, ``a(s) = Phi_a c``.
         """
-        x = 2.0 * np.asarray(s, dtype=float) - 1.0
+        s = np.asarray(s, dtype=float)
+        key = s.tobytes()
+        hit = self._memo.get(key)
+        if hit is not None:  # grids and sample sets recur across iterations and solves
+            return hit
+        x = 2.0 * s - 1.0
         K = self.K
         phi_a = L.legvander(x, K)
         phi_v = self.T * (L.legvander(x, K + 1) @ self._int1)
         phi_p = self.T**2 * (L.legvander(x, K + 2) @ self._int2)
-        return phi_p, phi_v, phi_a
+        out = (phi_p, phi_v, phi_a)
+        for m in out:
+            m.setflags(write=False)
+        if len(self._memo) >= 64:
+            self._memo.pop(next(iter(self._memo)))
+        self._memo[key] = out
+        return out
 
     def position_matrix(self, s: Array) -> Array:
         """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows."""
