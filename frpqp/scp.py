@@ -9,13 +9,16 @@ At iterate z̄, each separation row (pair i, j at normalised time s) is the half
 ``n̄^T (p_i(s) - p_j(s)) + slack_ij >= eps`` with ``n̄`` the unit vector of the iterate's
 separation: it lies inside ``||p_i - p_j|| >= eps``, so once an iterate is feasible
 at the rows every later one is, and the cost does not rise. Slacks carry an exact
-L1 penalty raised tenfold while they stay positive. The rows' sparsity pattern does
-not depend on n̄: between refinements only values change, and a persistent backend
-refactorises numerically only.
+L1 penalty raised tenfold while they stay positive. Most rows *move*: they sit at the
+previous iterate's dips of each pair's distance, so their times change values, not
+the sparsity pattern; between pattern changes a persistent backend refactorises
+numerically only.
 
-Every candidate is certified in continuous time (:mod:`frpqp.certificate`); where
-the certificate finds a violation, the pair's (or vehicle's) worst time becomes a
-new row (lazy constraint generation) and the pattern is rebuilt once.
+Only pairs that come near get rows (swept-box culling, :mod:`frpqp.culling`), added
+as the iteration finds them. Every candidate answer is certified in continuous time
+(:mod:`frpqp.certificate`); where the certificate still finds a violation, its worst
+times become static rows (lazy constraint generation). Beyond ``_CENTRAL_MAX`` free
+coefficients the QP is split into one small QP per vehicle (:class:`_SplitStep`).
 """
 
 from __future__ import annotations
