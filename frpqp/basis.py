@@ -65,11 +65,6 @@ class Basis:
     _memo: dict[bytes, tuple[Array, Array, Array]] = field(default_factory=dict, compare=False, repr=False)
 
     @property
-    def n_coef(self) -> int:
-        """Number of input coefficients per (vehicle, axis), K+1."""
-        return self.K + 1
-
-    @property
     def n_free(self) -> int:
         """Free coefficients per (vehicle, axis) once the 4 boundary conditions hold, K-3."""
         return self.K - 3
