@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from .certificate import poly_norm_max
 from .errors import InputError
 from .library import derivative, polyval
+from .problem import positive_scalar
 
 __all__ = [
     "time_scale",
@@ -45,16 +46,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-
-def _positive(x: Any, name: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a positive number, got {x!r}") from None
-    if not np.isfinite(v) or v <= 0:
-        raise InputError(f"{name}: expected a positive finite number, got {x!r}")
-    return v
 
 
 def _extrema(sol: Any) -> tuple[float, float]:
@@ -88,8 +79,8 @@ def time_scale(sol: Any, v_max: float, a_max: float, rule: str = "exact") -> flo
     float
         tau > 0; ``inf`` for a trajectory that does not move (any speed-up keeps the limits).
     """
-    v_max = _positive(v_max, "v_max")
-    a_max = _positive(a_max, "a_max")
+    v_max = positive_scalar(v_max, "v_max")
+    a_max = positive_scalar(a_max, "a_max")
     if rule not in ("exact", "paper"):
         raise InputError(f"rule: expected 'exact' or 'paper', got {rule!r}")
     speed, accel = _extrema(sol)
@@ -155,7 +146,7 @@ def scaled_limits(
     -------
     max_speed, max_accel : float
     """
-    tau = _positive(tau, "tau")
+    tau = positive_scalar(tau, "tau")
     pos = np.asarray(sol.pos_coeffs, dtype=float)
     n_veh, dim, n = pos.shape
     c = _center_coeffs(center, dim)
@@ -206,7 +197,7 @@ class ScaledTrajectory:
     center: Array = field(default=None)  # type: ignore[arg-type]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "tau", _positive(self.tau, "tau"))
+        object.__setattr__(self, "tau", positive_scalar(self.tau, "tau"))
         if not self.dt >= 0:
             raise InputError(f"dt: expected a period >= 0, got {self.dt!r}")
         dim = int(np.shape(self.sol.pos_coeffs)[1])

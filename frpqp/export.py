@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
 from .io import VERSION, write_json_atomic, write_text_atomic
+from .problem import positive_scalar
 
 __all__ = [
     "ExportError",
@@ -156,21 +157,11 @@ class CrazyswarmExport:
 # --------------------------------------------------------------------------- validation
 
 
-def _positive(value: Any, name: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number, got {value!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(f"{name}: must be positive and finite, got {value!r}")
-    return x
-
-
 def _frame(
     sol: Any, scale: Any, offset: Any, altitude: Any, want3: bool
 ) -> tuple[float, Array, float | None]:
     """Check the spatial transform; return scale, offset (D,) and the altitude (None: keep D)."""
-    s = _positive(scale, "scale")
+    s = positive_scalar(scale, "scale")
     d = int(sol.dim)
     off = np.zeros(d) if offset is None else np.asarray(offset, dtype=float)
     if off.shape != (d,):
@@ -329,8 +320,8 @@ def crazyswarm_pieces(
     InputError
         A non-positive ``tau``, ``tol`` or ``scale``, a wrong ``offset`` shape.
     """
-    tau = _positive(tau, "tau")
-    tol = _positive(tol, "tol")
+    tau = positive_scalar(tau, "tau")
+    tol = positive_scalar(tol, "tol")
     if isinstance(max_pieces, bool) or not isinstance(max_pieces, int) or not 1 <= max_pieces <= MAX_PIECES:
         raise InputError(f"max_pieces: expected an integer in [1, {MAX_PIECES}], got {max_pieces!r}")
     scale, off, z = _frame(sol, scale, offset, altitude, want3=True)
@@ -496,8 +487,8 @@ def export_samples(
     -------
     pathlib.Path
     """
-    rate = _positive(rate, "rate")
-    tau = _positive(tau, "tau")
+    rate = positive_scalar(rate, "rate")
+    tau = positive_scalar(tau, "tau")
     scale, off, z = _frame(sol, scale, offset, altitude, want3=False)
     duration = sol.T / tau
     count = int(math.floor(duration * rate + 1e-9)) + 1

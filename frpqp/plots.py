@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import FrpqpError, InputError
+from .problem import positive_scalar
 
 try:
     import matplotlib
@@ -111,16 +112,6 @@ def _samples(count: Any, name: str = "samples", minimum: int = 2) -> int:
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < minimum:
         raise InputError(f"{name}: expected an integer >= {minimum}, got {count!r}")
     return int(count)
-
-
-def _positive(value: Any, name: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number, got {value!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(f"{name}: must be positive and finite, got {value!r}")
-    return x
 
 
 def _aspect_3d(ax: Any, points: Array) -> None:
@@ -360,9 +351,9 @@ def plot_limits(
     pathlib.Path
     """
     _check_solution(sol)
-    tau = _positive(tau, "tau")
-    v_lim = sol.problem.v_max if v_max is None else _positive(v_max, "v_max")
-    a_lim = sol.problem.a_max if a_max is None else _positive(a_max, "a_max")
+    tau = positive_scalar(tau, "tau")
+    v_lim = sol.problem.v_max if v_max is None else positive_scalar(v_max, "v_max")
+    a_lim = sol.problem.a_max if a_max is None else positive_scalar(a_max, "a_max")
     n = sol.n_vehicles
     labels = _names(names, n)
     samples = _samples(samples)

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, SeparationError, ShapeError
 
-__all__ = ["Configuration", "Problem", "Region"]
+__all__ = ["Configuration", "Problem", "Region", "positive_scalar"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
@@ -38,6 +38,17 @@ def _finite_scalar(value: Any, name: str) -> float:
         raise InputError(f"{name}: expected a number, got {value!r}") from exc
     if not np.isfinite(x):
         raise InputError(f"{name}: must be finite, got {x}")
+    return x
+
+
+def positive_scalar(value: Any, name: str) -> float:
+    """``value`` as a float that is positive and finite; an :class:`InputError` naming ``name`` otherwise."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number, got {value!r}") from None
+    if not (np.isfinite(x) and x > 0):
+        raise InputError(f"{name}: must be positive and finite, got {value!r}")
     return x
 
 
