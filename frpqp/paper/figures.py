@@ -65,10 +65,15 @@ def figure5(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
     axes[0, 0].legend(loc="upper right", fontsize=7)
     fig.suptitle(f"Desired and actual positions ({rec.communication}); grey lines: mode switches")
     fig.tight_layout()
+    return _save(fig, path)
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    """Write ``fig`` to ``path`` (parents created) and free it."""
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _pyplot().close(fig)
     return out
 
 
@@ -77,7 +82,6 @@ def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
     from .. import paper
 
     plt = _pyplot()
-    reconf = [q for q, name in enumerate(rec.automaton.modes) if name.startswith("reconf:")]
     group = np.where((rec.vehicle_modes == rec.vehicle_modes[:, :1]).all(axis=1), rec.vehicle_modes[:, 0], -1)
     visited = [m for m in rec.modes if m.startswith("reconf:")]
     cols = max(1, min(2, len(visited)))
@@ -89,9 +93,7 @@ def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
     for ax in axes.ravel()[len(visited):]:
         ax.axis("off")
     for ax, mode in zip(axes.ravel(), visited, strict=False):
-        q = rec.automaton.modes.index(mode)
-        assert q in reconf
-        sel = group == q
+        sel = group == rec.automaton.modes.index(mode)
         for i in range(rec.actual.shape[1]):
             c = colors[i % len(colors)]
             ax.plot(rec.desired[sel, i, 0], rec.desired[sel, i, 1], "--", color=c, lw=1.2)
@@ -109,11 +111,7 @@ def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
     axes.ravel()[0].legend(fontsize=7, loc="best")
     fig.suptitle("xy paths per reconfiguration (dashed desired, solid actual; dotted: UAV1's rectangle)")
     fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
@@ -147,11 +145,7 @@ def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
     ax.axis("off")
     ax.set_title("Hybrid automaton: guards = all vehicles in their balls and the command present\n"
                  "(red: transitions taken in this run)", fontsize=9)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def all_figures(rec: ExperimentRecord, directory: str | os.PathLike[str] = "out") -> list[Path]:
