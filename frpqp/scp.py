@@ -200,17 +200,25 @@ class _Rows:
         owner_attr, s_attr = {"sep": ("sep_pair", "sep_s"), "lim": ("lim_vehicle", "lim_s"),
                               "reg": ("reg_index", "reg_s")}[kind]
         owner, times = getattr(self, owner_attr), getattr(self, s_attr)
-        s = np.clip(np.atleast_1d(s), *self.s_range)
-        new_o, new_s = [], []
-        for o, t in zip(np.atleast_1d(index), s, strict=True):
-            mine = times[owner == o]
-            if mine.size == 0 or np.min(np.abs(mine - t)) > 1e-9:
-                new_o.append(o)
-                new_s.append(t)
-        if new_o:
-            setattr(self, owner_attr, np.concatenate([owner, np.asarray(new_o, dtype=owner.dtype)]))
-            setattr(self, s_attr, np.concatenate([times, np.asarray(new_s)]))
-        return len(new_o)
+        new_o = np.asarray(np.atleast_1d(index), dtype=owner.dtype)
+        new_s = np.clip(np.asarray(np.atleast_1d(s), dtype=float), *self.s_range)
+        # One sorted key per row, owner * 4 + time (times lie in [0, 1]): a new row is a repeat
+        # when an existing or earlier new key lies within 1e-9 of its own.
+        old = np.sort(owner * 4.0 + times)
+        key = new_o * 4.0 + new_s
+        pos = np.searchsorted(old, key)
+        near_old = np.zeros(key.size, dtype=bool)
+        if old.size:
+            for nb in (np.minimum(pos, old.size - 1), np.maximum(pos - 1, 0)):
+                near_old |= np.abs(old[nb] - key) <= 1e-9
+        order = np.argsort(key, kind="stable")
+        near_new = np.zeros(key.size, dtype=bool)
+        near_new[order[1:]] = np.diff(key[order]) <= 1e-9
+        keep = ~(near_old | near_new)
+        if keep.any():
+            setattr(self, owner_attr, np.concatenate([owner, new_o[keep]]))
+            setattr(self, s_attr, np.concatenate([times, new_s[keep]]))
+        return int(keep.sum())
 
     def _geometry(self, owner: Array, s: Array) -> tuple[Array, Array]:
         """Psi (R, nz) and base separation (R, D) of separation rows."""
@@ -464,7 +472,7 @@ class _SCP:
 
 
 class _SplitStep:
-    """One small QP per vehicle: every separation half-space split at the pair's midpoint.
+    """One small QP per vehicle: separation half-spaces split between the two vehicles of a pair.
 
     At iterate p̄, the row ``n̄ᵀ(p_i - p_j) >= eps`` is replaced by ``n̄ᵀ(p_i - c) >= eps/2``
     for vehicle i and ``n̄ᵀ(c - p_j) >= eps/2`` for vehicle j, with c the midpoint of p̄_i and
@@ -472,10 +480,13 @@ class _SplitStep:
     set, and p̄ itself satisfies both halves when it is feasible (the cost still does not
     rise). The QP then falls apart into N independent QPs of D (K-3) variables and one
     slack, each solved by DAQP: the work grows with N, not with the coupled KKT system's
-    fill-in. The price: each vehicle gives way by at most half of every conflict, a
-    more conservative convexification than the central QP's (measured in
-    benchmarks/RESULTS.md). The loop over vehicles below dispatches one compiled solve
-    per vehicle; all arithmetic is vectorised.
+    fill-in. Until the group is feasible the vehicles are swept Gauss-Seidel style
+    (:attr:`sequential`): against a partner already solved in this sweep a vehicle takes
+    the whole row, linearised at the partner's new trajectory, and the sweep order
+    alternates. The price is energy: on dense crossing traffic the split answers cost
+    two to three times the central QP's (benchmarks/split_vs_central.py; README). The
+    loop over vehicles dispatches one compiled solve per vehicle; the row geometry is
+    computed vectorised before it.
     """
 
     name = "split+daqp"
