@@ -35,6 +35,8 @@ __all__ = ["Basis", "basis", "legendre_to_monomial", "to_paper", "from_paper"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
+_MONO_MAX_K = 12  # position_matrix from monomials in x up to this K (see there)
+
 
 def legendre_to_monomial(n: int) -> Array:
     """Matrix M, shape (n+1, n+1), with monomial coefficients in s of the shifted Legendre basis.
@@ -45,6 +47,18 @@ def legendre_to_monomial(n: int) -> Array:
     for k in range(n + 1):
         for j in range(k + 1):
             m[j, k] = (-1) ** (k + j) * comb(k, j) * comb(k + j, j)
+    return m
+
+
+@lru_cache(maxsize=64)
+def legendre_x_to_monomial(n: int) -> Array:
+    """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k); read-only."""
+    m = np.zeros((n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = 1.0
+        m[: k + 1, k] = L.leg2poly(e)
+    m.setflags(write=False)
     return m
 
 
@@ -158,13 +172,25 @@ class Basis:
         return out
 
     def position_matrix(self, s: Array) -> Array:
-        """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows."""
+        """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows.
+
+        Up to K = 12 it is evaluated from monomials in x (one power table and one product,
+        the Legendre-to-monomial coefficients stay below 1e4 there); beyond, by the
+        Legendre recurrence.
+        """
         x = 2.0 * np.asarray(s, dtype=float) - 1.0
+        if self.K <= _MONO_MAX_K:
+            return (x[:, None] ** np.arange(self.K + 3)) @ self._pos_mono
         return L.legvander(x, self.K + 2) @ self._int2_scaled
 
     @cached_property
     def _int2_scaled(self) -> Array:
         return self.T**2 * self._int2
+
+    @cached_property
+    def _pos_mono(self) -> Array:
+        # Monomial coefficients in x of Phi_p's columns: legvander(x) = x^j @ leg2mono.
+        return legendre_x_to_monomial(self.K + 3) @ self._int2_scaled
 
     # ---- Legendre series (in x) of p, v, a ------------------------------------------------
     def series(self, c: Array, p0: Array, v0: Array) -> tuple[Array, Array, Array]:

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.polynomial import legendre as L
 from numpy.typing import NDArray
 
+from .basis import legendre_x_to_monomial
 from .errors import InputError
 from .problem import Problem
 from .trajectory import Trajectory
@@ -37,23 +38,19 @@ _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
 
 
 @lru_cache(maxsize=64)
-def _leg2mono(n: int) -> Array:
-    """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k)."""
-    m = np.zeros((n, n))
-    for k in range(n):
-        e = np.zeros(n)
-        e[k] = 1.0
-        m[: k + 1, k] = L.leg2poly(e)
-    return m
+def _product_scatter(n: int) -> Array:
+    """0/1 matrix (n*n, 2n-1) summing the products c_i c_k of two degree n-1 polynomials into degree i+k."""
+    i, k = np.divmod(np.arange(n * n), n)
+    out = np.zeros((n * n, 2 * n - 1))
+    out[np.arange(n * n), i + k] = 1.0
+    out.setflags(write=False)
+    return out
 
 
 def _squared_norm(c: Array) -> Array:
     """Monomial coefficients of ``sum_d c[:, d](x)^2``; c shape (B, D, n) gives (B, 2n-1)."""
     b, _, n = c.shape
-    f = np.zeros((b, 2 * n - 1))
-    for i in range(n):  # loop over degree, vectorised over batch and axes
-        f[:, i : i + n] += np.einsum("bd,bdk->bk", c[:, :, i], c)
-    return f
+    return np.einsum("bdi,bdk->bik", c, c).reshape(b, n * n) @ _product_scatter(n)
 
 
 def _horner(c: Array, x: Array) -> Array:
@@ -125,7 +122,7 @@ def _extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, 
 
 def _to_mono(series: Array) -> Array:
     """Legendre series (..., n) in x to monomials in x."""
-    return series @ _leg2mono(series.shape[-1]).T
+    return series @ legendre_x_to_monomial(series.shape[-1]).T
 
 
 def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Array, Array, Array]:
@@ -322,10 +319,19 @@ def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> flo
     err = 0.0
     for ser, start, end in zip(series, (problem.initial.p, problem.initial.v, problem.initial.a),
                                (problem.final.p, problem.final.v, problem.final.a), strict=True):
-        sign = (-1.0) ** np.arange(ser.shape[-1])
-        for val, target in ((ser @ sign, start), (ser.sum(axis=-1), end)):
-            err = max(err, float(np.max(np.abs(val - target)) / (1.0 + np.max(np.abs(target)))))
+        ends = ser @ _end_values(ser.shape[-1])  # (N, D, 2): at x = -1 and x = 1
+        target = np.stack([start, end], axis=-1)
+        scale = 1.0 + np.max(np.abs(target), axis=(0, 1))  # per end
+        err = max(err, float(np.max(np.abs(ends - target) / scale)))
     return err
+
+
+@lru_cache(maxsize=64)
+def _end_values(n: int) -> Array:
+    """(n, 2): Legendre P_k at x = -1 and x = 1."""
+    out = np.stack([(-1.0) ** np.arange(n), np.ones(n)], axis=1)
+    out.setflags(write=False)
+    return out
 
 
 def _region_excess(problem: Problem, fmin: Array, xmin: Array, fmax: Array, xmax: Array) -> tuple[Array, Array]:

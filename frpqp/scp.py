@@ -53,12 +53,13 @@ _MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe
 _SPLIT_MARGIN = 1e-3  # split QPs ask more: their iterates move more between linearisations
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
-_SPREAD = (-0.5, 0.0, 0.5)  # moving rows per dip, in grid steps around it
+_SPREAD = (-0.25, 0.0, 0.25)  # moving rows per dip, in grid steps around it
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 _ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
 _CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
 _BIG = 1e30  # "no bound" for DAQP
-_PERTURB = 0.25  # the first linearisation point passes every vehicle eps/4 to its right
+_PERTURB = 0.25  # the perturbed start passes every vehicle eps/4 to its right
+_START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
 
 
 class BackendFallbackWarning(UserWarning):
@@ -594,16 +595,27 @@ class _SplitStep:
 
 
 class _BackendChain:
-    """The requested backend, and the next installed ones should it fail (in setup, update or solve)."""
+    """The requested backend, and the next installed ones should it fail (in setup, update or solve).
+
+    The problem lives in the current backend (:class:`~frpqp.qp.QPBackend` keeps its own
+    copy, updated in place); a fallback is set up from the failed backend's copy.
+    """
 
     def __init__(self, names: tuple[str | QPBackend, ...]) -> None:
         first, *self._rest = names
         self.backend: QPBackend = first if isinstance(first, QPBackend) else make_backend(first)
-        self._args: tuple[Any, ...] = ()
+        self._pending: tuple[Any, ...] | None = None  # a problem the backend has not taken yet
+
+    def _problem(self) -> tuple[Any, ...]:
+        if self._pending is not None:
+            return self._pending
+        b = self.backend
+        return (b.P, b.q, b.A, b.l, b.u, b.soc)
 
     def _switch(self, reason: str) -> None:
         failed = self.backend.name
-        soc = self._args[5] if len(self._args) > 5 else None
+        problem = self._problem()
+        soc = problem[5]
         while True:
             if not self._rest:
                 raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
@@ -614,27 +626,24 @@ class _BackendChain:
         self.backend = candidate
         warnings.warn(f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
                       BackendFallbackWarning, stacklevel=5)
-        self._setup_current()
+        self._setup_current(problem)
 
-    def _setup_current(self) -> None:
-        P, q, A, l, u, soc = self._args
+    def _setup_current(self, problem: tuple[Any, ...]) -> None:
+        self._pending = problem
         try:
-            self.backend.setup(P, q, A.copy(), l, u, soc)
+            self.backend.setup(*problem)
         except FrpqpError:
             raise
         except Exception as exc:  # a backend's own failure, whatever its type
             self._switch(f"failed in setup ({type(exc).__name__}: {exc})")
+            return
+        self._pending = None
 
     def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array,
               soc: SOCBlocks | None = None) -> None:
-        self._args = (P.copy(), q.copy(), A.copy(), l.copy(), u, soc)
-        self._setup_current()
+        self._setup_current((P, q, A, l, u, soc))
 
     def update(self, *, q: Array, Ax: Array, l: Array, Px: Array) -> None:
-        P, _, A, _, u, soc = self._args
-        P.data[:] = Px
-        A.data[:] = Ax
-        self._args = (P, q.copy(), A, l.copy(), u, soc)
         try:
             self.backend.update(q=q, Ax=Ax, l=l, Px=Px)
         except FrpqpError:
@@ -779,8 +788,21 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         cand = _all_pairs(N) if few else near_pairs_of(Trajectory(problem, scp.coef(z)), near)
         return cand, grid.screen(z, cand, _DIPS)
 
-    z_lin = scp.perturbed_start()
+    # First linearisation point: the unconstrained optimum z = 0, unless two vehicles come
+    # close to coinciding there (normals undefined); then the perturbed start breaks the tie.
+    z_lin = np.zeros((N, D, nz))
     cand, screen = screen_near(z_lin)
+    if screen.feasible:
+        # The unconstrained optimum keeps every bound on the grid: if it certifies, it is the
+        # global optimum, found without a QP (iterations 0, empty history).
+        ch, cert = certify_all(Trajectory(problem, scp.coef(z_lin)))
+        if cert.holds:
+            return Solution(problem=problem, coef=scp.coef(z_lin), certificate=cert, iterations=0, history=[],
+                            status="converged", solve_time=time.perf_counter() - t_start,
+                            backend=step.name if step is not None else chain.backend.name if chain else "")
+    if screen.min_dist < _START_MIN * eps:
+        z_lin = scp.perturbed_start()
+        cand, screen = screen_near(z_lin)
     use_soc = chain is not None and chain.backend.supports_soc and (problem.v_max is not None
                                                                     or problem.a_max is not None)
     rows = _Rows(scp, grid, cand[screen.pair_min < near], use_soc=use_soc)

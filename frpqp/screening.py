@@ -79,6 +79,10 @@ class Grid:
                 if v0 is not None:
                     base = base + v0[:, None, :]
                 self.limits.append((limit, phi @ Z, base))
+        regions = problem.regions
+        self.region_vehicle = np.array([r.vehicle for r in regions], dtype=np.int64)
+        self.region_lower = np.array([r.lower for r in regions]).reshape(len(regions), 1, problem.dim)
+        self.region_upper = np.array([r.upper for r in regions]).reshape(len(regions), 1, problem.dim)
 
     def positions(self, z: Array) -> Array:
         """Positions (N, G, D) on the grid for free coefficients z (N, D, nz)."""
@@ -92,26 +96,26 @@ class Grid:
         """
         pr = self.problem
         pos = self.positions(z)
-        i, j = pairs[:, 0], pairs[:, 1]
-        dist = np.linalg.norm(pos[i] - pos[j], axis=-1)  # (P, G)
-        feasible = True
+        diff = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+        dist = np.sqrt(np.einsum("pgd,pgd->pg", diff, diff))  # (P, G)
         pair_min = dist.min(axis=1) if dist.size else np.full(len(pairs), np.inf)
         min_dist = float(pair_min.min()) if pair_min.size else np.inf
-        if min_dist < pr.eps:
-            feasible = False
         # Worst grid times of every region and limit that is broken: where refinement rows go.
         over: list[tuple[str, Array, Array]] = []
-        for k, r in enumerate(pr.regions):
-            excess = np.max(np.maximum(r.lower - pos[r.vehicle], pos[r.vehicle] - r.upper), axis=-1)  # (G,)
-            g = int(np.argmax(excess))
-            if excess[g] > 0:
-                over.append(("reg", np.array([k]), self.s[[g]]))
+        if self.region_vehicle.size:
+            p = pos[self.region_vehicle]  # (R, G, D)
+            excess = np.maximum(self.region_lower - p, p - self.region_upper).max(axis=-1)  # (R, G)
+            worst = np.argmax(excess, axis=1)
+            bad = np.flatnonzero(excess[np.arange(len(worst)), worst] > 0)
+            if bad.size:
+                over.append(("reg", bad, self.s[worst[bad]]))
         for limit, psi, base in self.limits:
-            norm = np.linalg.norm(base + np.einsum("gk,ndk->ngd", psi, z), axis=-1)  # (N, G)
+            y = base + np.einsum("gk,ndk->ngd", psi, z)
+            norm = np.sqrt(np.einsum("ngd,ngd->ng", y, y))  # (N, G)
             bad = np.flatnonzero(norm.max(axis=1) > limit)
             if bad.size:
                 over.append(("lim", bad, self.s[np.argmax(norm[bad], axis=1)]))
-        feasible = feasible and not over
+        feasible = min_dist >= pr.eps and not over
         return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible,
                       over=over)
 
@@ -122,20 +126,21 @@ class Grid:
             return np.empty((0, n_dips))
         mid = dist[:, 1:-1]
         masked = np.where((mid <= dist[:, :-2]) & (mid <= dist[:, 2:]), mid, np.inf)
-        if G - 2 > 4 * n_dips:  # the n_dips smallest, in order, without a full sort of long rows
+        if n_pairs * G > 50_000:  # the n_dips smallest, in order, without a full sort of long rows
             part = np.argpartition(masked, n_dips - 1, axis=1)[:, :n_dips]
             order = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
         else:
             order = np.argsort(masked, axis=1)[:, :n_dips]
         rows = np.arange(n_pairs)[:, None]
         g = order + 1
-        found = np.isfinite(masked[rows, order])
+        found = masked[rows, order] < np.inf
         if not found.all():  # fewer dips repeat the lowest; none, the grid minimum
             fallback = np.where(found[:, :1], g[:, :1], np.argmin(dist, axis=1)[:, None])
             g = np.where(found, g, fallback)
-        flat = dist.ravel()
-        at = rows * G + g
-        dl, d0, dr = flat[np.maximum(at - 1, rows * G)], flat[at], flat[np.minimum(at + 1, rows * G + G - 1)]
+        # Parabola through the dip and its neighbours (at an end point, the point itself stands in).
+        d0 = dist[rows, g]
+        dl = dist[rows, np.maximum(g - 1, 0)]
+        dr = dist[rows, np.minimum(g + 1, G - 1)]
         curv = dl - 2.0 * d0 + dr
-        offset = np.divide(0.5 * (dl - dr), curv, out=np.zeros_like(curv), where=curv > 0)
+        offset = np.where(curv > 0, 0.5 * (dl - dr) / np.where(curv > 0, curv, 1.0), 0.0)
         return self.s[g] + np.clip(offset, -0.5, 0.5) * self.h

@@ -83,8 +83,9 @@ def test_cost_never_rises_once_feasible():
             inside = cert.region_violation <= -_MARGIN * float(np.min(box.upper - box.lower))
             seen.append((traj.cost, cert.min_separation >= paper.eps * (1 + _MARGIN) and inside))
 
-        # tol = 0: iterate as long as the cost strictly falls, to see many feasible iterates.
-        run_scp(paper.problem(a, b), SCPOptions(tol=0.0, max_iter=15, callback=record))
+        # A negative tol never counts an iterate settled: all max_iter QPs run, so that many
+        # feasible iterates are followed by another QP (the public API takes tol in (0, 1)).
+        run_scp(paper.problem(a, b), SCPOptions(tol=-1.0, max_iter=8, callback=record))
         for (before, feasible), (after, _) in zip(seen, seen[1:], strict=False):
             if feasible:  # the previous iterate lies in the next QP's feasible set
                 assert after <= before * (1 + 1e-9)

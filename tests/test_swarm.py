@@ -45,10 +45,22 @@ def test_certificate_over_culled_pairs_equals_all_pairs():
 
 
 def test_only_near_pairs_get_rows():
+    problem = protocol_problem(60, 5.0, seed=0)
+    sol = frpqp.solve_problem(problem, assign=True)
+    assert sol.certificate.holds and sol.iterations >= 1  # dense enough that QPs are needed
+    assert sol.history[-1]["pairs"] < 60 * 59 // 2 / 4  # far fewer than all pairs
+
+
+def test_unconstrained_optimum_that_certifies_needs_no_qp():
+    """With goal assignment at rho = 1 the straight minimum-energy paths keep eps: no QP runs."""
     problem = protocol_problem(60, 1.0, seed=0)
     sol = frpqp.solve_problem(problem, assign=True)
+    assert sol.iterations == 0 and sol.history == [] and sol.status == "converged"
     assert sol.certificate.holds
-    assert sol.history[-1]["pairs"] < 60 * 59 // 2 / 4  # far fewer than all pairs
+    # It is the unconstrained minimum-energy solution (z = 0), which no admissible trajectory undercuts.
+    from frpqp.scp import SCPOptions, _SCP
+
+    assert sol.cost == pytest.approx(_SCP(sol.problem, SCPOptions()).cost_const, rel=1e-12)
 
 
 @pytest.mark.parametrize("method", ["split", "central"])
