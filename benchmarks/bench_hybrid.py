@@ -84,12 +84,14 @@ def test_simulator_1000_vehicles_3000_steps(benchmark):
 KW = dict(T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
 
 
-def test_library_12_pairs_inline(benchmark):
-    lib = benchmark.pedantic(lambda: paper_library(pairs=_all_pairs()), rounds=3, iterations=1)
-    benchmark.extra_info.update(edges=len(lib.entries), failures=len(lib.failures),
+@pytest.mark.parametrize("backend", ["osqp", "daqp"])
+def test_library_12_pairs_inline(benchmark, backend):
+    lib = benchmark.pedantic(lambda: paper_library(pairs=_all_pairs(), backend=backend), rounds=7, iterations=1,
+                             warmup_rounds=1)
+    benchmark.extra_info.update(backend=backend, edges=len(lib.entries), failures=len(lib.failures),
                                 failed_pairs=["->".join(p) for p in lib.failures],
                                 edge_ms={"->".join(p): r.solve_time * 1e3 for p, r in lib.entries.items()})
-    print(f"\nlibrary, 12 pairs inline: {benchmark.stats.stats.min * 1e3:.0f} ms; "
+    print(f"\nlibrary, 12 pairs inline ({backend}): {benchmark.stats.stats.min * 1e3:.0f} ms; "
           f"{len(lib.entries)} certified, {len(lib.failures)} without a certified solution "
           f"({', '.join('->'.join(p) for p in lib.failures)}); per-edge solve times (ms): "
           + ", ".join(f"{'->'.join(p)} {r.solve_time * 1e3:.0f}" for p, r in lib.entries.items()))

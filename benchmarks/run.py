@@ -671,7 +671,7 @@ def section_issue4() -> list[str]:
     if not hy:
         return out + ["bench_hybrid.py did not produce results.", ""]
     sim = _bench(hy, "test_simulator_1000_vehicles_3000_steps")
-    lib = _bench(hy, "test_library_12_pairs_inline")
+    libs = [b for b in hy["benchmarks"] if b["name"].startswith("test_library_12_pairs_inline")]
     pool = next(
         (b for b in hy["benchmarks"] if b["name"].startswith("test_library_12_pairs_process_pool")), None
     )
@@ -697,12 +697,14 @@ def section_issue4() -> list[str]:
                     met(ratio >= 100),
                 ]
             )
-    if lib:
+    for lib in libs:
         ex = lib["extra_info"]
         failed = ex.get("failed_pairs") or []
+        default = " (default)" if ex.get("backend") == "osqp" else ""
         rows.append(
             [
-                f"library of the paper's 4 formations, 12 ordered pairs, inline ({ex.get('edges')} certified"
+                f"library of the paper's 4 formations, 12 ordered pairs, inline, backend {ex.get('backend')}{default} "
+                f"({ex.get('edges')} certified"
                 + (f"; without a certificate: {', '.join(failed)}" if failed else "")
                 + ")",
                 t_fmt(lib["stats"]["median"]),
@@ -711,16 +713,17 @@ def section_issue4() -> list[str]:
             ]
         )
     if pool:
-        rows.append(["same, process pool of 2 (workers warm)", t_fmt(pool["stats"]["median"]), "", ""])
+        rows.append(["same, backend osqp, process pool of 2 (workers warm)", t_fmt(pool["stats"]["median"]), "", ""])
     out += [table(["figure", "median", "target", ""], rows), ""]
-    if lib and lib["extra_info"].get("edge_ms"):
-        e = lib["extra_info"]["edge_ms"]
-        out += [
-            "Per-edge solve times of the library (ms, last round): "
-            + ", ".join(f"{k} {v:.0f}" for k, v in e.items())
-            + ".",
-            "",
-        ]
+    for lib in libs:
+        e = lib["extra_info"].get("edge_ms")
+        if e:
+            out += [
+                f"Per-edge solve times of the library, backend {lib['extra_info'].get('backend')} (ms, last round): "
+                + ", ".join(f"{k} {v:.1f}" for k, v in e.items())
+                + ".",
+                "",
+            ]
     return out
 
 

@@ -35,7 +35,7 @@ __all__ = ["Basis", "basis", "legendre_to_monomial", "to_paper", "from_paper"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
-_MONO_MAX_K = 12  # position_matrix from monomials in x up to this K (see there)
+_MONO_MAX_K = 12  # position features are monomials in x up to this K (see Basis.position_features)
 
 
 def legendre_to_monomial(n: int) -> Array:
@@ -77,6 +77,7 @@ class Basis:
     K: int
     T: float
     _memo: dict[bytes, tuple[Array, Array, Array]] = field(default_factory=dict, compare=False, repr=False)
+    _grids: dict[int, tuple[Array, Array, Array, Array]] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def n_free(self) -> int:
@@ -171,26 +172,45 @@ class Basis:
         self._memo[key] = out
         return out
 
-    def position_matrix(self, s: Array) -> Array:
-        """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows.
+    def grid(self, n: int) -> tuple[Array, Array, Array, Array]:
+        """Uniform grid of n normalised times (ends included) and Psi_p, Psi_v, Psi_a there.
 
-        Up to K = 12 it is evaluated from monomials in x (one power table and one product,
-        the Legendre-to-monomial coefficients stay below 1e4 there); beyond, by the
-        Legendre recurrence.
+        Psi = Phi @ Z maps the free coefficients to p, v, a on the grid; cached per n, read-only.
+        """
+        hit = self._grids.get(n)
+        if hit is None:
+            s = np.linspace(0.0, 1.0, n)
+            phi_p, phi_v, phi_a = self.input_matrices(s)
+            hit = (s, phi_p @ self.nullspace, phi_v @ self.nullspace, phi_a @ self.nullspace)
+            for m in hit:
+                m.setflags(write=False)
+            self._grids[n] = hit
+        return hit
+
+    def position_matrix(self, s: Array) -> Array:
+        """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows."""
+        return self.position_features(s) @ self.position_coeffs
+
+    def position_features(self, s: Array) -> Array:
+        """Features X (M, K+3) of normalised times s: ``Phi_p = X @ position_coeffs``.
+
+        Up to K = 12 they are the monomials x^j (one power table; the Legendre-to-monomial
+        coefficients stay below 1e4 there), beyond, the Legendre polynomials P_j(x). Either
+        way x^0 = P_0 = 1 and x^1 = P_1 = x, so ``p0 + v0 T s`` is ``(p0 + v0 T / 2, v0 T / 2)``
+        in the first two features.
         """
         x = 2.0 * np.asarray(s, dtype=float) - 1.0
         if self.K <= _MONO_MAX_K:
-            return (x[:, None] ** np.arange(self.K + 3)) @ self._pos_mono
-        return L.legvander(x, self.K + 2) @ self._int2_scaled
+            return x[:, None] ** np.arange(self.K + 3)
+        return L.legvander(x, self.K + 2)
 
     @cached_property
-    def _int2_scaled(self) -> Array:
-        return self.T**2 * self._int2
-
-    @cached_property
-    def _pos_mono(self) -> Array:
-        # Monomial coefficients in x of Phi_p's columns: legvander(x) = x^j @ leg2mono.
-        return legendre_x_to_monomial(self.K + 3) @ self._int2_scaled
+    def position_coeffs(self) -> Array:
+        """(K+3, K+1): Phi_p in the features of :meth:`position_features`."""
+        scaled = self.T**2 * self._int2
+        out = legendre_x_to_monomial(self.K + 3) @ scaled if self.K <= _MONO_MAX_K else scaled
+        out.setflags(write=False)
+        return out
 
     # ---- Legendre series (in x) of p, v, a ------------------------------------------------
     def series(self, c: Array, p0: Array, v0: Array) -> tuple[Array, Array, Array]:

@@ -20,7 +20,6 @@ from math import comb
 from typing import Any
 
 import numpy as np
-from numpy.polynomial import legendre as L
 from numpy.typing import NDArray
 
 from .basis import legendre_x_to_monomial
@@ -316,14 +315,12 @@ class Certificate:
 
 def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> float:
     """Largest relative mismatch of p, v, a at t = 0 and T (P_k(1) = 1, P_k(-1) = (-1)^k)."""
-    err = 0.0
-    for ser, start, end in zip(series, (problem.initial.p, problem.initial.v, problem.initial.a),
-                               (problem.final.p, problem.final.v, problem.final.a), strict=True):
-        ends = ser @ _end_values(ser.shape[-1])  # (N, D, 2): at x = -1 and x = 1
-        target = np.stack([start, end], axis=-1)
-        scale = 1.0 + np.max(np.abs(target), axis=(0, 1))  # per end
-        err = max(err, float(np.max(np.abs(ends - target) / scale)))
-    return err
+    got = np.stack([ser @ _end_values(ser.shape[-1]) for ser in series])  # (3, N, D, 2): x = -1, 1
+    init, fin = problem.initial, problem.final
+    target = np.stack([init.p, fin.p, init.v, fin.v, init.a, fin.a], axis=-1).reshape(got.shape[1:3] + (3, 2))
+    target = np.moveaxis(target, 2, 0)  # (3, N, D, 2)
+    scale = 1.0 + np.max(np.abs(target), axis=(1, 2), keepdims=True)  # per quantity and end
+    return float(np.max(np.abs(got - target) / scale))
 
 
 @lru_cache(maxsize=64)

@@ -56,6 +56,7 @@ _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
 _SPREAD = (-0.25, 0.0, 0.25)  # moving rows per dip, in grid steps around it
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 _ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
+_TABLE_MAX = 512  # up to this many vehicles, constrained pairs are found in an (N, N) table
 _CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
 _BIG = 1e30  # "no bound" for DAQP
 _PERTURB = 0.25  # the perturbed start passes every vehicle eps/4 to its right
@@ -135,7 +136,7 @@ def _lateral(chord: Array) -> Array:
         out[:, :3] = np.cross(chord[:, :3], np.array([0.0, 0.0, 1.0]))
         flat = np.linalg.norm(out, axis=1) < 1e-12 * (1 + np.linalg.norm(chord, axis=1))
         out[flat, :3] = np.cross(chord[flat, :3], np.array([1.0, 0.0, 0.0]))
-    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    norm = np.sqrt(np.einsum("nd,nd->n", out, out))[:, None]
     return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)
 
 
@@ -159,8 +160,10 @@ class _Rows:
         self.samples = (np.arange(m) + 1.0) / (m + 1.0)
         self.s_range = (self.samples[0], self.samples[-1])  # rows stay off the fixed end points
         self.n_moving = n_moving
+        self.spread = grid.h * np.asarray(_SPREAD)  # moving-row offsets around each dip
         self.pairs = np.empty((0, 2), dtype=np.int64)  # constrained pairs, in the order they came
         self._keys = np.empty(0, dtype=np.int64)  # sorted keys i * N + j of self.pairs
+        self._table: Array | None = None  # (N, N) index of each constrained pair, small N only
         self.sep_pair = np.empty(0, dtype=np.int64)
         self.sep_s = np.empty(0)
         n = pr.n_vehicles
@@ -176,6 +179,8 @@ class _Rows:
         """Position in :attr:`pairs` of each given pair (i < j), -1 where it is not constrained."""
         if not self._keys.size:
             return np.full(len(pairs), -1, dtype=np.int64)
+        if self._table is not None:
+            return self._table[pairs[:, 0], pairs[:, 1]]
         keys = pairs[:, 0] * self.scp.problem.n_vehicles + pairs[:, 1]
         pos = np.minimum(np.searchsorted(self._keys, keys), self._keys.size - 1)
         return np.where(self._keys[pos] == keys, self._order[pos], -1)
@@ -190,10 +195,16 @@ class _Rows:
             pairs = pairs[self.index_of(pairs) < 0]
         if not len(pairs):
             return 0
+        start = len(self.pairs)
         self.pairs = np.concatenate([self.pairs, pairs])
-        keys = self.pairs[:, 0] * self.scp.problem.n_vehicles + self.pairs[:, 1]
+        n = self.scp.problem.n_vehicles
+        keys = self.pairs[:, 0] * n + self.pairs[:, 1]
         self._order = np.argsort(keys)
         self._keys = keys[self._order]
+        if n <= _TABLE_MAX:  # small groups: a dense (N, N) lookup table instead of a search
+            if self._table is None:
+                self._table = np.full((n, n), -1, dtype=np.int64)
+            self._table[pairs[:, 0], pairs[:, 1]] = np.arange(start, start + len(pairs))
         return len(pairs)
 
     def add(self, kind: str, index: Array, s: Array) -> int:
@@ -221,13 +232,12 @@ class _Rows:
             setattr(self, s_attr, np.concatenate([times, new_s[keep]]))
         return int(keep.sum())
 
-    def _geometry(self, owner: Array, s: Array) -> tuple[Array, Array]:
-        """Psi (R, nz) and base separation (R, D) of separation rows."""
-        scp = self.scp
-        phi_p = scp.basis.position_matrix(s)
-        dp0, dv0, dc = self._pair_diff
-        dbase = dp0[owner] + dv0[owner] * (scp.problem.T * s)[:, None] + np.einsum("rk,rdk->rd", phi_p, dc[owner])
-        return phi_p @ scp.basis.nullspace, dbase
+    def _geometry(self, owner: Array, s: Array, dfeat: Array | None = None) -> tuple[Array, Array]:
+        """Psi (R, nz) and base separation (R, D) of separation rows (``dfeat``: their pairs' base features)."""
+        X = self.scp.basis.position_features(s)
+        if dfeat is None:
+            dfeat = self._pair_dfeat[owner]
+        return X @ self.scp.psi_feat, np.einsum("rj,rjd->rd", X, dfeat)
 
     def build(self) -> None:
         """Precompute static row geometry and the CSC pattern of A."""
@@ -246,11 +256,11 @@ class _Rows:
         # Separation rows, static then moving (values change every iteration).
         P = len(self.pairs)
         i, j = self.pairs[:, 0], self.pairs[:, 1]
-        init = pr.initial
-        self._pair_diff = (init.p[i] - init.p[j], init.v[i] - init.v[j], scp.c_part[i] - scp.c_part[j])
-        self._pair_sum = (init.p[i] + init.p[j], init.v[i] + init.v[j], scp.c_part[i] + scp.c_part[j])
+        self._pair_dfeat = scp.base_feat[i] - scp.base_feat[j]  # (P, K+3, D): base of p_i - p_j
+        self._pair_sfeat = scp.base_feat[i] + scp.base_feat[j]
         veh_rows: list[tuple[Array, Array, Array, Array]] = []  # per-vehicle constant rows, for split QPs
         self.dyn_pair = np.repeat(np.arange(P), self.n_moving)
+        self._dyn_dfeat = self._pair_dfeat[self.dyn_pair]
         self.static_psi, self.static_dbase = self._geometry(self.sep_pair, self.sep_s)
         owner = np.concatenate([self.sep_pair, self.dyn_pair])
         self.sep_I, self.sep_J = self.pairs[owner, 0], self.pairs[owner, 1]
@@ -321,6 +331,7 @@ class _Rows:
         r = np.concatenate(rows)
         c = np.concatenate(cols)
         self.const_vals = np.concatenate(vals[1:])
+        self._ones_const = np.concatenate([np.ones(R), self.const_vals])  # slack coefficients, constant rows
         self.perm = np.lexsort((r, c))
         n_var = n_z + P
         indptr = np.zeros(n_var + 1, dtype=np.int64)
@@ -362,33 +373,32 @@ class _Rows:
         return SOCBlocks(G=G, b=np.concatenate(rhs), dims=tuple(dims))
 
     def separation(self, z: Array, moving_s: Array) -> tuple[Array, Array, Array, Array]:
-        """Geometry of every separation row at iterate z: psi (R, nz), base difference and sum (R, D), d (R, D).
+        """Geometry of every separation row at iterate z: psi (R, nz), base difference (R, D), d (R, D), times.
 
-        ``base`` is the boundary-condition part of p_i(s) -+ p_j(s); ``d`` the iterate's p_i - p_j.
+        ``base`` is the boundary-condition part of p_i(s) - p_j(s); ``d`` the iterate's p_i - p_j.
         """
-        dyn_psi, dyn_dbase = self._geometry(self.dyn_pair, np.clip(moving_s.ravel(), *self.s_range))
+        s_dyn = np.clip(moving_s.ravel(), *self.s_range)
+        dyn_psi, dyn_dbase = self._geometry(self.dyn_pair, s_dyn, self._dyn_dfeat)
         psi = np.concatenate([self.static_psi, dyn_psi])
         dbase = np.concatenate([self.static_dbase, dyn_dbase])
         d = dbase + np.einsum("rk,rdk->rd", psi, z[self.sep_I] - z[self.sep_J])
-        return psi, dbase, d, np.concatenate([self.sep_s, np.clip(moving_s.ravel(), *self.s_range)])
+        return psi, dbase, d, np.concatenate([self.sep_s, s_dyn])
 
     def normals(self, d: Array) -> Array:
         """Unit normals of separation vectors d (R, D), with the deterministic tie break at d = 0."""
         scp = self.scp
-        norm = np.linalg.norm(d, axis=1, keepdims=True)
-        tiny = norm[:, 0] <= 1e-12 * scp.length_scale
-        n = np.divide(d, norm, out=np.zeros_like(d), where=~tiny[:, None])
-        if np.any(tiny):
-            n[tiny] = scp.tie_direction(self.sep_I[tiny], self.sep_J[tiny])
+        norm = np.sqrt(np.einsum("rd,rd->r", d, d))
+        tiny = norm <= 1e-12 * scp.length_scale
+        if not tiny.any():
+            return d / norm[:, None]
+        n = np.divide(d, norm[:, None], out=np.zeros_like(d), where=~tiny[:, None])
+        n[tiny] = scp.tie_direction(self.sep_I[tiny], self.sep_J[tiny])
         return n
 
     def pair_sum_base(self, s: Array) -> Array:
         """Boundary-condition part of p_i(s) + p_j(s) at every separation row: (R, D)."""
         owner = np.concatenate([self.sep_pair, self.dyn_pair])
-        phi_p = self.scp.basis.position_matrix(s)
-        sp0, sv0, sc = self._pair_sum
-        return sp0[owner] + sv0[owner] * (self.scp.problem.T * s)[:, None] + np.einsum(
-            "rk,rdk->rd", phi_p, sc[owner])
+        return np.einsum("rj,rjd->rd", self.scp.basis.position_features(s), self._pair_sfeat[owner])
 
     def linearise(self, z: Array, moving_s: Array) -> tuple[Array, Array]:
         """A values (CSC order) and lower bounds at iterate z, moving rows at times ``moving_s``.
@@ -403,7 +413,7 @@ class _Rows:
         psi, dbase, d, _ = self.separation(z, moving_s)
         n = self.normals(d)
         coef = (n[:, :, None] * psi[:, None, :]).ravel()  # (R, D, nz)
-        Ax = np.concatenate([coef, -coef, np.ones(len(d)), self.const_vals])[self.perm]
+        Ax = np.concatenate([coef, -coef, self._ones_const])[self.perm]
         l = self.l.copy()
         l[: len(d)] = eps_qp - np.einsum("rd,rd->r", n, dbase)
         return Ax, l
@@ -430,6 +440,12 @@ class _SCP:
         self.length_scale = 1.0 + float(np.max(np.abs(np.concatenate([init.p, fin.p]))))
         self.chord = fin.p - init.p
         self.right = _lateral(self.chord)
+        # Positions in the basis's position features: p(s) = X(s) @ (base_feat + psi_feat z).
+        self.psi_feat = b.position_coeffs @ b.nullspace  # (K+3, nz)
+        feat = np.einsum("jk,ndk->njd", b.position_coeffs, self.c_part)  # (N, K+3, D)
+        feat[:, 0] += init.p + 0.5 * problem.T * init.v
+        feat[:, 1] += 0.5 * problem.T * init.v
+        self.base_feat = feat
 
     # ---- iterate geometry --------------------------------------------------------------
     def base_position(self, veh: Array, s: Array, phi_p: Array) -> Array:
@@ -795,7 +811,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
     if screen.feasible:
         # The unconstrained optimum keeps every bound on the grid: if it certifies, it is the
         # global optimum, found without a QP (iterations 0, empty history).
-        ch, cert = certify_all(Trajectory(problem, scp.coef(z_lin)))
+        _, cert = certify_all(Trajectory(problem, scp.coef(z_lin)))
         if cert.holds:
             return Solution(problem=problem, coef=scp.coef(z_lin), certificate=cert, iterations=0, history=[],
                             status="converged", solve_time=time.perf_counter() - t_start,
@@ -931,8 +947,10 @@ def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:
     out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
     idx = rows.index_of(pairs)
     ok = idx >= 0
-    times = (dips[ok][:, :, None] + rows.grid.h * np.asarray(_SPREAD)).reshape(int(ok.sum()), rows.n_moving)
-    out[idx[ok]] = times
+    if ok.all():
+        out[idx] = (dips[:, :, None] + rows.spread).reshape(len(idx), rows.n_moving)
+    else:
+        out[idx[ok]] = (dips[ok][:, :, None] + rows.spread).reshape(int(ok.sum()), rows.n_moving)
     return out
 
 

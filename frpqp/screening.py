@@ -63,22 +63,20 @@ class Grid:
 
     def __init__(self, problem: Problem, basis: Basis, c_part: Array, n_grid: int) -> None:
         self.problem = problem
-        s = np.linspace(0.0, 1.0, n_grid)
+        s, self.psi, psi_v, psi_a = basis.grid(n_grid)
         self.h = s[1] - s[0]
         self.s = s
         phi_p, phi_v, phi_a = basis.input_matrices(s)
-        Z = basis.nullspace
         init = problem.initial
-        self.psi = phi_p @ Z
         self.base = (init.p[:, None, :] + init.v[:, None, :] * (problem.T * s)[None, :, None]
                      + np.einsum("gk,ndk->ngd", phi_p, c_part))
         self.limits = []
-        for limit, phi, v0 in ((problem.v_max, phi_v, init.v), (problem.a_max, phi_a, None)):
+        for limit, phi, psi, v0 in ((problem.v_max, phi_v, psi_v, init.v), (problem.a_max, phi_a, psi_a, None)):
             if limit is not None:
                 base = np.einsum("gk,ndk->ngd", phi, c_part)
                 if v0 is not None:
                     base = base + v0[:, None, :]
-                self.limits.append((limit, phi @ Z, base))
+                self.limits.append((limit, psi, base))
         regions = problem.regions
         self.region_vehicle = np.array([r.vehicle for r in regions], dtype=np.int64)
         self.region_lower = np.array([r.lower for r in regions]).reshape(len(regions), 1, problem.dim)
@@ -120,27 +118,31 @@ class Grid:
                       over=over)
 
     def _dips(self, dist: Array, n_dips: int) -> Array:
-        """Lowest interior local minima of each row of dist (P, G), refined by a parabola."""
+        """Lowest local minima of each row of dist (P, G), refined by a parabola.
+
+        End points count when they are below their neighbour, so every row has one; rows
+        with fewer than ``n_dips`` repeat their lowest.
+        """
         n_pairs, G = dist.shape
         if n_pairs == 0:
             return np.empty((0, n_dips))
-        mid = dist[:, 1:-1]
-        masked = np.where((mid <= dist[:, :-2]) & (mid <= dist[:, 2:]), mid, np.inf)
+        left = np.empty_like(dist)  # left and right neighbours, +inf beyond the ends
+        left[:, 0] = np.inf
+        left[:, 1:] = dist[:, :-1]
+        right = np.empty_like(dist)
+        right[:, -1] = np.inf
+        right[:, :-1] = dist[:, 1:]
+        masked = np.where((dist <= left) & (dist <= right), dist, np.inf)
         if n_pairs * G > 50_000:  # the n_dips smallest, in order, without a full sort of long rows
             part = np.argpartition(masked, n_dips - 1, axis=1)[:, :n_dips]
-            order = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
+            g = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
         else:
-            order = np.argsort(masked, axis=1)[:, :n_dips]
+            g = np.argsort(masked, axis=1)[:, :n_dips]
         rows = np.arange(n_pairs)[:, None]
-        g = order + 1
-        found = masked[rows, order] < np.inf
-        if not found.all():  # fewer dips repeat the lowest; none, the grid minimum
-            fallback = np.where(found[:, :1], g[:, :1], np.argmin(dist, axis=1)[:, None])
-            g = np.where(found, g, fallback)
-        # Parabola through the dip and its neighbours (at an end point, the point itself stands in).
-        d0 = dist[rows, g]
-        dl = dist[rows, np.maximum(g - 1, 0)]
-        dr = dist[rows, np.minimum(g + 1, G - 1)]
+        g = np.where(masked[rows, g] < np.inf, g, g[:, :1])  # fewer dips: repeat the lowest
+        # Parabola through the dip and its neighbours; none at the end points (infinite neighbour).
+        dl, d0, dr = left[rows, g], dist[rows, g], right[rows, g]
         curv = dl - 2.0 * d0 + dr
-        offset = np.where(curv > 0, 0.5 * (dl - dr) / np.where(curv > 0, curv, 1.0), 0.0)
+        with np.errstate(invalid="ignore"):
+            offset = np.where((curv > 0) & (curv < np.inf), 0.5 * (dl - dr) / curv, 0.0)
         return self.s[g] + np.clip(offset, -0.5, 0.5) * self.h

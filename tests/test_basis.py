@@ -95,3 +95,25 @@ def test_boundary_conditions_hold_to_1e8(K):
         for x, target in ((-1.0, start), (1.0, end)):
             val = L.legval(x, np.moveaxis(ser, -1, 0))
             assert np.max(np.abs(val - target)) <= 1e-8 * (1 + np.max(np.abs(target)))
+
+
+@pytest.mark.parametrize("K", [4, 7, 12, 13, 16])
+def test_position_features_match_the_legendre_recurrence(K):
+    """Phi_p from the fast features (monomials up to K = 12, Legendre beyond) equals the recurrence's."""
+    b = Basis(K, 17.0)
+    s = np.linspace(0.0, 1.0, 257)
+    reference = b.input_matrices(s)[0]
+    got = b.position_matrix(s)
+    assert np.max(np.abs(got - reference)) <= 1e-12 * np.max(np.abs(reference))
+    X = b.position_features(s)
+    np.testing.assert_allclose(X[:, 0], 1.0)
+    np.testing.assert_allclose(X[:, 1], 2 * s - 1, atol=1e-15)  # p0 + v0 T s lives in the first two
+
+
+def test_grid_matrices_are_the_input_matrices_times_the_nullspace():
+    b = Basis(6, 9.0)
+    s, psi_p, psi_v, psi_a = b.grid(41)
+    np.testing.assert_array_equal(s, np.linspace(0.0, 1.0, 41))
+    for phi, psi in zip(b.input_matrices(s), (psi_p, psi_v, psi_a), strict=True):
+        np.testing.assert_allclose(psi, phi @ b.nullspace, rtol=1e-13, atol=1e-13)
+    assert b.grid(41)[1] is psi_p and not psi_p.flags.writeable  # cached, read-only

@@ -58,7 +58,7 @@ def test_unconstrained_optimum_that_certifies_needs_no_qp():
     assert sol.iterations == 0 and sol.history == [] and sol.status == "converged"
     assert sol.certificate.holds
     # It is the unconstrained minimum-energy solution (z = 0), which no admissible trajectory undercuts.
-    from frpqp.scp import SCPOptions, _SCP
+    from frpqp.scp import _SCP, SCPOptions
 
     assert sol.cost == pytest.approx(_SCP(sol.problem, SCPOptions()).cost_const, rel=1e-12)
 

@@ -8,6 +8,7 @@ calls to :meth:`QPBackend.update` pass ``Ax``, new values in the order of
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
@@ -84,7 +85,7 @@ class QPBackend(ABC):
         """Take a new problem (and its sparsity pattern); ``soc`` only where :attr:`supports_soc`."""
         if soc is not None and not self.supports_soc:
             raise ValueError(f"backend {self.name!r} takes no second-order cones")
-        self.P, self.q, self.A, self.l, self.u = P.copy(), q.copy(), A.copy(), l.copy(), u.copy()
+        self.P, self.q, self.A, self.l, self.u = _copy_csc(P), q.copy(), _copy_csc(A), l.copy(), u.copy()
         self.soc = soc
         self._ready = True
         self._setup()
@@ -125,6 +126,21 @@ class QPBackend(ABC):
     @abstractmethod
     def solve(self, x0: Array | None = None) -> QPResult:
         """Solve the current problem, warm-started at x0 where the solver can."""
+
+
+def _copy_csc(M: sp.csc_matrix) -> sp.csc_matrix:
+    """A copy of a CSC matrix without re-validating its structure (``M.copy()`` does, at 40 us)."""
+    out = copy.copy(M)
+    out.data, out.indices, out.indptr = M.data.copy(), M.indices.copy(), M.indptr.copy()
+    return out
+
+
+def upper_triangle(P: sp.csc_matrix) -> sp.csc_matrix:
+    """The upper triangle of P in CSC, P itself when its pattern is diagonal (the SCP's case)."""
+    n = P.shape[0]
+    if P.nnz == n and np.array_equal(P.indices, np.arange(n)) and np.array_equal(P.indptr, np.arange(n + 1)):
+        return P
+    return sp.triu(P, format="csc")
 
 
 def split_bounds(

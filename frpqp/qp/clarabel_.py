@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from .base import Array, QPBackend, QPResult, bound_masks, split_bounds, stacked_rhs, take_values
+from .base import Array, QPBackend, QPResult, bound_masks, split_bounds, stacked_rhs, take_values, upper_triangle
 
 __all__ = ["ClarabelBackend"]
 
@@ -62,7 +62,7 @@ class ClarabelBackend(QPBackend):
         if soc is not None:
             cones += [self._clarabel.SecondOrderConeT(d) for d in soc.dims]
         self._solver = self._clarabel.DefaultSolver(
-            sp.triu(self.P, format="csc"), self.q, M, np.concatenate([b, h, self._soc_b]), cones,
+            upper_triangle(self.P), self.q, M, np.concatenate([b, h, self._soc_b]), cones,
             self._make_settings()
         )
 
@@ -75,7 +75,7 @@ class ClarabelBackend(QPBackend):
     ) -> None:
         kwargs: dict[str, object] = {}
         if Px is not None:
-            kwargs["P"] = sp.triu(self.P, format="csc").data
+            kwargs["P"] = upper_triangle(self.P).data
         if q is not None:
             kwargs["q"] = self.q
         if Ax is not None:

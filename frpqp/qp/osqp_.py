@@ -5,9 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 
-from .base import Array, QPBackend, QPResult
+from .base import Array, QPBackend, QPResult, upper_triangle
 
 __all__ = ["OSQPBackend"]
 
@@ -44,7 +43,7 @@ class OSQPBackend(QPBackend):
     def _setup(self) -> None:
         self._y = None
         self._solver = self._osqp.OSQP()
-        self._solver.setup(P=sp.triu(self.P, format="csc"), q=self.q, A=self.A, l=self.l, u=self.u, **self._settings)
+        self._solver.setup(P=upper_triangle(self.P), q=self.q, A=self.A, l=self.l, u=self.u, **self._settings)
 
     def _update(
         self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None

@@ -1,0 +1,55 @@
+"""The grid screen's dips, and the QP backends' cheap CSC copies."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from frpqp import paper
+from frpqp.qp.base import _copy_csc, upper_triangle
+from frpqp.scp import _SCP, SCPOptions
+from frpqp.screening import Grid
+
+
+def _grid(n: int = 101) -> Grid:
+    problem = paper.problem("line", "diamond")
+    scp = _SCP(problem, SCPOptions())
+    return Grid(problem, scp.basis, scp.c_part, n)
+
+
+def test_dips_refine_a_parabola_exactly_and_count_end_points():
+    g = _grid()
+    s = g.s
+    dist = np.stack([
+        1.0 + (s - 0.30371) ** 2,  # one interior dip, off the grid points
+        2.0 + (s - 0.2) ** 2 * (s - 0.8) ** 2,  # two dips
+        5.0 - s,  # falling: the end point is its minimum
+    ])
+    dips = g._dips(dist, 2)
+    np.testing.assert_allclose(dips[0], 0.30371, atol=1e-12)  # the parabola through 3 points is exact
+    assert np.all(np.abs(np.sort(dips[1]) - [0.2, 0.8]) < 0.25 * g.h)
+    np.testing.assert_allclose(dips[2], 1.0)  # repeated: only one minimum
+
+
+def test_screen_reports_separation_and_region_excess():
+    g = _grid()
+    problem = g.problem
+    z = np.zeros((problem.n_vehicles, problem.dim, problem.K - 3))
+    pairs = np.array([[i, j] for i in range(4) for j in range(i + 1, 4)])
+    screen = g.screen(z, pairs, 2)
+    pos = g.positions(z)
+    dist = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=-1)
+    np.testing.assert_allclose(screen.pair_min, dist.min(axis=1))
+    assert screen.feasible == (dist.min() >= problem.eps and not screen.over)
+
+
+def test_csc_copy_is_independent_and_upper_triangle_of_a_diagonal_is_itself():
+    A = sp.random(30, 8, density=0.3, format="csc", random_state=1)
+    B = _copy_csc(A)
+    B.data[:] = 0.0
+    B.indices[:] = 0
+    assert A.data.any() and (A.toarray() != 0).any()
+    P = sp.diags(np.arange(1.0, 6.0), format="csc")
+    assert upper_triangle(P) is P
+    Q = sp.csc_matrix(np.array([[2.0, 1.0], [1.0, 3.0]]))
+    np.testing.assert_array_equal(upper_triangle(Q).toarray(), [[2.0, 1.0], [0.0, 3.0]])
