@@ -52,6 +52,24 @@ def _squared_norm(c: Array) -> Array:
     return np.einsum("bdi,bdk->bik", c, c).reshape(b, n * n) @ _product_scatter(n)
 
 
+def _squared_norms(vectors: list[Array]) -> list[Array]:
+    """:func:`_squared_norm` of several batches (B_k, D, n_k) in one pass; (B_k, 2 n_k - 1) each."""
+    if not vectors:
+        return []
+    n = max(v.shape[2] for v in vectors)
+    stacked = np.zeros((sum(v.shape[0] for v in vectors), vectors[0].shape[1], n))
+    r0 = 0
+    for v in vectors:
+        stacked[r0 : r0 + v.shape[0], :, : v.shape[2]] = v
+        r0 += v.shape[0]
+    f = _squared_norm(stacked)
+    out, r0 = [], 0
+    for v in vectors:  # padding with zero coefficients leaves the top ones zero
+        out.append(f[r0 : r0 + v.shape[0], : 2 * v.shape[2] - 1])
+        r0 += v.shape[0]
+    return out
+
+
 def _horner(c: Array, x: Array) -> Array:
     """Evaluate polynomials c (B, m), ascending, at points x (B, C) in [-1, 1]."""
     return np.einsum("bk,bck->bc", c, x[..., None] ** np.arange(c.shape[1]))
@@ -107,15 +125,15 @@ def _extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, 
     g = f[:, 1:] * np.arange(1, m)
     roots = _roots_in_interval(g)
     fixed, vander = _grid(m, grid)
-    cand = np.concatenate([roots, np.broadcast_to(fixed, (b, fixed.size))], axis=1)
-    root_vals = _horner(f, np.nan_to_num(roots))
+    # Missing roots stand in as x = 1, an end point and a candidate anyway: min and max stay.
+    filled = np.where(np.isnan(roots), 1.0, roots)
+    cand = np.concatenate([filled, np.broadcast_to(fixed, (b, fixed.size))], axis=1)
+    root_vals = _horner(f, filled)
     vals = np.concatenate([root_vals, f @ vander], axis=1)
-    vals_min = np.where(np.isnan(cand), np.inf, vals)
-    vals_max = np.where(np.isnan(cand), -np.inf, vals)
-    imin = np.argmin(vals_min, axis=1)
-    imax = np.argmax(vals_max, axis=1)
+    imin = np.argmin(vals, axis=1)
+    imax = np.argmax(vals, axis=1)
     rows = np.arange(b)
-    out = (vals_min[rows, imin], cand[rows, imin], vals_max[rows, imax], cand[rows, imax])
+    out = (vals[rows, imin], cand[rows, imin], vals[rows, imax], cand[rows, imax])
     return out + (roots, root_vals) if keep_roots else out
 
 
@@ -408,20 +426,22 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     mono_p = _to_mono(series[0])
     # Speed, acceleration and region axes (and the pairs, when few) share one root-finding pass.
-    polys: list[Array] = []
     want_v = full or problem.v_max is not None
     want_a = full or problem.a_max is not None
-    if want_v:
-        polys.append(_squared_norm(_to_mono(series[1])))
+    few = 0 < len(pairs) <= _CHUNK
+    vectors = [_to_mono(series[1])] if want_v else []
     if want_a:
-        polys.append(_squared_norm(_to_mono(series[2])))
+        vectors.append(_to_mono(series[2]))
+    if few:
+        diff = mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]
+        vectors.append(diff)
+    squares = _squared_norms(vectors)
+    polys = squares[: int(want_v) + int(want_a)]
     veh = np.array([r.vehicle for r in problem.regions], dtype=np.int64)
     if veh.size:
         polys.append(mono_p[veh].reshape(veh.size * problem.dim, -1))
-    few = 0 < len(pairs) <= _CHUNK
     if few:
-        diff = mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]
-        polys.append(_squared_norm(diff))
+        polys.append(squares[-1])
     results = _stacked_extrema(polys, keep_roots=few and n_local > 0) if polys else []
     nan = np.full(n, np.nan)
     k = 0

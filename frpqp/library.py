@@ -409,8 +409,13 @@ def _problem(params: Mapping[str, Any], initial: Array, final: Array) -> Problem
                    W=params["W"], a_max=params["a_max"], v_max=params["v_max"], regions=tuple(regions))
 
 
-def _solve_edge(task: dict[str, Any], solve: Callable[..., Any] | None = None) -> dict[str, Any]:
-    """Solve one edge; runs in a worker process, so it takes and returns plain data."""
+def _solve_edge(task: dict[str, Any], solve: Callable[..., Any] | None = None,
+                plain: bool = True) -> dict[str, Any] | Reconfiguration:
+    """Solve one edge; in a worker process it takes and returns plain data (``plain``).
+
+    Inline (``plain=False``) a solved edge comes back as its :class:`Reconfiguration`,
+    without the round trip through the file schema.
+    """
     if solve is None:
         from . import solve_problem
 
@@ -422,7 +427,8 @@ def _solve_edge(task: dict[str, Any], solve: Callable[..., Any] | None = None) -
     except InfeasibleError as exc:
         return {"from": task["from"], "to": task["to"], "status": "infeasible",
                 "kind": exc.kind, "message": str(exc)}
-    return Reconfiguration.from_solution(sol, task["from"], task["to"]).to_json()
+    rec = Reconfiguration.from_solution(sol, task["from"], task["to"])
+    return rec.to_json() if plain else rec
 
 
 @dataclass(frozen=True, eq=False)
@@ -711,25 +717,27 @@ def build_library(
               "params": params} for a, b in todo]
     fn = partial(_solve_edge, solve=solve)
 
-    def record(result: dict[str, Any]) -> None:
-        pair = (result["from"], result["to"])
-        if result["status"] == "ok":
+    def record(result: dict[str, Any] | Reconfiguration) -> None:
+        if isinstance(result, Reconfiguration):
+            lib.entries[(result.start, result.goal)] = result
+        elif result["status"] == "ok":
+            pair = (result["from"], result["to"])
             lib.entries[pair] = Reconfiguration.from_json(result, f"edge {pair}", n, dim)
         else:
-            lib.failures[pair] = f"{result['kind']}: {result['message']}"
+            lib.failures[(result["from"], result["to"])] = f"{result['kind']}: {result['message']}"
         if target is not None:
             lib.save(target)
 
     with Progress(len(tasks), "library", enable=progress) as bar:
         if executor is None and workers == 1:
             for task in tasks:
-                record(fn(task))
+                record(fn(task, plain=False))
                 bar.update()
         else:
             own = executor is None
             pool = ProcessPoolExecutor(max_workers=workers) if executor is None else executor
             try:
-                futures: list[Future[dict[str, Any]]] = [pool.submit(fn, task) for task in tasks]
+                futures: list[Future[dict[str, Any] | Reconfiguration]] = [pool.submit(fn, task) for task in tasks]
                 error: BaseException | None = None
                 try:
                     for fut in as_completed(futures):

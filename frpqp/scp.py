@@ -261,7 +261,10 @@ class _Rows:
         veh_rows: list[tuple[Array, Array, Array, Array]] = []  # per-vehicle constant rows, for split QPs
         self.dyn_pair = np.repeat(np.arange(P), self.n_moving)
         self._dyn_dfeat = self._pair_dfeat[self.dyn_pair]
-        self.static_psi, self.static_dbase = self._geometry(self.sep_pair, self.sep_s)
+        if self.sep_pair.size:
+            self.static_psi, self.static_dbase = self._geometry(self.sep_pair, self.sep_s)
+        else:
+            self.static_psi, self.static_dbase = np.empty((0, nz)), np.empty((0, D))
         owner = np.concatenate([self.sep_pair, self.dyn_pair])
         self.sep_I, self.sep_J = self.pairs[owner, 0], self.pairs[owner, 1]
         R = len(owner)
@@ -310,22 +313,24 @@ class _Rows:
                 r0 += L * nu
 
         # Regions: lower <= p <= upper per axis at each (region, time).
+        region_rows: tuple[Array, Array, Array, Array] | None = None
         if self.reg_index.size:
-            veh = np.array([r.vehicle for r in pr.regions])[self.reg_index]
-            lower = np.stack([r.lower for r in pr.regions])[self.reg_index]
-            upper = np.stack([r.upper for r in pr.regions])[self.reg_index]
-            phi_p, _, _ = b.input_matrices(self.reg_s)
-            base = scp.base_position(veh, self.reg_s, phi_p)  # (G, D)
+            grid = self.grid
+            veh = grid.region_vehicle[self.reg_index]
+            lower, upper = grid.region_lower[self.reg_index, 0], grid.region_upper[self.reg_index, 0]
+            shrink = _MARGIN * (upper - lower)  # rows keep this much inside the box
+            lower, upper = lower + shrink, upper - shrink
+            X = b.position_features(self.reg_s)
+            psi = X @ scp.psi_feat  # (G, nz)
+            base = np.einsum("gj,gjd->gd", X, scp.base_feat[veh])  # (G, D)
             G = len(veh)
-            shrink = _MARGIN * (upper - lower)
-            axis_coef = np.einsum("de,gk->gdek", np.eye(D), phi_p @ Z).reshape(G * D, block)
-            veh_rows.append((np.repeat(veh, D), axis_coef, (lower + shrink - base).ravel(),
-                             (upper - shrink - base).ravel()))
+            lo_r, hi_r = (lower - base).ravel(), (upper - base).ravel()
+            region_rows = (veh, psi, lo_r, hi_r)
             rows.append(np.repeat(r0 + np.arange(G * D), nz))
             cols.append(col[veh].ravel())
-            vals.append(np.broadcast_to((phi_p @ Z)[:, None, :], (G, D, nz)).ravel())
-            lo.append((lower + shrink - base).ravel())
-            hi.append((upper - shrink - base).ravel())
+            vals.append(np.broadcast_to(psi[:, None, :], (G, D, nz)).ravel())
+            lo.append(lo_r)
+            hi.append(hi_r)
             r0 += G * D
 
         r = np.concatenate(rows)
@@ -342,8 +347,25 @@ class _Rows:
         self.l = np.concatenate(lo)
         self.u = np.concatenate(hi)
         self.n_sep = R
-        self.vehicle_rows = tuple(np.concatenate(parts) for parts in zip(*veh_rows, strict=True)) if veh_rows \
-            else (np.empty(0, dtype=np.int64), np.empty((0, block)), np.empty(0), np.empty(0))
+        self._vehicle_parts = (veh_rows, region_rows)
+        self._vehicle_rows: tuple[Array, Array, Array, Array] | None = None
+
+    @property
+    def vehicle_rows(self) -> tuple[Array, Array, Array, Array]:
+        """Constant rows (limits, regions) per vehicle, for split QPs: vehicle, coefficients (r, D nz), lo, hi."""
+        if self._vehicle_rows is None:
+            parts, region_rows = self._vehicle_parts
+            D, nz = self.scp.problem.dim, self.scp.basis.n_free
+            if region_rows is not None:
+                veh, psi, lo_r, hi_r = region_rows
+                axis_coef = np.einsum("de,gk->gdek", np.eye(D), psi).reshape(len(veh) * D, D * nz)
+                parts = [*parts, (np.repeat(veh, D), axis_coef, lo_r, hi_r)]
+            if parts:
+                cv, cc, cl, ch = (np.concatenate(p) for p in zip(*parts, strict=True))
+            else:
+                cv, cc, cl, ch = np.empty(0, dtype=np.int64), np.empty((0, D * nz)), np.empty(0), np.empty(0)
+            self._vehicle_rows = (cv, cc, cl, ch)
+        return self._vehicle_rows
 
     def _cones(self) -> SOCBlocks:
         """``(limit, y(t))`` in SOC(D+1) for every limit row: ``b - G z`` with b = (limit, base)."""

@@ -103,9 +103,9 @@ class Grid:
         if self.region_vehicle.size:
             p = pos[self.region_vehicle]  # (R, G, D)
             excess = np.maximum(self.region_lower - p, p - self.region_upper).max(axis=-1)  # (R, G)
-            worst = np.argmax(excess, axis=1)
-            bad = np.flatnonzero(excess[np.arange(len(worst)), worst] > 0)
-            if bad.size:
+            if excess.max() > 0:
+                worst = np.argmax(excess, axis=1)
+                bad = np.flatnonzero(excess[np.arange(len(worst)), worst] > 0)
                 over.append(("reg", bad, self.s[worst[bad]]))
         for limit, psi, base in self.limits:
             y = base + np.einsum("gk,ndk->ngd", psi, z)
@@ -142,7 +142,7 @@ class Grid:
         g = np.where(masked[rows, g] < np.inf, g, g[:, :1])  # fewer dips: repeat the lowest
         # Parabola through the dip and its neighbours; none at the end points (infinite neighbour).
         dl, d0, dr = left[rows, g], dist[rows, g], right[rows, g]
-        curv = dl - 2.0 * d0 + dr
-        with np.errstate(invalid="ignore"):
-            offset = np.where((curv > 0) & (curv < np.inf), 0.5 * (dl - dr) / curv, 0.0)
-        return self.s[g] + np.clip(offset, -0.5, 0.5) * self.h
+        curv = dl - 2.0 * d0 + dr  # +inf at an end point, NaN where both neighbours are infinite
+        ok = (curv > 0) & (curv < np.inf)
+        offset = np.divide(0.5 * (dl - dr), curv, out=np.zeros_like(curv), where=ok)
+        return (g + np.clip(offset, -0.5, 0.5)) * self.h
