@@ -84,14 +84,15 @@ def test_simulator_1000_vehicles_3000_steps(benchmark):
 KW = dict(T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
 
 
-@pytest.mark.parametrize("backend", ["osqp", "daqp"])
-def test_library_12_pairs_inline(benchmark, backend):
-    lib = benchmark.pedantic(lambda: paper_library(pairs=_all_pairs(), backend=backend), rounds=7, iterations=1,
-                             warmup_rounds=1)
-    benchmark.extra_info.update(backend=backend, edges=len(lib.entries), failures=len(lib.failures),
+@pytest.mark.parametrize("backend, mirror", [("auto", True), ("osqp", True), ("auto", False), ("osqp", False)])
+def test_library_12_pairs_inline(benchmark, backend, mirror):
+    lib = benchmark.pedantic(lambda: paper_library(pairs=_all_pairs(), backend=backend, mirror=mirror), rounds=7,
+                             iterations=1, warmup_rounds=1)
+    benchmark.extra_info.update(backend=backend, mirror=mirror, edges=len(lib.entries), failures=len(lib.failures),
+                                mirrored=sum("time reversal" in r.solver_status for r in lib.entries.values()),
                                 failed_pairs=["->".join(p) for p in lib.failures],
                                 edge_ms={"->".join(p): r.solve_time * 1e3 for p, r in lib.entries.items()})
-    print(f"\nlibrary, 12 pairs inline ({backend}): {benchmark.stats.stats.min * 1e3:.0f} ms; "
+    print(f"\nlibrary, 12 pairs inline ({backend}, mirror {mirror}): {benchmark.stats.stats.min * 1e3:.0f} ms; "
           f"{len(lib.entries)} certified, {len(lib.failures)} without a certified solution "
           f"({', '.join('->'.join(p) for p in lib.failures)}); per-edge solve times (ms): "
           + ", ".join(f"{'->'.join(p)} {r.solve_time * 1e3:.0f}" for p, r in lib.entries.items()))
@@ -109,7 +110,7 @@ def test_library_12_pairs_process_pool(benchmark, workers):
     with ProcessPoolExecutor(max_workers=workers) as pool:
         pool.submit(int).result()  # start the workers outside the timing
         lib = benchmark.pedantic(
-            lambda: build_library(paper_formations(), executor=pool, **KW), rounds=3, iterations=1
+            lambda: build_library(paper_formations(), executor=pool, **KW), rounds=7, iterations=1, warmup_rounds=1
         )
     best = benchmark.stats.stats.min * 1e3
     print(f"\nlibrary, 12 pairs, process pool of {workers} (warm): {best:.0f} ms; "

@@ -700,11 +700,13 @@ def section_issue4() -> list[str]:
     for lib in libs:
         ex = lib["extra_info"]
         failed = ex.get("failed_pairs") or []
-        default = " (default)" if ex.get("backend") == "osqp" else ""
+        default = " (the defaults)" if ex.get("backend") == "auto" and ex.get("mirror", True) else ""
+        how = (f"{ex.get('mirrored')} of them by time reversal" if ex.get("mirror", True)
+               else "mirror=False: every edge by the SCP")
         rows.append(
             [
-                f"library of the paper's 4 formations, 12 ordered pairs, inline, backend {ex.get('backend')}{default} "
-                f"({ex.get('edges')} certified"
+                f"library of the paper's 4 formations, 12 ordered pairs, inline, backend {ex.get('backend')}, "
+                f"{how}{default} ({ex.get('edges')} certified"
                 + (f"; without a certificate: {', '.join(failed)}" if failed else "")
                 + ")",
                 t_fmt(lib["stats"]["median"]),
@@ -713,13 +715,15 @@ def section_issue4() -> list[str]:
             ]
         )
     if pool:
-        rows.append(["same, backend osqp, process pool of 2 (workers warm)", t_fmt(pool["stats"]["median"]), "", ""])
+        rows.append(["same (the defaults), process pool of 2 (workers warm)",
+                     t_fmt(pool["stats"]["median"]), "", ""])
     out += [table(["figure", "median", "target", ""], rows), ""]
     for lib in libs:
         e = lib["extra_info"].get("edge_ms")
         if e:
             out += [
-                f"Per-edge solve times of the library, backend {lib['extra_info'].get('backend')} (ms, last round): "
+                f"Per-edge solve times of the library, backend {lib['extra_info'].get('backend')}, "
+                f"mirror {lib['extra_info'].get('mirror', True)} (ms, last round): "
                 + ", ".join(f"{k} {v:.1f}" for k, v in e.items())
                 + ".",
                 "",

@@ -109,7 +109,9 @@ def solve(
     samples : int, optional
         Uniform sample times before lazy refinement (default ``max(16, 4 (K + 2))``).
     backend : str or tuple of str, default "osqp"
-        ``"osqp"``, ``"clarabel"`` or any qpsolvers solver name; a tuple gives fallbacks.
+        ``"osqp"``, ``"clarabel"``, ``"daqp"`` or any qpsolvers solver name; a tuple gives
+        fallbacks. ``"auto"``: DAQP for formation-size QPs (dense, active set: faster there),
+        OSQP beyond.
     tol : float, default 1e-4
         Relative cost decrease below which a certified iterate stops the iteration.
     max_iter : int, default 100

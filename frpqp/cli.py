@@ -183,7 +183,7 @@ def _cmd_library_build(args: argparse.Namespace) -> int:
             forms, _pairs(args.pairs), path=args.output, T=args.T, eps=args.eps, K=args.K,
             a_max=args.a_max, v_max=args.v_max, center=args.center, backend=args.backend,
             tol=args.tol, max_iter=args.max_iter, executor=ex, workers=1 if ex is None else None,
-            progress=_progress(args),
+            progress=_progress(args), mirror=not args.no_mirror,
         )
     _note(f"library -> {args.output}: {len(lib.entries)} certified edges, {len(lib.failures)} infeasible")
     for (a, b), why in lib.failures.items():
@@ -412,9 +412,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--a-max", type=float, default=None, help="acceleration limit, m/s^2")
     b.add_argument("--v-max", type=float, default=None, help="speed limit, m/s")
     b.add_argument("--center", **_number_list("+", "X"), help="group center, absolute")
-    b.add_argument("--backend", default="osqp", help="QP backend (default osqp)")
+    b.add_argument("--backend", default="auto",
+                   help="QP backend (default auto: daqp for formation-size edges, osqp beyond)")
     b.add_argument("--tol", type=float, default=1e-4)
     b.add_argument("--max-iter", type=int, default=100)
+    b.add_argument("--no-mirror", action="store_true",
+                   help="solve every edge (default: an edge whose reverse is solved is its time reversal)")
     b.add_argument("--workers", type=int, default=None,
                    help="processes (default: one per core; 1 solves in this process)")
     b.add_argument("--scheduler", metavar="ADDRESS", default=None,

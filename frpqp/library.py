@@ -32,6 +32,10 @@ File schema (``"format": "frpqp.library"``, ``"version": 1``)::
         {"from": "line", "to": "wedge", "status": "infeasible",
          "kind": "separation", "message": "..."}]}
 
+Formations are at rest, so edge ``b -> a`` is edge ``a -> b`` run backwards in time;
+by default the build solves one of the two and obtains the other by that reversal,
+certified anew (``mirror=False`` solves both).
+
 The file is rewritten atomically (temporary file, then :func:`os.replace`) after every
 completed edge, so an interrupted build leaves a valid library holding what it
 finished, and building again with the same arguments solves only the rest.
@@ -431,6 +435,39 @@ def _solve_edge(task: dict[str, Any], solve: Callable[..., Any] | None = None,
     return rec.to_json() if plain else rec
 
 
+def _mirror_edge(forward: Reconfiguration, params: Mapping[str, Any], initial: Array,
+                 final: Array) -> Reconfiguration | None:
+    """The edge from ``initial`` to ``final`` as ``forward`` (``final`` to ``initial``) run backwards in time.
+
+    a(t) -> a(T - t) flips the sign of every odd shifted-Legendre coefficient; positions
+    are integrated from the new initial state, and the result is certified anew. None
+    when it does not certify (or the durations differ).
+    """
+    import time
+
+    from .basis import from_paper
+    from .scp import certify_all
+    from .trajectory import Trajectory
+
+    t0 = time.perf_counter()
+    problem = _problem(params, np.asarray(initial, dtype=float), np.asarray(final, dtype=float))
+    if forward.T != problem.T:
+        return None
+    coef = from_paper(forward.accel_coeffs, forward.T)
+    coef = coef * (-1.0) ** np.arange(coef.shape[-1])
+    traj = Trajectory(problem, coef)
+    _, cert = certify_all(traj)
+    if not cert.holds:
+        return None
+    acc, pos = np.array(traj.accel_coeffs), np.array(traj.pos_coeffs)
+    acc.setflags(write=False)
+    pos.setflags(write=False)
+    return Reconfiguration(start=forward.goal, goal=forward.start, T=problem.T, accel_coeffs=acc,
+                           pos_coeffs=pos, cost=traj.cost, certificate=cert, iterations=0,
+                           solve_time=time.perf_counter() - t0,
+                           solver_status=f"time reversal of {forward.start}->{forward.goal}")
+
+
 @dataclass(frozen=True, eq=False)
 class Library:
     """Reconfigurations between ordered pairs of formations.
@@ -646,13 +683,14 @@ def build_library(
     v_max: float | None = None,
     center: ArrayLike | None = None,
     regions: Iterable[Region] | None = None,
-    backend: str = "osqp",
+    backend: str = "auto",
     tol: float = 1e-4,
     max_iter: int = 100,
     executor: Executor | None = None,
     workers: int | None = None,
     progress: bool | None = None,
     solve: Callable[..., Any] | None = None,
+    mirror: bool = True,
 ) -> Library:
     """Solve the FRP of every ordered pair of formations (or of ``pairs``).
 
@@ -674,7 +712,10 @@ def build_library(
         Boxes, absolute, that given vehicles must not leave (e.g. the paper's safety
         rectangle of UAV1).
     backend, tol, max_iter
-        Passed to :func:`frpqp.solve_problem`.
+        Passed to :func:`frpqp.solve_problem`. The default ``"auto"`` solves formation-size
+        edges with DAQP (a library's QPs are small and dense; there DAQP's active set is
+        1.5 to 2 times faster end to end than OSQP's ADMM, benchmarks/RESULTS.md) and larger
+        ones with OSQP.
     executor : concurrent.futures.Executor, optional
         Where to solve; it is not shut down here. Default: a process pool of ``workers``
         processes, or inline in this process when ``workers == 1``.
@@ -685,6 +726,13 @@ def build_library(
     solve : callable, optional
         ``solve(problem, backend=, tol=, max_iter=) -> solution`` replacing
         :func:`frpqp.solve_problem` (must be picklable for a process pool).
+    mirror : bool, default True
+        Obtain an edge ``b -> a`` whose reverse ``a -> b`` is solved by time reversal,
+        ``p(t) -> p(T - t)``, instead of a second SCP. Formations are at rest, so the
+        reversed trajectory meets the boundary conditions of ``b -> a`` and keeps the
+        same cost, separation, limits and regions; it is certified anew (continuous
+        time, every pair) and solved by the SCP after all should that fail. Its
+        ``solver_status`` says ``"time reversal of a->b"``. ``False``: every edge is solved.
 
     Returns
     -------
@@ -713,8 +761,16 @@ def build_library(
         _check_resumable(old, forms, params)
         lib = Library(forms, params, dict(old.entries), dict(old.failures))
     todo = [p for p in todo if p not in lib.entries and p not in lib.failures]
+    mirrored: list[tuple[str, str]] = []
+    if mirror:  # the reverse of an edge solved here, or already in the file, is mirrored
+        solved = set(lib.entries)
+        for a, b in todo:
+            if (b, a) in solved:
+                mirrored.append((a, b))
+            else:
+                solved.add((a, b))
     tasks = [{"from": a, "to": b, "initial": forms[a].offsets.tolist(), "final": forms[b].offsets.tolist(),
-              "params": params} for a, b in todo]
+              "params": params} for a, b in todo if (a, b) not in mirrored]
     fn = partial(_solve_edge, solve=solve)
 
     def record(result: dict[str, Any] | Reconfiguration) -> None:
@@ -728,7 +784,7 @@ def build_library(
         if target is not None:
             lib.save(target)
 
-    with Progress(len(tasks), "library", enable=progress) as bar:
+    with Progress(len(todo), "library", enable=progress) as bar:
         if executor is None and workers == 1:
             for task in tasks:
                 record(fn(task, plain=False))
@@ -760,6 +816,13 @@ def build_library(
             finally:
                 if own:
                     pool.shutdown(wait=True, cancel_futures=True)
+        for a, b in mirrored:
+            forward = lib.entries.get((b, a))
+            rec = None if forward is None else _mirror_edge(forward, params, forms[a].offsets, forms[b].offsets)
+            record(rec if rec is not None else fn({"from": a, "to": b, "initial": forms[a].offsets.tolist(),
+                                                    "final": forms[b].offsets.tolist(), "params": params},
+                                                   plain=False))
+            bar.update()
     if target is not None and not todo:
         lib.save(target)
     return _sorted(lib)

@@ -76,6 +76,8 @@ class SCPOptions:
     backend : str, QPBackend or sequence of them
         QP backend name(s) or instance(s); after a failure the next one takes over (with a
         warning). A single name also brings the other installed persistent backends as fallbacks.
+        ``"auto"`` picks DAQP for QPs small enough to keep dense (formation-size problems,
+        where its active set beats ADMM) and OSQP beyond.
     tol : float
         Stop when a certified iterate lowers the cost by less than ``tol`` (relative).
     max_iter : int
@@ -706,6 +708,17 @@ class _BackendChain:
             x0 = None
 
 
+def _auto_backend(n_z: int, shape: tuple[int, int]) -> str:
+    """``backend="auto"``: DAQP up to ``_CENTRAL_MAX`` free coefficients while A stays well within dense
+    storage (room to grow fourfold), else OSQP."""
+    from .qp.daqp_ import DAQPBackend
+
+    m, n = shape
+    if n_z <= _CENTRAL_MAX and 4 * m * n <= DAQPBackend.max_dense and "daqp" in available_backends():
+        return "daqp"
+    return "osqp"
+
+
 def _backend_names(backend: str | QPBackend | tuple[str | QPBackend, ...]) -> tuple[str | QPBackend, ...]:
     """The requested backend(s), then the other installed persistent ones as fallbacks.
 
@@ -806,7 +819,8 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
     T, eps = problem.T, problem.eps
     near = eps * (1.0 + _NEAR)
     grid = Grid(problem, scp.basis, scp.c_part, 4 * (problem.n_samples + 1) + 1)
-    chain = _BackendChain(_backend_names(options.backend)) if not split else None
+    auto = isinstance(options.backend, str) and options.backend.strip().lower() == "auto"
+    chain = _BackendChain(_backend_names(options.backend)) if not split and not auto else None
     step = _SplitStep(scp) if split else None
     rho = 10.0 * max(scp.cost_const, 1e-12) / eps * max(1.0, problem.n_samples / 4)
     rho_max = rho * 1e8
@@ -837,13 +851,15 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         if cert.holds:
             return Solution(problem=problem, coef=scp.coef(z_lin), certificate=cert, iterations=0, history=[],
                             status="converged", solve_time=time.perf_counter() - t_start,
-                            backend=step.name if step is not None else chain.backend.name if chain else "")
+                            backend=step.name if step is not None else chain.backend.name if chain else "none")
     if screen.min_dist < _START_MIN * eps:
         z_lin = scp.perturbed_start()
         cand, screen = screen_near(z_lin)
     use_soc = chain is not None and chain.backend.supports_soc and (problem.v_max is not None
                                                                     or problem.a_max is not None)
     rows = _Rows(scp, grid, cand[screen.pair_min < near], use_soc=use_soc)
+    if auto and not split:
+        chain = _BackendChain(_backend_names(_auto_backend(scp.n_z, rows.shape)))
     moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
     P, q = objective(len(rows.pairs))
     x_prev: Array | None = None

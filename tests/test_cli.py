@@ -187,8 +187,17 @@ def library(files):
 def test_library_build_and_show(library, capsys):
     lib = load_library(library)
     assert list(lib.entries) == [("line", "diamond"), ("diamond", "line")]
+    assert lib[("diamond", "line")].solver_status == "time reversal of line->diamond"
     code, out, _ = run(["library", "show", library], capsys)
     assert code == 0 and "line -> diamond: J = " in out
+
+
+def test_library_build_no_mirror_solves_both_ways(files, tmp_path, capsys):
+    out = tmp_path / "lib.json"
+    code, _, err = run(["--no-progress", "library", "build", files / "formations.json", "-o", out, "--workers", "1",
+                        "--pairs", "line:diamond", "diamond:line", "--no-mirror"], capsys)
+    assert code == 0, err
+    assert all("time reversal" not in e.solver_status for e in load_library(out).entries.values())
 
 
 def test_simulate_writes_run_summaries(library, tmp_path, capsys):

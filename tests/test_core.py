@@ -165,3 +165,23 @@ def test_second_order_cones_where_the_backend_has_them():
     assert tight.certificate.holds and tight.certificate.max_accel <= 0.215
     with pytest.raises(frpqp.InfeasibleError, match="cannot all hold"):
         frpqp.solve(start, goal, T=20, eps=4, K=5, a_max=0.215, v_max=1.2, backend="daqp")
+
+
+def test_auto_backend_is_daqp_for_formations_and_osqp_beyond():
+    from frpqp.scp import _auto_backend
+
+    sol = frpqp.solve_problem(paper.problem("line", "wedge"), backend="auto")
+    assert sol.backend == "daqp" and sol.certificate.holds
+    assert _auto_backend(300, (2000, 320)) == "daqp"
+    assert _auto_backend(301, (2000, 320)) == "osqp"  # beyond the central size: sparse ADMM
+    assert _auto_backend(200, (20000, 250)) == "osqp"  # A would not stay dense
+
+
+def test_daqp_too_large_to_stay_dense_falls_back(monkeypatch):
+    from frpqp.qp.daqp_ import DAQPBackend
+    from frpqp.scp import BackendFallbackWarning
+
+    monkeypatch.setattr(DAQPBackend, "max_dense", 10)
+    with pytest.warns(BackendFallbackWarning, match="daqp"):
+        sol = frpqp.solve_problem(paper.problem("line", "wedge"), backend="daqp")
+    assert sol.backend != "daqp" and sol.certificate.holds

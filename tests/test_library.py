@@ -204,3 +204,51 @@ def test_progress_bar():
     with Progress(3, stream=quiet) as bar:  # not a terminal: silent unless forced
         bar.update(3)
     assert quiet.getvalue() == ""
+
+
+BOTH_WAYS = [("line", "wedge"), ("wedge", "line"), ("diamond", "rectangle"), ("rectangle", "diamond")]
+
+
+@pytest.fixture(scope="module")
+def mirrored():
+    return build_library(paper_formations(), BOTH_WAYS, workers=1, **KW)
+
+
+def test_reverse_edges_are_time_reversals_certified_anew(mirrored):
+    for a, b in BOTH_WAYS[::2]:
+        fwd, rev = mirrored[(a, b)], mirrored[(b, a)]
+        assert fwd.iterations >= 1 and rev.solver_status == f"time reversal of {a}->{b}"
+        t = np.linspace(0.0, paper.T, 61)
+        np.testing.assert_allclose(rev.position(t), fwd.position(paper.T - t), atol=1e-8)
+        np.testing.assert_allclose(rev.velocity(t), -fwd.velocity(paper.T - t), atol=1e-9)
+        np.testing.assert_allclose(rev.acceleration(t), fwd.acceleration(paper.T - t), atol=1e-9)
+        assert rev.cost == pytest.approx(fwd.cost, rel=1e-10)
+        # The reverse edge's own certificate, checked against dense sampling of its trajectory.
+        assert rev.certificate.holds
+        assert rev.certificate.min_separation == pytest.approx(fwd.certificate.min_separation, rel=1e-9)
+        assert rev.certificate.time == pytest.approx(paper.T - fwd.certificate.time, abs=1e-6)
+        dense = rev.position(np.linspace(0.0, paper.T, 20001))
+        gaps = np.linalg.norm(dense[:, :, None] - dense[:, None, :], axis=-1)
+        gaps[:, np.arange(4), np.arange(4)] = np.inf
+        assert gaps.min() >= rev.certificate.min_separation * (1 - 1e-9)
+        np.testing.assert_allclose(rev.position(0.0), paper.formations[b], atol=1e-8)
+        np.testing.assert_allclose(rev.position(paper.T), paper.formations[a], atol=1e-8)
+
+
+def test_mirror_off_solves_every_edge(mirrored):
+    solved = build_library(paper_formations(), BOTH_WAYS, workers=1, mirror=False, **KW)
+    for pair in BOTH_WAYS:
+        assert "time reversal" not in solved[pair].solver_status and solved[pair].certificate.holds
+    for a, b in BOTH_WAYS[::2]:  # the same edges; the reverse SCP finds a local optimum of its own
+        assert solved[(a, b)].cost == pytest.approx(mirrored[(a, b)].cost, rel=1e-12)
+
+
+def test_interrupted_build_with_mirrors_resumes_to_the_same_library(mirrored, tmp_path):
+    path = tmp_path / "lib.json"
+    with pytest.raises(KeyboardInterrupt):  # the first forward edge finishes, the second is interrupted
+        build_library(paper_formations(), BOTH_WAYS, path=path, executor=FailAfter(1), **KW)
+    assert list(load_library(path).entries) == [("line", "wedge")]
+    ex = FailAfter(10**6)
+    resumed = build_library(paper_formations(), BOTH_WAYS, path=path, executor=ex, **KW)
+    assert ex.calls == 1  # diamond -> rectangle; both reverses mirrored
+    assert _strip(resumed.to_json()) == _strip(mirrored.to_json())

@@ -35,10 +35,8 @@ class DAQPBackend(QPBackend):
 
     def _setup(self) -> None:
         m, n = self.A.shape
-        if m * n > self.max_dense:
-            from ..errors import SolverError
-
-            raise SolverError(f"the daqp backend is dense and this QP has {m} x {n} constraints; use 'osqp'")
+        if m * n > self.max_dense:  # not a FrpqpError: the SCP's backend chain falls back to the next one
+            raise MemoryError(f"the daqp backend is dense and this QP has {m} x {n} constraints; use 'osqp'")
         self._H = self.P.toarray()
         self._A = self.A.toarray()
         self._rows = self.A.indices.copy()
