@@ -710,7 +710,8 @@ class _BackendChain:
 
 def _auto_backend(n_z: int, shape: tuple[int, int]) -> str:
     """``backend="auto"``: DAQP up to ``_CENTRAL_MAX`` free coefficients while A stays well within dense
-    storage (room to grow fourfold), else OSQP."""
+    storage (room to grow fourfold), else OSQP.
+    """
     from .qp.daqp_ import DAQPBackend
 
     m, n = shape
