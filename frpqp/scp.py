@@ -53,7 +53,8 @@ _MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe
 _SPLIT_MARGIN = 1e-3  # split QPs ask more: their iterates move more between linearisations
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _DIPS = 2  # dips per pair followed by moving rows (3 rows each)
-_SPREAD = (-0.25, 0.0, 0.25)  # moving rows per dip, in grid steps around it
+_SPREAD = (-0.25, 0.0, 0.25)  # moving rows per dip, in grid steps around it (central QP)
+_SPLIT_SPREAD = (-0.5, 0.0, 0.5)  # wider for split QPs: their iterates move more between linearisations
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 _ALL_PAIRS = 4096  # up to this many pairs every pair is screened; beyond, swept-box culling decides
 _TABLE_MAX = 512  # up to this many vehicles, constrained pairs are found in an (N, N) table
@@ -152,7 +153,7 @@ class _Rows:
     """
 
     def __init__(self, scp: _SCP, grid: Grid, pairs: Array,
-                 n_moving: int = _DIPS * len(_SPREAD), use_soc: bool = False) -> None:
+                 spread: tuple[float, ...] = _SPREAD, use_soc: bool = False) -> None:
         self.scp = scp
         self.grid = grid
         self.use_soc = use_soc  # speed/acceleration bounds as exact cones instead of polytopes
@@ -161,8 +162,8 @@ class _Rows:
         m = pr.n_samples
         self.samples = (np.arange(m) + 1.0) / (m + 1.0)
         self.s_range = (self.samples[0], self.samples[-1])  # rows stay off the fixed end points
-        self.n_moving = n_moving
-        self.spread = grid.h * np.asarray(_SPREAD)  # moving-row offsets around each dip
+        self.n_moving = _DIPS * len(spread)
+        self.spread = grid.h * np.asarray(spread)  # moving-row offsets around each dip, per dip
         self.pairs = np.empty((0, 2), dtype=np.int64)  # constrained pairs, in the order they came
         self._keys = np.empty(0, dtype=np.int64)  # sorted keys i * N + j of self.pairs
         self._table: Array | None = None  # (N, N) index of each constrained pair, small N only
@@ -709,8 +710,10 @@ class _BackendChain:
 
 
 def _auto_backend(n_z: int, shape: tuple[int, int]) -> str:
-    """``backend="auto"``: DAQP up to ``_CENTRAL_MAX`` free coefficients while A stays well within dense
-    storage (room to grow fourfold), else OSQP.
+    """The backend of ``backend="auto"``: DAQP or OSQP.
+
+    DAQP up to ``_CENTRAL_MAX`` free coefficients while A stays well within dense storage
+    (room to grow fourfold), OSQP beyond.
     """
     from .qp.daqp_ import DAQPBackend
 
@@ -858,7 +861,8 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         cand, screen = screen_near(z_lin)
     use_soc = chain is not None and chain.backend.supports_soc and (problem.v_max is not None
                                                                     or problem.a_max is not None)
-    rows = _Rows(scp, grid, cand[screen.pair_min < near], use_soc=use_soc)
+    rows = _Rows(scp, grid, cand[screen.pair_min < near], spread=_SPLIT_SPREAD if split else _SPREAD,
+                 use_soc=use_soc)
     if auto and not split:
         chain = _BackendChain(_backend_names(_auto_backend(scp.n_z, rows.shape)))
     moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
@@ -980,7 +984,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
 def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:
     """Moving-row times (P_rows, n_moving) from dips (P, _DIPS) found for ``pairs``; others keep theirs.
 
-    Each dip gets rows at the dip and at ``_SPREAD`` grid steps around it, so that a dip
+    Each dip gets rows at the dip and at ``rows.spread`` around it, so that a dip
     that shifts a little in the next iterate still meets a half-space.
     """
     out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
