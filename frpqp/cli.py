@@ -376,7 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("problem", metavar="PROBLEM.json")
     s.add_argument("-o", "--output", metavar="SOLUTION.json", help="solution file (default: stdout)")
     s.add_argument("--backend", default="osqp",
-                   help="QP backend, or a comma-separated list tried in order (default osqp)")
+                   help="QP backend, or a comma-separated list tried in order (default osqp; "
+                        "auto: daqp for formation-size problems, osqp beyond)")
     s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
     s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
     s.add_argument("--assign", action="store_true",

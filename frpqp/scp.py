@@ -27,7 +27,7 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -463,14 +463,17 @@ class _SCP:
         self.n_z = N * D * nz
         self.col = np.arange(self.n_z).reshape(N, D, nz)
         self.length_scale = 1.0 + float(np.max(np.abs(np.concatenate([init.p, fin.p]))))
-        self.chord = fin.p - init.p
-        self.right = _lateral(self.chord)
         # Positions in the basis's position features: p(s) = X(s) @ (base_feat + psi_feat z).
         self.psi_feat = b.position_coeffs @ b.nullspace  # (K+3, nz)
         feat = np.einsum("jk,ndk->njd", b.position_coeffs, self.c_part)  # (N, K+3, D)
         feat[:, 0] += init.p + 0.5 * problem.T * init.v
         feat[:, 1] += 0.5 * problem.T * init.v
         self.base_feat = feat
+
+    @cached_property
+    def right(self) -> Array:
+        """Deterministic unit vector to the right of each vehicle's chord (N, D): the tie break."""
+        return _lateral(self.problem.final.p - self.problem.initial.p)
 
     # ---- iterate geometry --------------------------------------------------------------
     def base_position(self, veh: Array, s: Array, phi_p: Array) -> Array:
