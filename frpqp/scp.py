@@ -993,10 +993,7 @@ def _moving(rows: _Rows, pairs: Array, dips: Array, previous: Array) -> Array:
     out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
     idx = rows.index_of(pairs)
     ok = idx >= 0
-    if ok.all():
-        out[idx] = (dips[:, :, None] + rows.spread).reshape(len(idx), rows.n_moving)
-    else:
-        out[idx[ok]] = (dips[ok][:, :, None] + rows.spread).reshape(int(ok.sum()), rows.n_moving)
+    out[idx[ok]] = (dips[ok][:, :, None] + rows.spread).reshape(-1, rows.n_moving)
     return out
 
 
