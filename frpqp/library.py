@@ -48,6 +48,7 @@ import json
 import math
 import os
 import tempfile
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -58,11 +59,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .basis import from_paper
 from .certificate import Certificate
 from .errors import InfeasibleError, InputError
 from .formations import Formation
 from .problem import Problem, Region
 from .progress import Progress
+from .scp import certify_all
+from .trajectory import Trajectory
 
 __all__ = [
     "FORMAT",
@@ -443,12 +447,6 @@ def _mirror_edge(forward: Reconfiguration, params: Mapping[str, Any], initial: A
     are integrated from the new initial state, and the result is certified anew. None
     when it does not certify (or the durations differ).
     """
-    import time
-
-    from .basis import from_paper
-    from .scp import certify_all
-    from .trajectory import Trajectory
-
     t0 = time.perf_counter()
     problem = _problem(params, np.asarray(initial, dtype=float), np.asarray(final, dtype=float))
     if forward.T != problem.T:
@@ -714,8 +712,8 @@ def build_library(
     backend, tol, max_iter
         Passed to :func:`frpqp.solve_problem`. The default ``"auto"`` solves formation-size
         edges with DAQP (a library's QPs are small and dense; there DAQP's active set is
-        1.5 to 2 times faster end to end than OSQP's ADMM, benchmarks/RESULTS.md) and larger
-        ones with OSQP.
+        faster end to end than OSQP's ADMM: 1.7 times on the paper's instance, 6 times at
+        N = 16, benchmarks/RESULTS.md) and larger ones with OSQP.
     executor : concurrent.futures.Executor, optional
         Where to solve; it is not shut down here. Default: a process pool of ``workers``
         processes, or inline in this process when ``workers == 1``.
