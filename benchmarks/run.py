@@ -30,6 +30,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from harness import fmt_time  # benchmarks/ is on sys.path: this script runs from there
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results"
@@ -121,16 +123,6 @@ def _bench(pyjson: Any, name: str) -> dict[str, Any] | None:
 
 
 # ---- formatting ------------------------------------------------------------------------------
-
-
-def t_fmt(t: float | None) -> str:
-    if t is None or (isinstance(t, float) and not math.isfinite(t)):
-        return "-"
-    if t < 1e-3:
-        return f"{t * 1e6:.0f} us"
-    if t < 1:
-        return f"{t * 1e3:.1f} ms"
-    return f"{t:.2f} s"
 
 
 def met(ok: bool | None) -> str:
@@ -233,8 +225,8 @@ def section_issue2() -> list[str]:
         rows.append(
             [
                 f"frpqp, {be}" + (" (default)" if be == dflt else ""),
-                t_fmt(b["stats"]["median"]),
-                t_fmt(b["stats"]["min"]),
+                fmt_time(b["stats"]["median"]),
+                fmt_time(b["stats"]["min"]),
                 b["stats"]["rounds"],
                 ex.get("certified"),
                 f"{ex.get('cost', 0):.6g}",
@@ -247,8 +239,8 @@ def section_issue2() -> list[str]:
         rows.append(
             [
                 "CVXPY peer (same SCP, QPs in CVXPY + Clarabel)",
-                t_fmt(peer["stats"]["median"]),
-                t_fmt(peer["stats"]["min"]),
+                fmt_time(peer["stats"]["median"]),
+                fmt_time(peer["stats"]["min"]),
                 peer["stats"]["rounds"],
                 ex.get("certified"),
                 f"{ex.get('cost', 0):.6g}",
@@ -280,7 +272,7 @@ def section_issue2() -> list[str]:
         tg.append(
             [
                 f"4 reconfigurations, solved and certified (default backend {dflt})",
-                t_fmt(med),
+                fmt_time(med),
                 "<= 10 ms",
                 met(med <= 0.010),
             ]
@@ -288,7 +280,7 @@ def section_issue2() -> list[str]:
         tg.append(
             [
                 f"same, fastest backend ({best['params']['backend']})",
-                t_fmt(best["stats"]["median"]),
+                fmt_time(best["stats"]["median"]),
                 "<= 10 ms",
                 met(best["stats"]["median"] <= 0.010),
             ]
@@ -341,7 +333,7 @@ def swarm_targets() -> list[str]:
         rate = len(cert) / len(recs) if recs else 0
         ok_time = med <= target
         ok = rate == 1.0 and ok_time and (mem_t is None or peak <= mem_t)
-        med_s = t_fmt(med) if math.isfinite(med) else f"> {recs[0].get('budget', '?')} s (budget)"
+        med_s = fmt_time(med) if math.isfinite(med) else f"> {recs[0].get('budget', '?')} s (budget)"
         tgt = f"100 % certified, median <= {target:g} s" + (f", peak <= {mem_t / 1024:g} GB" if mem_t else "")
         rows.append(
             [
@@ -349,9 +341,9 @@ def swarm_targets() -> list[str]:
                 f"{len(ran)}/{len(recs)}",
                 f"{100 * rate:.0f} %",
                 med_s,
-                t_fmt(min((r["time"] for r in cert), default=None))
+                fmt_time(min((r["time"] for r in cert), default=None))
                 + " / "
-                + t_fmt(max((r["time"] for r in cert), default=None)),
+                + fmt_time(max((r["time"] for r in cert), default=None)),
                 its if its is not None else "-",
                 f"{peak:.0f} MB" if peak else "-",
                 ", ".join(sorted({str(r.get("backend_used") or r.get("solver")) for r in ran})) or "-",
@@ -441,8 +433,8 @@ def backends() -> list[str]:
                 _solver_label(s),
                 f"{ok}/{len(insts)} ({100 * ok / len(insts):.0f} %)",
                 f"{means[s] / best:.3f}",
-                t_fmt(means[s]),
-                t_fmt(_sgm([t_eff(r) for r in rs if r is not None], 1e-3)),
+                fmt_time(means[s]),
+                fmt_time(_sgm([t_eff(r) for r in rs if r is not None], 1e-3)),
             ]
         )
     out += [
@@ -489,7 +481,7 @@ def backends() -> list[str]:
             rows.append(
                 [
                     _solver_label(s),
-                    t_fmt(r.get("time")),
+                    fmt_time(r.get("time")),
                     r.get("iterations", "-"),
                     f"{r['cost']:.6g}" if r.get("cost") is not None else "-",
                     status[:90],
@@ -573,7 +565,7 @@ def scaling() -> list[str]:
                 row += ["-"] * 4
             elif r.get("certified"):
                 row += [
-                    t_fmt(r["time"]),
+                    fmt_time(r["time"]),
                     r.get("iterations"),
                     f"{r.get('peak_rss_mb', 0):.0f}",
                     r.get("max_pairs") if r.get("max_pairs") is not None else "-",
@@ -639,7 +631,7 @@ def profile_section(prof: dict[str, Any]) -> list[str]:
         return out + [f"No profile: {prof.get('error', 'the profiled run gave none')}.", ""]
     total = prof.get("time") or 1.0
     out.append(
-        f"Profiled run: {t_fmt(prof.get('time'))} under the profiler (certified: {prof.get('certified')}, "
+        f"Profiled run: {fmt_time(prof.get('time'))} under the profiler (certified: {prof.get('certified')}, "
         f"{prof.get('iterations')} SCP iterations, peak RSS {prof.get('peak_rss_mb', 0):.0f} MB)."
     )
     out += ["", "frpqp functions by cumulative time:", ""]
@@ -647,7 +639,7 @@ def profile_section(prof: dict[str, Any]) -> list[str]:
         table(
             ["function", "calls", "cumulative", "% of run"],
             [
-                [f"`{r['function']}`", r["calls"], t_fmt(r["cumtime"]), f"{100 * r['cumtime'] / total:.0f} %"]
+                [f"`{r['function']}`", r["calls"], fmt_time(r["cumtime"]), f"{100 * r['cumtime'] / total:.0f} %"]
                 for r in prof.get("profile_cum", [])[:15]
             ],
         )
@@ -657,7 +649,7 @@ def profile_section(prof: dict[str, Any]) -> list[str]:
         table(
             ["function", "calls", "internal", "% of run"],
             [
-                [f"`{r['function']}`", r["calls"], t_fmt(r["tottime"]), f"{100 * r['tottime'] / total:.0f} %"]
+                [f"`{r['function']}`", r["calls"], fmt_time(r["tottime"]), f"{100 * r['tottime'] / total:.0f} %"]
                 for r in prof.get("profile_top", [])[:15]
             ],
         )
@@ -681,7 +673,7 @@ def section_issue4() -> list[str]:
         rows.append(
             [
                 "simulator: 1,000 vehicles x 3,000 steps (3e6 vehicle-steps), exact-ZOH PD loop",
-                t_fmt(sim["stats"]["median"]) + f" (min {t_fmt(sim['stats']['min'])})",
+                fmt_time(sim["stats"]["median"]) + f" (min {fmt_time(sim['stats']['min'])})",
                 "<= 1 s",
                 met(sim["stats"]["median"] <= 1.0),
             ]
@@ -692,7 +684,7 @@ def section_issue4() -> list[str]:
                 [
                     "same closed loop, scipy solve_ivp (RK45, rtol 1e-6) per vehicle; 5 vehicles timed, "
                     "extrapolated linearly to 1,000",
-                    f"{t_fmt(ex['solve_ivp_s'])}; ratio {ratio:.0f}x",
+                    f"{fmt_time(ex['solve_ivp_s'])}; ratio {ratio:.0f}x",
                     ">= 100x",
                     met(ratio >= 100),
                 ]
@@ -709,14 +701,14 @@ def section_issue4() -> list[str]:
                 f"{how}{default} ({ex.get('edges')} certified"
                 + (f"; without a certificate: {', '.join(failed)}" if failed else "")
                 + ")",
-                t_fmt(lib["stats"]["median"]),
+                fmt_time(lib["stats"]["median"]),
                 "<= 50 ms",
                 met(lib["stats"]["median"] <= 0.050),
             ]
         )
     if pool:
         rows.append(["same (the defaults), process pool of 2 (workers warm)",
-                     t_fmt(pool["stats"]["median"]), "", ""])
+                     fmt_time(pool["stats"]["median"]), "", ""])
     out += [table(["figure", "median", "target", ""], rows), ""]
     for lib in libs:
         e = lib["extra_info"].get("edge_ms")

@@ -31,7 +31,8 @@ import numpy as np
 from numpy.polynomial import legendre as L
 from numpy.typing import NDArray
 
-__all__ = ["Basis", "basis", "legendre_to_monomial", "to_paper", "from_paper"]
+__all__ = ["Basis", "basis", "legendre_to_monomial", "legendre_x_to_monomial", "affine_composition", "to_paper",
+           "from_paper"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
@@ -47,6 +48,18 @@ def legendre_to_monomial(n: int) -> Array:
     for k in range(n + 1):
         for j in range(k + 1):
             m[j, k] = (-1) ** (k + j) * comb(k, j) * comb(k + j, j)
+    return m
+
+
+def affine_composition(n: int, a: float, b: float) -> Array:
+    """M (n, n) with ``f(a t + b) = sum_j (c @ M)[j] t**j`` for the ascending coefficients c of f.
+
+    ``M[k, j] = C(k, j) a**j b**(k - j)``: the binomial expansion of (a t + b)**k.
+    """
+    m = np.zeros((n, n))
+    for k in range(n):
+        for j in range(k + 1):
+            m[k, j] = comb(k, j) * a**j * b ** (k - j)
     return m
 
 
@@ -195,7 +208,8 @@ class Basis:
         """Features X (M, K+3) of normalised times s: ``Phi_p = X @ position_coeffs``.
 
         Up to K = 12 they are the monomials x^j (one power table; the Legendre-to-monomial
-        coefficients stay below 1e4 there), beyond, the Legendre polynomials P_j(x). Either
+        coefficients reach 1.1e4 at K = 12, and tests hold Phi_p to 1e-12 relative of the
+        recurrence's there), beyond, the Legendre polynomials P_j(x). Either
         way x^0 = P_0 = 1 and x^1 = P_1 = x, so ``p0 + v0 T s`` is ``(p0 + v0 T / 2, v0 T / 2)``
         in the first two features.
         """

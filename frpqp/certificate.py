@@ -16,13 +16,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from math import comb
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .basis import legendre_x_to_monomial
+from .basis import affine_composition, legendre_x_to_monomial
 from .errors import InputError
 from .problem import Problem
 from .trajectory import Trajectory
@@ -222,13 +221,7 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
 
 def _affine_mono(coeffs: Array, t0: float, t1: float) -> Array:
     """Monomials in t (..., n) to monomials in x where t = (t0 + t1)/2 + (t1 - t0)/2 x."""
-    n = coeffs.shape[-1]
-    alpha, beta = 0.5 * (t1 - t0), 0.5 * (t1 + t0)
-    m = np.zeros((n, n))
-    for k in range(n):
-        for j in range(k + 1):
-            m[j, k] = comb(k, j) * alpha**j * beta ** (k - j)
-    return coeffs @ m.T
+    return coeffs @ affine_composition(coeffs.shape[-1], 0.5 * (t1 - t0), 0.5 * (t1 + t0))
 
 
 def _check_interval(coeffs: Array, t0: float, t1: float) -> Array:

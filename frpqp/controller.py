@@ -24,12 +24,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from math import comb
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .basis import affine_composition
 from .certificate import poly_norm_max
 from .errors import InputError
 from .library import derivative, polyval
@@ -95,12 +95,7 @@ def time_scale(sol: Any, v_max: float, a_max: float, rule: str = "exact") -> flo
 def compose_affine(coeffs: Array, a: float, b: float) -> Array:
     """Coefficients of ``g(t) = f(a t + b)`` for ascending-power ``f`` (..., n), shape (..., n)."""
     c = np.asarray(coeffs, dtype=float)
-    n = c.shape[-1]
-    m = np.zeros((n, n))
-    for k in range(n):
-        for j in range(k + 1):
-            m[k, j] = comb(k, j) * a**j * b ** (k - j)
-    return c @ m
+    return c @ affine_composition(c.shape[-1], a, b)
 
 
 def scale_coeffs(coeffs: Array, tau: float) -> Array:

@@ -19,6 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from .basis import affine_composition, legendre_x_to_monomial
+
 __all__ = ["swept_boxes", "near_pairs"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
@@ -27,13 +29,7 @@ Array = NDArray[Any]  # float arrays, and int index arrays alike
 @lru_cache(maxsize=32)
 def _bernstein_matrices(n: int, windows: int) -> Array:
     """(W, n, n): Legendre coefficients in x on [-1, 1] to Bernstein coefficients on each window."""
-    from numpy.polynomial import legendre as L
-
-    leg2mono = np.zeros((n, n))
-    for k in range(n):
-        e = np.zeros(n)
-        e[k] = 1.0
-        leg2mono[: k + 1, k] = L.leg2poly(e)
+    leg2mono = legendre_x_to_monomial(n)
     # Monomials in u in [0, 1] to Bernstein: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k.
     mono2bern = np.zeros((n, n))
     for j in range(n):
@@ -44,11 +40,7 @@ def _bernstein_matrices(n: int, windows: int) -> Array:
     for w in range(windows):
         a, h = edges[w], edges[w + 1] - edges[w]
         # x = a + h u: monomials in x to monomials in u.
-        shift = np.zeros((n, n))
-        for k in range(n):
-            for j in range(k + 1):
-                shift[j, k] = comb(k, j) * h**j * a ** (k - j)
-        out[w] = mono2bern @ shift @ leg2mono
+        out[w] = mono2bern @ affine_composition(n, h, a).T @ leg2mono
     return out
 
 

@@ -14,6 +14,10 @@ previous iterate's dips of each pair's distance, so their times change values, n
 the sparsity pattern; between pattern changes a persistent backend refactorises
 numerically only.
 
+The first linearisation point is the unconstrained optimum itself (returned without a QP
+when it certifies), or, where vehicles nearly coincide there, that optimum bent to each
+vehicle's right (:meth:`_SCP.perturbed_start`).
+
 Only pairs that come near get rows (swept-box culling, :mod:`frpqp.culling`), added
 as the iteration finds them. Every candidate answer is certified in continuous time
 (:mod:`frpqp.certificate`); where the certificate still finds a violation, its worst
@@ -476,13 +480,6 @@ class _SCP:
         return _lateral(self.problem.final.p - self.problem.initial.p)
 
     # ---- iterate geometry --------------------------------------------------------------
-    def base_position(self, veh: Array, s: Array, phi_p: Array) -> Array:
-        """Position of the particular solution of vehicles veh at times s (aligned): (R, D)."""
-        init = self.problem.initial
-        return init.p[veh] + init.v[veh] * (self.problem.T * s)[:, None] + np.einsum(
-            "rk,rdk->rd", phi_p, self.c_part[veh]
-        )
-
     def base_velocity(self, veh: Array, phi_v: Array) -> Array:
         """Velocity of the particular solution at the rows: (R, D)."""
         return self.problem.initial.v[veh] + np.einsum("rk,rdk->rd", phi_v, self.c_part[veh])
@@ -500,7 +497,10 @@ class _SCP:
         return np.where(norm > 1e-12, d / np.where(norm > 0, norm, 1.0), e0)
 
     def perturbed_start(self) -> Array:
-        """First linearisation point: the unconstrained optimum bent eps/4 to each vehicle's right."""
+        """The tie-breaking first linearisation point: the unconstrained optimum bent eps/4 to each vehicle's right.
+
+        Used where vehicles come within ``_START_MIN`` eps of each other at the unconstrained optimum.
+        """
         b = self.basis
         phi_p, _, _ = b.input_matrices(np.array([0.5]))
         psi = (phi_p @ b.nullspace)[0]
@@ -1039,20 +1039,16 @@ def _infeasible(problem: Problem, scp: _SCP, closest: tuple[float, Array] | None
             f"{problem.eps:g}; try a larger T, a larger K or a smaller eps",
             kind="separation", pair=(i, j), time=cert.time, violation=left, solution=traj,
         )
-    if problem.v_max is not None and cert.max_speed > problem.v_max:
-        return InfeasibleError(
-            f"no certified solution: vehicle {cert.speed_vehicle} reaches speed {cert.max_speed:.6g} > v_max "
-            f"{problem.v_max:g} at t = {cert.speed_time:.4g} s",
-            kind="speed", vehicle=cert.speed_vehicle, time=cert.speed_time,
-            violation=cert.max_speed - problem.v_max, solution=traj,
-        )
-    if problem.a_max is not None and cert.max_accel > problem.a_max:
-        return InfeasibleError(
-            f"no certified solution: vehicle {cert.accel_vehicle} reaches acceleration {cert.max_accel:.6g} > "
-            f"a_max {problem.a_max:g} at t = {cert.accel_time:.4g} s",
-            kind="accel", vehicle=cert.accel_vehicle, time=cert.accel_time,
-            violation=cert.max_accel - problem.a_max, solution=traj,
-        )
+    for kind, what, limit_name, limit, value, vehicle, when in (
+        ("speed", "speed", "v_max", problem.v_max, cert.max_speed, cert.speed_vehicle, cert.speed_time),
+        ("accel", "acceleration", "a_max", problem.a_max, cert.max_accel, cert.accel_vehicle, cert.accel_time),
+    ):
+        if limit is not None and value > limit:
+            return InfeasibleError(
+                f"no certified solution: vehicle {vehicle} reaches {what} {value:.6g} > {limit_name} "
+                f"{limit:g} at t = {when:.4g} s",
+                kind=kind, vehicle=vehicle, time=when, violation=value - limit, solution=traj,
+            )
     if cert.region_vehicle >= 0 and cert.region_violation > 0:
         return InfeasibleError(
             f"no certified solution: vehicle {cert.region_vehicle} leaves its region by "
