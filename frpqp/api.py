@@ -160,4 +160,4 @@ def certify(traj: Trajectory) -> Certificate:
     """
     if not isinstance(traj, Trajectory):
         raise InputError(f"traj: expected a frpqp Trajectory or Solution, got {type(traj).__name__}")
-    return certify_all(traj)[1]
+    return certify_all(traj)

@@ -14,8 +14,10 @@ nearest grid point. Tests compare the certificate against dense sampling.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from functools import lru_cache
+from math import comb
 from typing import Any
 
 import numpy as np
@@ -51,10 +53,14 @@ def _squared_norm(c: Array) -> Array:
     return np.einsum("bdi,bdk->bik", c, c).reshape(b, n * n) @ _product_scatter(n)
 
 
-def _squared_norms(vectors: list[Array]) -> list[Array]:
-    """:func:`_squared_norm` of several batches (B_k, D, n_k) in one pass; (B_k, 2 n_k - 1) each."""
+def _squared_norms(vectors: list[Array], stack: bool = False) -> Any:
+    """:func:`_squared_norm` of several batches (B_k, D, n_k) in one pass; (B_k, 2 n_k - 1) each.
+
+    With ``stack``, one array (sum B_k, 2 max n_k - 1) instead: the shorter ones padded with
+    zero coefficients.
+    """
     if not vectors:
-        return []
+        return np.empty((0, 1)) if stack else []
     n = max(v.shape[2] for v in vectors)
     stacked = np.zeros((sum(v.shape[0] for v in vectors), vectors[0].shape[1], n))
     r0 = 0
@@ -62,6 +68,8 @@ def _squared_norms(vectors: list[Array]) -> list[Array]:
         stacked[r0 : r0 + v.shape[0], :, : v.shape[2]] = v
         r0 += v.shape[0]
     f = _squared_norm(stacked)
+    if stack:
+        return f
     out, r0 = [], 0
     for v in vectors:  # padding with zero coefficients leaves the top ones zero
         out.append(f[r0 : r0 + v.shape[0], : 2 * v.shape[2] - 1])
@@ -84,8 +92,8 @@ def _roots_in_interval(g: Array) -> Array:
     b, m = g.shape
     if m < 2:
         return np.full((b, 1), np.nan)
-    scale = np.max(np.abs(g), axis=1)
-    significant = np.abs(g) > 1e-13 * scale[:, None]
+    mag = np.abs(g)
+    significant = mag > 1e-13 * mag.max(axis=1, keepdims=True)
     deg = np.where(significant.any(axis=1), m - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
     idx = np.arange(m) - (m - 1 - deg)[:, None]
     shifted = np.where(idx >= 0, np.take_along_axis(g, np.maximum(idx, 0), axis=1), 0.0)
@@ -139,6 +147,40 @@ def _extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, 
 def _to_mono(series: Array) -> Array:
     """Legendre series (..., n) in x to monomials in x."""
     return series @ legendre_x_to_monomial(series.shape[-1]).T
+
+
+_PIECES = 16  # equal parts of [-1, 1] on which Bernstein coefficients bound a polynomial
+
+
+@lru_cache(maxsize=64)
+def _bernstein_pieces(m: int) -> Array:
+    """(m, _PIECES * m): monomials in x to the Bernstein coefficients on each part of [-1, 1].
+
+    On a part a polynomial lies between the least and the greatest of its Bernstein
+    coefficients, and the first and last of them are its values at the part's ends.
+    """
+    n = m - 1
+    to_bernstein = np.zeros((m, m))  # monomials in u to Bernstein coefficients on [0, 1]
+    for j in range(m):
+        for i in range(j + 1):
+            to_bernstein[i, j] = comb(j, i) / comb(n, i)
+    h = 2.0 / _PIECES
+    out = np.concatenate([affine_composition(m, h, -1.0 + k * h) @ to_bernstein for k in range(_PIECES)], axis=1)
+    out.setflags(write=False)
+    return out
+
+
+def _bounds(f: Array) -> tuple[Array, Array, Array, Array]:
+    """Bounds over [-1, 1] of polynomials f (B, m): (lower, upper, least end value, greatest end value).
+
+    The bounds are the extreme Bernstein coefficients over the parts, widened by
+    1e-10 sum |f_k| (|f| <= that on [-1, 1]) for rounding; the end values are
+    values that f attains (at the parts' ends).
+    """
+    b = (f @ _bernstein_pieces(f.shape[1])).reshape(f.shape[0], -1)
+    ends = b.reshape(f.shape[0], _PIECES, f.shape[1])[:, :, [0, -1]]
+    margin = 1e-10 * np.abs(f).sum(axis=1)
+    return b.min(axis=1) - margin, b.max(axis=1) + margin, ends.min(axis=(1, 2)), ends.max(axis=(1, 2))
 
 
 def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Array, Array, Array]:
@@ -324,30 +366,62 @@ class Certificate:
         return "\n".join(lines)
 
 
-def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> float:
-    """Largest relative mismatch of p, v, a at t = 0 and T (P_k(1) = 1, P_k(-1) = (-1)^k)."""
-    got = np.stack([ser @ _end_values(ser.shape[-1]) for ser in series])  # (3, N, D, 2): x = -1, 1
+@dataclass(frozen=True)
+class _Constants:
+    """What the certificate needs of a problem, computed once per problem."""
+
+    ends: Array  # (n_p + n_v + n_a, 6): stacked Legendre series to p, v, a at x = -1 and x = 1
+    target: Array  # (N, D, 6): the problem's p, v, a at t = 0 and t = T
+    scale: Array  # (6,): 1 + their largest magnitude, per quantity and end
+    region_vehicle: Array  # (R,)
+    region_lower: Array  # (R * D,)
+    region_upper: Array
+    position_scale: float  # 1 + the largest end-point coordinate: the region tolerance's scale
+
+
+_CONSTANTS: weakref.WeakKeyDictionary[Problem, _Constants] = weakref.WeakKeyDictionary()
+
+
+def _constants(problem: Problem) -> _Constants:
+    got = _CONSTANTS.get(problem)
+    if got is not None:
+        return got
     init, fin = problem.initial, problem.final
-    target = np.stack([init.p, fin.p, init.v, fin.v, init.a, fin.a], axis=-1).reshape(got.shape[1:3] + (3, 2))
-    target = np.moveaxis(target, 2, 0)  # (3, N, D, 2)
-    scale = 1.0 + np.max(np.abs(target), axis=(1, 2), keepdims=True)  # per quantity and end
-    return float(np.max(np.abs(got - target) / scale))
-
-
-@lru_cache(maxsize=64)
-def _end_values(n: int) -> Array:
-    """(n, 2): Legendre P_k at x = -1 and x = 1."""
-    out = np.stack([(-1.0) ** np.arange(n), np.ones(n)], axis=1)
-    out.setflags(write=False)
+    target = np.stack([init.p, fin.p, init.v, fin.v, init.a, fin.a], axis=-1)
+    n_p = problem.K + 3
+    ends = np.zeros((3 * n_p - 3, 6))
+    r0 = 0
+    for q, n in enumerate((n_p, n_p - 1, n_p - 2)):  # P_k(-1) = (-1)^k, P_k(1) = 1
+        ends[r0 : r0 + n, 2 * q] = (-1.0) ** np.arange(n)
+        ends[r0 : r0 + n, 2 * q + 1] = 1.0
+        r0 += n
+    regions = problem.regions
+    lower = np.array([r.lower for r in regions], dtype=float).ravel()
+    upper = np.array([r.upper for r in regions], dtype=float).ravel()
+    out = _Constants(
+        ends=ends, target=target, scale=1.0 + np.max(np.abs(target), axis=(0, 1)),
+        region_vehicle=np.array([r.vehicle for r in regions], dtype=np.int64), region_lower=lower,
+        region_upper=upper,
+        position_scale=1.0 + max(float(np.max(np.abs(init.p))), float(np.max(np.abs(fin.p)))),
+    )
+    for a in (out.ends, out.target, out.scale, out.region_vehicle, out.region_lower, out.region_upper):
+        a.setflags(write=False)
+    _CONSTANTS[problem] = out
     return out
+
+
+def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> float:
+    """Largest relative mismatch of p, v, a at t = 0 and T with the problem's."""
+    c = _constants(problem)
+    got = np.concatenate(series, axis=-1) @ c.ends  # (N, D, 6)
+    return float(np.max(np.abs(got - c.target) / c.scale))
 
 
 def _region_excess(problem: Problem, fmin: Array, xmin: Array, fmax: Array, xmax: Array) -> tuple[Array, Array]:
     """Per region, from the axis extrema (R * D,) of its vehicle: the largest excess and its x."""
-    lo = np.stack([r.lower for r in problem.regions]).ravel()
-    hi = np.stack([r.upper for r in problem.regions]).ravel()
+    c = _constants(problem)
     d = problem.dim
-    below, above = lo - fmin, fmax - hi
+    below, above = c.region_lower - fmin, fmax - c.region_upper
     exc = np.maximum(below, above).reshape(-1, d)
     xs = np.where(below >= above, xmin, xmax).reshape(-1, d)
     k = np.argmax(exc, axis=1)
@@ -401,6 +475,21 @@ def _stacked_extrema(polys: list[Array], keep_roots: bool = False) -> list[tuple
     return [tuple(o[e - p.shape[0] : e] for o in out) for p, e in zip(polys, ends, strict=True)]
 
 
+def _pair_array(pairs: Array | None, n: int) -> Array:
+    """(P, 2) int64 pairs; None gives all i < j."""
+    if pairs is None:
+        return _all_pairs(n)
+    return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+
+
+@lru_cache(maxsize=64)
+def _all_pairs(n: int) -> Array:
+    iu, ju = np.triu_indices(n, k=1)
+    out = np.stack([iu, ju], axis=1)
+    out.setflags(write=False)
+    return out
+
+
 def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_local: int = 0) -> Checks:
     """Exact extrema over [0, T] for the given pairs (default all) and every vehicle.
 
@@ -413,10 +502,7 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
     T = problem.T
     n = problem.n_vehicles
     series = traj.series
-    if pairs is None:
-        iu, ju = np.triu_indices(n, k=1)
-        pairs = np.stack([iu, ju], axis=1)
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    pairs = _pair_array(pairs, n)
     mono_p = _to_mono(series[0])
     # Speed, acceleration and region axes (and the pairs, when few) share one root-finding pass.
     want_v = full or problem.v_max is not None
@@ -482,7 +568,7 @@ def certificate_from(problem: Problem, ch: Checks) -> Certificate:
             float(ch.region_excess[r]), int(ch.region_vehicle[r]), float(ch.region_time[r]))
     else:
         region_violation, region_vehicle, region_time = float("-inf"), -1, 0.0
-    scale = 1.0 + max(float(np.max(np.abs(problem.initial.p))), float(np.max(np.abs(problem.final.p))))
+    scale = _constants(problem).position_scale
     holds = (
         min_sep >= problem.eps * (1.0 - 1e-12)
         and (problem.v_max is None or ch.speed[iv] <= problem.v_max * (1.0 + 1e-12))
@@ -503,6 +589,11 @@ def certificate_from(problem: Problem, ch: Checks) -> Certificate:
 def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     """Certify a trajectory against its problem's bounds over all of [0, T].
 
+    The certificate of ``certificate_from(problem, check(traj, pairs))``, found with
+    less work: pairs and vehicles whose Bernstein bounds show that they cannot attain
+    the minimum separation, the maximum speed or the maximum acceleration skip the
+    exact root finding (tests compare the two).
+
     Parameters
     ----------
     traj : Trajectory
@@ -515,4 +606,59 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     -------
     Certificate
     """
-    return certificate_from(traj.problem, check(traj, pairs))
+    problem = traj.problem
+    n, T = problem.n_vehicles, problem.T
+    pairs = _pair_array(pairs, n)
+    mono_p, mono_v, mono_a = (_to_mono(s) for s in traj.series)
+    c = _constants(problem)
+    n_reg = c.region_vehicle.size * problem.dim
+    few = len(pairs) <= _CHUNK
+    # One array of squared norms: speeds, accelerations, then (when few) the pairs' distances.
+    f = _squared_norms([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []), stack=True)
+    lower, upper, end_min, end_max = _bounds(f)
+    keep = np.zeros(len(f), dtype=bool)
+    keep[:n] = upper[:n] >= end_max[:n].max()  # may attain the maximum speed
+    keep[n : 2 * n] = upper[n : 2 * n] >= end_max[n : 2 * n].max()
+    if few:
+        keep[2 * n :] = lower[2 * n :] <= end_min[2 * n :].min(initial=np.inf)
+        kept = pairs[keep[2 * n :]]
+    else:  # by chunks: bounds for all, then the exact minima of those that may attain it
+        low, least = [], np.inf
+        for start in range(0, len(pairs), _CHUNK):
+            sl = pairs[start : start + _CHUNK]
+            lo, _, e_min, _ = _bounds(_squared_norm(mono_p[sl[:, 0]] - mono_p[sl[:, 1]]))
+            low.append(lo)
+            least = min(least, float(e_min.min()))
+        kept = pairs[np.concatenate(low) <= least]
+    rows = np.flatnonzero(keep)
+    polys = f[rows]
+    if n_reg:  # every region axis, exactly (both extrema)
+        padded = np.zeros((rows.size + n_reg, f.shape[1]))
+        padded[: rows.size] = polys
+        padded[rows.size :, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
+        polys = padded
+    fmin, xmin, fmax, xmax = _extrema(polys)
+    maxima = []
+    for lo in (0, n):  # speed, then acceleration
+        sel = (rows >= lo) & (rows < lo + n)
+        value, x = np.full(n, -np.inf), np.zeros(n)  # -inf: provably below another vehicle's maximum
+        value[rows[sel] - lo], x[rows[sel] - lo] = np.sqrt(np.maximum(fmax[: rows.size][sel], 0.0)), xmax[: rows.size][sel]
+        maxima.append((value, x))
+    if n_reg:
+        r = slice(rows.size, None)
+        exc, xr = _region_excess(problem, fmin[r], xmin[r], fmax[r], xmax[r])
+    else:
+        exc, xr = np.empty(0), np.empty(0)
+    if few:
+        xs = xmin[: rows.size][rows >= 2 * n]
+        dist = _distance_at(mono_p[kept[:, 0]] - mono_p[kept[:, 1]], xs)
+    else:
+        dist, xs, _ = pair_minima(traj.series[0], kept)
+    to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
+    (speed, xv), (accel, xa) = maxima
+    ch = Checks(
+        pairs=kept, pair_dist=dist, pair_time=to_t(xs), speed=speed, speed_time=to_t(xv), accel=accel,
+        accel_time=to_t(xa), region_excess=exc, region_time=to_t(xr), region_vehicle=c.region_vehicle,
+        boundary_error=_boundary_error(problem, traj.series), pair_local=np.empty((len(kept), 0)),
+    )
+    return certificate_from(problem, ch)

@@ -454,7 +454,7 @@ def _mirror_edge(forward: Reconfiguration, params: Mapping[str, Any], initial: A
     coef = from_paper(forward.accel_coeffs, forward.T)
     coef = coef * (-1.0) ** np.arange(coef.shape[-1])
     traj = Trajectory(problem, coef)
-    _, cert = certify_all(traj)
+    cert = certify_all(traj)
     if not cert.holds:
         return None
     acc, pos = np.array(traj.accel_coeffs), np.array(traj.pos_coeffs)

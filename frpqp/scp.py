@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from .basis import basis
-from .certificate import Certificate, Checks, certificate_from, check, pair_dips
+from .certificate import Certificate, Checks, certificate_from, certify, check, pair_dips
 from .culling import near_pairs, swept_boxes
 from .errors import BackendError, FrpqpError, InfeasibleError, InputError, SolverError
 from .problem import Problem
@@ -49,7 +49,7 @@ from .screening import Grid
 from .solution import Solution
 from .trajectory import Trajectory
 
-__all__ = ["SCPOptions", "run_scp", "certify_all", "near_pairs_of", "BackendFallbackWarning"]
+__all__ = ["SCPOptions", "run_scp", "certify_all", "check_all", "near_pairs_of", "BackendFallbackWarning"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
@@ -764,22 +764,35 @@ def near_pairs_of(traj: Trajectory, radius: float) -> Array:
     return near_pairs(lower, upper, radius)
 
 
-def certify_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
-    """Exact checks over every pair that the boxes cannot prove at least min-distance apart.
+def certify_all(traj: Trajectory) -> Certificate:
+    """The certificate over every pair: those the boxes cannot prove at least min-distance apart.
 
     Culled pairs are at least the culling radius apart; the radius is raised to the
     exact minimum found until that minimum is no larger than the radius, so the
     reported minimum is the minimum over all pairs.
     """
+    return _over_all_pairs(traj, lambda pairs: (None, certify(traj, pairs)))[1]
+
+
+def check_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
+    """:func:`certify_all` with the per-pair and per-vehicle :class:`Checks` it is built from."""
+    def run(pairs: Array) -> tuple[Checks, Certificate]:
+        ch = check(traj, pairs, n_local=n_local)
+        return ch, certificate_from(traj.problem, ch)
+
+    return _over_all_pairs(traj, run)
+
+
+def _over_all_pairs(traj: Trajectory, run: Callable[[Array], tuple[Any, Certificate]]) -> tuple[Any, Certificate]:
     problem = traj.problem
     radius = problem.eps
+    n = problem.n_vehicles
     while True:
         pairs = near_pairs_of(traj, radius)
-        ch = check(traj, pairs, n_local=n_local)
-        cert = certificate_from(problem, ch)
-        n = problem.n_vehicles
+        out = run(pairs)
+        cert = out[1]
         if cert.min_separation <= radius or len(pairs) == n * (n - 1) // 2:
-            return ch, cert
+            return out
         radius = cert.min_separation * (1.0 + 1e-9) if np.isfinite(cert.min_separation) else 2.0 * radius
 
 
@@ -854,7 +867,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
     if screen.feasible:
         # The unconstrained optimum keeps every bound on the grid: if it certifies, it is the
         # global optimum, found without a QP (iterations 0, empty history).
-        _, cert = certify_all(Trajectory(problem, scp.coef(z_lin)))
+        cert = certify_all(Trajectory(problem, scp.coef(z_lin)))
         if cert.holds:
             return Solution(problem=problem, coef=scp.coef(z_lin), certificate=cert, iterations=0, history=[],
                             status="converged", solve_time=time.perf_counter() - t_start,
@@ -919,10 +932,12 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         if screen.feasible and (settled or it == options.max_iter):
             # A candidate answer: certify it exactly.
             traj = Trajectory(problem, scp.coef(z))
-            ch, cert = certify_all(traj, n_local=_DIPS)
+            cert = certify_all(traj)
             holds = cert.holds
+            if not holds:  # where it fails: every pair's lowest dips, for the moving rows and refinement
+                ch, cert = check_all(traj, n_local=_DIPS)
+                moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
             violation = eps - cert.min_separation
-            moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
         history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
                             rows=rows.n_sep, pairs=len(rows.pairs), slack=slack,
                             rho=rho))
@@ -972,7 +987,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         prev_cost = cost
     if best is None:  # no settled iterate certified: the cheapest grid-feasible one that certifies
         for _, _, z in sorted(candidates, key=lambda c: c[:2])[:20]:
-            _, best_cert = certify_all(Trajectory(problem, scp.coef(z)))
+            best_cert = certify_all(Trajectory(problem, scp.coef(z)))
             if best_cert.holds:
                 best = z
                 break
@@ -1029,7 +1044,7 @@ def _infeasible(problem: Problem, scp: _SCP, closest: tuple[float, Array] | None
         return InfeasibleError(f"no QP solution in {iterations} iterations", kind="separation")
     _, z = closest
     traj = Trajectory(problem, scp.coef(z))
-    _, cert = certify_all(traj)
+    cert = certify_all(traj)
     if cert.min_separation < problem.eps:
         i, j = cert.pair
         left = problem.eps - cert.min_separation

@@ -86,3 +86,58 @@ def test_paper_solution_certified_against_dense_sampling():
 def test_poly_norm_rejects_bad_interval():
     with pytest.raises(frpqp.InputError, match="t1 must exceed t0"):
         poly_norm_max(np.zeros((1, 2, 3)), 1.0, 1.0)
+
+
+def _full_certificate(traj: Trajectory):
+    from frpqp.certificate import certificate_from, check
+
+    return certificate_from(traj.problem, check(traj))
+
+
+def _assert_same(a, b):
+    for name in ("min_separation", "time", "max_speed", "speed_time", "max_accel", "accel_time",
+                 "region_violation", "region_time", "boundary_error"):
+        assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-12, abs=1e-12), name
+    assert (a.pair, a.speed_vehicle, a.accel_vehicle, a.region_vehicle, a.holds) == (
+        b.pair, b.speed_vehicle, b.accel_vehicle, b.region_vehicle, b.holds)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 12), d=st.sampled_from([1, 2, 3]), K=st.integers(4, 9),
+       T=st.floats(0.5, 60.0), spread=st.floats(0.1, 100.0), twins=st.booleans())
+def test_pruned_certificate_equals_the_exhaustive_one(seed, n, d, K, T, spread, twins):
+    """certify skips pairs and vehicles by Bernstein bounds: the certificate is the one over all of them."""
+    traj = random_trajectory(seed, n, d, K, T, spread)
+    if twins:  # exact ties: vehicle 1 moves like vehicle 0, shifted; equal speeds, equal pair distances
+        coef = traj.coef.copy()
+        coef[1] = coef[0]
+        p0, pT = traj.problem.initial.p.copy(), traj.problem.final.p.copy()
+        p0[1], pT[1] = p0[0] + 3.0 * spread, pT[0] + 3.0 * spread
+        problem = frpqp.Problem(p0, pT, T=T, eps=1e-9, K=K, regions=list(traj.problem.regions))
+        traj = Trajectory(problem, coef)
+    _assert_same(certify(traj), _full_certificate(traj))
+
+
+def test_pruned_certificate_by_chunks(monkeypatch):
+    """Beyond a chunk of pairs the bounds are taken chunk by chunk; the certificate is unchanged."""
+    import frpqp.certificate as C
+
+    traj = random_trajectory(7, 30, 2, 5, 20.0, 50.0)
+    want = _full_certificate(traj)
+    monkeypatch.setattr(C, "_CHUNK", 16)
+    _assert_same(certify(traj), want)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), m=st.integers(1, 25))
+def test_bernstein_bounds_enclose_the_polynomial(seed, m):
+    from frpqp.certificate import _bounds
+
+    f = np.random.default_rng(seed).normal(size=(5, m)) * 10.0 ** np.random.default_rng(seed).uniform(-3, 3)
+    lower, upper, end_min, end_max = _bounds(f)
+    x = np.linspace(-1.0, 1.0, 4001)
+    vals = np.polynomial.polynomial.polyval(x, f.T)  # (5, 4001)
+    tol = 1e-12 * np.abs(f).sum(axis=1)
+    assert np.all(lower <= vals.min(axis=1) + tol) and np.all(upper >= vals.max(axis=1) - tol)
+    # The end values are attained: within the sampled range.
+    assert np.all(end_min >= vals.min(axis=1) - tol) and np.all(end_max <= vals.max(axis=1) + tol)
