@@ -642,7 +642,8 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     for lo in (0, n):  # speed, then acceleration
         sel = (rows >= lo) & (rows < lo + n)
         value, x = np.full(n, -np.inf), np.zeros(n)  # -inf: provably below another vehicle's maximum
-        value[rows[sel] - lo], x[rows[sel] - lo] = np.sqrt(np.maximum(fmax[: rows.size][sel], 0.0)), xmax[: rows.size][sel]
+        own = rows[sel] - lo
+        value[own], x[own] = np.sqrt(np.maximum(fmax[: rows.size][sel], 0.0)), xmax[: rows.size][sel]
         maxima.append((value, x))
     if n_reg:
         r = slice(rows.size, None)
