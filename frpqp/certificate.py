@@ -639,10 +639,10 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
         polys = padded
     fmin, xmin, fmax, xmax = _extrema(polys)
     maxima = []
-    for lo in (0, n):  # speed, then acceleration
-        sel = (rows >= lo) & (rows < lo + n)
+    for first in (0, n):  # speed, then acceleration
+        sel = (rows >= first) & (rows < first + n)
         value, x = np.full(n, -np.inf), np.zeros(n)  # -inf: provably below another vehicle's maximum
-        own = rows[sel] - lo
+        own = rows[sel] - first
         value[own], x[own] = np.sqrt(np.maximum(fmax[: rows.size][sel], 0.0)), xmax[: rows.size][sel]
         maxima.append((value, x))
     if n_reg:
