@@ -44,7 +44,7 @@ from .culling import near_pairs, swept_boxes
 from .errors import BackendError, FrpqpError, InfeasibleError, InputError, SolverError
 from .problem import Problem
 from .qp import QPBackend, available_backends, make_backend
-from .qp.base import SOCBlocks
+from .qp.base import SOCBlocks, csc_with_values, diagonal_csc
 from .screening import Grid
 from .solution import Solution
 from .trajectory import Trajectory
@@ -351,6 +351,7 @@ class _Rows:
         self.indices = r[self.perm].astype(np.int32)
         self.indptr = indptr
         self.shape = (r0, n_var)
+        self._pattern: sp.csc_matrix | None = None  # A's pattern, validated once, for matrix()
         self.l = np.concatenate(lo)
         self.u = np.concatenate(hi)
         self.n_sep = R
@@ -449,7 +450,9 @@ class _Rows:
 
     def matrix(self, Ax: Array) -> sp.csc_matrix:
         """A as CSC with the fixed pattern (explicit zeros kept)."""
-        return sp.csc_matrix((Ax, self.indices, self.indptr), shape=self.shape)
+        if self._pattern is None:
+            self._pattern = sp.csc_matrix((np.zeros(len(self.indices)), self.indices, self.indptr), shape=self.shape)
+        return csc_with_values(self._pattern, Ax)
 
 
 class _SCP:
@@ -849,10 +852,8 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         # Slack s of a pair costs rho s + (rho / eps) s^2 / 2: the L1 part keeps the penalty exact
         # (s = 0 whenever the row multipliers stay below rho), the small quadratic part keeps the
         # QP strongly convex, which first-order solvers (OSQP) need to converge fast.
-        n_var = scp.n_z + n_pairs
         diag = np.concatenate([np.repeat(2.0 * problem.W.ravel(), nz), np.full(n_pairs, rho / eps)])
-        P = sp.csc_matrix((diag, np.arange(n_var, dtype=np.int32), np.arange(n_var + 1)), shape=(n_var, n_var))
-        return P, np.concatenate([np.zeros(scp.n_z), np.full(n_pairs, rho)])
+        return diagonal_csc(diag), np.concatenate([np.zeros(scp.n_z), np.full(n_pairs, rho)])
 
     few = N * (N - 1) // 2 <= _ALL_PAIRS
 
@@ -867,9 +868,9 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
     if screen.feasible:
         # The unconstrained optimum keeps every bound on the grid: if it certifies, it is the
         # global optimum, found without a QP (iterations 0, empty history).
-        cert = certify_all(Trajectory(problem, scp.coef(z_lin)))
-        if cert.holds:
-            return Solution(problem=problem, coef=scp.coef(z_lin), certificate=cert, iterations=0, history=[],
+        first = certify_all(Trajectory(problem, scp.coef(z_lin)))
+        if first.holds:
+            return Solution(problem=problem, coef=scp.coef(z_lin), certificate=first, iterations=0, history=[],
                             status="converged", solve_time=time.perf_counter() - t_start,
                             backend=step.name if step is not None else chain.backend.name if chain else "none")
     if screen.min_dist < _START_MIN * eps:
@@ -917,26 +918,30 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
             z = x[: scp.n_z].reshape(N, D, nz)
             slack = float(np.max(x[scp.n_z :], initial=0.0))
         cost = scp.cost(z)
-        cand, screen = screen_near(z)
-        moving = _moving(rows, cand, screen.dips, moving)
-        if step is not None:
-            # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
-            # the first untangles crossings, the second then lowers the cost without raising it.
-            step.sequential = not screen.feasible
-        violation = eps - screen.min_dist
         settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
         holds: bool | None = None
         ch: Checks | None = None
-        if screen.feasible:
-            candidates.append((cost, it, z))
-        if screen.feasible and (settled or it == options.max_iter):
-            # A candidate answer: certify it exactly.
+        cert: Certificate | None = None
+        if settled or it == options.max_iter:
+            # A candidate answer: certify it exactly, before the grid screen, which only an
+            # iterate that goes on needs.
             traj = Trajectory(problem, scp.coef(z))
             cert = certify_all(traj)
             holds = cert.holds
-            if not holds:  # where it fails: every pair's lowest dips, for the moving rows and refinement
-                ch, cert = check_all(traj, n_local=_DIPS)
-                moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
+        if not holds:
+            cand, screen = screen_near(z)
+            moving = _moving(rows, cand, screen.dips, moving)
+            if step is not None:
+                # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
+                # the first untangles crossings, the second then lowers the cost without raising it.
+                step.sequential = not screen.feasible
+            violation = eps - screen.min_dist
+            if screen.feasible:
+                candidates.append((cost, it, z))
+                if cert is not None:  # certified and failed: every pair's lowest dips, for moving rows and refinement
+                    ch, cert = check_all(traj, n_local=_DIPS)
+                    moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
+        if cert is not None and (holds or ch is not None):
             violation = eps - cert.min_separation
         history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
                             rows=rows.n_sep, pairs=len(rows.pairs), slack=slack,
@@ -944,6 +949,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
         if options.callback is not None:
             options.callback(it, Trajectory(problem, scp.coef(z)))
         if holds:
+            assert cert is not None
             best, converged, best_cert = z, settled, cert
             break
         if closest is None or violation < closest[0]:

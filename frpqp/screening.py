@@ -68,15 +68,18 @@ class Grid:
         self.s = s
         phi_p, phi_v, phi_a = basis.input_matrices(s)
         init = problem.initial
-        self.base = (init.p[:, None, :] + init.v[:, None, :] * (problem.T * s)[None, :, None]
-                     + np.einsum("gk,ndk->ngd", phi_p, c_part))
+        base = (init.p[:, None, :] + init.v[:, None, :] * (problem.T * s)[None, :, None]
+                + np.einsum("gk,ndk->ngd", phi_p, c_part))
+        # Kept as (N, D, G), time last: one matmul gives the positions, reductions run along rows.
+        self._base = np.ascontiguousarray(base.transpose(0, 2, 1))
+        self._psi_t = np.ascontiguousarray(self.psi.T)  # (nz, G)
         self.limits = []
         for limit, phi, psi, v0 in ((problem.v_max, phi_v, psi_v, init.v), (problem.a_max, phi_a, psi_a, None)):
             if limit is not None:
-                base = np.einsum("gk,ndk->ngd", phi, c_part)
+                lim_base = np.einsum("gk,ndk->ndg", phi, c_part)
                 if v0 is not None:
-                    base = base + v0[:, None, :]
-                self.limits.append((limit, psi, base))
+                    lim_base = lim_base + v0[:, :, None]
+                self.limits.append((limit, np.ascontiguousarray(psi.T), lim_base))
         regions = problem.regions
         self.region_vehicle = np.array([r.vehicle for r in regions], dtype=np.int64)
         self.region_lower = np.array([r.lower for r in regions]).reshape(len(regions), 1, problem.dim)
@@ -84,7 +87,7 @@ class Grid:
 
     def positions(self, z: Array) -> Array:
         """Positions (N, G, D) on the grid for free coefficients z (N, D, nz)."""
-        return self.base + np.einsum("gk,ndk->ngd", self.psi, z)
+        return np.swapaxes(self._base + z @ self._psi_t, 1, 2)
 
     def screen(self, z: Array, pairs: Array, n_dips: int) -> Screen:
         """Screen free coefficients z (N, D, nz) for ``pairs`` (P, 2); the lowest ``n_dips`` dips per pair.
@@ -93,29 +96,37 @@ class Grid:
         are screened for every vehicle.
         """
         pr = self.problem
-        pos = self.positions(z)
+        pos = self._base + z @ self._psi_t  # (N, D, G)
         diff = pos[pairs[:, 0]] - pos[pairs[:, 1]]
-        dist = np.sqrt(np.einsum("pgd,pgd->pg", diff, diff))  # (P, G)
+        dist = np.sqrt(np.einsum("pdg,pdg->pg", diff, diff))  # (P, G)
         pair_min = dist.min(axis=1) if dist.size else np.full(len(pairs), np.inf)
         min_dist = float(pair_min.min()) if pair_min.size else np.inf
         # Worst grid times of every region and limit that is broken: where refinement rows go.
         over: list[tuple[str, Array, Array]] = []
         if self.region_vehicle.size:
-            p = pos[self.region_vehicle]  # (R, G, D)
-            excess = np.maximum(self.region_lower - p, p - self.region_upper).max(axis=-1)  # (R, G)
+            p = pos[self.region_vehicle]  # (R, D, G)
+            excess = np.maximum(self._lower_t - p, p - self._upper_t).max(axis=1)  # (R, G)
             if excess.max() > 0:
                 worst = np.argmax(excess, axis=1)
                 bad = np.flatnonzero(excess[np.arange(len(worst)), worst] > 0)
                 over.append(("reg", bad, self.s[worst[bad]]))
-        for limit, psi, base in self.limits:
-            y = base + np.einsum("gk,ndk->ngd", psi, z)
-            norm = np.sqrt(np.einsum("ngd,ngd->ng", y, y))  # (N, G)
+        for limit, psi_t, base in self.limits:
+            y = base + z @ psi_t  # (N, D, G)
+            norm = np.sqrt(np.einsum("ndg,ndg->ng", y, y))  # (N, G)
             bad = np.flatnonzero(norm.max(axis=1) > limit)
             if bad.size:
                 over.append(("lim", bad, self.s[np.argmax(norm[bad], axis=1)]))
         feasible = min_dist >= pr.eps and not over
         return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible,
                       over=over)
+
+    @property
+    def _lower_t(self) -> Array:
+        return np.swapaxes(self.region_lower, 1, 2)  # (R, D, 1)
+
+    @property
+    def _upper_t(self) -> Array:
+        return np.swapaxes(self.region_upper, 1, 2)
 
     def _dips(self, dist: Array, n_dips: int) -> Array:
         """Lowest local minima of each row of dist (P, G), refined by a parabola.
@@ -126,23 +137,20 @@ class Grid:
         n_pairs, G = dist.shape
         if n_pairs == 0:
             return np.empty((0, n_dips))
-        left = np.empty_like(dist)  # left and right neighbours, +inf beyond the ends
-        left[:, 0] = np.inf
-        left[:, 1:] = dist[:, :-1]
-        right = np.empty_like(dist)
-        right[:, -1] = np.inf
-        right[:, :-1] = dist[:, 1:]
-        masked = np.where((dist <= left) & (dist <= right), dist, np.inf)
+        pad = np.full((n_pairs, G + 2), np.inf)  # +inf beyond the ends
+        pad[:, 1:-1] = dist
+        masked = np.where((dist <= pad[:, :-2]) & (dist <= pad[:, 2:]), dist, np.inf)
         if n_pairs * G > 50_000:  # the n_dips smallest, in order, without a full sort of long rows
             part = np.argpartition(masked, n_dips - 1, axis=1)[:, :n_dips]
             g = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
         else:
             g = np.argsort(masked, axis=1)[:, :n_dips]
-        rows = np.arange(n_pairs)[:, None]
-        g = np.where(masked[rows, g] < np.inf, g, g[:, :1])  # fewer dips: repeat the lowest
+        g = np.where(masked.ravel()[g + (G * np.arange(n_pairs))[:, None]] < np.inf, g, g[:, :1])  # repeat the lowest
         # Parabola through the dip and its neighbours; none at the end points (infinite neighbour).
-        dl, d0, dr = left[rows, g], dist[rows, g], right[rows, g]
-        curv = dl - 2.0 * d0 + dr  # +inf at an end point, NaN where both neighbours are infinite
+        at = pad.ravel()
+        k = g + ((G + 2) * np.arange(n_pairs))[:, None]  # the left neighbour's flat index in pad
+        dl, d0, dr = at[k], at[k + 1], at[k + 2]
+        curv = dl - 2.0 * d0 + dr  # +inf at an end point
         ok = (curv > 0) & (curv < np.inf)
-        offset = np.divide(0.5 * (dl - dr), curv, out=np.zeros_like(curv), where=ok)
-        return (g + np.clip(offset, -0.5, 0.5)) * self.h
+        offset = np.where(ok, 0.5 * (dl - dr) / np.where(ok, curv, 1.0), 0.0)
+        return (g + np.minimum(np.maximum(offset, -0.5), 0.5)) * self.h

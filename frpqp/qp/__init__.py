@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 
 from ..errors import BackendError, BackendNotInstalledError
 from .base import QPBackend, QPResult
@@ -30,7 +31,16 @@ _PERSISTENT = {
 
 
 def _installed(module: str) -> bool:
-    return importlib.util.find_spec(module) is not None
+    """Whether ``module`` can be imported; a module found once is remembered (a search costs ~0.1 ms)."""
+    if module in _FOUND or module in sys.modules:
+        return True
+    if importlib.util.find_spec(module) is None:
+        return False  # not remembered: a package installed later is found then
+    _FOUND.add(module)
+    return True
+
+
+_FOUND: set[str] = set()
 
 
 def available_backends() -> list[str]:

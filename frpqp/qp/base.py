@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -133,6 +134,25 @@ def _copy_csc(M: sp.csc_matrix) -> sp.csc_matrix:
     out = copy.copy(M)
     out.data, out.indices, out.indptr = M.data.copy(), M.indices.copy(), M.indptr.copy()
     return out
+
+
+def csc_with_values(template: sp.csc_matrix, data: Array) -> sp.csc_matrix:
+    """``template``'s pattern (shared, not copied) with new values, without re-validating it (36 us)."""
+    if data.shape != template.data.shape:
+        raise ValueError(f"expected {template.data.shape[0]} values for the pattern, got {data.shape}")
+    out = copy.copy(template)
+    out.data = data
+    return out
+
+
+@lru_cache(maxsize=64)
+def _diagonal_pattern(n: int) -> sp.csc_matrix:
+    return sp.csc_matrix((np.ones(n), np.arange(n, dtype=np.int32), np.arange(n + 1, dtype=np.int32)), shape=(n, n))
+
+
+def diagonal_csc(diag: Array) -> sp.csc_matrix:
+    """A diagonal CSC matrix (explicit zeros kept), from a cached pattern."""
+    return csc_with_values(_diagonal_pattern(len(diag)), np.asarray(diag, dtype=float))
 
 
 def upper_triangle(P: sp.csc_matrix) -> sp.csc_matrix:
