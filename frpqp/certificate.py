@@ -613,15 +613,25 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     c = _constants(problem)
     n_reg = c.region_vehicle.size * problem.dim
     few = len(pairs) <= _CHUNK
-    # One array of squared norms: speeds, accelerations, then (when few) the pairs' distances.
-    f = _squared_norms([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []), stack=True)
+    # One array of polynomials in x: squared speeds, squared accelerations, region axes, then
+    # (when few) squared pair distances; each part is kept only where it may attain its extremum.
+    sq = _squared_norms([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []), stack=True)
+    f = np.zeros((len(sq) + n_reg, sq.shape[1]))
+    f[: 2 * n] = sq[: 2 * n]
+    f[2 * n : 2 * n + n_reg, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
+    f[2 * n + n_reg :] = sq[2 * n :]
     lower, upper, end_min, end_max = _bounds(f)
-    keep = np.zeros(len(f), dtype=bool)
+    keep = np.empty(len(f), dtype=bool)
     keep[:n] = upper[:n] >= end_max[:n].max()  # may attain the maximum speed
     keep[n : 2 * n] = upper[n : 2 * n] >= end_max[n : 2 * n].max()
+    reg = slice(2 * n, 2 * n + n_reg)
+    if n_reg:  # an axis whose excess bound stays below an excess that another axis of the region attains
+        bound = np.maximum(c.region_lower - lower[reg], upper[reg] - c.region_upper).reshape(-1, problem.dim)
+        attained = np.maximum(c.region_lower - end_min[reg], end_max[reg] - c.region_upper).reshape(-1, problem.dim)
+        keep[reg] = (bound >= attained.max(axis=1, keepdims=True)).ravel()
     if few:
-        keep[2 * n :] = lower[2 * n :] <= end_min[2 * n :].min(initial=np.inf)
-        kept = pairs[keep[2 * n :]]
+        keep[2 * n + n_reg :] = lower[2 * n + n_reg :] <= end_min[2 * n + n_reg :].min(initial=np.inf)
+        kept = pairs[keep[2 * n + n_reg :]]
     else:  # by chunks: bounds for all, then the exact minima of those that may attain it
         low, least = [], np.inf
         for start in range(0, len(pairs), _CHUNK):
@@ -631,35 +641,23 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
             least = min(least, float(e_min.min()))
         kept = pairs[np.concatenate(low) <= least]
     rows = np.flatnonzero(keep)
-    polys = f[rows]
-    if n_reg:  # every region axis, exactly (both extrema)
-        padded = np.zeros((rows.size + n_reg, f.shape[1]))
-        padded[: rows.size] = polys
-        padded[rows.size :, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
-        polys = padded
-    fmin, xmin, fmax, xmax = _extrema(polys)
-    maxima = []
-    for first in (0, n):  # speed, then acceleration
-        sel = (rows >= first) & (rows < first + n)
-        value, x = np.full(n, -np.inf), np.zeros(n)  # -inf: provably below another vehicle's maximum
-        own = rows[sel] - first
-        value[own], x[own] = np.sqrt(np.maximum(fmax[: rows.size][sel], 0.0)), xmax[: rows.size][sel]
-        maxima.append((value, x))
+    # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
+    fmin, xmin, fmax, xmax = np.full(len(f), np.inf), np.zeros(len(f)), np.full(len(f), -np.inf), np.zeros(len(f))
+    fmin[rows], xmin[rows], fmax[rows], xmax[rows] = _extrema(f[rows])
     if n_reg:
-        r = slice(rows.size, None)
-        exc, xr = _region_excess(problem, fmin[r], xmin[r], fmax[r], xmax[r])
+        exc, xr = _region_excess(problem, fmin[reg], xmin[reg], fmax[reg], xmax[reg])
     else:
         exc, xr = np.empty(0), np.empty(0)
     if few:
-        xs = xmin[: rows.size][rows >= 2 * n]
+        xs = xmin[2 * n + n_reg :][keep[2 * n + n_reg :]]
         dist = _distance_at(mono_p[kept[:, 0]] - mono_p[kept[:, 1]], xs)
     else:
         dist, xs, _ = pair_minima(traj.series[0], kept)
     to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
-    (speed, xv), (accel, xa) = maxima
     ch = Checks(
-        pairs=kept, pair_dist=dist, pair_time=to_t(xs), speed=speed, speed_time=to_t(xv), accel=accel,
-        accel_time=to_t(xa), region_excess=exc, region_time=to_t(xr), region_vehicle=c.region_vehicle,
+        pairs=kept, pair_dist=dist, pair_time=to_t(xs), speed=np.sqrt(np.maximum(fmax[:n], 0.0)),
+        speed_time=to_t(xmax[:n]), accel=np.sqrt(np.maximum(fmax[n : 2 * n], 0.0)), accel_time=to_t(xmax[n : 2 * n]),
+        region_excess=exc, region_time=to_t(xr), region_vehicle=c.region_vehicle,
         boundary_error=_boundary_error(problem, traj.series), pair_local=np.empty((len(kept), 0)),
     )
     return certificate_from(problem, ch)

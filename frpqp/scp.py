@@ -244,7 +244,7 @@ class _Rows:
         X = self.scp.basis.position_features(s)
         if dfeat is None:
             dfeat = self._pair_dfeat[owner]
-        return X @ self.scp.psi_feat, np.einsum("rj,rjd->rd", X, dfeat)
+        return X @ self.scp.psi_feat, (X[:, None, :] @ dfeat)[:, 0, :]
 
     def build(self) -> None:
         """Precompute static row geometry and the CSC pattern of A."""
@@ -407,17 +407,17 @@ class _Rows:
 
         ``base`` is the boundary-condition part of p_i(s) - p_j(s); ``d`` the iterate's p_i - p_j.
         """
-        s_dyn = np.clip(moving_s.ravel(), *self.s_range)
+        s_dyn = np.minimum(np.maximum(moving_s.ravel(), self.s_range[0]), self.s_range[1])
         dyn_psi, dyn_dbase = self._geometry(self.dyn_pair, s_dyn, self._dyn_dfeat)
         psi = np.concatenate([self.static_psi, dyn_psi])
         dbase = np.concatenate([self.static_dbase, dyn_dbase])
-        d = dbase + np.einsum("rk,rdk->rd", psi, z[self.sep_I] - z[self.sep_J])
+        d = dbase + ((z[self.sep_I] - z[self.sep_J]) @ psi[:, :, None])[..., 0]
         return psi, dbase, d, np.concatenate([self.sep_s, s_dyn])
 
     def normals(self, d: Array) -> Array:
         """Unit normals of separation vectors d (R, D), with the deterministic tie break at d = 0."""
         scp = self.scp
-        norm = np.sqrt(np.einsum("rd,rd->r", d, d))
+        norm = np.sqrt((d * d).sum(axis=1))
         tiny = norm <= 1e-12 * scp.length_scale
         if not tiny.any():
             return d / norm[:, None]
@@ -445,7 +445,7 @@ class _Rows:
         coef = (n[:, :, None] * psi[:, None, :]).ravel()  # (R, D, nz)
         Ax = np.concatenate([coef, -coef, self._ones_const])[self.perm]
         l = self.l.copy()
-        l[: len(d)] = eps_qp - np.einsum("rd,rd->r", n, dbase)
+        l[: len(d)] = eps_qp - (n * dbase).sum(axis=1)
         return Ax, l
 
     def matrix(self, Ax: Array) -> sp.csc_matrix:
@@ -466,10 +466,11 @@ class _SCP:
         init, fin = problem.initial, problem.final
         r = b.boundary_data(init.p, init.v, init.a, fin.p, fin.v, fin.a)  # (N, D, 4)
         self.c_part = r @ b.particular.T  # (N, D, K+1)
-        self.cost_const = float(np.sum(problem.W * np.sum(self.c_part**2 * b.energy_diag, axis=-1)))
+        self.cost_const = float(np.vdot(problem.W, (self.c_part**2) @ b.energy_diag))
+        self._w = np.ascontiguousarray(problem.W[:, :, None])  # (N, D, 1): weights of the free coefficients
         self.n_z = N * D * nz
         self.col = np.arange(self.n_z).reshape(N, D, nz)
-        self.length_scale = 1.0 + float(np.max(np.abs(np.concatenate([init.p, fin.p]))))
+        self.length_scale = 1.0 + max(float(np.abs(init.p).max()), float(np.abs(fin.p).max()))
         # Positions in the basis's position features: p(s) = X(s) @ (base_feat + psi_feat z).
         self.psi_feat = b.position_coeffs @ b.nullspace  # (K+3, nz)
         feat = np.einsum("jk,ndk->njd", b.position_coeffs, self.c_part)  # (N, K+3, D)
@@ -516,7 +517,7 @@ class _SCP:
 
     def cost(self, z: Array) -> float:
         """J for free coefficients z."""
-        return self.cost_const + float(np.sum(self.problem.W * np.sum(z**2, axis=-1)))
+        return self.cost_const + float(np.vdot(z, self._w * z))
 
 
 class _SplitStep:

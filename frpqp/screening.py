@@ -68,10 +68,8 @@ class Grid:
         self.s = s
         phi_p, phi_v, phi_a = basis.input_matrices(s)
         init = problem.initial
-        base = (init.p[:, None, :] + init.v[:, None, :] * (problem.T * s)[None, :, None]
-                + np.einsum("gk,ndk->ngd", phi_p, c_part))
         # Kept as (N, D, G), time last: one matmul gives the positions, reductions run along rows.
-        self._base = np.ascontiguousarray(base.transpose(0, 2, 1))
+        self._base = init.p[:, :, None] + init.v[:, :, None] * (problem.T * s) + c_part @ phi_p.T
         self._psi_t = np.ascontiguousarray(self.psi.T)  # (nz, G)
         self.limits = []
         for limit, phi, psi, v0 in ((problem.v_max, phi_v, psi_v, init.v), (problem.a_max, phi_a, psi_a, None)):
