@@ -618,7 +618,8 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     sq = _squared_norms([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []), stack=True)
     f = np.zeros((len(sq) + n_reg, sq.shape[1]))
     f[: 2 * n] = sq[: 2 * n]
-    f[2 * n : 2 * n + n_reg, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
+    if n_reg:
+        f[2 * n : 2 * n + n_reg, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
     f[2 * n + n_reg :] = sq[2 * n :]
     lower, upper, end_min, end_max = _bounds(f)
     keep = np.empty(len(f), dtype=bool)

@@ -12,11 +12,12 @@ from frpqp.certificate import certify, poly_norm_max, poly_norm_min
 from frpqp.trajectory import Trajectory
 
 
-def random_trajectory(seed: int, n: int, d: int, K: int, T: float, spread: float) -> Trajectory:
+def random_trajectory(seed: int, n: int, d: int, K: int, T: float, spread: float, region: bool = True) -> Trajectory:
     rng = np.random.default_rng(seed)
     p0 = rng.uniform(-spread, spread, size=(n, d))
     pT = rng.uniform(-spread, spread, size=(n, d))
-    problem = frpqp.Problem(p0, pT, T=T, eps=1e-9, K=K, regions=[(0, p0[0] - 5 * spread, p0[0] + 5 * spread)])
+    regions = [(0, p0[0] - 5 * spread, p0[0] + 5 * spread)] if region else None
+    problem = frpqp.Problem(p0, pT, T=T, eps=1e-9, K=K, regions=regions)
     coef = rng.normal(scale=spread / T**2, size=(n, d, K + 1))
     return Trajectory(problem, coef)
 
@@ -104,17 +105,23 @@ def _assert_same(a, b):
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 12), d=st.sampled_from([1, 2, 3]), K=st.integers(4, 9),
-       T=st.floats(0.5, 60.0), spread=st.floats(0.1, 100.0), twins=st.booleans())
-def test_pruned_certificate_equals_the_exhaustive_one(seed, n, d, K, T, spread, twins):
-    """certify skips pairs and vehicles by Bernstein bounds: the certificate is the one over all of them."""
-    traj = random_trajectory(seed, n, d, K, T, spread)
+       T=st.floats(0.5, 60.0), spread=st.floats(0.1, 100.0), twins=st.booleans(), region=st.booleans())
+def test_pruned_certificate_equals_the_exhaustive_one(seed, n, d, K, T, spread, twins, region):
+    """certify skips pairs, vehicles and region axes by Bernstein bounds: the certificate is the exhaustive one."""
+    traj = random_trajectory(seed, n, d, K, T, spread, region)
     if twins:  # exact ties: vehicle 1 moves like vehicle 0, shifted; equal speeds, equal pair distances
         coef = traj.coef.copy()
         coef[1] = coef[0]
         p0, pT = traj.problem.initial.p.copy(), traj.problem.final.p.copy()
         p0[1], pT[1] = p0[0] + 3.0 * spread, pT[0] + 3.0 * spread
-        problem = frpqp.Problem(p0, pT, T=T, eps=1e-9, K=K, regions=list(traj.problem.regions))
+        problem = frpqp.Problem(p0, pT, T=T, eps=1e-9, K=K, regions=list(traj.problem.regions) or None)
         traj = Trajectory(problem, coef)
+    if region:  # a second, tight box: excesses of either sign, on several axes
+        pr = traj.problem
+        ends = np.stack([pr.initial.p[-1], pr.final.p[-1]])
+        box = (n - 1, ends.min(axis=0) - 0.1 * spread, ends.max(axis=0) + 0.1 * spread)
+        problem = frpqp.Problem(pr.initial.p, pr.final.p, T=T, eps=1e-9, K=K, regions=[*pr.regions, box])
+        traj = Trajectory(problem, traj.coef)
     _assert_same(certify(traj), _full_certificate(traj))
 
 
