@@ -568,21 +568,29 @@ def certificate_from(problem: Problem, ch: Checks) -> Certificate:
             float(ch.region_excess[r]), int(ch.region_vehicle[r]), float(ch.region_time[r]))
     else:
         region_violation, region_vehicle, region_time = float("-inf"), -1, 0.0
+    return _certificate(
+        problem, min_sep, pair, float(t_sep), float(ch.speed[iv]), iv, float(ch.speed_time[iv]), float(ch.accel[ia]),
+        ia, float(ch.accel_time[ia]), region_violation, region_vehicle, region_time, ch.boundary_error,
+    )
+
+
+def _certificate(problem: Problem, min_sep: float, pair: tuple[int, int], t_sep: float, speed: float, iv: int,
+                 t_speed: float, accel: float, ia: int, t_accel: float, region_violation: float,
+                 region_vehicle: int, t_region: float, boundary_error: float) -> Certificate:
+    """The certificate of these extrema, and whether every bound of ``problem`` holds."""
     scale = _constants(problem).position_scale
     holds = (
         min_sep >= problem.eps * (1.0 - 1e-12)
-        and (problem.v_max is None or ch.speed[iv] <= problem.v_max * (1.0 + 1e-12))
-        and (problem.a_max is None or ch.accel[ia] <= problem.a_max * (1.0 + 1e-12))
+        and (problem.v_max is None or speed <= problem.v_max * (1.0 + 1e-12))
+        and (problem.a_max is None or accel <= problem.a_max * (1.0 + 1e-12))
         and region_violation <= 1e-12 * scale
-        and ch.boundary_error <= 1e-8
+        and boundary_error <= 1e-8
     )
     return Certificate(
-        min_separation=min_sep, pair=pair, time=float(t_sep),
-        max_speed=float(ch.speed[iv]), speed_vehicle=iv, speed_time=float(ch.speed_time[iv]),
-        max_accel=float(ch.accel[ia]), accel_vehicle=ia, accel_time=float(ch.accel_time[ia]),
-        region_violation=region_violation, region_vehicle=region_vehicle, region_time=region_time,
-        boundary_error=ch.boundary_error, eps=problem.eps, v_max=problem.v_max, a_max=problem.a_max,
-        holds=bool(holds),
+        min_separation=min_sep, pair=pair, time=t_sep, max_speed=speed, speed_vehicle=iv, speed_time=t_speed,
+        max_accel=accel, accel_vehicle=ia, accel_time=t_accel, region_violation=region_violation,
+        region_vehicle=region_vehicle, region_time=t_region, boundary_error=boundary_error, eps=problem.eps,
+        v_max=problem.v_max, a_max=problem.a_max, holds=bool(holds),
     )
 
 
@@ -645,20 +653,26 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
     fmin, xmin, fmax, xmax = np.full(len(f), np.inf), np.zeros(len(f)), np.full(len(f), -np.inf), np.zeros(len(f))
     fmin[rows], xmin[rows], fmax[rows], xmax[rows] = _extrema(f[rows])
+    to_t = T / 2.0
     if n_reg:
         exc, xr = _region_excess(problem, fmin[reg], xmin[reg], fmax[reg], xmax[reg])
+        r = int(exc.argmax())
+        region = (float(exc[r]), int(c.region_vehicle[r]), (float(xr[r]) + 1.0) * to_t)
     else:
-        exc, xr = np.empty(0), np.empty(0)
+        region = (float("-inf"), -1, 0.0)
     if few:
         xs = xmin[2 * n + n_reg :][keep[2 * n + n_reg :]]
         dist = _distance_at(mono_p[kept[:, 0]] - mono_p[kept[:, 1]], xs)
     else:
         dist, xs, _ = pair_minima(traj.series[0], kept)
-    to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
-    ch = Checks(
-        pairs=kept, pair_dist=dist, pair_time=to_t(xs), speed=np.sqrt(np.maximum(fmax[:n], 0.0)),
-        speed_time=to_t(xmax[:n]), accel=np.sqrt(np.maximum(fmax[n : 2 * n], 0.0)), accel_time=to_t(xmax[n : 2 * n]),
-        region_excess=exc, region_time=to_t(xr), region_vehicle=c.region_vehicle,
-        boundary_error=_boundary_error(problem, traj.series), pair_local=np.empty((len(kept), 0)),
+    if len(kept):
+        k = int(dist.argmin())
+        sep = (float(dist[k]), (int(kept[k, 0]), int(kept[k, 1])), (float(xs[k]) + 1.0) * to_t)
+    else:
+        sep = (float("inf"), (-1, -1), 0.0)
+    iv, ia = int(fmax[:n].argmax()), n + int(fmax[n : 2 * n].argmax())
+    return _certificate(
+        problem, *sep, float(np.sqrt(max(fmax[iv], 0.0))), iv, (float(xmax[iv]) + 1.0) * to_t,
+        float(np.sqrt(max(fmax[ia], 0.0))), ia - n, (float(xmax[ia]) + 1.0) * to_t, *region,
+        _boundary_error(problem, traj.series),
     )
-    return certificate_from(problem, ch)

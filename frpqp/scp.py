@@ -703,7 +703,7 @@ class _BackendChain:
         while True:
             try:
                 res = self.backend.solve(x0)
-                if res.ok and res.x is not None and np.all(np.isfinite(res.x)):
+                if res.ok and res.x is not None and np.isfinite(res.x).all():
                     return res
                 if res.infeasible:
                     return res

@@ -135,20 +135,22 @@ class Grid:
         n_pairs, G = dist.shape
         if n_pairs == 0:
             return np.empty((0, n_dips))
-        pad = np.full((n_pairs, G + 2), np.inf)  # +inf beyond the ends
+        # Edge-padded rows: an end point is a dip when it is below its one neighbour, and its
+        # parabola offset points out of [0, 1], where the final clip puts it back on the end.
+        pad = np.empty((n_pairs, G + 2))
         pad[:, 1:-1] = dist
+        pad[:, 0], pad[:, -1] = dist[:, 0], dist[:, -1]
         masked = np.where((dist <= pad[:, :-2]) & (dist <= pad[:, 2:]), dist, np.inf)
         if n_pairs * G > 50_000:  # the n_dips smallest, in order, without a full sort of long rows
             part = np.argpartition(masked, n_dips - 1, axis=1)[:, :n_dips]
             g = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
         else:
             g = np.argsort(masked, axis=1)[:, :n_dips]
-        g = np.where(masked.ravel()[g + (G * np.arange(n_pairs))[:, None]] < np.inf, g, g[:, :1])  # repeat the lowest
-        # Parabola through the dip and its neighbours; none at the end points (infinite neighbour).
-        at = pad.ravel()
-        k = g + ((G + 2) * np.arange(n_pairs))[:, None]  # the left neighbour's flat index in pad
-        dl, d0, dr = at[k], at[k + 1], at[k + 2]
-        curv = dl - 2.0 * d0 + dr  # +inf at an end point
-        ok = (curv > 0) & (curv < np.inf)
-        offset = np.where(ok, 0.5 * (dl - dr) / np.where(ok, curv, 1.0), 0.0)
-        return (g + np.minimum(np.maximum(offset, -0.5), 0.5)) * self.h
+        row = np.arange(n_pairs)[:, None]
+        g = np.where(masked[row, g] < np.inf, g, g[:, :1])  # fewer dips: repeat the lowest
+        # Parabola through the dip and its neighbours: d0 <= dl, dr, so |dl - dr| <= curv and the
+        # vertex lies within half a step (rounding aside: the clip); a flat triple gives 0.
+        near = pad[row[:, :, None], g[:, :, None] + np.arange(3)]  # (P, n_dips, 3): dl, d0, dr
+        dl, d0, dr = near[..., 0], near[..., 1], near[..., 2]
+        offset = 0.5 * (dl - dr) / np.maximum(dl + dr - 2.0 * d0, 1e-300)
+        return np.minimum(np.maximum((g + np.minimum(np.maximum(offset, -0.5), 0.5)) * self.h, 0.0), 1.0)

@@ -60,10 +60,10 @@ class DAQPBackend(QPBackend):
 
     def solve(self, x0: Array | None = None) -> QPResult:
         """Solve, starting from the previous active set."""
-        sense = self._sense if x0 is not None else np.zeros_like(self._sense)
+        sense = self._sense if x0 is not None else np.zeros(self._sense.size, dtype=np.int32)
         x, _, flag, info = self._daqp.solve(self._H, self.q, self._A, self._up, self._lo, sense)
         ok = flag in (1, 2)  # optimal, or optimal with a soft-constraint violation
-        lam = np.asarray(info.get("lam", np.zeros(0)))
-        if ok and lam.size == self._sense.size:
-            self._sense = np.where(lam != 0, _ACTIVE, 0).astype(np.int32)
+        lam = info.get("lam")
+        if ok and lam is not None and len(lam) == self._sense.size:
+            self._sense = (np.asarray(lam) != 0).astype(np.int32) * _ACTIVE
         return QPResult(x=np.asarray(x) if ok else None, ok=ok, status=f"exitflag {flag}", infeasible=flag == -1)
