@@ -189,11 +189,13 @@ def pairwise_min_distance(p: Array) -> tuple[float, int, int]:
     if n < 2:
         return float("inf"), -1, -1
     if n <= 2048:
-        d2 = np.sum((p[:, None, :] - p[None, :, :]) ** 2, axis=-1)
+        scale = float(np.max(np.abs(p)))  # squares of scaled coordinates neither overflow nor underflow
+        q = p / scale if 0.0 < scale < np.inf else p
+        d2 = np.sum((q[:, None, :] - q[None, :, :]) ** 2, axis=-1)
         d2[np.diag_indices(n)] = np.inf
         k = int(np.argmin(d2))
         i, j = divmod(k, n)
-        return float(np.sqrt(d2[i, j])), min(i, j), max(i, j)
+        return float(np.sqrt(d2[i, j]) * (scale if 0.0 < scale < np.inf else 1.0)), min(i, j), max(i, j)
     from scipy.spatial import cKDTree
 
     dist, idx = cKDTree(p).query(p, k=2)

@@ -177,8 +177,8 @@ class _Rows:
         lim = pr.v_max is not None or pr.a_max is not None
         self.lim_vehicle = np.repeat(np.arange(n), m) if lim else np.empty(0, dtype=int)
         self.lim_s = np.tile(self.samples, n) if lim else np.empty(0)
-        self.reg_index = np.repeat(np.arange(len(pr.regions)), m)
-        self.reg_s = np.tile(self.samples, len(pr.regions))
+        self.reg_index = np.arange(len(pr.regions)).repeat(m)
+        self.reg_s = np.concatenate([self.samples] * len(pr.regions)) if pr.regions else np.empty(0)
         self.add_pairs(pairs)
         self.build()
 
@@ -329,13 +329,13 @@ class _Rows:
             lower, upper = lower + shrink, upper - shrink
             X = b.position_features(self.reg_s)
             psi = X @ scp.psi_feat  # (G, nz)
-            base = np.einsum("gj,gjd->gd", X, scp.base_feat[veh])  # (G, D)
+            base = (X[:, None, :] @ scp.base_feat[veh])[:, 0, :]  # (G, D)
             G = len(veh)
             lo_r, hi_r = (lower - base).ravel(), (upper - base).ravel()
             region_rows = (veh, psi, lo_r, hi_r)
             rows.append(np.repeat(r0 + np.arange(G * D), nz))
             cols.append(col[veh].ravel())
-            vals.append(np.broadcast_to(psi[:, None, :], (G, D, nz)).ravel())
+            vals.append(np.repeat(psi, D, axis=0).ravel())  # (G, D, nz): psi for every axis
             lo.append(lo_r)
             hi.append(hi_r)
             r0 += G * D

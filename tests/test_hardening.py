@@ -630,3 +630,16 @@ def test_same_output_in_two_fresh_processes():
         runs.append(json.loads(res.stdout.strip().splitlines()[-1]))
     _same(runs[0], runs[1])
     _same(runs[0], _solve_here())
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1.0, 1e200])
+def test_pairwise_min_distance_neither_overflows_nor_underflows(scale):
+    import warnings
+
+    from frpqp.problem import pairwise_min_distance
+
+    p = scale * np.array([[0.0, 0.0], [3.0, 4.0], [10.0, 0.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an overflow would warn
+        d, i, j = pairwise_min_distance(p)
+    assert (i, j) == (0, 1) and d == pytest.approx(5.0 * scale, rel=1e-12)

@@ -252,3 +252,16 @@ def test_interrupted_build_with_mirrors_resumes_to_the_same_library(mirrored, tm
     resumed = build_library(paper_formations(), BOTH_WAYS, path=path, executor=ex, **KW)
     assert ex.calls == 1  # diamond -> rectangle; both reverses mirrored
     assert _strip(resumed.to_json()) == _strip(mirrored.to_json())
+
+
+@pytest.mark.parametrize("K, T", [(8, 60.0), (12, 120.0)])
+def test_time_reversal_holds_beyond_the_papers_order(K, T):
+    """The reverse edge goes through the paper's coefficients (a_ki in seconds): at higher K and T
+    their rounding must still give a trajectory that certifies and runs the forward one backwards."""
+    kw = dict(KW, K=K, T=T)
+    lib = build_library(paper_formations(), [("line", "wedge"), ("wedge", "line")], workers=1, **kw)
+    fwd, rev = lib[("line", "wedge")], lib[("wedge", "line")]
+    assert rev.solver_status == "time reversal of line->wedge" and rev.certificate.holds
+    t = np.linspace(0.0, T, 41)
+    np.testing.assert_allclose(rev.position(t), fwd.position(T - t), atol=1e-7)
+    assert rev.cost == pytest.approx(fwd.cost, rel=1e-9)
