@@ -14,6 +14,7 @@ from frpqp import paper
 
 PROBLEMS = [paper.problem(a, b) for a, b in paper.reconfigurations()]
 BACKENDS = [b for b in ("osqp", "clarabel", "daqp") if b in frpqp.available_backends()]
+BACKENDS += ["auto"] if "daqp" in BACKENDS else []  # the library's choice: DAQP for QPs this small
 
 
 def solve_all(backend):

@@ -290,6 +290,9 @@ def section_issue2() -> list[str]:
             c_f, c_p = d["extra_info"].get("cost"), peer["extra_info"].get("cost")
             rel = (c_f - c_p) / c_p if c_f and c_p else None
             tg.append([f"CVXPY peer / frpqp ({dflt}), medians", f"{ratio:.1f}x", ">= 50x", met(ratio >= 50)])
+            fast = peer["stats"]["median"] / best["stats"]["median"]
+            tg.append([f"CVXPY peer / frpqp ({best['params']['backend']}), medians", f"{fast:.1f}x", ">= 50x",
+                       met(fast >= 50)])
             tg.append(
                 [
                     "frpqp cost above the peer's",

@@ -6,6 +6,7 @@ them. Messages name the argument, the shape expected and the shape given.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -189,13 +190,16 @@ def pairwise_min_distance(p: Array) -> tuple[float, int, int]:
     if n < 2:
         return float("inf"), -1, -1
     if n <= 2048:
-        scale = float(np.max(np.abs(p)))  # squares of scaled coordinates neither overflow nor underflow
-        q = p / scale if 0.0 < scale < np.inf else p
+        # Squares of coordinates scaled by a power of two neither overflow nor underflow, and
+        # the scaling is exact: ties are broken as without it.
+        top = float(np.max(np.abs(p)))
+        scale = math.ldexp(1.0, math.frexp(top)[1]) if 0.0 < top < np.inf else 1.0
+        q = p / scale
         d2 = np.sum((q[:, None, :] - q[None, :, :]) ** 2, axis=-1)
         d2[np.diag_indices(n)] = np.inf
         k = int(np.argmin(d2))
         i, j = divmod(k, n)
-        return float(np.sqrt(d2[i, j]) * (scale if 0.0 < scale < np.inf else 1.0)), min(i, j), max(i, j)
+        return float(np.sqrt(d2[i, j]) * scale), min(i, j), max(i, j)
     from scipy.spatial import cKDTree
 
     dist, idx = cKDTree(p).query(p, k=2)
