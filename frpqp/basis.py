@@ -142,7 +142,9 @@ class Basis:
     def boundary_data(self, p0: Array, v0: Array, a0: Array, pT: Array, vT: Array, aT: Array) -> Array:
         """Right-hand sides r, shape (..., 4), of ``E c = r`` for boundary states of shape (...)."""
         T = self.T
-        return np.stack([a0, aT, (vT - v0) / T, (pT - p0 - v0 * T) / T**2], axis=-1)
+        r = np.empty(np.shape(a0) + (4,))
+        r[..., 0], r[..., 1], r[..., 2], r[..., 3] = a0, aT, (vT - v0) / T, (pT - p0 - v0 * T) / T**2
+        return r
 
     # ---- evaluation matrices at normalised times s ------------------------------------------
     @cached_property

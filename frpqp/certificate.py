@@ -96,7 +96,7 @@ def _roots_in_interval(g: Array) -> Array:
     significant = mag > 1e-13 * mag.max(axis=1, keepdims=True)
     deg = np.where(significant.any(axis=1), m - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
     idx = np.arange(m) - (m - 1 - deg)[:, None]
-    shifted = np.where(idx >= 0, np.take_along_axis(g, np.maximum(idx, 0), axis=1), 0.0)
+    shifted = np.where(idx >= 0, g[np.arange(b)[:, None], np.maximum(idx, 0)], 0.0)
     lead = shifted[:, -1:]
     n = m - 1
     comp = np.zeros((b, n, n))
@@ -104,7 +104,7 @@ def _roots_in_interval(g: Array) -> Array:
     comp[:, :, -1] = -np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
     r = np.linalg.eigvals(comp)
     keep = (np.abs(r.imag) <= 1e-6 * (1.0 + np.abs(r.real))) & (np.abs(r.real) <= 1.0 + 1e-9) & (deg >= 1)[:, None]
-    return np.where(keep, np.clip(r.real, -1.0, 1.0), np.nan)
+    return np.where(keep, np.minimum(np.maximum(r.real, -1.0), 1.0), np.nan)
 
 
 @lru_cache(maxsize=64)
@@ -134,7 +134,8 @@ def _extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, 
     fixed, vander = _grid(m, grid)
     # Missing roots stand in as x = 1, an end point and a candidate anyway: min and max stay.
     filled = np.where(np.isnan(roots), 1.0, roots)
-    cand = np.concatenate([filled, np.broadcast_to(fixed, (b, fixed.size))], axis=1)
+    cand = np.empty((b, filled.shape[1] + fixed.size))
+    cand[:, : filled.shape[1]], cand[:, filled.shape[1] :] = filled, fixed
     root_vals = _horner(f, filled)
     vals = np.concatenate([root_vals, f @ vander], axis=1)
     imin = np.argmin(vals, axis=1)
@@ -223,7 +224,8 @@ def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Arra
 
 def _distance_at(diff: Array, x: Array) -> Array:
     """``||diff_b(x_b)||`` for vector polynomials diff (B, D, n) in x: accurate where sqrt(f) is not (f ~ 0)."""
-    return np.linalg.norm(np.einsum("bdk,bk->bd", diff, x[:, None] ** np.arange(diff.shape[-1])), axis=1)
+    y = (diff @ (x[:, None] ** np.arange(diff.shape[-1]))[:, :, None])[..., 0]  # (B, D)
+    return np.sqrt((y * y).sum(axis=1))
 
 
 def _lowest(roots: Array, values: Array, fallback: Array, n_local: int) -> Array:
