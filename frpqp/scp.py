@@ -408,11 +408,14 @@ class _Rows:
         ``base`` is the boundary-condition part of p_i(s) - p_j(s); ``d`` the iterate's p_i - p_j.
         """
         s_dyn = np.minimum(np.maximum(moving_s.ravel(), self.s_range[0]), self.s_range[1])
-        dyn_psi, dyn_dbase = self._geometry(self.dyn_pair, s_dyn, self._dyn_dfeat)
-        psi = np.concatenate([self.static_psi, dyn_psi])
-        dbase = np.concatenate([self.static_dbase, dyn_dbase])
+        psi, dbase = self._geometry(self.dyn_pair, s_dyn, self._dyn_dfeat)
+        times = s_dyn
+        if self.sep_s.size:  # static rows first
+            psi = np.concatenate([self.static_psi, psi])
+            dbase = np.concatenate([self.static_dbase, dbase])
+            times = np.concatenate([self.sep_s, s_dyn])
         d = dbase + ((z[self.sep_I] - z[self.sep_J]) @ psi[:, :, None])[..., 0]
-        return psi, dbase, d, np.concatenate([self.sep_s, s_dyn])
+        return psi, dbase, d, times
 
     def normals(self, d: Array) -> Array:
         """Unit normals of separation vectors d (R, D), with the deterministic tie break at d = 0."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,17 @@ _SETTINGS = dict(
 )
 
 
+@lru_cache(maxsize=1)
+def _default_algebra(osqp: Any) -> str | None:
+    """OSQP's own default linear-algebra backend, found once: OSQP looks for it at every
+    ``OSQP()``, trying to import the CUDA and MKL modules first (0.2 ms when they are absent)."""
+    try:
+        from osqp.interface import default_algebra
+    except ImportError:  # an OSQP without the helper: let it choose
+        return None
+    return str(default_algebra())
+
+
 class OSQPBackend(QPBackend):
     """OSQP 1.x, kept alive across SCP iterations (numeric refactorisation only)."""
 
@@ -42,7 +54,8 @@ class OSQPBackend(QPBackend):
 
     def _setup(self) -> None:
         self._y = None
-        self._solver = self._osqp.OSQP()
+        algebra = _default_algebra(self._osqp)
+        self._solver = self._osqp.OSQP(**({} if algebra is None else {"algebra": algebra}))
         self._solver.setup(P=upper_triangle(self.P), q=self.q, A=self.A, l=self.l, u=self.u, **self._settings)
 
     def _update(
