@@ -28,8 +28,11 @@ _SETTINGS = dict(
 
 @lru_cache(maxsize=1)
 def _default_algebra(osqp: Any) -> str | None:
-    """OSQP's own default linear-algebra backend, found once: OSQP looks for it at every
-    ``OSQP()``, trying to import the CUDA and MKL modules first (0.2 ms when they are absent)."""
+    """OSQP's own default linear-algebra backend, found once.
+
+    OSQP looks for it at every ``OSQP()``, trying to import the CUDA and MKL modules
+    first (0.2 ms when they are absent).
+    """
     try:
         from osqp.interface import default_algebra
     except ImportError:  # an OSQP without the helper: let it choose
