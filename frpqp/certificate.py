@@ -10,6 +10,11 @@ Roots are taken of polynomials in x = 2 t / T - 1 on [-1, 1] (monomials there ar
 well-scaled) and joined by a fixed grid of candidate points (2 deg + 1 Chebyshev
 points): a root lost to rounding could only make the reported extremum that of the
 nearest grid point. Tests compare the certificate against dense sampling.
+
+:func:`certify` roots only what can matter: Bernstein coefficients on 16 parts of
+[-1, 1] bound every polynomial from both sides, and a pair (vehicle, region axis)
+whose bound cannot beat a value another one attains cannot hold the extremum. The
+certificate is the exhaustive one (:func:`check`), which tests compare it with.
 """
 
 from __future__ import annotations
