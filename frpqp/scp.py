@@ -455,6 +455,8 @@ class _Rows:
         """A as CSC with the fixed pattern (explicit zeros kept)."""
         if self._pattern is None:
             self._pattern = sp.csc_matrix((np.zeros(len(self.indices)), self.indices, self.indptr), shape=self.shape)
+            self._pattern.indices.setflags(write=False)  # shared by every matrix made from it
+            self._pattern.indptr.setflags(write=False)
         return csc_with_values(self._pattern, Ax)
 
 

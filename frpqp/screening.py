@@ -20,6 +20,7 @@ from .problem import Problem
 __all__ = ["Grid", "Screen"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
+_TRIPLE = np.arange(3)  # a grid point's left neighbour, itself and its right neighbour (in the padded row)
 
 
 @dataclass(frozen=True)
@@ -149,8 +150,8 @@ class Grid:
         row = np.arange(n_pairs)[:, None]
         g = np.where(masked[row, g] < np.inf, g, g[:, :1])  # fewer dips: repeat the lowest
         # Parabola through the dip and its neighbours: d0 <= dl, dr, so |dl - dr| <= curv and the
-        # vertex lies within half a step (rounding aside: the clip); a flat triple gives 0.
-        near = pad[row[:, :, None], g[:, :, None] + np.arange(3)]  # (P, n_dips, 3): dl, d0, dr
+        # vertex lies within half a step (to rounding); a flat triple gives 0.
+        near = pad[row[:, :, None], g[:, :, None] + _TRIPLE]  # (P, n_dips, 3): dl, d0, dr
         dl, d0, dr = near[..., 0], near[..., 1], near[..., 2]
-        offset = 0.5 * (dl - dr) / np.maximum(dl + dr - 2.0 * d0, 1e-300)
-        return np.minimum(np.maximum((g + np.minimum(np.maximum(offset, -0.5), 0.5)) * self.h, 0.0), 1.0)
+        offset = (dl - dr) / np.maximum(2.0 * (dl + dr - 2.0 * d0), 1e-300)
+        return np.minimum(np.maximum((g + offset) * self.h, 0.0), 1.0)

@@ -147,7 +147,10 @@ def csc_with_values(template: sp.csc_matrix, data: Array) -> sp.csc_matrix:
 
 @lru_cache(maxsize=64)
 def _diagonal_pattern(n: int) -> sp.csc_matrix:
-    return sp.csc_matrix((np.ones(n), np.arange(n, dtype=np.int32), np.arange(n + 1, dtype=np.int32)), shape=(n, n))
+    out = sp.csc_matrix((np.ones(n), np.arange(n, dtype=np.int32), np.arange(n + 1, dtype=np.int32)), shape=(n, n))
+    out.indices.setflags(write=False)  # shared by every matrix made from it
+    out.indptr.setflags(write=False)
+    return out
 
 
 def diagonal_csc(diag: Array) -> sp.csc_matrix:

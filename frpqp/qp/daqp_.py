@@ -41,6 +41,8 @@ class DAQPBackend(QPBackend):
         self._A = self.A.toarray()
         self._rows = self.A.indices.copy()
         self._cols = np.repeat(np.arange(n), np.diff(self.A.indptr))
+        self._prows = self.P.indices.copy()
+        self._pcols = np.repeat(np.arange(n), np.diff(self.P.indptr))
         self._sense = np.zeros(m, dtype=np.int32)
         self._bounds()
 
@@ -54,7 +56,7 @@ class DAQPBackend(QPBackend):
         if Ax is not None:
             self._A[self._rows, self._cols] = self.A.data
         if Px is not None:
-            self._H = self.P.toarray()
+            self._H[self._prows, self._pcols] = self.P.data
         if l is not None or u is not None:
             self._bounds()
 
