@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 
 from frpqp import paper
-from frpqp.qp.base import _copy_csc, upper_triangle
+from frpqp.qp.base import _copy_csc, csc_with_values, diagonal_csc, upper_triangle
 from frpqp.scp import _SCP, SCPOptions
 from frpqp.screening import Grid
 
@@ -53,3 +54,40 @@ def test_csc_copy_is_independent_and_upper_triangle_of_a_diagonal_is_itself():
     assert upper_triangle(P) is P
     Q = sp.csc_matrix(np.array([[2.0, 1.0], [1.0, 3.0]]))
     np.testing.assert_array_equal(upper_triangle(Q).toarray(), [[2.0, 1.0], [0.0, 3.0]])
+
+
+def test_csc_from_a_validated_pattern():
+    A = sp.random(30, 8, density=0.3, format="csc", random_state=2)
+    vals = np.arange(1.0, A.nnz + 1.0)
+    B = csc_with_values(A, vals)
+    np.testing.assert_array_equal(B.toarray(), sp.csc_matrix((vals, A.indices, A.indptr), shape=A.shape).toarray())
+    assert B.indices is A.indices and B.data is vals and A.data is not vals  # pattern shared, values not
+    with pytest.raises(ValueError, match="values for the pattern"):
+        csc_with_values(A, vals[:-1])
+    D = diagonal_csc(np.array([1.0, 0.0, 3.0]))  # explicit zeros kept: the pattern stays fixed
+    assert D.nnz == 3 and np.array_equal(D.toarray(), np.diag([1.0, 0.0, 3.0]))
+    with pytest.raises(ValueError):  # the cached pattern cannot be changed through a matrix made from it
+        D.indices[0] = 1
+
+
+def test_backend_lookup_remembers_found_modules_only(monkeypatch):
+    import importlib.util
+
+    from frpqp import qp
+
+    calls = []
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: calls.append(name) or real(name))
+    monkeypatch.setattr(qp, "_FOUND", set())
+    assert qp._installed("json") and qp._installed("json")  # imported already: no search at all
+    assert not qp._installed("no_such_module_frpqp") and not qp._installed("no_such_module_frpqp")
+    assert calls == ["no_such_module_frpqp"] * 2  # a missing one is searched again (it may be installed later)
+
+
+def test_osqp_algebra_is_osqps_own_default():
+    osqp = pytest.importorskip("osqp")
+    from osqp.interface import default_algebra
+
+    from frpqp.qp.osqp_ import _default_algebra
+
+    assert _default_algebra(osqp) == default_algebra()
