@@ -793,6 +793,7 @@ def check_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
 
 
 def _over_all_pairs(traj: Trajectory, run: Callable[[Array], tuple[Any, Certificate]]) -> tuple[Any, Certificate]:
+    """``run`` on the pairs within the culling radius, widened until the minimum found lies within it."""
     problem = traj.problem
     radius = problem.eps
     n = problem.n_vehicles

@@ -83,6 +83,8 @@ class Grid:
         self.region_vehicle = np.array([r.vehicle for r in regions], dtype=np.int64)
         self.region_lower = np.array([r.lower for r in regions]).reshape(len(regions), 1, problem.dim)
         self.region_upper = np.array([r.upper for r in regions]).reshape(len(regions), 1, problem.dim)
+        self._lower_t = np.swapaxes(self.region_lower, 1, 2)  # (R, D, 1): against positions (R, D, G)
+        self._upper_t = np.swapaxes(self.region_upper, 1, 2)
 
     def positions(self, z: Array) -> Array:
         """Positions (N, G, D) on the grid for free coefficients z (N, D, nz)."""
@@ -118,14 +120,6 @@ class Grid:
         feasible = min_dist >= pr.eps and not over
         return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible,
                       over=over)
-
-    @property
-    def _lower_t(self) -> Array:
-        return np.swapaxes(self.region_lower, 1, 2)  # (R, D, 1)
-
-    @property
-    def _upper_t(self) -> Array:
-        return np.swapaxes(self.region_upper, 1, 2)
 
     def _dips(self, dist: Array, n_dips: int) -> Array:
         """Lowest local minima of each row of dist (P, G), refined by a parabola.
