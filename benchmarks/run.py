@@ -2,7 +2,7 @@
 
 Usage
 -----
-    .venv/bin/python benchmarks/run.py            # the full suite (about 35-45 min on 2 cores)
+    .venv/bin/python benchmarks/run.py            # the full suite (about 11 min on 2 cores)
     .venv/bin/python benchmarks/run.py --quick    # small sizes only (a few minutes), for testing
     .venv/bin/python benchmarks/run.py --render   # rewrite RESULTS.md from the last results only
     .venv/bin/python benchmarks/run.py --only bench_swarm bench_scaling   # a subset, then render

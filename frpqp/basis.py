@@ -31,8 +31,8 @@ import numpy as np
 from numpy.polynomial import legendre as L
 from numpy.typing import NDArray
 
-__all__ = ["Basis", "basis", "legendre_to_monomial", "legendre_x_to_monomial", "affine_composition", "to_paper",
-           "from_paper"]
+__all__ = ["Basis", "basis", "legendre_to_monomial", "legendre_x_to_monomial", "affine_composition",
+           "bernstein_on_parts", "to_paper", "from_paper"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
@@ -61,6 +61,25 @@ def affine_composition(n: int, a: float, b: float) -> Array:
         for j in range(k + 1):
             m[k, j] = comb(k, j) * a**j * b ** (k - j)
     return m
+
+
+@lru_cache(maxsize=64)
+def bernstein_on_parts(n: int, parts: int) -> Array:
+    """(parts, n, n): monomials in x (a column) to Bernstein coefficients on each part of [-1, 1].
+
+    The parts are ``parts`` equal ones; read-only. On a part a polynomial lies between its
+    least and greatest Bernstein coefficient, and the first and last are its values at the
+    part's ends.
+    """
+    to_bernstein = np.zeros((n, n))  # monomials in u on [0, 1]: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k
+    for j in range(n):
+        for k in range(j + 1):
+            to_bernstein[j, k] = comb(j, k) / comb(n - 1, k)
+    h = 2.0 / parts
+    # x = -1 + w h + h u: monomials in x to monomials in u, then to Bernstein.
+    out = np.stack([to_bernstein @ affine_composition(n, h, -1.0 + w * h).T for w in range(parts)])
+    out.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=64)

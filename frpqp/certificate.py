@@ -22,19 +22,18 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 from functools import lru_cache
-from math import comb
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .basis import affine_composition, legendre_x_to_monomial
+from .basis import affine_composition, bernstein_on_parts, legendre_x_to_monomial
 from .errors import InputError
 from .problem import Problem
 from .trajectory import Trajectory
 
 __all__ = [
-    "Certificate", "Checks", "check", "pair_dips", "certificate_from", "certify", "poly_norm_max",
+    "Certificate", "Checks", "all_pairs", "check", "pair_dips", "certificate_from", "certify", "poly_norm_max",
     "poly_norm_min", "pair_minima",
 ]
 
@@ -58,25 +57,27 @@ def _squared_norm(c: Array) -> Array:
     return np.einsum("bdi,bdk->bik", c, c).reshape(b, n * n) @ _product_scatter(n)
 
 
-def _squared_norms(vectors: list[Array], stack: bool = False) -> Any:
-    """:func:`_squared_norm` of several batches (B_k, D, n_k) in one pass; (B_k, 2 n_k - 1) each.
+def _stacked_squares(vectors: list[Array]) -> Array:
+    """:func:`_squared_norm` of several batches (B_k, D, n_k) in one pass, stacked: (sum B_k, 2 max n_k - 1).
 
-    With ``stack``, one array (sum B_k, 2 max n_k - 1) instead: the shorter ones padded with
-    zero coefficients.
+    The shorter ones are padded with zero coefficients, which leaves their top ones zero.
     """
-    if not vectors:
-        return np.empty((0, 1)) if stack else []
     n = max(v.shape[2] for v in vectors)
     stacked = np.zeros((sum(v.shape[0] for v in vectors), vectors[0].shape[1], n))
     r0 = 0
     for v in vectors:
         stacked[r0 : r0 + v.shape[0], :, : v.shape[2]] = v
         r0 += v.shape[0]
-    f = _squared_norm(stacked)
-    if stack:
-        return f
+    return _squared_norm(stacked)
+
+
+def _squared_norms(vectors: list[Array]) -> list[Array]:
+    """:func:`_stacked_squares`, batch by batch: (B_k, 2 n_k - 1) each."""
+    if not vectors:
+        return []
+    f = _stacked_squares(vectors)
     out, r0 = [], 0
-    for v in vectors:  # padding with zero coefficients leaves the top ones zero
+    for v in vectors:
         out.append(f[r0 : r0 + v.shape[0], : 2 * v.shape[2] - 1])
         r0 += v.shape[0]
     return out
@@ -160,18 +161,8 @@ _PIECES = 16  # equal parts of [-1, 1] on which Bernstein coefficients bound a p
 
 @lru_cache(maxsize=64)
 def _bernstein_pieces(m: int) -> Array:
-    """(m, _PIECES * m): monomials in x to the Bernstein coefficients on each part of [-1, 1].
-
-    On a part a polynomial lies between the least and the greatest of its Bernstein
-    coefficients, and the first and last of them are its values at the part's ends.
-    """
-    n = m - 1
-    to_bernstein = np.zeros((m, m))  # monomials in u to Bernstein coefficients on [0, 1]
-    for j in range(m):
-        for i in range(j + 1):
-            to_bernstein[i, j] = comb(j, i) / comb(n, i)
-    h = 2.0 / _PIECES
-    out = np.concatenate([affine_composition(m, h, -1.0 + k * h) @ to_bernstein for k in range(_PIECES)], axis=1)
+    """(m, _PIECES * m): ``f @ it`` gives the Bernstein coefficients of f (B, m) on every part, part by part."""
+    out = np.concatenate(list(np.swapaxes(bernstein_on_parts(m, _PIECES), 1, 2)), axis=1)
     out.setflags(write=False)
     return out
 
@@ -485,14 +476,15 @@ def _stacked_extrema(polys: list[Array], keep_roots: bool = False) -> list[tuple
 def _pair_array(pairs: Array | None, n: int) -> Array:
     """(P, 2) int64 pairs; None gives all i < j."""
     if pairs is None:
-        return _all_pairs(n)
+        return all_pairs(n)
     return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
 
 
 @lru_cache(maxsize=64)
-def _all_pairs(n: int) -> Array:
+def all_pairs(n: int) -> Array:
+    """Every pair (i, j), i < j, of n vehicles: int64 (n (n-1) / 2, 2), cached, read-only."""
     iu, ju = np.triu_indices(n, k=1)
-    out = np.stack([iu, ju], axis=1)
+    out = np.stack([iu, ju], axis=1).astype(np.int64)
     out.setflags(write=False)
     return out
 
@@ -630,7 +622,7 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     few = len(pairs) <= _CHUNK
     # One array of polynomials in x: squared speeds, squared accelerations, region axes, then
     # (when few) squared pair distances; each part is kept only where it may attain its extremum.
-    sq = _squared_norms([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []), stack=True)
+    sq = _stacked_squares([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []))
     f = np.zeros((len(sq) + n_reg, sq.shape[1]))
     f[: 2 * n] = sq[: 2 * n]
     if n_reg:

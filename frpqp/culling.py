@@ -12,14 +12,13 @@ not with N^2.
 from __future__ import annotations
 
 from functools import lru_cache
-from math import comb
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from .basis import affine_composition, legendre_x_to_monomial
+from .basis import bernstein_on_parts, legendre_x_to_monomial
 
 __all__ = ["swept_boxes", "near_pairs"]
 
@@ -29,19 +28,7 @@ Array = NDArray[Any]  # float arrays, and int index arrays alike
 @lru_cache(maxsize=32)
 def _bernstein_matrices(n: int, windows: int) -> Array:
     """(W, n, n): Legendre coefficients in x on [-1, 1] to Bernstein coefficients on each window."""
-    leg2mono = legendre_x_to_monomial(n)
-    # Monomials in u in [0, 1] to Bernstein: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k.
-    mono2bern = np.zeros((n, n))
-    for j in range(n):
-        for k in range(j + 1):
-            mono2bern[j, k] = comb(j, k) / comb(n - 1, k)
-    edges = np.linspace(-1.0, 1.0, windows + 1)
-    out = np.empty((windows, n, n))
-    for w in range(windows):
-        a, h = edges[w], edges[w + 1] - edges[w]
-        # x = a + h u: monomials in x to monomials in u.
-        out[w] = mono2bern @ affine_composition(n, h, a).T @ leg2mono
-    return out
+    return bernstein_on_parts(n, windows) @ legendre_x_to_monomial(n)
 
 
 def swept_boxes(pos_series: Array, windows: int = 16) -> tuple[Array, Array]:

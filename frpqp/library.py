@@ -712,7 +712,7 @@ def build_library(
     backend, tol, max_iter
         Passed to :func:`frpqp.solve_problem`. The default ``"auto"`` solves formation-size
         edges with DAQP (a library's QPs are small and dense; there DAQP's active set is
-        faster end to end than OSQP's ADMM: 1.7 times on the paper's instance, 6 times at
+        faster end to end than OSQP's ADMM: 1.9 times on the paper's instance, 7 times at
         N = 16, benchmarks/RESULTS.md) and larger ones with OSQP.
     executor : concurrent.futures.Executor, optional
         Where to solve; it is not shut down here. Default: a process pool of ``workers``
@@ -767,8 +767,11 @@ def build_library(
                 mirrored.append((a, b))
             else:
                 solved.add((a, b))
-    tasks = [{"from": a, "to": b, "initial": forms[a].offsets.tolist(), "final": forms[b].offsets.tolist(),
-              "params": params} for a, b in todo if (a, b) not in mirrored]
+    def task_of(a: str, b: str) -> dict[str, Any]:
+        return {"from": a, "to": b, "initial": forms[a].offsets.tolist(), "final": forms[b].offsets.tolist(),
+                "params": params}
+
+    tasks = [task_of(a, b) for a, b in todo if (a, b) not in mirrored]
     fn = partial(_solve_edge, solve=solve)
 
     def record(result: dict[str, Any] | Reconfiguration) -> None:
@@ -817,9 +820,7 @@ def build_library(
         for a, b in mirrored:
             forward = lib.entries.get((b, a))
             rec = None if forward is None else _mirror_edge(forward, params, forms[a].offsets, forms[b].offsets)
-            record(rec if rec is not None else fn({"from": a, "to": b, "initial": forms[a].offsets.tolist(),
-                                                    "final": forms[b].offsets.tolist(), "params": params},
-                                                   plain=False))
+            record(rec if rec is not None else fn(task_of(a, b), plain=False))
             bar.update()
     if target is not None and not todo:
         lib.save(target)

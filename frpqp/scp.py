@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from .basis import basis
-from .certificate import Certificate, Checks, certificate_from, certify, check, pair_dips
+from .certificate import Certificate, Checks, all_pairs, certificate_from, certify, check, pair_dips
 from .culling import near_pairs, swept_boxes
 from .errors import BackendError, FrpqpError, InfeasibleError, InputError, SolverError
 from .problem import Problem
@@ -756,19 +756,11 @@ def _backend_names(backend: str | QPBackend | tuple[str | QPBackend, ...]) -> tu
     return names
 
 
-@lru_cache(maxsize=16)
-def _all_pairs(n: int) -> Array:
-    iu, ju = np.triu_indices(n, k=1)
-    out = np.stack([iu, ju], axis=1).astype(np.int64)
-    out.setflags(write=False)
-    return out
-
-
 def near_pairs_of(traj: Trajectory, radius: float) -> Array:
     """Pairs that may come within ``radius`` (all pairs for small groups, else swept-box culling)."""
     n = traj.n_vehicles
     if n * (n - 1) // 2 <= _ALL_PAIRS:
-        return _all_pairs(n)
+        return all_pairs(n)
     lower, upper = swept_boxes(traj.series[0])
     return near_pairs(lower, upper, radius)
 
@@ -865,7 +857,7 @@ def _run(problem: Problem, options: SCPOptions, split: bool) -> Solution:
     few = N * (N - 1) // 2 <= _ALL_PAIRS
 
     def screen_near(z: Array) -> tuple[Array, Any]:
-        cand = _all_pairs(N) if few else near_pairs_of(Trajectory(problem, scp.coef(z)), near)
+        cand = all_pairs(N) if few else near_pairs_of(Trajectory(problem, scp.coef(z)), near)
         return cand, grid.screen(z, cand, _DIPS)
 
     # First linearisation point: the unconstrained optimum z = 0, unless two vehicles come

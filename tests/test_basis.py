@@ -117,3 +117,17 @@ def test_grid_matrices_are_the_input_matrices_times_the_nullspace():
     for phi, psi in zip(b.input_matrices(s), (psi_p, psi_v, psi_a), strict=True):
         np.testing.assert_allclose(psi, phi @ b.nullspace, rtol=1e-13, atol=1e-13)
     assert b.grid(41)[1] is psi_p and not psi_p.flags.writeable  # cached, read-only
+
+
+@pytest.mark.parametrize("n, parts", [(1, 3), (5, 16), (13, 7)])
+def test_bernstein_on_parts_bounds_the_polynomial_and_ends_are_its_values(n, parts):
+    from frpqp.basis import bernstein_on_parts
+
+    c = np.random.default_rng(n).normal(size=n)
+    B = bernstein_on_parts(n, parts) @ c  # (parts, n)
+    edges = np.linspace(-1.0, 1.0, parts + 1)
+    for w in range(parts):
+        x = np.linspace(edges[w], edges[w + 1], 201)
+        v = np.polynomial.polynomial.polyval(x, c)
+        assert B[w].min() <= v.min() + 1e-12 and B[w].max() >= v.max() - 1e-12
+        np.testing.assert_allclose(B[w, [0, -1]], v[[0, -1]], rtol=1e-12, atol=1e-12)

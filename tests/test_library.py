@@ -265,3 +265,13 @@ def test_time_reversal_holds_beyond_the_papers_order(K, T):
     t = np.linspace(0.0, T, 41)
     np.testing.assert_allclose(rev.position(t), fwd.position(T - t), atol=1e-7)
     assert rev.cost == pytest.approx(fwd.cost, rel=1e-9)
+
+
+def test_reverse_edge_whose_reversal_fails_is_solved(monkeypatch):
+    """Should the reversed trajectory not certify, the build solves that edge by the SCP instead."""
+    import frpqp.library as library
+
+    monkeypatch.setattr(library, "_mirror_edge", lambda *args: None)
+    lib = build_library(paper_formations(), [("line", "wedge"), ("wedge", "line")], workers=1, **KW)
+    rev = lib[("wedge", "line")]
+    assert "time reversal" not in rev.solver_status and rev.certificate.holds
