@@ -712,8 +712,8 @@ def build_library(
     backend, tol, max_iter
         Passed to :func:`frpqp.solve_problem`. The default ``"auto"`` solves formation-size
         edges with DAQP (a library's QPs are small and dense; there DAQP's active set is
-        faster end to end than OSQP's ADMM: 1.9 times on the paper's instance, 7 times at
-        N = 16, benchmarks/RESULTS.md) and larger ones with OSQP.
+        faster end to end than OSQP's ADMM: about twice on the paper's instance, 7 times
+        at N = 16, benchmarks/RESULTS.md) and larger ones with OSQP.
     executor : concurrent.futures.Executor, optional
         Where to solve; it is not shut down here. Default: a process pool of ``workers``
         processes, or inline in this process when ``workers == 1``.
