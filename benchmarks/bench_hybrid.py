@@ -18,8 +18,9 @@ from scipy.integrate import solve_ivp
 
 from frpqp import paper
 from frpqp.formations import grid, sphere
-from frpqp.library import build_library, derivative, polyval
+from frpqp.library import build_library
 from frpqp.paper.hybrid import paper_library
+from frpqp.poly import derivative, polyval
 from frpqp.simulator import track
 
 N, STEPS, DT = 1000, 3000, 0.01

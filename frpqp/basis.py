@@ -24,74 +24,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
-from math import comb
 from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as L
 from numpy.typing import NDArray
 
-__all__ = ["Basis", "basis", "legendre_to_monomial", "legendre_x_to_monomial", "affine_composition",
-           "bernstein_on_parts", "to_paper", "from_paper"]
+from .poly import legendre_to_monomial, legendre_x_to_monomial
+
+__all__ = ["Basis", "basis", "to_paper", "from_paper"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 _MONO_MAX_K = 12  # position features are monomials in x up to this K (see Basis.position_features)
-
-
-def legendre_to_monomial(n: int) -> Array:
-    """Matrix M, shape (n+1, n+1), with monomial coefficients in s of the shifted Legendre basis.
-
-    ``P_k(2 s - 1) = sum_j M[j, k] s**j`` (exact integers, stored as floats).
-    """
-    m = np.zeros((n + 1, n + 1))
-    for k in range(n + 1):
-        for j in range(k + 1):
-            m[j, k] = (-1) ** (k + j) * comb(k, j) * comb(k + j, j)
-    return m
-
-
-def affine_composition(n: int, a: float, b: float) -> Array:
-    """M (n, n) with ``f(a t + b) = sum_j (c @ M)[j] t**j`` for the ascending coefficients c of f.
-
-    ``M[k, j] = C(k, j) a**j b**(k - j)``: the binomial expansion of (a t + b)**k.
-    """
-    m = np.zeros((n, n))
-    for k in range(n):
-        for j in range(k + 1):
-            m[k, j] = comb(k, j) * a**j * b ** (k - j)
-    return m
-
-
-@lru_cache(maxsize=64)
-def bernstein_on_parts(n: int, parts: int) -> Array:
-    """(parts, n, n): monomials in x (a column) to Bernstein coefficients on each part of [-1, 1].
-
-    The parts are ``parts`` equal ones; read-only. On a part a polynomial lies between its
-    least and greatest Bernstein coefficient, and the first and last are its values at the
-    part's ends.
-    """
-    to_bernstein = np.zeros((n, n))  # monomials in u on [0, 1]: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k
-    for j in range(n):
-        for k in range(j + 1):
-            to_bernstein[j, k] = comb(j, k) / comb(n - 1, k)
-    h = 2.0 / parts
-    # x = -1 + w h + h u: monomials in x to monomials in u, then to Bernstein.
-    out = np.stack([to_bernstein @ affine_composition(n, h, -1.0 + w * h).T for w in range(parts)])
-    out.setflags(write=False)
-    return out
-
-
-@lru_cache(maxsize=64)
-def legendre_x_to_monomial(n: int) -> Array:
-    """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k); read-only."""
-    m = np.zeros((n, n))
-    for k in range(n):
-        e = np.zeros(n)
-        e[k] = 1.0
-        m[: k + 1, k] = L.leg2poly(e)
-    m.setflags(write=False)
-    return m
 
 
 @dataclass(frozen=True)

@@ -27,157 +27,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .basis import affine_composition, bernstein_on_parts, legendre_x_to_monomial
-from .errors import InputError
+from .poly import bounds, extrema, horner, real_roots, squared_norm, stacked_squares, to_monomial
 from .problem import Problem
 from .trajectory import Trajectory
 
 __all__ = [
-    "Certificate", "Checks", "all_pairs", "check", "pair_dips", "certificate_from", "certify", "poly_norm_max",
-    "poly_norm_min", "pair_minima",
+    "Certificate", "Checks", "all_pairs", "check", "pair_dips", "certificate_from", "certify", "pair_minima",
 ]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
-
-
-@lru_cache(maxsize=64)
-def _product_scatter(n: int) -> Array:
-    """0/1 matrix (n*n, 2n-1) summing the products c_i c_k of two degree n-1 polynomials into degree i+k."""
-    i, k = np.divmod(np.arange(n * n), n)
-    out = np.zeros((n * n, 2 * n - 1))
-    out[np.arange(n * n), i + k] = 1.0
-    out.setflags(write=False)
-    return out
-
-
-def _squared_norm(c: Array) -> Array:
-    """Monomial coefficients of ``sum_d c[:, d](x)^2``; c shape (B, D, n) gives (B, 2n-1)."""
-    b, _, n = c.shape
-    return np.einsum("bdi,bdk->bik", c, c).reshape(b, n * n) @ _product_scatter(n)
-
-
-def _stacked_squares(vectors: list[Array]) -> Array:
-    """:func:`_squared_norm` of several batches (B_k, D, n_k) in one pass, stacked: (sum B_k, 2 max n_k - 1).
-
-    The shorter ones are padded with zero coefficients, which leaves their top ones zero.
-    """
-    n = max(v.shape[2] for v in vectors)
-    stacked = np.zeros((sum(v.shape[0] for v in vectors), vectors[0].shape[1], n))
-    r0 = 0
-    for v in vectors:
-        stacked[r0 : r0 + v.shape[0], :, : v.shape[2]] = v
-        r0 += v.shape[0]
-    return _squared_norm(stacked)
-
-
-def _squared_norms(vectors: list[Array]) -> list[Array]:
-    """:func:`_stacked_squares`, batch by batch: (B_k, 2 n_k - 1) each."""
-    if not vectors:
-        return []
-    f = _stacked_squares(vectors)
-    out, r0 = [], 0
-    for v in vectors:
-        out.append(f[r0 : r0 + v.shape[0], : 2 * v.shape[2] - 1])
-        r0 += v.shape[0]
-    return out
-
-
-def _horner(c: Array, x: Array) -> Array:
-    """Evaluate polynomials c (B, m), ascending, at points x (B, C) in [-1, 1]."""
-    return np.einsum("bk,bck->bc", c, x[..., None] ** np.arange(c.shape[1]))
-
-
-def _roots_in_interval(g: Array) -> Array:
-    """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1).
-
-    Rows of lower effective degree d are multiplied by x^(m-1-d), so that one batched
-    eigenvalue call serves every row; the extra roots at x = 0 are points of the
-    interval and only add candidates.
-    """
-    b, m = g.shape
-    if m < 2:
-        return np.full((b, 1), np.nan)
-    mag = np.abs(g)
-    significant = mag > 1e-13 * mag.max(axis=1, keepdims=True)
-    deg = np.where(significant.any(axis=1), m - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
-    idx = np.arange(m) - (m - 1 - deg)[:, None]
-    shifted = np.where(idx >= 0, g[np.arange(b)[:, None], np.maximum(idx, 0)], 0.0)
-    lead = shifted[:, -1:]
-    n = m - 1
-    comp = np.zeros((b, n, n))
-    comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
-    comp[:, :, -1] = -np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
-    r = np.linalg.eigvals(comp)
-    keep = (np.abs(r.imag) <= 1e-6 * (1.0 + np.abs(r.real))) & (np.abs(r.real) <= 1.0 + 1e-9) & (deg >= 1)[:, None]
-    return np.where(keep, np.minimum(np.maximum(r.real, -1.0), 1.0), np.nan)
-
-
-@lru_cache(maxsize=64)
-def _grid(m: int, grid: int) -> tuple[Array, Array]:
-    """Fixed candidate points (Chebyshev extrema, end points included) and their Vandermonde (m, G)."""
-    x = np.cos(np.linspace(0.0, np.pi, max(grid, 2 * m + 1)))
-    return x, np.vander(x, m, increasing=True).T
-
-
-def _extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, ...]:
-    """Minimum and maximum over [-1, 1] of polynomials f (B, m), ascending in x.
-
-    Returns
-    -------
-    fmin, xmin, fmax, xmax : ndarray, shape (B,)
-    roots, root_values : ndarray, shape (B, m-2), only with ``keep_roots``
-        Stationary points (NaN-padded) and f there.
-    """
-    b, m = f.shape
-    if m == 1:
-        x = np.full(b, -1.0)
-        none = np.full((b, 1), np.nan)
-        out = (f[:, 0].copy(), x, f[:, 0].copy(), x.copy())
-        return out + (none, none) if keep_roots else out
-    g = f[:, 1:] * np.arange(1, m)
-    roots = _roots_in_interval(g)
-    fixed, vander = _grid(m, grid)
-    # Missing roots stand in as x = 1, an end point and a candidate anyway: min and max stay.
-    filled = np.where(np.isnan(roots), 1.0, roots)
-    cand = np.empty((b, filled.shape[1] + fixed.size))
-    cand[:, : filled.shape[1]], cand[:, filled.shape[1] :] = filled, fixed
-    root_vals = _horner(f, filled)
-    vals = np.concatenate([root_vals, f @ vander], axis=1)
-    imin = np.argmin(vals, axis=1)
-    imax = np.argmax(vals, axis=1)
-    rows = np.arange(b)
-    out = (vals[rows, imin], cand[rows, imin], vals[rows, imax], cand[rows, imax])
-    return out + (roots, root_vals) if keep_roots else out
-
-
-def _to_mono(series: Array) -> Array:
-    """Legendre series (..., n) in x to monomials in x."""
-    return series @ legendre_x_to_monomial(series.shape[-1]).T
-
-
-_PIECES = 16  # equal parts of [-1, 1] on which Bernstein coefficients bound a polynomial
-
-
-@lru_cache(maxsize=64)
-def _bernstein_pieces(m: int) -> Array:
-    """(m, _PIECES * m): ``f @ it`` gives the Bernstein coefficients of f (B, m) on every part, part by part."""
-    out = np.concatenate(list(np.swapaxes(bernstein_on_parts(m, _PIECES), 1, 2)), axis=1)
-    out.setflags(write=False)
-    return out
-
-
-def _bounds(f: Array) -> tuple[Array, Array, Array, Array]:
-    """Bounds over [-1, 1] of polynomials f (B, m): (lower, upper, least end value, greatest end value).
-
-    The bounds are the extreme Bernstein coefficients over the parts, widened by
-    1e-10 sum |f_k| (|f| <= that on [-1, 1]) for rounding; the end values are
-    values that f attains (at the parts' ends).
-    """
-    b = (f @ _bernstein_pieces(f.shape[1])).reshape(f.shape[0], -1)
-    ends = b.reshape(f.shape[0], _PIECES, f.shape[1])[:, :, [0, -1]]
-    margin = 1e-10 * np.abs(f).sum(axis=1)
-    return b.min(axis=1) - margin, b.max(axis=1) + margin, ends.min(axis=(1, 2)), ends.max(axis=(1, 2))
 
 
 def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Array, Array, Array]:
@@ -201,7 +60,7 @@ def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Arra
         The ``n_local`` lowest interior stationary points (x); pairs with fewer repeat
         their lowest, and pairs with none give their minimiser ``x``.
     """
-    mono = _to_mono(pos_series)
+    mono = to_monomial(pos_series)
     n_pairs = pairs.shape[0]
     dist = np.empty(n_pairs)
     xs = np.empty(n_pairs)
@@ -210,7 +69,7 @@ def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Arra
         sl = slice(start, start + _CHUNK)
         i, j = pairs[sl, 0], pairs[sl, 1]
         diff = mono[i] - mono[j]
-        fmin, xmin, _, _, roots, rvals = _extrema(_squared_norm(diff), keep_roots=True)
+        fmin, xmin, _, _, roots, rvals = extrema(squared_norm(diff), keep_roots=True)
         dist[sl] = _distance_at(diff, xmin)
         xs[sl] = xmin
         if n_local:
@@ -249,54 +108,14 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
     x : ndarray, shape (Q,)
         Where (in x = 2 t / T - 1).
     """
-    mono = _to_mono(pos_series)
-    f = _squared_norm(mono[pairs[:, 0]] - mono[pairs[:, 1]])
+    mono = to_monomial(pos_series)
+    f = squared_norm(mono[pairs[:, 0]] - mono[pairs[:, 1]])
     g = f[:, 1:] * np.arange(1, f.shape[1])
-    roots = _roots_in_interval(g)
-    vals = _horner(f, np.nan_to_num(roots))
+    roots = real_roots(g)
+    vals = horner(f[:, None, :], np.nan_to_num(roots))
     below = ~np.isnan(roots) & (vals < threshold**2)
     index, k = np.nonzero(below)
     return index, roots[index, k]
-
-
-def _affine_mono(coeffs: Array, t0: float, t1: float) -> Array:
-    """Monomials in t (..., n) to monomials in x where t = (t0 + t1)/2 + (t1 - t0)/2 x."""
-    return coeffs @ affine_composition(coeffs.shape[-1], 0.5 * (t1 - t0), 0.5 * (t1 + t0))
-
-
-def _check_interval(coeffs: Array, t0: float, t1: float) -> Array:
-    c = np.asarray(coeffs, dtype=float)
-    if c.ndim != 3:
-        raise InputError(f"coeffs: expected shape (B, D, n), got {c.shape}")
-    if not t1 > t0:
-        raise InputError(f"t1 must exceed t0, got [{t0}, {t1}]")
-    return c
-
-
-def poly_norm_max(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
-    """Exact maximum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||``.
-
-    Parameters
-    ----------
-    coeffs : ndarray, shape (B, D, n)
-        Ascending monomial coefficients in t of B vector polynomials.
-    t0, t1 : float
-        The interval.
-
-    Returns
-    -------
-    values, times : ndarray, shape (B,)
-    """
-    c = _check_interval(coeffs, t0, t1)
-    _, _, fmax, xmax = _extrema(_squared_norm(_affine_mono(c, t0, t1)))
-    return np.sqrt(np.maximum(fmax, 0.0)), 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * xmax
-
-
-def poly_norm_min(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
-    """Exact minimum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||`` (see :func:`poly_norm_max`)."""
-    c = _check_interval(coeffs, t0, t1)
-    fmin, xmin, _, _ = _extrema(_squared_norm(_affine_mono(c, t0, t1)))
-    return np.sqrt(np.maximum(fmin, 0.0)), 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * xmin
 
 
 @dataclass(frozen=True)
@@ -460,15 +279,27 @@ class Checks:
     pair_local: Array
 
 
+def _squared_norms(vectors: list[Array]) -> list[Array]:
+    """:func:`~frpqp.poly.stacked_squares`, batch by batch: (B_k, 2 n_k - 1) each."""
+    if not vectors:
+        return []
+    f = stacked_squares(vectors)
+    out, r0 = [], 0
+    for v in vectors:
+        out.append(f[r0 : r0 + v.shape[0], : 2 * v.shape[2] - 1])
+        r0 += v.shape[0]
+    return out
+
+
 def _stacked_extrema(polys: list[Array], keep_roots: bool = False) -> list[tuple[Array, ...]]:
-    """:func:`_extrema` of several batches of polynomials in one vectorised pass."""
+    """:func:`~frpqp.poly.extrema` of several batches of polynomials in one vectorised pass."""
     m = max(p.shape[1] for p in polys)
     f = np.zeros((sum(p.shape[0] for p in polys), m))
     r0 = 0
     for p in polys:
         f[r0 : r0 + p.shape[0], : p.shape[1]] = p
         r0 += p.shape[0]
-    out = _extrema(f, keep_roots=keep_roots)
+    out = extrema(f, keep_roots=keep_roots)
     ends = np.cumsum([p.shape[0] for p in polys])
     return [tuple(o[e - p.shape[0] : e] for o in out) for p, e in zip(polys, ends, strict=True)]
 
@@ -502,14 +333,14 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
     n = problem.n_vehicles
     series = traj.series
     pairs = _pair_array(pairs, n)
-    mono_p = _to_mono(series[0])
+    mono_p = to_monomial(series[0])
     # Speed, acceleration and region axes (and the pairs, when few) share one root-finding pass.
     want_v = full or problem.v_max is not None
     want_a = full or problem.a_max is not None
     few = 0 < len(pairs) <= _CHUNK
-    vectors = [_to_mono(series[1])] if want_v else []
+    vectors = [to_monomial(series[1])] if want_v else []
     if want_a:
-        vectors.append(_to_mono(series[2]))
+        vectors.append(to_monomial(series[2]))
     if few:
         diff = mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]
         vectors.append(diff)
@@ -616,19 +447,19 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     problem = traj.problem
     n, T = problem.n_vehicles, problem.T
     pairs = _pair_array(pairs, n)
-    mono_p, mono_v, mono_a = (_to_mono(s) for s in traj.series)
+    mono_p, mono_v, mono_a = (to_monomial(s) for s in traj.series)
     c = _constants(problem)
     n_reg = c.region_vehicle.size * problem.dim
     few = len(pairs) <= _CHUNK
     # One array of polynomials in x: squared speeds, squared accelerations, region axes, then
     # (when few) squared pair distances; each part is kept only where it may attain its extremum.
-    sq = _stacked_squares([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []))
+    sq = stacked_squares([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []))
     f = np.zeros((len(sq) + n_reg, sq.shape[1]))
     f[: 2 * n] = sq[: 2 * n]
     if n_reg:
         f[2 * n : 2 * n + n_reg, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
     f[2 * n + n_reg :] = sq[2 * n :]
-    lower, upper, end_min, end_max = _bounds(f)
+    lower, upper, end_min, end_max = bounds(f)
     keep = np.empty(len(f), dtype=bool)
     keep[:n] = upper[:n] >= end_max[:n].max()  # may attain the maximum speed
     keep[n : 2 * n] = upper[n : 2 * n] >= end_max[n : 2 * n].max()
@@ -644,14 +475,14 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
         low, least = [], np.inf
         for start in range(0, len(pairs), _CHUNK):
             sl = pairs[start : start + _CHUNK]
-            lo, _, e_min, _ = _bounds(_squared_norm(mono_p[sl[:, 0]] - mono_p[sl[:, 1]]))
+            lo, _, e_min, _ = bounds(squared_norm(mono_p[sl[:, 0]] - mono_p[sl[:, 1]]))
             low.append(lo)
             least = min(least, float(e_min.min()))
         kept = pairs[np.concatenate(low) <= least]
     rows = np.flatnonzero(keep)
     # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
     fmin, xmin, fmax, xmax = np.full(len(f), np.inf), np.zeros(len(f)), np.full(len(f), -np.inf), np.zeros(len(f))
-    fmin[rows], xmin[rows], fmax[rows], xmax[rows] = _extrema(f[rows])
+    fmin[rows], xmin[rows], fmax[rows], xmax[rows] = extrema(f[rows])
     to_t = T / 2.0
     if n_reg:
         exc, xr = _region_excess(problem, fmin[reg], xmin[reg], fmax[reg], xmax[reg])

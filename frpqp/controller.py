@@ -29,10 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .basis import affine_composition
-from .certificate import poly_norm_max
 from .errors import InputError
-from .library import derivative, polyval
+from .poly import affine_composition, derivative, poly_norm_max, polyval
 from .problem import positive_scalar
 
 __all__ = [

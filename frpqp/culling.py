@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from .basis import bernstein_on_parts, legendre_x_to_monomial
+from .poly import bernstein_on_parts, legendre_x_to_monomial
 
 __all__ = ["swept_boxes", "near_pairs"]
 

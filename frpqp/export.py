@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
 from .io import VERSION, write_json_atomic, write_text_atomic
+from .poly import horner
 from .problem import positive_scalar
 
 __all__ = [
@@ -273,10 +274,7 @@ def evaluate_pieces(coeffs: ArrayLike, durations: ArrayLike, s: ArrayLike, dtype
     piece = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, dur.size - 1)
     local = np.clip(s - starts[piece], 0.0, dur[piece]).astype(dtype)
     cp = c[..., piece, :, :]  # (..., M, A, 8)
-    out = np.zeros(cp.shape[:-1], dtype=dtype)
-    for k in range(c.shape[-1] - 1, -1, -1):
-        out = out * local[:, None] + cp[..., k]
-    return out.astype(float)
+    return horner(cp, local[:, None]).astype(float)
 
 
 def crazyswarm_pieces(

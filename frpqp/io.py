@@ -76,6 +76,7 @@ from .basis import from_paper, to_paper
 from .certificate import Certificate
 from .errors import InputError
 from .formations import Formation
+from .poly import polyval
 from .problem import Configuration, Problem, Region
 from .solution import Solution
 
@@ -741,16 +742,6 @@ def _extended(x: float) -> float | str:
     return x
 
 
-def _polyval(coeffs: Array, t: ArrayLike) -> Array:
-    # coeffs (N, D, n) ascending; Horner over the last axis, broadcast over times.
-    t = np.asarray(t, dtype=float)
-    tt = t[..., None, None]
-    out = np.zeros(t.shape + coeffs.shape[:2])
-    for k in range(coeffs.shape[2] - 1, -1, -1):
-        out = out * tt + coeffs[:, :, k]
-    return out
-
-
 def solution_to_dict(solution: Any) -> dict[str, Any]:
     """Return the solution document of a solution.
 
@@ -954,7 +945,7 @@ def _check_consistent(problem: Problem, accel: Array, pos: Array, ctx: _Doc) -> 
             raise ctx.fail(
                 f"$.pos_coeffs[{i}][{a}][{c}]", f"does not match $.problem.initial.{name}[{i}][{a}]"
             )
-    end = _polyval(pos, problem.T)
+    end = polyval(pos, problem.T)
     bad = np.abs(end - problem.final.p) > 1e-6 * scale
     if np.any(bad):
         i, a = (int(x) for x in np.argwhere(bad)[0])

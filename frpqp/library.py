@@ -63,6 +63,7 @@ from .basis import from_paper
 from .certificate import Certificate
 from .errors import InfeasibleError, InputError
 from .formations import Formation
+from .poly import derivative, polyval
 from .problem import Problem, Region
 from .progress import Progress
 from .scp import certify_all
@@ -76,7 +77,6 @@ __all__ = [
     "Library",
     "build_library",
     "load_library",
-    "polyval",
 ]
 
 Array = NDArray[np.float64]
@@ -90,44 +90,6 @@ class LibraryError(InputError):
 
 class LibraryNotFoundError(LibraryError, FileNotFoundError):
     """A library file that does not exist."""
-
-
-def polyval(coeffs: Array, t: ArrayLike) -> Array:
-    """Evaluate ascending-power polynomials by Horner's rule.
-
-    Parameters
-    ----------
-    coeffs : ndarray, shape (..., n)
-        ``f(t) = sum_k coeffs[..., k] t**k``.
-    t : float or ndarray, shape (M,)
-        Times.
-
-    Returns
-    -------
-    ndarray, shape (...) for scalar t, (M, ...) for M times
-    """
-    t_arr = np.asarray(t, dtype=float)
-    if t_arr.ndim == 0:  # the simulators' hot path: one time, no broadcasting needed
-        x = float(t_arr)
-        out = coeffs[..., -1].astype(float)
-        for k in range(coeffs.shape[-1] - 2, -1, -1):
-            out *= x
-            out += coeffs[..., k]
-        return out
-    tt = t_arr.reshape(t_arr.shape + (1,) * (coeffs.ndim - 1))
-    out = np.broadcast_to(coeffs[..., -1], t_arr.shape + coeffs.shape[:-1]).copy()
-    for k in range(coeffs.shape[-1] - 2, -1, -1):
-        out *= tt
-        out += coeffs[..., k]
-    return out
-
-
-def derivative(coeffs: Array) -> Array:
-    """Ascending coefficients (..., n) of the derivative, shape (..., n - 1)."""
-    n = coeffs.shape[-1]
-    if n == 1:
-        return np.zeros_like(coeffs)
-    return coeffs[..., 1:] * np.arange(1, n)
 
 
 def _finite_json(x: float) -> float | str:

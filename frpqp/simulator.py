@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from .automaton import Channel, HybridAutomaton, async_step, sync_step
 from .controller import ReferenceTable
 from .errors import InputError
-from .library import derivative, polyval
+from .poly import derivative, polyval
 
 __all__ = ["Wind", "Tracker", "closed_loop_step", "track", "Track", "Event", "HybridRun", "simulate"]
 

@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from frpqp.library import derivative
+from frpqp.poly import derivative
 
 
 def quintic(p0, p1, T):

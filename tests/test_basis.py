@@ -7,7 +7,8 @@ import pytest
 from numpy.polynomial import legendre as L
 from scipy.integrate import quad, solve_ivp
 
-from frpqp.basis import Basis, from_paper, legendre_to_monomial, to_paper
+from frpqp.basis import Basis, from_paper, to_paper
+from frpqp.poly import legendre_to_monomial
 
 
 @pytest.mark.parametrize("K", [4, 5, 6, 8, 10])
@@ -121,7 +122,7 @@ def test_grid_matrices_are_the_input_matrices_times_the_nullspace():
 
 @pytest.mark.parametrize("n, parts", [(1, 3), (5, 16), (13, 7)])
 def test_bernstein_on_parts_bounds_the_polynomial_and_ends_are_its_values(n, parts):
-    from frpqp.basis import bernstein_on_parts
+    from frpqp.poly import bernstein_on_parts
 
     c = np.random.default_rng(n).normal(size=n)
     B = bernstein_on_parts(n, parts) @ c  # (parts, n)

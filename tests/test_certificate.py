@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import frpqp
-from frpqp.certificate import certify, poly_norm_max, poly_norm_min
+from frpqp.certificate import certify
+from frpqp.poly import poly_norm_max, poly_norm_min
 from frpqp.trajectory import Trajectory
 
 
@@ -138,7 +139,7 @@ def test_pruned_certificate_by_chunks(monkeypatch):
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), m=st.integers(1, 25))
 def test_bernstein_bounds_enclose_the_polynomial(seed, m):
-    from frpqp.certificate import _bounds
+    from frpqp.poly import bounds as _bounds
 
     f = np.random.default_rng(seed).normal(size=(5, m)) * 10.0 ** np.random.default_rng(seed).uniform(-3, 3)
     lower, upper, end_min, end_max = _bounds(f)

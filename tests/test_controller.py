@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 from _hybrid_helpers import ACCEL, SPEED, quintic
 
-from frpqp.certificate import poly_norm_max
 from frpqp.controller import (
     ReferenceTable,
     ScaledTrajectory,
@@ -13,7 +12,7 @@ from frpqp.controller import (
     time_scale,
 )
 from frpqp.errors import InputError
-from frpqp.library import derivative, polyval
+from frpqp.poly import derivative, poly_norm_max, polyval
 
 T = 30.0
 P0 = np.array([[0.0, 0.0], [20.0, 0.0]])

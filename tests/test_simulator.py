@@ -7,7 +7,7 @@ from frpqp import paper
 from frpqp.automaton import HybridAutomaton
 from frpqp.controller import ReferenceTable, time_scale
 from frpqp.errors import InputError
-from frpqp.library import derivative, polyval
+from frpqp.poly import derivative, polyval
 from frpqp.simulator import Tracker, Wind, closed_loop_step, simulate, track
 
 W = 10 * np.pi

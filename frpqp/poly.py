@@ -1,0 +1,310 @@
+"""The polynomial toolkit: bases, evaluation and derivatives, Bernstein bounds, real roots, extrema.
+
+Everything in frpqp that evaluates, differentiates, bounds or roots a polynomial
+calls this module; nothing here knows about vehicles or problems.
+
+Conventions: coefficient arrays are ascending (``c[..., k]`` multiplies ``x**k``,
+numpy.polynomial's order), with leading axes for batches and vector values. The
+variable is the physical time t where a function says so, else x in [-1, 1], the
+normalised time of the certificate (x = 2 t / T - 1), where monomials are
+well-scaled. Legendre series (``numpy.polynomial.legendre``) are in x.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from math import comb
+from typing import Any
+
+import numpy as np
+from numpy.polynomial import legendre as L
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError
+
+__all__ = [
+    "legendre_to_monomial", "legendre_x_to_monomial", "affine_composition", "bernstein_on_parts", "horner",
+    "polyval", "derivative", "to_monomial", "squared_norm", "stacked_squares", "real_roots", "extrema", "bounds",
+    "poly_norm_max", "poly_norm_min", "PARTS",
+]
+
+Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+PARTS = 16
+"""Equal parts of [-1, 1] on which :func:`bounds` takes Bernstein coefficients."""
+
+
+# --------------------------------------------------------------------------- changes of basis
+
+
+def legendre_to_monomial(n: int) -> Array:
+    """Matrix M, shape (n+1, n+1), with monomial coefficients in s of the shifted Legendre basis.
+
+    ``P_k(2 s - 1) = sum_j M[j, k] s**j`` (exact integers, stored as floats).
+    """
+    m = np.zeros((n + 1, n + 1))
+    for k in range(n + 1):
+        for j in range(k + 1):
+            m[j, k] = (-1) ** (k + j) * comb(k, j) * comb(k + j, j)
+    return m
+
+
+@lru_cache(maxsize=64)
+def legendre_x_to_monomial(n: int) -> Array:
+    """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k); read-only."""
+    m = np.zeros((n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = 1.0
+        m[: k + 1, k] = L.leg2poly(e)
+    m.setflags(write=False)
+    return m
+
+
+def affine_composition(n: int, a: float, b: float) -> Array:
+    """M (n, n) with ``f(a t + b) = sum_j (c @ M)[j] t**j`` for the ascending coefficients c of f.
+
+    ``M[k, j] = C(k, j) a**j b**(k - j)``: the binomial expansion of (a t + b)**k.
+    """
+    m = np.zeros((n, n))
+    for k in range(n):
+        for j in range(k + 1):
+            m[k, j] = comb(k, j) * a**j * b ** (k - j)
+    return m
+
+
+@lru_cache(maxsize=64)
+def bernstein_on_parts(n: int, parts: int) -> Array:
+    """(parts, n, n): monomials in x (a column) to Bernstein coefficients on each part of [-1, 1].
+
+    The parts are ``parts`` equal ones; read-only. On a part a polynomial lies between its
+    least and greatest Bernstein coefficient, and the first and last are its values at the
+    part's ends.
+    """
+    to_bernstein = np.zeros((n, n))  # monomials in u on [0, 1]: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k
+    for j in range(n):
+        for k in range(j + 1):
+            to_bernstein[j, k] = comb(j, k) / comb(n - 1, k)
+    h = 2.0 / parts
+    # x = -1 + w h + h u: monomials in x to monomials in u, then to Bernstein.
+    out = np.stack([to_bernstein @ affine_composition(n, h, -1.0 + w * h).T for w in range(parts)])
+    out.setflags(write=False)
+    return out
+
+
+def to_monomial(series: Array) -> Array:
+    """Legendre series (..., n) in x to monomial coefficients in x (..., n)."""
+    return series @ legendre_x_to_monomial(series.shape[-1]).T
+
+
+# --------------------------------------------------------------------------- evaluation
+
+
+def horner(c: Array, x: ArrayLike) -> Array:
+    """``sum_k c[..., k] x**k`` by Horner's rule, ``x`` broadcasting against ``c[..., 0]``.
+
+    The one polynomial evaluator of frpqp (:func:`polyval` and every batched evaluation
+    call it). The arithmetic is done in the dtype of ``c`` and ``x`` (float32 in, float32
+    out: the Crazyflie firmware's precision).
+    """
+    xs = np.asarray(x)
+    out = np.broadcast_to(c[..., -1], np.broadcast_shapes(c.shape[:-1], xs.shape)).copy()
+    for k in range(c.shape[-1] - 2, -1, -1):
+        out *= xs
+        out += c[..., k]
+    return out
+
+
+def polyval(coeffs: Array, t: ArrayLike) -> Array:
+    """Evaluate ascending-power polynomials at a time or at an array of times.
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (..., n)
+        ``f(t) = sum_k coeffs[..., k] t**k``.
+    t : float or ndarray, shape (M,)
+        Times.
+
+    Returns
+    -------
+    ndarray, shape (...) for scalar t, (M, ...) for M times
+    """
+    c = np.asarray(coeffs, dtype=float)
+    t_arr = np.asarray(t, dtype=float)
+    if t_arr.ndim == 0:
+        return horner(c, float(t_arr))
+    return horner(c[None], t_arr.reshape(t_arr.shape + (1,) * (c.ndim - 1)))
+
+
+def derivative(coeffs: Array) -> Array:
+    """Ascending coefficients (..., n) of the derivative, shape (..., n - 1) (a constant gives zero, (..., 1))."""
+    n = coeffs.shape[-1]
+    if n == 1:
+        return np.zeros_like(coeffs)
+    return coeffs[..., 1:] * np.arange(1, n)
+
+
+# --------------------------------------------------------------------------- squared norms
+
+
+@lru_cache(maxsize=64)
+def _product_scatter(n: int) -> Array:
+    """0/1 matrix (n*n, 2n-1) summing the products c_i c_k of two degree n-1 polynomials into degree i+k."""
+    i, k = np.divmod(np.arange(n * n), n)
+    out = np.zeros((n * n, 2 * n - 1))
+    out[np.arange(n * n), i + k] = 1.0
+    out.setflags(write=False)
+    return out
+
+
+def squared_norm(c: Array) -> Array:
+    """Monomial coefficients of ``sum_d c[:, d](x)^2``; c shape (B, D, n) gives (B, 2n-1)."""
+    b, _, n = c.shape
+    return np.einsum("bdi,bdk->bik", c, c).reshape(b, n * n) @ _product_scatter(n)
+
+
+def stacked_squares(vectors: list[Array]) -> Array:
+    """:func:`squared_norm` of several batches (B_k, D, n_k) in one pass, stacked: (sum B_k, 2 max n_k - 1).
+
+    The shorter ones are padded with zero coefficients, which leaves their top ones zero.
+    """
+    n = max(v.shape[2] for v in vectors)
+    stacked = np.zeros((sum(v.shape[0] for v in vectors), vectors[0].shape[1], n))
+    r0 = 0
+    for v in vectors:
+        stacked[r0 : r0 + v.shape[0], :, : v.shape[2]] = v
+        r0 += v.shape[0]
+    return squared_norm(stacked)
+
+
+# --------------------------------------------------------------------------- roots and extrema
+
+
+def real_roots(g: Array) -> Array:
+    """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1).
+
+    One batched companion-matrix eigenvalue call serves every row: rows of lower effective
+    degree d are multiplied by x^(m-1-d), whose extra roots at x = 0 are points of the
+    interval and only add candidates. A companion entry that overflows (a leading
+    coefficient lost to rounding) is dropped rather than passed to LAPACK as inf.
+    """
+    b, m = g.shape
+    if m < 2:
+        return np.full((b, 1), np.nan)
+    mag = np.abs(g)
+    top = mag.max(axis=1, keepdims=True)
+    significant = mag > 1e-13 * top
+    deg = np.where(significant.any(axis=1), m - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
+    idx = np.arange(m) - (m - 1 - deg)[:, None]
+    shifted = np.where(idx >= 0, g[np.arange(b)[:, None], np.maximum(idx, 0)], 0.0)
+    lead = shifted[:, -1:]
+    n = m - 1
+    comp = np.zeros((b, n, n))
+    comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        ratio = -np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
+    comp[:, :, -1] = np.where(np.isfinite(ratio), ratio, 0.0)
+    r = np.linalg.eigvals(comp)
+    keep = (np.abs(r.imag) <= 1e-6 * (1.0 + np.abs(r.real))) & (np.abs(r.real) <= 1.0 + 1e-9) & (deg >= 1)[:, None]
+    return np.where(keep, np.minimum(np.maximum(r.real, -1.0), 1.0), np.nan)
+
+
+@lru_cache(maxsize=64)
+def _candidates(m: int, grid: int) -> tuple[Array, Array]:
+    """Fixed candidate points (Chebyshev extrema, end points included) and their Vandermonde (m, G)."""
+    x = np.cos(np.linspace(0.0, np.pi, max(grid, 2 * m + 1)))
+    return x, np.vander(x, m, increasing=True).T
+
+
+def extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, ...]:
+    """Minimum and maximum over [-1, 1] of polynomials f (B, m), ascending in x.
+
+    The candidates are the real roots of the derivative (:func:`real_roots`) and a fixed
+    grid of 2 m + 1 Chebyshev points: a root lost to rounding could only make the reported
+    extremum that of the nearest grid point.
+
+    Returns
+    -------
+    fmin, xmin, fmax, xmax : ndarray, shape (B,)
+    roots, root_values : ndarray, shape (B, m-2), only with ``keep_roots``
+        Stationary points (NaN-padded) and f there.
+    """
+    b, m = f.shape
+    if m == 1:
+        x = np.full(b, -1.0)
+        none = np.full((b, 1), np.nan)
+        out = (f[:, 0].copy(), x, f[:, 0].copy(), x.copy())
+        return out + (none, none) if keep_roots else out
+    g = f[:, 1:] * np.arange(1, m)
+    roots = real_roots(g)
+    fixed, vander = _candidates(m, grid)
+    # Missing roots stand in as x = 1, an end point and a candidate anyway: min and max stay.
+    filled = np.where(np.isnan(roots), 1.0, roots)
+    cand = np.empty((b, filled.shape[1] + fixed.size))
+    cand[:, : filled.shape[1]], cand[:, filled.shape[1] :] = filled, fixed
+    root_vals = horner(f[:, None, :], filled)
+    vals = np.concatenate([root_vals, f @ vander], axis=1)
+    imin = np.argmin(vals, axis=1)
+    imax = np.argmax(vals, axis=1)
+    rows = np.arange(b)
+    out = (vals[rows, imin], cand[rows, imin], vals[rows, imax], cand[rows, imax])
+    return out + (roots, root_vals) if keep_roots else out
+
+
+@lru_cache(maxsize=64)
+def _bernstein_pieces(m: int) -> Array:
+    """(m, PARTS * m): ``f @ it`` gives the Bernstein coefficients of f (B, m) on every part, part by part."""
+    out = np.concatenate(list(np.swapaxes(bernstein_on_parts(m, PARTS), 1, 2)), axis=1)
+    out.setflags(write=False)
+    return out
+
+
+def bounds(f: Array) -> tuple[Array, Array, Array, Array]:
+    """Bounds over [-1, 1] of polynomials f (B, m): (lower, upper, least end value, greatest end value).
+
+    The bounds are the extreme Bernstein coefficients over the :data:`PARTS` parts, widened
+    by 1e-10 sum |f_k| (|f| <= that on [-1, 1]) for rounding; the end values are values
+    that f attains (at the parts' ends).
+    """
+    b = (f @ _bernstein_pieces(f.shape[1])).reshape(f.shape[0], -1)
+    ends = b.reshape(f.shape[0], PARTS, f.shape[1])[:, :, [0, -1]]
+    margin = 1e-10 * np.abs(f).sum(axis=1)
+    return b.min(axis=1) - margin, b.max(axis=1) + margin, ends.min(axis=(1, 2)), ends.max(axis=(1, 2))
+
+
+# --------------------------------------------------------------------------- norms over an interval
+
+
+def _norm_on(coeffs: Array, t0: float, t1: float) -> Array:
+    """Squared-norm polynomials in x of vector polynomials in t on [t0, t1]; checks the arguments."""
+    c = np.asarray(coeffs, dtype=float)
+    if c.ndim != 3:
+        raise InputError(f"coeffs: expected shape (B, D, n), got {c.shape}")
+    if not t1 > t0:
+        raise InputError(f"t1 must exceed t0, got [{t0}, {t1}]")
+    # Monomials in t to monomials in x, where t = (t0 + t1)/2 + (t1 - t0)/2 x.
+    return squared_norm(c @ affine_composition(c.shape[-1], 0.5 * (t1 - t0), 0.5 * (t1 + t0)))
+
+
+def poly_norm_max(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
+    """Exact maximum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||``.
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (B, D, n)
+        Ascending monomial coefficients in t of B vector polynomials.
+    t0, t1 : float
+        The interval.
+
+    Returns
+    -------
+    values, times : ndarray, shape (B,)
+    """
+    _, _, fmax, xmax = extrema(_norm_on(coeffs, t0, t1))
+    return np.sqrt(np.maximum(fmax, 0.0)), 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * xmax
+
+
+def poly_norm_min(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
+    """Exact minimum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||`` (see :func:`poly_norm_max`)."""
+    fmin, xmin, _, _ = extrema(_norm_on(coeffs, t0, t1))
+    return np.sqrt(np.maximum(fmin, 0.0)), 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * xmin
