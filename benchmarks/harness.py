@@ -87,8 +87,8 @@ def _make_backend(name: str) -> Any:
 def _scp_solve(problem: Any, backend: str, assign: bool, max_iter: int) -> Any:
     """frpqp's SCP with exactly one QP backend (central QP: the backend does the work)."""
     import frpqp
-    from frpqp.api import assign_goals
-    from frpqp.scp import SCPOptions, run_scp
+    from frpqp.plan.assignment import assign_goals
+    from frpqp.plan.scp import SCPOptions, run_scp
 
     if backend == "auto":
         n = problem.n_vehicles

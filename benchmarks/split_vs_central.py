@@ -12,8 +12,8 @@ from __future__ import annotations
 import sys
 import time
 
-from frpqp.api import assign_goals
-from frpqp.scp import SCPOptions, run_scp
+from frpqp.plan.assignment import assign_goals
+from frpqp.plan.scp import SCPOptions, run_scp
 from frpqp.swarm import protocol_problem
 
 

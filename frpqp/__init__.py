@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from . import paper
 from .api import certify, solve, solve_problem
-from .certificate import Certificate
 from .controller import time_scale
 from .errors import (
     BackendError,
@@ -26,7 +25,7 @@ from .errors import (
 )
 from .problem import Configuration, Problem, Region
 from .qp import available_backends
-from .solution import Solution
+from .solution import Certificate, Solution
 
 __version__ = "0.1.0"
 

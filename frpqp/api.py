@@ -6,37 +6,17 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
-import numpy as np
 from numpy.typing import ArrayLike
 
-from .certificate import Certificate
 from .errors import InputError
+from .plan.assignment import assign_goals
+from .plan.certificate import certify as _certify
+from .plan.scp import SCPOptions, run_scp
 from .problem import Configuration, Problem
-from .scp import SCPOptions, certify_all, run_scp
-from .solution import Solution
+from .solution import Certificate, Solution
 from .trajectory import Trajectory
 
-__all__ = ["solve", "solve_problem", "assign_goals", "certify"]
-
-
-def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
-    """Reassign final slots to minimise the sum of squared start-goal distances.
-
-    Returns
-    -------
-    problem : Problem
-        The same problem with the final configuration permuted.
-    permutation : ndarray of int, shape (N,)
-        Vehicle i goes to slot ``permutation[i]`` of the original final configuration.
-    """
-    from scipy.optimize import linear_sum_assignment
-
-    start, goal = problem.initial.p, problem.final.p
-    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
-    _, perm = linear_sum_assignment(cost)
-    fin = problem.final
-    final = Configuration(fin.p[perm], fin.v[perm], fin.a[perm])
-    return replace(problem, final=final), perm
+__all__ = ["solve", "solve_problem", "certify"]
 
 
 def solve_problem(
@@ -160,4 +140,4 @@ def certify(traj: Trajectory) -> Certificate:
     """
     if not isinstance(traj, Trajectory):
         raise InputError(f"traj: expected a frpqp Trajectory or Solution, got {type(traj).__name__}")
-    return certify_all(traj)
+    return _certify(traj)

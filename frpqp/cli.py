@@ -147,7 +147,7 @@ def _one_line(text: str) -> str:
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from . import solve_problem
+    from .api import solve_problem
     from .io import dump_solution, dumps, load_problem, solution_to_dict
     from .units import check_units
 

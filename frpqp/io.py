@@ -73,12 +73,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .basis import from_paper, to_paper
-from .certificate import Certificate
 from .errors import InputError
 from .formations import Formation
 from .poly import polyval
 from .problem import Configuration, Problem, Region
-from .solution import Solution
+from .solution import Certificate, Solution
 
 __all__ = [
     "VERSION",

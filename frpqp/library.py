@@ -60,13 +60,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .basis import from_paper
-from .certificate import Certificate
 from .errors import InfeasibleError, InputError
 from .formations import Formation
+from .plan.certificate import certify
 from .poly import derivative, polyval
 from .problem import Problem, Region
 from .progress import Progress
-from .scp import certify_all
+from .solution import Certificate
 from .trajectory import Trajectory
 
 __all__ = [
@@ -387,7 +387,7 @@ def _solve_edge(task: dict[str, Any], solve: Callable[..., Any] | None = None,
     without the round trip through the file schema.
     """
     if solve is None:
-        from . import solve_problem
+        from .api import solve_problem
 
         solve = solve_problem
     params = task["params"]
@@ -416,7 +416,7 @@ def _mirror_edge(forward: Reconfiguration, params: Mapping[str, Any], initial: A
     coef = from_paper(forward.accel_coeffs, forward.T)
     coef = coef * (-1.0) ** np.arange(coef.shape[-1])
     traj = Trajectory(problem, coef)
-    cert = certify_all(traj)
+    cert = certify(traj)
     if not cert.holds:
         return None
     acc, pos = np.array(traj.accel_coeffs), np.array(traj.pos_coeffs)

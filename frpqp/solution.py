@@ -1,15 +1,79 @@
-"""The answer of :func:`frpqp.solve`: certified trajectories and how they were found."""
+"""The answer of :func:`frpqp.solve`: certified trajectories, their certificate, and how they were found."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any
 
-from .certificate import Certificate
 from .problem import Problem  # noqa: F401  (named by the inherited annotations; pdoc resolves them here)
 from .trajectory import Array, Trajectory  # noqa: F401
 
-__all__ = ["Solution"]
+__all__ = ["Certificate", "Solution"]
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """What holds for a trajectory over all of [0, T], not only at samples.
+
+    Attributes
+    ----------
+    min_separation : float
+        Minimum over t in [0, T] and all pairs of ``||p_i(t) - p_j(t)||`` (inf for one vehicle).
+    pair : tuple of int
+        The pair (i, j), i < j, where it is attained.
+    time : float
+        When (seconds).
+    max_speed, max_accel : float
+        Maxima over [0, T] and vehicles of ``||v_i(t)||`` and ``||a_i(t)||``.
+    speed_vehicle, accel_vehicle : int
+        Which vehicle attains them.
+    speed_time, accel_time : float
+        When.
+    region_violation : float
+        Largest excess of any region-bound vehicle over its box (<= 0 when all hold;
+        -inf when there are no regions).
+    region_vehicle : int
+        The vehicle of that excess (-1 without regions).
+    region_time : float
+        When.
+    boundary_error : float
+        Largest relative mismatch of p, v, a at t = 0 and t = T with the problem's.
+    eps, v_max, a_max : float or None
+        The bounds that were checked.
+    holds : bool
+        Every bound holds (separation >= eps, limits, regions, boundary error <= 1e-8).
+    """
+
+    min_separation: float
+    pair: tuple[int, int]
+    time: float
+    max_speed: float
+    speed_vehicle: int
+    speed_time: float
+    max_accel: float
+    accel_vehicle: int
+    accel_time: float
+    region_violation: float
+    region_vehicle: int
+    region_time: float
+    boundary_error: float
+    eps: float
+    v_max: float | None
+    a_max: float | None
+    holds: bool
+
+    def describe(self) -> str:
+        """One line per checked bound, for people."""
+        i, j = self.pair
+        lines = [
+            f"min separation {self.min_separation:.6g} (eps {self.eps:g}) between {i} and {j} at t = {self.time:.4g} s",
+            f"max speed {self.max_speed:.6g}" + (f" (v_max {self.v_max:g})" if self.v_max else ""),
+            f"max accel {self.max_accel:.6g}" + (f" (a_max {self.a_max:g})" if self.a_max else ""),
+        ]
+        if self.region_vehicle >= 0:
+            lines.append(f"region excess {self.region_violation:.3g} (vehicle {self.region_vehicle})")
+        lines.append("holds" if self.holds else "DOES NOT HOLD")
+        return "\n".join(lines)
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 import frpqp
-from frpqp.certificate import certify
+from frpqp.plan.certificate import certify
 from frpqp.problem import Configuration, Problem
 from frpqp.solution import Solution
 from frpqp.trajectory import Trajectory

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import frpqp
-from frpqp.certificate import certify
+from frpqp.plan.certificate import certify
 from frpqp.poly import poly_norm_max, poly_norm_min
 from frpqp.trajectory import Trajectory
 
@@ -91,7 +91,7 @@ def test_poly_norm_rejects_bad_interval():
 
 
 def _full_certificate(traj: Trajectory):
-    from frpqp.certificate import certificate_from, check
+    from frpqp.plan.certificate import certificate_from, check
 
     return certificate_from(traj.problem, check(traj))
 
@@ -128,7 +128,7 @@ def test_pruned_certificate_equals_the_exhaustive_one(seed, n, d, K, T, spread, 
 
 def test_pruned_certificate_by_chunks(monkeypatch):
     """Beyond a chunk of pairs the bounds are taken chunk by chunk; the certificate is unchanged."""
-    import frpqp.certificate as C
+    import frpqp.plan.certificate as C
 
     traj = random_trajectory(7, 30, 2, 5, 20.0, 50.0)
     want = _full_certificate(traj)

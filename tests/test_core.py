@@ -8,7 +8,7 @@ from scipy.integrate import quad
 
 import frpqp
 from frpqp import paper
-from frpqp.scp import SCPOptions, run_scp
+from frpqp.plan.scp import SCPOptions, run_scp
 
 
 @pytest.mark.parametrize("backend", frpqp.available_backends())
@@ -71,7 +71,7 @@ def test_cost_never_rises_once_feasible():
     The rows ask eps (1 + margin) and regions shrunk by the same margin, so "feasible"
     here means the certified minimum separation and region excess clear that margin.
     """
-    from frpqp.scp import _MARGIN
+    from frpqp.plan.rows import MARGIN as _MARGIN
 
     compared = 0
     for a, b in paper.reconfigurations():
@@ -168,7 +168,7 @@ def test_second_order_cones_where_the_backend_has_them():
 
 
 def test_auto_backend_is_daqp_for_formations_and_osqp_beyond():
-    from frpqp.scp import _auto_backend
+    from frpqp.qp.select import auto_backend as _auto_backend
 
     sol = frpqp.solve_problem(paper.problem("line", "wedge"), backend="auto")
     assert sol.backend == "daqp" and sol.certificate.holds
@@ -179,7 +179,7 @@ def test_auto_backend_is_daqp_for_formations_and_osqp_beyond():
 
 def test_daqp_too_large_to_stay_dense_falls_back(monkeypatch):
     from frpqp.qp.daqp_ import DAQPBackend
-    from frpqp.scp import BackendFallbackWarning
+    from frpqp.qp.select import BackendFallbackWarning
 
     monkeypatch.setattr(DAQPBackend, "max_dense", 10)
     with pytest.warns(BackendFallbackWarning, match="daqp"):

@@ -47,7 +47,7 @@ from frpqp.io import (
 )
 from frpqp.library import Library, LibraryError, build_library, load_library
 from frpqp.qp import QPBackend, QPResult, make_backend
-from frpqp.scp import BackendFallbackWarning
+from frpqp.qp.select import BackendFallbackWarning
 from frpqp.units import UnitsError, check_units
 
 ROOT = Path(__file__).resolve().parents[1]

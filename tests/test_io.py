@@ -13,7 +13,6 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import frpqp.paper as paper
-from frpqp.certificate import Certificate
 from frpqp.errors import FrpqpError, InputError
 from frpqp.formations import Formation, grid
 from frpqp.io import (
@@ -32,7 +31,7 @@ from frpqp.io import (
     solution_to_dict,
 )
 from frpqp.problem import Configuration, Problem, Region
-from frpqp.solution import Solution
+from frpqp.solution import Certificate, Solution
 
 
 @pytest.fixture(scope="module")

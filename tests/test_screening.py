@@ -7,14 +7,14 @@ import pytest
 import scipy.sparse as sp
 
 from frpqp import paper
+from frpqp.plan.screening import Grid
+from frpqp.plan.variables import Variables as _SCP
 from frpqp.qp.base import _copy_csc, csc_with_values, diagonal_csc, upper_triangle
-from frpqp.scp import _SCP, SCPOptions
-from frpqp.screening import Grid
 
 
 def _grid(n: int = 101) -> Grid:
     problem = paper.problem("line", "diamond")
-    scp = _SCP(problem, SCPOptions())
+    scp = _SCP(problem)
     return Grid(problem, scp.basis, scp.c_part, n)
 
 

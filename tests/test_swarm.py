@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import frpqp
-from frpqp.certificate import certify as certify_every_pair
-from frpqp.certificate import pair_minima
-from frpqp.culling import near_pairs, swept_boxes
-from frpqp.scp import SCPOptions, run_scp
+from frpqp.plan.certificate import certify as certify_every_pair
+from frpqp.plan.certificate import pair_minima
+from frpqp.plan.culling import all_pairs, near_pairs, swept_boxes
+from frpqp.plan.scp import SCPOptions, run_scp
 from frpqp.swarm import protocol_problem, random_transition
 from frpqp.trajectory import Trajectory
 
@@ -38,7 +38,7 @@ def test_culling_is_conservative(seed, n, K, radius, windows):
 def test_certificate_over_culled_pairs_equals_all_pairs():
     sol = frpqp.solve(*random_transition(80, 5.0, seed=3), T=10, eps=0.35, K=6, assign=True)
     cert = frpqp.certify(sol)  # culled pairs proven by their boxes
-    full = certify_every_pair(sol)  # every one of the 3160 pairs, exactly
+    full = certify_every_pair(sol, all_pairs(sol.n_vehicles))  # every one of the 3160 pairs, exactly
     assert cert.holds and full.holds
     assert cert.min_separation == pytest.approx(full.min_separation, rel=1e-12)
     assert cert.pair == full.pair
@@ -58,9 +58,9 @@ def test_unconstrained_optimum_that_certifies_needs_no_qp():
     assert sol.iterations == 0 and sol.history == [] and sol.status == "converged"
     assert sol.certificate.holds
     # It is the unconstrained minimum-energy solution (z = 0), which no admissible trajectory undercuts.
-    from frpqp.scp import _SCP, SCPOptions
+    from frpqp.plan.variables import Variables as _SCP
 
-    assert sol.cost == pytest.approx(_SCP(sol.problem, SCPOptions()).cost_const, rel=1e-12)
+    assert sol.cost == pytest.approx(_SCP(sol.problem).cost_const, rel=1e-12)
 
 
 @pytest.mark.parametrize("method", ["split", "central"])

@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from frpqp import certify
 from frpqp.basis import basis as get_basis
-from frpqp.certificate import Certificate
+from frpqp.solution import Certificate
 from frpqp.trajectory import Trajectory
 
 
@@ -80,7 +80,7 @@ def solve_ipopt(
     import casadi as ca
 
     if assign:
-        from frpqp.api import assign_goals
+        from frpqp.plan.assignment import assign_goals
 
         problem, _ = assign_goals(problem)
     t_build = time.perf_counter()

@@ -20,19 +20,21 @@ certificate is the exhaustive one (:func:`check`), which tests compare it with.
 from __future__ import annotations
 
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .poly import bounds, extrema, horner, real_roots, squared_norm, stacked_squares, to_monomial
-from .problem import Problem
-from .trajectory import Trajectory
+from ..poly import bounds, extrema, horner, real_roots, squared_norm, stacked_squares, to_monomial
+from ..problem import Problem
+from ..solution import Certificate
+from ..trajectory import Trajectory
+from .culling import all_pairs, near_pairs_of
 
 __all__ = [
-    "Certificate", "Checks", "all_pairs", "check", "pair_dips", "certificate_from", "certify", "pair_minima",
+    "Checks", "check", "check_all", "pair_dips", "certificate_from", "certify", "pair_minima",
 ]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
@@ -116,71 +118,6 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
     below = ~np.isnan(roots) & (vals < threshold**2)
     index, k = np.nonzero(below)
     return index, roots[index, k]
-
-
-@dataclass(frozen=True)
-class Certificate:
-    """What holds for a trajectory over all of [0, T], not only at samples.
-
-    Attributes
-    ----------
-    min_separation : float
-        Minimum over t in [0, T] and all pairs of ``||p_i(t) - p_j(t)||`` (inf for one vehicle).
-    pair : tuple of int
-        The pair (i, j), i < j, where it is attained.
-    time : float
-        When (seconds).
-    max_speed, max_accel : float
-        Maxima over [0, T] and vehicles of ``||v_i(t)||`` and ``||a_i(t)||``.
-    speed_vehicle, accel_vehicle : int
-        Which vehicle attains them.
-    speed_time, accel_time : float
-        When.
-    region_violation : float
-        Largest excess of any region-bound vehicle over its box (<= 0 when all hold;
-        -inf when there are no regions).
-    region_vehicle : int
-        The vehicle of that excess (-1 without regions).
-    region_time : float
-        When.
-    boundary_error : float
-        Largest relative mismatch of p, v, a at t = 0 and t = T with the problem's.
-    eps, v_max, a_max : float or None
-        The bounds that were checked.
-    holds : bool
-        Every bound holds (separation >= eps, limits, regions, boundary error <= 1e-8).
-    """
-
-    min_separation: float
-    pair: tuple[int, int]
-    time: float
-    max_speed: float
-    speed_vehicle: int
-    speed_time: float
-    max_accel: float
-    accel_vehicle: int
-    accel_time: float
-    region_violation: float
-    region_vehicle: int
-    region_time: float
-    boundary_error: float
-    eps: float
-    v_max: float | None
-    a_max: float | None
-    holds: bool
-
-    def describe(self) -> str:
-        """One line per checked bound, for people."""
-        i, j = self.pair
-        lines = [
-            f"min separation {self.min_separation:.6g} (eps {self.eps:g}) between {i} and {j} at t = {self.time:.4g} s",
-            f"max speed {self.max_speed:.6g}" + (f" (v_max {self.v_max:g})" if self.v_max else ""),
-            f"max accel {self.max_accel:.6g}" + (f" (a_max {self.a_max:g})" if self.a_max else ""),
-        ]
-        if self.region_vehicle >= 0:
-            lines.append(f"region excess {self.region_violation:.3g} (vehicle {self.region_vehicle})")
-        lines.append("holds" if self.holds else "DOES NOT HOLD")
-        return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -311,15 +248,6 @@ def _pair_array(pairs: Array | None, n: int) -> Array:
     return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
 
 
-@lru_cache(maxsize=64)
-def all_pairs(n: int) -> Array:
-    """Every pair (i, j), i < j, of n vehicles: int64 (n (n-1) / 2, 2), cached, read-only."""
-    iu, ju = np.triu_indices(n, k=1)
-    out = np.stack([iu, ju], axis=1).astype(np.int64)
-    out.setflags(write=False)
-    return out
-
-
 def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_local: int = 0) -> Checks:
     """Exact extrema over [0, T] for the given pairs (default all) and every vehicle.
 
@@ -424,8 +352,8 @@ def _certificate(problem: Problem, min_sep: float, pair: tuple[int, int], t_sep:
     )
 
 
-def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
-    """Certify a trajectory against its problem's bounds over all of [0, T].
+def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
+    """Certify a trajectory against its problem's bounds over all of [0, T], for the given pairs.
 
     The certificate of ``certificate_from(problem, check(traj, pairs))``, found with
     less work: pairs and vehicles whose Bernstein bounds show that they cannot attain
@@ -506,3 +434,54 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
         float(np.sqrt(max(fmax[ia], 0.0))), ia - n, (float(xmax[ia]) + 1.0) * to_t, *region,
         _boundary_error(problem, traj.series),
     )
+
+
+def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
+    """Certify trajectories against their problem's bounds over all of [0, T]: the one way to certify.
+
+    Every pair is covered: exactly where the swept boxes of :mod:`frpqp.plan.culling`
+    cannot prove the pair farther apart than the minimum found, by those boxes elsewhere
+    (the culling radius is raised to the exact minimum found until that minimum is no
+    larger than it, so the reported minimum is the minimum over all pairs). Pairs and
+    vehicles whose Bernstein bounds show that they cannot attain an extremum skip the
+    exact root finding: the result equals ``certificate_from(problem, check(traj))``
+    (tests compare the two).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Trajectories (a solution, a library edge, ...).
+    pairs : ndarray of int, shape (P, 2), optional
+        Only these pairs: a caller that passes them must have proved the others apart.
+
+    Returns
+    -------
+    Certificate
+    """
+    if pairs is not None:
+        return _certify_pairs(traj, pairs)
+    return _over_all_pairs(traj, lambda p: (None, _certify_pairs(traj, p)))[1]
+
+
+def check_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
+    """:func:`certify` over every pair, with the per-pair and per-vehicle :class:`Checks` it is built from."""
+
+    def run(pairs: Array) -> tuple[Checks, Certificate]:
+        ch = check(traj, pairs, n_local=n_local)
+        return ch, certificate_from(traj.problem, ch)
+
+    return _over_all_pairs(traj, run)
+
+
+def _over_all_pairs(traj: Trajectory, run: Callable[[Array], tuple[Any, Certificate]]) -> tuple[Any, Certificate]:
+    """``run`` on the pairs within the culling radius, widened until the minimum found lies within it."""
+    problem = traj.problem
+    radius = problem.eps
+    n = problem.n_vehicles
+    while True:
+        pairs = near_pairs_of(traj.series[0], radius)
+        out = run(pairs)
+        cert = out[1]
+        if cert.min_separation <= radius or len(pairs) == n * (n - 1) // 2:
+            return out
+        radius = cert.min_separation * (1.0 + 1e-9) if np.isfinite(cert.min_separation) else 2.0 * radius

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .basis import Basis
-from .problem import Problem
+from ..basis import Basis
+from ..problem import Problem
 
 __all__ = ["Grid", "Screen"]
 

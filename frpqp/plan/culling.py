@@ -18,11 +18,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from .poly import bernstein_on_parts, legendre_x_to_monomial
+from ..poly import bernstein_on_parts, legendre_x_to_monomial
 
-__all__ = ["swept_boxes", "near_pairs"]
+__all__ = ["swept_boxes", "near_pairs", "near_pairs_of", "all_pairs", "ALL_PAIRS"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+ALL_PAIRS = 4096  # up to this many pairs every pair is checked; beyond, swept-box culling decides
 
 
 @lru_cache(maxsize=32)
@@ -86,3 +88,28 @@ def near_pairs(lower: Array, upper: Array, radius: float) -> Array:
         return np.empty((0, 2), dtype=np.int64)
     key = np.unique(np.concatenate(keys))
     return np.stack([key // n, key % n], axis=1)
+
+
+@lru_cache(maxsize=64)
+def all_pairs(n: int) -> Array:
+    """Every pair (i, j), i < j, of n vehicles: int64 (n (n-1) / 2, 2), cached, read-only."""
+    iu, ju = np.triu_indices(n, k=1)
+    out = np.stack([iu, ju], axis=1).astype(np.int64)
+    out.setflags(write=False)
+    return out
+
+
+def near_pairs_of(pos_series: Array, radius: float) -> Array:
+    """Pairs that may come within ``radius``: all pairs of a small group, else those :func:`near_pairs` keeps.
+
+    Parameters
+    ----------
+    pos_series : ndarray, shape (N, D, n)
+        Legendre series in x of the positions.
+    radius : float
+    """
+    n = pos_series.shape[0]
+    if n * (n - 1) // 2 <= ALL_PAIRS:
+        return all_pairs(n)
+    lower, upper = swept_boxes(pos_series)
+    return near_pairs(lower, upper, radius)

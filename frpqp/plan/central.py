@@ -1,0 +1,91 @@
+"""The central step: one QP over every vehicle's free coefficients and one slack per constrained pair.
+
+The QP is ``min sum W ||z||^2 + sum_pairs (rho s + rho s^2 / (2 eps))`` subject to the rows
+of :class:`~frpqp.plan.rows.Rows`. The slack's L1 part keeps the penalty exact (s = 0
+whenever the row multipliers stay below rho); the small quadratic part keeps the QP
+strongly convex, which first-order solvers (OSQP) need to converge fast. Between pattern
+changes the backend keeps its factorisation and is only updated (values, warm start).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InfeasibleError
+from ..qp.base import diagonal_csc
+from ..qp.select import BackendChain, auto_backend, backend_names, is_auto
+from .rows import Rows
+from .variables import Variables
+
+__all__ = ["CentralStep"]
+
+Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+
+class CentralStep:
+    """The central QP of each iteration, solved by a backend chain (``"auto"`` resolved at the first rows).
+
+    Parameters
+    ----------
+    var : Variables
+        The solve's free coefficients.
+    backend : str, QPBackend or sequence of them
+        As :class:`~frpqp.plan.scp.SCPOptions` takes it.
+    """
+
+    def __init__(self, var: Variables, backend: Any) -> None:
+        self.var = var
+        self._backend = backend
+        self.chain: BackendChain | None = None if is_auto(backend) else BackendChain(backend_names(backend))
+        self._x: Array | None = None
+        self._need_setup = True
+
+    @property
+    def name(self) -> str:
+        """Name of the backend solving the QPs now ("auto" before the first rows)."""
+        return self.chain.backend.name if self.chain is not None else "auto"
+
+    @property
+    def supports_soc(self) -> bool:
+        """Whether the backend takes second-order cones (exact speed and acceleration bounds)."""
+        return self.chain is not None and self.chain.backend.supports_soc
+
+    def reset(self, rows: Rows) -> None:
+        """The rows' pattern changed: the next solve sets the backend up anew (and picks it, for "auto")."""
+        if self.chain is None:
+            self.chain = BackendChain(backend_names(auto_backend(self.var.n_z, rows.shape), self._backend))
+        self._need_setup = True
+        self._x = None
+
+    def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
+        """Free coefficients (N, D, nz) of the QP linearised at ``z_lin``, and the largest slack."""
+        if self.chain is None:
+            self.reset(rows)
+        assert self.chain is not None
+        var = self.var
+        pr = var.problem
+        n_pairs = len(rows.pairs)
+        P = diagonal_csc(np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free),
+                                         np.full(n_pairs, rho / pr.eps)]))
+        q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)])
+        Ax, l = rows.linearise(z_lin, moving)
+        if self._need_setup:
+            self.chain.setup(P, q, rows.matrix(Ax), l, rows.u, rows.soc)
+            self._need_setup = False
+            x0 = None
+        else:
+            self.chain.update(Ax=Ax, l=l, q=q, Px=P.data)
+            x0 = self._x
+        res = self.chain.solve(x0)
+        if res.infeasible:
+            raise InfeasibleError(
+                "the speed, acceleration or region bounds cannot all hold at the sample times "
+                f"(QP backend {self.chain.backend.name!r}: {res.status}); relax a_max, v_max, the regions or T",
+                kind="limits",
+            )
+        self._x = x = res.x
+        z = x[: var.n_z].reshape(z_lin.shape)
+        return z, float(np.max(x[var.n_z :], initial=0.0))

@@ -1,0 +1,310 @@
+"""Sequential convexification of the FRP problem: the iteration loop.
+
+Variables are the free input coefficients ``z`` (N, D, K-3) left once the boundary
+conditions are eliminated (:mod:`frpqp.plan.variables`), plus one slack per constrained
+pair. At iterate z̄, each separation row (pair i, j at normalised time s) is the
+half-space ``n̄^T (p_i(s) - p_j(s)) + slack_ij >= eps`` with ``n̄`` the unit vector of the
+iterate's separation: it lies inside ``||p_i - p_j|| >= eps``, so once an iterate is
+feasible at the rows every later one is, and the cost does not rise. Slacks carry an
+exact L1 penalty raised while they stay positive. Most rows *move* with the iterate's
+dips (:mod:`frpqp.plan.rows`).
+
+The first linearisation point is the unconstrained optimum itself (returned without a QP
+when it certifies), or, where vehicles nearly coincide there, that optimum bent to each
+vehicle's right. Only pairs that come near get rows (:mod:`frpqp.plan.culling`), added
+as the iteration finds them. Every candidate answer is certified in continuous time
+(:mod:`frpqp.plan.certificate`); where the certificate still finds a violation, its worst
+times become static rows (lazy constraint generation). Each QP is the central one
+(:mod:`frpqp.plan.central`) or one small QP per vehicle (:mod:`frpqp.plan.split`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InfeasibleError, InputError
+from ..problem import Problem
+from ..qp import QPBackend
+from ..solution import Solution
+from ..trajectory import Trajectory
+from .central import CentralStep
+from .certificate import Certificate, Checks, certify, check_all, pair_dips
+from .culling import near_pairs_of
+from .diagnosis import diagnose
+from .rows import DIPS, SPLIT_SPREAD, SPREAD, Rows
+from .screening import Grid, Screen
+from .split import SplitStep
+from .variables import Variables
+
+__all__ = ["SCPOptions", "run_scp", "CENTRAL_MAX"]
+
+Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+_SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
+_NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
+CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
+_START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
+
+
+@dataclass(frozen=True)
+class SCPOptions:
+    """Settings of the iteration.
+
+    Attributes
+    ----------
+    backend : str, QPBackend or sequence of them
+        QP backend name(s) or instance(s); after a failure the next one takes over (with a
+        warning). A single name also brings the other installed persistent backends as fallbacks.
+        ``"auto"`` picks DAQP for QPs small enough to keep dense (formation-size problems,
+        where its active set beats ADMM) and OSQP beyond.
+    tol : float
+        Stop when a certified iterate lowers the cost by less than ``tol`` (relative).
+    max_iter : int
+        QPs at most.
+    callback : callable, optional
+        Called as ``callback(iteration, trajectory)`` after every QP (for progress
+        displays and tests); its return value is ignored.
+    method : {"auto", "central", "split"}
+        "central": one QP over all vehicles, solved by ``backend``; "split": one QP per
+        vehicle with every separation half-space split at the pair's midpoint (see
+        :class:`_SplitStep`); "auto": central up to 300 free coefficients, split beyond.
+    """
+
+    backend: str | QPBackend | tuple[str | QPBackend, ...] = "auto"
+    tol: float = 1e-4
+    max_iter: int = 100
+    callback: Callable[[int, Trajectory], object] | None = None
+    method: str = "auto"
+
+
+def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
+    """Solve ``problem`` by sequential convexification and certify the answer.
+
+    With ``method="auto"``, groups beyond 300 free coefficients are solved by split
+    (per-vehicle) QPs first; should those not reach a certified answer, the central QP
+    takes over from scratch (its time adds to ``solve_time``).
+
+    Returns
+    -------
+    Solution
+        Certified (``solution.certificate.holds``).
+
+    Raises
+    ------
+    InfeasibleError
+        No certified iterate within ``max_iter``, slacks that never vanish, or limits
+        that cannot hold; the error names the pair (or vehicle), the time and the
+        violation left.
+    """
+    options = options or SCPOptions()
+    if options.method not in ("auto", "central", "split"):
+        raise InputError(f"method: expected 'auto', 'central' or 'split', got {options.method!r}")
+    n_z = problem.n_vehicles * problem.dim * (problem.K - 3)
+    if options.method == "central" or (options.method == "auto" and n_z <= CENTRAL_MAX):
+        return _Loop(problem, options, split=False).run()
+    t0 = time.perf_counter()
+    try:
+        return _Loop(problem, options, split=True).run()
+    except InfeasibleError:
+        if options.method == "split":
+            raise
+    sol = _Loop(problem, options, split=False).run()
+    return replace(sol, solve_time=time.perf_counter() - t0)
+
+
+class _Loop:
+    """One sequential-convexification solve, with split (per-vehicle) or central QPs."""
+
+    def __init__(self, problem: Problem, options: SCPOptions, split: bool) -> None:
+        self.t_start = time.perf_counter()
+        self.problem, self.options = problem, options
+        self.var = var = Variables(problem)
+        self.near = problem.eps * (1.0 + _NEAR)
+        self.grid = Grid(problem, var.basis, var.c_part, 4 * (problem.n_samples + 1) + 1)
+        self.step: SplitStep | CentralStep = SplitStep(var) if split else CentralStep(var, options.backend)
+        self.rho = 10.0 * max(var.cost_const, 1e-12) / problem.eps * max(1.0, problem.n_samples / 4)
+        self.rho_max = self.rho * 1e8
+        self.history: list[dict[str, Any]] = []
+        self.candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
+        self.closest: tuple[float, Array] | None = None
+
+    def screen_near(self, z: Array) -> tuple[Array, Screen]:
+        """The pairs that may come near at iterate z, and the grid's screen of them."""
+        cand = near_pairs_of(self.var.series(z), self.near)
+        return cand, self.grid.screen(z, cand, DIPS)
+
+    def solution(self, z: Array, cert: Certificate, iterations: int, status: str) -> Solution:
+        """The answer: a certified iterate."""
+        return Solution(problem=self.problem, coef=self.var.coef(z), certificate=cert, iterations=iterations,
+                        history=self.history, status=status, solve_time=time.perf_counter() - self.t_start,
+                        backend=self.step.name)
+
+    def first_point(self) -> tuple[Array, Array, Screen, Solution | None]:
+        """The first linearisation point, or the answer when the unconstrained optimum certifies.
+
+        The unconstrained optimum z = 0, unless two vehicles come close to coinciding there
+        (normals undefined); then the perturbed start breaks the tie.
+        """
+        var, eps = self.var, self.problem.eps
+        z = np.zeros(var.shape)
+        cand, screen = self.screen_near(z)
+        if screen.feasible:
+            # The unconstrained optimum keeps every bound on the grid: if it certifies, it is the
+            # global optimum, found without a QP (iterations 0, empty history).
+            first = certify(Trajectory(self.problem, var.coef(z)))
+            if first.holds:
+                return z, cand, screen, self.solution(z, first, 0, "converged")
+        if screen.min_dist < _START_MIN * eps:
+            z = var.perturbed_start()
+            cand, screen = self.screen_near(z)
+        return z, cand, screen, None
+
+    def run(self) -> Solution:
+        """Iterate until a certified iterate settles; the best certified one otherwise."""
+        problem, options, var, step = self.problem, self.options, self.var, self.step
+        T, eps = problem.T, problem.eps
+        z_lin, cand, screen, done = self.first_point()
+        if done is not None:
+            return done
+        limits = problem.v_max is not None or problem.a_max is not None
+        rows = Rows(var, self.grid, cand[screen.pair_min < self.near],
+                    spread=SPLIT_SPREAD if isinstance(step, SplitStep) else SPREAD,
+                    use_soc=isinstance(step, CentralStep) and step.supports_soc and limits)
+        if isinstance(step, CentralStep):
+            step.reset(rows)
+        moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
+        prev_cost = np.inf
+        stuck = 0
+        it = 0
+        for it in range(1, options.max_iter + 1):
+            z, slack = step.solve(rows, z_lin, moving, self.rho)
+            cost = var.cost(z)
+            settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
+            holds: bool | None = None
+            ch: Checks | None = None
+            cert: Certificate | None = None
+            traj = Trajectory(problem, var.coef(z))
+            if settled or it == options.max_iter:
+                # A candidate answer: certify it exactly, before the grid screen, which only an
+                # iterate that goes on needs.
+                cert = certify(traj)
+                holds = cert.holds
+            if not holds:
+                cand, screen = self.screen_near(z)
+                moving = _moving(rows, cand, screen.dips, moving)
+                if isinstance(step, SplitStep):
+                    # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
+                    # the first untangles crossings, the second then lowers the cost without raising it.
+                    step.sequential = not screen.feasible
+                violation = eps - screen.min_dist
+                if screen.feasible:
+                    self.candidates.append((cost, it, z))
+                    if cert is not None:  # certified and failed: every pair's lowest dips, for rows
+                        ch, cert = check_all(traj, n_local=DIPS)
+                        moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
+            if cert is not None and (holds or ch is not None):
+                violation = eps - cert.min_separation
+            self.history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
+                                     rows=rows.n_sep, pairs=len(rows.pairs), slack=slack, rho=self.rho))
+            if options.callback is not None:
+                options.callback(it, traj)
+            if holds:
+                assert cert is not None
+                return self.solution(z, cert, it, "converged" if settled else "max_iter")
+            if self.closest is None or violation < self.closest[0]:
+                self.closest = (float(violation), z)
+            grow = rows.add_pairs(cand[screen.pair_min < self.near])  # pairs that came near
+            if slack > _SAMPLE_TOL * eps:
+                if isinstance(step, SplitStep):
+                    # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
+                    # the penalty grows slowly and the iteration goes on.
+                    self.rho = min(self.rho * 2.0, self.rho_max)
+                elif self.rho < self.rho_max:
+                    self.rho *= 10.0
+                else:
+                    stuck += 1
+                    if stuck >= 5:
+                        break
+            elif ch is not None:
+                # Settled, yet a violation the moving rows do not reach: add static rows there.
+                grow += _refine(rows, problem, ch, traj)
+            elif settled and not screen.feasible:
+                grow += _settle(rows, cand, screen, eps)
+            if grow:
+                n_old = len(moving)
+                rows.build()
+                step.reset(rows)
+                fresh = np.full((len(rows.pairs) - n_old, rows.n_moving), 0.5)  # until their dips are seen
+                moving = _moving(rows, cand, screen.dips, np.concatenate([moving, fresh]))
+            z_lin = z
+            prev_cost = cost
+        return self.fallback(it)
+
+    def fallback(self, iterations: int) -> Solution:
+        """No settled iterate certified: the cheapest grid-feasible one that certifies, else the diagnosis."""
+        for _, _, z in sorted(self.candidates, key=lambda c: c[:2])[:20]:
+            cert = certify(Trajectory(self.problem, self.var.coef(z)))
+            if cert.holds:
+                return self.solution(z, cert, iterations, "max_iter")
+        raise diagnose(self.problem, self.var, self.closest, iterations)
+
+
+def _settle(rows: Rows, cand: Array, screen: Screen, eps: float) -> int:
+    """Rows where a settled iterate is still infeasible on the grid; how many were added.
+
+    A limit or region broken between samples, or iterates that alternate between
+    linearisations: rows at the worst grid times (limits, regions) and at the violating
+    dips (pairs) settle both.
+    """
+    bad = screen.pair_min < eps
+    owner = rows.index_of(cand[bad])
+    ok = owner >= 0
+    grow = rows.add("sep", np.repeat(owner[ok], DIPS), screen.dips[bad][ok].ravel())
+    for kind, owners, times in screen.over:
+        grow += rows.add(kind, owners, times)
+    return grow
+
+
+def _moving(rows: Rows, pairs: Array, dips: Array, previous: Array) -> Array:
+    """Moving-row times (P_rows, n_moving) from dips (P, DIPS) found for ``pairs``; others keep theirs.
+
+    Each dip gets rows at the dip and at ``rows.spread`` around it, so that a dip
+    that shifts a little in the next iterate still meets a half-space.
+    """
+    out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
+    idx = rows.index_of(pairs)
+    ok = idx >= 0
+    out[idx[ok]] = (dips[ok][:, :, None] + rows.spread).reshape(-1, rows.n_moving)
+    return out
+
+
+def _refine(rows: Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
+    """Add rows where bounds are violated; return how many were added.
+
+    A violating pair gets a row at every dip of its distance below eps (1 + 1e-4),
+    not only at its worst one, so one round usually settles it.
+    """
+    T = problem.T
+    added = 0
+    bad = np.flatnonzero(ch.pair_dist < problem.eps)
+    if bad.size:
+        pairs = ch.pairs[bad]
+        added += rows.add_pairs(pairs)
+        idx, x = pair_dips(traj.series[0], pairs, problem.eps * (1.0 + 1e-4))
+        owner = rows.index_of(pairs)
+        added += rows.add("sep", np.concatenate([owner, owner[idx]]),
+                          np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0]))
+    for limit, val, tt in ((problem.v_max, ch.speed, ch.speed_time), (problem.a_max, ch.accel, ch.accel_time)):
+        if limit is not None and np.any(val > limit):
+            over = np.flatnonzero(val > limit)
+            added += rows.add("lim", over, tt[over] / T)
+    reg_bad = np.flatnonzero(ch.region_excess > 0)
+    if reg_bad.size:
+        added += rows.add("reg", reg_bad, ch.region_time[reg_bad] / T)
+    return added

@@ -1,0 +1,114 @@
+"""The free coefficients of one solve and what they give: coefficients, cost, geometry, first points.
+
+With the boundary conditions eliminated (:mod:`frpqp.basis`), every admissible input is
+``c = c_part + z Z^T``: the variables of every QP are the free coefficients ``z``
+(N, D, K-3), and the cost is ``sum W ||z||^2`` plus a constant, so ``z = 0`` is the
+unconstrained optimum.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..basis import basis
+from ..problem import Problem
+
+__all__ = ["Variables"]
+
+Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+_PERTURB = 0.25  # the perturbed start passes every vehicle eps/4 to its right
+
+
+def _lateral(chord: Array) -> Array:
+    """Deterministic unit vector to the right of each chord (N, D); zero where undefined."""
+    n, d = chord.shape
+    out = np.zeros_like(chord)
+    if d == 2:
+        out = np.stack([chord[:, 1], -chord[:, 0]], axis=1)
+    elif d >= 3:  # to the right in the (x, y, z) subspace
+        out = np.zeros_like(chord)
+        out[:, :3] = np.cross(chord[:, :3], np.array([0.0, 0.0, 1.0]))
+        flat = np.linalg.norm(out, axis=1) < 1e-12 * (1 + np.linalg.norm(chord, axis=1))
+        out[flat, :3] = np.cross(chord[flat, :3], np.array([1.0, 0.0, 0.0]))
+    norm = np.sqrt(np.einsum("nd,nd->n", out, out))[:, None]
+    return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)
+
+
+class Variables:
+    """The free coefficients of one sequential-convexification solve, and the constants they need."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        self.basis = b = basis(problem.K, problem.T)
+        N, D, nz = problem.n_vehicles, problem.dim, b.n_free
+        init, fin = problem.initial, problem.final
+        r = b.boundary_data(init.p, init.v, init.a, fin.p, fin.v, fin.a)  # (N, D, 4)
+        self.c_part = r @ b.particular.T  # (N, D, K+1)
+        self.cost_const = float(np.vdot(problem.W, (self.c_part**2) @ b.energy_diag))
+        self._w = np.ascontiguousarray(problem.W[:, :, None])  # (N, D, 1): weights of the free coefficients
+        self.n_z = N * D * nz
+        self.col = np.arange(self.n_z).reshape(N, D, nz)
+        self.length_scale = 1.0 + max(float(np.abs(init.p).max()), float(np.abs(fin.p).max()))
+        # Positions in the basis's position features: p(s) = X(s) @ (base_feat + psi_feat z).
+        self.psi_feat = b.position_coeffs @ b.nullspace  # (K+3, nz)
+        feat = np.einsum("jk,ndk->njd", b.position_coeffs, self.c_part)  # (N, K+3, D)
+        feat[:, 0] += init.p + 0.5 * problem.T * init.v
+        feat[:, 1] += 0.5 * problem.T * init.v
+        self.base_feat = feat
+
+    @cached_property
+    def right(self) -> Array:
+        """Deterministic unit vector to the right of each vehicle's chord (N, D): the tie break."""
+        return _lateral(self.problem.final.p - self.problem.initial.p)
+
+    # ---- iterate geometry --------------------------------------------------------------
+    def base_velocity(self, veh: Array, phi_v: Array) -> Array:
+        """Velocity of the particular solution at the rows: (R, D)."""
+        return self.problem.initial.v[veh] + np.einsum("rk,rdk->rd", phi_v, self.c_part[veh])
+
+    def base_accel(self, veh: Array, phi_a: Array) -> Array:
+        """Acceleration of the particular solution at the rows: (R, D)."""
+        return np.einsum("rk,rdk->rd", phi_a, self.c_part[veh])
+
+    def tie_direction(self, I: Array, J: Array) -> Array:
+        """Deterministic normal where p_i = p_j exactly: their right-hand directions' difference."""
+        d = self.right[I] - self.right[J]
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        e0 = np.zeros_like(d)
+        e0[:, 0] = 1.0
+        return np.where(norm > 1e-12, d / np.where(norm > 0, norm, 1.0), e0)
+
+    def perturbed_start(self) -> Array:
+        """The tie-breaking first linearisation point: the unconstrained optimum bent eps/4 to each vehicle's right.
+
+        Used where vehicles come within ``_START_MIN`` eps of each other at the unconstrained optimum.
+        """
+        b = self.basis
+        phi_p, _, _ = b.input_matrices(np.array([0.5]))
+        psi = (phi_p @ b.nullspace)[0]
+        amp = _PERTURB * self.problem.eps
+        return amp * self.right[:, :, None] * (psi / (psi @ psi))[None, None, :]
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """Shape (N, D, K-3) of the free coefficients z."""
+        pr = self.problem
+        return (pr.n_vehicles, pr.dim, self.basis.n_free)
+
+    def series(self, z: Array) -> Array:
+        """Legendre series in x (N, D, K+3) of the positions for free coefficients z."""
+        init = self.problem.initial
+        return self.basis.series(self.coef(z), init.p, init.v)[0]
+
+    def coef(self, z: Array) -> Array:
+        """Input coefficients (N, D, K+1) for free coefficients z."""
+        return self.c_part + z @ self.basis.nullspace.T
+
+    def cost(self, z: Array) -> float:
+        """J for free coefficients z."""
+        return self.cost_const + float(np.vdot(z, self._w * z))

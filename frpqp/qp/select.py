@@ -1,0 +1,156 @@
+"""Which backend solves a QP: the ``"auto"`` rule, and the chain of fallbacks should one fail."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from ..errors import BackendError, FrpqpError, SolverError
+from . import available_backends, make_backend
+from .base import QPBackend, SOCBlocks
+
+__all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names", "is_auto", "AUTO_MAX_FREE"]
+
+Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+AUTO_MAX_FREE = 300  # free coefficients up to which "auto" may pick DAQP
+
+
+class BackendFallbackWarning(UserWarning):
+    """A QP backend failed mid-iteration and the next installed one took over."""
+
+
+class BackendChain:
+    """The requested backend, and the next installed ones should it fail (in setup, update or solve).
+
+    The problem lives in the current backend (:class:`~frpqp.qp.QPBackend` keeps its own
+    copy, updated in place); a fallback is set up from the failed backend's copy.
+    """
+
+    def __init__(self, names: tuple[str | QPBackend, ...]) -> None:
+        first, *self._rest = names
+        self.backend: QPBackend = first if isinstance(first, QPBackend) else make_backend(first)
+        self._pending: tuple[Any, ...] | None = None  # a problem the backend has not taken yet
+
+    def _problem(self) -> tuple[Any, ...]:
+        if self._pending is not None:
+            return self._pending
+        b = self.backend
+        return (b.P, b.q, b.A, b.l, b.u, b.soc)
+
+    def _switch(self, reason: str) -> None:
+        failed = self.backend.name
+        problem = self._problem()
+        soc = problem[5]
+        while True:
+            if not self._rest:
+                raise SolverError(f"QP backend {failed!r} {reason}, and no other backend is left to try")
+            nxt = self._rest.pop(0)
+            candidate = nxt if isinstance(nxt, QPBackend) else make_backend(nxt)
+            if soc is None or candidate.supports_soc:
+                break
+        self.backend = candidate
+        warnings.warn(f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
+                      BackendFallbackWarning, stacklevel=5)
+        self._setup_current(problem)
+
+    def _setup_current(self, problem: tuple[Any, ...]) -> None:
+        self._pending = problem
+        try:
+            self.backend.setup(*problem)
+        except FrpqpError:
+            raise
+        except Exception as exc:  # a backend's own failure, whatever its type
+            self._switch(f"failed in setup ({type(exc).__name__}: {exc})")
+            return
+        self._pending = None
+
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array,
+              soc: SOCBlocks | None = None) -> None:
+        """Set a new problem up in the current backend (falling back should it fail)."""
+        self._setup_current((P, q, A, l, u, soc))
+
+    def update(self, *, q: Array, Ax: Array, l: Array, Px: Array) -> None:
+        """Update values in the current backend (falling back should it fail)."""
+        try:
+            self.backend.update(q=q, Ax=Ax, l=l, Px=Px)
+        except FrpqpError:
+            raise
+        except Exception as exc:
+            self._switch(f"failed in update ({type(exc).__name__}: {exc})")
+
+    def solve(self, x0: Array | None) -> Any:
+        """Solve, warm-started at x0; a backend that fails or gives no usable point hands over."""
+        while True:
+            try:
+                res = self.backend.solve(x0)
+                if res.ok and res.x is not None and np.isfinite(res.x).all():
+                    return res
+                if res.infeasible:
+                    return res
+                reason = f"returned no usable point (status {res.status!r})"
+            except FrpqpError:
+                raise
+            except Exception as exc:
+                reason = f"raised {type(exc).__name__}: {exc}"
+            self._switch(reason)
+            x0 = None
+
+
+def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
+    """The backend of ``backend="auto"``: DAQP or OSQP.
+
+    DAQP up to ``AUTO_MAX_FREE`` free coefficients while A stays well within dense storage
+    (room to grow fourfold), OSQP beyond.
+    """
+    from .daqp_ import DAQPBackend
+
+    m, n = shape
+    if n_z <= AUTO_MAX_FREE and 4 * m * n <= DAQPBackend.max_dense and "daqp" in available_backends():
+        return "daqp"
+    return "osqp"
+
+
+def is_auto(backend: Any) -> bool:
+    """Whether ``backend`` names ``"auto"`` (alone or in a sequence): the choice waits for the QP's size."""
+    if isinstance(backend, str):
+        return backend.strip().lower() == "auto"
+    if isinstance(backend, (tuple, list)):
+        return any(isinstance(b, str) and b.strip().lower() == "auto" for b in backend)
+    return False
+
+
+def backend_names(backend: Any, auto: str | None = None) -> tuple[str | QPBackend, ...]:
+    """The requested backend(s), then the other installed persistent ones as fallbacks.
+
+    ``"auto"`` (alone or in a sequence) stands for ``auto``, the choice of
+    :func:`auto_backend` for the QP at hand. A single name brings the other installed
+    persistent backends as fallbacks; a sequence is taken as it is. A
+    :class:`~frpqp.qp.QPBackend` instance is used as it is (no fallbacks): the way to
+    plug in a solver of one's own.
+    """
+    if isinstance(backend, QPBackend):
+        return (backend,)
+    if not isinstance(backend, (str, tuple, list)) or (
+        not isinstance(backend, str) and not all(isinstance(b, (str, QPBackend)) for b in backend)
+    ):
+        raise BackendError(f"backend: expected a solver name, a QPBackend or a sequence of them, got {backend!r}")
+    if is_auto(backend) and auto is None:
+        raise BackendError("backend: 'auto' is resolved for a QP of known size (auto_backend)")
+
+    def resolve(b: str | QPBackend) -> str | QPBackend:
+        return auto if isinstance(b, str) and b.strip().lower() == "auto" and auto is not None else b
+
+    if isinstance(backend, str):
+        first = resolve(backend)
+        assert isinstance(first, str)
+        others = [b for b in available_backends() if ":" not in b and b != first.strip().lower()]
+        return (first, *others)
+    names = tuple(dict.fromkeys(resolve(b) for b in backend))
+    if not names:
+        raise SolverError("backend: no backend given")
+    return names
