@@ -17,11 +17,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from frpqp import paper
-from frpqp.formations import grid, sphere
-from frpqp.library import build_library
-from frpqp.paper.hybrid import paper_library
+from frpqp.hybrid.formations import grid, sphere
+from frpqp.hybrid.library import build_library
+from frpqp.hybrid.simulator import track
+from frpqp.paper.run import paper_library
 from frpqp.poly import derivative, polyval
-from frpqp.simulator import track
 
 N, STEPS, DT = 1000, 3000, 0.01
 OMEGA, ETA = 10 * np.pi, 0.7
@@ -106,12 +106,11 @@ def _all_pairs():
 
 @pytest.mark.parametrize("workers", [2])
 def test_library_12_pairs_process_pool(benchmark, workers):
-    from frpqp.formations import paper_formations
 
     with ProcessPoolExecutor(max_workers=workers) as pool:
         pool.submit(int).result()  # start the workers outside the timing
         lib = benchmark.pedantic(
-            lambda: build_library(paper_formations(), executor=pool, **KW), rounds=7, iterations=1, warmup_rounds=1
+            lambda: build_library(paper.formation_set(), executor=pool, **KW), rounds=7, iterations=1, warmup_rounds=1
         )
     best = benchmark.stats.stats.min * 1e3
     print(f"\nlibrary, 12 pairs, process pool of {workers} (warm): {best:.0f} ms; "

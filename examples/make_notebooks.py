@@ -41,7 +41,7 @@ time-scales each reconfiguration to v_max and a_max."""),
                "continuous time (UAV1 inside its safety rectangle)."),
         ("code", """\
 from frpqp import paper
-from frpqp.paper.hybrid import paper_library
+from frpqp.paper.run import paper_library
 
 library = paper_library()
 print(f"T = {paper.T:g} s, eps = {paper.eps:g} m, K = {paper.K}")
@@ -84,7 +84,7 @@ import inspect
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist
 
-from frpqp.formations import grid, sphere
+from frpqp.hybrid.formations import grid, sphere
 
 start = grid(100, 3.0, dimension=3).offsets              # z = 0
 shape = sphere(100, 3.0).offsets + np.array([0.0, 0.0, 20.0])
@@ -127,13 +127,13 @@ print(f"{len(flight.paths)} files, {flight.pieces.n_pieces} piece(s) of {flight.
 The paper's formations and library, flown with wind and gusts on every vehicle and sensor noise,
 and with asynchronous switching over a channel that loses messages. A vehicle switches only when
 its own guard holds and its peers' last deltas are fresh; lost messages delay switches but never
-break the invariant. `frpqp.batch.fly` runs R runs at once (vectorised)."""),
+break the invariant. `frpqp.hybrid.batch.fly` runs R runs at once (vectorised)."""),
         ("code", SETUP),
         ("code", """\
 from frpqp import paper
-from frpqp.batch import fly, summarise
-from frpqp.paper.hybrid import paper_library
-from frpqp.simulator import Wind
+from frpqp.hybrid.batch import fly, summarise
+from frpqp.paper.run import paper_library
+from frpqp.hybrid.simulator import Wind
 
 library = paper_library()
 sequence = ["line", "diamond", "wedge"]

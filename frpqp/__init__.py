@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from . import paper
 from .api import certify, solve, solve_problem
-from .controller import time_scale
 from .errors import (
     BackendError,
     BackendNotInstalledError,
@@ -23,6 +22,7 @@ from .errors import (
     ShapeError,
     SolverError,
 )
+from .hybrid.controller import time_scale
 from .problem import Configuration, Problem, Region
 from .qp import available_backends
 from .solution import Certificate, Solution

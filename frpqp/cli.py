@@ -121,8 +121,8 @@ def _describe_infeasible(exc: InfeasibleError) -> str:
 
 
 def _hint(exc: BaseException) -> str:
+    from .hybrid.library import LibraryError
     from .io import DocumentError, DocumentNotFoundError
-    from .library import LibraryError
 
     if isinstance(exc, DocumentNotFoundError) or "no such file" in str(exc):
         return " (check the path)"
@@ -173,9 +173,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _cmd_library_build(args: argparse.Namespace) -> int:
-    from .distributed import executor_for
+    from .executors import executor_for
+    from .hybrid.library import build_library
     from .io import load_formations
-    from .library import build_library
 
     forms = load_formations(args.formations)
     with executor_for(args.scheduler, args.workers, args.scheduler_timeout) as ex, _stdout_to_stderr():
@@ -207,7 +207,7 @@ def _cmd_library_show(args: argparse.Namespace) -> int:
 
 
 def _load_library(path: str) -> Any:
-    from .library import LibraryError, load_library
+    from .hybrid.library import LibraryError, load_library
 
     if not Path(path).is_file():
         raise LibraryError(f"$: {path}: no such file")
@@ -217,10 +217,10 @@ def _load_library(path: str) -> Any:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .batch import simulate_batch
-    from .distributed import executor_for
+    from .executors import executor_for
+    from .hybrid.batch import simulate_batch
+    from .hybrid.simulator import Wind
     from .io import write_json_atomic
-    from .simulator import Wind
 
     lib = _load_library(args.library)
     seeds = args.seeds if args.seeds else list(range(args.runs))
@@ -302,7 +302,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     import numpy as np
 
     from . import paper
-    from .paper.hybrid import paper_library
+    from .paper.run import paper_library
     from .progress import Progress
 
     out = Path(args.output)

@@ -74,7 +74,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .basis import from_paper, to_paper
 from .errors import InputError
-from .formations import Formation
+from .hybrid.formations import Formation
 from .poly import polyval
 from .problem import Configuration, Problem, Region
 from .solution import Certificate, Solution

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from frpqp.automaton import Channel, HybridAutomaton, async_step, keep_mode, reconf_mode, sync_step
 from frpqp.errors import InputError
+from frpqp.hybrid.automaton import Channel, HybridAutomaton, async_step, keep_mode, reconf_mode, sync_step
 
 FORMS = ["line", "diamond", "wedge"]
 EDGES = [("line", "diamond"), ("diamond", "wedge"), ("wedge", "line")]

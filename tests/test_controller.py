@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 from _hybrid_helpers import ACCEL, SPEED, quintic
 
-from frpqp.controller import (
+from frpqp.errors import InputError
+from frpqp.hybrid.controller import (
     ReferenceTable,
     ScaledTrajectory,
     compose_affine,
@@ -11,7 +12,6 @@ from frpqp.controller import (
     setpoint_time,
     time_scale,
 )
-from frpqp.errors import InputError
 from frpqp.poly import derivative, poly_norm_max, polyval
 
 T = 30.0

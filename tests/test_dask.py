@@ -6,14 +6,13 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from frpqp import paper  # noqa: E402
-from frpqp.batch import simulate_batch  # noqa: E402
 from frpqp.cli import main  # noqa: E402
-from frpqp.distributed import ClusterError, dask_executor, map_tasks  # noqa: E402
-from frpqp.formations import paper_formations  # noqa: E402
+from frpqp.executors import ClusterError, dask_executor, map_tasks  # noqa: E402
+from frpqp.hybrid.batch import simulate_batch  # noqa: E402
+from frpqp.hybrid.library import build_library, load_library  # noqa: E402
+from frpqp.hybrid.simulator import Wind  # noqa: E402
 from frpqp.io import dump_formations  # noqa: E402
-from frpqp.library import build_library, load_library  # noqa: E402
-from frpqp.paper.hybrid import paper_library  # noqa: E402
-from frpqp.simulator import Wind  # noqa: E402
+from frpqp.paper.run import paper_library  # noqa: E402
 
 PAIRS = [("line", "diamond"), ("diamond", "wedge"), ("wedge", "line")]
 
@@ -63,7 +62,7 @@ def test_cli_library_build_through_scheduler_address(cluster, local_library, tmp
     assert code == 0
     lib = load_library(out)
     # the CLI has no region flag: compare with a local build without UAV1's region
-    local = build_library(paper_formations(), PAIRS, T=paper.T, eps=paper.eps, K=paper.K,
+    local = build_library(paper.formation_set(), PAIRS, T=paper.T, eps=paper.eps, K=paper.K,
                           center=paper.center, workers=1)
     _same_library(lib, local)
 

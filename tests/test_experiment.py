@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from frpqp import paper
-from frpqp.automaton import keep_mode
-from frpqp.controller import scaled_limits
-from frpqp.paper.hybrid import BALL_RADIUS, paper_library
+from frpqp.hybrid.automaton import keep_mode
+from frpqp.hybrid.controller import scaled_limits
+from frpqp.paper.run import BALL_RADIUS, paper_library
 
 VISITED = ["keep:line", "reconf:line->diamond", "keep:diamond", "reconf:diamond->wedge", "keep:wedge",
            "reconf:wedge->rectangle", "keep:rectangle", "reconf:rectangle->line", "keep:line"]

@@ -3,13 +3,12 @@ import pytest
 
 from frpqp import paper
 from frpqp.errors import InputError, ShapeError
-from frpqp.formations import (
+from frpqp.hybrid.formations import (
     Formation,
     circle,
     diamond,
     grid,
     line,
-    paper_formations,
     rectangle,
     sphere,
     wedge,
@@ -82,7 +81,7 @@ def test_formation_is_frozen_and_read_only():
 
 
 def test_paper_formations():
-    forms = paper_formations()
+    forms = paper.formation_set()
     assert list(forms) == ["line", "diamond", "wedge", "rectangle"]
     for name, f in forms.items():
         np.testing.assert_array_equal(f.offsets, paper.formations[name])

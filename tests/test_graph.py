@@ -4,14 +4,13 @@ import pytest
 
 import frpqp
 from frpqp import paper
-from frpqp.formations import paper_formations
-from frpqp.graph import FormationGraph, UnreachableError
-from frpqp.library import Library, build_library
+from frpqp.hybrid.graph import FormationGraph, UnreachableError
+from frpqp.hybrid.library import Library, build_library
 
 
 @pytest.fixture(scope="module")
 def base():
-    return build_library(paper_formations(), [("line", "diamond")], workers=1, T=paper.T, eps=paper.eps,
+    return build_library(paper.formation_set(), [("line", "diamond")], workers=1, T=paper.T, eps=paper.eps,
                          center=paper.center, regions=[paper.region])
 
 

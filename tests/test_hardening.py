@@ -21,7 +21,6 @@ from hypothesis.extra import numpy as hnp
 
 import frpqp
 from frpqp import paper
-from frpqp.batch import fly
 from frpqp.errors import (
     BackendError,
     FrpqpError,
@@ -32,7 +31,8 @@ from frpqp.errors import (
     SolverError,
 )
 from frpqp.export import export_crazyswarm, read_crazyswarm_csv
-from frpqp.formations import paper_formations
+from frpqp.hybrid.batch import fly
+from frpqp.hybrid.library import Library, LibraryError, build_library, load_library
 from frpqp.io import (
     DocumentError,
     DocumentNotFoundError,
@@ -45,7 +45,6 @@ from frpqp.io import (
     load_solution,
     problem_to_dict,
 )
-from frpqp.library import Library, LibraryError, build_library, load_library
 from frpqp.qp import QPBackend, QPResult, make_backend
 from frpqp.qp.select import BackendFallbackWarning
 from frpqp.units import UnitsError, check_units
@@ -90,7 +89,7 @@ def problem_text(**changes):
 
 @functools.cache
 def library_doc():
-    lib = build_library(paper_formations(), [("line", "diamond")], T=paper.T, eps=paper.eps, workers=1)
+    lib = build_library(paper.formation_set(), [("line", "diamond")], T=paper.T, eps=paper.eps, workers=1)
     return lib.to_json()
 
 
@@ -256,7 +255,7 @@ CATALOGUE = [
     ),
     (
         "unknown-formation-library",
-        lambda t: build_library(paper_formations(), [("line", "hexagon")]),
+        lambda t: build_library(paper.formation_set(), [("line", "hexagon")]),
         InputError,
         r"pairs: unknown formation 'hexagon'",
     ),
@@ -557,7 +556,7 @@ def test_garbage_that_looks_solved_never_leaves_uncertified(fail_at, every):
 def test_no_loader_ever_unpickles(tmp_path, monkeypatch):
     sol = frpqp.solve_problem(paper.problem("line", "diamond"))
     dump_problem(sol.problem, tmp_path / "p.json")
-    dump_formations(paper_formations(), tmp_path / "f.json")
+    dump_formations(paper.formation_set(), tmp_path / "f.json")
     dump_solution(sol, tmp_path / "s.json")
     Library.from_json(library_doc()).save(tmp_path / "l.json")
     export_crazyswarm(sol, tmp_path / "cf")
@@ -572,7 +571,7 @@ def test_no_loader_ever_unpickles(tmp_path, monkeypatch):
     monkeypatch.setattr(np.lib.format, "read_array", refuse)
     assert problem_to_dict(load_problem(tmp_path / "p.json")) == problem_to_dict(sol.problem)
     assert list(load_formations(tmp_path / "f.json")) == list(
-        formations_to_dict(paper_formations())["formations"]
+        formations_to_dict(paper.formation_set())["formations"]
     )
     np.testing.assert_array_equal(load_solution(tmp_path / "s.json").pos_coeffs, sol.pos_coeffs)
     assert list(load_library(tmp_path / "l.json").entries) == [("line", "diamond")]

@@ -14,7 +14,7 @@ from hypothesis.extra import numpy as hnp
 
 import frpqp.paper as paper
 from frpqp.errors import FrpqpError, InputError
-from frpqp.formations import Formation, grid
+from frpqp.hybrid.formations import Formation, grid
 from frpqp.io import (
     CERTIFICATE_SCHEMA,
     VERSION,

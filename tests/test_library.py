@@ -13,8 +13,7 @@ import pytest
 
 import frpqp
 from frpqp import paper
-from frpqp.formations import paper_formations
-from frpqp.library import LibraryError, Reconfiguration, build_library, load_library
+from frpqp.hybrid.library import LibraryError, Reconfiguration, build_library, load_library
 from frpqp.progress import Progress
 
 PAIRS = paper.reconfigurations()  # four edges the solver certifies quickly
@@ -32,7 +31,7 @@ def _strip(doc):
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     path = tmp_path_factory.mktemp("lib") / "paper.json"
-    lib = build_library(paper_formations(), PAIRS, path=path, workers=1, **KW)
+    lib = build_library(paper.formation_set(), PAIRS, path=path, workers=1, **KW)
     return lib, path
 
 
@@ -117,11 +116,11 @@ def test_interrupted_build_resumes_to_the_same_library(reference, tmp_path):
     lib, _ = reference
     path = tmp_path / "lib.json"
     with pytest.raises(KeyboardInterrupt):
-        build_library(paper_formations(), PAIRS, path=path, executor=FailAfter(2), **KW)
+        build_library(paper.formation_set(), PAIRS, path=path, executor=FailAfter(2), **KW)
     partial = load_library(path)
     assert len(partial) == 2
     ex = FailAfter(10**6)
-    resumed = build_library(paper_formations(), PAIRS, path=path, executor=ex, **KW)
+    resumed = build_library(paper.formation_set(), PAIRS, path=path, executor=ex, **KW)
     assert ex.calls == 2  # only the missing edges are solved again
     assert _strip(resumed.to_json()) == _strip(lib.to_json())
     assert _strip(load_library(path).to_json()) == _strip(lib.to_json())
@@ -132,14 +131,13 @@ SCRIPT = textwrap.dedent(
     import sys, time
     import frpqp
     from frpqp import paper
-    from frpqp.formations import paper_formations
-    from frpqp.library import build_library
+    from frpqp.hybrid.library import build_library
 
     def slow(problem, **kw):
         time.sleep(0.4)
         return frpqp.solve_problem(problem, **kw)
 
-    build_library(paper_formations(), paper.reconfigurations(), path=sys.argv[1], workers=1, solve=slow,
+    build_library(paper.formation_set(), paper.reconfigurations(), path=sys.argv[1], workers=1, solve=slow,
                   T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
     """
 )
@@ -161,20 +159,20 @@ def test_sigkilled_build_resumes_to_the_same_library(reference, tmp_path):
     assert proc.returncode == -signal.SIGKILL
     partial = load_library(path)  # atomic writes: never a torn file
     assert 1 <= len(partial) < len(PAIRS)
-    resumed = build_library(paper_formations(), PAIRS, path=path, workers=1, **KW)
+    resumed = build_library(paper.formation_set(), PAIRS, path=path, workers=1, **KW)
     assert _strip(resumed.to_json()) == _strip(lib.to_json())
 
 
 def test_process_pool_gives_the_same_library(reference):
     lib, _ = reference
-    pooled = build_library(paper_formations(), PAIRS, workers=2, **KW)
+    pooled = build_library(paper.formation_set(), PAIRS, workers=2, **KW)
     assert _strip(pooled.to_json()) == _strip(lib.to_json())
 
 
 def test_resume_refuses_other_parameters(reference, tmp_path):
     _, path = reference
     with pytest.raises(LibraryError, match=r"params\.T"):
-        build_library(paper_formations(), PAIRS, path=path, workers=1, **{**KW, "T": 40.0})
+        build_library(paper.formation_set(), PAIRS, path=path, workers=1, **{**KW, "T": 40.0})
 
 
 def test_infeasible_edges_are_recorded_not_raised():
@@ -189,7 +187,7 @@ def test_infeasible_edges_are_recorded_not_raised():
 
 def test_bad_arguments():
     with pytest.raises(frpqp.InputError, match="pairs: unknown formation"):
-        build_library(paper_formations(), [("line", "hexagon")], workers=1, **KW)
+        build_library(paper.formation_set(), [("line", "hexagon")], workers=1, **KW)
     with pytest.raises(frpqp.InputError, match="formations: every formation needs the same"):
         build_library({"a": [[0.0, 0.0]], "b": [[0.0, 0.0], [1.0, 1.0]]}, workers=1)
 
@@ -211,7 +209,7 @@ BOTH_WAYS = [("line", "wedge"), ("wedge", "line"), ("diamond", "rectangle"), ("r
 
 @pytest.fixture(scope="module")
 def mirrored():
-    return build_library(paper_formations(), BOTH_WAYS, workers=1, **KW)
+    return build_library(paper.formation_set(), BOTH_WAYS, workers=1, **KW)
 
 
 def test_reverse_edges_are_time_reversals_certified_anew(mirrored):
@@ -236,7 +234,7 @@ def test_reverse_edges_are_time_reversals_certified_anew(mirrored):
 
 
 def test_mirror_off_solves_every_edge(mirrored):
-    solved = build_library(paper_formations(), BOTH_WAYS, workers=1, mirror=False, **KW)
+    solved = build_library(paper.formation_set(), BOTH_WAYS, workers=1, mirror=False, **KW)
     for pair in BOTH_WAYS:
         assert "time reversal" not in solved[pair].solver_status and solved[pair].certificate.holds
     for a, b in BOTH_WAYS[::2]:  # the same edges; the reverse SCP finds a local optimum of its own
@@ -246,10 +244,10 @@ def test_mirror_off_solves_every_edge(mirrored):
 def test_interrupted_build_with_mirrors_resumes_to_the_same_library(mirrored, tmp_path):
     path = tmp_path / "lib.json"
     with pytest.raises(KeyboardInterrupt):  # the first forward edge finishes, the second is interrupted
-        build_library(paper_formations(), BOTH_WAYS, path=path, executor=FailAfter(1), **KW)
+        build_library(paper.formation_set(), BOTH_WAYS, path=path, executor=FailAfter(1), **KW)
     assert list(load_library(path).entries) == [("line", "wedge")]
     ex = FailAfter(10**6)
-    resumed = build_library(paper_formations(), BOTH_WAYS, path=path, executor=ex, **KW)
+    resumed = build_library(paper.formation_set(), BOTH_WAYS, path=path, executor=ex, **KW)
     assert ex.calls == 1  # diamond -> rectangle; both reverses mirrored
     assert _strip(resumed.to_json()) == _strip(mirrored.to_json())
 
@@ -259,7 +257,7 @@ def test_time_reversal_holds_beyond_the_papers_order(K, T):
     """The reverse edge goes through the paper's coefficients (a_ki in seconds): at higher K and T
     their rounding must still give a trajectory that certifies and runs the forward one backwards."""
     kw = dict(KW, K=K, T=T)
-    lib = build_library(paper_formations(), [("line", "wedge"), ("wedge", "line")], workers=1, **kw)
+    lib = build_library(paper.formation_set(), [("line", "wedge"), ("wedge", "line")], workers=1, **kw)
     fwd, rev = lib[("line", "wedge")], lib[("wedge", "line")]
     assert rev.solver_status == "time reversal of line->wedge" and rev.certificate.holds
     t = np.linspace(0.0, T, 41)
@@ -269,9 +267,9 @@ def test_time_reversal_holds_beyond_the_papers_order(K, T):
 
 def test_reverse_edge_whose_reversal_fails_is_solved(monkeypatch):
     """Should the reversed trajectory not certify, the build solves that edge by the SCP instead."""
-    import frpqp.library as library
+    import frpqp.hybrid.library as library
 
     monkeypatch.setattr(library, "_mirror_edge", lambda *args: None)
-    lib = build_library(paper_formations(), [("line", "wedge"), ("wedge", "line")], workers=1, **KW)
+    lib = build_library(paper.formation_set(), [("line", "wedge"), ("wedge", "line")], workers=1, **KW)
     rev = lib[("wedge", "line")]
     assert "time reversal" not in rev.solver_status and rev.certificate.holds

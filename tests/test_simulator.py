@@ -4,11 +4,11 @@ from _hybrid_helpers import quintic
 from scipy.integrate import solve_ivp
 
 from frpqp import paper
-from frpqp.automaton import HybridAutomaton
-from frpqp.controller import ReferenceTable, time_scale
 from frpqp.errors import InputError
+from frpqp.hybrid.automaton import HybridAutomaton
+from frpqp.hybrid.controller import ReferenceTable, time_scale
+from frpqp.hybrid.simulator import Tracker, Wind, closed_loop_step, simulate, track
 from frpqp.poly import derivative, polyval
-from frpqp.simulator import Tracker, Wind, closed_loop_step, simulate, track
 
 W = 10 * np.pi
 

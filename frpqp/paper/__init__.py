@@ -36,11 +36,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..hybrid.formations import Formation
 from ..problem import Problem, Region
 
 __all__ = [
     "name", "formations", "sequence", "center", "T", "eps", "K", "region",
-    "v_max", "a_max", "eta", "omega_n", "vehicles", "data", "problem", "reconfigurations",
+    "v_max", "a_max", "eta", "omega_n", "vehicles", "data", "problem", "reconfigurations", "formation_set",
     "experiment",
 ]
 
@@ -98,18 +99,23 @@ def problem(start: str, goal: str, **overrides: Any) -> Problem:
     return Problem(**kwargs)
 
 
+def formation_set() -> dict[str, Formation]:
+    """The paper's four formations (line, diamond, wedge, rectangle), by name."""
+    return {k: Formation(k, v) for k, v in formations.items()}
+
+
 def reconfigurations() -> list[tuple[str, str]]:
     """The four (from, to) reconfigurations of the experiment, in order."""
     return list(zip(sequence[:-1], sequence[1:], strict=True))
 
 
 def experiment(*args: Any, **kwargs: Any) -> Any:
-    """Run the paper's experiment; see :func:`frpqp.paper.hybrid.experiment` for the arguments.
+    """Run the paper's experiment; see :func:`frpqp.paper.run.experiment` for the arguments.
 
     ``frpqp.paper.experiment(seed=0, wind=True, communication="sync")`` returns a record with
     ``t``, ``desired``, ``actual``, ``switches`` and ``modes``. The experiment sits on the
     simulator, a layer above the solver, so it is imported on first use.
     """
-    from .hybrid import experiment as run
+    from .run import experiment as run
 
     return run(*args, **kwargs)

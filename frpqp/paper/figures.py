@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .hybrid import ExperimentRecord
+from .run import ExperimentRecord
 
 __all__ = ["figure5", "figure6", "state_diagram", "all_figures"]
 

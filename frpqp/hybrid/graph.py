@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .library import Library, Reconfiguration
 
 __all__ = ["UnreachableError", "FormationGraph"]

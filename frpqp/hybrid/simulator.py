@@ -28,10 +28,10 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import InputError
+from ..poly import derivative, polyval
 from .automaton import Channel, HybridAutomaton, async_step, sync_step
 from .controller import ReferenceTable
-from .errors import InputError
-from .poly import derivative, polyval
 
 __all__ = ["Wind", "Tracker", "closed_loop_step", "track", "Track", "Event", "HybridRun", "simulate"]
 

@@ -59,15 +59,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .basis import from_paper
-from .errors import InfeasibleError, InputError
+from ..basis import from_paper
+from ..errors import InfeasibleError, InputError
+from ..plan.certificate import certify
+from ..poly import derivative, polyval
+from ..problem import Problem, Region
+from ..progress import Progress
+from ..solution import Certificate
+from ..trajectory import Trajectory
 from .formations import Formation
-from .plan.certificate import certify
-from .poly import derivative, polyval
-from .problem import Problem, Region
-from .progress import Progress
-from .solution import Certificate
-from .trajectory import Trajectory
 
 __all__ = [
     "FORMAT",
@@ -387,7 +387,7 @@ def _solve_edge(task: dict[str, Any], solve: Callable[..., Any] | None = None,
     without the round trip through the file schema.
     """
     if solve is None:
-        from .api import solve_problem
+        from ..api import solve_problem
 
         solve = solve_problem
     params = task["params"]

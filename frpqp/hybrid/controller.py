@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError
-from .poly import affine_composition, derivative, poly_norm_max, polyval
-from .problem import positive_scalar
+from ..errors import InputError
+from ..poly import affine_composition, derivative, poly_norm_max, polyval
+from ..problem import positive_scalar
 
 __all__ = [
     "time_scale",

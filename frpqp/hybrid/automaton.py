@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["keep_mode", "reconf_mode", "HybridAutomaton", "Channel", "sync_step", "async_step"]
 

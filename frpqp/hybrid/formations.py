@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError, ShapeError
-from .problem import pairwise_min_distance
+from ..errors import InputError, ShapeError
+from ..problem import pairwise_min_distance
 
 __all__ = [
     "Formation",
@@ -27,7 +27,6 @@ __all__ = [
     "grid",
     "rectangle",
     "sphere",
-    "paper_formations",
 ]
 
 Array = NDArray[np.float64]
@@ -295,10 +294,3 @@ def sphere(n: int, spacing: float, *, name: str = "sphere") -> Formation:
     dmin = pairwise_min_distance(unit)[0]
     # Scale by the measured nearest pair, so the guarantee holds exactly, whatever n.
     return _finish(name, unit * (s / dmin), 3, s)
-
-
-def paper_formations() -> dict[str, Formation]:
-    """Return the paper's four formations (line, diamond, wedge, rectangle), from :mod:`frpqp.paper`."""
-    from . import paper
-
-    return {k: Formation(k, v) for k, v in paper.formations.items()}

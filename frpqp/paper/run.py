@@ -15,13 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..automaton import HybridAutomaton
-from ..controller import ReferenceTable, time_scale
 from ..errors import InputError
-from ..formations import paper_formations
-from ..graph import FormationGraph
-from ..library import Library, build_library
-from ..simulator import Event, HybridRun, Wind, simulate
+from ..hybrid.automaton import HybridAutomaton
+from ..hybrid.controller import ReferenceTable, time_scale
+from ..hybrid.graph import FormationGraph
+from ..hybrid.library import Library, build_library
+from ..hybrid.simulator import Event, HybridRun, Wind, simulate
 
 __all__ = ["ExperimentRecord", "experiment", "paper_library", "REAL_OMEGA_N", "BALL_RADIUS"]
 
@@ -91,7 +90,7 @@ def paper_library(pairs: list[tuple[str, str]] | None = None, **kwargs: object) 
     opts: dict[str, object] = {"workers": 1}
     opts.update(kwargs)
     return build_library(
-        paper_formations(),
+        paper.formation_set(),
         paper.reconfigurations() if pairs is None else pairs,
         T=paper.T,
         eps=paper.eps,

@@ -22,10 +22,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import InputError
+from ..executors import map_tasks
 from .automaton import HybridAutomaton
 from .controller import ReferenceTable, time_scale
-from .distributed import map_tasks
-from .errors import InputError
 from .graph import FormationGraph
 from .library import Library
 from .simulator import HybridRun, Wind, simulate
