@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 # pdoc lists only the submodules named in frpqp.__all__: name every module
 API_MODULES := $(subst /,.,$(patsubst %.py,%,$(filter-out %/__init__.py,$(wildcard frpqp/*.py frpqp/paper/*.py)))) frpqp.qp
 
-.PHONY: install demo test bench lint docs clean
+.PHONY: install demo test test-fast bench lint docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,7 +21,11 @@ demo: $(STAMP)
 	$(PY) examples/experiment.py
 
 test: $(STAMP)
+	bash scripts/install-browser.sh
 	$(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[dev,bench]"
