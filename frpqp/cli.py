@@ -175,12 +175,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 def _cmd_library_build(args: argparse.Namespace) -> int:
     from .executors import executor_for
     from .hybrid.library import build_library
-    from .io import load_formations
+    from .io import LibraryFile, load_formations
 
     forms = load_formations(args.formations)
     with executor_for(args.scheduler, args.workers, args.scheduler_timeout) as ex, _stdout_to_stderr():
         lib = build_library(
-            forms, _pairs(args.pairs), path=args.output, T=args.T, eps=args.eps, K=args.K,
+            forms, _pairs(args.pairs), store=LibraryFile(args.output), T=args.T, eps=args.eps, K=args.K,
             a_max=args.a_max, v_max=args.v_max, center=args.center, backend=args.backend,
             tol=args.tol, max_iter=args.max_iter, executor=ex, workers=1 if ex is None else None,
             progress=_progress(args), mirror=not args.no_mirror,
@@ -207,10 +207,8 @@ def _cmd_library_show(args: argparse.Namespace) -> int:
 
 
 def _load_library(path: str) -> Any:
-    from .hybrid.library import LibraryError, load_library
+    from .io import load_library
 
-    if not Path(path).is_file():
-        raise LibraryError(f"$: {path}: no such file")
     return load_library(path)
 
 
@@ -302,6 +300,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     import numpy as np
 
     from . import paper
+    from .io import dump_library
     from .paper.run import paper_library
     from .progress import Progress
 
@@ -311,7 +310,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     else:
         with _stdout_to_stderr():
             lib = paper_library(progress=_progress(args))
-        lib.save(out / "library.json")
+        dump_library(lib, out / "library.json")
         _note(f"wrote {out / 'library.json'}")
     for (a, b), r in lib.entries.items():
         _note(f"  {a} -> {b}: J = {r.cost:.6g}, min separation {r.certificate.min_separation:.6g} m "

@@ -8,7 +8,7 @@ to do, and maps a function over tasks in order with a progress bar::
 
     from frpqp.distributed import dask_executor
     with dask_executor("tcp://10.0.0.5:8786") as ex:
-        lib = build_library(formations, executor=ex, path="lib.json")
+        lib = build_library(formations, executor=ex, store=LibraryFile("lib.json"))
 
 Tasks travel as plain data (dicts, lists, numbers); results come back the same way
 and are validated where they land. Needs the ``dask`` extra

@@ -13,8 +13,7 @@ import pytest
 import frpqp
 from frpqp import paper
 from frpqp.cli import build_parser, main
-from frpqp.hybrid.library import load_library
-from frpqp.io import dump_formations, dump_problem, load_solution, problem_to_dict, write_json_atomic
+from frpqp.io import dump_formations, dump_problem, load_library, load_solution, problem_to_dict, write_json_atomic
 
 VERBS = [[], ["solve"], ["library"], ["library", "build"], ["library", "show"], ["simulate"], ["plot"],
          ["export"], ["export", "crazyswarm"], ["export", "samples"], ["paper"]]

@@ -9,9 +9,13 @@ from frpqp import paper  # noqa: E402
 from frpqp.cli import main  # noqa: E402
 from frpqp.executors import ClusterError, dask_executor, map_tasks  # noqa: E402
 from frpqp.hybrid.batch import simulate_batch  # noqa: E402
-from frpqp.hybrid.library import build_library, load_library  # noqa: E402
+from frpqp.hybrid.library import build_library  # noqa: E402
 from frpqp.hybrid.simulator import Wind  # noqa: E402
-from frpqp.io import dump_formations  # noqa: E402
+from frpqp.io import (  # noqa: E402
+    LibraryFile,
+    dump_formations,  # noqa: E402
+    load_library,
+)
 from frpqp.paper.run import paper_library  # noqa: E402
 
 PAIRS = [("line", "diamond"), ("diamond", "wedge"), ("wedge", "line")]
@@ -47,7 +51,7 @@ def _same_library(a, b):
 
 
 def test_library_on_cluster_equals_local_build(client, local_library, tmp_path):
-    lib = paper_library(PAIRS, executor=client.get_executor(), path=tmp_path / "lib.json")
+    lib = paper_library(PAIRS, executor=client.get_executor(), store=LibraryFile(tmp_path / "lib.json"))
     _same_library(lib, local_library)
     _same_library(load_library(tmp_path / "lib.json"), local_library)
 

@@ -14,13 +14,24 @@ def base():
                          center=paper.center, regions=[paper.region])
 
 
+@dataclasses.dataclass(frozen=True)
+class _Edge:
+    """What the graph reads of an edge: its names, cost, duration and certificate."""
+
+    start: str
+    goal: str
+    cost: float
+    T: float
+    certificate: frpqp.Certificate
+
+
 def _library(base, weights, broken=()):
-    """A library with the given edges, costs and durations (copies of one solved edge)."""
+    """A library with the given edges, costs and durations (stand-ins carrying one solved edge's certificate)."""
     rec = base[("line", "diamond")]
     entries = {}
     for (a, b), (cost, T) in weights.items():
         cert = dataclasses.replace(rec.certificate, holds=(a, b) not in broken)
-        entries[(a, b)] = dataclasses.replace(rec, start=a, goal=b, cost=cost, T=T, certificate=cert)
+        entries[(a, b)] = _Edge(start=a, goal=b, cost=cost, T=T, certificate=cert)
     return Library(base.formations, base.params, entries, {})
 
 

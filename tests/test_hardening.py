@@ -32,15 +32,19 @@ from frpqp.errors import (
 )
 from frpqp.export import export_crazyswarm, read_crazyswarm_csv
 from frpqp.hybrid.batch import fly
-from frpqp.hybrid.library import Library, LibraryError, build_library, load_library
+from frpqp.hybrid.library import LibraryError, build_library
 from frpqp.io import (
     DocumentError,
     DocumentNotFoundError,
     dump_formations,
+    dump_library,
     dump_problem,
     dump_solution,
     formations_to_dict,
+    library_from_dict,
+    library_to_dict,
     load_formations,
+    load_library,
     load_problem,
     load_solution,
     problem_to_dict,
@@ -90,7 +94,7 @@ def problem_text(**changes):
 @functools.cache
 def library_doc():
     lib = build_library(paper.formation_set(), [("line", "diamond")], T=paper.T, eps=paper.eps, workers=1)
-    return lib.to_json()
+    return library_to_dict(lib)
 
 
 def library_text(**changes):
@@ -261,7 +265,7 @@ CATALOGUE = [
     ),
     (
         "unknown-formation-sequence",
-        lambda t: fly(Library.from_json(library_doc()), ["line", "hexagon"]),
+        lambda t: fly(library_from_dict(library_doc()), ["line", "hexagon"]),
         InputError,
         r"sequence: unknown formation 'hexagon'",
     ),
@@ -325,7 +329,7 @@ CATALOGUE = [
         "library-wrong-version",
         lambda t: load_library(write(t, library_text(version=7))),
         LibraryError,
-        r"\$\.version: this frpqp reads version 1, got 7",
+        r"\$\.version: unsupported version 7; this frpqp reads version 1, got 7",
     ),
     (
         "formations-ragged",
@@ -342,7 +346,7 @@ CATALOGUE = [
     ),
     (
         "library-edge-name-type",
-        lambda t: Library.from_json({**library_doc(), "edges": [{**library_doc()["edges"][0], "from": []}]}),
+        lambda t: library_from_dict({**library_doc(), "edges": [{**library_doc()["edges"][0], "from": []}]}),
         LibraryError,
         r"\$\.edges\[0\]\.from: expected one of \['line', 'diamond', 'wedge', 'rectangle'\], got \[\]",
     ),
@@ -469,7 +473,7 @@ def test_fuzz_mutated_library_documents(data):
     else:
         target[keys[-1]] = data.draw(_json)
     try:
-        Library.from_json(doc)
+        library_from_dict(doc)
     except FrpqpError:
         pass
     except TypeError as exc:  # tracked by test_library_edge_name_of_a_wrong_type
@@ -481,7 +485,7 @@ def test_library_edge_name_of_a_wrong_type():
     doc = copy.deepcopy(library_doc())
     doc["edges"][0]["from"] = []
     with pytest.raises(LibraryError, match=r"\$\.edges\[0\]\.from"):
-        Library.from_json(doc)
+        library_from_dict(doc)
 
 
 # --------------------------------------------------------------------------- backend faults
@@ -558,7 +562,7 @@ def test_no_loader_ever_unpickles(tmp_path, monkeypatch):
     dump_problem(sol.problem, tmp_path / "p.json")
     dump_formations(paper.formation_set(), tmp_path / "f.json")
     dump_solution(sol, tmp_path / "s.json")
-    Library.from_json(library_doc()).save(tmp_path / "l.json")
+    dump_library(library_from_dict(library_doc()), tmp_path / "l.json")
     export_crazyswarm(sol, tmp_path / "cf")
 
     def refuse(*args, **kwargs):

@@ -13,7 +13,8 @@ import pytest
 
 import frpqp
 from frpqp import paper
-from frpqp.hybrid.library import LibraryError, Reconfiguration, build_library, load_library
+from frpqp.hybrid.library import LibraryError, Reconfiguration, build_library
+from frpqp.io import LibraryFile, library_to_dict, load_library
 from frpqp.progress import Progress
 
 PAIRS = paper.reconfigurations()  # four edges the solver certifies quickly
@@ -31,7 +32,7 @@ def _strip(doc):
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     path = tmp_path_factory.mktemp("lib") / "paper.json"
-    lib = build_library(paper.formation_set(), PAIRS, path=path, workers=1, **KW)
+    lib = build_library(paper.formation_set(), PAIRS, store=LibraryFile(path), workers=1, **KW)
     return lib, path
 
 
@@ -58,7 +59,7 @@ def test_file_is_versioned_json_and_round_trips(reference):
     assert doc["format"] == "frpqp.library" and doc["version"] == 1
     assert doc["params"]["center"] == paper.center.tolist()
     back = load_library(path)
-    assert back.to_json() == lib.to_json()
+    assert library_to_dict(back) == library_to_dict(lib)
     rec = back[("wedge", "rectangle")]
     assert isinstance(rec, Reconfiguration) and not rec.pos_coeffs.flags.writeable
 
@@ -116,14 +117,14 @@ def test_interrupted_build_resumes_to_the_same_library(reference, tmp_path):
     lib, _ = reference
     path = tmp_path / "lib.json"
     with pytest.raises(KeyboardInterrupt):
-        build_library(paper.formation_set(), PAIRS, path=path, executor=FailAfter(2), **KW)
+        build_library(paper.formation_set(), PAIRS, store=LibraryFile(path), executor=FailAfter(2), **KW)
     partial = load_library(path)
     assert len(partial) == 2
     ex = FailAfter(10**6)
-    resumed = build_library(paper.formation_set(), PAIRS, path=path, executor=ex, **KW)
+    resumed = build_library(paper.formation_set(), PAIRS, store=LibraryFile(path), executor=ex, **KW)
     assert ex.calls == 2  # only the missing edges are solved again
-    assert _strip(resumed.to_json()) == _strip(lib.to_json())
-    assert _strip(load_library(path).to_json()) == _strip(lib.to_json())
+    assert _strip(library_to_dict(resumed)) == _strip(library_to_dict(lib))
+    assert _strip(library_to_dict(load_library(path))) == _strip(library_to_dict(lib))
 
 
 SCRIPT = textwrap.dedent(
@@ -132,12 +133,14 @@ SCRIPT = textwrap.dedent(
     import frpqp
     from frpqp import paper
     from frpqp.hybrid.library import build_library
+    from frpqp.io import LibraryFile
 
     def slow(problem, **kw):
         time.sleep(0.4)
         return frpqp.solve_problem(problem, **kw)
 
-    build_library(paper.formation_set(), paper.reconfigurations(), path=sys.argv[1], workers=1, solve=slow,
+    build_library(paper.formation_set(), paper.reconfigurations(), store=LibraryFile(sys.argv[1]), workers=1,
+                  solve=slow,
                   T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
     """
 )
@@ -159,20 +162,20 @@ def test_sigkilled_build_resumes_to_the_same_library(reference, tmp_path):
     assert proc.returncode == -signal.SIGKILL
     partial = load_library(path)  # atomic writes: never a torn file
     assert 1 <= len(partial) < len(PAIRS)
-    resumed = build_library(paper.formation_set(), PAIRS, path=path, workers=1, **KW)
-    assert _strip(resumed.to_json()) == _strip(lib.to_json())
+    resumed = build_library(paper.formation_set(), PAIRS, store=LibraryFile(path), workers=1, **KW)
+    assert _strip(library_to_dict(resumed)) == _strip(library_to_dict(lib))
 
 
 def test_process_pool_gives_the_same_library(reference):
     lib, _ = reference
     pooled = build_library(paper.formation_set(), PAIRS, workers=2, **KW)
-    assert _strip(pooled.to_json()) == _strip(lib.to_json())
+    assert _strip(library_to_dict(pooled)) == _strip(library_to_dict(lib))
 
 
 def test_resume_refuses_other_parameters(reference, tmp_path):
     _, path = reference
     with pytest.raises(LibraryError, match=r"params\.T"):
-        build_library(paper.formation_set(), PAIRS, path=path, workers=1, **{**KW, "T": 40.0})
+        build_library(paper.formation_set(), PAIRS, store=LibraryFile(path), workers=1, **{**KW, "T": 40.0})
 
 
 def test_infeasible_edges_are_recorded_not_raised():
@@ -244,12 +247,12 @@ def test_mirror_off_solves_every_edge(mirrored):
 def test_interrupted_build_with_mirrors_resumes_to_the_same_library(mirrored, tmp_path):
     path = tmp_path / "lib.json"
     with pytest.raises(KeyboardInterrupt):  # the first forward edge finishes, the second is interrupted
-        build_library(paper.formation_set(), BOTH_WAYS, path=path, executor=FailAfter(1), **KW)
+        build_library(paper.formation_set(), BOTH_WAYS, store=LibraryFile(path), executor=FailAfter(1), **KW)
     assert list(load_library(path).entries) == [("line", "wedge")]
     ex = FailAfter(10**6)
-    resumed = build_library(paper.formation_set(), BOTH_WAYS, path=path, executor=ex, **KW)
+    resumed = build_library(paper.formation_set(), BOTH_WAYS, store=LibraryFile(path), executor=ex, **KW)
     assert ex.calls == 1  # diamond -> rectangle; both reverses mirrored
-    assert _strip(resumed.to_json()) == _strip(mirrored.to_json())
+    assert _strip(library_to_dict(resumed)) == _strip(library_to_dict(mirrored))
 
 
 @pytest.mark.parametrize("K, T", [(8, 60.0), (12, 120.0)])

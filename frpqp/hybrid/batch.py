@@ -8,7 +8,7 @@ over a lossy, delayed channel. :func:`simulate_batch` runs :func:`fly` once per 
 through any :class:`concurrent.futures.Executor` (a process pool, a Dask cluster
 through :func:`frpqp.distributed.dask_executor`) and returns one :class:`RunSummary`
 per seed, in seed order: the same seeds give the same summaries wherever they ran.
-The library travels to the workers as its JSON document, never pickled objects.
+The library travels to the workers as the object it is (its arrays pickled by the executor).
 """
 
 from __future__ import annotations
@@ -176,12 +176,12 @@ def summarise(run: HybridRun, seeds: Sequence[int] | None = None) -> list[RunSum
     return out
 
 
-def _fly_seed(seed: int, doc: dict[str, Any], sequence: list[str], options: dict[str, Any]) -> dict[str, Any]:
-    # Runs in a worker: rebuild the library from its document, fly one seed, send plain data back.
-    lib = Library.from_json(doc)
+def _fly_seed(seed: int, library: Library, sequence: list[str], options: dict[str, Any]) -> dict[str, Any]:
+    # Runs in a worker: fly one seed, send plain data back.
+
     opts = dict(options)
     winds = [Wind(**w) for w in opts.pop("wind", [])]
-    run = fly(lib, sequence, wind=winds, seed=seed, **opts)
+    run = fly(library, sequence, wind=winds, seed=seed, **opts)
     return summarise(run, [seed])[0].to_json()
 
 
@@ -226,7 +226,7 @@ def simulate_batch(
     plain = dict(options)
     plain["wind"] = [{"vehicles": list(w.vehicles), "mean": w.mean.tolist(), "gust": w.gust,
                       "gust_time": w.gust_time, "start": w.start, "stop": w.stop} for w in wind]
-    fn = partial(_fly_seed, doc=library.to_json(), sequence=list(sequence), options=plain)
+    fn = partial(_fly_seed, library=library, sequence=list(sequence), options=plain)
     results = map_tasks(fn, seed_list, executor=executor, progress=progress, desc="simulate")
     return [RunSummary(**{**r, "modes": tuple(r["modes"]), "switch_times": tuple(r["switch_times"]),
                           "max_error": tuple(r["max_error"])}) for r in results]

@@ -83,7 +83,7 @@ def paper_library(pairs: list[tuple[str, str]] | None = None, **kwargs: object) 
     pairs : list of (str, str), optional
         Edges; ``None`` gives :func:`frpqp.paper.reconfigurations`.
     **kwargs
-        Passed to :func:`frpqp.library.build_library` (``path``, ``workers``, ``executor``, ...).
+        Passed to :func:`frpqp.hybrid.library.build_library` (``store``, ``workers``, ``executor``, ...).
     """
     from .. import paper
 

@@ -1,0 +1,325 @@
+"""Solution documents (``"frpqp.solution"``) and the certificate's encoding, which library edges share."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..basis import from_paper, to_paper
+from ..errors import InputError
+from ..poly import polyval
+from ..problem import Problem
+from ..solution import Certificate, Solution
+from ..trajectory import Trajectory
+from .document import (
+    VERSION,
+    Doc,
+    HistoryValue,
+    PathLike,
+    encode_number,
+    history_value,
+    json_type,
+    read_document,
+    tolist,
+    write_json_atomic,
+)
+from .problems import problem_body, problem_to_dict
+
+__all__ = [
+    "SOLUTION_FORMAT", "CERTIFICATE_SCHEMA", "solution_to_dict", "solution_from_dict", "load_solution",
+    "dump_solution", "certificate_to_dict", "certificate_body", "check_consistent", "coefficients_body",
+]
+
+SOLUTION_FORMAT = "frpqp.solution"
+
+Array = np.ndarray
+
+
+# The certificate's fields and their JSON kinds; tests hold this table to
+# frpqp.Certificate so the schema cannot drift from the class.
+CERTIFICATE_SCHEMA: dict[str, str] = {
+    "min_separation": "extended",
+    "pair": "pair",
+    "time": "number",
+    "max_speed": "number",
+    "speed_vehicle": "index",
+    "speed_time": "number",
+    "max_accel": "number",
+    "accel_vehicle": "index",
+    "accel_time": "number",
+    "region_violation": "extended",
+    "region_vehicle": "index",
+    "region_time": "number",
+    "boundary_error": "number",
+    "eps": "number",
+    "v_max": "optional",
+    "a_max": "optional",
+    "holds": "bool",
+}
+"""Certificate fields by kind: ``number`` (finite), ``extended`` (finite, or ``"inf"``, ``"-inf"``,
+``"nan"`` as :func:`~frpqp.io.document.encode_number` writes them: the minimum separation of
+one vehicle, the region excess without regions),
+``optional`` (number or null), ``index`` (integer, -1 for none), ``pair`` ([i, j]),
+``bool``."""
+
+
+def solution_to_dict(solution: Any) -> dict[str, Any]:
+    """Return the solution document of a solution.
+
+    Parameters
+    ----------
+    solution : object
+        Anything with ``problem``, ``accel_coeffs``, ``pos_coeffs``, ``cost`` and
+        ``certificate`` (``status``, ``iterations`` and ``solve_time`` optional).
+
+    Returns
+    -------
+    dict
+    """
+    try:
+        problem = solution.problem
+        accel = np.asarray(solution.accel_coeffs, dtype=float)
+        pos = np.asarray(solution.pos_coeffs, dtype=float)
+        cost = float(solution.cost)
+        cert = solution.certificate
+    except AttributeError as exc:
+        raise InputError(f"solution: expected a frpqp solution, missing {exc.name!r}") from None
+    n, d, K = problem.n_vehicles, problem.dim, problem.K
+    if accel.shape != (n, d, K + 1) or pos.shape != (n, d, K + 3):
+        raise InputError(
+            f"solution: coefficients of shape {accel.shape} and {pos.shape} do not match the problem "
+            f"(expected {(n, d, K + 1)} and {(n, d, K + 3)})"
+        )
+    if not (np.all(np.isfinite(accel)) and np.all(np.isfinite(pos)) and math.isfinite(cost)):
+        raise InputError("solution: coefficients and cost must be finite")
+    try:
+        certificate = certificate_to_dict(cert)
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise InputError(f"solution.certificate: not a frpqp certificate ({exc})") from None
+    return {
+        "format": SOLUTION_FORMAT,
+        "version": VERSION,
+        "problem": problem_to_dict(problem),
+        "accel_coeffs": accel.tolist(),
+        "pos_coeffs": pos.tolist(),
+        **({"legendre_coeffs": tolist(solution.coef)} if hasattr(solution, "coef") else {}),
+        "cost": cost,
+        "status": str(getattr(solution, "status", "unknown")),
+        "iterations": int(getattr(solution, "iterations", 0)),
+        "solve_time": encode_number(getattr(solution, "solve_time", 0.0)),
+        "certificate": certificate,
+        "history": [
+            {str(k): history_value(v) for k, v in dict(h).items()} for h in getattr(solution, "history", ())
+        ],
+        "backend": str(getattr(solution, "backend", "") or ""),
+        "permutation": _permutation_to_list(getattr(solution, "permutation", None)),
+    }
+
+
+def _permutation_to_list(perm: Any) -> list[int] | None:
+    return None if perm is None else [int(i) for i in np.asarray(perm).ravel()]
+
+
+_SOLUTION_REQUIRED = ("format", "version", "problem", "accel_coeffs", "pos_coeffs", "cost", "certificate",
+                      "status")
+_SOLUTION_OPTIONAL = ("iterations", "solve_time", "history", "backend", "permutation", "legendre_coeffs")
+
+
+def certificate_to_dict(cert: Any) -> dict[str, Any]:
+    """The JSON object of a certificate, field by field as :data:`CERTIFICATE_SCHEMA` says."""
+    out: dict[str, Any] = {}
+    for name, kind in CERTIFICATE_SCHEMA.items():
+        value = getattr(cert, name)
+        if kind == "pair":
+            out[name] = [int(value[0]), int(value[1])]
+        elif kind == "index":
+            out[name] = int(value)
+        elif kind == "bool":
+            out[name] = bool(value)
+        elif kind == "optional":
+            out[name] = None if value is None else float(value)
+        elif kind == "extended":
+            out[name] = encode_number(value)
+        else:
+            out[name] = float(value)
+    return out
+
+
+def certificate_body(value: Any, ctx: Doc, root: str, n: int) -> Certificate:
+    """Validate the certificate object at ``root`` (of an n-vehicle problem) and build it."""
+    c = ctx.fields(value, root, tuple(CERTIFICATE_SCHEMA))
+    out: dict[str, Any] = {}
+    for name, kind in CERTIFICATE_SCHEMA.items():
+        v, path = c[name], f"{root}.{name}"
+        if kind == "pair":
+            if not isinstance(v, list) or len(v) != 2:
+                raise ctx.fail(path, f"expected [i, j], got {json_type(v)}")
+            out[name] = tuple(ctx.index(x, f"{path}[{k}]", n) for k, x in enumerate(v))
+        elif kind == "index":
+            out[name] = ctx.index(v, path, n)
+        elif kind == "bool":
+            out[name] = ctx.boolean(v, path)
+        elif kind == "optional":
+            out[name] = ctx.optional_number(v, path)
+        elif kind == "extended":
+            out[name] = ctx.number(v, path, extended=True)
+        else:
+            out[name] = ctx.number(v, path)
+    return Certificate(**out)
+
+
+def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Solution:
+    """Validate a solution document and build its :class:`frpqp.Solution`.
+
+    Besides the schema, the loader checks that ``pos_coeffs`` is the double
+    integral of ``accel_coeffs`` from the initial position and velocity, and that it
+    reaches the final position at T (to 1e-6 relative): a document whose
+    coefficients do not belong to its problem is refused.
+
+    Parameters
+    ----------
+    doc : Mapping
+        A decoded solution document.
+    source : str, optional
+        File name, for messages.
+
+    Returns
+    -------
+    Solution
+    """
+    ctx = Doc(source)
+    d = ctx.obj(dict(doc) if isinstance(doc, Mapping) else doc, "$")
+    ctx.header(d, SOLUTION_FORMAT)
+    ctx.fields(d, "$", _SOLUTION_REQUIRED, _SOLUTION_OPTIONAL)
+    problem = problem_body(d["problem"], ctx, "$.problem")
+    n = problem.n_vehicles
+    status = ctx.string(d["status"], "$.status")
+    iterations = ctx.integer(d.get("iterations", 0), "$.iterations", minimum=0)
+    solve_time = ctx.number(d.get("solve_time", 0.0), "$.solve_time", extended=True)
+    cert = certificate_body(d["certificate"], ctx, "$.certificate", n)
+    history = _history(d.get("history", []), ctx)
+    backend = ctx.string(d.get("backend", ""), "$.backend")
+    permutation = _permutation(d.get("permutation"), ctx, n)
+    coef = coefficients_body(d, ctx, "$", problem)
+    solution = Solution(
+        problem=problem, coef=coef, certificate=cert, iterations=iterations, history=list(history),
+        status=status, solve_time=solve_time, backend=backend,
+        permutation=None if permutation is None else np.array(permutation),
+    )
+    return solution
+
+
+def coefficients_body(d: Mapping[str, Any], ctx: Doc, root: str, problem: Problem, *,
+                      shape_first: bool = False, problem_path: str = "$.problem") -> Array:
+    """The Legendre coefficients (N, D, K+1) of the trajectory fields at ``root``, checked against ``problem``.
+
+    Reads ``accel_coeffs``, ``pos_coeffs``, the optional ``legendre_coeffs`` and ``cost``;
+    ``pos_coeffs`` must integrate ``accel_coeffs`` twice from the initial state and reach
+    the final position at T (to 1e-6 relative), ``legendre_coeffs`` must give
+    ``accel_coeffs``, and ``cost`` must be the energy of the coefficients: a body whose
+    coefficients do not belong to its problem is refused. With ``legendre_coeffs`` the
+    coefficients are bit for bit the saved ones, without them they are recomputed from
+    ``accel_coeffs``. ``shape_first``: a mis-shaped array is named by its whole shape.
+    """
+    n, dim, K = problem.n_vehicles, problem.dim, problem.K
+
+    def array(key: str, shape: tuple[int, int, int]) -> Array:
+        if shape_first:
+            try:
+                got = np.shape(np.asarray(d[key], dtype=float))
+            except (TypeError, ValueError):
+                got = None
+            if got is not None and got != shape:
+                raise ctx.fail(f"{root}.{key}", f"expected shape {shape}, got {got}")
+        return ctx.array(d[key], f"{root}.{key}", shape)
+
+    accel = array("accel_coeffs", (n, dim, K + 1))
+    pos = array("pos_coeffs", (n, dim, K + 3))
+    cost = ctx.number(d["cost"], f"{root}.cost")
+    if cost < 0:
+        raise ctx.fail(f"{root}.cost", f"the input energy cannot be negative, got {cost:g}")
+    check_consistent(problem, accel, pos, ctx, root, problem_path)
+    if d.get("legendre_coeffs") is not None:
+        coef = ctx.array(d["legendre_coeffs"], f"{root}.legendre_coeffs", (n, dim, K + 1))
+        again, _ = to_paper(coef, problem.initial.p, problem.initial.v, problem.T)
+        # compare in normalised time s = t / T, where every coefficient is an acceleration
+        powers = problem.T ** np.arange(K + 1)
+        bad = np.abs(again - accel) * powers > 1e-9 * (1.0 + float(np.max(np.abs(accel) * powers)))
+        if np.any(bad):
+            i, a, c = (int(x) for x in np.argwhere(bad)[0])
+            raise ctx.fail(f"{root}.legendre_coeffs[{i}][{a}]", f"does not give {root}.accel_coeffs[{i}][{a}][{c}]")
+    else:
+        coef = from_paper(accel, problem.T)
+    coef.setflags(write=False)
+    energy = Trajectory(problem, coef).cost
+    if abs(energy - cost) > 1e-8 * max(cost, 1e-12) + 1e-15:
+        raise ctx.fail(f"{root}.cost", f"{cost:.12g} is not the energy of the coefficients ({energy:.12g})")
+    return coef
+
+
+def _history(value: Any, ctx: Doc) -> tuple[dict[str, HistoryValue], ...]:
+    if not isinstance(value, list):
+        raise ctx.fail("$.history", f"expected an array, got {json_type(value)}")
+    out = []
+    for k, entry in enumerate(value):
+        entry = ctx.obj(entry, f"$.history[{k}]")
+        for key, v in entry.items():
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                ctx.number(v, f"$.history[{k}].{key}")
+            elif not (v is None or isinstance(v, (bool, str))):
+                raise ctx.fail(f"$.history[{k}].{key}", f"expected a number, string, boolean or null, "
+                                                        f"got {json_type(v)}")
+        out.append(dict(entry))
+    return tuple(out)
+
+
+def _permutation(value: Any, ctx: Doc, n: int) -> tuple[int, ...] | None:
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) != n:
+        raise ctx.fail("$.permutation", f"expected null or an array of {n} vehicle indices")
+    perm = tuple(ctx.vehicle(v, f"$.permutation[{k}]", n) for k, v in enumerate(value))
+    if len(set(perm)) != n:
+        raise ctx.fail("$.permutation", "expected a permutation (every index once)")
+    return perm
+
+
+def check_consistent(problem: Problem, accel: Array, pos: Array, ctx: Doc, root: str = "$",
+                     problem_path: str = "$.problem") -> None:
+    """Refuse ``pos_coeffs`` that do not integrate ``accel_coeffs`` or miss the problem's boundary states."""
+    scale = 1.0 + float(np.max(np.abs(pos)))
+    k = np.arange(accel.shape[2])
+    expected = accel / ((k + 1) * (k + 2))
+    bad = np.abs(pos[:, :, 2:] - expected) > 1e-9 * (1.0 + np.abs(expected))
+    if np.any(bad):
+        i, a, c = (int(x) for x in np.argwhere(bad)[0])
+        raise ctx.fail(f"{root}.pos_coeffs[{i}][{a}][{c + 2}]", "does not integrate accel_coeffs twice")
+    for c, name, target in ((0, "p", problem.initial.p), (1, "v", problem.initial.v)):
+        bad = np.abs(pos[:, :, c] - target) > 1e-9 * scale
+        if np.any(bad):
+            i, a = (int(x) for x in np.argwhere(bad)[0])
+            raise ctx.fail(
+                f"{root}.pos_coeffs[{i}][{a}][{c}]", f"does not match {problem_path}.initial.{name}[{i}][{a}]"
+            )
+    end = polyval(pos, problem.T)
+    bad = np.abs(end - problem.final.p) > 1e-6 * scale
+    if np.any(bad):
+        i, a = (int(x) for x in np.argwhere(bad)[0])
+        raise ctx.fail(
+            f"{root}.pos_coeffs[{i}]", f"p(T) = {end[i, a]:.9g} does not reach {problem_path}.final.p[{i}][{a}]"
+        )
+
+
+def load_solution(path_or_dict: PathLike | Mapping[str, Any]) -> Solution:
+    """Load a solution document (file or decoded dict); see :func:`solution_from_dict`."""
+    doc, source = read_document(path_or_dict)
+    return solution_from_dict(doc, source)
+
+
+def dump_solution(solution: Any, path: PathLike) -> Path:
+    """Write a solution (solver result or record) as a solution document, atomically; return the path."""
+    return write_json_atomic(solution_to_dict(solution), path)
