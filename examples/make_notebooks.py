@@ -108,10 +108,10 @@ print(f"certified min separation {c.min_separation:.3f} m (eps {eps} m), "
 print(f"max speed {c.max_speed:.2f} m/s, max acceleration {c.max_accel:.3f} m/s^2")
 assert c.holds and sorted(slot) == list(range(100))"""),
         ("code", """\
-from frpqp import plots
+from frpqp.viz import figures
 
-display(Image(filename=str(plots.plot_paths(sol, OUT / "show_paths.png", samples=100))))
-display(Image(filename=str(plots.plot_separation(sol, OUT / "show_separation.png", samples=300))))"""),
+display(Image(filename=str(figures.plot_paths(sol, OUT / "show_paths.png", samples=100))))
+display(Image(filename=str(figures.plot_separation(sol, OUT / "show_separation.png", samples=300))))"""),
         ("md", "For the fleet: one Crazyswarm `uav_trajectory` CSV per drone, scaled to a 1:20 lab."),
         ("code", """\
 from frpqp.export import export_crazyswarm

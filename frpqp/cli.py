@@ -255,7 +255,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .io import load_solution
 
     sol = load_solution(args.solution)
-    from . import plots  # matplotlib only now: the rest of the CLI starts without it
+    from .viz import animation, figures  # matplotlib only now: the rest of the CLI starts without it
 
     kinds = list(_PLOTS[:3]) if not args.kind else list(dict.fromkeys(args.kind))
     if "all" in kinds:
@@ -265,30 +265,59 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     p = sol.problem
     for kind in kinds:
         if kind == "paths":
-            path = plots.plot_paths(sol, out / f"{stem}_paths.{args.format}")
+            path = figures.plot_paths(sol, out / f"{stem}_paths.{args.format}")
         elif kind == "separation":
-            path = plots.plot_separation(sol, out / f"{stem}_separation.{args.format}")
+            path = figures.plot_separation(sol, out / f"{stem}_separation.{args.format}")
         elif kind == "limits":
-            path = plots.plot_limits(sol, out / f"{stem}_limits.{args.format}",
+            path = figures.plot_limits(sol, out / f"{stem}_limits.{args.format}",
                                      v_max=args.v_max if args.v_max is not None else p.v_max,
                                      a_max=args.a_max if args.a_max is not None else p.a_max, tau=args.tau)
         else:
-            path = plots.animate(sol, out / f"{stem}.gif", frames=args.frames)
+            path = animation.animate(sol, out / f"{stem}.gif", frames=args.frames)
         _note(f"wrote {path}")
     return EXIT_OK
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from .export import export_crazyswarm, export_samples
-    from .io import load_solution
+    from .export import export_crazyswarm, export_crazyswarm_sequence, export_samples
+    from .io import load_solution, read_document
 
+    def plural(n: int, word: str) -> str:
+        return f"{n} {word}{'' if n == 1 else 's'}"
+
+    # A solution or a library document: told apart by its "format" field.
+    doc, _ = read_document(args.solution)
+    is_library = doc.get("format") == "frpqp.library"
+    sequence = getattr(args, "sequence", None)
+    if args.target == "crazyswarm" and is_library:
+        from .hybrid.library import load_library
+
+        if not sequence:
+            raise InputError(f"{args.solution} is a library: give --sequence A B [C ...], the formations "
+                             "to fly in turn (e.g. --sequence line diamond wedge)")
+        res = export_crazyswarm_sequence(
+            load_library(args.solution), sequence, args.output, hold=2.0 if args.hold is None else args.hold,
+            tau=args.tau, tol=args.tol, center=args.center, altitude=args.altitude, scale=args.scale,
+            offset=args.offset, names=args.names)
+        holds = sum(1 for s in res.pieces.segments if s.kind == "hold")
+        _note(f"wrote {plural(len(res.paths), 'Crazyswarm CSV file')} and {res.summary.name} to {args.output}: "
+              f"{' -> '.join(res.formations)} ({plural(len(res.formations) - 1, 'reconfiguration')}, "
+              f"{plural(holds, 'hold')}), {plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 "
+              f"bytes a Crazyflie, {res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m")
+        return EXIT_OK
+    if is_library:
+        raise InputError(f"{args.solution} is a library; export samples takes a solution document "
+                         "(export crazyswarm LIB.json --sequence ... flies a library)")
+    if sequence or getattr(args, "hold", None) is not None or getattr(args, "center", None) is not None:
+        raise InputError("--sequence, --hold and --center: only for a library document, "
+                         f"and {args.solution} is a solution")
     sol = load_solution(args.solution)
     if args.target == "crazyswarm":
         res = export_crazyswarm(sol, args.output, names=args.names, tau=args.tau, tol=args.tol,
                                 altitude=args.altitude, scale=args.scale, offset=args.offset)
-        _note(f"wrote {len(res.paths)} Crazyswarm CSV files and {res.summary.name} to {args.output}: "
-              f"{res.pieces.n_pieces} pieces of {res.pieces.duration:.4g} s in total, "
-              f"max position error {res.max_error:.3g} m")
+        _note(f"wrote {plural(len(res.paths), 'Crazyswarm CSV file')} and {res.summary.name} to {args.output}: "
+              f"{plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 bytes a Crazyflie, "
+              f"{res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m")
     else:
         path = export_samples(sol, args.output, rate=args.rate, tau=args.tau, altitude=args.altitude,
                               scale=args.scale, offset=args.offset)

@@ -16,6 +16,7 @@ __all__ = [
     "BackendNotInstalledError",
     "SolverError",
     "InfeasibleError",
+    "PlotDependencyError",
 ]
 
 
@@ -45,6 +46,10 @@ class BackendNotInstalledError(BackendError, ImportError):
 
 class SolverError(FrpqpError, RuntimeError):
     """A QP backend failed (raised, or returned no usable point)."""
+
+
+class PlotDependencyError(FrpqpError, ImportError):
+    """A figure was asked for and matplotlib is not installed (``pip install 'frpqp[plot]'``)."""
 
 
 class InfeasibleError(FrpqpError, RuntimeError):

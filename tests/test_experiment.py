@@ -106,3 +106,41 @@ def test_figures_are_written(sync, tmp_path):
     paths = all_figures(sync, tmp_path)
     assert [p.name for p in paths] == ["figure5_sync.png", "figure6_sync.png", "automaton_sync.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_state_diagrams_of_sync_and_async_runs_differ(sync, tmp_path):
+    pytest.importorskip("matplotlib")
+    from frpqp.paper.figures import state_diagram
+
+    other = paper.experiment(seed=0, communication="async", library=sync.library)
+    a = state_diagram(sync, tmp_path / "a.png").read_bytes()
+    b = state_diagram(other, tmp_path / "b.png").read_bytes()
+    assert a != b
+
+
+def test_figure6_panels_are_the_same_size(sync):
+    pytest.importorskip("matplotlib")
+    from frpqp.paper.figures import _figure6
+
+    fig = _figure6(sync)
+    fig.canvas.draw()
+    boxes = [ax.get_position() for ax in fig.axes if ax.axison]
+    assert len(boxes) == 4
+    widths, heights = {round(b.width, 6) for b in boxes}, {round(b.height, 6) for b in boxes}
+    assert len(widths) == 1 and len(heights) == 1, (widths, heights)
+
+
+@pytest.mark.slow
+def test_paper_without_matplotlib_is_an_install_hint(sync, tmp_path, monkeypatch, capsys):
+    import sys
+
+    from frpqp.cli import main
+    from frpqp.io import dump_library
+
+    lib = dump_library(sync.library, tmp_path / "lib.json")
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib now raises ImportError
+    code = main(["--no-progress", "paper", "-o", str(tmp_path / "out"), "--library", str(lib),
+                 "--communication", "sync"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "pip install 'frpqp[plot]'" in err and "internal error" not in err

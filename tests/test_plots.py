@@ -6,7 +6,8 @@ from PIL import Image
 import frpqp.paper as paper
 from frpqp.errors import InputError
 from frpqp.io import dump_solution, load_solution
-from frpqp.plots import animate, plot_limits, plot_paths, plot_separation
+from frpqp.viz.animation import animate
+from frpqp.viz.figures import plot_limits, plot_paths, plot_separation
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

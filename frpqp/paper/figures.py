@@ -15,13 +15,18 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import PlotDependencyError
 from .run import ExperimentRecord
 
 __all__ = ["figure5", "figure6", "state_diagram", "all_figures"]
 
 
 def _pyplot() -> Any:
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError as exc:
+        raise PlotDependencyError("the paper's figures need matplotlib: pip install 'frpqp[plot]' "
+                                  "(or run frpqp paper --no-figures)") from exc
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -79,6 +84,11 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
 
 def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
     """Desired and actual xy paths during each reconfiguration, with UAV1's safety rectangle."""
+    return _save(_figure6(rec), path)
+
+
+def _figure6(rec: ExperimentRecord) -> Any:
+    """The figure of :func:`figure6`, not yet saved: one panel per reconfiguration, all the same size."""
     from .. import paper
 
     plt = _pyplot()
@@ -105,13 +115,13 @@ def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
                 ax.plot(*rec.desired[last, i], "s", color=c, ms=4)
         ax.add_patch(plt.Rectangle(lo, *(hi - lo), fill=False, ec="k", lw=0.8, ls=":"))
         ax.set_title(mode.removeprefix("reconf:"), fontsize=10)
-        ax.set_aspect("equal")
+        ax.set_aspect("equal", adjustable="datalim")  # equal scales, every panel the same size
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
     axes.ravel()[0].legend(fontsize=7, loc="best")
     fig.suptitle("xy paths per reconfiguration (dashed desired, solid actual; dotted: UAV1's rectangle)")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
 def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
@@ -143,8 +153,17 @@ def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
     ax.set_ylim(-4.2, 4.2)
     ax.set_aspect("equal")
     ax.axis("off")
+    switches = sum(1 for e in rec.log if e.kind == "switch")
+    held = sum(1 for e in rec.log if e.kind == "held")
+    if rec.communication == "sync":
+        how = "synchronous: one group automaton sees every delta"
+    else:
+        own = sum(1 for e in rec.log if e.kind == "vehicle-switch")
+        how = (f"asynchronous: one automaton per vehicle over a lossy, delayed channel; "
+               f"{own} vehicle switches")
     ax.set_title("Hybrid automaton: guards = all vehicles in their balls and the command present\n"
-                 "(red: transitions taken in this run)", fontsize=9)
+                 f"{how}\n(red: transitions taken in this run: {switches} group switches, {held} held, "
+                 f"run {rec.status})", fontsize=9)
     return _save(fig, path)
 
 
