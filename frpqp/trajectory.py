@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.polynomial import legendre as L
@@ -21,9 +21,49 @@ from .basis import Basis, basis, to_paper
 from .errors import InputError
 from .problem import Problem
 
-__all__ = ["Trajectory"]
+__all__ = ["Trajectory", "TrajectoryLike"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+
+@runtime_checkable
+class TrajectoryLike(Protocol):
+    """What every trajectory of frpqp offers: a solution, a library edge, a time-scaled reference.
+
+    Times are seconds in [0, T]; positions, velocities and accelerations of an array of M
+    times have shape (M, N, D), of a scalar time (N, D). The coefficients are the paper's
+    monomial form in t (ascending powers); evaluation goes through the accurate internal
+    form wherever a trajectory has one.
+    """
+
+    @property
+    def T(self) -> float:
+        """Duration (s)."""
+
+    @property
+    def n_vehicles(self) -> int:
+        """Number of vehicles N."""
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension D."""
+
+    @property
+    def accel_coeffs(self) -> Array:
+        """ndarray, shape (N, D, n): ``a_i(t) = sum_k accel_coeffs[i, :, k] t**k``."""
+
+    @property
+    def pos_coeffs(self) -> Array:
+        """ndarray, shape (N, D, n + 2): ``p_i(t) = sum_k pos_coeffs[i, :, k] t**k``."""
+
+    def position(self, t: ArrayLike) -> Array:
+        """Positions at time(s) t."""
+
+    def velocity(self, t: ArrayLike) -> Array:
+        """Velocities at time(s) t."""
+
+    def acceleration(self, t: ArrayLike) -> Array:
+        """Accelerations at time(s) t."""
 
 
 @dataclass(frozen=True, eq=False)

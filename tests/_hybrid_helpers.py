@@ -1,16 +1,17 @@
 """Synthetic reconfigurations for the hybrid-layer tests (no solver needed)."""
 
-from types import SimpleNamespace
-
 import numpy as np
 
+from frpqp.basis import from_paper
 from frpqp.poly import derivative
+from frpqp.problem import Problem
+from frpqp.trajectory import Trajectory
 
 
 def quintic(p0, p1, T):
-    """Rest-to-rest p(t) = p0 + (p1 - p0) s(t / T), s the quintic smoothstep, as a solution-like record.
+    """Rest-to-rest p(t) = p0 + (p1 - p0) s(t / T), s the quintic smoothstep, as a trajectory.
 
-    Padded to K = 4 (7 position coefficients); no certificate, so the controller computes its extrema.
+    K = 4 (7 position coefficients); no certificate, so the controller computes its extrema.
     """
     p0 = np.asarray(p0, dtype=float)
     d = np.asarray(p1, dtype=float) - p0
@@ -20,7 +21,8 @@ def quintic(p0, p1, T):
     pos[..., 4] = -15 * d / T**4
     pos[..., 5] = 6 * d / T**5
     acc = derivative(derivative(pos))[..., :5]
-    return SimpleNamespace(T=float(T), pos_coeffs=pos, accel_coeffs=acc, certificate=None)
+    problem = Problem(p0, p0 + d, T=T, eps=1e-3, K=4)
+    return Trajectory(problem, from_paper(acc, float(T)))
 
 
 #: Exact extrema of the smoothstep: max |s'| = 15/8, max |s''| = 10 / sqrt(3).

@@ -87,16 +87,22 @@ def test_setpoint_time_eqs_15_16():
 def test_scaled_trajectory_derivatives():
     sol = quintic(P0, P1, T)
     tau, t0, dt = 0.6, 4.0, 0.02
-    q = ScaledTrajectory(sol, tau, t0=t0, dt=dt)
-    t = np.linspace(t0, q.end - 1e-9, 50)
+    q = ScaledTrajectory(sol, tau)
+    end = t0 - dt + q.duration  # when a reference started at t0 (sent dt ahead) reaches T
+    t = np.linspace(t0, end - 1e-9, 50)
     te = (t - t0 + dt) * tau
-    np.testing.assert_allclose(q.position(t), polyval(sol.pos_coeffs, te), atol=1e-12)
-    np.testing.assert_allclose(q.velocity(t), tau * polyval(derivative(sol.pos_coeffs), te), atol=1e-12)
-    np.testing.assert_allclose(q.acceleration(t), tau**2 * polyval(sol.accel_coeffs, te), atol=1e-12)
-    # Clamped at T after the end: held position, no velocity.
-    np.testing.assert_allclose(q.position(q.end + 5.0), P1, atol=1e-9)
-    np.testing.assert_allclose(q.velocity(q.end + 5.0), 0.0)
-    assert q.duration == pytest.approx(T / tau)
+    s = t - t0 + dt  # the scaled trajectory's own time
+    np.testing.assert_allclose(q.position(s), polyval(sol.pos_coeffs, te), atol=1e-12)
+    np.testing.assert_allclose(q.velocity(s), tau * polyval(derivative(sol.pos_coeffs), te), atol=1e-12)
+    np.testing.assert_allclose(q.acceleration(s), tau**2 * polyval(sol.accel_coeffs, te), atol=1e-12)
+    np.testing.assert_allclose(q.position(s), polyval(q.pos_coeffs, s), atol=1e-9)
+    np.testing.assert_allclose(q.acceleration(s), polyval(q.accel_coeffs, s), atol=1e-12)
+    # The set point is clamped at T after the end: held position, no velocity.
+    table = ReferenceTable([sol.pos_coeffs], [T], [tau])
+    p, v, _ = table(np.array([[0, 0]]), end + 5.0, np.full((1, 2), t0), dt)
+    np.testing.assert_allclose(p[0], P1, atol=1e-9)
+    np.testing.assert_allclose(v[0], 0.0)
+    assert q.duration == pytest.approx(T / tau) and q.T == q.duration
 
 
 def test_moving_center_keeps_separations_not_limits():
@@ -105,7 +111,7 @@ def test_moving_center_keeps_separations_not_limits():
     tau = time_scale(sol, 1.0, 0.5)
     still = ScaledTrajectory(sol, tau)
     moving = ScaledTrajectory(sol, tau, center=center)
-    t = np.linspace(0, still.end, 200)
+    t = np.linspace(0, still.T, 200)
     sep = lambda x: np.linalg.norm(x[:, 0] - x[:, 1], axis=-1)  # noqa: E731
     np.testing.assert_allclose(sep(moving.position(t)), sep(still.position(t)), atol=1e-9)
     speed, accel = moving.limits()
@@ -137,8 +143,9 @@ def test_reference_table_matches_scaled_trajectories():
                 np.testing.assert_allclose(v[r, i], 0.0)
                 continue
             sol, tau = (a, 0.7) if q == 1 else (b, 1.3)
-            ref = ScaledTrajectory(sol, tau, t0=t0[r, i], dt=dt)
-            np.testing.assert_allclose(p[r, i], ref.position(t)[i], atol=1e-10)
-            np.testing.assert_allclose(v[r, i], ref.velocity(t)[i], atol=1e-12)
-            np.testing.assert_allclose(acc[r, i], ref.acceleration(t)[i], atol=1e-12)
+            ref = ScaledTrajectory(sol, tau)
+            s = t - t0[r, i] + dt  # the reference's own time: moving, so inside [0, T / tau]
+            np.testing.assert_allclose(p[r, i], ref.position(s)[i], atol=1e-10)
+            np.testing.assert_allclose(v[r, i], ref.velocity(s)[i], atol=1e-12)
+            np.testing.assert_allclose(acc[r, i], ref.acceleration(s)[i], atol=1e-12)
     assert table.finished(np.array([[1]]), 60.0, np.array([[0.0]])).all()

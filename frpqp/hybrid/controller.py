@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..poly import affine_composition, derivative, poly_norm_max, polyval
 from ..problem import positive_scalar
+from ..trajectory import TrajectoryLike
 
 __all__ = [
     "time_scale",
@@ -46,7 +47,7 @@ __all__ = [
 Array = NDArray[np.float64]
 
 
-def _extrema(sol: Any) -> tuple[float, float]:
+def _extrema(sol: TrajectoryLike) -> tuple[float, float]:
     """Exact max speed and max acceleration of ``sol`` over [0, T]: the certificate's, else computed."""
     cert = getattr(sol, "certificate", None)
     speed = getattr(cert, "max_speed", None)
@@ -58,7 +59,7 @@ def _extrema(sol: Any) -> tuple[float, float]:
     return float(speed), float(accel)
 
 
-def time_scale(sol: Any, v_max: float, a_max: float, rule: str = "exact") -> float:
+def time_scale(sol: TrajectoryLike, v_max: float, a_max: float, rule: str = "exact") -> float:
     """Time scale tau that brings a trajectory to the speed and acceleration limits.
 
     Parameters
@@ -117,7 +118,7 @@ def _center_coeffs(center: ArrayLike | None, dim: int) -> Array:
 
 
 def scaled_limits(
-    sol: Any, tau: float, *, center: ArrayLike | None = None, t0: float = 0.0, dt: float = 0.0
+    sol: TrajectoryLike, tau: float, *, center: ArrayLike | None = None, t0: float = 0.0, dt: float = 0.0
 ) -> tuple[float, float]:
     """Certified max speed and max acceleration of the executed reference over its motion.
 
@@ -167,76 +168,92 @@ def setpoint_time(t: ArrayLike, t0: ArrayLike, tau: ArrayLike, T: ArrayLike, dt:
 
 @dataclass(frozen=True, eq=False)
 class ScaledTrajectory:
-    """A stored trajectory executed with time scale tau from t0, around a group center.
+    """A stored trajectory flown with time scale tau, around a group center: a trajectory itself.
+
+    ``q(s) = c(s) + p(tau s)`` for s in [0, T / tau] (local time from the start of the
+    motion), so ``q' = c' + tau p'`` and ``q'' = c'' + tau^2 p''``. It satisfies
+    :class:`~frpqp.trajectory.TrajectoryLike` (``T`` is the scaled duration), so it
+    exports, plots and views like a solution; the set-point timing of a running
+    controller (start time, delivery period, the hold at T) is :class:`ReferenceTable`'s.
 
     Parameters
     ----------
-    sol : solution or Reconfiguration
-        Relative trajectories (``pos_coeffs`` (N, D, n), ``T``).
+    sol : TrajectoryLike
+        The stored trajectory (relative to the group center).
     tau : float
         Time scale (> 0), e.g. from :func:`time_scale`.
-    t0 : float
-        Start time (s).
-    dt : float
-        Set-point delivery period (s), >= 0.
     center : array_like, shape (D,) or (D, n), optional
-        Group center, constant or ascending polynomial coefficients in absolute time.
+        Group center, constant or ascending polynomial coefficients in the local time.
     """
 
-    sol: Any
+    sol: TrajectoryLike
     tau: float
-    t0: float = 0.0
-    dt: float = 0.0
     center: Array = field(default=None)  # type: ignore[arg-type]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tau", positive_scalar(self.tau, "tau"))
-        if not self.dt >= 0:
-            raise InputError(f"dt: expected a period >= 0, got {self.dt!r}")
-        dim = int(np.shape(self.sol.pos_coeffs)[1])
-        object.__setattr__(self, "center", _center_coeffs(self.center, dim))
+        object.__setattr__(self, "center", _center_coeffs(self.center, self.sol.dim))
 
     @property
-    def duration(self) -> float:
-        """Time (s) the scaled reconfiguration takes, ``T / tau``."""
+    def T(self) -> float:
+        """Duration (s) of the scaled motion, ``T / tau``."""
         return float(self.sol.T) / self.tau
 
-    @property
-    def end(self) -> float:
-        """Time (s) at which the set point reaches T: ``t0 - dt + T / tau``."""
-        return self.t0 - self.dt + self.duration
+    duration = T
 
-    def _eval(self, t: ArrayLike, order: int) -> Array:
-        t_arr = np.asarray(t, dtype=float)
-        te = setpoint_time(t_arr, self.t0, self.tau, self.sol.T, self.dt)
-        coeffs = np.asarray(self.sol.pos_coeffs, dtype=float)
+    @property
+    def n_vehicles(self) -> int:
+        """Number of vehicles N."""
+        return self.sol.n_vehicles
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension D."""
+        return self.sol.dim
+
+    @property
+    def pos_coeffs(self) -> Array:
+        """ndarray, shape (N, D, n): ascending coefficients of ``q(s)``."""
+        q = scale_coeffs(self.sol.pos_coeffs, self.tau)
+        c = self.center
+        out = np.zeros(q.shape[:2] + (max(q.shape[2], c.shape[1]),))
+        out[:, :, : q.shape[2]] += q
+        out[:, :, : c.shape[1]] += c
+        return out
+
+    @property
+    def accel_coeffs(self) -> Array:
+        """ndarray, shape (N, D, n - 2): ascending coefficients of ``q''(s)``."""
+        return derivative(derivative(self.pos_coeffs))
+
+    def _eval(self, s: ArrayLike, order: int) -> Array:
+        s_arr = np.asarray(s, dtype=float)
+        T = self.T
+        if s_arr.ndim > 1 or not np.all(np.isfinite(s_arr)) or np.any(s_arr < -1e-9 * T) or np.any(
+                s_arr > T * (1 + 1e-9)):
+            raise InputError(f"t: times must lie in [0, T] = [0, {T:g}] (a 1-D array or a scalar)")
+        te = np.clip(s_arr * self.tau, 0.0, float(self.sol.T))
+        rel = (self.sol.position, self.sol.velocity, self.sol.acceleration)[order](te) * self.tau**order
         c = self.center
         for _ in range(order):
-            coeffs = derivative(coeffs)
             c = derivative(c)
-        rel = polyval(coeffs, te) * self.tau**order
-        if order:
-            # The clamped set point is constant outside the motion: its derivatives vanish there.
-            moving = (t_arr - self.t0 + self.dt) * self.tau
-            inside = (moving >= 0) & (moving <= float(self.sol.T))
-            rel = rel * inside.reshape(inside.shape + (1, 1))
-        return rel + polyval(c, t_arr)[..., None, :]
+        return rel + polyval(c, s_arr)[..., None, :]
 
     def position(self, t: ArrayLike) -> Array:
-        """Return reference positions, (N, D) for scalar t, (M, N, D) for M times."""
+        """Positions at local time(s) t: (N, D) for scalar t, (M, N, D) for M times."""
         return self._eval(t, 0)
 
     def velocity(self, t: ArrayLike) -> Array:
-        """Return reference velocities ``c'(t) + tau p'(t_e)``."""
+        """Velocities ``c'(t) + tau p'(tau t)``."""
         return self._eval(t, 1)
 
     def acceleration(self, t: ArrayLike) -> Array:
-        """Return reference accelerations ``c''(t) + tau^2 p''(t_e)``."""
+        """Accelerations ``c''(t) + tau^2 p''(tau t)``."""
         return self._eval(t, 2)
 
     def limits(self) -> tuple[float, float]:
-        """Certified (max speed, max acceleration) of the reference; see :func:`scaled_limits`."""
-        return scaled_limits(self.sol, self.tau, center=self.center, t0=self.t0, dt=self.dt)
+        """Certified (max speed, max acceleration) of the scaled motion; see :func:`scaled_limits`."""
+        return scaled_limits(self.sol, self.tau, center=self.center)
 
 
 class ReferenceTable:

@@ -15,6 +15,7 @@ from matplotlib import animation
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
+from ..solution import Solution
 from .figures import (
     PathLike,
     _aspect_3d,
@@ -31,7 +32,7 @@ __all__ = ["animate"]
 
 
 def animate(
-    sol: Any,
+    sol: Solution,
     path: PathLike,
     *,
     frames: int = 60,

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from ..errors import InputError, PlotDependencyError
 from ..problem import positive_scalar
+from ..solution import Solution
 
 try:
     import matplotlib
@@ -79,7 +80,7 @@ def _save(fig: Figure, out: Path) -> Path:
     return out
 
 
-def _check_solution(sol: Any, name: str = "sol") -> None:
+def _check_solution(sol: object, name: str = "sol") -> None:
     for attr in ("problem", "position", "T", "n_vehicles", "dim"):
         if not hasattr(sol, attr):
             raise InputError(
@@ -233,7 +234,7 @@ def plot_paths(
 
 
 def plot_separation(
-    sol: Any,
+    sol: Solution,
     path: PathLike,
     *,
     names: Sequence[str] | None = None,
@@ -315,7 +316,7 @@ def plot_separation(
 
 
 def plot_limits(
-    sol: Any,
+    sol: Solution,
     path: PathLike,
     *,
     v_max: float | None = None,
