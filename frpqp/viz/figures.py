@@ -80,7 +80,7 @@ def _save(fig: Figure, out: Path) -> Path:
     return out
 
 
-def _check_solution(sol: object, name: str = "sol") -> None:
+def _check_solution(sol: Any, name: str = "sol") -> None:
     for attr in ("problem", "position", "T", "n_vehicles", "dim"):
         if not hasattr(sol, attr):
             raise InputError(
