@@ -1,5 +1,7 @@
 """The ``frpqp`` command line: solve, build libraries, simulate, plot, export, the paper.
 
+Longer than 500 lines: one argparse parser, every verb with its help and examples; each verb's body is short.
+
 Exit codes
     ``0`` done; ``1`` infeasible (the diagnosis on stderr: kind, pair or vehicle,
     time, violation); ``2`` bad input (one line naming the field and the fix);
@@ -290,7 +292,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     is_library = doc.get("format") == "frpqp.library"
     sequence = getattr(args, "sequence", None)
     if args.target == "crazyswarm" and is_library:
-        from .hybrid.library import load_library
+        from .io import load_library
 
         if not sequence:
             raise InputError(f"{args.solution} is a library: give --sequence A B [C ...], the formations "
@@ -374,7 +376,7 @@ def _number_list(n: int | str, metavar: str) -> dict[str, Any]:
 
 def build_parser() -> argparse.ArgumentParser:
     """Make the ``frpqp`` argument parser (every verb with examples in its ``--help``)."""
-    from . import __version__
+    from .version import __version__
 
     parser = _Parser(
         prog=PROG,
@@ -517,21 +519,28 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(run=_cmd_plot)
 
     ex = verbs.add_parser("export", help="files a fleet can fly (Crazyswarm CSV, sampled set points)",
-                          description="Export a solution document for flight.",
+                          description="Export a solution document (or, for crazyswarm, a sequence of a "
+                                      "library's formations) for flight.",
                           **_fmt("  frpqp export crazyswarm solution.json -o flight/\n"
                                  "  frpqp export crazyswarm solution.json -o flight/ --tau 0.5 --scale 0.05 "
                                  "--altitude 1.0\n"
+                                 "  frpqp export crazyswarm library.json --sequence line diamond wedge --hold 2 "
+                                 "-o flight/\n"
                                  "  frpqp export samples solution.json -o setpoints.csv --rate 50"))
     ex_verbs = ex.add_subparsers(dest="target", metavar="TARGET", required=True)
     for target, helptext, example in (
-        ("crazyswarm", "one uav_trajectory CSV per vehicle and summary.json (max position error)",
+        ("crazyswarm", "one uav_trajectory CSV per vehicle and summary.json (errors, memory used); a "
+                       "solution, or a library with --sequence (one trajectory for the whole sequence)",
          "  frpqp export crazyswarm solution.json -o flight/ --tol 1e-3\n"
-         "  frpqp export crazyswarm solution.json -o flight/ --names cf1 cf2 cf3"),
+         "  frpqp export crazyswarm solution.json -o flight/ --names cf1 cf2 cf3\n"
+         "  frpqp export crazyswarm library.json --sequence line diamond wedge --hold 2 -o flight/ "
+         "--scale 0.05 --center 0 0"),
         ("samples", "one CSV of t, vehicle, position, velocity, acceleration at a rate",
          "  frpqp export samples solution.json -o setpoints.csv --rate 100"),
     ):
         e = ex_verbs.add_parser(target, help=helptext, description=helptext, **_fmt(example))
-        e.add_argument("solution", metavar="SOLUTION.json")
+        e.add_argument("solution", metavar="SOLUTION.json|LIBRARY.json" if target == "crazyswarm"
+                       else "SOLUTION.json")
         e.add_argument("-o", "--output", required=True,
                        metavar="DIR" if target == "crazyswarm" else "FILE.csv")
         e.add_argument("--tau", type=float, default=1.0, help="time scale: solution time t flown at t / tau")
@@ -541,6 +550,14 @@ def build_parser() -> argparse.ArgumentParser:
         if target == "crazyswarm":
             e.add_argument("--tol", type=float, default=1e-3, help="position tolerance of the refit, m")
             e.add_argument("--names", nargs="+", default=None, help="file stems, one per vehicle")
+            e.add_argument("--sequence", nargs="+", default=None, metavar="FORMATION",
+                           help="library only: formations to fly in turn (a step that is not an edge is "
+                                "planned through the formation graph)")
+            e.add_argument("--hold", type=float, default=None,
+                           help="library only: hover seconds after every reconfiguration but the last "
+                                "(default 2; not scaled by --tau)")
+            e.add_argument("--center", **_number_list("+", "X"),
+                           help="library only: group center added to the edges (default the library's)")
         else:
             e.add_argument("--rate", type=float, default=100.0, help="samples per second (default 100)")
         e.set_defaults(run=_cmd_export)

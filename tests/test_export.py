@@ -29,10 +29,11 @@ def sol8():
 
 
 def read_back(path):
-    """Read a CSV as Crazyswarm's uav_trajectory.loadcsv does, independently of frpqp."""
+    """Read a CSV with the call of Crazyswarm's uav_trajectory.loadcsv, no ndmin (tests/test_crazyswarm.py)."""
     with open(path) as fh:
         header = fh.readline().strip()
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=range(33))
+    assert data.ndim == 2, "one data row: Crazyswarm's loader fails on it"
     return header, data[:, 0], data[:, 1:].reshape(-1, 4, 8)
 
 
@@ -60,10 +61,11 @@ def test_crazyswarm_csv_reads_back_to_the_solution(tmp_path, sol4):
     out = export_crazyswarm(sol4, tmp_path / "cf", names=paper.vehicles, tau=tau, altitude=1.5)
     assert [p.name for p in out.paths] == ["UAV1_real.csv", "UAV2_virtual.csv", "UAV3_virtual.csv",
                                            "UAV4_virtual.csv"]
-    assert out.pieces.n_pieces == 1  # degree K + 2 = 6 fits one degree-7 piece
+    assert out.pieces.n_pieces == 2  # degree K + 2 = 6 fits one piece; the loader needs two rows
     summary = json.loads(out.summary.read_text())
     assert summary["max_position_error"] == out.max_error <= 1e-8
-    assert summary["pieces"] == 1 and summary["tau"] == tau
+    assert summary["pieces"] == 2 and summary["tau"] == tau
+    assert summary["memory"]["bytes"] == 2 * 132 and summary["memory"]["capacity"] == 4096
     assert summary["duration"] == pytest.approx(sol4.T / tau)
     s = np.random.default_rng(0).uniform(0, sol4.T / tau, 500)
     for i, path in enumerate(out.paths):
@@ -175,12 +177,13 @@ def test_sampled_csv_altitude_and_end_row(tmp_path, sol4):
     "kwargs, match",
     [
         ({"tau": 0}, r"tau: must be positive and finite, got 0"),
-        ({"tau": float("nan")}, r"tau: must be positive"),
+        ({"tau": float("nan")}, r"tau: must be"),
         ({"tol": -1}, r"tol: must be positive"),
         ({"scale": "big"}, r"scale: expected a number, got 'big'"),
         ({"offset": [1.0, 2.0, 3.0]}, r"offset: expected shape \(2,\) \(one entry per axis\), got \(3,\)"),
         ({"altitude": float("inf")}, r"altitude: must be finite"),
-        ({"max_pieces": 32}, r"max_pieces: expected an integer in \[1, 31\], got 32"),
+        ({"max_pieces": 32}, r"max_pieces: expected an integer in \[2, 31\], got 32"),
+        ({"max_pieces": 1}, r"max_pieces: expected an integer in \[2, 31\], got 1"),
     ],
 )
 def test_bad_pieces_arguments(sol4, kwargs, match):

@@ -580,7 +580,7 @@ def test_no_loader_ever_unpickles(tmp_path, monkeypatch):
     np.testing.assert_array_equal(load_solution(tmp_path / "s.json").pos_coeffs, sol.pos_coeffs)
     assert list(load_library(tmp_path / "l.json").entries) == [("line", "diamond")]
     coeffs, durations = read_crazyswarm_csv(tmp_path / "cf" / "vehicle0.csv")
-    assert coeffs.shape == (1, 4, 8)
+    assert coeffs.shape == (2, 4, 8)  # never one piece: the real loaders cannot read a one-row file
     from frpqp.cli import main
 
     assert main(["solve", str(tmp_path / "p.json"), "-o", str(tmp_path / "s2.json"), "-q"]) == 0
