@@ -26,8 +26,7 @@ from .hybrid.controller import time_scale
 from .problem import Configuration, Problem, Region
 from .qp import available_backends
 from .solution import Certificate, Solution
-
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = [
     "solve", "solve_problem", "time_scale", "Configuration", "Problem", "Region", "Solution", "Certificate", "certify",

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import PlotDependencyError
+from . import instance as paper
 from .run import ExperimentRecord
 
 __all__ = ["figure5", "figure6", "state_diagram", "all_figures"]
@@ -35,8 +36,6 @@ def _pyplot() -> Any:
 
 
 def _names(n: int) -> list[str]:
-    from .. import paper
-
     return list(paper.vehicles) if n == len(paper.vehicles) else [f"vehicle {i + 1}" for i in range(n)]
 
 
@@ -89,8 +88,6 @@ def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
 
 def _figure6(rec: ExperimentRecord) -> Any:
     """The figure of :func:`figure6`, not yet saved: one panel per reconfiguration, all the same size."""
-    from .. import paper
-
     plt = _pyplot()
     group = np.where((rec.vehicle_modes == rec.vehicle_modes[:, :1]).all(axis=1), rec.vehicle_modes[:, 0], -1)
     visited = [m for m in rec.modes if m.startswith("reconf:")]

@@ -21,6 +21,7 @@ from ..hybrid.controller import ReferenceTable, time_scale
 from ..hybrid.graph import FormationGraph
 from ..hybrid.library import Library, build_library
 from ..hybrid.simulator import Event, HybridRun, Wind, simulate
+from . import instance as paper
 
 __all__ = ["ExperimentRecord", "experiment", "paper_library", "REAL_OMEGA_N", "BALL_RADIUS"]
 
@@ -85,8 +86,6 @@ def paper_library(pairs: list[tuple[str, str]] | None = None, **kwargs: object) 
     **kwargs
         Passed to :func:`frpqp.hybrid.library.build_library` (``store``, ``workers``, ``executor``, ...).
     """
-    from .. import paper
-
     opts: dict[str, object] = {"workers": 1}
     opts.update(kwargs)
     return build_library(
@@ -144,8 +143,6 @@ def experiment(
     -------
     ExperimentRecord
     """
-    from .. import paper
-
     if communication not in ("sync", "async"):
         raise InputError(f"communication: expected 'sync' or 'async', got {communication!r}")
     lib = paper_library() if library is None else library

@@ -1,0 +1,146 @@
+"""The architecture holds: folders are layers, imports only go down, no cycles, modules stay small.
+
+The layer order is written once, here and in the README's "How it works"; a test
+compares the two. Every import counts, the lazy ones inside functions and the
+``TYPE_CHECKING`` ones included.
+"""
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "frpqp"
+README = PACKAGE.parent / "README.md"
+
+#: Bottom first. A module may import modules of its own layer (no cycles) and of the layers below.
+LAYERS = [
+    "version",
+    "errors",
+    "poly",
+    "basis",
+    "problem",
+    "trajectory",
+    "solution",
+    "progress",
+    "executors",
+    "units",
+    "swarm",
+    "qp",
+    "plan",
+    "api",
+    "hybrid",
+    "io",
+    "export",
+    "viz",
+    "paper",
+    "cli",
+    "__init__",
+]
+MAX_LINES = 500
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
+    """frpqp modules that ``name`` imports anywhere in its file."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            # "from .viz import figures" imports the module frpqp.viz.figures.
+            targets = [f"{mod}.{a.name}" if f"{mod}.{a.name}" in modules else mod for a in node.names]
+        else:
+            continue
+        out |= {t for t in targets if t == "frpqp" or t.startswith("frpqp.")}
+    out.discard(name)
+    return out
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    key = parts[1] if len(parts) > 1 else "__init__"
+    if key not in LAYERS:
+        raise AssertionError(f"{module}: not in any layer of LAYERS; add it where it belongs")
+    return LAYERS.index(key)
+
+
+def _graph() -> dict[str, set[str]]:
+    modules = _modules()
+    return {name: _imports(name, path, modules) for name, path in modules.items()}
+
+
+def test_every_import_goes_down_or_stays_in_its_layer():
+    back = [f"{a} -> {b}" for a, deps in _graph().items() for b in sorted(deps) if _layer(b) > _layer(a)]
+    assert not back, "upward imports:\n" + "\n".join(back)
+
+
+def test_no_import_cycles():
+    graph = _graph()
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(node, stack):
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycles.append(" -> ".join(stack[stack.index(nxt):] + [nxt]))
+            elif nxt not in state:
+                visit(nxt, stack)
+        stack.pop()
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [])
+    assert not cycles, "import cycles:\n" + "\n".join(cycles)
+
+
+def test_the_walk_sees_lazy_imports(tmp_path):
+    """The test would catch a back edge hidden in a function body."""
+    modules = _modules()
+    fake = tmp_path / "frpqp" / "poly.py"
+    fake.parent.mkdir()
+    fake.write_text("def f():\n    from .hybrid import library\n    return library\n")
+    assert "frpqp.hybrid.library" in _imports("frpqp.poly", fake, modules)
+
+
+@pytest.mark.parametrize("name", sorted(_modules()))
+def test_modules_are_small_or_say_why(name):
+    path = _modules()[name]
+    lines = len(path.read_text(encoding="utf-8").splitlines())
+    if lines <= MAX_LINES:
+        return
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    assert re.search(r"^Longer than \d+ lines: .+", doc, re.M), (
+        f"{name} has {lines} lines; split it, or say in one docstring line 'Longer than {MAX_LINES} lines: why'"
+    )
+
+
+def test_readme_draws_the_layers_as_the_tree_has_them():
+    text = README.read_text(encoding="utf-8")
+    block = re.search(r"Layers, bottom first.*?```\n(.*?)```", text, re.S)
+    assert block, "README: the layer diagram ('Layers, bottom first') is missing"
+    drawn = re.findall(r"[a-z_]+", block.group(1).replace("__init__", "init"))
+    want = [layer if layer != "__init__" else "init" for layer in LAYERS]
+    assert [w for w in drawn if w in want] == want
