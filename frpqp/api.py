@@ -12,7 +12,7 @@ from .errors import InputError
 from .plan.assignment import assign_goals
 from .plan.certificate import certify as _certify
 from .plan.scp import SCPOptions, run_scp
-from .problem import Configuration, Problem
+from .problem import Configuration, Problem, _flag, _integer, _number, check_magnitudes
 from .solution import Certificate, Solution
 from .trajectory import Trajectory
 
@@ -31,16 +31,14 @@ def solve_problem(
     """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords)."""
     if not isinstance(problem, Problem):
         raise InputError(f"problem: expected a frpqp.Problem, got {type(problem).__name__}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+    max_iter = _integer(max_iter, "max_iter", "a positive integer")
+    if max_iter < 1:
         raise InputError(f"max_iter: expected a positive integer, got {max_iter!r}")
-    try:
-        tol = float(tol)
-    except (TypeError, ValueError):
-        raise InputError(f"tol: expected a number, got {tol!r}") from None
+    tol = _number(tol, "tol")
     if not 0 < tol < 1:
         raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
-    if not isinstance(assign, bool):
-        raise InputError(f"assign: expected True or False, got {assign!r}")
+    assign = _flag(assign, "assign")
+    check_magnitudes(problem)
     options = SCPOptions(backend=backend, tol=tol, max_iter=max_iter, callback=callback)
     if not assign:
         return run_scp(problem, options)

@@ -2,11 +2,19 @@
 
 Arrays are checked once, here, at the public boundary; the layers above trust
 them. Messages name the argument, the shape expected and the shape given.
+
+One rule for numbers (:func:`_number`, :func:`_integer`, :func:`_flag`, :func:`_finite_array`):
+Python and numpy ints and floats, and 0-d arrays of them, are numbers; bools, strings and complex
+numbers are not. :class:`Problem` refuses a coordinate beyond :data:`MAX_COORDINATE`;
+:func:`check_magnitudes` (run by :func:`frpqp.solve_problem`) what the solver cannot certify.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
+import reprlib
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -15,40 +23,142 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, SeparationError, ShapeError
 
-__all__ = ["Configuration", "Problem", "Region", "positive_scalar"]
+__all__ = ["Configuration", "Problem", "Region", "check_magnitudes", "positive_scalar"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
+# Accepted magnitudes, measured (docs/bad-inputs.md, "Magnitudes"): 2-, 4- and 5-vehicle swaps
+# scaled by 10**k, k in -300..300, durations 1e-6..1e9 s, offsets up to 1e16, K = 4..16. Each
+# bound keeps a margin of 10 or more from where certification starts to fail.
+MAX_COORDINATE = 1e12
+"""Largest |coordinate| of an initial or final position (m): the certificate squares distances."""
+MIN_EPS = 1e-6
+"""Smallest eps (m) that :func:`frpqp.solve` takes: below ~1e-8 m the SCP's absolute thresholds fail."""
+MIN_EPS_RATIO = 1e-9
+"""Smallest eps / (largest |coordinate|) that :func:`frpqp.solve` takes (failures from 1e-10 down)."""
+MAX_MEAN_SPEED = 1e5
+"""Largest motion / T (m/s) that :func:`frpqp.solve` takes (boundary error <= 2e-15 x peak; fails ~5e6)."""
+MAX_MEAN_ACCEL = 1e5
+"""Largest motion / T^2 (m/s^2) that :func:`frpqp.solve` takes (boundary error <= 1e-15 x peak; fails ~7e6)."""
 
-def _finite_array(value: ArrayLike, name: str) -> Array:
+
+def _describe(value: Any) -> str:
+    """``value`` for a message: its repr, and what it is when that is the problem."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    text = reprlib.repr(value)
+    if isinstance(value, bool):
+        return f"{text} (a bool)"
+    if isinstance(value, (str, bytes)):
+        return f"{text} (a string)"
+    if value is None or isinstance(value, (int, float, complex)):
+        return text
+    return f"{text} (a {type(value).__name__})"
+
+
+def _scalar(value: Any) -> Any:
+    """A 0-d numpy array as its element; anything else unchanged."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return value[()]
+    return value
+
+
+def _real(value: Any, name: str) -> float:
+    """``value`` as a float (maybe NaN or inf) under the rule of :func:`_number`, finiteness unchecked."""
+    x: Any = _scalar(value)
+    if isinstance(x, (complex, np.complexfloating)):
+        raise InputError(f"{name}: expected a real number, got complex {_describe(x)}")
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+        raise InputError(f"{name}: expected a number, got {_describe(x)}")
+    big: Any = x  # numbers.Real has no typed comparison
     try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: expected an array of numbers, got {type(value).__name__}") from exc
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InputError(f"{name}: contains NaN or inf (first at index {tuple(int(b) for b in bad)})")
-    arr.setflags(write=False)
-    return arr
+        return float(x)
+    except OverflowError:  # an int (or Fraction) beyond the floats
+        return math.inf if big > 0 else -math.inf
 
 
-def _finite_scalar(value: Any, name: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: expected a number, got {value!r}") from exc
-    if not np.isfinite(x):
+def _number(value: Any, name: str) -> float:
+    """``value`` (an int, float, numpy integer or floating, or a 0-d array of one) as a finite float.
+
+    Bools, strings (numeric ones too), complex numbers and other types raise an :class:`InputError`
+    whose message starts with ``name``: "expected a number", "expected a real number" or "must be finite".
+    """
+    x = _real(value, name)
+    if not math.isfinite(x):
         raise InputError(f"{name}: must be finite, got {x}")
     return x
 
 
-def positive_scalar(value: Any, name: str) -> float:
-    """``value`` as a float that is positive and finite; an :class:`InputError` naming ``name`` otherwise."""
+def _integer(value: Any, name: str, expected: str = "an integer") -> int:
+    """``value`` as an int: Python and numpy integers (and 0-d arrays of them) only.
+
+    Floats (``4.0`` too), bools, strings and complex numbers are refused with
+    ``"{name}: expected {expected}, got ..."``; the caller checks the range.
+    """
+    x = _scalar(value)
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Integral):
+        raise InputError(f"{name}: expected {expected}, got {_describe(x)}")
+    return int(x)
+
+
+def _flag(value: Any, name: str) -> bool:
+    """``value`` as a bool: True, False or a numpy bool; ``"{name}: expected True or False"`` otherwise."""
+    x = _scalar(value)
+    if not isinstance(x, (bool, np.bool_)):
+        raise InputError(f"{name}: expected True or False, got {_describe(x)}")
+    return bool(x)
+
+
+def _first(mask: Array) -> tuple[int, ...]:
+    return tuple(int(b) for b in np.argwhere(mask)[0])
+
+
+def _finite_array(value: ArrayLike, name: str) -> Array:
+    """``value`` as a read-only float array of finite real numbers (the rule of :func:`_number`)."""
     try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number, got {value!r}") from None
-    if not (np.isfinite(x) and x > 0):
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: expected an array of numbers, got {type(value).__name__}") from exc
+    if isinstance(value, (list, tuple)) and raw.dtype.kind in "iufcb" and raw.size:
+        # Nested lists: numpy makes True among floats 1.0, 1+0j among floats complex; see each entry.
+        entries = np.array(value, dtype=object)
+        if entries.shape == raw.shape:
+            raw = entries
+    kind = raw.dtype.kind
+    if kind == "O":
+        for idx, x in np.ndenumerate(raw):
+            if isinstance(x, (complex, np.complexfloating)):
+                raise InputError(f"{name}: expected real numbers, got complex (at index {idx})")
+            if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+                raise InputError(f"{name}: expected an array of numbers, got {_describe(x)} at index {idx}")
+    elif kind == "c":
+        raise InputError(f"{name}: expected real numbers, got complex")
+    elif kind == "b":
+        raise InputError(f"{name}: expected an array of numbers, got bools")
+    elif kind in "US":
+        what = type(value).__name__ if isinstance(value, (str, bytes)) else "strings"
+        raise InputError(f"{name}: expected an array of numbers, got {what}")
+    elif kind not in "iuf":
+        raise InputError(f"{name}: expected an array of numbers, got dtype {raw.dtype}")
+    try:
+        arr = np.array(raw, dtype=float)
+    except OverflowError:
+        raise InputError(f"{name}: contains a number beyond the floats (must be finite)") from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: expected an array of numbers, got {type(value).__name__}") from exc
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: contains NaN or inf (first at index {_first(~np.isfinite(arr))})")
+    arr.setflags(write=False)
+    return arr
+
+
+def positive_scalar(value: Any, name: str) -> float:
+    """``value`` as a float that is positive and finite; an :class:`InputError` naming ``name`` otherwise.
+
+    Numbers follow the rule of :func:`_number` (no bools, strings or complex numbers).
+    """
+    x = _real(value, name)
+    if not (math.isfinite(x) and x > 0):
         raise InputError(f"{name}: must be positive and finite, got {value!r}")
     return x
 
@@ -138,7 +248,7 @@ class Region:
             raise InputError(f"regions: every lower bound must be below its upper bound, got {lo} and {hi}")
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
-        object.__setattr__(self, "vehicle", int(self.vehicle))
+        object.__setattr__(self, "vehicle", _integer(self.vehicle, "regions.vehicle", "an integer index"))
 
 
 def _coerce_regions(regions: Any, n: int, d: int) -> tuple[Region, ...]:
@@ -146,6 +256,11 @@ def _coerce_regions(regions: Any, n: int, d: int) -> tuple[Region, ...]:
         return ()
     if isinstance(regions, (Region, dict)):
         regions = [regions]
+    if isinstance(regions, (str, bytes)) or not isinstance(regions, Iterable):
+        raise InputError(
+            "regions: expected a sequence of regions (each a Region, a dict with 'vehicle', 'lower' and "
+            f"'upper', or a (vehicle, lower, upper) tuple), got {_describe(regions)}"
+        )
     out = []
     for r in regions:
         if isinstance(r, dict):
@@ -154,8 +269,11 @@ def _coerce_regions(regions: Any, n: int, d: int) -> tuple[Region, ...]:
             except KeyError as exc:
                 raise InputError(f"regions: each region needs 'vehicle', 'lower' and 'upper', missing {exc}") from None
         elif not isinstance(r, Region):
-            if len(r) != 3:
-                raise InputError("regions: each region is (vehicle, lower, upper)")
+            if isinstance(r, (str, bytes)) or not hasattr(r, "__len__") or len(r) != 3:
+                raise InputError(
+                    "regions: each region is a Region, a dict or a (vehicle, lower, upper) tuple, "
+                    f"got {_describe(r)}"
+                )
             r = Region(*r)
         if not 0 <= r.vehicle < n:
             raise InputError(f"regions: vehicle {r.vehicle} out of range for {n} vehicles")
@@ -250,43 +368,51 @@ class Problem:
         fin = Configuration.coerce(self.final, "final")
         if fin.p.shape != init.p.shape:
             raise ShapeError(f"final: expected shape {init.p.shape} (as initial), got {fin.p.shape}")
+        for name, cfg in (("initial", init), ("final", fin)):
+            far = np.abs(cfg.p) > MAX_COORDINATE
+            if np.any(far):
+                at = _first(far)
+                raise InputError(
+                    f"{name}: p: a coordinate of {cfg.p[at]:g} m (at index {at}) is beyond what frpqp accepts "
+                    f"(|coordinate| <= {MAX_COORDINATE:g} m); give positions in metres"
+                )
         object.__setattr__(self, "initial", init)
         object.__setattr__(self, "final", fin)
-        T = _finite_scalar(self.T, "T")
+        T = _number(self.T, "T")
         if T <= 0:
             raise InputError(f"T: the duration must be positive, got {T}")
         if not 1e-6 <= T <= 1e9:
             raise InputError(f"T: {T:g} s cannot be right (a reconfiguration lasts between 1e-6 s and 1e9 s); "
                              "give T in seconds")
-        eps = _finite_scalar(self.eps, "eps")
+        eps = _number(self.eps, "eps")
         if eps <= 0:
             raise InputError(f"eps: the minimum separation must be positive, got {eps}")
         object.__setattr__(self, "T", T)
         object.__setattr__(self, "eps", eps)
-        if isinstance(self.K, bool) or not isinstance(self.K, (int, np.integer)):
-            raise InputError(f"K: expected an integer, got {self.K!r}")
-        if self.K < 4:
+        K = _integer(self.K, "K")
+        if K < 4:
             raise InputError(
-                f"K: must be >= 4, got {self.K}: each axis has 4 boundary conditions "
+                f"K: must be >= 4, got {K}: each axis has 4 boundary conditions "
                 "(a(0), a(T), v(T), p(T)) on K+1 input coefficients, so K >= 4 leaves a free one"
             )
-        if self.K > 16:
-            raise InputError(f"K: must be <= 16 for a well-conditioned basis, got {self.K}")
-        object.__setattr__(self, "K", int(self.K))
+        if K > 16:
+            raise InputError(f"K: must be <= 16 for a well-conditioned basis, got {K}")
+        object.__setattr__(self, "K", K)
         n, d = init.p.shape
         object.__setattr__(self, "W", _coerce_weights(self.W, n, d))
         for name in ("a_max", "v_max"):
             value = getattr(self, name)
             if value is not None:
-                x = _finite_scalar(value, name)
+                x = _number(value, name)
                 if x <= 0:
                     raise InputError(f"{name}: must be positive, got {x}")
                 object.__setattr__(self, name, x)
         object.__setattr__(self, "regions", _coerce_regions(self.regions, n, d))
         if self.samples is not None:
-            if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)) or self.samples < 2:
-                raise InputError(f"samples: expected an integer >= 2, got {self.samples!r}")
-            object.__setattr__(self, "samples", int(self.samples))
+            samples = _integer(self.samples, "samples", "an integer >= 2")
+            if samples < 2:
+                raise InputError(f"samples: expected an integer >= 2, got {samples!r}")
+            object.__setattr__(self, "samples", samples)
         for name, cfg in (("initial", init), ("final", fin)):
             dmin, i, j = pairwise_min_distance(cfg.p)
             if dmin < eps:
@@ -316,3 +442,56 @@ class Problem:
     def n_samples(self) -> int:
         """Number of uniform sample times used before lazy refinement."""
         return self.samples if self.samples is not None else max(16, 4 * (self.K + 2))
+
+
+def check_magnitudes(problem: Problem) -> None:
+    """Refuse magnitudes that :func:`frpqp.solve` cannot certify, though the problem is well posed.
+
+    Run by :func:`frpqp.solve_problem` (a :class:`Problem` takes them: it may still be certified,
+    saved or checked for units). Measured bounds (docs/bad-inputs.md, "Magnitudes"), margins >= 10:
+
+    - with two vehicles or more, ``eps >= MIN_EPS`` (1e-6 m) and
+      ``eps >= MIN_EPS_RATIO * max |coordinate|`` (1e-9): below, double precision cannot
+      resolve the separation;
+    - ``d / T <= MAX_MEAN_SPEED`` (1e5 m/s), ``d / T**2 <= MAX_MEAN_ACCEL`` (1e5 m/s^2), ``d`` the largest
+      move ``||p(T) - p(0)||``, ``||v|| T`` or ``||a|| T**2`` of a vehicle: the boundary conditions hold to
+      an absolute 1e-8 (m/s, m/s^2), and their rounding error is 3e-16 to 2e-15 times the peak speed
+      and acceleration (about 2 d / T and 7 d / T**2).
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Raises
+    ------
+    InputError
+        ``"eps: ..."`` or ``"T: ..."``, with the accepted range.
+    """
+    init, fin = problem.initial, problem.final
+    if problem.n_vehicles >= 2:
+        top = max(float(np.max(np.abs(init.p))), float(np.max(np.abs(fin.p))))
+        floor = max(MIN_EPS, MIN_EPS_RATIO * top)
+        if problem.eps < floor:
+            raise InputError(
+                f"eps: {problem.eps:g} m is below the smallest separation frpqp certifies here, {floor:g} m "
+                f"(eps >= {MIN_EPS:g} m, and >= {MIN_EPS_RATIO:g} of the largest |coordinate|, {top:g} m)"
+            )
+    T = problem.T
+    with np.errstate(over="ignore", invalid="ignore"):
+        reach = np.stack([
+            np.linalg.norm(fin.p - init.p, axis=1),
+            np.linalg.norm(init.v, axis=1) * T,
+            np.linalg.norm(fin.v, axis=1) * T,
+            np.linalg.norm(init.a, axis=1) * T**2,
+            np.linalg.norm(fin.a, axis=1) * T**2,
+        ]).max(axis=0)
+    i = int(np.argmax(reach))
+    d = float(reach[i])
+    speed, accel = d / T, d / T**2
+    if not (speed <= MAX_MEAN_SPEED and accel <= MAX_MEAN_ACCEL):
+        raise InputError(
+            f"T: vehicle {i} covers {d:.6g} m in T = {T:g} s (the largest of its move, |v| T and |a| T^2), "
+            f"a mean speed d / T of {speed:.3g} m/s and a mean acceleration d / T^2 of {accel:.3g} m/s^2; "
+            f"frpqp certifies up to {MAX_MEAN_SPEED:g} m/s and {MAX_MEAN_ACCEL:g} m/s^2 (the boundary "
+            "conditions hold to an absolute 1e-8): give T in seconds and positions in metres, or a longer T"
+        )
