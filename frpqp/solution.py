@@ -85,7 +85,9 @@ class Solution(Trajectory):
     accel_coeffs : ndarray, shape (N, D, K+1)
         ``a_i(t) = sum_k accel_coeffs[i, :, k] t**k``, t in seconds.
     pos_coeffs : ndarray, shape (N, D, K+3)
-        ``p_i(t) = sum_k pos_coeffs[i, :, k] t**k``.
+        ``p_i(t) = sum_k pos_coeffs[i, :, k] t**k``. The monomial form loses accuracy as K
+        grows; :attr:`monomial_error` states its boundary mismatch. Evaluation
+        (``position(t)``, ...) uses the accurate Legendre series.
     cost : float
         J of the paper's eq. (7).
     certificate : Certificate

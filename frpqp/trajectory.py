@@ -19,7 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .basis import Basis, basis, to_paper
 from .errors import InputError
-from .problem import Problem
+from .poly import derivative, polyval
+from .problem import Problem, _finite_array
 
 __all__ = ["Trajectory", "TrajectoryLike"]
 
@@ -117,7 +118,12 @@ class Trajectory:
 
     @property
     def accel_coeffs(self) -> Array:
-        """ndarray, shape (N, D, K+1): ``a_i(t) = sum_k accel_coeffs[i, :, k] t**k``, t in seconds."""
+        """ndarray, shape (N, D, K+1): ``a_i(t) = sum_k accel_coeffs[i, :, k] t**k``, t in seconds.
+
+        The paper's monomial form, for people and for other programs: it loses accuracy as K
+        grows (see :attr:`monomial_error`); every evaluation and export of frpqp uses the
+        Legendre series instead.
+        """
         return self._paper[0]
 
     @property
@@ -126,11 +132,9 @@ class Trajectory:
         return self._paper[1]
 
     def _evaluate(self, which: int, t: ArrayLike) -> Array:
-        t_arr = np.asarray(t, dtype=float)
+        t_arr = _finite_array(t, "t")
         if t_arr.ndim > 1:
             raise InputError(f"t: expected a scalar or a 1-D array of times, got shape {t_arr.shape}")
-        if not np.all(np.isfinite(t_arr)):
-            raise InputError("t: contains NaN or inf")
         T = self.T
         tol = 1e-9 * T
         if np.any(t_arr < -tol) or np.any(t_arr > T + tol):
@@ -152,6 +156,26 @@ class Trajectory:
     def acceleration(self, t: ArrayLike) -> Array:
         """Accelerations at time(s) t: a scalar gives (N, D), an array of M times (M, N, D)."""
         return self._evaluate(2, t)
+
+    @cached_property
+    def monomial_error(self) -> float:
+        """Largest boundary mismatch of the monomial form (``pos_coeffs``, ``accel_coeffs``) in double precision.
+
+        p, v and a evaluated from the monomial coefficients at t = 0 and t = T against the
+        problem's boundary states, relative to 1 + their largest magnitude (the scale of the
+        certificate's ``boundary_error``, which is computed from the accurate Legendre
+        series). It grows with K and shrinks with T; docs/file-formats.md gives measured values.
+        """
+        pc, ac = self.pos_coeffs, self.accel_coeffs
+        vc = derivative(pc)
+        pr = self.problem
+        worst = 0.0
+        for coef, ends in ((pc, (pr.initial.p, pr.final.p)), (vc, (pr.initial.v, pr.final.v)),
+                           (ac, (pr.initial.a, pr.final.a))):
+            for t, target in zip((0.0, self.T), ends, strict=True):
+                got = polyval(coef, t)
+                worst = max(worst, float(np.max(np.abs(got - target)) / (1.0 + np.max(np.abs(target)))))
+        return worst
 
     @cached_property
     def cost(self) -> float:

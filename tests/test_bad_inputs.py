@@ -243,7 +243,6 @@ def test_cases_are_documented():
     assert not missing, f"docs/bad-inputs.md lacks {missing}"
 
 
-@pytest.mark.xfail(strict=True, reason="needs frpqp/trajectory.py to check t with frpqp.problem._finite_array")
 def test_complex_time_is_refused():
     sol = solve()
     with pytest.raises(InputError, match=r"t: expected real numbers, got complex"):

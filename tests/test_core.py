@@ -185,3 +185,20 @@ def test_daqp_too_large_to_stay_dense_falls_back(monkeypatch):
     with pytest.warns(BackendFallbackWarning, match="daqp"):
         sol = frpqp.solve_problem(paper.problem("line", "wedge"), backend="daqp")
     assert sol.backend != "daqp" and sol.certificate.holds
+
+
+@pytest.mark.parametrize("K, T", [(4, 30.0), (12, 1.0)])
+def test_monomial_form_states_its_boundary_error(K, T):
+    """The monomial coefficients lose accuracy at high K; the solution says by how much, the evaluator does not."""
+    a = 2 * np.pi * np.arange(4) / 4
+    p = 3.0 * np.c_[np.cos(a), np.sin(a)]
+    sol = frpqp.solve(p, -p, T=T, eps=1.0, K=K)
+    P = np.polynomial.polynomial
+    got = P.polyval(T, np.moveaxis(sol.accel_coeffs, -1, 0))  # independent of frpqp's Horner
+    want = sol.problem.final.a
+    assert np.max(np.abs(got - want)) / (1 + np.max(np.abs(want))) <= sol.monomial_error * (1 + 1e-9)
+    assert np.max(np.abs(sol.acceleration(T) - want)) < 1e-12  # the evaluation itself is exact
+    if K == 4:
+        assert sol.monomial_error < 1e-11
+    else:
+        assert sol.monomial_error > 1e-9  # K = 12 in one second: the monomial form is visibly worse
