@@ -24,7 +24,7 @@ from frpqp import paper  # noqa: E402
 OUT = Path(__file__).resolve().parent.parent / "out"
 
 
-def solve_all(backend: str = "osqp") -> list[tuple[str, str, frpqp.Solution]]:
+def solve_all(backend: str = "auto") -> list[tuple[str, str, frpqp.Solution]]:
     """Solve the four reconfigurations of the paper."""
     return [(a, b, frpqp.solve_problem(paper.problem(a, b), backend=backend)) for a, b in paper.reconfigurations()]
 

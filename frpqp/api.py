@@ -22,10 +22,11 @@ __all__ = ["solve", "solve_problem", "certify"]
 def solve_problem(
     problem: Problem,
     *,
-    backend: str | tuple[str, ...] = "osqp",
+    backend: str | tuple[str, ...] = "auto",
     tol: float = 1e-4,
     max_iter: int = 100,
     assign: bool = False,
+    method: str = "auto",
     callback: Callable[[int, Any], object] | None = None,
 ) -> Solution:
     """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords)."""
@@ -39,7 +40,7 @@ def solve_problem(
         raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
     assign = _flag(assign, "assign")
     check_magnitudes(problem)
-    options = SCPOptions(backend=backend, tol=tol, max_iter=max_iter, callback=callback)
+    options = SCPOptions(backend=backend, tol=tol, max_iter=max_iter, callback=callback, method=method)
     if not assign:
         return run_scp(problem, options)
     assigned, perm = assign_goals(problem)
@@ -59,10 +60,11 @@ def solve(
     v_max: float | None = None,
     regions: Any = None,
     samples: int | None = None,
-    backend: str | tuple[str, ...] = "osqp",
+    backend: str | tuple[str, ...] = "auto",
     tol: float = 1e-4,
     max_iter: int = 100,
     assign: bool = False,
+    method: str = "auto",
     callback: Callable[[int, Any], object] | None = None,
 ) -> Solution:
     """Plan certified minimum-energy trajectories from one group configuration to another.
@@ -86,10 +88,10 @@ def solve(
         Axis-aligned boxes that vehicles must not leave, for all t.
     samples : int, optional
         Uniform sample times before lazy refinement (default ``max(16, 4 (K + 2))``).
-    backend : str or tuple of str, default "osqp"
-        ``"osqp"``, ``"clarabel"``, ``"daqp"`` or any qpsolvers solver name; a tuple gives
-        fallbacks. ``"auto"``: DAQP for formation-size QPs (dense, active set: faster there),
-        OSQP beyond.
+    backend : str or tuple of str, default "auto"
+        ``"auto"``, ``"osqp"``, ``"clarabel"``, ``"daqp"`` or any qpsolvers solver name; a tuple
+        gives fallbacks, tried in order (``"auto"`` may stand in it). ``"auto"`` picks by the
+        QP's size (see :func:`frpqp.qp.select.auto_backend`).
     tol : float, default 1e-4
         Relative cost decrease below which a certified iterate stops the iteration.
     max_iter : int, default 100
@@ -99,6 +101,10 @@ def solve(
         (``scipy.optimize.linear_sum_assignment``); ``solution.permutation[i]`` is the
         slot of ``final`` that vehicle i goes to, and the solution's problem carries the
         permuted final configuration.
+    method : {"auto", "central", "split"}, default "auto"
+        ``"central"``: one QP over all vehicles per iteration; ``"split"``: one small QP per
+        vehicle; ``"auto"``: central for formation-size groups, split beyond, falling back to
+        central if the split iteration does not certify.
     callback : callable, optional
         ``callback(iteration, trajectory)`` after every QP, e.g. to drive a progress bar.
 
@@ -126,7 +132,8 @@ def solve(
     """
     problem = Problem(initial=initial, final=final, T=T, eps=eps,  # type: ignore[arg-type]  # coerced there
                       K=K, W=W, a_max=a_max, v_max=v_max, regions=regions, samples=samples)
-    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, callback=callback)
+    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, method=method,
+                         callback=callback)
 
 
 def certify(traj: Trajectory) -> Certificate:

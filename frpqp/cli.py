@@ -160,7 +160,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
     with _stdout_to_stderr(), Progress(args.max_iter, "SCP iterations", enable=_progress(args)) as bar:
         sol = solve_problem(problem, backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter,
-                            assign=args.assign, callback=lambda it, traj: bar.update())
+                            assign=args.assign, method=args.method, callback=lambda it, traj: bar.update())
     c = sol.certificate
     if args.output:
         dump_solution(sol, args.output)
@@ -405,11 +405,13 @@ def build_parser() -> argparse.ArgumentParser:
                                 "  frpqp solve problem.json -o sol.json --tol 1e-8 --max-iter 200"))
     s.add_argument("problem", metavar="PROBLEM.json")
     s.add_argument("-o", "--output", metavar="SOLUTION.json", help="solution file (default: stdout)")
-    s.add_argument("--backend", default="osqp",
-                   help="QP backend, or a comma-separated list tried in order (default osqp; "
+    s.add_argument("--backend", default="auto",
+                   help="QP backend, or a comma-separated list tried in order (default auto; "
                         "auto: daqp for formation-size problems, osqp beyond)")
     s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
     s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
+    s.add_argument("--method", choices=("auto", "central", "split"), default="auto",
+                   help="one central QP, one QP per vehicle, or auto (central for formations, split beyond)")
     s.add_argument("--assign", action="store_true",
                    help="assign the goals (min sum of squared distances); the solution holds the permutation")
     s.add_argument("--no-unit-check", action="store_true",

@@ -202,3 +202,27 @@ def test_monomial_form_states_its_boundary_error(K, T):
         assert sol.monomial_error < 1e-11
     else:
         assert sol.monomial_error > 1e-9  # K = 12 in one second: the monomial form is visibly worse
+
+
+def test_auto_is_a_backend_like_the_others():
+    from frpqp.qp import make_backend
+
+    assert "auto" in frpqp.available_backends()
+    assert make_backend("auto").name == "auto"  # it names its choice once it has a QP
+    pr = paper.problem("line", "diamond")
+    default = frpqp.solve_problem(pr)
+    for backend in ("auto", ("auto", "osqp"), ("osqp", "auto")):
+        sol = frpqp.solve_problem(pr, backend=backend)
+        assert sol.certificate.holds and sol.cost == pytest.approx(default.cost, rel=1e-4)
+    assert default.backend in ("daqp", "osqp")
+
+
+@pytest.mark.parametrize("method", ["central", "split"])
+def test_method_goes_through_solve(method):
+    a = 2 * np.pi * np.arange(6) / 6
+    p = 20.0 * np.c_[np.cos(a), np.sin(a)]
+    sol = frpqp.solve(p, -p, T=30, eps=5, K=5, method=method)
+    assert sol.certificate.holds
+    assert (sol.backend == "split+daqp") == (method == "split")
+    with pytest.raises(frpqp.InputError, match="method"):
+        frpqp.solve(p, -p, T=30, eps=5, method="fast")

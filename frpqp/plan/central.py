@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from ..errors import InfeasibleError
 from ..qp.base import diagonal_csc
-from ..qp.select import BackendChain, auto_backend, backend_names, is_auto
+from ..qp.select import BackendChain, backend_names
 from .rows import Rows
 from .variables import Variables
 
@@ -26,7 +26,7 @@ Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 class CentralStep:
-    """The central QP of each iteration, solved by a backend chain (``"auto"`` resolved at the first rows).
+    """The central QP of each iteration, solved by a backend chain.
 
     Parameters
     ----------
@@ -38,33 +38,27 @@ class CentralStep:
 
     def __init__(self, var: Variables, backend: Any) -> None:
         self.var = var
-        self._backend = backend
-        self.chain: BackendChain | None = None if is_auto(backend) else BackendChain(backend_names(backend))
+        self.chain = BackendChain(backend_names(backend))
         self._x: Array | None = None
         self._need_setup = True
 
     @property
     def name(self) -> str:
-        """Name of the backend solving the QPs now ("auto" before the first rows)."""
-        return self.chain.backend.name if self.chain is not None else "auto"
+        """Name of the backend solving the QPs now."""
+        return self.chain.backend.name
 
     @property
     def supports_soc(self) -> bool:
         """Whether the backend takes second-order cones (exact speed and acceleration bounds)."""
-        return self.chain is not None and self.chain.backend.supports_soc
+        return self.chain.backend.supports_soc
 
     def reset(self, rows: Rows) -> None:
-        """The rows' pattern changed: the next solve sets the backend up anew (and picks it, for "auto")."""
-        if self.chain is None:
-            self.chain = BackendChain(backend_names(auto_backend(self.var.n_z, rows.shape), self._backend))
+        """The rows' pattern changed: the next solve sets the backend up anew."""
         self._need_setup = True
         self._x = None
 
     def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
         """Free coefficients (N, D, nz) of the QP linearised at ``z_lin``, and the largest slack."""
-        if self.chain is None:
-            self.reset(rows)
-        assert self.chain is not None
         var = self.var
         pr = var.problem
         n_pairs = len(rows.pairs)

@@ -1,4 +1,4 @@
-"""QP backends: persistent OSQP (default), Clarabel and DAQP, and any solver qpsolvers knows.
+"""QP backends: "auto" (the default), persistent OSQP, Clarabel and DAQP, and any solver qpsolvers knows.
 
 ``make_backend(name)`` returns a fresh backend; an unknown name is a
 :class:`~frpqp.errors.BackendError`, a known one whose package is missing a
@@ -27,6 +27,7 @@ _PERSISTENT = {
     "osqp": ("osqp", "osqp_", "OSQPBackend"),
     "clarabel": ("clarabel", "clarabel_", "ClarabelBackend"),
     "daqp": ("daqp", "daqp_", "DAQPBackend"),
+    "auto": ("osqp", "auto", "AutoBackend"),
 }
 
 

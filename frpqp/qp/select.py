@@ -13,7 +13,7 @@ from ..errors import BackendError, FrpqpError, SolverError
 from . import available_backends, make_backend
 from .base import QPBackend, SOCBlocks
 
-__all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names", "is_auto", "AUTO_MAX_FREE"]
+__all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names", "AUTO_MAX_FREE"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
@@ -115,23 +115,13 @@ def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
     return "osqp"
 
 
-def is_auto(backend: Any) -> bool:
-    """Whether ``backend`` names ``"auto"`` (alone or in a sequence): the choice waits for the QP's size."""
-    if isinstance(backend, str):
-        return backend.strip().lower() == "auto"
-    if isinstance(backend, (tuple, list)):
-        return any(isinstance(b, str) and b.strip().lower() == "auto" for b in backend)
-    return False
-
-
-def backend_names(backend: Any, auto: str | None = None) -> tuple[str | QPBackend, ...]:
+def backend_names(backend: Any) -> tuple[str | QPBackend, ...]:
     """The requested backend(s), then the other installed persistent ones as fallbacks.
 
-    ``"auto"`` (alone or in a sequence) stands for ``auto``, the choice of
-    :func:`auto_backend` for the QP at hand. A single name brings the other installed
-    persistent backends as fallbacks; a sequence is taken as it is. A
-    :class:`~frpqp.qp.QPBackend` instance is used as it is (no fallbacks): the way to
-    plug in a solver of one's own.
+    A single name brings the other installed persistent backends as fallbacks; a sequence
+    is taken as it is. A :class:`~frpqp.qp.QPBackend` instance is used as it is (no
+    fallbacks): the way to plug in a solver of one's own. ``"auto"`` is a backend like
+    the others (:class:`~frpqp.qp.auto.AutoBackend`).
     """
     if isinstance(backend, QPBackend):
         return (backend,)
@@ -139,18 +129,11 @@ def backend_names(backend: Any, auto: str | None = None) -> tuple[str | QPBacken
         not isinstance(backend, str) and not all(isinstance(b, (str, QPBackend)) for b in backend)
     ):
         raise BackendError(f"backend: expected a solver name, a QPBackend or a sequence of them, got {backend!r}")
-    if is_auto(backend) and auto is None:
-        raise BackendError("backend: 'auto' is resolved for a QP of known size (auto_backend)")
-
-    def resolve(b: str | QPBackend) -> str | QPBackend:
-        return auto if isinstance(b, str) and b.strip().lower() == "auto" and auto is not None else b
-
     if isinstance(backend, str):
-        first = resolve(backend)
-        assert isinstance(first, str)
-        others = [b for b in available_backends() if ":" not in b and b != first.strip().lower()]
-        return (first, *others)
-    names = tuple(dict.fromkeys(resolve(b) for b in backend))
+        first = backend.strip().lower()
+        others = [b for b in available_backends() if ":" not in b and b not in (first, "auto")]
+        return (backend, *others)
+    names = tuple(backend)
     if not names:
         raise SolverError("backend: no backend given")
     return names

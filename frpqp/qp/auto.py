@@ -1,0 +1,65 @@
+"""The ``"auto"`` backend: DAQP or OSQP by the QP's size, and a second opinion before a QP is called infeasible.
+
+DAQP (dense, dual active set) solves the small QPs of formation-size problems in tens of
+microseconds, where OSQP's operator splitting needs hundreds of iterations on the
+near-parallel separation rows; beyond dense sizes OSQP's sparse factorisation wins. Which
+one is decided at every :meth:`setup` (a new pattern) by :func:`frpqp.qp.select.auto_backend`.
+An active-set method can stall or report infeasibility on degenerate rows where an interior
+point method finds the optimum: a failed or "infeasible" answer of the chosen backend is
+checked by Clarabel on the same data before it is passed on.
+"""
+
+from __future__ import annotations
+
+from .base import Array, QPBackend, QPResult
+
+__all__ = ["AutoBackend"]
+
+
+class AutoBackend(QPBackend):
+    """DAQP or OSQP, chosen per pattern; Clarabel as the second opinion."""
+
+    persistent = True
+
+    def __init__(self, **settings: object) -> None:
+        super().__init__()
+        self._settings = settings
+        self._inner: QPBackend | None = None
+        self._checked: QPBackend | None = None  # Clarabel, set up on demand for the current data
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        """``"auto"`` before the first setup, then the name of the backend it chose."""
+        return "auto" if self._inner is None else self._inner.name
+
+    def _setup(self) -> None:
+        from . import make_backend
+        from .select import auto_backend
+
+        m, n = self.A.shape
+        self._inner = make_backend(auto_backend(n, (m, n)), **self._settings)
+        self._inner.setup(self.P, self.q, self.A, self.l, self.u)
+        self._checked = None
+
+    def _update(
+        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
+    ) -> None:
+        assert self._inner is not None
+        self._inner.update(q=q, Ax=Ax, l=l, u=u, Px=Px)
+        self._checked = None
+
+    def solve(self, x0: Array | None = None) -> QPResult:
+        """Solve with the chosen backend; a failure or an infeasibility is checked by Clarabel first."""
+        assert self._inner is not None
+        res = self._inner.solve(x0)
+        if res.ok and res.x is not None:
+            return res
+        from . import available_backends, make_backend
+
+        if "clarabel" not in available_backends() or self._inner.name == "clarabel":
+            return res
+        if self._checked is None:
+            self._checked = make_backend("clarabel")
+            self._checked.setup(self.P, self.q, self.A, self.l, self.u)
+        second = self._checked.solve()
+        return second if second.ok or second.infeasible else res
