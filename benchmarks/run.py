@@ -726,6 +726,16 @@ def section_issue4() -> list[str]:
     return out
 
 
+def section_corpus() -> list[str]:
+    """Issue 10: the adversarial corpus, from results/corpus.json (``benchmarks/bench_corpus.py``)."""
+    data = _load("corpus.json")
+    if not data:
+        return ["## Issue 10: the adversarial corpus", "", "Run `benchmarks/bench_corpus.py` for this section.", ""]
+    from bench_corpus import corpus_markdown
+
+    return corpus_markdown(data).splitlines() + [""]
+
+
 def render(quick: bool | None = None) -> str:
     runs = _load("runs.json") or {}
     if quick is None:
@@ -750,7 +760,7 @@ def render(quick: bool | None = None) -> str:
             + ", ".join(f"`{k}.py` {v['seconds']:.0f} s (exit {v['rc']})" for k, v in runs["runs"].items()),
             "",
         ]
-    body = section_issue2() + section_issue3() + section_issue4()
+    body = section_issue2() + section_issue3() + section_issue4() + section_corpus()
     return "\n".join(head + body).rstrip() + "\n"
 
 
