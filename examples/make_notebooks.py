@@ -114,7 +114,7 @@ display(Image(filename=str(figures.plot_paths(sol, OUT / "show_paths.png", sampl
 display(Image(filename=str(figures.plot_separation(sol, OUT / "show_separation.png", samples=300))))"""),
         ("md", "For the fleet: one Crazyswarm `uav_trajectory` CSV per drone, scaled to a 1:20 lab."),
         ("code", """\
-from frpqp.export import export_crazyswarm
+from frpqp.io import export_crazyswarm
 
 flight = export_crazyswarm(sol, OUT / "show_crazyswarm", scale=0.05)
 print(f"{len(flight.paths)} files, {flight.pieces.n_pieces} piece(s) of {flight.pieces.duration:.0f} s, "

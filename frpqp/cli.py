@@ -281,8 +281,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from .export import export_crazyswarm, export_crazyswarm_sequence, export_samples
-    from .io import load_solution, read_document
+    from .io import export_crazyswarm, export_crazyswarm_sequence, export_samples, load_solution, read_document
 
     def plural(n: int, word: str) -> str:
         return f"{n} {word}{'' if n == 1 else 's'}"

@@ -20,6 +20,7 @@ LAYERS = [
     "errors",
     "poly",
     "basis",
+    "obstacles",
     "problem",
     "trajectory",
     "solution",
@@ -32,7 +33,7 @@ LAYERS = [
     "api",
     "hybrid",
     "io",
-    "export",
+
     "viz",
     "paper",
     "cli",
@@ -92,6 +93,12 @@ def _graph() -> dict[str, set[str]]:
 def test_every_import_goes_down_or_stays_in_its_layer():
     back = [f"{a} -> {b}" for a, deps in _graph().items() for b in sorted(deps) if _layer(b) > _layer(a)]
     assert not back, "upward imports:\n" + "\n".join(back)
+
+
+def test_every_import_names_a_module_that_exists():
+    modules = _modules()
+    missing = [f"{a} -> {b}" for a, deps in _graph().items() for b in sorted(deps) if b not in modules]
+    assert not missing, "imports of modules that do not exist:\n" + "\n".join(missing)
 
 
 def test_no_import_cycles():

@@ -44,19 +44,11 @@ from _standin import paper_solution
 import frpqp.paper as paper
 from frpqp.cli import main
 from frpqp.errors import InputError
-from frpqp.export import (
-    CRAZYSWARM_HEADER,
-    MAX_PIECES,
-    POLY4D_BYTES,
-    TRAJECTORY_MEMORY_SIZE,
-    ExportError,
-    crazyswarm_sequence_pieces,
-    export_crazyswarm,
-    export_crazyswarm_sequence,
-    pack_trajectory,
-    read_crazyswarm_csv,
-)
 from frpqp.hybrid.library import build_library
+from frpqp.io import ExportError, export_crazyswarm, export_crazyswarm_sequence, read_crazyswarm_csv
+from frpqp.io.memory import pack_trajectory
+from frpqp.io.pieces import CRAZYSWARM_HEADER, MAX_PIECES, POLY4D_BYTES, TRAJECTORY_MEMORY_SIZE
+from frpqp.io.sequence import crazyswarm_sequence_pieces
 from frpqp.paper.run import paper_library
 
 # --------------------------------------------------------------------------- the real loader, as it is

@@ -7,15 +7,8 @@ from numpy.polynomial import polynomial as P
 
 import frpqp.paper as paper
 from frpqp.errors import InputError
-from frpqp.export import (
-    CRAZYSWARM_HEADER,
-    MAX_PIECES,
-    ExportError,
-    crazyswarm_pieces,
-    export_crazyswarm,
-    export_samples,
-    read_crazyswarm_csv,
-)
+from frpqp.io import ExportError, crazyswarm_pieces, export_crazyswarm, export_samples, read_crazyswarm_csv
+from frpqp.io.pieces import CRAZYSWARM_HEADER, MAX_PIECES
 
 
 @pytest.fixture(scope="module")

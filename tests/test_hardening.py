@@ -30,7 +30,6 @@ from frpqp.errors import (
     ShapeError,
     SolverError,
 )
-from frpqp.export import export_crazyswarm, read_crazyswarm_csv
 from frpqp.hybrid.batch import fly
 from frpqp.hybrid.library import LibraryError, build_library
 from frpqp.io import (
@@ -40,6 +39,7 @@ from frpqp.io import (
     dump_library,
     dump_problem,
     dump_solution,
+    export_crazyswarm,
     formations_to_dict,
     library_from_dict,
     library_to_dict,
@@ -48,6 +48,7 @@ from frpqp.io import (
     load_problem,
     load_solution,
     problem_to_dict,
+    read_crazyswarm_csv,
 )
 from frpqp.qp import QPBackend, QPResult, make_backend
 from frpqp.qp.select import BackendFallbackWarning

@@ -62,10 +62,12 @@ document (:func:`~frpqp.io.document.encode_number`); non-finite history entries 
 
 Modules: :mod:`~frpqp.io.document` (reading, the validator, the atomic writer),
 :mod:`~frpqp.io.problems`, :mod:`~frpqp.io.solution`, :mod:`~frpqp.io.library`;
-the exports a fleet flies are :mod:`frpqp.export`.
+the exports a fleet flies: :mod:`~frpqp.io.crazyswarm` (with :mod:`~frpqp.io.pieces`,
+:mod:`~frpqp.io.sequence`, :mod:`~frpqp.io.memory`) and :mod:`~frpqp.io.samples`.
 """
 
 
+from .crazyswarm import CrazyswarmExport, export_crazyswarm, export_crazyswarm_sequence, read_crazyswarm_csv
 from .document import (
     VERSION,
     DocumentError,
@@ -85,6 +87,7 @@ from .library import (
     library_to_dict,
     load_library,
 )
+from .pieces import CrazyswarmPieces, ExportError, crazyswarm_pieces
 from .problems import (
     dump_formations,
     dump_problem,
@@ -95,6 +98,7 @@ from .problems import (
     problem_from_dict,
     problem_to_dict,
 )
+from .samples import export_samples
 from .solution import (
     CERTIFICATE_SCHEMA,
     dump_solution,
@@ -109,4 +113,7 @@ __all__ = [
     "formations_from_dict", "load_solution", "dump_solution", "solution_to_dict", "solution_from_dict",
     "load_library", "dump_library", "library_to_dict", "library_from_dict", "LibraryFile", "LibraryDocumentError",
     "LibraryNotFoundError", "read_document", "write_json_atomic", "write_text_atomic", "dumps", "encode_number",
+    "ExportError",
+    "CrazyswarmPieces", "CrazyswarmExport", "crazyswarm_pieces", "export_crazyswarm", "export_crazyswarm_sequence",
+    "read_crazyswarm_csv", "export_samples",
 ]
