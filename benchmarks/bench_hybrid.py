@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 from frpqp import paper
 from frpqp.hybrid.formations import grid, sphere
 from frpqp.hybrid.library import build_library
-from frpqp.hybrid.simulator import track
+from frpqp.hybrid.tracking import track
 from frpqp.paper.run import paper_library
 from frpqp.poly import derivative, polyval
 

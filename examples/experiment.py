@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from frpqp import paper
-from frpqp.paper.run import paper_library
 from frpqp.paper.figures import all_figures
+from frpqp.paper.run import paper_library
 
 
 def main(out: str = "out") -> list[Path]:

@@ -133,7 +133,7 @@ break the invariant. `frpqp.hybrid.batch.fly` runs R runs at once (vectorised)."
 from frpqp import paper
 from frpqp.hybrid.batch import fly, summarise
 from frpqp.paper.run import paper_library
-from frpqp.hybrid.simulator import Wind
+from frpqp.hybrid.tracking import Wind
 
 library = paper_library()
 sequence = ["line", "diamond", "wedge"]

@@ -219,7 +219,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     from .executors import executor_for
     from .hybrid.batch import simulate_batch
-    from .hybrid.simulator import Wind
+    from .hybrid.tracking import Wind
     from .io import write_json_atomic
 
     lib = _load_library(args.library)

@@ -10,7 +10,7 @@ from frpqp.cli import main  # noqa: E402
 from frpqp.executors import ClusterError, dask_executor, map_tasks  # noqa: E402
 from frpqp.hybrid.batch import simulate_batch  # noqa: E402
 from frpqp.hybrid.library import build_library  # noqa: E402
-from frpqp.hybrid.simulator import Wind  # noqa: E402
+from frpqp.hybrid.tracking import Wind  # noqa: E402
 from frpqp.io import (  # noqa: E402
     LibraryFile,
     dump_formations,  # noqa: E402

@@ -7,7 +7,8 @@ from frpqp import paper
 from frpqp.errors import InputError
 from frpqp.hybrid.automaton import HybridAutomaton
 from frpqp.hybrid.controller import ReferenceTable, time_scale
-from frpqp.hybrid.simulator import Tracker, Wind, closed_loop_step, simulate, track
+from frpqp.hybrid.simulator import simulate
+from frpqp.hybrid.tracking import Tracker, Wind, closed_loop_step, track
 from frpqp.poly import derivative, polyval
 
 W = 10 * np.pi

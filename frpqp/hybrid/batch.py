@@ -28,7 +28,8 @@ from .automaton import HybridAutomaton
 from .controller import ReferenceTable, time_scale
 from .graph import FormationGraph
 from .library import Library
-from .simulator import HybridRun, Wind, simulate
+from .simulator import HybridRun, simulate
+from .tracking import Wind
 
 __all__ = ["RunSummary", "fly", "summarise", "simulate_batch"]
 

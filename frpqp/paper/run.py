@@ -20,7 +20,8 @@ from ..hybrid.automaton import HybridAutomaton
 from ..hybrid.controller import ReferenceTable, time_scale
 from ..hybrid.graph import FormationGraph
 from ..hybrid.library import Library, build_library
-from ..hybrid.simulator import Event, HybridRun, Wind, simulate
+from ..hybrid.simulator import Event, HybridRun, simulate
+from ..hybrid.tracking import Wind
 from . import instance as paper
 
 __all__ = ["ExperimentRecord", "experiment", "paper_library", "REAL_OMEGA_N", "BALL_RADIUS"]
