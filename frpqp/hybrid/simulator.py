@@ -187,174 +187,206 @@ def simulate(
     if table.n_modes != len(automaton.modes):
         raise InputError(f"table: expected {len(automaton.modes)} modes (as the automaton), "
                          f"got {table.n_modes}")
-    n, d = int(table.coeffs.shape[1]), int(table.coeffs.shape[2])
-    c = np.asarray(center, dtype=float)
-    c = c[:, None] if c.ndim == 1 else c
-    if c.shape[0] != d:
-        raise InputError(f"center: expected shape ({d},) or ({d}, n), got {np.shape(center)}")
-    start = automaton.formation_index(initial)
-    plan = [automaton.formation_index(f) for f in commands]
-    if not plan:
-        raise InputError("commands: expected at least one formation to take")
-    plan_arr = np.asarray(plan, dtype=np.int64)
-    prev = start
-    for f in plan:
-        if automaton.next_mode[prev, f] < 0:
-            raise InputError(
-                f"commands: no reconfiguration {automaton.formations[prev]!r} -> {automaton.formations[f]!r}"
-            )
-        prev = f
+    flight = _Flight(automaton, table, initial, commands, center, dt, runs, seed, communication, hold, timeout,
+                     delay, loss, freshness, margin)
+    tracker = Tracker(flight.n, dt, omega_n, eta, a_max)
+    winds = WindField(wind, runs, flight.n, flight.d, dt, flight.rng)
+    std = per_vehicle(noise, flight.n, "noise")
     if t_max is None:
-        t_max = float(np.sum(table.T[automaton.n_formations:] / table.tau[automaton.n_formations:]))
-        t_max = (len(plan) + 1) * (hold + timeout) + t_max + 10.0
+        rest = automaton.n_formations
+        t_max = float(np.sum(table.T[rest:] / table.tau[rest:]))
+        t_max = (len(flight.plan) + 1) * (hold + timeout) + t_max + 10.0
     steps = int(np.ceil(t_max / dt))
-    rng = np.random.default_rng(seed)
-    tracker = Tracker(n, dt, omega_n, eta, a_max)
-    winds = WindField(wind, runs, n, d, dt, rng)
-    std = per_vehicle(noise, n, "noise")
-    names = automaton.modes
-    veh = np.arange(n)
-
-    modes = np.full((runs, n), start, dtype=np.int64)
-    t0 = np.zeros((runs, n))
-    rel, _, _ = table(modes, 0.0, t0, dt)
-    p = rel + polyval(c, 0.0)
-    v = np.zeros_like(p) + polyval(derivative(c), 0.0)
-    ptr = np.zeros(runs, dtype=np.int64)  # next command of the plan
-    arrived = np.zeros(runs)  # when the group reached its current keeping mode
-    held_since = np.full(runs, np.nan)
-    held_logged = np.zeros(runs, dtype=bool)
-    patience = 0.0 if communication == "sync" else freshness
-    active = np.ones(runs, dtype=bool)
-    status = ["timeout"] * runs
-    outside_prev = np.zeros((runs, n), dtype=bool)
-    log: list[Event] = []
-    issued = np.full(runs, -1, dtype=np.int64)
-
-    if communication == "async":
-        lo, hi = (int(round(x / dt)) for x in delay)
-        cmd_ch = Channel(runs, 1, n, (lo, hi), loss, rng)
-        peer_ch = Channel(runs, n, n, (lo, hi), loss, rng)
-        fresh_steps = int(round(freshness / dt))
-
     t_rec: Array = np.arange(steps + 1, dtype=float) * dt
-    c_vel = derivative(c)
-    c_acc = derivative(c_vel)
-    moving_center = c.shape[1] > 1
-    cp, cv, ca = c[:, 0], np.zeros(d), np.zeros(d)
-    desired = np.empty((steps + 1, runs, n, d))
-    actual = np.empty((steps + 1, runs, n, d))
-    vmodes = np.empty((steps + 1, runs, n), dtype=np.int64)
+    desired = np.empty((steps + 1, runs, flight.n, flight.d))
+    actual = np.empty((steps + 1, runs, flight.n, flight.d))
+    vmodes = np.empty((steps + 1, runs, flight.n), dtype=np.int64)
+    p, v = flight.start()
     last = steps
     for k in range(steps + 1):
         t = float(t_rec[k])
-        if moving_center:
-            cp, cv, ca = polyval(c, t), polyval(c_vel, t), polyval(c_acc, t)
-        rp, rv, ra = table(modes, t, t0, dt)
-        rp = rp + cp
-        dist = np.linalg.norm(p - rp, axis=-1)
-        radius = automaton.radius[modes, veh]
-        outside = dist >= radius
-        for r, i in zip(*np.nonzero(outside != outside_prev), strict=True):
-            if not active[r]:
-                continue
-            kind = "invariant-violated" if outside[r, i] else "invariant-restored"
-            verb = "left" if outside[r, i] else "is back in"
-            log.append(Event(t, int(r), kind, f"vehicle {i} {verb} its ball in {names[modes[r, i]]} "
-                             f"(distance {dist[r, i]:.3g} m, radius {radius[r, i]:.3g} m)", vehicle=int(i)))
-        outside_prev = outside
-
-        # Ground station: next command once the current formation has been kept for `hold`.
-        group = np.where(np.all(modes == modes[:, :1], axis=1), modes[:, 0], -1)
-        in_keep = (group >= 0) & (group < automaton.n_formations)
-        pending = active & (ptr < len(plan))
-        target_now = plan_arr[np.minimum(ptr, len(plan) - 1)]
-        reach = pending & in_keep & (group == target_now)
-        if np.any(reach):
-            ptr = ptr + reach
-            arrived = np.where(reach, t, arrived)
-            pending = active & (ptr < len(plan))
-            target_now = plan_arr[np.minimum(ptr, len(plan) - 1)]
-        done = active & ~pending & in_keep & (t - arrived >= hold)
-        for r in np.nonzero(done)[0]:
-            active[r] = False
-            status[r] = "completed"
-            log.append(Event(t, int(r), "completed", f"sequence completed in {names[group[r]]}"))
-        command = np.where(pending & ~(in_keep & (t - arrived < hold)), target_now, -1)
-        for r in np.nonzero((command >= 0) & (command != issued))[0]:
-            log.append(Event(t, int(r), "command", f"goto {automaton.formations[command[r]]}",
-                             command=automaton.formations[command[r]]))
-        issued = np.where(command >= 0, command, issued)
-
-        finished = table.finished(modes, t, t0, dt)
-        old = modes.copy()
-        if communication == "sync":
-            deltas = automaton.deltas(modes, dist)
-            new_group, switched_g, blocked_g = sync_step(
-                automaton, modes[:, 0], command, deltas, finished[:, 0]
-            )
-            switched = np.repeat(switched_g[:, None], n, axis=1)
-            blocked = np.repeat(blocked_g[:, None], n, axis=1)
-            modes = np.where(switched, new_group[:, None], modes)
-        else:
-            cmd_ch.send(k, command[:, None])
-            cmd_ch.receive(k)
-            cmd_local = cmd_ch.payload[:, 0, :]
-            reported = automaton.deltas(modes, dist, shrink=margin)
-            peer_ch.send(k, modes * 2 + (reported >= 0))
-            peer_ch.receive(k)
-            heard = peer_ch.payload.transpose(0, 2, 1)  # [r, receiver, sender]
-            stamp = peer_ch.stamp.transpose(0, 2, 1)
-            peer_mode = np.where(heard >= 0, heard // 2, -1)
-            peer_delta = np.where((heard >= 0) & (heard % 2 == 1), peer_mode, -1)
-            fresh = (stamp >= 0) & (k - stamp <= fresh_steps)
-            own = automaton.deltas(modes, dist)
-            modes, switched, blocked = async_step(
-                automaton, modes, cmd_local, own, peer_mode, peer_delta, fresh, finished.astype(bool)
-            )
-        switched &= active[:, None]
-        modes = np.where(active[:, None], modes, old)
-        if np.any(switched):
-            t0 = np.where(switched, t, t0)
-            rp, rv, ra = table(modes, t, t0, dt)
-            rp = rp + cp
-            _log_switches(log, t, old, modes, switched, communication, automaton, issued, dist, radius)
-        rv = rv + cv
-        ra = ra + ca
-
-        # Held transitions: log the first moment, stop the run after `timeout`.
-        # Waiting: an enabled transition is held, or a command to leave a keeping mode is unanswered
-        # (asynchronous vehicles may never have received it).
-        unanswered = active & in_keep & (command >= 0) & (modes == old).all(axis=1)
-        any_blocked = np.any(blocked & active[:, None], axis=1) | unanswered
-        held_since = np.where(any_blocked, np.where(np.isnan(held_since), t, held_since), np.nan)
-        held_logged &= any_blocked
-        # Asynchronous vehicles routinely wait a message or two: only a longer wait is news.
-        for r in np.nonzero(any_blocked & ~held_logged & (t - held_since >= patience))[0]:
-            who = np.nonzero(outside[r])[0].tolist()
-            why = f"vehicles {who} outside their balls" if who else "waiting for the peers' deltas"
-            log.append(Event(t, int(r), "held", f"{names[old[r, 0]]} held: {why}"))
-            held_logged[r] = True
-        for r in np.nonzero(any_blocked & ~np.isnan(held_since) & (t - held_since > timeout))[0]:
-            who = np.nonzero(outside[r])[0].tolist()
-            why = (f"vehicles {who} outside their balls" if who
-                   else "no vehicle heard every peer's delta (messages lost or late)")
-            log.append(Event(t, int(r), "stopped", f"stopped in {names[modes[r, 0]]} after waiting "
-                             f"{timeout:g} s: {why}"))
-            active[r] = False
-            status[r] = "stopped"
-
-        desired[k] = rp
-        actual[k] = p
-        vmodes[k] = modes
-        if not np.any(active):
+        rp, rv, ra = flight.step(k, t, p)
+        desired[k], actual[k], vmodes[k] = rp, p, flight.modes
+        if not np.any(flight.active):
             last = k
             break
         if k == steps:
             break
-        p, v = tracker.step(p, v, (rp, rv, ra), winds(t), sensor_noise(std, p.shape, rng))
+        p, v = tracker.step(p, v, (rp, rv, ra), winds(t), sensor_noise(std, p.shape, flight.rng))
     m = last + 1
-    return HybridRun(t_rec[:m], desired[:m], actual[:m], vmodes[:m], log, automaton, status)
+    return HybridRun(t_rec[:m], desired[:m], actual[:m], vmodes[:m], flight.log, automaton, flight.status)
+
+
+class _Flight:
+    """The state of a :func:`simulate` run between steps: modes, the ground station, the channels, the log."""
+
+    def __init__(self, automaton: HybridAutomaton, table: ReferenceTable, initial: str, commands: Sequence[str],
+                 center: ArrayLike, dt: float, runs: int, seed: int | None, communication: str, hold: float,
+                 timeout: float, delay: tuple[float, float], loss: float, freshness: float, margin: float) -> None:
+        self.automaton, self.table, self.dt = automaton, table, dt
+        self.communication, self.hold, self.timeout, self.margin = communication, hold, timeout, margin
+        self.n, self.d = int(table.coeffs.shape[1]), int(table.coeffs.shape[2])
+        c = np.asarray(center, dtype=float)
+        c = c[:, None] if c.ndim == 1 else c
+        if c.shape[0] != self.d:
+            raise InputError(f"center: expected shape ({self.d},) or ({self.d}, n), got {np.shape(center)}")
+        self.c, self.c_vel = c, derivative(c)
+        self.c_acc = derivative(self.c_vel)
+        self.start_mode = automaton.formation_index(initial)
+        self.plan = [automaton.formation_index(f) for f in commands]
+        if not self.plan:
+            raise InputError("commands: expected at least one formation to take")
+        prev = self.start_mode
+        for f in self.plan:
+            if automaton.next_mode[prev, f] < 0:
+                raise InputError(
+                    f"commands: no reconfiguration {automaton.formations[prev]!r} -> {automaton.formations[f]!r}"
+                )
+            prev = f
+        self.plan_arr = np.asarray(self.plan, dtype=np.int64)
+        self.rng = np.random.default_rng(seed)
+        self.runs = runs
+        self.modes = np.full((runs, self.n), self.start_mode, dtype=np.int64)
+        self.t0 = np.zeros((runs, self.n))
+        self.ptr = np.zeros(runs, dtype=np.int64)  # next command of the plan
+        self.arrived = np.zeros(runs)  # when the group reached its current keeping mode
+        self.held_since = np.full(runs, np.nan)
+        self.held_logged = np.zeros(runs, dtype=bool)
+        self.patience = 0.0 if communication == "sync" else freshness
+        self.active = np.ones(runs, dtype=bool)
+        self.status = ["timeout"] * runs
+        self.outside_prev = np.zeros((runs, self.n), dtype=bool)
+        self.log: list[Event] = []
+        self.issued = np.full(runs, -1, dtype=np.int64)
+        if communication == "async":
+            lo, hi = (int(round(x / dt)) for x in delay)
+            self.cmd_ch = Channel(runs, 1, self.n, (lo, hi), loss, self.rng)
+            self.peer_ch = Channel(runs, self.n, self.n, (lo, hi), loss, self.rng)
+            self.fresh_steps = int(round(freshness / dt))
+
+    def start(self) -> tuple[Array, Array]:
+        """Positions and velocities at t = 0: on the initial formation's reference, at rest with the center."""
+        rel, _, _ = self.table(self.modes, 0.0, self.t0, self.dt)
+        return rel + polyval(self.c, 0.0), np.zeros_like(rel) + polyval(self.c_vel, 0.0)
+
+    def center_at(self, t: float) -> tuple[Array, Array, Array]:
+        """The group center's position, velocity and acceleration at t."""
+        if self.c.shape[1] > 1:
+            return polyval(self.c, t), polyval(self.c_vel, t), polyval(self.c_acc, t)
+        return self.c[:, 0], np.zeros(self.d), np.zeros(self.d)
+
+    def step(self, k: int, t: float, p: Array) -> tuple[Array, Array, Array]:
+        """One step of the hybrid system at time t: the reference (p, v, a) the vehicles track next."""
+        cp, cv, ca = self.center_at(t)
+        rp, rv, ra = self.table(self.modes, t, self.t0, self.dt)
+        rp = rp + cp
+        dist = np.linalg.norm(p - rp, axis=-1)
+        radius = self.automaton.radius[self.modes, np.arange(self.n)]
+        outside = dist >= radius
+        self._log_invariants(t, outside, dist, radius)
+        in_keep, command = self._ground_station(t)
+        old = self.modes.copy()
+        switched, blocked = self._switch(k, t, command, dist)
+        if np.any(switched):
+            self.t0 = np.where(switched, t, self.t0)
+            rp, rv, ra = self.table(self.modes, t, self.t0, self.dt)
+            rp = rp + cp
+            _log_switches(self.log, t, old, self.modes, switched, self.communication, self.automaton, self.issued,
+                          dist, radius)
+        self._held(t, old, in_keep, command, blocked, outside)
+        return rp, rv + cv, ra + ca
+
+    def _log_invariants(self, t: float, outside: Array, dist: Array, radius: Array) -> None:
+        names = self.automaton.modes
+        for r, i in zip(*np.nonzero(outside != self.outside_prev), strict=True):
+            if not self.active[r]:
+                continue
+            kind = "invariant-violated" if outside[r, i] else "invariant-restored"
+            verb = "left" if outside[r, i] else "is back in"
+            self.log.append(Event(t, int(r), kind, f"vehicle {i} {verb} its ball in {names[self.modes[r, i]]} "
+                                  f"(distance {dist[r, i]:.3g} m, radius {radius[r, i]:.3g} m)", vehicle=int(i)))
+        self.outside_prev = outside
+
+    def _ground_station(self, t: float) -> tuple[Array, Array]:
+        """The next command of every run once its formation has been kept for ``hold``; (in a keeping mode, command)."""
+        aut, plan = self.automaton, self.plan_arr
+        group = np.where(np.all(self.modes == self.modes[:, :1], axis=1), self.modes[:, 0], -1)
+        in_keep = (group >= 0) & (group < aut.n_formations)
+        pending = self.active & (self.ptr < len(plan))
+        target_now = plan[np.minimum(self.ptr, len(plan) - 1)]
+        reach = pending & in_keep & (group == target_now)
+        if np.any(reach):
+            self.ptr = self.ptr + reach
+            self.arrived = np.where(reach, t, self.arrived)
+            pending = self.active & (self.ptr < len(plan))
+            target_now = plan[np.minimum(self.ptr, len(plan) - 1)]
+        done = self.active & ~pending & in_keep & (t - self.arrived >= self.hold)
+        for r in np.nonzero(done)[0]:
+            self.active[r] = False
+            self.status[r] = "completed"
+            self.log.append(Event(t, int(r), "completed", f"sequence completed in {aut.modes[group[r]]}"))
+        command = np.where(pending & ~(in_keep & (t - self.arrived < self.hold)), target_now, -1)
+        for r in np.nonzero((command >= 0) & (command != self.issued))[0]:
+            self.log.append(Event(t, int(r), "command", f"goto {aut.formations[command[r]]}",
+                                  command=aut.formations[command[r]]))
+        self.issued = np.where(command >= 0, command, self.issued)
+        return in_keep, command
+
+    def _switch(self, k: int, t: float, command: Array, dist: Array) -> tuple[Array, Array]:
+        """The automaton's transitions this step (synchronous or over the channels): (switched, blocked)."""
+        aut, modes = self.automaton, self.modes
+        finished = self.table.finished(modes, t, self.t0, self.dt)
+        old = modes.copy()
+        if self.communication == "sync":
+            new_group, switched_g, blocked_g = sync_step(aut, modes[:, 0], command, aut.deltas(modes, dist),
+                                                         finished[:, 0])
+            switched = np.repeat(switched_g[:, None], self.n, axis=1)
+            blocked = np.repeat(blocked_g[:, None], self.n, axis=1)
+            modes = np.where(switched, new_group[:, None], modes)
+        else:
+            self.cmd_ch.send(k, command[:, None])
+            self.cmd_ch.receive(k)
+            cmd_local = self.cmd_ch.payload[:, 0, :]
+            reported = aut.deltas(modes, dist, shrink=self.margin)
+            self.peer_ch.send(k, modes * 2 + (reported >= 0))
+            self.peer_ch.receive(k)
+            heard = self.peer_ch.payload.transpose(0, 2, 1)  # [r, receiver, sender]
+            stamp = self.peer_ch.stamp.transpose(0, 2, 1)
+            peer_mode = np.where(heard >= 0, heard // 2, -1)
+            peer_delta = np.where((heard >= 0) & (heard % 2 == 1), peer_mode, -1)
+            fresh = (stamp >= 0) & (k - stamp <= self.fresh_steps)
+            modes, switched, blocked = async_step(aut, modes, cmd_local, aut.deltas(modes, dist), peer_mode,
+                                                  peer_delta, fresh, finished.astype(bool))
+        switched &= self.active[:, None]
+        self.modes = np.where(self.active[:, None], modes, old)
+        return switched, blocked
+
+    def _held(self, t: float, old: Array, in_keep: Array, command: Array, blocked: Array, outside: Array) -> None:
+        """Log a held transition the first moment; stop the run once it has waited ``timeout``.
+
+        Waiting: an enabled transition is held, or a command to leave a keeping mode is
+        unanswered (asynchronous vehicles may never have received it).
+        """
+        names, active = self.automaton.modes, self.active
+        unanswered = active & in_keep & (command >= 0) & (self.modes == old).all(axis=1)
+        any_blocked = np.any(blocked & active[:, None], axis=1) | unanswered
+        self.held_since = np.where(any_blocked, np.where(np.isnan(self.held_since), t, self.held_since), np.nan)
+        self.held_logged &= any_blocked
+        # Asynchronous vehicles routinely wait a message or two: only a longer wait is news.
+        for r in np.nonzero(any_blocked & ~self.held_logged & (t - self.held_since >= self.patience))[0]:
+            who = np.nonzero(outside[r])[0].tolist()
+            why = f"vehicles {who} outside their balls" if who else "waiting for the peers' deltas"
+            self.log.append(Event(t, int(r), "held", f"{names[old[r, 0]]} held: {why}"))
+            self.held_logged[r] = True
+        late = any_blocked & ~np.isnan(self.held_since) & (t - self.held_since > self.timeout)
+        for r in np.nonzero(late)[0]:
+            who = np.nonzero(outside[r])[0].tolist()
+            why = (f"vehicles {who} outside their balls" if who
+                   else "no vehicle heard every peer's delta (messages lost or late)")
+            self.log.append(Event(t, int(r), "stopped", f"stopped in {names[self.modes[r, 0]]} after waiting "
+                                  f"{self.timeout:g} s: {why}"))
+            active[r] = False
+            self.status[r] = "stopped"
 
 
 def _log_switches(
