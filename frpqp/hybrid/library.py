@@ -340,37 +340,19 @@ def build_library(
     forms = _coerce_formations(formations)
     n, dim = next(iter(forms.values())).offsets.shape
     params = _params(T, eps, K, W, a_max, v_max, center, regions, backend, tol, max_iter, n, dim)
-    if pairs is None:
-        todo = [(a, b) for a in forms for b in forms if a != b]
-    else:
-        todo = []
-        for a, b in pairs:
-            for name in (a, b):
-                if name not in forms:
-                    raise InputError(f"pairs: unknown formation {name!r}; known {list(forms)}")
-            if a == b:
-                raise InputError(f"pairs: an edge needs two different formations, got ({a!r}, {b!r})")
-            if (a, b) not in todo:
-                todo.append((a, b))
+    todo = _edges(forms, pairs)
     lib = Library(forms, params, {}, {})
     old = None if store is None else store.load()
     if old is not None:
         _check_resumable(old, forms, params)
         lib = Library(forms, params, dict(old.entries), dict(old.failures))
     todo = [p for p in todo if p not in lib.entries and p not in lib.failures]
-    mirrored: list[tuple[str, str]] = []
-    if mirror:  # the reverse of an edge solved here, or already in the file, is mirrored
-        solved = set(lib.entries)
-        for a, b in todo:
-            if (b, a) in solved:
-                mirrored.append((a, b))
-            else:
-                solved.add((a, b))
+    mirrored = _mirrored(todo, set(lib.entries)) if mirror else []
+
     def task_of(a: str, b: str) -> dict[str, Any]:
         return {"from": a, "to": b, "initial": forms[a].offsets.tolist(), "final": forms[b].offsets.tolist(),
                 "params": params}
 
-    tasks = [task_of(a, b) for a, b in todo if (a, b) not in mirrored]
     fn = partial(_solve_edge, solve=solve)
 
     def record(result: Reconfiguration | tuple[str, str, str]) -> None:
@@ -383,38 +365,8 @@ def build_library(
             store.save(lib)
 
     with Progress(len(todo), "library", enable=progress) as bar:
-        if executor is None and workers == 1:
-            for task in tasks:
-                record(fn(task))
-                bar.update()
-        else:
-            own = executor is None
-            pool = ProcessPoolExecutor(max_workers=workers) if executor is None else executor
-            try:
-                futures: list[Future[Reconfiguration | tuple[str, str, str]]] = [
-                    pool.submit(fn, task) for task in tasks]
-                error: BaseException | None = None
-                try:
-                    for fut in as_completed(futures):
-                        if fut.cancelled():
-                            continue
-                        exc = fut.exception()
-                        if exc is None:
-                            record(fut.result())
-                            bar.update()
-                        elif error is None:
-                            # Keep every edge that did finish; stop starting new ones; raise at the end.
-                            error = exc
-                            for other in futures:
-                                other.cancel()
-                finally:
-                    for fut in futures:
-                        fut.cancel()
-                if error is not None:
-                    raise error
-            finally:
-                if own:
-                    pool.shutdown(wait=True, cancel_futures=True)
+        tasks = [task_of(a, b) for a, b in todo if (a, b) not in mirrored]
+        _run_tasks(fn, tasks, record, bar.update, executor, workers)
         for a, b in mirrored:
             forward = lib.entries.get((b, a))
             rec = None if forward is None else _mirror_edge(forward, params, forms[a].offsets, forms[b].offsets)
@@ -423,6 +375,72 @@ def build_library(
     if store is not None and not todo:
         store.save(lib)
     return _sorted(lib)
+
+
+def _edges(forms: dict[str, Formation], pairs: Iterable[tuple[str, str]] | None) -> list[tuple[str, str]]:
+    """The edges asked for (default every ordered pair), checked and without repeats."""
+    if pairs is None:
+        return [(a, b) for a in forms for b in forms if a != b]
+    todo: list[tuple[str, str]] = []
+    for a, b in pairs:
+        for name in (a, b):
+            if name not in forms:
+                raise InputError(f"pairs: unknown formation {name!r}; known {list(forms)}")
+        if a == b:
+            raise InputError(f"pairs: an edge needs two different formations, got ({a!r}, {b!r})")
+        if (a, b) not in todo:
+            todo.append((a, b))
+    return todo
+
+
+def _mirrored(todo: list[tuple[str, str]], solved: set[tuple[str, str]]) -> list[tuple[str, str]]:
+    """The edges of ``todo`` obtained by time reversal: those whose reverse is solved here or already."""
+    out = []
+    for a, b in todo:
+        if (b, a) in solved:
+            out.append((a, b))
+        else:
+            solved.add((a, b))
+    return out
+
+
+def _run_tasks(fn: Callable[[dict[str, Any]], Any], tasks: list[dict[str, Any]], record: Callable[[Any], None],
+               done: Callable[[], None], executor: Executor | None, workers: int | None) -> None:
+    """``record(fn(task))`` for every task, inline (``workers == 1``) or on an executor, as they complete.
+
+    On an executor, the first failure cancels what has not started; every task that did
+    finish is recorded before the failure is raised.
+    """
+    if executor is None and workers == 1:
+        for task in tasks:
+            record(fn(task))
+            done()
+        return
+    own = executor is None
+    pool = ProcessPoolExecutor(max_workers=workers) if executor is None else executor
+    try:
+        futures: list[Future[Any]] = [pool.submit(fn, task) for task in tasks]
+        error: BaseException | None = None
+        try:
+            for fut in as_completed(futures):
+                if fut.cancelled():
+                    continue
+                exc = fut.exception()
+                if exc is None:
+                    record(fut.result())
+                    done()
+                elif error is None:
+                    error = exc
+                    for other in futures:
+                        other.cancel()
+        finally:
+            for fut in futures:
+                fut.cancel()
+        if error is not None:
+            raise error
+    finally:
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _sorted(lib: Library) -> Library:
