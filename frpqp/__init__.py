@@ -23,13 +23,14 @@ from .errors import (
     SolverError,
 )
 from .hybrid.controller import time_scale
+from .hybrid.mintime import solve_min_time
 from .problem import Configuration, Problem, Region
 from .qp import available_backends
 from .solution import Certificate, Solution
 from .version import __version__
 
 __all__ = [
-    "solve", "solve_problem", "time_scale", "Configuration", "Problem", "Region", "Solution", "Certificate", "certify",
+    "solve", "solve_problem", "solve_min_time", "time_scale", "Configuration", "Problem", "Region", "Solution", "Certificate", "certify",
     "available_backends", "paper", "FrpqpError", "InputError", "ShapeError", "SeparationError",
     "BackendError", "BackendNotInstalledError", "SolverError", "InfeasibleError", "__version__",
 ]
