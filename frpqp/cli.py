@@ -150,10 +150,12 @@ def _one_line(text: str) -> str:
 
 def _cmd_solve(args: argparse.Namespace) -> int:
     from .api import solve_problem
-    from .io import dump_solution, dumps, load_problem, solution_to_dict
+    from .io import load_problem
     from .units import check_units
 
     problem = load_problem(args.problem)
+    if args.min_time:
+        return _solve_min_time(args, problem)
     if not args.no_unit_check:
         check_units(problem)
     from .progress import Progress
@@ -161,6 +163,34 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     with _stdout_to_stderr(), Progress(args.max_iter, "SCP iterations", enable=_progress(args)) as bar:
         sol = solve_problem(problem, backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter,
                             assign=args.assign, method=args.method, callback=lambda it, traj: bar.update())
+    return _write_solution(args, sol)
+
+
+def _solve_min_time(args: argparse.Namespace, problem: Any) -> int:
+    """``frpqp solve --min-time``: the problem's T is only where the search starts from; its limits bind."""
+    import dataclasses
+
+    from .hybrid.mintime import solve_min_time
+
+    if problem.v_max is None and problem.a_max is None:
+        raise InputError("--min-time: the problem document needs v_max or a_max")
+    if args.assign:
+        raise InputError("--min-time: not with --assign (assign the goals in the document first)")
+    rest = {f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)
+            if f.name not in ("initial", "final", "T", "eps", "v_max", "a_max")}
+    with _stdout_to_stderr():
+        sol = solve_min_time(problem.initial, problem.final, problem.eps, v_max=problem.v_max,
+                             a_max=problem.a_max, rtol=args.rtol, backend=_backend(args.backend), tol=args.tol,
+                             max_iter=args.max_iter, method=args.method, **rest)
+    if not args.quiet:
+        _note(f"minimum time T = {sol.T:.6g} s (within {args.rtol:g} relative)")
+    return _write_solution(args, sol)
+
+
+def _write_solution(args: argparse.Namespace, sol: Any) -> int:
+    from .io import dump_solution, dumps, solution_to_dict
+
+    problem = sol.problem
     c = sol.certificate
     if args.output:
         dump_solution(sol, args.output)
@@ -401,7 +431,8 @@ def build_parser() -> argparse.ArgumentParser:
                          **_fmt("  frpqp solve problem.json -o solution.json\n"
                                 "  frpqp solve problem.json --backend daqp,osqp > solution.json\n"
                                 "  frpqp solve show.json -o show_solution.json --assign\n"
-                                "  frpqp solve problem.json -o sol.json --tol 1e-8 --max-iter 200"))
+                                "  frpqp solve problem.json -o sol.json --tol 1e-8 --max-iter 200\n"
+                                "  frpqp solve limited.json -o fastest.json --min-time --rtol 0.005"))
     s.add_argument("problem", metavar="PROBLEM.json")
     s.add_argument("-o", "--output", metavar="SOLUTION.json", help="solution file (default: stdout)")
     s.add_argument("--backend", default="auto",
@@ -409,6 +440,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "auto: daqp for formation-size problems, osqp beyond)")
     s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
     s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
+    s.add_argument("--min-time", action="store_true",
+                   help="find the shortest T (within --rtol) that keeps the document's v_max and a_max")
+    s.add_argument("--rtol", type=float, default=0.01, help="relative accuracy of --min-time (default 0.01)")
     s.add_argument("--method", choices=("auto", "central", "split"), default="auto",
                    help="one central QP, one QP per vehicle, or auto (central for formations, split beyond)")
     s.add_argument("--assign", action="store_true",

@@ -42,3 +42,13 @@ def test_min_time_needs_a_limit_and_no_T():
         frpqp.solve_min_time(P, -P, eps=8.0, v_max=1.0, rtol=2.0)
     with pytest.raises(frpqp.InputError, match="no vehicle moves"):
         frpqp.solve_min_time(P, P, eps=8.0, v_max=1.0)
+
+
+def test_cli_min_time(tmp_path, capsys):
+    from frpqp.cli import main
+    from frpqp.io import dump_problem, load_solution
+
+    doc = dump_problem(frpqp.Problem(P, -P, T=60.0, **KW, **LIMITS), tmp_path / "p.json")
+    assert main(["--no-progress", "solve", str(doc), "-o", str(tmp_path / "s.json"), "--min-time"]) == 0
+    sol = load_solution(tmp_path / "s.json")
+    assert sol.certificate.holds and sol.T < 60.0 and "minimum time" in capsys.readouterr().err
