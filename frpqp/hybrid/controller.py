@@ -6,7 +6,7 @@ q' = tau p' and q'' = tau^2 p''. The scale that keeps ``max ||q'|| <= v_max`` an
 
     tau = min(v_max / max ||p'||, sqrt(a_max / max ||p''||))
 
-(DESIGN.md section 5). The paper's eq. (13) takes ``tau_a = a_max / max ||p''||``
+The paper's eq. (13) takes ``tau_a = a_max / max ||p''||``
 without the square root; it is kept as ``rule="paper"`` for comparison: when it slows
 a trajectory down (tau < 1) it slows it more than needed, and when it speeds one up
 (tau > 1) the acceleration exceeds ``a_max`` by the factor ``tau_a``.

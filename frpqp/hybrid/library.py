@@ -310,10 +310,7 @@ def build_library(
         Boxes, absolute, that given vehicles must not leave (e.g. the paper's safety
         rectangle of UAV1).
     backend, tol, max_iter
-        Passed to :func:`frpqp.solve_problem`. The default ``"auto"`` solves formation-size
-        edges with DAQP (a library's QPs are small and dense; there DAQP's active set is
-        faster end to end than OSQP's ADMM: about twice on the paper's instance, 7 times
-        at N = 16, benchmarks/RESULTS.md) and larger ones with OSQP.
+        Passed to :func:`frpqp.solve_problem` (default ``"auto"``, as everywhere).
     executor : concurrent.futures.Executor, optional
         Where to solve; it is not shut down here. Default: a process pool of ``workers``
         processes, or inline in this process when ``workers == 1``.

@@ -1,6 +1,6 @@
 """Tracking: the closed loops of N vehicles stepped exactly, with wind, sensor noise and actuator limits.
 
-Every vehicle tracks its reference with the PD law (DESIGN.md 7)
+Every vehicle tracks its reference with the PD law
 
     a = a_d - 2 eta omega_n (v - v_d) - omega_n^2 (p - p_d)
 

@@ -5,7 +5,7 @@ One real helicopter (UAV1, vehicle 0) flies in wind with its own, slow position 
 in the paper's Figure 5); three virtual ones (UAV2-4) track with the paper's PD gains
 (eta = 0.7, omega_n = 10 pi) and stay on their references. The group center is the
 paper's (stationary). Each reconfiguration is the certified FRP solution, executed
-with the exact time scale that keeps v_max and a_max (DESIGN.md 5).
+with the exact time scale that keeps v_max and a_max (:func:`frpqp.time_scale`).
 """
 
 from __future__ import annotations

@@ -32,7 +32,7 @@ _PERSISTENT = {
 
 
 def _installed(module: str) -> bool:
-    """Whether ``module`` can be imported; a module found once is remembered (a search costs ~0.1 ms)."""
+    """Whether ``module`` can be imported; a module found once is remembered (a search costs more than a small QP)."""
     if module in _FOUND or module in sys.modules:
         return True
     if importlib.util.find_spec(module) is None:

@@ -130,14 +130,14 @@ class QPBackend(ABC):
 
 
 def _copy_csc(M: sp.csc_matrix) -> sp.csc_matrix:
-    """A copy of a CSC matrix without re-validating its structure (``M.copy()`` does, at 40 us)."""
+    """A copy of a CSC matrix without re-validating its structure (``M.copy()`` does, which costs as much as a small solve)."""
     out = copy.copy(M)
     out.data, out.indices, out.indptr = M.data.copy(), M.indices.copy(), M.indptr.copy()
     return out
 
 
 def csc_with_values(template: sp.csc_matrix, data: Array) -> sp.csc_matrix:
-    """``template``'s pattern (shared, not copied) with new values, without re-validating it (36 us)."""
+    """``template``'s pattern (shared, not copied) with new values, without re-validating it."""
     if data.shape != template.data.shape:
         raise ValueError(f"expected {template.data.shape[0]} values for the pattern, got {data.shape}")
     out = copy.copy(template)

@@ -31,7 +31,7 @@ def _default_algebra(osqp: Any) -> str | None:
     """OSQP's own default linear-algebra backend, found once.
 
     OSQP looks for it at every ``OSQP()``, trying to import the CUDA and MKL modules
-    first (0.2 ms when they are absent).
+    first, which takes longer than a small solve.
     """
     try:
         from osqp.interface import default_algebra
