@@ -130,7 +130,7 @@ class QPBackend(ABC):
 
 
 def _copy_csc(M: sp.csc_matrix) -> sp.csc_matrix:
-    """A copy of a CSC matrix without re-validating its structure (``M.copy()`` does, which costs as much as a small solve)."""
+    """A copy of a CSC matrix without re-validating its structure (as ``M.copy()`` would, at a small solve's cost)."""
     out = copy.copy(M)
     out.data, out.indices, out.indptr = M.data.copy(), M.indices.copy(), M.indptr.copy()
     return out
