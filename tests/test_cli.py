@@ -235,6 +235,7 @@ def test_plot_writes_files(files, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["solution_paths.png", "solution_separation.png"]
 
 
+@pytest.mark.slow
 def test_paper_end_to_end(files, library, tmp_path, capsys):
     code, _, err = run(["--no-progress", "paper", "-o", tmp_path, "--communication", "sync"], capsys)
     assert code == 0, err
@@ -247,6 +248,7 @@ def test_paper_end_to_end(files, library, tmp_path, capsys):
 # --------------------------------------------------------------------------- a real process
 
 
+@pytest.mark.slow
 def test_console_script_in_a_subprocess(files, tmp_path):
     exe = shutil.which("frpqp", path=str(Path(sys.executable).parent))
     cmd = [exe] if exe else [sys.executable, "-m", "frpqp.cli"]

@@ -18,6 +18,8 @@ from frpqp.io import (  # noqa: E402
 )
 from frpqp.paper.run import paper_library  # noqa: E402
 
+pytestmark = pytest.mark.slow  # seconds each; make test-fast skips them
+
 PAIRS = [("line", "diamond"), ("diamond", "wedge"), ("wedge", "line")]
 
 

@@ -8,6 +8,8 @@ from frpqp.hybrid.automaton import keep_mode
 from frpqp.hybrid.controller import scaled_limits
 from frpqp.paper.run import BALL_RADIUS, paper_library
 
+pytestmark = pytest.mark.slow  # seconds each; make test-fast skips them
+
 VISITED = ["keep:line", "reconf:line->diamond", "keep:diamond", "reconf:diamond->wedge", "keep:wedge",
            "reconf:wedge->rectangle", "keep:rectangle", "reconf:rectangle->line", "keep:line"]
 

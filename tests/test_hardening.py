@@ -623,6 +623,7 @@ def test_same_input_same_output_run_after_run():
         _same(first, _solve_here())
 
 
+@pytest.mark.slow
 def test_same_output_in_two_fresh_processes():
     runs = []
     for seed in ("1", "2"):

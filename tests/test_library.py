@@ -146,6 +146,7 @@ SCRIPT = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_sigkilled_build_resumes_to_the_same_library(reference, tmp_path):
     lib, _ = reference
     path = tmp_path / "lib.json"

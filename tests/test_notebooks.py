@@ -15,6 +15,8 @@ NOTEBOOKS = sorted(EXAMPLES.glob("*.ipynb"))
 sys.path.insert(0, str(EXAMPLES))
 import make_notebooks  # noqa: E402
 
+pytestmark = pytest.mark.slow  # seconds each; make test-fast skips them
+
 
 def test_the_four_notebooks_are_there():
     assert sorted(p.stem for p in NOTEBOOKS) == sorted(make_notebooks.NOTEBOOKS)
