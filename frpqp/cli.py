@@ -198,8 +198,11 @@ def _write_solution(args: argparse.Namespace, sol: Any) -> int:
         sys.stdout.write(dumps(solution_to_dict(sol)) + "\n")
     if not args.quiet:
         where = f" -> {args.output}" if args.output else ""
-        _note(f"solved{where}: J = {sol.cost:.6g}, min separation {c.min_separation:.6g} m "
-              f"(pair {c.pair[0]}-{c.pair[1]} at t = {c.time:.4g} s, eps {problem.eps:g}), "
+        norm = " m" if problem.ellipsoid is None else " (ellipsoid norm)"
+        clear = "" if c.obstacle_index < 0 else (f"obstacle clearance {c.obstacle_clearance:.6g} m (vehicle "
+                                                 f"{c.obstacle_vehicle}, obstacle {c.obstacle_index}), ")
+        _note(f"solved{where}: J = {sol.cost:.6g}, min separation {c.min_separation:.6g}{norm} "
+              f"(pair {c.pair[0]}-{c.pair[1]} at t = {c.time:.4g} s, eps {problem.eps:g}), {clear}"
               f"{sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms, backend {sol.backend}")
     return EXIT_OK
 
@@ -215,7 +218,7 @@ def _cmd_library_build(args: argparse.Namespace) -> int:
             forms, _pairs(args.pairs), store=LibraryFile(args.output), T=args.T, eps=args.eps, K=args.K,
             a_max=args.a_max, v_max=args.v_max, center=args.center, backend=args.backend,
             tol=args.tol, max_iter=args.max_iter, executor=ex, workers=1 if ex is None else None,
-            progress=_progress(args), mirror=not args.no_mirror,
+            progress=_progress(args), mirror=not args.no_mirror, ellipsoid=args.ellipsoid,
         )
     _note(f"library -> {args.output}: {len(lib.entries)} certified edges, {len(lib.failures)} infeasible")
     for (a, b), why in lib.failures.items():
@@ -280,20 +283,37 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_INFEASIBLE
 
 
-_PLOTS = ("paths", "separation", "limits", "animation")
+_PLOTS = ("paths", "separation", "limits", "animation", "html")
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .io import load_solution
+    from .io import library_from_dict, read_document, solution_from_dict
 
-    sol = load_solution(args.solution)
-    from .viz import animation, figures  # matplotlib only now: the rest of the CLI starts without it
-
+    doc, source = read_document(args.solution)
     kinds = list(_PLOTS[:3]) if not args.kind else list(dict.fromkeys(args.kind))
     if "all" in kinds:
         kinds = list(_PLOTS)
     out = Path(args.output)
     stem = Path(args.solution).stem
+    if doc.get("format") == "frpqp.library":
+        if kinds != ["html"]:
+            raise InputError("--kind: a library document is drawn by the HTML viewer only (--kind html)")
+        from .viz.html import to_html
+
+        _note(f"wrote {to_html(library_from_dict(doc, source), out / f'{stem}.html', sequence=args.sequence)}")
+        return EXIT_OK
+    if args.sequence:
+        raise InputError("--sequence: only with a library document")
+    sol = solution_from_dict(doc, source)
+    if "html" in kinds:  # the viewer needs no matplotlib
+        from .viz.html import to_html
+
+        _note(f"wrote {to_html(sol, out / f'{stem}.html')}")
+        kinds.remove("html")
+    if not kinds:
+        return EXIT_OK
+    from .viz import animation, figures  # matplotlib only now: the rest of the CLI starts without it
+
     p = sol.problem
     for kind in kinds:
         if kind == "paths":
@@ -464,6 +484,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "build resumes where it stopped.",
         **_fmt("  frpqp library build formations.json -o library.json\n"
                "  frpqp library build formations.json -o library.json --T 20 --eps 5 --pairs line:wedge\n"
+               "  frpqp library build formations3d.json -o library.json --ellipsoid 1 1 2\n"
                "  frpqp library build formations.json -o library.json --workers 8\n"
                "  frpqp library build formations.json -o library.json --scheduler tcp://10.0.0.5:8786\n"
                "  frpqp library build formations.json -o library.json --scheduler local --workers 2"))
@@ -478,6 +499,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--a-max", type=float, default=None, help="acceleration limit, m/s^2")
     b.add_argument("--v-max", type=float, default=None, help="speed limit, m/s")
     b.add_argument("--center", **_number_list("+", "X"), help="group center, absolute")
+    b.add_argument("--ellipsoid", **_number_list("+", "S"),
+                   help="axis scales of the separation norm ||(p_i - p_j) / S|| >= eps, one per axis "
+                        "(e.g. 1 1 2: twice the distance vertically); default a sphere")
     b.add_argument("--backend", default="auto",
                    help="QP backend (default auto: daqp for formation-size edges, osqp beyond)")
     b.add_argument("--tol", type=float, default=1e-4)
@@ -534,13 +558,15 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("-o", "--output", metavar="RUNS.json", help="write the run summaries (JSON)")
     sim.set_defaults(run=_cmd_simulate)
 
-    pl = verbs.add_parser("plot", help="figures of a solution (paths, separation, limits, GIF)",
+    pl = verbs.add_parser("plot", help="figures of a solution (paths, separation, limits, GIF, HTML viewer)",
                           description="Draw a solution document's figures into a directory "
-                                      "(files, no windows).",
+                                      "(files, no windows); --kind html writes the offline 3-D viewer, "
+                                      "also of a library document.",
                           **_fmt("  frpqp plot solution.json -o figures/\n"
                                  "  frpqp plot solution.json -o figures/ --kind separation --format pdf\n"
-                                 "  frpqp plot solution.json -o figures/ --kind all --frames 30"))
-    pl.add_argument("solution", metavar="SOLUTION.json")
+                                 "  frpqp plot solution.json -o figures/ --kind all --frames 30\n"
+                                 "  frpqp plot lib.json -o figures/ --kind html --sequence line diamond wedge"))
+    pl.add_argument("solution", metavar="SOLUTION_OR_LIB.json")
     pl.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
     pl.add_argument("--kind", nargs="+", choices=(*_PLOTS, "all"), default=None,
                     help="figures to draw (default paths separation limits)")
@@ -551,6 +577,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="acceleration limit line (default the problem's)")
     pl.add_argument("--tau", type=float, default=1.0, help="time scale of the limits plot")
     pl.add_argument("--frames", type=int, default=60, help="frames of the GIF")
+    pl.add_argument("--sequence", nargs="+", metavar="FORMATION", default=None,
+                    help="with a library and --kind html: the sequence of formations the viewer plays")
     pl.set_defaults(run=_cmd_plot)
 
     ex = verbs.add_parser("export", help="files a fleet can fly (Crazyswarm CSV, sampled set points)",

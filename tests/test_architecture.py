@@ -148,6 +148,6 @@ def test_readme_draws_the_layers_as_the_tree_has_them():
     text = README.read_text(encoding="utf-8")
     block = re.search(r"Layers, bottom first.*?```\n(.*?)```", text, re.S)
     assert block, "README: the layer diagram ('Layers, bottom first') is missing"
-    drawn = re.findall(r"[a-z_]+", block.group(1).replace("__init__", "init"))
-    want = [layer if layer != "__init__" else "init" for layer in LAYERS]
-    assert [w for w in drawn if w in want] == want
+    # Each line: the layer names, then (after two spaces) what they hold.
+    drawn = [name.strip("/") for line in block.group(1).splitlines() for name in re.split(r"\s{2,}", line)[0].split()]
+    assert drawn == LAYERS

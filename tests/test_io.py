@@ -12,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+import frpqp
 import frpqp.paper as paper
 from frpqp.errors import FrpqpError, InputError
 from frpqp.hybrid.formations import Formation, grid
@@ -540,3 +541,35 @@ def test_fuzz_random_arrays_in_formations(arr):
 def test_dump_creates_missing_directories(tmp_path):
     path = dump_problem(paper.problem("line", "wedge"), tmp_path / "a" / "b" / "p.json")
     assert load_problem(path).K == paper.K
+
+
+def test_written_files_get_the_umask_mode(tmp_path):
+    """Every file frpqp writes is readable by other users under umask 022 (mkstemp alone makes 0600)."""
+    import os
+    import stat
+
+    from frpqp.io import LibraryFile, dump_problem, dump_solution, export_crazyswarm
+    from frpqp.paper.run import paper_library
+    from frpqp.viz.html import to_html
+
+    old = os.umask(0o022)
+    try:
+        sol = frpqp.solve_problem(paper.problem("line", "diamond"))
+        lib_file = LibraryFile(tmp_path / "lib.json")
+        paper_library([("line", "diamond")], workers=1, store=lib_file)
+        paths = [dump_problem(sol.problem, tmp_path / "p.json"), dump_solution(sol, tmp_path / "s.json"),
+                 lib_file.path, to_html(sol, tmp_path / "v.html"),
+                 *export_crazyswarm(sol, tmp_path / "cf").paths]
+    finally:
+        os.umask(old)
+    for p in paths:
+        assert stat.S_IMODE(os.stat(p).st_mode) == 0o644, p
+
+
+def test_a_killed_write_leaves_no_temporaries_after_the_next_build(tmp_path):
+    from frpqp.io import LibraryFile
+
+    stale = tmp_path / ".lib.json.abc123.tmp"  # what a SIGKILL between mkstemp and replace leaves
+    stale.write_text("{")
+    assert LibraryFile(tmp_path / "lib.json").load() is None
+    assert not stale.exists()

@@ -358,3 +358,20 @@ def test_browser_library_sequence_and_edges(browser: Any, library: Any, tmp_path
                 st = v.set_time(t)
                 check_frame(st, library[edge], st["t"])
         page.screenshot(path=str(tmp_path / "library.png"))
+
+
+def test_cli_plot_html_of_a_solution_and_a_library(tmp_path):
+    from frpqp.cli import main
+    from frpqp.io import dump_library, dump_solution
+    from frpqp.paper.run import paper_library
+
+    sol = frpqp.solve([[0.0, 0.0], [20.0, 0.0]], [[20.0, 0.0], [0.0, 0.0]], T=30, eps=10)
+    sp = dump_solution(sol, tmp_path / "s.json")
+    lp = dump_library(paper_library(workers=1), tmp_path / "lib.json")
+    assert main(["--no-progress", "plot", str(sp), "-o", str(tmp_path / "out"), "--kind", "html"]) == 0
+    assert main(["--no-progress", "plot", str(lp), "-o", str(tmp_path / "out"), "--kind", "html",
+                 "--sequence", "line", "diamond", "wedge"]) == 0
+    for name in ("s.html", "lib.html"):
+        text = (tmp_path / "out" / name).read_text()
+        assert "frpqp-data" in text and "http://" not in text and "https://" not in text
+    assert main(["--no-progress", "plot", str(lp), "-o", str(tmp_path / "out"), "--kind", "paths"]) == 2

@@ -37,6 +37,7 @@ from numpy.polynomial import legendre as L
 from numpy.typing import NDArray
 
 from ..errors import InputError, ShapeError
+from ..io.document import write_text_atomic
 
 __all__ = ["to_html"]
 
@@ -116,9 +117,7 @@ def to_html(
         "samples": n_samples,
         "clips": clips,
     }
-    out = Path(path)
-    out.write_text(_page(page_title, data), encoding="utf-8")
-    return out
+    return write_text_atomic(_page(page_title, data), path)
 
 
 # --------------------------------------------------------------------------- data
