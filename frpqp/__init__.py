@@ -24,14 +24,17 @@ from .errors import (
 )
 from .hybrid.controller import time_scale
 from .hybrid.mintime import solve_min_time
+from .obstacles import Cylinder, Obstacle, Sphere
 from .problem import Configuration, Problem, Region
 from .qp import available_backends
 from .solution import Certificate, Solution
 from .version import __version__
 
 __all__ = [
-    "solve", "solve_problem", "solve_min_time", "time_scale", "Configuration", "Problem", "Region", "Solution", "Certificate", "certify",
+    "solve", "solve_problem", "solve_min_time", "time_scale", "Configuration", "Problem", "Region", "Solution",
+    "Certificate", "certify",
     "available_backends", "paper", "FrpqpError", "InputError", "ShapeError", "SeparationError",
     "BackendError", "BackendNotInstalledError", "SolverError", "InfeasibleError", "__version__",
+    "Sphere", "Cylinder", "Obstacle",
 ]
 

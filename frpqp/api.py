@@ -60,6 +60,8 @@ def solve(
     v_max: float | None = None,
     regions: Any = None,
     samples: int | None = None,
+    ellipsoid: Any = None,
+    obstacles: Any = None,
     backend: str | tuple[str, ...] = "auto",
     tol: float = 1e-4,
     max_iter: int = 100,
@@ -88,6 +90,12 @@ def solve(
         Axis-aligned boxes that vehicles must not leave, for all t.
     samples : int, optional
         Uniform sample times before lazy refinement (default ``max(16, 4 (K + 2))``).
+    ellipsoid : sequence of D positive floats, optional
+        Axis scales of the separation norm: ``||(p_i(t) - p_j(t)) / ellipsoid|| >= eps`` for all t
+        (elementwise; e.g. ``(1, 1, 2)`` keeps vehicles twice as far apart vertically). ``None``: a sphere.
+    obstacles : sequence of frpqp.Sphere, frpqp.Cylinder or dict, optional
+        Keep-out zones: every vehicle stays at least ``radius`` from each (a sphere's center, a vertical
+        cylinder's axis), for all t; certified exactly (``certificate.obstacle_clearance``).
     backend : str or tuple of str, default "auto"
         ``"auto"``, ``"osqp"``, ``"clarabel"``, ``"daqp"`` or any qpsolvers solver name; a tuple
         gives fallbacks, tried in order (``"auto"`` may stand in it). ``"auto"`` picks by the
@@ -131,7 +139,8 @@ def solve(
     True
     """
     problem = Problem(initial=initial, final=final, T=T, eps=eps,  # type: ignore[arg-type]  # coerced there
-                      K=K, W=W, a_max=a_max, v_max=v_max, regions=regions, samples=samples)
+                      K=K, W=W, a_max=a_max, v_max=v_max, regions=regions, samples=samples,
+                      ellipsoid=ellipsoid, obstacles=obstacles)
     return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, method=method,
                          callback=callback)
 

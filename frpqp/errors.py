@@ -66,7 +66,11 @@ class InfeasibleError(FrpqpError, RuntimeError):
         How much is left: ``eps - min_separation`` for a separation failure, or
         the excess over a limit or region bound.
     kind : str
-        ``"separation"``, ``"speed"``, ``"accel"`` or ``"region"``.
+        ``"separation"``, ``"speed"``, ``"accel"``, ``"region"`` or ``"obstacle"``.
+    vehicle : int or None
+        The vehicle of a limit, region or obstacle failure.
+    obstacle : int or None
+        The obstacle (index in ``problem.obstacles``) of an obstacle failure.
     solution : object or None
         The best uncertified iterate, for inspection (never a certified answer).
     """
@@ -81,6 +85,7 @@ class InfeasibleError(FrpqpError, RuntimeError):
         time: float | None = None,
         violation: float = float("nan"),
         solution: object | None = None,
+        obstacle: int | None = None,
     ) -> None:
         super().__init__(message)
         self.kind = kind
@@ -89,3 +94,4 @@ class InfeasibleError(FrpqpError, RuntimeError):
         self.time = time
         self.violation = violation
         self.solution = solution
+        self.obstacle = obstacle

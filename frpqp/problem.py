@@ -7,6 +7,8 @@ One rule for numbers (:func:`_number`, :func:`_integer`, :func:`_flag`, :func:`_
 Python and numpy ints and floats, and 0-d arrays of them, are numbers; bools, strings and complex
 numbers are not. :class:`Problem` refuses a coordinate beyond :data:`MAX_COORDINATE`;
 :func:`check_magnitudes` (run by :func:`frpqp.solve_problem`) what the solver cannot certify.
+
+Longer than 500 lines: the one boundary where every problem field is checked; the number rule is written once.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, SeparationError, ShapeError
+from .obstacles import Obstacle, check_outside, coerce_obstacles
 
 __all__ = ["Configuration", "Problem", "Region", "check_magnitudes", "positive_scalar"]
 
@@ -283,6 +286,22 @@ def _coerce_regions(regions: Any, n: int, d: int) -> tuple[Region, ...]:
     return tuple(out)
 
 
+def _coerce_ellipsoid(ellipsoid: Any, d: int) -> tuple[float, ...] | None:
+    """The axis scales of the separation norm ``||(p_i - p_j) / ellipsoid||`` as a tuple, or None (a sphere)."""
+    if ellipsoid is None:
+        return None
+    if isinstance(ellipsoid, (str, bytes)) or not isinstance(ellipsoid, Iterable):
+        raise InputError(f"ellipsoid: expected None or a sequence of {d} positive axis scales, "
+                         f"got {_describe(ellipsoid)}")
+    scales = _finite_array(list(ellipsoid), "ellipsoid")
+    if scales.shape != (d,):
+        raise ShapeError(f"ellipsoid: expected {d} axis scales (one per axis, D = {d}), got shape {scales.shape}")
+    if np.any(scales <= 0) or np.any(scales < 1e-3) or np.any(scales > 1e3):
+        raise InputError(f"ellipsoid: every axis scale must be positive, between 1e-3 and 1e3 (the shape; eps gives "
+                         f"the size), got {scales.tolist()}")
+    return tuple(float(x) for x in scales)
+
+
 def _coerce_weights(W: Any, n: int, d: int) -> Array:
     if W is None or (isinstance(W, str) and W == "identity"):
         w = np.ones((n, d))
@@ -350,6 +369,13 @@ class Problem:
         Number of uniform sample times for the separation half-spaces; ``None``
         picks ``max(16, 4 (K + 2))``. More are added lazily where the
         continuous-time certificate finds a violation.
+    ellipsoid : sequence of D positive floats, optional
+        Axis scales of the separation norm: every pair keeps ``||(p_i(t) - p_j(t)) / ellipsoid|| >= eps``
+        (elementwise division; ``None``, the default, is the sphere ``||p_i - p_j|| >= eps``).
+    obstacles : sequence of Obstacle or dict, optional
+        Keep-out zones (:class:`frpqp.Sphere`, :class:`frpqp.Cylinder`, or dicts
+        ``{"kind": "sphere" | "cylinder", "center": [...], "radius": r}``): every vehicle stays at least
+        ``radius`` from each, for all t.
     """
 
     initial: Configuration
@@ -362,6 +388,8 @@ class Problem:
     v_max: float | None = None
     regions: tuple[Region, ...] = ()
     samples: int | None = None
+    ellipsoid: tuple[float, ...] | None = None
+    obstacles: tuple[Obstacle, ...] = ()
 
     def __post_init__(self) -> None:
         init = Configuration.coerce(self.initial, "initial")
@@ -413,12 +441,18 @@ class Problem:
             if samples < 2:
                 raise InputError(f"samples: expected an integer >= 2, got {samples!r}")
             object.__setattr__(self, "samples", samples)
+        ellipsoid = _coerce_ellipsoid(self.ellipsoid, d)
+        object.__setattr__(self, "ellipsoid", ellipsoid)
+        obstacles = coerce_obstacles(self.obstacles, d, MAX_COORDINATE)
+        object.__setattr__(self, "obstacles", obstacles)
         for name, cfg in (("initial", init), ("final", fin)):
-            dmin, i, j = pairwise_min_distance(cfg.p)
+            dmin, i, j = pairwise_min_distance(cfg.p if ellipsoid is None else cfg.p / np.asarray(ellipsoid))
             if dmin < eps:
+                norm = "" if ellipsoid is None else f" in the ellipsoid norm (axis scales {list(ellipsoid)})"
                 raise SeparationError(
-                    f"{name}: vehicles {i} and {j} are {dmin:.6g} apart, less than eps = {eps:g}"
+                    f"{name}: vehicles {i} and {j} are {dmin:.6g} apart{norm}, less than eps = {eps:g}"
                 )
+            check_outside(obstacles, cfg.p, name)
         for r in self.regions:
             for name, cfg in (("initial", init), ("final", fin)):
                 p = cfg.p[r.vehicle]
@@ -469,7 +503,8 @@ def check_magnitudes(problem: Problem) -> None:
     """
     init, fin = problem.initial, problem.final
     if problem.n_vehicles >= 2:
-        top = max(float(np.max(np.abs(init.p))), float(np.max(np.abs(fin.p))))
+        inv = 1.0 if problem.ellipsoid is None else 1.0 / np.asarray(problem.ellipsoid)  # eps is in the scaled norm
+        top = max(float(np.max(np.abs(init.p * inv))), float(np.max(np.abs(fin.p * inv))))
         floor = max(MIN_EPS, MIN_EPS_RATIO * top)
         if problem.eps < floor:
             raise InputError(

@@ -18,7 +18,8 @@ class Certificate:
     Attributes
     ----------
     min_separation : float
-        Minimum over t in [0, T] and all pairs of ``||p_i(t) - p_j(t)||`` (inf for one vehicle).
+        Minimum over t in [0, T] and all pairs of ``||p_i(t) - p_j(t)||`` (inf for one vehicle); with the
+        problem's ``ellipsoid``, of the scaled distance ``||(p_i(t) - p_j(t)) / ellipsoid||``.
     pair : tuple of int
         The pair (i, j), i < j, where it is attained.
     time : float
@@ -41,7 +42,16 @@ class Certificate:
     eps, v_max, a_max : float or None
         The bounds that were checked.
     holds : bool
-        Every bound holds (separation >= eps, limits, regions, boundary error <= 1e-8).
+        Every bound holds (separation >= eps, limits, regions, obstacle clearance >= 0 (to 1e-12 relative),
+        boundary error <= 1e-8).
+    obstacle_clearance : float
+        Minimum over t in [0, T], vehicles and obstacles of (distance to the obstacle) - radius, the
+        distance taken in the obstacle's axes (to a sphere's center, a cylinder's vertical axis); inf
+        without obstacles.
+    obstacle_vehicle, obstacle_index : int
+        The vehicle and the obstacle (its index in ``problem.obstacles``) of that minimum (-1 without).
+    obstacle_time : float
+        When.
     """
 
     min_separation: float
@@ -61,6 +71,10 @@ class Certificate:
     v_max: float | None
     a_max: float | None
     holds: bool
+    obstacle_clearance: float = float("inf")
+    obstacle_vehicle: int = -1
+    obstacle_index: int = -1
+    obstacle_time: float = 0.0
 
     def describe(self) -> str:
         """One line per checked bound, for people."""
@@ -72,6 +86,9 @@ class Certificate:
         ]
         if self.region_vehicle >= 0:
             lines.append(f"region excess {self.region_violation:.3g} (vehicle {self.region_vehicle})")
+        if self.obstacle_index >= 0:
+            lines.append(f"obstacle clearance {self.obstacle_clearance:.6g} (vehicle {self.obstacle_vehicle}, "
+                         f"obstacle {self.obstacle_index}, t = {self.obstacle_time:.4g} s)")
         lines.append("holds" if self.holds else "DOES NOT HOLD")
         return "\n".join(lines)
 
@@ -97,8 +114,8 @@ class Solution(Trajectory):
         SCP iterations (QPs solved).
     history : list of dict
         Per iteration: ``cost``, ``violation`` (worst ``eps - ||p_i - p_j||`` at the sample
-        rows; <= 0 is feasible there), ``certified`` (None when not checked),
-        ``rows`` (separation rows in the QP), ``slack`` and ``rho``.
+        rows, or an obstacle's ``radius - distance`` where that is larger; <= 0 is feasible there),
+        ``certified`` (None when not checked), ``rows`` (separation rows in the QP), ``slack`` and ``rho``.
     status : str
         ``"converged"`` (relative cost decrease below tol) or ``"max_iter"`` (best
         certified iterate after max_iter).

@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..api import solve_problem
 from ..basis import from_paper
 from ..errors import InfeasibleError, InputError
+from ..obstacles import Obstacle, coerce_obstacles, obstacle_to_dict
 from ..plan.certificate import certify
 from ..problem import Problem, Region, positive_scalar
 from ..progress import Progress
@@ -165,6 +166,13 @@ def _center(center: ArrayLike, dim: int) -> list[float]:
     return c.tolist()
 
 
+def _scales(ellipsoid: Any, dim: int) -> list[Any]:
+    scales = list(ellipsoid) if isinstance(ellipsoid, Iterable) and not isinstance(ellipsoid, (str, bytes)) else []
+    if len(scales) != dim:
+        raise InputError(f"ellipsoid: expected {dim} positive axis scales (one per axis), got {ellipsoid!r}")
+    return scales
+
+
 def _params(
     T: float,
     eps: float,
@@ -179,6 +187,8 @@ def _params(
     max_iter: int,
     n: int,
     dim: int,
+    ellipsoid: Sequence[float] | None = None,
+    obstacles: Iterable[Obstacle | Mapping[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Normalised, JSON-ready build parameters (the same whether given or loaded)."""
     out: dict[str, Any] = {
@@ -193,6 +203,8 @@ def _params(
         "backend": str(backend),
         "tol": positive_scalar(tol, "tol"),
         "max_iter": int(max_iter),
+        "ellipsoid": None if ellipsoid is None else [positive_scalar(x, "ellipsoid") for x in _scales(ellipsoid, dim)],
+        "obstacles": [obstacle_to_dict(o) for o in coerce_obstacles(obstacles, dim)],
     }
     for r in regions or ():
         if not isinstance(r, Region):
@@ -202,13 +214,19 @@ def _params(
 
 
 def edge_problem(params: Mapping[str, Any], initial: Array, final: Array, T: float | None = None) -> Problem:
-    """The FRP of one edge from the library parameters: offsets to offsets, regions shifted to the center's frame."""
+    """The FRP of one edge from the library parameters: offsets to offsets, regions and obstacles in the center's frame.
+
+    The ellipsoid and the obstacles are optional parameters (older libraries have neither).
+    """
     center = np.zeros(initial.shape[1]) if params["center"] is None else np.asarray(params["center"])
     regions = [Region(r["vehicle"], np.asarray(r["lower"]) - center, np.asarray(r["upper"]) - center)
                for r in params["regions"]]
+    obstacles = [{**o, "center": (np.asarray(o["center"]) - center[: len(o["center"])]).tolist()}
+                 for o in params.get("obstacles") or ()]
     return Problem(initial, final, T=params["T"] if T is None else T, eps=params["eps"],  # type: ignore[arg-type]
                    K=params["K"], W=params["W"], a_max=params["a_max"], v_max=params["v_max"],
-                   regions=tuple(regions))
+                   regions=tuple(regions), ellipsoid=params.get("ellipsoid"),
+                   obstacles=obstacles)  # type: ignore[arg-type]  # coerced there
 
 
 def _solve_edge(task: dict[str, Any],
@@ -288,6 +306,8 @@ def build_library(
     progress: bool | None = None,
     solve: Callable[..., Any] | None = None,
     mirror: bool = True,
+    ellipsoid: Sequence[float] | None = None,
+    obstacles: Iterable[Obstacle | Mapping[str, Any]] | None = None,
 ) -> Library:
     """Solve the FRP of every ordered pair of formations (or of ``pairs``).
 
@@ -328,6 +348,11 @@ def build_library(
         same cost, separation, limits and regions; it is certified anew (continuous
         time, every pair) and solved by the SCP after all should that fail. Its
         ``solver_status`` says ``"time reversal of a->b"``. ``False``: every edge is solved.
+    ellipsoid : sequence of D positive floats, optional
+        Axis scales of the separation norm of every edge (see :func:`frpqp.solve`).
+    obstacles : iterable of frpqp.Sphere, frpqp.Cylinder or dict, optional
+        Keep-out zones in absolute coordinates (like ``regions``: shifted by ``center`` into each
+        edge's frame), stored in the parameters as ``{"kind", "center", "radius"}`` objects.
 
     Returns
     -------
@@ -336,7 +361,8 @@ def build_library(
     """
     forms = _coerce_formations(formations)
     n, dim = next(iter(forms.values())).offsets.shape
-    params = _params(T, eps, K, W, a_max, v_max, center, regions, backend, tol, max_iter, n, dim)
+    params = _params(T, eps, K, W, a_max, v_max, center, regions, backend, tol, max_iter, n, dim, ellipsoid,
+                     obstacles)
     todo = _edges(forms, pairs)
     lib = Library(forms, params, {}, {})
     old = None if store is None else store.load()

@@ -80,11 +80,9 @@ def solve_min_time(
         raise InputError(f"rtol: expected a relative tolerance in (0, 1), got {rtol}")
     start = Configuration.coerce(initial, "initial")
     goal = Configuration.coerce(final, "final")
-    limits = {"v_max": v_max, "a_max": a_max}
-
     def attempt(T: float) -> Solution | None:
         try:
-            return solve(start, goal, T=T, eps=eps, **limits, **solve_keywords)
+            return solve(start, goal, T=T, eps=eps, v_max=v_max, a_max=a_max, **solve_keywords)
         except InfeasibleError:
             return None
 

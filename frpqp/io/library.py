@@ -8,7 +8,10 @@ Schema (``"format": "frpqp.library"``, ``"version": 1``)::
                 "a_max": null | number, "v_max": null | number,
                 "center": null | [x, y],                 # the frame of "regions"
                 "regions": [{"vehicle": 0, "lower": [..], "upper": [..]}],   # absolute
-                "backend": "auto", "tol": 1e-04, "max_iter": 100},
+                "backend": "auto", "tol": 1e-04, "max_iter": 100,
+                "ellipsoid": null | [s_1, ..., s_D],          # separation norm ||(p_i - p_j) / s|| (optional)
+                "obstacles": [{"kind": "sphere", "center": [..], "radius": r},   # absolute, like "regions"
+                              {"kind": "cylinder", "center": [x, y], "radius": r}]},  # (optional)
      "formations": {"line": [[x, y], ...], ...},          # offsets (N, D), in build order
      "edges": [                                           # sorted by (from, to) formation order
         {"from": "line", "to": "diamond", "status": "ok",
@@ -35,6 +38,7 @@ from typing import Any
 from ..errors import InputError
 from ..hybrid.formations import Formation
 from ..hybrid.library import Library, LibraryError, Reconfiguration, edge_problem
+from ..obstacles import obstacle_to_dict
 from .document import (
     VERSION,
     Doc,
@@ -47,6 +51,7 @@ from .document import (
     tolist,
     write_json_atomic,
 )
+from .problems import geometry_body
 from .solution import certificate_body, certificate_to_dict, coefficients_body
 
 __all__ = [
@@ -94,12 +99,13 @@ def library_to_dict(library: Library) -> dict[str, Any]:
 
 
 _PARAMS = ("T", "eps", "K", "W", "a_max", "v_max", "center", "regions", "backend", "tol", "max_iter")
+_PARAMS_OPTIONAL = ("ellipsoid", "obstacles")  # libraries written before them have neither: read as null and []
 _EDGE_REQUIRED = ("from", "to", "status", "T", "cost", "accel_coeffs", "pos_coeffs", "certificate")
 _EDGE_OPTIONAL = ("iterations", "solve_time", "solver_status", "legendre_coeffs")
 
 
 def _params(ctx: Doc, p: Any, n: int, dim: int) -> dict[str, Any]:
-    p = ctx.fields(p, "$.params", _PARAMS)
+    p = ctx.fields(p, "$.params", _PARAMS, _PARAMS_OPTIONAL)
     for key in ("K", "max_iter"):
         if isinstance(p[key], bool) or not isinstance(p[key], int):
             raise ctx.fail(f"$.params.{key}", f"expected an integer, got {p[key]!r}")
@@ -119,7 +125,10 @@ def _params(ctx: Doc, p: Any, n: int, dim: int) -> dict[str, Any]:
         ctx.array(r["lower"], f"$.params.regions[{k}].lower", (dim,))
         ctx.array(r["upper"], f"$.params.regions[{k}].upper", (dim,))
     ctx.string(p["backend"], "$.params.backend")
-    return dict(p)
+    out = dict(p)
+    ellipsoid, obstacles = geometry_body(p, ctx, "$.params", dim)
+    out["ellipsoid"], out["obstacles"] = ellipsoid, [obstacle_to_dict(o) for o in obstacles]
+    return out
 
 
 def _edge(ctx: Doc, e: dict[str, Any], where: str, forms: dict[str, Formation],
@@ -134,7 +143,8 @@ def _edge(ctx: Doc, e: dict[str, Any], where: str, forms: dict[str, Formation],
     coef = coefficients_body(e, ctx, where, problem, shape_first=True, problem_path=f"$.formations.{a}->{b}")
     return Reconfiguration(
         problem=problem, coef=coef,
-        certificate=certificate_body(e["certificate"], ctx, f"{where}.certificate", problem.n_vehicles),
+        certificate=certificate_body(e["certificate"], ctx, f"{where}.certificate", problem.n_vehicles,
+                                     len(problem.obstacles)),
         iterations=ctx.integer(e.get("iterations", 0), f"{where}.iterations", minimum=0),
         status=ctx.string(e.get("solver_status", ""), f"{where}.solver_status"),
         solve_time=ctx.number(e.get("solve_time", "nan"), f"{where}.solve_time", extended=True),

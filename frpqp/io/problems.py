@@ -11,12 +11,13 @@ import numpy as np
 
 from ..errors import InputError
 from ..hybrid.formations import Formation
+from ..obstacles import OBSTACLE_KINDS, obstacle_to_dict
 from ..problem import Configuration, Problem, Region
 from .document import VERSION, Doc, PathLike, json_type, read_document, tolist, write_json_atomic
 
 __all__ = [
     "PROBLEM_FORMAT", "FORMATIONS_FORMAT", "problem_to_dict", "problem_from_dict", "load_problem", "dump_problem",
-    "problem_body", "formations_to_dict", "formations_from_dict", "load_formations", "dump_formations",
+    "problem_body", "geometry_body", "formations_to_dict", "formations_from_dict", "load_formations", "dump_formations",
 ]
 
 PROBLEM_FORMAT = "frpqp.problem"
@@ -63,12 +64,14 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
             for r in problem.regions
         ],
         "samples": problem.samples,
+        "ellipsoid": None if problem.ellipsoid is None else list(problem.ellipsoid),
+        "obstacles": [obstacle_to_dict(o) for o in problem.obstacles],
     }
     return doc
 
 
 _PROBLEM_REQUIRED = ("format", "version", "initial", "final", "T", "eps")
-_PROBLEM_OPTIONAL = ("K", "W", "a_max", "v_max", "regions", "samples")
+_PROBLEM_OPTIONAL = ("K", "W", "a_max", "v_max", "regions", "samples", "ellipsoid", "obstacles")
 
 
 def problem_body(doc: Any, ctx: Doc, root: str) -> Problem:
@@ -121,6 +124,7 @@ def problem_body(doc: Any, ctx: Doc, root: str) -> Problem:
     samples = d.get("samples")
     if samples is not None:
         samples = ctx.integer(samples, f"{root}.samples", minimum=2)
+    geo = geometry_body(d, ctx, root, dim)
     try:
         return Problem(
             initial=Configuration(configs["initial"][0], **configs["initial"][1]),
@@ -133,6 +137,8 @@ def problem_body(doc: Any, ctx: Doc, root: str) -> Problem:
             v_max=v_max,
             regions=tuple(regions),
             samples=samples,
+            ellipsoid=geo[0],
+            obstacles=tuple(geo[1]),
         )
     except InputError as exc:
         # The problem layer names its argument first ("initial: vehicles 0 and 1 ..."):
@@ -141,6 +147,35 @@ def problem_body(doc: Any, ctx: Doc, root: str) -> Problem:
         if sep and head.replace("_", "").isalpha():
             raise ctx.fail(f"{root}.{head}", rest) from exc
         raise ctx.fail(root, str(exc)) from exc
+
+
+def geometry_body(d: Mapping[str, Any], ctx: Doc, root: str, dim: int) -> tuple[Any, list[Any]]:
+    """The optional ``ellipsoid`` (null or D positive scales) and ``obstacles`` fields at ``root``, checked.
+
+    Returns the ellipsoid (a list or None) and the obstacles (their classes' instances).
+    """
+    ellipsoid = d.get("ellipsoid")
+    if ellipsoid is not None:
+        ellipsoid = ctx.array(ellipsoid, f"{root}.ellipsoid", (dim,)).tolist()
+        bad = [k for k, x in enumerate(ellipsoid) if not 1e-3 <= x <= 1e3]
+        if bad:
+            raise ctx.fail(f"{root}.ellipsoid[{bad[0]}]", "every axis scale must be positive, between 1e-3 and 1e3")
+    raw = d.get("obstacles")
+    raw = [] if raw is None else raw
+    if not isinstance(raw, list):
+        raise ctx.fail(f"{root}.obstacles", f"expected an array, got {json_type(raw)}")
+    obstacles = []
+    for k, o in enumerate(raw):
+        op = f"{root}.obstacles[{k}]"
+        o = ctx.fields(o, op, ("kind", "center", "radius"))
+        kind = OBSTACLE_KINDS.get(o["kind"]) if isinstance(o["kind"], str) else None
+        if kind is None:
+            raise ctx.fail(f"{op}.kind", f"expected one of {sorted(OBSTACLE_KINDS)}, got {o['kind']!r}")
+        size = 2 if o["kind"] == "cylinder" else dim
+        center = ctx.array(o["center"], f"{op}.center", (size,))
+        radius = ctx.number(o["radius"], f"{op}.radius", positive=True)
+        obstacles.append(kind(center, radius))
+    return ellipsoid, obstacles
 
 
 def problem_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Problem:

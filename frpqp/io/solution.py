@@ -30,8 +30,9 @@ from .document import (
 from .problems import problem_body, problem_to_dict
 
 __all__ = [
-    "SOLUTION_FORMAT", "CERTIFICATE_SCHEMA", "solution_to_dict", "solution_from_dict", "load_solution",
-    "dump_solution", "certificate_to_dict", "certificate_body", "check_consistent", "coefficients_body",
+    "SOLUTION_FORMAT", "CERTIFICATE_SCHEMA", "CERTIFICATE_DEFAULTS", "solution_to_dict", "solution_from_dict",
+    "load_solution", "dump_solution", "certificate_to_dict", "certificate_body", "check_consistent",
+    "coefficients_body",
 ]
 
 SOLUTION_FORMAT = "frpqp.solution"
@@ -59,12 +60,22 @@ CERTIFICATE_SCHEMA: dict[str, str] = {
     "v_max": "optional",
     "a_max": "optional",
     "holds": "bool",
+    "obstacle_clearance": "extended",
+    "obstacle_vehicle": "index",
+    "obstacle_index": "obstacle",
+    "obstacle_time": "number",
 }
 """Certificate fields by kind: ``number`` (finite), ``extended`` (finite, or ``"inf"``, ``"-inf"``,
 ``"nan"`` as :func:`~frpqp.io.document.encode_number` writes them: the minimum separation of
-one vehicle, the region excess without regions),
-``optional`` (number or null), ``index`` (integer, -1 for none), ``pair`` ([i, j]),
-``bool``."""
+one vehicle, the region excess without regions, the obstacle clearance without obstacles),
+``optional`` (number or null), ``index`` (vehicle index, -1 for none), ``obstacle`` (obstacle
+index, -1 for none), ``pair`` ([i, j]), ``bool``. The fields of :data:`CERTIFICATE_DEFAULTS`
+may be missing (documents written before them): they are read as those values."""
+
+CERTIFICATE_DEFAULTS: dict[str, Any] = {
+    "obstacle_clearance": "inf", "obstacle_vehicle": -1, "obstacle_index": -1, "obstacle_time": 0.0,
+}
+"""Values of the certificate fields that older documents lack (no obstacles)."""
 
 
 def solution_to_dict(solution: Any) -> dict[str, Any]:
@@ -136,7 +147,7 @@ def certificate_to_dict(cert: Any) -> dict[str, Any]:
         value = getattr(cert, name)
         if kind == "pair":
             out[name] = [int(value[0]), int(value[1])]
-        elif kind == "index":
+        elif kind in ("index", "obstacle"):
             out[name] = int(value)
         elif kind == "bool":
             out[name] = bool(value)
@@ -149,18 +160,24 @@ def certificate_to_dict(cert: Any) -> dict[str, Any]:
     return out
 
 
-def certificate_body(value: Any, ctx: Doc, root: str, n: int) -> Certificate:
-    """Validate the certificate object at ``root`` (of an n-vehicle problem) and build it."""
-    c = ctx.fields(value, root, tuple(CERTIFICATE_SCHEMA))
+def certificate_body(value: Any, ctx: Doc, root: str, n: int, n_obstacles: int | None = None) -> Certificate:
+    """Validate the certificate object at ``root`` (of an n-vehicle problem with ``n_obstacles``) and build it."""
+    c = ctx.fields(value, root, tuple(k for k in CERTIFICATE_SCHEMA if k not in CERTIFICATE_DEFAULTS),
+                   tuple(CERTIFICATE_DEFAULTS))
     out: dict[str, Any] = {}
     for name, kind in CERTIFICATE_SCHEMA.items():
-        v, path = c[name], f"{root}.{name}"
+        v, path = c.get(name, CERTIFICATE_DEFAULTS.get(name)), f"{root}.{name}"
         if kind == "pair":
             if not isinstance(v, list) or len(v) != 2:
                 raise ctx.fail(path, f"expected [i, j], got {json_type(v)}")
             out[name] = tuple(ctx.index(x, f"{path}[{k}]", n) for k, x in enumerate(v))
         elif kind == "index":
             out[name] = ctx.index(v, path, n)
+        elif kind == "obstacle":
+            i = ctx.integer(v, path, minimum=-1)
+            if n_obstacles is not None and i >= n_obstacles:
+                raise ctx.fail(path, f"obstacle {i} out of range for {n_obstacles} obstacles")
+            out[name] = i
         elif kind == "bool":
             out[name] = ctx.boolean(v, path)
         elif kind == "optional":
@@ -200,7 +217,7 @@ def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Sol
     status = ctx.string(d["status"], "$.status")
     iterations = ctx.integer(d.get("iterations", 0), "$.iterations", minimum=0)
     solve_time = ctx.number(d.get("solve_time", 0.0), "$.solve_time", extended=True)
-    cert = certificate_body(d["certificate"], ctx, "$.certificate", n)
+    cert = certificate_body(d["certificate"], ctx, "$.certificate", n, len(problem.obstacles))
     history = _history(d.get("history", []), ctx)
     backend = ctx.string(d.get("backend", ""), "$.backend")
     permutation = _permutation(d.get("permutation"), ctx, n)

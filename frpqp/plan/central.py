@@ -61,7 +61,7 @@ class CentralStep:
         """Free coefficients (N, D, nz) of the QP linearised at ``z_lin``, and the largest slack."""
         var = self.var
         pr = var.problem
-        n_pairs = len(rows.pairs)
+        n_pairs = rows.n_slacks  # one slack per constrained pair and obstacle pair
         P = diagonal_csc(np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free),
                                          np.full(n_pairs, rho / pr.eps)]))
         q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)])

@@ -15,13 +15,19 @@ nearest grid point. Tests compare the certificate against dense sampling.
 [-1, 1] bound every polynomial from both sides, and a pair (vehicle, region axis)
 whose bound cannot beat a value another one attains cannot hold the extremum. The
 certificate is the exhaustive one (:func:`check`), which tests compare it with.
+
+With an ellipsoid the pairs are measured in ``||(p_i - p_j) / ellipsoid||`` (positions scaled
+axis by axis, :mod:`frpqp.plan.geometry`); obstacles add the clearance ``||mask (p_i - c)|| - r``
+of every (vehicle, obstacle) pair, rooted and pruned like the pairs.
+
+Longer than 500 lines: one exact certificate (pairs, limits, regions, obstacles) and its pruned twin.
 """
 
 from __future__ import annotations
 
 import weakref
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -32,9 +38,11 @@ from ..problem import Problem
 from ..solution import Certificate
 from ..trajectory import Trajectory
 from .culling import all_pairs, near_pairs_of
+from .geometry import geometry, obstacle_differences, scaled_series
 
 __all__ = [
-    "Checks", "check", "check_all", "pair_dips", "certificate_from", "certify", "pair_minima",
+    "Checks", "check", "check_all", "pair_dips", "certificate_from", "certify", "pair_minima", "separation_series",
+    "obstacle_dips",
 ]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
@@ -96,6 +104,31 @@ def _lowest(roots: Array, values: Array, fallback: Array, n_local: int) -> Array
     picked = np.take_along_axis(roots, order, axis=1)
     first = np.where(np.isnan(picked[:, :1]), fallback[:, None], picked[:, :1])
     return np.where(np.isnan(picked), first, picked)
+
+
+def separation_series(traj: Trajectory) -> Array:
+    """Legendre series in x (N, D, K+3) of the positions in the separation norm's coordinates (scaled)."""
+    return scaled_series(traj.problem, traj.series[0])
+
+
+def obstacle_dips(traj: Trajectory, index: Array, threshold: float | Array) -> tuple[Array, Array]:
+    """Every stationary point of the distance of obstacle pairs ``index`` (q = i M + k) below ``threshold``.
+
+    Returns
+    -------
+    index : ndarray of int, shape (Q,)
+        Position in ``index`` of each dip.
+    x : ndarray, shape (Q,)
+        Where (in x = 2 t / T - 1).
+    """
+    m = geometry(traj.problem).n_obstacles
+    f = squared_norm(obstacle_differences(traj.problem, to_monomial(traj.series[0]))[index])
+    roots = real_roots(f[:, 1:] * np.arange(1, f.shape[1]))
+    vals = horner(f[:, None, :], np.nan_to_num(roots))
+    radius = geometry(traj.problem).radius[np.asarray(index) % m]
+    below = ~np.isnan(roots) & (vals < (np.asarray(threshold) * radius)[:, None] ** 2)
+    k, j = np.nonzero(below)
+    return k, roots[k, j]
 
 
 def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array, Array]:
@@ -200,6 +233,10 @@ class Checks:
     boundary_error : float
     pair_local : ndarray, shape (P, n_local)
         Times (s) of each pair's lowest interior dips (see :func:`pair_minima`).
+    obstacle_clearance, obstacle_time : ndarray, shape (N * M,)
+        Minimum of distance - radius of every (vehicle i, obstacle k) pair q = i M + k, and when (s).
+    obstacle_local : ndarray, shape (N * M, n_local)
+        Times (s) of each obstacle pair's lowest interior dips.
     """
 
     pairs: Array
@@ -214,6 +251,9 @@ class Checks:
     region_vehicle: Array
     boundary_error: float
     pair_local: Array
+    obstacle_clearance: Array = field(default_factory=lambda: np.empty(0))
+    obstacle_time: Array = field(default_factory=lambda: np.empty(0))
+    obstacle_local: Array = field(default_factory=lambda: np.empty((0, 0)))
 
 
 def _squared_norms(vectors: list[Array]) -> list[Array]:
@@ -262,24 +302,32 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
     series = traj.series
     pairs = _pair_array(pairs, n)
     mono_p = to_monomial(series[0])
-    # Speed, acceleration and region axes (and the pairs, when few) share one root-finding pass.
+    mono_s = scaled_series(problem, mono_p)
+    geo = geometry(problem)
+    # Speed, acceleration, region axes, obstacle pairs (and the pairs, when few) share one root-finding pass.
     want_v = full or problem.v_max is not None
     want_a = full or problem.a_max is not None
     few = 0 < len(pairs) <= _CHUNK
+    n_obs = geo.n_obstacles
     vectors = [to_monomial(series[1])] if want_v else []
     if want_a:
         vectors.append(to_monomial(series[2]))
+    if n_obs:
+        odiff = obstacle_differences(problem, mono_p)
+        vectors.append(odiff)
     if few:
-        diff = mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]
+        diff = mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]
         vectors.append(diff)
     squares = _squared_norms(vectors)
     polys = squares[: int(want_v) + int(want_a)]
     veh = np.array([r.vehicle for r in problem.regions], dtype=np.int64)
     if veh.size:
         polys.append(mono_p[veh].reshape(veh.size * problem.dim, -1))
+    if n_obs:
+        polys.append(squares[int(want_v) + int(want_a)])
     if few:
         polys.append(squares[-1])
-    results = _stacked_extrema(polys, keep_roots=few and n_local > 0) if polys else []
+    results = _stacked_extrema(polys, keep_roots=(few or n_obs > 0) and n_local > 0) if polys else []
     nan = np.full(n, np.nan)
     k = 0
     speed = xv = accel = xa = nan
@@ -294,13 +342,20 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
         k += 1
     else:
         exc, xr = np.empty(0), np.empty(0)
+    if n_obs:
+        res = results[k]
+        k += 1
+        clear = _distance_at(odiff, res[1]) - np.tile(geo.radius, n)
+        xo, olocal = res[1], (_lowest(res[4], res[5], res[1], n_local) if n_local else np.empty((len(odiff), 0)))
+    else:
+        clear, xo, olocal = np.empty(0), np.empty(0), np.empty((0, n_local))
     if few:
         res = results[k]
         xs = res[1]
         dist = _distance_at(diff, xs)
         local = _lowest(res[4], res[5], xs, n_local) if n_local else np.empty((len(pairs), 0))
     elif len(pairs):
-        dist, xs, local = pair_minima(series[0], pairs, n_local)
+        dist, xs, local = pair_minima(scaled_series(problem, series[0]), pairs, n_local)
     else:
         dist, xs, local = np.empty(0), np.empty(0), np.empty((0, n_local))
     to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
@@ -308,6 +363,7 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
         pairs=pairs, pair_dist=dist, pair_time=to_t(xs), speed=speed, speed_time=to_t(xv), accel=accel,
         accel_time=to_t(xa), region_excess=exc, region_time=to_t(xr), region_vehicle=veh,
         boundary_error=_boundary_error(problem, series) if full else 0.0, pair_local=to_t(local),
+        obstacle_clearance=clear, obstacle_time=to_t(xo), obstacle_local=to_t(olocal),
     )
 
 
@@ -326,15 +382,29 @@ def certificate_from(problem: Problem, ch: Checks) -> Certificate:
             float(ch.region_excess[r]), int(ch.region_vehicle[r]), float(ch.region_time[r]))
     else:
         region_violation, region_vehicle, region_time = float("-inf"), -1, 0.0
+    obstacle = _obstacle_min(ch.obstacle_clearance, ch.obstacle_time, problem)
     return _certificate(
         problem, min_sep, pair, float(t_sep), float(ch.speed[iv]), iv, float(ch.speed_time[iv]), float(ch.accel[ia]),
-        ia, float(ch.accel_time[ia]), region_violation, region_vehicle, region_time, ch.boundary_error,
+        ia, float(ch.accel_time[ia]), region_violation, region_vehicle, region_time, ch.boundary_error, obstacle,
     )
+
+
+_NO_OBSTACLE = (float("inf"), -1, -1, 0.0)
+
+
+def _obstacle_min(clear: Array, when: Array, problem: Problem) -> tuple[float, int, int, float]:
+    """(clearance, vehicle, obstacle, time) of the smallest clearance (q = i M + k), or no obstacle."""
+    if not clear.size:
+        return _NO_OBSTACLE
+    q = int(np.argmin(clear))
+    m = len(problem.obstacles)
+    return float(clear[q]), q // m, q % m, float(when[q])
 
 
 def _certificate(problem: Problem, min_sep: float, pair: tuple[int, int], t_sep: float, speed: float, iv: int,
                  t_speed: float, accel: float, ia: int, t_accel: float, region_violation: float,
-                 region_vehicle: int, t_region: float, boundary_error: float) -> Certificate:
+                 region_vehicle: int, t_region: float, boundary_error: float,
+                 obstacle: tuple[float, int, int, float] = _NO_OBSTACLE) -> Certificate:
     """The certificate of these extrema, and whether every bound of ``problem`` holds."""
     scale = _constants(problem).position_scale
     holds = (
@@ -342,13 +412,15 @@ def _certificate(problem: Problem, min_sep: float, pair: tuple[int, int], t_sep:
         and (problem.v_max is None or speed <= problem.v_max * (1.0 + 1e-12))
         and (problem.a_max is None or accel <= problem.a_max * (1.0 + 1e-12))
         and region_violation <= 1e-12 * scale
+        and obstacle[0] >= -1e-12 * scale
         and boundary_error <= 1e-8
     )
     return Certificate(
         min_separation=min_sep, pair=pair, time=t_sep, max_speed=speed, speed_vehicle=iv, speed_time=t_speed,
         max_accel=accel, accel_vehicle=ia, accel_time=t_accel, region_violation=region_violation,
         region_vehicle=region_vehicle, region_time=t_region, boundary_error=boundary_error, eps=problem.eps,
-        v_max=problem.v_max, a_max=problem.a_max, holds=bool(holds),
+        v_max=problem.v_max, a_max=problem.a_max, holds=bool(holds), obstacle_clearance=obstacle[0],
+        obstacle_vehicle=obstacle[1], obstacle_index=obstacle[2], obstacle_time=obstacle[3],
     )
 
 
@@ -376,12 +448,17 @@ def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     n, T = problem.n_vehicles, problem.T
     pairs = _pair_array(pairs, n)
     mono_p, mono_v, mono_a = (to_monomial(s) for s in traj.series)
+    mono_s = scaled_series(problem, mono_p)
     c = _constants(problem)
     n_reg = c.region_vehicle.size * problem.dim
+    geo = geometry(problem)
+    n_obs = n * geo.n_obstacles
+    odiff = obstacle_differences(problem, mono_p) if n_obs else None
     few = len(pairs) <= _CHUNK
-    # One array of polynomials in x: squared speeds, squared accelerations, region axes, then
-    # (when few) squared pair distances; each part is kept only where it may attain its extremum.
-    sq = stacked_squares([mono_v, mono_a] + ([mono_p[pairs[:, 0]] - mono_p[pairs[:, 1]]] if few else []))
+    # One array of polynomials in x: squared speeds, squared accelerations, region axes, squared obstacle
+    # distances, then (when few) squared pair distances; each part is kept only where it may attain its extremum.
+    sq = stacked_squares([mono_v, mono_a] + ([odiff] if odiff is not None else [])
+                         + ([mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]] if few else []))
     f = np.zeros((len(sq) + n_reg, sq.shape[1]))
     f[: 2 * n] = sq[: 2 * n]
     if n_reg:
@@ -396,14 +473,20 @@ def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
         bound = np.maximum(c.region_lower - lower[reg], upper[reg] - c.region_upper).reshape(-1, problem.dim)
         attained = np.maximum(c.region_lower - end_min[reg], end_max[reg] - c.region_upper).reshape(-1, problem.dim)
         keep[reg] = (bound >= attained.max(axis=1, keepdims=True)).ravel()
+    obs = slice(2 * n + n_reg, 2 * n + n_reg + n_obs)
+    if n_obs:  # a clearance bound above a clearance that another obstacle pair attains
+        radius = np.tile(geo.radius, n)
+        attained = np.min(np.sqrt(np.maximum(end_min[obs], 0.0)) - radius)
+        keep[obs] = np.sqrt(np.maximum(lower[obs], 0.0)) - radius <= attained
+    first = obs.stop
     if few:
-        keep[2 * n + n_reg :] = lower[2 * n + n_reg :] <= end_min[2 * n + n_reg :].min(initial=np.inf)
-        kept = pairs[keep[2 * n + n_reg :]]
+        keep[first:] = lower[first:] <= end_min[first:].min(initial=np.inf)
+        kept = pairs[keep[first:]]
     else:  # by chunks: bounds for all, then the exact minima of those that may attain it
         low, least = [], np.inf
         for start in range(0, len(pairs), _CHUNK):
             sl = pairs[start : start + _CHUNK]
-            lo, _, e_min, _ = bounds(squared_norm(mono_p[sl[:, 0]] - mono_p[sl[:, 1]]))
+            lo, _, e_min, _ = bounds(squared_norm(mono_s[sl[:, 0]] - mono_s[sl[:, 1]]))
             low.append(lo)
             least = min(least, float(e_min.min()))
         kept = pairs[np.concatenate(low) <= least]
@@ -418,11 +501,17 @@ def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
         region = (float(exc[r]), int(c.region_vehicle[r]), (float(xr[r]) + 1.0) * to_t)
     else:
         region = (float("-inf"), -1, 0.0)
+    obstacle = _NO_OBSTACLE
+    if odiff is not None:
+        q = np.flatnonzero(keep[obs])
+        clear = np.full(n_obs, np.inf)
+        clear[q] = _distance_at(odiff[q], xmin[obs][q]) - radius[q]
+        obstacle = _obstacle_min(clear, (xmin[obs] + 1.0) * to_t, problem)
     if few:
-        xs = xmin[2 * n + n_reg :][keep[2 * n + n_reg :]]
-        dist = _distance_at(mono_p[kept[:, 0]] - mono_p[kept[:, 1]], xs)
+        xs = xmin[first:][keep[first:]]
+        dist = _distance_at(mono_s[kept[:, 0]] - mono_s[kept[:, 1]], xs)
     else:
-        dist, xs, _ = pair_minima(traj.series[0], kept)
+        dist, xs, _ = pair_minima(scaled_series(problem, traj.series[0]), kept)
     if len(kept):
         k = int(dist.argmin())
         sep = (float(dist[k]), (int(kept[k, 0]), int(kept[k, 1])), (float(xs[k]) + 1.0) * to_t)
@@ -432,7 +521,7 @@ def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     return _certificate(
         problem, *sep, float(np.sqrt(max(fmax[iv], 0.0))), iv, (float(xmax[iv]) + 1.0) * to_t,
         float(np.sqrt(max(fmax[ia], 0.0))), ia - n, (float(xmax[ia]) + 1.0) * to_t, *region,
-        _boundary_error(problem, traj.series),
+        _boundary_error(problem, traj.series), obstacle,
     )
 
 
@@ -478,8 +567,9 @@ def _over_all_pairs(traj: Trajectory, run: Callable[[Array], tuple[Any, Certific
     problem = traj.problem
     radius = problem.eps
     n = problem.n_vehicles
+    sep = separation_series(traj)
     while True:
-        pairs = near_pairs_of(traj.series[0], radius)
+        pairs = near_pairs_of(sep, radius)
         out = run(pairs)
         cert = out[1]
         if cert.min_separation <= radius or len(pairs) == n * (n - 1) // 2:

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InfeasibleError
 from ..problem import Problem
+from ..solution import Certificate
 from ..trajectory import Trajectory
 from .certificate import certify
 from .variables import Variables
@@ -16,23 +18,40 @@ __all__ = ["diagnose"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
+_TOUCH = 1e-2  # a vehicle within this many eps of its region's bound is held there
+
 
 def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | None,
-                iterations: int) -> InfeasibleError:
+             iterations: int) -> InfeasibleError:
     """The :class:`~frpqp.errors.InfeasibleError` to raise: the closest iterate's worst violation, named."""
     if closest is None:
         return InfeasibleError(f"no QP solution in {iterations} iterations", kind="separation")
     _, z = closest
     traj = Trajectory(problem, var.coef(z))
     cert = certify(traj)
-    if cert.min_separation < problem.eps:
+    sep_short = (problem.eps - cert.min_separation) / problem.eps
+    obs_short = -np.inf
+    if cert.obstacle_index >= 0 and cert.obstacle_clearance < 0:
+        obs_short = -cert.obstacle_clearance / problem.obstacles[cert.obstacle_index].radius
+    if cert.min_separation < problem.eps and sep_short >= obs_short:
         i, j = cert.pair
         left = problem.eps - cert.min_separation
+        norm = "" if problem.ellipsoid is None else f" in the ellipsoid norm (axis scales {list(problem.ellipsoid)})"
         return InfeasibleError(
             f"no certified solution after {iterations} iterations: vehicles {i} and {j} come within "
-            f"{cert.min_separation:.6g} of each other at t = {cert.time:.4g} s, {left:.3g} short of eps = "
-            f"{problem.eps:g}; try a larger T, a larger K or a smaller eps",
+            f"{cert.min_separation:.6g} of each other{norm} at t = {cert.time:.4g} s, {left:.3g} short of eps = "
+            f"{problem.eps:g}; {_separation_hint(problem, cert)}",
             kind="separation", pair=(i, j), time=cert.time, violation=left, solution=traj,
+        )
+    if obs_short > -np.inf:
+        k, v = cert.obstacle_index, cert.obstacle_vehicle
+        o = problem.obstacles[k]
+        left = -cert.obstacle_clearance
+        return InfeasibleError(
+            f"no certified solution after {iterations} iterations: vehicle {v} comes within {o.radius - left:.6g} m "
+            f"of obstacle {k} ({o.describe()}) at t = {cert.obstacle_time:.4g} s, {left:.3g} m inside it; "
+            f"{_region_hint(cert, problem)}try moving the obstacle (or a smaller radius), a larger T or a larger K",
+            kind="obstacle", vehicle=v, obstacle=k, time=cert.obstacle_time, violation=left, solution=traj,
         )
     for kind, what, limit_name, limit, value, vehicle, when in (
         ("speed", "speed", "v_max", problem.v_max, cert.max_speed, cert.speed_vehicle, cert.speed_time),
@@ -55,3 +74,24 @@ def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | No
         f"no certified solution within {iterations} iterations (the closest iterate: {cert.describe()})",
         kind="max_iter", solution=traj,
     )
+
+
+def _separation_hint(problem: Problem, cert: Certificate) -> str:
+    """What to relax for a pair that stays short: the region that holds a vehicle back, when one does."""
+    hint = "try a larger T, a larger K or a smaller eps"
+    region = _region_hint(cert, problem)
+    if region:
+        return region + hint
+    if problem.obstacles and cert.obstacle_clearance < _TOUCH * problem.eps:
+        return (f"vehicle {cert.obstacle_vehicle} is held at obstacle {cert.obstacle_index}'s surface: move that "
+                f"obstacle, or {hint}")
+    return hint
+
+
+def _region_hint(cert: Certificate, problem: Problem) -> str:
+    """"vehicle k rides its region's bound ...: relax that region, or " when the closest iterate does, else ""."""
+    if cert.region_vehicle >= 0 and cert.region_violation > -_TOUCH * problem.eps:
+        # The closest iterate rides a region's bound (its rows keep MARGIN inside): the box blocks the way.
+        return (f"vehicle {cert.region_vehicle} rides its region's bound (at t = {cert.region_time:.4g} s): "
+                "relax that region, or ")
+    return ""

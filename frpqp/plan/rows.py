@@ -5,6 +5,13 @@ found a violation) or *moving*: rows per constrained pair whose times follow the
 current iterate's lowest dips, so their values change between iterations and the
 sparsity pattern does not. Speed and acceleration bounds are exact second-order cones
 for a backend that takes them, else an inner polytope; regions are box rows.
+
+With an ellipsoid a separation row is the half-space in scaled coordinates: with
+S = diag(1 / ellipsoid) and n̄ = S d̄ / ||S d̄||, ``n̄ᵀ S (p_i - p_j) >= eps``, i.e. the effective
+normal ``S n̄`` (:meth:`Rows.normals`). Obstacle rows, per (vehicle i, obstacle k) pair and time,
+are ``n̄ᵀ (p_i(s) - c_k) >= r_k`` with n̄ the unit vector from the center to the iterate in the
+obstacle's axes; like pairs they have moving rows at each obstacle pair's dips, static rows where a
+certificate found a violation, and one slack per constrained obstacle pair.
 """
 
 from __future__ import annotations
@@ -18,7 +25,8 @@ from numpy.typing import NDArray
 
 from ..errors import InputError
 from ..qp.base import SOCBlocks, csc_with_values
-from .screening import Grid
+from .geometry import geometry, obstacle_normals
+from .screening import Grid, Screen
 
 if TYPE_CHECKING:
     from .variables import Variables
@@ -32,6 +40,7 @@ DIPS = 2  # dips per pair followed by moving rows (3 rows each)
 SPREAD = (-0.25, 0.0, 0.25)  # moving rows per dip, in grid steps around it (central QP)
 SPLIT_SPREAD = (-0.5, 0.0, 0.5)  # wider for split QPs: their iterates move more between linearisations
 _TABLE_MAX = 512  # up to this many vehicles, constrained pairs are found in an (N, N) table
+_OBSTACLE_NEAR = 1.0  # obstacle pairs closer than this many max(radius, eps) to the surface get rows
 
 
 @lru_cache(maxsize=8)
@@ -71,7 +80,7 @@ class Rows:
     """
 
     def __init__(self, scp: Variables, grid: Grid, pairs: Array,
-                 spread: tuple[float, ...] = SPREAD, use_soc: bool = False) -> None:
+                 spread: tuple[float, ...] = SPREAD, use_soc: bool = False, screen: Screen | None = None) -> None:
         self.scp = scp
         self.grid = grid
         self.use_soc = use_soc  # speed/acceleration bounds as exact cones instead of polytopes
@@ -93,6 +102,21 @@ class Rows:
         self.lim_s = np.tile(self.samples, n) if lim else np.empty(0)
         self.reg_index = np.arange(len(pr.regions)).repeat(m)
         self.reg_s = np.concatenate([self.samples] * len(pr.regions)) if pr.regions else np.empty(0)
+        geo = geometry(pr)
+        self.inv_scale = geo.inv_scale  # (D,) or None: the separation norm
+        self.metric = np.ones(pr.dim) if geo.inv_scale is None else geo.inv_scale  # S's diagonal
+        self.n_obstacles = M = geo.n_obstacles
+        self._omask, self._ocenter = geo.mask, geo.center
+        self._oradius = np.tile(geo.radius, n)  # (N * M,): radius of each obstacle pair q = i M + k
+        self.obs_pairs = np.empty(0, dtype=np.int64)  # constrained obstacle pairs, in the order they came
+        self._obs_slot = np.full(n * M, -1, dtype=np.int64)  # their position in obs_pairs
+        self._obs_moving = np.full((n * M, self.n_moving), 0.5)  # moving-row times of every obstacle pair
+        self.obs_index = np.empty(0, dtype=np.int64)  # static obstacle rows: pair q and time
+        self.obs_s = np.empty(0)
+        self._chord = pr.final.p - pr.initial.p  # (N, D): each vehicle's chord
+        if M and screen is not None:
+            self.add_obstacle_pairs(screen)
+            self.follow_obstacles(screen.obstacle_dips)
         self.add_pairs(pairs)
         self.build()
 
@@ -128,10 +152,43 @@ class Rows:
             self._table[pairs[:, 0], pairs[:, 1]] = np.arange(start, start + len(pairs))
         return len(pairs)
 
+    @property
+    def n_slacks(self) -> int:
+        """Slack variables: one per constrained pair, then one per constrained obstacle pair."""
+        return len(self.pairs) + len(self.obs_pairs)
+
+    def add_obstacle_pairs(self, screen: Screen | Array) -> int:
+        """Constrain the obstacle pairs (q = i M + k) that come near at a screened iterate, or those given.
+
+        A new obstacle pair gets its slack, moving rows and static rows at the uniform samples (as
+        regions do): relinearised every iteration, they keep an iterate that swung around the
+        obstacle from swinging back through it.
+        """
+        if not self.n_obstacles:
+            return 0
+        if isinstance(screen, Screen):
+            eps = self.scp.problem.eps
+            q = np.flatnonzero(screen.obstacle_clear < _OBSTACLE_NEAR * np.maximum(self._oradius, eps))
+        else:
+            q = np.unique(np.asarray(screen, dtype=np.int64))
+        q = q[self._obs_slot[q] < 0]
+        if q.size:
+            self._obs_slot[q] = len(self.obs_pairs) + np.arange(q.size)
+            self.obs_pairs = np.concatenate([self.obs_pairs, q])
+            self.obs_index = np.concatenate([self.obs_index, np.repeat(q, self.samples.size)])
+            self.obs_s = np.concatenate([self.obs_s, np.tile(self.samples, q.size)])
+        return int(q.size)
+
+    def follow_obstacles(self, dips: Array) -> None:
+        """Moving obstacle rows to the dips (N * M, DIPS) (normalised times) of every obstacle pair."""
+        if self.n_obstacles:
+            self._obs_moving = (np.asarray(dips)[:, :, None] + self.spread).reshape(-1, self.n_moving)
+
     def add(self, kind: str, index: Array, s: Array) -> int:
         """Add static rows (skipping times within 1e-9 of a row of the same owner)."""
         owner_attr, s_attr = {"sep": ("sep_pair", "sep_s"), "lim": ("lim_vehicle", "lim_s"),
-                              "reg": ("reg_index", "reg_s")}[kind]
+                              "reg": ("reg_index", "reg_s"), "obs": ("obs_index", "obs_s")}[kind]
+        grown = self.add_obstacle_pairs(index) if kind == "obs" else 0  # a static obstacle row needs its slack
         owner, times = getattr(self, owner_attr), getattr(self, s_attr)
         new_o = np.asarray(np.atleast_1d(index), dtype=owner.dtype)
         new_s = np.clip(np.asarray(np.atleast_1d(s), dtype=float), *self.s_range)
@@ -151,7 +208,7 @@ class Rows:
         if keep.any():
             setattr(self, owner_attr, np.concatenate([owner, new_o[keep]]))
             setattr(self, s_attr, np.concatenate([times, new_s[keep]]))
-        return int(keep.sum())
+        return int(keep.sum()) + grown
 
     def _geometry(self, owner: Array, s: Array, dfeat: Array | None = None) -> tuple[Array, Array]:
         """Psi (R, nz) and base separation (R, D) of separation rows (``dfeat``: their pairs' base features)."""
@@ -198,13 +255,18 @@ class Rows:
         hi.append(np.full(R, np.inf))
         r0 = R
 
+        # Obstacle rows, static then moving (values change every iteration), each with its pair's slack.
+        n_obs = self._obstacle_pattern(r0, rows, cols, vals, lo, hi)
+        r0 += n_obs
+
         # Slacks are nonnegative.
-        rows.append(r0 + np.arange(P))
-        cols.append(n_z + np.arange(P))
-        vals.append(np.ones(P))
-        lo.append(np.zeros(P))
-        hi.append(np.full(P, np.inf))
-        r0 += P
+        n_slack = self.n_slacks
+        rows.append(r0 + np.arange(n_slack))
+        cols.append(n_z + np.arange(n_slack))
+        vals.append(np.ones(n_slack))
+        lo.append(np.zeros(n_slack))
+        hi.append(np.full(n_slack, np.inf))
+        r0 += n_slack
 
         # Speed and acceleration: cones ||y|| <= limit, or the polytope U y <= h limit, at each
         # (vehicle, time), y = v or a.
@@ -256,10 +318,12 @@ class Rows:
 
         r = np.concatenate(rows)
         c = np.concatenate(cols)
-        self.const_vals = np.concatenate(vals[1:])
+        self.const_vals = np.concatenate(vals[1 + (n_obs > 0):])
         self._ones_const = np.concatenate([np.ones(R), self.const_vals])  # slack coefficients, constant rows
+        if n_obs:  # the obstacle rows' values sit between the separation rows' and the constant ones
+            self._ones_sep, self._obs_tail = np.ones(R), np.concatenate([np.ones(n_obs), self.const_vals])
         self.perm = np.lexsort((r, c))
-        n_var = n_z + P
+        n_var = n_z + n_slack
         indptr = np.zeros(n_var + 1, dtype=np.int64)
         np.cumsum(np.bincount(c, minlength=n_var), out=indptr[1:])
         self.indices = r[self.perm].astype(np.int32)
@@ -269,6 +333,7 @@ class Rows:
         self.l = np.concatenate(lo)
         self.u = np.concatenate(hi)
         self.n_sep = R
+        self.n_obstacle_rows = n_obs
         self._vehicle_parts = (veh_rows, region_rows)
         self._vehicle_rows: tuple[Array, Array, Array, Array] | None = None
 
@@ -313,7 +378,7 @@ class Rows:
             r0 += (D + 1) * L
         G = sp.csc_matrix((np.concatenate([v.ravel() for v in vals]),
                            (np.concatenate([r.ravel() for r in rows]).astype(np.int64),
-                            np.concatenate([c.ravel() for c in cols]))), shape=(r0, scp.n_z + len(self.pairs)))
+                            np.concatenate([c.ravel() for c in cols]))), shape=(r0, scp.n_z + self.n_slacks))
         return SOCBlocks(G=G, b=np.concatenate(rhs), dims=tuple(dims))
 
     def separation(self, z: Array, moving_s: Array) -> tuple[Array, Array, Array, Array]:
@@ -332,15 +397,23 @@ class Rows:
         return psi, dbase, d, times
 
     def normals(self, d: Array) -> Array:
-        """Unit normals of separation vectors d (R, D), with the deterministic tie break at d = 0."""
+        """Normals of the separation rows for separation vectors d (R, D), with the deterministic tie break at d = 0.
+
+        Unit normals of d for the sphere; with an ellipsoid, ``S n̄`` with n̄ the unit normal of ``S d``
+        (S = diag(1 / ellipsoid)), so that ``(S n̄)ᵀ (p_i - p_j) >= eps`` lies inside ``||S (p_i - p_j)|| >= eps``.
+        """
         scp = self.scp
+        inv = self.inv_scale
+        if inv is not None:
+            d = d * inv
         norm = np.sqrt((d * d).sum(axis=1))
         tiny = norm <= 1e-12 * scp.length_scale
         if not tiny.any():
-            return d / norm[:, None]
-        n = np.divide(d, norm[:, None], out=np.zeros_like(d), where=~tiny[:, None])
-        n[tiny] = scp.tie_direction(self.sep_I[tiny], self.sep_J[tiny])
-        return n
+            n = d / norm[:, None]
+        else:
+            n = np.divide(d, norm[:, None], out=np.zeros_like(d), where=~tiny[:, None])
+            n[tiny] = scp.tie_direction(self.sep_I[tiny], self.sep_J[tiny])
+        return n if inv is None else n * inv
 
     def pair_sum_base(self, s: Array) -> Array:
         """Boundary-condition part of p_i(s) + p_j(s) at every separation row: (R, D)."""
@@ -360,10 +433,60 @@ class Rows:
         psi, dbase, d, _ = self.separation(z, moving_s)
         n = self.normals(d)
         coef = (n[:, :, None] * psi[:, None, :]).ravel()  # (R, D, nz)
-        Ax = np.concatenate([coef, -coef, self._ones_const])[self.perm]
         l = self.l.copy()
         l[: len(d)] = eps_qp - (n * dbase).sum(axis=1)
-        return Ax, l
+        if not self.n_obstacle_rows:
+            return np.concatenate([coef, -coef, self._ones_const])[self.perm], l
+        _, ocoef, olo = self.obstacle_rows(z)
+        l[len(d) : len(d) + len(olo)] = olo
+        return np.concatenate([coef, -coef, self._ones_sep, ocoef.ravel(), self._obs_tail])[self.perm], l
+
+    def _obstacle_pattern(self, r0: int, rows: list[Array], cols: list[Array], vals: list[Array], lo: list[Array],
+                          hi: list[Array]) -> int:
+        """Append the obstacle rows' pattern (from row r0) and precompute their static geometry; how many rows."""
+        if not self.n_obstacles or not (self.obs_index.size or self.obs_pairs.size):
+            return 0
+        scp = self.scp
+        M, nz = self.n_obstacles, scp.basis.n_free
+        q = np.concatenate([self.obs_index, np.repeat(self.obs_pairs, self.n_moving)])
+        self._obs_q, self._obs_veh, self._obs_k = q, q // M, q % M
+        self._obs_built = (self.obs_index.size, self.obs_pairs.copy())  # what the pattern holds
+        veh = self._obs_veh
+        if self.obs_index.size:
+            X = scp.basis.position_features(self.obs_s)
+            self._obs_static = (X @ scp.psi_feat, (X[:, None, :] @ scp.base_feat[veh[: self.obs_index.size]])[:, 0, :])
+        n_obs = len(q)
+        block = self.scp.problem.dim * nz
+        rr = r0 + np.arange(n_obs)
+        rows += [np.repeat(rr, block), rr]
+        cols += [scp.col[veh].reshape(n_obs, block).ravel(), scp.n_z + len(self.pairs) + self._obs_slot[q]]
+        vals.append(np.zeros(n_obs * block + n_obs))
+        lo.append(np.zeros(n_obs))
+        hi.append(np.full(n_obs, np.inf))
+        return n_obs
+
+    def obstacle_rows(self, z: Array) -> tuple[Array, Array, Array]:
+        """Obstacle rows linearised at iterate z (N, D, nz): vehicle (Q,), coefficients (Q, D nz), lower bounds (Q,).
+
+        Row: ``n̄ᵀ (p_i(s) - c_k) >= r_k (1 + MARGIN)``, n̄ the unit vector from the center to the
+        iterate's position in the obstacle's axes (across the chord while inside: see
+        :func:`~frpqp.plan.geometry.obstacle_normals`).
+        """
+        scp = self.scp
+        n_static, moving = self._obs_built
+        veh, k = self._obs_veh, self._obs_k
+        s_dyn = np.clip(self._obs_moving[moving].ravel(), *self.s_range)
+        X = scp.basis.position_features(s_dyn)
+        psi, base = X @ scp.psi_feat, (X[:, None, :] @ scp.base_feat[veh[n_static:]])[:, 0, :]
+        if n_static:
+            psi, base = np.concatenate([self._obs_static[0], psi]), np.concatenate([self._obs_static[1], base])
+        mask = self._omask[k]
+        rel = base - self._ocenter[k]  # the boundary-condition part of p_i(s) - c_k
+        d = (rel + np.einsum("rk,rdk->rd", psi, z[veh])) * mask
+        n = obstacle_normals(d, self._oradius[self._obs_q], self._chord[veh], scp.right[veh], mask,
+                             1e-12 * scp.length_scale)
+        coef = (n[:, :, None] * psi[:, None, :]).reshape(len(n), -1)
+        return veh, coef, self._oradius[self._obs_q] * (1.0 + MARGIN) - (n * rel).sum(axis=1)
 
     def matrix(self, Ax: Array) -> sp.csc_matrix:
         """A as CSC with the fixed pattern (explicit zeros kept)."""

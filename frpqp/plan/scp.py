@@ -34,9 +34,10 @@ from ..qp import QPBackend
 from ..solution import Solution
 from ..trajectory import Trajectory
 from .central import CentralStep
-from .certificate import Certificate, Checks, certify, check_all, pair_dips
+from .certificate import Certificate, Checks, certify, check_all, obstacle_dips, pair_dips, separation_series
 from .culling import near_pairs_of
 from .diagnosis import diagnose
+from .geometry import scaled_series
 from .rows import DIPS, SPLIT_SPREAD, SPREAD, Rows
 from .screening import Grid, Screen
 from .split import SplitStep
@@ -50,6 +51,7 @@ _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feas
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
 _START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
+_ROUNDABOUT = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # perturbed-start amplitudes: the first (eps), and how many are tried
 
 
 @dataclass(frozen=True)
@@ -133,10 +135,11 @@ class _Loop:
         self.history: list[dict[str, Any]] = []
         self.candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
         self.closest: tuple[float, Array] | None = None
+        self.start_near = self.near  # pairs this near the first linearisation point get rows
 
     def screen_near(self, z: Array) -> tuple[Array, Screen]:
         """The pairs that may come near at iterate z, and the grid's screen of them."""
-        cand = near_pairs_of(self.var.series(z), self.near)
+        cand = near_pairs_of(scaled_series(self.problem, self.var.series(z)), self.near)
         return cand, self.grid.screen(z, cand, DIPS)
 
     def solution(self, z: Array, cert: Certificate, iterations: int, status: str) -> Solution:
@@ -160,9 +163,27 @@ class _Loop:
             first = certify(Trajectory(self.problem, var.coef(z)))
             if first.holds:
                 return z, cand, screen, self.solution(z, first, 0, "converged")
-        if screen.min_dist < _START_MIN * eps:
-            z = var.perturbed_start()
-            cand, screen = self.screen_near(z)
+        bend = screen.obstacle_bend  # radii of the obstacles whose centers the paths nearly cross (or None)
+        if screen.min_dist < _START_MIN * eps or bend is not None:
+            # A roundabout: every vehicle bent to its right at mid-time, by the smallest of the
+            # amplitudes that keeps the grid's separations (the widest one reached otherwise).
+            # Symmetric swaps then start near their optimum's topology, with few near pairs.
+            # The amplitude grows by the ratio still missing (1.25x to 4x a step, secant-like), so
+            # that it stops near the smallest one that holds; the start's nearest pairs get rows.
+            best: tuple[float, Array, Array, Screen] | None = None
+            fraction = _ROUNDABOUT[0]
+            for _ in _ROUNDABOUT:
+                zf = var.perturbed_start(fraction, bend)
+                cf, sf = self.screen_near(zf)
+                score = min(sf.min_dist - eps, -sf.obstacle_excess)  # >= 0: clear of each other and obstacles
+                if best is None or score > best[0]:
+                    best = (score, zf, cf, sf)
+                if score >= 0:
+                    break
+                fraction *= min(4.0, max(1.25, 1.1 * eps / max(sf.min_dist, 1e-3 * eps)))
+            assert best is not None
+            _, z, cand, screen = best
+            self.start_near = max(self.near, (1.0 + _NEAR) * screen.min_dist)
         return z, cand, screen, None
 
     def run(self) -> Solution:
@@ -173,9 +194,9 @@ class _Loop:
         if done is not None:
             return done
         limits = problem.v_max is not None or problem.a_max is not None
-        rows = Rows(var, self.grid, cand[screen.pair_min < self.near],
+        rows = Rows(var, self.grid, cand[screen.pair_min < self.start_near],
                     spread=SPLIT_SPREAD if isinstance(step, SplitStep) else SPREAD,
-                    use_soc=isinstance(step, CentralStep) and step.supports_soc and limits)
+                    use_soc=isinstance(step, CentralStep) and step.supports_soc and limits, screen=screen)
         if isinstance(step, CentralStep):
             step.reset(rows)
         moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
@@ -198,18 +219,20 @@ class _Loop:
             if not holds:
                 cand, screen = self.screen_near(z)
                 moving = _moving(rows, cand, screen.dips, moving)
+                rows.follow_obstacles(screen.obstacle_dips)
                 if isinstance(step, SplitStep):
                     # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
                     # the first untangles crossings, the second then lowers the cost without raising it.
                     step.sequential = not screen.feasible
-                violation = eps - screen.min_dist
+                violation = max(eps - screen.min_dist, screen.obstacle_excess)
                 if screen.feasible:
                     self.candidates.append((cost, it, z))
                     if cert is not None:  # certified and failed: every pair's lowest dips, for rows
                         ch, cert = check_all(traj, n_local=DIPS)
                         moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
+                        rows.follow_obstacles(np.clip(ch.obstacle_local / T, *rows.s_range))
             if cert is not None and (holds or ch is not None):
-                violation = eps - cert.min_separation
+                violation = max(eps - cert.min_separation, -cert.obstacle_clearance)
             self.history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
                                      rows=rows.n_sep, pairs=len(rows.pairs), slack=slack, rho=self.rho))
             if options.callback is not None:
@@ -220,6 +243,7 @@ class _Loop:
             if self.closest is None or violation < self.closest[0]:
                 self.closest = (float(violation), z)
             grow = rows.add_pairs(cand[screen.pair_min < self.near])  # pairs that came near
+            grow += rows.add_obstacle_pairs(screen)
             if slack > _SAMPLE_TOL * eps:
                 if isinstance(step, SplitStep):
                     # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
@@ -296,7 +320,7 @@ def _refine(rows: Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
     if bad.size:
         pairs = ch.pairs[bad]
         added += rows.add_pairs(pairs)
-        idx, x = pair_dips(traj.series[0], pairs, problem.eps * (1.0 + 1e-4))
+        idx, x = pair_dips(separation_series(traj), pairs, problem.eps * (1.0 + 1e-4))
         owner = rows.index_of(pairs)
         added += rows.add("sep", np.concatenate([owner, owner[idx]]),
                           np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0]))
@@ -307,4 +331,9 @@ def _refine(rows: Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
     reg_bad = np.flatnonzero(ch.region_excess > 0)
     if reg_bad.size:
         added += rows.add("reg", reg_bad, ch.region_time[reg_bad] / T)
+    obs_bad = np.flatnonzero(ch.obstacle_clearance < 0)
+    if obs_bad.size:  # obstacle pairs (q = i M + k): rows at the worst time and at every dip inside
+        idx, x = obstacle_dips(traj, obs_bad, 1.0 + 1e-4)
+        added += rows.add("obs", np.concatenate([obs_bad, obs_bad[idx]]),
+                          np.concatenate([ch.obstacle_time[obs_bad] / T, (x + 1.0) / 2.0]))
     return added

@@ -8,7 +8,7 @@ exact check of :mod:`frpqp.certificate` has the last word.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -16,11 +16,13 @@ from numpy.typing import NDArray
 
 from ..basis import Basis
 from ..problem import Problem
+from .geometry import geometry
 
 __all__ = ["Grid", "Screen"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 _TRIPLE = np.arange(3)  # a grid point's left neighbour, itself and its right neighbour (in the padded row)
+_OBSTACLE_TIE = 0.25  # a path this many radii from an obstacle's center (or closer) asks for the tie-breaking start
 
 
 @dataclass(frozen=True)
@@ -30,7 +32,7 @@ class Screen:
     Attributes
     ----------
     min_dist : float
-        Smallest pair distance on the grid.
+        Smallest pair distance on the grid (in the separation norm: scaled with an ellipsoid).
     pair_min : ndarray, shape (P,)
         Each pair's smallest distance on the grid.
     dips : ndarray, shape (P, n_dips)
@@ -38,8 +40,17 @@ class Screen:
     feasible : bool
         Separation, regions and limits hold at every grid point.
     over : list of (kind, owners, times)
-        Broken regions ("reg": region indices) and limits ("lim": vehicles) with the
-        normalised grid times of their worst excess.
+        Broken regions ("reg": region indices), limits ("lim": vehicles) and obstacles ("obs":
+        obstacle pairs q = i M + k) with the normalised grid times of their worst excess.
+    obstacle_clear : ndarray, shape (N * M,)
+        Each (vehicle i, obstacle k) pair's smallest distance - radius on the grid (q = i M + k).
+    obstacle_dips : ndarray, shape (N * M, n_dips)
+        Normalised times of each obstacle pair's lowest local minima.
+    obstacle_excess : float
+        Largest ``radius - distance`` over obstacle pairs and grid points (-inf without obstacles).
+    obstacle_bend : ndarray, shape (N,) or None
+        Where a vehicle's path comes within a quarter radius of an obstacle's center, that radius (0
+        elsewhere): the scale of the tie-breaking first point's bend. None when no path does.
     """
 
     min_dist: float
@@ -47,6 +58,10 @@ class Screen:
     dips: Array
     feasible: bool
     over: list[tuple[str, Array, Array]]
+    obstacle_clear: Array = field(default_factory=lambda: np.empty(0))
+    obstacle_dips: Array = field(default_factory=lambda: np.empty((0, 0)))
+    obstacle_excess: float = float("-inf")
+    obstacle_bend: Array | None = None
 
 
 class Grid:
@@ -85,6 +100,11 @@ class Grid:
         self.region_upper = np.array([r.upper for r in regions]).reshape(len(regions), 1, problem.dim)
         self._lower_t = np.swapaxes(self.region_lower, 1, 2)  # (R, D, 1): against positions (R, D, G)
         self._upper_t = np.swapaxes(self.region_upper, 1, 2)
+        geo = geometry(problem)
+        self._inv = None if geo.inv_scale is None else geo.inv_scale[:, None]  # (D, 1): the separation norm
+        self.n_obstacles = geo.n_obstacles
+        self._omask, self._ocenter = geo.mask[:, :, None], geo.center[:, :, None]  # (M, D, 1)
+        self._oradius = np.tile(geo.radius, problem.n_vehicles)  # (N * M,)
 
     def positions(self, z: Array) -> Array:
         """Positions (N, G, D) on the grid for free coefficients z (N, D, nz)."""
@@ -99,6 +119,8 @@ class Grid:
         pr = self.problem
         pos = self._base + z @ self._psi_t  # (N, D, G)
         diff = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+        if self._inv is not None:
+            diff *= self._inv
         dist = np.sqrt(np.einsum("pdg,pdg->pg", diff, diff))  # (P, G)
         pair_min = dist.min(axis=1) if dist.size else np.full(len(pairs), np.inf)
         min_dist = float(pair_min.min()) if pair_min.size else np.inf
@@ -117,9 +139,26 @@ class Grid:
             bad = np.flatnonzero(norm.max(axis=1) > limit)
             if bad.size:
                 over.append(("lim", bad, self.s[np.argmax(norm[bad], axis=1)]))
+        extra = self._obstacles(pos, n_dips, over) if self.n_obstacles else {}
         feasible = min_dist >= pr.eps and not over
         return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible,
-                      over=over)
+                      over=over, **extra)
+
+    def _obstacles(self, pos: Array, n_dips: int, over: list[tuple[str, Array, Array]]) -> dict[str, Any]:
+        """Obstacle pairs on the grid: clearances, dips, the broken ones (into ``over``) and the tie-break bends."""
+        rel = (pos[:, None] - self._ocenter) * self._omask  # (N, M, D, G)
+        dist = np.sqrt(np.einsum("nmdg,nmdg->nmg", rel, rel)).reshape(-1, pos.shape[2])  # (N * M, G)
+        near = dist.min(axis=1)
+        clear = near - self._oradius
+        bad = np.flatnonzero(clear < 0)
+        if bad.size:
+            over.append(("obs", bad, self.s[np.argmin(dist[bad], axis=1)]))
+        tie = near < _OBSTACLE_TIE * self._oradius
+        bend = None
+        if tie.any():
+            bend = np.where(tie, self._oradius, 0.0).reshape(pos.shape[0], -1).max(axis=1)
+        return dict(obstacle_clear=clear, obstacle_dips=self._dips(dist, n_dips),
+                    obstacle_excess=float(-clear.min()), obstacle_bend=bend)
 
     def _dips(self, dist: Array, n_dips: int) -> Array:
         """Lowest local minima of each row of dist (P, G), refined by a parabola.

@@ -8,7 +8,6 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ..errors import SolverError
 from ..qp.clarabel_ import ClarabelBackend
 from .rows import Rows
 from .variables import Variables
@@ -48,6 +47,7 @@ class SplitStep:
         self.scp = scp
         self.sequential = sequential
         self.sweeps = 0
+        self.kept = 0  # vehicle QPs that failed in DAQP and Clarabel (the vehicle kept its iterate)
 
     def reset(self, rows: Rows) -> None:
         """The rows' pattern changed: nothing to do (every split QP is built anew)."""
@@ -70,12 +70,18 @@ class SplitStep:
         b_i = nc + share * eps_qp - np.einsum("rd,rd->r", n, 0.5 * (sum_base + dbase))
         b_j = -nc + (1.0 - share) * eps_qp + np.einsum("rd,rd->r", n, 0.5 * (sum_base - dbase))
         cveh, ccoef, clo, chi = rows.vehicle_rows
+        csoft = np.zeros(len(cveh))
+        if rows.n_obstacle_rows:  # obstacle half-spaces: one vehicle's each, no splitting, soft like separation rows
+            ov, oc, ol = rows.obstacle_rows(z_lin)
+            cveh, ccoef = np.concatenate([cveh, ov]), np.concatenate([ccoef, oc])
+            clo, chi = np.concatenate([clo, ol]), np.concatenate([chi, np.full(len(ov), np.inf)])
+            csoft = np.concatenate([csoft, np.ones(len(ov))])
         n_c = len(cveh)
         veh = np.concatenate([I, J, cveh])
         A = np.concatenate([a, -a, ccoef])
         lo = np.concatenate([b_i, b_j, clo])
         hi = np.concatenate([np.full(2 * len(a), np.inf), chi])
-        soft = np.concatenate([np.ones(2 * len(a)), np.zeros(n_c)])
+        soft = np.concatenate([np.ones(2 * len(a)), csoft])
         # Per row, for the sequential sweep: the partner, and both boundary parts seen from the owner.
         partner = np.concatenate([J, I, np.full(n_c, -1)])
         base_i, base_j = 0.5 * (sum_base + dbase), 0.5 * (sum_base - dbase)
@@ -113,33 +119,44 @@ class SplitStep:
                     ps = psi2[k][new]
                     own = base_own[k][new] + np.einsum("rk,dk->rd", ps, z_lin[v])
                     other = base_other[k][new] + np.einsum("rk,rdk->rd", ps, z[pk[new]].reshape(-1, D, nz))
-                    dn = own - other
+                    dn = (own - other) * rows.metric  # in the separation norm's coordinates (ellipsoid)
                     nn = np.linalg.norm(dn, axis=1, keepdims=True)
                     keep = nn[:, 0] > 1e-12 * scp.length_scale  # else the split row's normal stays
-                    nv = np.where(keep[:, None], dn / np.where(nn > 0, nn, 1.0), Ak[new, :m].reshape(-1, D, nz)[:, :, 0]
-                                  / np.maximum(np.linalg.norm(Ak[new, :m].reshape(-1, D, nz)[:, :, 0], axis=1,
-                                                              keepdims=True), 1e-300))
+                    old_n = Ak[new, :m].reshape(-1, D, nz)[:, :, 0] / rows.metric
+                    old_n /= np.maximum(np.linalg.norm(old_n, axis=1, keepdims=True), 1e-300)
+                    nv = np.where(keep[:, None], dn / np.where(nn > 0, nn, 1.0), old_n) * rows.metric
                     Ak[new, :m] = (nv[:, :, None] * ps[:, None, :]).reshape(-1, m)
                     lok[new] = eps_qp + np.einsum("rd,rd->r", nv, other - base_own[k][new])
             H = np.diag(hdiag[v])
             up, low = np.concatenate([simple_hi, hi[k]]), np.concatenate([simple_lo, lok])
             x, _, flag, _ = self._daqp.solve(H, f, Ak, up, low)
             if flag not in (1, 2):  # dual active sets can stall on near-parallel rows: interior point then
-                x = self._fallback(H, f, Ak, low[m + 1 :], up[m + 1 :], int(v))
+                x = self._fallback(H, f, Ak, low[m + 1 :], up[m + 1 :], z_lin[v].ravel())
             z[v] = x[:m]
             done[v] = True
             slacks[v] = x[m]
         z[np.diff(starts) == 0] = 0.0  # vehicles without rows: their unconstrained optimum
         return z.reshape(N, D, nz), float(slacks.max(initial=0.0))
 
-    def _fallback(self, H: Array, f: Array, A: Array, lo: Array, hi: Array, vehicle: int) -> Array:
+    def _fallback(self, H: Array, f: Array, A: Array, lo: Array, hi: Array, keep: Array) -> Array:
+        """The vehicle's QP by Clarabel; should that fail too, the vehicle keeps its iterate ``keep``.
+
+        Kept, the vehicle's slack is what its rows then need: the certificate, not one
+        vehicle's QP, decides what the solve returns, so a stalled QP never ends it.
+        """
         n = H.shape[0]
         bound = sp.eye(n, format="csr")[n - 1 :]  # slack >= 0
         backend = ClarabelBackend()
-        backend.setup(sp.csc_matrix(H), f, sp.vstack([sp.csr_matrix(A), bound], format="csc"),
-                      np.where(np.abs(np.append(lo, 0.0)) >= _BIG, -np.inf, np.append(lo, 0.0)),
-                      np.where(np.append(hi, _BIG) >= _BIG, np.inf, np.append(hi, _BIG)))
-        res = backend.solve()
-        if not res.ok or res.x is None:
-            raise SolverError(f"the split QP of vehicle {vehicle} failed in DAQP and Clarabel ({res.status})")
-        return res.x
+        try:
+            backend.setup(sp.csc_matrix(H), f, sp.vstack([sp.csr_matrix(A), bound], format="csc"),
+                          np.where(np.abs(np.append(lo, 0.0)) >= _BIG, -np.inf, np.append(lo, 0.0)),
+                          np.where(np.append(hi, _BIG) >= _BIG, np.inf, np.append(hi, _BIG)))
+            res = backend.solve()
+        except Exception:  # a solver's own failure, whatever its type: the vehicle keeps its iterate
+            res = None
+        if res is not None and res.ok and res.x is not None and np.isfinite(res.x).all():
+            return res.x
+        self.kept += 1
+        short = lo - A[:, :-1] @ keep  # what each row lacks at the kept iterate; soft rows take it as slack
+        soft = A[:, -1] > 0
+        return np.append(keep, max(0.0, float(np.max(short[soft], initial=0.0))))

@@ -83,16 +83,24 @@ class Variables:
         e0[:, 0] = 1.0
         return np.where(norm > 1e-12, d / np.where(norm > 0, norm, 1.0), e0)
 
-    def perturbed_start(self) -> Array:
-        """The tie-breaking first linearisation point: the unconstrained optimum bent eps/4 to each vehicle's right.
+    def perturbed_start(self, fraction: float = _PERTURB, bend: Array | None = None) -> Array:
+        """The tie-breaking first linearisation point: the unconstrained optimum bent to each vehicle's right.
 
-        Used where vehicles come within ``_START_MIN`` eps of each other at the unconstrained optimum.
+        Every vehicle passes ``fraction`` eps to the right of its chord at mid-time (a deterministic
+        "roundabout"). Used where vehicles come within ``_START_MIN`` eps of each other at the
+        unconstrained optimum. ``bend`` (N,): vehicles whose paths nearly cross an obstacle's center
+        are bent ``fraction`` times the larger of eps and that obstacle's radius. With an ellipsoid the
+        bend is scaled axis by axis, so that it is ``fraction`` eps in the separation norm.
         """
         b = self.basis
         phi_p, _, _ = b.input_matrices(np.array([0.5]))
         psi = (phi_p @ b.nullspace)[0]
-        amp = _PERTURB * self.problem.eps
-        return amp * self.right[:, :, None] * (psi / (psi @ psi))[None, None, :]
+        pr = self.problem
+        amp: Any = fraction * pr.eps
+        if bend is not None:
+            amp = fraction * np.maximum(pr.eps, bend)[:, None, None]
+        right = self.right if pr.ellipsoid is None else self.right * np.asarray(pr.ellipsoid)
+        return amp * right[:, :, None] * (psi / (psi @ psi))[None, None, :]
 
     @property
     def shape(self) -> tuple[int, int, int]:

@@ -5,10 +5,11 @@ canvas, so nothing here touches pyplot's global state or opens a window, whateve
 backend the caller uses; each returns the path it wrote. The format follows the
 file's suffix (``.png``, ``.pdf``, ``.svg``, ...; ``.gif`` for :func:`animate`).
 
-- :func:`plot_paths`: paths in 2-D or 3-D, start and goal markers, region boxes; one
-  panel per solution when given several (the paper's Figure 1);
-- :func:`plot_separation`: pairwise distances over time, the eps line, and the
-  certified continuous-time minimum marked;
+- :func:`plot_paths`: paths in 2-D or 3-D, start and goal markers, region boxes and
+  obstacles (discs in 2-D, wire spheres and vertical cylinders in 3-D); one panel per
+  solution when given several (the paper's Figure 1);
+- :func:`plot_separation`: pairwise distances over time (in the problem's ellipsoid norm
+  when it has one), the eps line, and the certified continuous-time minimum marked;
 - :func:`plot_limits`: speed and acceleration norms against their limits, with the
   certified maxima marked, optionally under time scaling;
 - :func:`frpqp.viz.animation.animate`: a GIF of the reconfiguration;
@@ -37,7 +38,7 @@ try:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Rectangle
+    from matplotlib.patches import Circle, Rectangle
     from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 except ImportError as _exc:  # pragma: no cover - exercised only without matplotlib
@@ -143,6 +144,45 @@ def _draw_regions(ax: Any, sol: Any, colors: list[Any], names: list[str], three_
     return handles
 
 
+def _draw_obstacles(ax: Any, sol: Any, three_d: bool, points: Array) -> list[Any]:
+    """Draw the problem's obstacles (if it has any); a legend handle when there are some."""
+    obstacles = getattr(sol.problem, "obstacles", ())
+    style = {"color": "0.35", "lw": 0.8, "alpha": 0.7}
+    for o in obstacles:
+        c, r = np.asarray(o.center, dtype=float), float(o.radius)
+        if not three_d:
+            ax.add_patch(Circle((c[0], c[1]), r, facecolor="0.6", alpha=0.35, edgecolor="0.3", lw=1.0))
+            continue
+        u = np.linspace(0.0, 2.0 * np.pi, 25)
+        if o.kind == "cylinder":  # vertical, clipped to the paths' height (its length is infinite)
+            lo, hi = float(points[:, 2].min()), float(points[:, 2].max())
+            pad = 0.1 * max(hi - lo, r)
+            for z in np.linspace(lo - pad, hi + pad, 5):
+                ax.plot(c[0] + r * np.cos(u), c[1] + r * np.sin(u), np.full_like(u, z), **style)
+            for a in u[:-1:3]:
+                ax.plot([c[0] + r * np.cos(a)] * 2, [c[1] + r * np.sin(a)] * 2, [lo - pad, hi + pad], **style)
+        else:  # a wire sphere: meridians and parallels
+            for a in u[:-1:3]:
+                v = np.linspace(0.0, np.pi, 13)
+                ax.plot(c[0] + r * np.cos(a) * np.sin(v), c[1] + r * np.sin(a) * np.sin(v), c[2] + r * np.cos(v),
+                        **style)
+            for v in np.linspace(0.0, np.pi, 7)[1:-1]:
+                ax.plot(c[0] + r * np.sin(v) * np.cos(u), c[1] + r * np.sin(v) * np.sin(u),
+                        np.full_like(u, c[2] + r * np.cos(v)), **style)
+    if not obstacles:
+        return []
+    return [Line2D([], [], marker="o", ls="", ms=10, mfc="0.6", mec="0.3", alpha=0.6, label="obstacle")]
+
+
+def _obstacle_extent(sol: Any, dim: int) -> Array:
+    """Points (2 M, D) spanning the obstacles' extent in their axes (the paths' aspect must include them)."""
+    pts = []
+    for o in getattr(sol.problem, "obstacles", ()):
+        if len(o.center) == dim:
+            pts += [np.asarray(o.center) - o.radius, np.asarray(o.center) + o.radius]
+    return np.array(pts).reshape(-1, dim)
+
+
 # --------------------------------------------------------------------------- paths
 
 
@@ -169,7 +209,7 @@ def plot_paths(
     titles : sequence of str, optional
         Panel titles, one per solution.
     regions : bool
-        Draw the problems' region boxes.
+        Draw the problems' region boxes (obstacles are always drawn).
     samples : int
         Points per path.
     columns : int, optional
@@ -210,11 +250,12 @@ def plot_paths(
         ax.scatter(*p[0].T, s=42, facecolors="white", edgecolors=colors, linewidths=1.6, zorder=3)
         ax.scatter(*p[-1].T, s=42, marker="s", c=colors, edgecolors="black", linewidths=0.6, zorder=3)
         region_handles = _draw_regions(ax, sol, colors, labels, three_d) if regions else []
+        region_handles += _draw_obstacles(ax, sol, three_d, p.reshape(-1, dim))
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         if three_d:
             ax.set_zlabel("z (m)")
-            _aspect_3d(ax, p.reshape(-1, 3))
+            _aspect_3d(ax, np.concatenate([p.reshape(-1, 3), _obstacle_extent(sol, 3)]))
         else:
             ax.set_aspect("equal", adjustable="datalim")
             ax.grid(True, alpha=0.3)
@@ -242,6 +283,9 @@ def plot_separation(
     max_pairs: int = 12,
 ) -> Path:
     """Pairwise separation over time, the eps line and the certified minimum.
+
+    With the problem's ``ellipsoid``, the separation drawn is the scaled distance
+    ``||(p_i - p_j) / ellipsoid||`` that eps bounds and the certificate reports.
 
     Every pair is drawn when there are at most ``max_pairs``; otherwise the
     ``max_pairs`` closest pairs and the envelope (closest pair at each time). The
@@ -275,7 +319,10 @@ def plot_separation(
     t = np.linspace(0.0, sol.T, samples)
     p = np.asarray(sol.position(t))
     iu, ju = np.triu_indices(n, 1)
-    dist = np.linalg.norm(p[:, iu] - p[:, ju], axis=-1)  # (M, P)
+    ell = getattr(sol.problem, "ellipsoid", None)
+    scale = 1.0 if ell is None else np.asarray(ell, dtype=float)
+    unit = "m" if ell is None else "(scaled)"
+    dist = np.linalg.norm((p[:, iu] - p[:, ju]) / scale, axis=-1)  # (M, P), in the separation norm
     eps = sol.problem.eps
     cert = sol.certificate
     fig = _figure(8.0, 4.6)
@@ -289,22 +336,25 @@ def plot_separation(
     if len(order) > max_pairs:
         ax.plot(t, dist.min(axis=1), color="black", lw=1.0, ls=":",
                 label=f"closest of all {len(order)} pairs")
-    ax.axhline(eps, color="crimson", ls="--", lw=1.5, label=f"eps = {eps:g} m")
+    ax.axhline(eps, color="crimson", ls="--", lw=1.5, label=f"eps = {eps:g}" + (" m" if ell is None else ""))
     top = max(float(np.max(dist[:, shown])), eps) * 1.05
     ax.axhspan(0.0, eps, color="crimson", alpha=0.07, lw=0)
     i, j = (int(x) for x in cert.pair)
     if i >= 0 and math.isfinite(cert.min_separation):
         ax.plot(cert.time, cert.min_separation, marker="v", ms=10, color="black", ls="", zorder=5,
-                label=f"certified minimum {cert.min_separation:.4f} m")
+                label=f"certified minimum {cert.min_separation:.4f} {unit}")
         ax.annotate(
-            f"{cert.min_separation:.4f} m\n{labels[i]} – {labels[j]}\nt = {cert.time:.2f} s",
+            f"{cert.min_separation:.4f} {unit}\n{labels[i]} – {labels[j]}\nt = {cert.time:.2f} s",
             xy=(cert.time, cert.min_separation), xytext=(0, -14), textcoords="offset points",
             ha="center", va="top", fontsize=8, bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85},
         )
     ax.set_xlim(0.0, sol.T)
     ax.set_ylim(0.0, top)
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel("separation ||p_i - p_j|| (m)")
+    if ell is None:
+        ax.set_ylabel("separation ||p_i - p_j|| (m)")
+    else:
+        ax.set_ylabel(f"separation ||(p_i - p_j) / e||, e = ({', '.join(f'{x:g}' for x in ell)})")
     verdict = "holds" if cert.holds else "DOES NOT HOLD"
     ax.set_title(f"Pairwise separation (certificate {verdict})")
     ax.grid(True, alpha=0.3)
