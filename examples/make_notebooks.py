@@ -70,55 +70,62 @@ figures = all_figures(records["sync"], OUT)"""),
     ],
     "drone_show": [
         ("md", """\
-# A 100-drone show: grid to sphere, with goal assignment
+# A 100-drone show: grid to sphere and back, with downwash, for a real fleet
 
 100 drones take off from a 10 × 10 grid on the ground (3 m apart) and form a Fibonacci sphere
-(nearest pair 3 m apart) centred 20 m up. Which drone goes to which point of the sphere is free:
-assigning goals to minimise the sum of squared distances makes straight paths that mostly do not
-cross, so the separation constraints (eps = 1.5 m, for all t) are few and the solve takes
-seconds."""),
+(nearest pair 3 m apart) centred 20 m up, hold it, and land back on the grid. Which drone goes to
+which point of the sphere is free: assigning goals to minimise the sum of squared distances makes
+straight paths that mostly do not cross. Quadrotors need more clearance above and below each other
+than beside (downwash), so the separation is an ellipsoid, `ellipsoid=(1, 1, 2)` as in Luis and
+Schoellig's DMPC: `||(p_i - p_j) / (1, 1, 2)|| >= eps` for all t, 1.5 m sideways and 3 m vertically."""),
         ("code", SETUP),
         ("code", """\
-import inspect
-
-from scipy.optimize import linear_sum_assignment
-from scipy.spatial.distance import cdist
-
 from frpqp.hybrid.formations import grid, sphere
 
 start = grid(100, 3.0, dimension=3).offsets              # z = 0
 shape = sphere(100, 3.0).offsets + np.array([0.0, 0.0, 20.0])
-T, eps = 60.0, 1.5"""),
+T, eps, ellipsoid = 60.0, 1.5, (1.0, 1.0, 2.0)"""),
         ("md", """\
-`frpqp.solve(..., assign=True)` assigns the goals itself (the solution's `permutation` says
-which slot each drone took). Where this version of frpqp has no `assign` yet, the notebook
-assigns with `scipy.optimize.linear_sum_assignment` on squared distances, the same assignment."""),
+`frpqp.solve(..., assign=True)` assigns the goals (the solution's `permutation` says which slot
+each drone took) and certifies the separation in the ellipsoid norm."""),
         ("code", """\
-if "assign" in inspect.signature(frpqp.solve).parameters:
-    sol = frpqp.solve(start, shape, T=T, eps=eps, backend="daqp", assign=True)
-    slot = np.asarray(sol.permutation)
-else:
-    _, slot = linear_sum_assignment(cdist(start, shape, "sqeuclidean"))
-    sol = frpqp.solve(start, shape[slot], T=T, eps=eps, backend="daqp")
-print("goal assignment by", "frpqp.solve(assign=True)" if sol.permutation is not None else "scipy")
+sol = frpqp.solve(start, shape, T=T, eps=eps, ellipsoid=ellipsoid, assign=True)
+slot = np.asarray(sol.permutation)
 c = sol.certificate
 print(f"{sol.status} in {sol.iterations} iterations, {sol.solve_time:.2f} s")
-print(f"certified min separation {c.min_separation:.3f} m (eps {eps} m), "
+print(f"certified min separation {c.min_separation:.3f} (ellipsoid norm, eps {eps} m), "
       f"pair {c.pair} at t = {c.time:.1f} s")
 print(f"max speed {c.max_speed:.2f} m/s, max acceleration {c.max_accel:.3f} m/s^2")
 assert c.holds and sorted(slot) == list(range(100))"""),
         ("code", """\
 from frpqp.viz import figures
+from frpqp.viz.html import to_html
 
 display(Image(filename=str(figures.plot_paths(sol, OUT / "show_paths.png", samples=100))))
-display(Image(filename=str(figures.plot_separation(sol, OUT / "show_separation.png", samples=300))))"""),
-        ("md", "For the fleet: one Crazyswarm `uav_trajectory` CSV per drone, scaled to a 1:20 lab."),
+display(Image(filename=str(figures.plot_separation(sol, OUT / "show_separation.png", samples=300))))
+print("turn, zoom and scrub the show in a browser:", to_html(sol, OUT / "show.html"))"""),
+        ("md", """\
+For the fleet the show is a sequence: ground → sphere, a 5 s hold, sphere → ground. A library of
+the two formations (the sphere's slots in the assigned order) holds both reconfigurations, the
+return one obtained by time reversal and certified anew; the export writes one Crazyswarm
+`uav_trajectory` CSV per drone for the whole show, scaled to a 1:20 lab, and checks with cflib's
+own packing that it fits a Crazyflie's 4 KB trajectory memory."""),
         ("code", """\
-from frpqp.io import export_crazyswarm
+from frpqp.hybrid.library import build_library
+from frpqp.io import export_crazyswarm_sequence
 
-flight = export_crazyswarm(sol, OUT / "show_crazyswarm", scale=0.05)
-print(f"{len(flight.paths)} files, {flight.pieces.n_pieces} piece(s) of {flight.pieces.duration:.0f} s, "
-      f"max position error {flight.max_error:.1e} m")"""),
+lib = build_library({"ground": start, "sphere": shape[slot]}, T=T, eps=eps, ellipsoid=ellipsoid, workers=1)
+flight = export_crazyswarm_sequence(lib, ["ground", "sphere", "ground"], OUT / "show_crazyswarm", hold=5.0,
+                                    scale=0.05)
+print(f"{len(flight.paths)} files, {flight.pieces.n_pieces} pieces over {flight.pieces.duration:.0f} s each, "
+      f"max position error {flight.max_error:.1e} m")
+print(open(flight.summary).read()[:400])"""),
+        ("md", """\
+To fly it (docs/flying.md has the details): take off, `goTo` each drone's first point (its start
+on the scaled grid) and wait, upload each drone's CSV with `uploadTrajectory(0, 0, traj)`, start
+them all with `allcfs.startTrajectory(0, timescale=1.0, relative=False)` (Crazyswarm's default is
+relative, which would offset the show by where each drone happens to hover), wait the duration,
+land. Take-off and `goTo` are not part of the certified plan: keep them apart in time."""),
     ],
     "hybrid_wind_lossy": [
         ("md", """\
