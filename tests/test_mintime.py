@@ -52,3 +52,22 @@ def test_cli_min_time(tmp_path, capsys):
     assert main(["--no-progress", "solve", str(doc), "-o", str(tmp_path / "s.json"), "--min-time"]) == 0
     sol = load_solution(tmp_path / "s.json")
     assert sol.certificate.holds and sol.T < 60.0 and "minimum time" in capsys.readouterr().err
+
+
+def test_cli_min_time_needs_limits_in_the_document(tmp_path, capsys):
+    from frpqp.cli import main
+    from frpqp.io import dump_problem
+
+    doc = dump_problem(frpqp.Problem(P, -P, T=60.0, **KW), tmp_path / "p.json")
+    assert main(["--no-progress", "solve", str(doc), "--min-time"]) == 2
+    assert "--min-time: the problem document needs v_max or a_max" in capsys.readouterr().err
+
+
+def test_make_demo_installs_no_development_toolchain():
+    """make demo needs the package and matplotlib; the test toolchain is make test's."""
+    from pathlib import Path
+
+    make = (Path(__file__).resolve().parent.parent / "Makefile").read_text()
+    demo_stamp = make[make.index("$(DEMO): pyproject.toml"):].split("\n\n")[0]
+    assert '-e ".[plot]"' in demo_stamp and "dev" not in demo_stamp
+    assert "demo: $(DEMO)" in make
