@@ -34,8 +34,10 @@ def table(rows: list[tuple[str, str, frpqp.Solution]]) -> str:
     lines = [f"{'from':<10} {'to':<10} {'cost J':>10} {'min sep (m)':>12} {'iters':>6} {'ms':>8}"]
     for a, b, sol in rows:
         c = sol.certificate
-        lines.append(f"{a:<10} {b:<10} {sol.cost:>10.5f} {c.min_separation:>12.6f} {sol.iterations:>6d} "
-                     f"{1e3 * sol.solve_time:>8.2f}")
+        lines.append(
+            f"{a:<10} {b:<10} {sol.cost:>10.5f} {c.min_separation:>12.6f} {sol.iterations:>6d} "
+            f"{1e3 * sol.solve_time:>8.2f}"
+        )
     total = sum(s.solve_time for *_, s in rows)
     lines.append(f"{'total':<43} {sum(s.iterations for *_, s in rows):>6d} {1e3 * total:>8.2f}")
     return "\n".join(lines)
@@ -48,8 +50,17 @@ def figure1(rows: list[tuple[str, str, frpqp.Solution]], path: Path) -> Path:
     t = np.linspace(0.0, paper.T, 400)
     lo, hi = paper.region.lower, paper.region.upper
     for ax, (a, b, sol) in zip(axes.ravel(), rows, strict=True):
-        ax.add_patch(Rectangle(lo, *(hi - lo), facecolor="tab:red", alpha=0.08, edgecolor="tab:red",
-                               linestyle="--", label="UAV1 safety rectangle"))
+        ax.add_patch(
+            Rectangle(
+                lo,
+                *(hi - lo),
+                facecolor="tab:red",
+                alpha=0.08,
+                edgecolor="tab:red",
+                linestyle="--",
+                label="UAV1 safety rectangle",
+            )
+        )
         p = sol.position(t)
         for i in range(sol.n_vehicles):
             ax.plot(p[:, i, 0], p[:, i, 1], color=colors[i], lw=2, label=paper.vehicles[i])
@@ -60,8 +71,11 @@ def figure1(rows: list[tuple[str, str, frpqp.Solution]], path: Path) -> Path:
         pc = sol.position(c.time)
         ax.plot(pc[[i, j], 0], pc[[i, j], 1], "k:", lw=1)
         ax.plot(*paper.center, "k+", ms=10)
-        ax.set_title(f"{a} → {b}   J = {sol.cost:.4f}, min sep {c.min_separation:.3f} m "
-                     f"(UAV{i + 1}-UAV{j + 1} at {c.time:.1f} s)", fontsize=9)
+        ax.set_title(
+            f"{a} → {b}   J = {sol.cost:.4f}, min sep {c.min_separation:.3f} m "
+            f"(UAV{i + 1}-UAV{j + 1} at {c.time:.1f} s)",
+            fontsize=9,
+        )
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
@@ -70,8 +84,11 @@ def figure1(rows: list[tuple[str, str, frpqp.Solution]], path: Path) -> Path:
         ax.set_ylabel("y (m)")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=5, frameon=False)
-    fig.suptitle(f"Certified reconfigurations of the paper (T = {paper.T:g} s, eps = {paper.eps:g} m, "
-                 f"K = {paper.K}); o start, ■ goal, dotted: closest pair", fontsize=11)
+    fig.suptitle(
+        f"Certified reconfigurations of the paper (T = {paper.T:g} s, eps = {paper.eps:g} m, "
+        f"K = {paper.K}); o start, ■ goal, dotted: closest pair",
+        fontsize=11,
+    )
     fig.tight_layout(rect=(0, 0.05, 1, 0.96), h_pad=2.5)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)

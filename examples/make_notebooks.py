@@ -28,18 +28,26 @@ OUT.mkdir(exist_ok=True)"""
 
 NOTEBOOKS = {
     "paper_experiment": [
-        ("md", """\
+        (
+            "md",
+            """\
 # The paper's experiment
 
 *Hybrid System Design for Formations of Autonomous Vehicles*: one real helicopter (UAV1, in wind)
 and three virtual ones switch line → diamond → wedge → rectangle → line around a fixed group
 center. Each reconfiguration is a certified FRP solution from the library; the hybrid automaton
 switches when every vehicle is inside its ball around the reference; the group controller
-time-scales each reconfiguration to v_max and a_max."""),
+time-scales each reconfiguration to v_max and a_max.""",
+        ),
         ("code", SETUP),
-        ("md", "## The reconfiguration library\n\nThe four edges of the experiment, certified over "
-               "continuous time (UAV1 inside its safety rectangle)."),
-        ("code", """\
+        (
+            "md",
+            "## The reconfiguration library\n\nThe four edges of the experiment, certified over "
+            "continuous time (UAV1 inside its safety rectangle).",
+        ),
+        (
+            "code",
+            """\
 from frpqp import paper
 from frpqp.paper.run import paper_library
 
@@ -48,10 +56,16 @@ print(f"T = {paper.T:g} s, eps = {paper.eps:g} m, K = {paper.K}")
 for (a, b), r in library.entries.items():
     c = r.certificate
     print(f"{a:>9} -> {b:<9}  J = {r.cost:.4f}  min separation {c.min_separation:6.3f} m  "
-          f"max speed {c.max_speed:.3f} m/s  {r.iterations} iterations")"""),
-        ("md", "## Synchronous and asynchronous switching\n\nAsynchronous: one automaton per vehicle, "
-               "exchanging their deltas over a channel with 40–200 ms delay and 20 % loss."),
-        ("code", """\
+          f"max speed {c.max_speed:.3f} m/s  {r.iterations} iterations")""",
+        ),
+        (
+            "md",
+            "## Synchronous and asynchronous switching\n\nAsynchronous: one automaton per vehicle, "
+            "exchanging their deltas over a channel with 40–200 ms delay and 20 % loss.",
+        ),
+        (
+            "code",
+            """\
 from frpqp.paper.figures import all_figures
 
 records = {}
@@ -62,14 +76,17 @@ for communication in ("sync", "async"):
     print(f"{communication}: {rec.status} after {rec.t[-1]:.1f} s, modes: {' -> '.join(rec.modes)}")
     print(f"   max tracking error UAV1 {err[:, 0].max():.3f} m, virtual {err[:, 1:].max():.1e} m")
     assert rec.status == "completed"
-figures = all_figures(records["sync"], OUT)"""),
+figures = all_figures(records["sync"], OUT)""",
+        ),
         ("md", "Figure 5: desired (dashed) and actual positions; vertical lines at the mode switches."),
         ("code", "display(Image(filename=str(figures[0])))"),
         ("md", "Figure 6: desired and actual paths of each reconfiguration, with UAV1's safety rectangle."),
         ("code", "display(Image(filename=str(figures[1])))"),
     ],
     "drone_show": [
-        ("md", """\
+        (
+            "md",
+            """\
 # A 100-drone show: grid to sphere and back, with downwash, for a real fleet
 
 100 drones take off from a 10 × 10 grid on the ground (3 m apart) and form a Fibonacci sphere
@@ -77,18 +94,27 @@ figures = all_figures(records["sync"], OUT)"""),
 which point of the sphere is free: assigning goals to minimise the sum of squared distances makes
 straight paths that mostly do not cross. Quadrotors need more clearance above and below each other
 than beside (downwash), so the separation is an ellipsoid, `ellipsoid=(1, 1, 2)` as in Luis and
-Schoellig's DMPC: `||(p_i - p_j) / (1, 1, 2)|| >= eps` for all t, 1.5 m sideways and 3 m vertically."""),
+Schoellig's DMPC: `||(p_i - p_j) / (1, 1, 2)|| >= eps` for all t, 1.5 m sideways and 3 m vertically.""",
+        ),
         ("code", SETUP),
-        ("code", """\
+        (
+            "code",
+            """\
 from frpqp.hybrid.formations import grid, sphere
 
 start = grid(100, 3.0, dimension=3).offsets              # z = 0
 shape = sphere(100, 3.0).offsets + np.array([0.0, 0.0, 20.0])
-T, eps, ellipsoid = 60.0, 1.5, (1.0, 1.0, 2.0)"""),
-        ("md", """\
+T, eps, ellipsoid = 60.0, 1.5, (1.0, 1.0, 2.0)""",
+        ),
+        (
+            "md",
+            """\
 `frpqp.solve(..., assign=True)` assigns the goals (the solution's `permutation` says which slot
-each drone took) and certifies the separation in the ellipsoid norm."""),
-        ("code", """\
+each drone took) and certifies the separation in the ellipsoid norm.""",
+        ),
+        (
+            "code",
+            """\
 sol = frpqp.solve(start, shape, T=T, eps=eps, ellipsoid=ellipsoid, assign=True)
 slot = np.asarray(sol.permutation)
 c = sol.certificate
@@ -96,21 +122,30 @@ print(f"{sol.status} in {sol.iterations} iterations, {sol.solve_time:.2f} s")
 print(f"certified min separation {c.min_separation:.3f} (ellipsoid norm, eps {eps} m), "
       f"pair {c.pair} at t = {c.time:.1f} s")
 print(f"max speed {c.max_speed:.2f} m/s, max acceleration {c.max_accel:.3f} m/s^2")
-assert c.holds and sorted(slot) == list(range(100))"""),
-        ("code", """\
+assert c.holds and sorted(slot) == list(range(100))""",
+        ),
+        (
+            "code",
+            """\
 from frpqp.viz import figures
 from frpqp.viz.html import to_html
 
 display(Image(filename=str(figures.plot_paths(sol, OUT / "show_paths.png", samples=100))))
 display(Image(filename=str(figures.plot_separation(sol, OUT / "show_separation.png", samples=300))))
-print("turn, zoom and scrub the show in a browser:", to_html(sol, OUT / "show.html"))"""),
-        ("md", """\
+print("turn, zoom and scrub the show in a browser:", to_html(sol, OUT / "show.html"))""",
+        ),
+        (
+            "md",
+            """\
 For the fleet the show is a sequence: ground → sphere, a 5 s hold, sphere → ground. A library of
 the two formations (the sphere's slots in the assigned order) holds both reconfigurations, the
 return one obtained by time reversal and certified anew; the export writes one Crazyswarm
 `uav_trajectory` CSV per drone for the whole show, scaled to a 1:20 lab, and checks with cflib's
-own packing that it fits a Crazyflie's 4 KB trajectory memory."""),
-        ("code", """\
+own packing that it fits a Crazyflie's 4 KB trajectory memory.""",
+        ),
+        (
+            "code",
+            """\
 from frpqp.hybrid.library import build_library
 from frpqp.io import export_crazyswarm_sequence
 
@@ -119,24 +154,33 @@ flight = export_crazyswarm_sequence(lib, ["ground", "sphere", "ground"], OUT / "
                                     scale=0.05)
 print(f"{len(flight.paths)} files, {flight.pieces.n_pieces} pieces over {flight.pieces.duration:.0f} s each, "
       f"max position error {flight.max_error:.1e} m")
-print(open(flight.summary).read()[:400])"""),
-        ("md", """\
+print(open(flight.summary).read()[:400])""",
+        ),
+        (
+            "md",
+            """\
 To fly it (docs/flying.md has the details): take off, `goTo` each drone's first point (its start
 on the scaled grid) and wait, upload each drone's CSV with `uploadTrajectory(0, 0, traj)`, start
 them all with `allcfs.startTrajectory(0, timescale=1.0, relative=False)` (Crazyswarm's default is
 relative, which would offset the show by where each drone happens to hover), wait the duration,
-land. Take-off and `goTo` are not part of the certified plan: keep them apart in time."""),
+land. Take-off and `goTo` are not part of the certified plan: keep them apart in time.""",
+        ),
     ],
     "hybrid_wind_lossy": [
-        ("md", """\
+        (
+            "md",
+            """\
 # The hybrid automaton under wind and lossy links
 
 The paper's formations and library, flown with wind and gusts on every vehicle and sensor noise,
 and with asynchronous switching over a channel that loses messages. A vehicle switches only when
 its own guard holds and its peers' last deltas are fresh; lost messages delay switches but never
-break the invariant. `frpqp.hybrid.batch.fly` runs R runs at once (vectorised)."""),
+break the invariant. `frpqp.hybrid.batch.fly` runs R runs at once (vectorised).""",
+        ),
         ("code", SETUP),
-        ("code", """\
+        (
+            "code",
+            """\
 from frpqp import paper
 from frpqp.hybrid.batch import fly, summarise
 from frpqp.paper.run import paper_library
@@ -146,8 +190,11 @@ library = paper_library()
 sequence = ["line", "diamond", "wedge"]
 wind = [Wind((0, 1, 2, 3), np.array([0.3, -0.2]), gust=0.3, gust_time=3.0)]
 common = dict(center=paper.center, v_max=paper.v_max, a_max=paper.a_max, wind=wind, noise=0.02,
-              radius=2.5, omega_n=2.0, dt=0.05, hold=2.0, runs=4)"""),
-        ("code", """\
+              radius=2.5, omega_n=2.0, dt=0.05, hold=2.0, runs=4)""",
+        ),
+        (
+            "code",
+            """\
 results = {}
 for loss in (0.0, 0.3, 0.6):
     run = fly(library, sequence, communication="async", loss=loss, seed=1, **common)
@@ -155,9 +202,12 @@ for loss in (0.0, 0.3, 0.6):
     for s in summarise(run):
         print(f"loss {loss:.1f} run {s.seed}: {s.status:9} after {s.duration:6.1f} s, "
               f"switches at {[round(t, 1) for t in s.switch_times]}, "
-              f"max error {max(s.max_error):.2f} m, violations {s.violations}")"""),
+              f"max error {max(s.max_error):.2f} m, violations {s.violations}")""",
+        ),
         ("md", "Tracking error of every vehicle of run 0, with more and more messages lost."),
-        ("code", """\
+        (
+            "code",
+            """\
 import matplotlib
 
 matplotlib.use("Agg")
@@ -175,17 +225,23 @@ axes[0].set_ylabel("distance to reference (m)")
 fig.tight_layout()
 fig.savefig(OUT / "wind_lossy.png", dpi=100)
 plt.close(fig)
-display(Image(filename=str(OUT / "wind_lossy.png")))"""),
+display(Image(filename=str(OUT / "wind_lossy.png")))""",
+        ),
     ],
     "backend_comparison": [
-        ("md", """\
+        (
+            "md",
+            """\
 # QP backends on the paper's instance
 
 Every installed backend (`frpqp.available_backends()`) solves the paper's four reconfigurations,
 without fallbacks (`backend=(name,)`): wall time, SCP iterations and the total cost J. All of
-them must agree on the cost; they differ in speed."""),
+them must agree on the cost; they differ in speed.""",
+        ),
         ("code", SETUP),
-        ("code", """\
+        (
+            "code",
+            """\
 import time
 import warnings
 
@@ -209,14 +265,20 @@ for name in frpqp.available_backends():
 
 print(f"{'backend':<20} {'ms':>8} {'iterations':>10} {'J (sum)':>12}")
 for name, ms, its, cost, failed in sorted(rows, key=lambda r: r[1]):
-    print(f"{name:<20} {ms:8.1f} {its:10d} {cost:12.6f} {failed}")"""),
-        ("code", """\
+    print(f"{name:<20} {ms:8.1f} {its:10d} {cost:12.6f} {failed}")""",
+        ),
+        (
+            "code",
+            """\
 ok = [r for r in rows if not r[4]]
 costs = np.array([r[3] for r in ok])
 print(f"{len(ok)} of {len(rows)} backends solved all four; costs agree to "
       f"{(costs.max() - costs.min()) / costs.min():.1e} (relative)")
-assert len(ok) >= 3 and (costs.max() - costs.min()) / costs.min() < 1e-3"""),
-        ("code", """\
+assert len(ok) >= 3 and (costs.max() - costs.min()) / costs.min() < 1e-3""",
+        ),
+        (
+            "code",
+            """\
 import matplotlib
 
 matplotlib.use("Agg")
@@ -230,7 +292,8 @@ ax.invert_yaxis()
 fig.tight_layout()
 fig.savefig(OUT / "backends.png", dpi=100)
 plt.close(fig)
-display(Image(filename=str(OUT / "backends.png")))"""),
+display(Image(filename=str(OUT / "backends.png")))""",
+        ),
     ],
 }
 

@@ -138,11 +138,23 @@ def solve(
     >>> bool(sol.certificate.holds)
     True
     """
-    problem = Problem(initial=initial, final=final, T=T, eps=eps,  # type: ignore[arg-type]  # coerced there
-                      K=K, W=W, a_max=a_max, v_max=v_max, regions=regions, samples=samples,
-                      ellipsoid=ellipsoid, obstacles=obstacles)
-    return solve_problem(problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, method=method,
-                         callback=callback)
+    problem = Problem(  # Problem coerces arrays to configurations, its validation names each argument
+        initial=initial,  # type: ignore[arg-type]
+        final=final,  # type: ignore[arg-type]
+        T=T,
+        eps=eps,
+        K=K,
+        W=W,
+        a_max=a_max,
+        v_max=v_max,
+        regions=regions,
+        samples=samples,
+        ellipsoid=ellipsoid,
+        obstacles=obstacles,
+    )
+    return solve_problem(
+        problem, backend=backend, tol=tol, max_iter=max_iter, assign=assign, method=method, callback=callback
+    )
 
 
 def certify(traj: Trajectory) -> Certificate:

@@ -161,8 +161,15 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from .progress import Progress
 
     with _stdout_to_stderr(), Progress(args.max_iter, "SCP iterations", enable=_progress(args)) as bar:
-        sol = solve_problem(problem, backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter,
-                            assign=args.assign, method=args.method, callback=lambda it, traj: bar.update())
+        sol = solve_problem(
+            problem,
+            backend=_backend(args.backend),
+            tol=args.tol,
+            max_iter=args.max_iter,
+            assign=args.assign,
+            method=args.method,
+            callback=lambda it, traj: bar.update(),
+        )
     return _write_solution(args, sol)
 
 
@@ -176,12 +183,25 @@ def _solve_min_time(args: argparse.Namespace, problem: Any) -> int:
         raise InputError("--min-time: the problem document needs v_max or a_max")
     if args.assign:
         raise InputError("--min-time: not with --assign (assign the goals in the document first)")
-    rest = {f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)
-            if f.name not in ("initial", "final", "T", "eps", "v_max", "a_max")}
+    rest = {
+        f.name: getattr(problem, f.name)
+        for f in dataclasses.fields(problem)
+        if f.name not in ("initial", "final", "T", "eps", "v_max", "a_max")
+    }
     with _stdout_to_stderr():
-        sol = solve_min_time(problem.initial, problem.final, problem.eps, v_max=problem.v_max,
-                             a_max=problem.a_max, rtol=args.rtol, backend=_backend(args.backend), tol=args.tol,
-                             max_iter=args.max_iter, method=args.method, **rest)
+        sol = solve_min_time(
+            problem.initial,
+            problem.final,
+            problem.eps,
+            v_max=problem.v_max,
+            a_max=problem.a_max,
+            rtol=args.rtol,
+            backend=_backend(args.backend),
+            tol=args.tol,
+            max_iter=args.max_iter,
+            method=args.method,
+            **rest,
+        )
     if not args.quiet:
         _note(f"minimum time T = {sol.T:.6g} s (within {args.rtol:g} relative)")
     return _write_solution(args, sol)
@@ -199,11 +219,19 @@ def _write_solution(args: argparse.Namespace, sol: Any) -> int:
     if not args.quiet:
         where = f" -> {args.output}" if args.output else ""
         norm = " m" if problem.ellipsoid is None else " (ellipsoid norm)"
-        clear = "" if c.obstacle_index < 0 else (f"obstacle clearance {c.obstacle_clearance:.6g} m (vehicle "
-                                                 f"{c.obstacle_vehicle}, obstacle {c.obstacle_index}), ")
-        _note(f"solved{where}: J = {sol.cost:.6g}, min separation {c.min_separation:.6g}{norm} "
-              f"(pair {c.pair[0]}-{c.pair[1]} at t = {c.time:.4g} s, eps {problem.eps:g}), {clear}"
-              f"{sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms, backend {sol.backend}")
+        clear = (
+            ""
+            if c.obstacle_index < 0
+            else (
+                f"obstacle clearance {c.obstacle_clearance:.6g} m (vehicle "
+                f"{c.obstacle_vehicle}, obstacle {c.obstacle_index}), "
+            )
+        )
+        _note(
+            f"solved{where}: J = {sol.cost:.6g}, min separation {c.min_separation:.6g}{norm} "
+            f"(pair {c.pair[0]}-{c.pair[1]} at t = {c.time:.4g} s, eps {problem.eps:g}), {clear}"
+            f"{sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms, backend {sol.backend}"
+        )
     return EXIT_OK
 
 
@@ -215,10 +243,23 @@ def _cmd_library_build(args: argparse.Namespace) -> int:
     forms = load_formations(args.formations)
     with executor_for(args.scheduler, args.workers, args.scheduler_timeout) as ex, _stdout_to_stderr():
         lib = build_library(
-            forms, _pairs(args.pairs), store=LibraryFile(args.output), T=args.T, eps=args.eps, K=args.K,
-            a_max=args.a_max, v_max=args.v_max, center=args.center, backend=args.backend,
-            tol=args.tol, max_iter=args.max_iter, executor=ex, workers=1 if ex is None else None,
-            progress=_progress(args), mirror=not args.no_mirror, ellipsoid=args.ellipsoid,
+            forms,
+            _pairs(args.pairs),
+            store=LibraryFile(args.output),
+            T=args.T,
+            eps=args.eps,
+            K=args.K,
+            a_max=args.a_max,
+            v_max=args.v_max,
+            center=args.center,
+            backend=args.backend,
+            tol=args.tol,
+            max_iter=args.max_iter,
+            executor=ex,
+            workers=1 if ex is None else None,
+            progress=_progress(args),
+            mirror=not args.no_mirror,
+            ellipsoid=args.ellipsoid,
         )
     _note(f"library -> {args.output}: {len(lib.entries)} certified edges, {len(lib.failures)} infeasible")
     for (a, b), why in lib.failures.items():
@@ -230,12 +271,16 @@ def _cmd_library_show(args: argparse.Namespace) -> int:
     lib = _load_library(args.library)
     n, d = next(iter(lib.formations.values())).offsets.shape
     p = lib.params
-    print(f"{args.library}: {len(lib.formations)} formations of {n} vehicles in {d}-D; "
-          f"T = {p['T']:g} s, eps = {p['eps']:g} m, K = {p['K']}")
+    print(
+        f"{args.library}: {len(lib.formations)} formations of {n} vehicles in {d}-D; "
+        f"T = {p['T']:g} s, eps = {p['eps']:g} m, K = {p['K']}"
+    )
     for (a, b), r in lib.entries.items():
         c = r.certificate
-        print(f"  {a} -> {b}: J = {r.cost:.6g}, min separation {c.min_separation:.6g} m, "
-              f"max speed {c.max_speed:.4g} m/s, max accel {c.max_accel:.4g} m/s^2")
+        print(
+            f"  {a} -> {b}: J = {r.cost:.6g}, min separation {c.min_separation:.6g} m, "
+            f"max speed {c.max_speed:.4g} m/s, max accel {c.max_accel:.4g} m/s^2"
+        )
     for (a, b), why in lib.failures.items():
         print(f"  {a} -> {b}: infeasible ({_one_line(why)})")
     return EXIT_OK
@@ -263,22 +308,34 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         vehicles = args.wind_vehicles if args.wind_vehicles else list(range(n))
         winds = [Wind(tuple(vehicles), np.asarray(args.wind, dtype=float), gust=args.gust)]
     options: dict[str, Any] = {
-        "communication": args.communication, "loss": args.loss, "dt": args.dt, "hold": args.hold,
+        "communication": args.communication,
+        "loss": args.loss,
+        "dt": args.dt,
+        "hold": args.hold,
         "noise": args.noise,
     }
     for key in ("center", "v_max", "a_max", "radius"):
         if getattr(args, key) is not None:
             options[key] = getattr(args, key)
     with executor_for(args.scheduler, args.workers, args.scheduler_timeout) as ex:
-        runs = simulate_batch(lib, args.sequence, seeds, executor=ex, progress=_progress(args),
-                              wind=winds, **options)
+        runs = simulate_batch(lib, args.sequence, seeds, executor=ex, progress=_progress(args), wind=winds, **options)
     for r in runs:
         errs = ", ".join(f"{e:.3g}" for e in r.max_error)
-        _note(f"seed {r.seed}: {r.status} after {r.duration:.2f} s, {len(r.switch_times)} switches, "
-              f"{r.violations} invariant violations, max tracking error [{errs}] m")
+        _note(
+            f"seed {r.seed}: {r.status} after {r.duration:.2f} s, {len(r.switch_times)} switches, "
+            f"{r.violations} invariant violations, max tracking error [{errs}] m"
+        )
     if args.output:
-        write_json_atomic({"format": "frpqp.runs", "version": 1, "library": str(args.library),
-                           "sequence": list(args.sequence), "runs": [r.to_json() for r in runs]}, args.output)
+        write_json_atomic(
+            {
+                "format": "frpqp.runs",
+                "version": 1,
+                "library": str(args.library),
+                "sequence": list(args.sequence),
+                "runs": [r.to_json() for r in runs],
+            },
+            args.output,
+        )
         _note(f"wrote {args.output}")
     return EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_INFEASIBLE
 
@@ -321,9 +378,13 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         elif kind == "separation":
             path = figures.plot_separation(sol, out / f"{stem}_separation.{args.format}")
         elif kind == "limits":
-            path = figures.plot_limits(sol, out / f"{stem}_limits.{args.format}",
-                                     v_max=args.v_max if args.v_max is not None else p.v_max,
-                                     a_max=args.a_max if args.a_max is not None else p.a_max, tau=args.tau)
+            path = figures.plot_limits(
+                sol,
+                out / f"{stem}_limits.{args.format}",
+                v_max=args.v_max if args.v_max is not None else p.v_max,
+                a_max=args.a_max if args.a_max is not None else p.a_max,
+                tau=args.tau,
+            )
         else:
             path = animation.animate(sol, out / f"{stem}.gif", frames=args.frames)
         _note(f"wrote {path}")
@@ -344,34 +405,61 @@ def _cmd_export(args: argparse.Namespace) -> int:
         from .io import load_library
 
         if not sequence:
-            raise InputError(f"{args.solution} is a library: give --sequence A B [C ...], the formations "
-                             "to fly in turn (e.g. --sequence line diamond wedge)")
+            raise InputError(
+                f"{args.solution} is a library: give --sequence A B [C ...], the formations "
+                "to fly in turn (e.g. --sequence line diamond wedge)"
+            )
         res = export_crazyswarm_sequence(
-            load_library(args.solution), sequence, args.output, hold=2.0 if args.hold is None else args.hold,
-            tau=args.tau, tol=args.tol, center=args.center, altitude=args.altitude, scale=args.scale,
-            offset=args.offset, names=args.names)
+            load_library(args.solution),
+            sequence,
+            args.output,
+            hold=2.0 if args.hold is None else args.hold,
+            tau=args.tau,
+            tol=args.tol,
+            center=args.center,
+            altitude=args.altitude,
+            scale=args.scale,
+            offset=args.offset,
+            names=args.names,
+        )
         holds = sum(1 for s in res.pieces.segments if s.kind == "hold")
-        _note(f"wrote {plural(len(res.paths), 'Crazyswarm CSV file')} and {res.summary.name} to {args.output}: "
-              f"{' -> '.join(res.formations)} ({plural(len(res.formations) - 1, 'reconfiguration')}, "
-              f"{plural(holds, 'hold')}), {plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 "
-              f"bytes a Crazyflie, {res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m")
+        _note(
+            f"wrote {plural(len(res.paths), 'Crazyswarm CSV file')} and {res.summary.name} to {args.output}: "
+            f"{' -> '.join(res.formations)} ({plural(len(res.formations) - 1, 'reconfiguration')}, "
+            f"{plural(holds, 'hold')}), {plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 "
+            f"bytes a Crazyflie, {res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m"
+        )
         return EXIT_OK
     if is_library:
-        raise InputError(f"{args.solution} is a library; export samples takes a solution document "
-                         "(export crazyswarm LIB.json --sequence ... flies a library)")
+        raise InputError(
+            f"{args.solution} is a library; export samples takes a solution document "
+            "(export crazyswarm LIB.json --sequence ... flies a library)"
+        )
     if sequence or getattr(args, "hold", None) is not None or getattr(args, "center", None) is not None:
-        raise InputError("--sequence, --hold and --center: only for a library document, "
-                         f"and {args.solution} is a solution")
+        raise InputError(
+            f"--sequence, --hold and --center: only for a library document, and {args.solution} is a solution"
+        )
     sol = load_solution(args.solution)
     if args.target == "crazyswarm":
-        res = export_crazyswarm(sol, args.output, names=args.names, tau=args.tau, tol=args.tol,
-                                altitude=args.altitude, scale=args.scale, offset=args.offset)
-        _note(f"wrote {plural(len(res.paths), 'Crazyswarm CSV file')} and {res.summary.name} to {args.output}: "
-              f"{plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 bytes a Crazyflie, "
-              f"{res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m")
+        res = export_crazyswarm(
+            sol,
+            args.output,
+            names=args.names,
+            tau=args.tau,
+            tol=args.tol,
+            altitude=args.altitude,
+            scale=args.scale,
+            offset=args.offset,
+        )
+        _note(
+            f"wrote {plural(len(res.paths), 'Crazyswarm CSV file')} and {res.summary.name} to {args.output}: "
+            f"{plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 bytes a Crazyflie, "
+            f"{res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m"
+        )
     else:
-        path = export_samples(sol, args.output, rate=args.rate, tau=args.tau, altitude=args.altitude,
-                              scale=args.scale, offset=args.offset)
+        path = export_samples(
+            sol, args.output, rate=args.rate, tau=args.tau, altitude=args.altitude, scale=args.scale, offset=args.offset
+        )
         _note(f"wrote {path}")
     return EXIT_OK
 
@@ -393,19 +481,24 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         dump_library(lib, out / "library.json")
         _note(f"wrote {out / 'library.json'}")
     for (a, b), r in lib.entries.items():
-        _note(f"  {a} -> {b}: J = {r.cost:.6g}, min separation {r.certificate.min_separation:.6g} m "
-              f"(eps {paper.eps:g}), {r.iterations} iterations")
+        _note(
+            f"  {a} -> {b}: J = {r.cost:.6g}, min separation {r.certificate.min_separation:.6g} m "
+            f"(eps {paper.eps:g}), {r.iterations} iterations"
+        )
     records = []
     with Progress(len(args.communication), "experiment", enable=_progress(args)) as bar:
         for communication in args.communication:
-            records.append(paper.experiment(seed=args.seed, wind=not args.no_wind,
-                                            communication=communication, library=lib))
+            records.append(
+                paper.experiment(seed=args.seed, wind=not args.no_wind, communication=communication, library=lib)
+            )
             bar.update()
     status = EXIT_OK
     for rec in records:
         err = np.linalg.norm(rec.actual - rec.desired, axis=-1)
-        _note(f"{rec.communication}: {rec.status} after {rec.t[-1]:.1f} s; modes {' -> '.join(rec.modes)}; "
-              f"max tracking error UAV1 {err[:, 0].max():.3f} m, virtual {err[:, 1:].max():.2e} m")
+        _note(
+            f"{rec.communication}: {rec.status} after {rec.t[-1]:.1f} s; modes {' -> '.join(rec.modes)}; "
+            f"max tracking error UAV1 {err[:, 0].max():.3f} m, virtual {err[:, 1:].max():.2e} m"
+        )
         if rec.status != "completed":
             status = EXIT_INFEASIBLE
         if not args.no_figures:
@@ -445,167 +538,237 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-progress", action="store_true", help="never draw progress bars")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
 
-    s = verbs.add_parser("solve", help="solve a problem document; write the solution document",
-                         description="Solve the FRP of a problem document (JSON) and write the certified "
-                                     "solution document.",
-                         **_fmt("  frpqp solve problem.json -o solution.json\n"
-                                "  frpqp solve problem.json --backend daqp,osqp > solution.json\n"
-                                "  frpqp solve show.json -o show_solution.json --assign\n"
-                                "  frpqp solve problem.json -o sol.json --tol 1e-8 --max-iter 200\n"
-                                "  frpqp solve limited.json -o fastest.json --min-time --rtol 0.005"))
+    s = verbs.add_parser(
+        "solve",
+        help="solve a problem document; write the solution document",
+        description="Solve the FRP of a problem document (JSON) and write the certified solution document.",
+        **_fmt(
+            "  frpqp solve problem.json -o solution.json\n"
+            "  frpqp solve problem.json --backend daqp,osqp > solution.json\n"
+            "  frpqp solve show.json -o show_solution.json --assign\n"
+            "  frpqp solve problem.json -o sol.json --tol 1e-8 --max-iter 200\n"
+            "  frpqp solve limited.json -o fastest.json --min-time --rtol 0.005"
+        ),
+    )
     s.add_argument("problem", metavar="PROBLEM.json")
     s.add_argument("-o", "--output", metavar="SOLUTION.json", help="solution file (default: stdout)")
-    s.add_argument("--backend", default="auto",
-                   help="QP backend, or a comma-separated list tried in order (default auto; "
-                        "auto: daqp for formation-size problems, osqp beyond)")
+    s.add_argument(
+        "--backend",
+        default="auto",
+        help="QP backend, or a comma-separated list tried in order (default auto; "
+        "auto: daqp for formation-size problems, osqp beyond)",
+    )
     s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
     s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
-    s.add_argument("--min-time", action="store_true",
-                   help="find the shortest T (within --rtol) that keeps the document's v_max and a_max")
+    s.add_argument(
+        "--min-time",
+        action="store_true",
+        help="find the shortest T (within --rtol) that keeps the document's v_max and a_max",
+    )
     s.add_argument("--rtol", type=float, default=0.01, help="relative accuracy of --min-time (default 0.01)")
-    s.add_argument("--method", choices=("auto", "central", "split"), default="auto",
-                   help="one central QP, one QP per vehicle, or auto (central for formations, split beyond)")
-    s.add_argument("--assign", action="store_true",
-                   help="assign the goals (min sum of squared distances); the solution holds the permutation")
-    s.add_argument("--no-unit-check", action="store_true",
-                   help="skip the checks of frpqp.units (moves needing > 1000 g, limits no trajectory meets)")
+    s.add_argument(
+        "--method",
+        choices=("auto", "central", "split"),
+        default="auto",
+        help="one central QP, one QP per vehicle, or auto (central for formations, split beyond)",
+    )
+    s.add_argument(
+        "--assign",
+        action="store_true",
+        help="assign the goals (min sum of squared distances); the solution holds the permutation",
+    )
+    s.add_argument(
+        "--no-unit-check",
+        action="store_true",
+        help="skip the checks of frpqp.units (moves needing > 1000 g, limits no trajectory meets)",
+    )
     s.add_argument("-q", "--quiet", action="store_true", help="no summary line on stderr")
     s.set_defaults(run=_cmd_solve)
 
-    lib = verbs.add_parser("library", help="build or show a reconfiguration library",
-                           description="Reconfiguration libraries: FRP solutions between formations.",
-                           **_fmt("  frpqp library build formations.json -o library.json\n"
-                                  "  frpqp library show library.json"))
+    lib = verbs.add_parser(
+        "library",
+        help="build or show a reconfiguration library",
+        description="Reconfiguration libraries: FRP solutions between formations.",
+        **_fmt("  frpqp library build formations.json -o library.json\n  frpqp library show library.json"),
+    )
     lib_verbs = lib.add_subparsers(dest="library_verb", metavar="ACTION", required=True)
     b = lib_verbs.add_parser(
-        "build", help="solve every ordered pair of formations (resumes an existing file)",
+        "build",
+        help="solve every ordered pair of formations (resumes an existing file)",
         description="Solve the FRP between every ordered pair of the formations of a formation-set "
-                    "document. The library file is rewritten after every edge, so an interrupted "
-                    "build resumes where it stopped.",
-        **_fmt("  frpqp library build formations.json -o library.json\n"
-               "  frpqp library build formations.json -o library.json --T 20 --eps 5 --pairs line:wedge\n"
-               "  frpqp library build formations3d.json -o library.json --ellipsoid 1 1 2\n"
-               "  frpqp library build formations.json -o library.json --workers 8\n"
-               "  frpqp library build formations.json -o library.json --scheduler tcp://10.0.0.5:8786\n"
-               "  frpqp library build formations.json -o library.json --scheduler local --workers 2"))
+        "document. The library file is rewritten after every edge, so an interrupted "
+        "build resumes where it stopped.",
+        **_fmt(
+            "  frpqp library build formations.json -o library.json\n"
+            "  frpqp library build formations.json -o library.json --T 20 --eps 5 --pairs line:wedge\n"
+            "  frpqp library build formations3d.json -o library.json --ellipsoid 1 1 2\n"
+            "  frpqp library build formations.json -o library.json --workers 8\n"
+            "  frpqp library build formations.json -o library.json --scheduler tcp://10.0.0.5:8786\n"
+            "  frpqp library build formations.json -o library.json --scheduler local --workers 2"
+        ),
+    )
     b.add_argument("formations", metavar="FORMATIONS.json")
-    b.add_argument("-o", "--output", metavar="LIB.json", required=True,
-                   help="library file (resumed if it exists)")
-    b.add_argument("--pairs", nargs="+", metavar="FROM:TO",
-                   help="edges to solve (default: every ordered pair)")
+    b.add_argument("-o", "--output", metavar="LIB.json", required=True, help="library file (resumed if it exists)")
+    b.add_argument("--pairs", nargs="+", metavar="FROM:TO", help="edges to solve (default: every ordered pair)")
     b.add_argument("--T", type=float, default=30.0, help="duration of every reconfiguration, s (default 30)")
     b.add_argument("--eps", type=float, default=10.0, help="minimum separation, m (default 10)")
     b.add_argument("--K", type=int, default=4, help="order of the input polynomial (default 4)")
     b.add_argument("--a-max", type=float, default=None, help="acceleration limit, m/s^2")
     b.add_argument("--v-max", type=float, default=None, help="speed limit, m/s")
     b.add_argument("--center", **_number_list("+", "X"), help="group center, absolute")
-    b.add_argument("--ellipsoid", **_number_list("+", "S"),
-                   help="axis scales of the separation norm ||(p_i - p_j) / S|| >= eps, one per axis "
-                        "(e.g. 1 1 2: twice the distance vertically); default a sphere")
-    b.add_argument("--backend", default="auto",
-                   help="QP backend (default auto: daqp for formation-size edges, osqp beyond)")
+    b.add_argument(
+        "--ellipsoid",
+        **_number_list("+", "S"),
+        help="axis scales of the separation norm ||(p_i - p_j) / S|| >= eps, one per axis "
+        "(e.g. 1 1 2: twice the distance vertically); default a sphere",
+    )
+    b.add_argument(
+        "--backend", default="auto", help="QP backend (default auto: daqp for formation-size edges, osqp beyond)"
+    )
     b.add_argument("--tol", type=float, default=1e-4)
     b.add_argument("--max-iter", type=int, default=100)
-    b.add_argument("--no-mirror", action="store_true",
-                   help="solve every edge (default: an edge whose reverse is solved is its time reversal)")
-    b.add_argument("--workers", type=int, default=None,
-                   help="processes (default: one per core; 1 solves in this process)")
-    b.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="Dask scheduler address (tcp://host:port), or 'local' for a local Dask cluster")
-    b.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
-                   help="seconds to wait for the scheduler (default 10)")
+    b.add_argument(
+        "--no-mirror",
+        action="store_true",
+        help="solve every edge (default: an edge whose reverse is solved is its time reversal)",
+    )
+    b.add_argument(
+        "--workers", type=int, default=None, help="processes (default: one per core; 1 solves in this process)"
+    )
+    b.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="Dask scheduler address (tcp://host:port), or 'local' for a local Dask cluster",
+    )
+    b.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the scheduler (default 10)",
+    )
     b.set_defaults(run=_cmd_library_build)
-    sh = lib_verbs.add_parser("show", help="list a library's edges and certificates",
-                              **_fmt("  frpqp library show library.json"))
+    sh = lib_verbs.add_parser(
+        "show", help="list a library's edges and certificates", **_fmt("  frpqp library show library.json")
+    )
     sh.add_argument("library", metavar="LIB.json")
     sh.set_defaults(run=_cmd_library_show)
 
     sim = verbs.add_parser(
-        "simulate", help="fly a formation sequence with a library (hybrid automaton, wind, lossy links)",
+        "simulate",
+        help="fly a formation sequence with a library (hybrid automaton, wind, lossy links)",
         description="Fly a sequence of formations with a library's reconfigurations: the hybrid "
-                    "automaton switches on its guards, the controller time-scales to the limits, "
-                    "one run per seed. Exit 1 if a run does not complete.",
-        **_fmt("  frpqp simulate library.json --sequence line diamond wedge rectangle line\n"
-               "  frpqp simulate library.json --sequence line wedge --wind 0.15 -0.1 --gust 0.2 "
-               "--wind-vehicles 0\n"
-               "  frpqp simulate library.json --sequence line diamond --communication async --loss 0.3 "
-               "--runs 16 --workers 4 -o runs.json\n"
-               "  frpqp simulate library.json --sequence line diamond --seeds 3 7 --scheduler tcp://head:8786"))
+        "automaton switches on its guards, the controller time-scales to the limits, "
+        "one run per seed. Exit 1 if a run does not complete.",
+        **_fmt(
+            "  frpqp simulate library.json --sequence line diamond wedge rectangle line\n"
+            "  frpqp simulate library.json --sequence line wedge --wind 0.15 -0.1 --gust 0.2 "
+            "--wind-vehicles 0\n"
+            "  frpqp simulate library.json --sequence line diamond --communication async --loss 0.3 "
+            "--runs 16 --workers 4 -o runs.json\n"
+            "  frpqp simulate library.json --sequence line diamond --seeds 3 7 --scheduler tcp://head:8786"
+        ),
+    )
     sim.add_argument("library", metavar="LIB.json")
-    sim.add_argument("--sequence", nargs="+", required=True, metavar="FORMATION",
-                     help="formations to fly, the first kept at t = 0")
+    sim.add_argument(
+        "--sequence", nargs="+", required=True, metavar="FORMATION", help="formations to fly, the first kept at t = 0"
+    )
     sim.add_argument("--runs", type=int, default=1, help="runs, with seeds 0..RUNS-1 (default 1)")
     sim.add_argument("--seeds", type=int, nargs="+", default=None, help="explicit seeds, one run each")
     sim.add_argument("--communication", choices=("sync", "async"), default="sync")
     sim.add_argument("--loss", type=float, default=0.2, help="message loss probability (async)")
     sim.add_argument("--wind", **_number_list("+", "A"), help="mean wind acceleration, m/s^2 per axis")
     sim.add_argument("--gust", type=float, default=0.0, help="gust standard deviation, m/s^2")
-    sim.add_argument("--wind-vehicles", type=int, nargs="+", default=None,
-                     help="vehicles in the wind (default all)")
+    sim.add_argument("--wind-vehicles", type=int, nargs="+", default=None, help="vehicles in the wind (default all)")
     sim.add_argument("--noise", type=float, default=0.0, help="sensor noise standard deviation (m, m/s)")
     sim.add_argument("--center", **_number_list("+", "X"), help="group center (default the library's)")
-    sim.add_argument("--v-max", type=float, default=None,
-                     help="speed limit for time scaling (default the library's)")
+    sim.add_argument("--v-max", type=float, default=None, help="speed limit for time scaling (default the library's)")
     sim.add_argument("--a-max", type=float, default=None, help="acceleration limit (default the library's)")
     sim.add_argument("--radius", type=float, default=None, help="guard ball radius, m (default eps/4)")
     sim.add_argument("--dt", type=float, default=0.02, help="step, s (default 0.02)")
     sim.add_argument("--hold", type=float, default=5.0, help="time kept in each formation, s (default 5)")
     sim.add_argument("--workers", type=int, default=1, help="processes (default 1: this process)")
-    sim.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                     help="Dask scheduler address, or 'local'")
-    sim.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
-                     help="seconds to wait for the scheduler (default 10)")
+    sim.add_argument("--scheduler", metavar="ADDRESS", default=None, help="Dask scheduler address, or 'local'")
+    sim.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the scheduler (default 10)",
+    )
     sim.add_argument("-o", "--output", metavar="RUNS.json", help="write the run summaries (JSON)")
     sim.set_defaults(run=_cmd_simulate)
 
-    pl = verbs.add_parser("plot", help="figures of a solution (paths, separation, limits, GIF, HTML viewer)",
-                          description="Draw a solution document's figures into a directory "
-                                      "(files, no windows); --kind html writes the offline 3-D viewer, "
-                                      "also of a library document.",
-                          **_fmt("  frpqp plot solution.json -o figures/\n"
-                                 "  frpqp plot solution.json -o figures/ --kind separation --format pdf\n"
-                                 "  frpqp plot solution.json -o figures/ --kind all --frames 30\n"
-                                 "  frpqp plot lib.json -o figures/ --kind html --sequence line diamond wedge"))
+    pl = verbs.add_parser(
+        "plot",
+        help="figures of a solution (paths, separation, limits, GIF, HTML viewer)",
+        description="Draw a solution document's figures into a directory "
+        "(files, no windows); --kind html writes the offline 3-D viewer, "
+        "also of a library document.",
+        **_fmt(
+            "  frpqp plot solution.json -o figures/\n"
+            "  frpqp plot solution.json -o figures/ --kind separation --format pdf\n"
+            "  frpqp plot solution.json -o figures/ --kind all --frames 30\n"
+            "  frpqp plot lib.json -o figures/ --kind html --sequence line diamond wedge"
+        ),
+    )
     pl.add_argument("solution", metavar="SOLUTION_OR_LIB.json")
     pl.add_argument("-o", "--output", metavar="DIR", required=True, help="output directory")
-    pl.add_argument("--kind", nargs="+", choices=(*_PLOTS, "all"), default=None,
-                    help="figures to draw (default paths separation limits)")
-    pl.add_argument("--format", default="png", choices=("png", "pdf", "svg"),
-                    help="file format (default png)")
+    pl.add_argument(
+        "--kind",
+        nargs="+",
+        choices=(*_PLOTS, "all"),
+        default=None,
+        help="figures to draw (default paths separation limits)",
+    )
+    pl.add_argument("--format", default="png", choices=("png", "pdf", "svg"), help="file format (default png)")
     pl.add_argument("--v-max", type=float, default=None, help="speed limit line (default the problem's)")
-    pl.add_argument("--a-max", type=float, default=None,
-                    help="acceleration limit line (default the problem's)")
+    pl.add_argument("--a-max", type=float, default=None, help="acceleration limit line (default the problem's)")
     pl.add_argument("--tau", type=float, default=1.0, help="time scale of the limits plot")
     pl.add_argument("--frames", type=int, default=60, help="frames of the GIF")
-    pl.add_argument("--sequence", nargs="+", metavar="FORMATION", default=None,
-                    help="with a library and --kind html: the sequence of formations the viewer plays")
+    pl.add_argument(
+        "--sequence",
+        nargs="+",
+        metavar="FORMATION",
+        default=None,
+        help="with a library and --kind html: the sequence of formations the viewer plays",
+    )
     pl.set_defaults(run=_cmd_plot)
 
-    ex = verbs.add_parser("export", help="files a fleet can fly (Crazyswarm CSV, sampled set points)",
-                          description="Export a solution document (or, for crazyswarm, a sequence of a "
-                                      "library's formations) for flight.",
-                          **_fmt("  frpqp export crazyswarm solution.json -o flight/\n"
-                                 "  frpqp export crazyswarm solution.json -o flight/ --tau 0.5 --scale 0.05 "
-                                 "--altitude 1.0\n"
-                                 "  frpqp export crazyswarm library.json --sequence line diamond wedge --hold 2 "
-                                 "-o flight/\n"
-                                 "  frpqp export samples solution.json -o setpoints.csv --rate 50"))
+    ex = verbs.add_parser(
+        "export",
+        help="files a fleet can fly (Crazyswarm CSV, sampled set points)",
+        description="Export a solution document (or, for crazyswarm, a sequence of a library's formations) for flight.",
+        **_fmt(
+            "  frpqp export crazyswarm solution.json -o flight/\n"
+            "  frpqp export crazyswarm solution.json -o flight/ --tau 0.5 --scale 0.05 "
+            "--altitude 1.0\n"
+            "  frpqp export crazyswarm library.json --sequence line diamond wedge --hold 2 "
+            "-o flight/\n"
+            "  frpqp export samples solution.json -o setpoints.csv --rate 50"
+        ),
+    )
     ex_verbs = ex.add_subparsers(dest="target", metavar="TARGET", required=True)
     for target, helptext, example in (
-        ("crazyswarm", "one uav_trajectory CSV per vehicle and summary.json (errors, memory used); a "
-                       "solution, or a library with --sequence (one trajectory for the whole sequence)",
-         "  frpqp export crazyswarm solution.json -o flight/ --tol 1e-3\n"
-         "  frpqp export crazyswarm solution.json -o flight/ --names cf1 cf2 cf3\n"
-         "  frpqp export crazyswarm library.json --sequence line diamond wedge --hold 2 -o flight/ "
-         "--scale 0.05 --center 0 0"),
-        ("samples", "one CSV of t, vehicle, position, velocity, acceleration at a rate",
-         "  frpqp export samples solution.json -o setpoints.csv --rate 100"),
+        (
+            "crazyswarm",
+            "one uav_trajectory CSV per vehicle and summary.json (errors, memory used); a "
+            "solution, or a library with --sequence (one trajectory for the whole sequence)",
+            "  frpqp export crazyswarm solution.json -o flight/ --tol 1e-3\n"
+            "  frpqp export crazyswarm solution.json -o flight/ --names cf1 cf2 cf3\n"
+            "  frpqp export crazyswarm library.json --sequence line diamond wedge --hold 2 -o flight/ "
+            "--scale 0.05 --center 0 0",
+        ),
+        (
+            "samples",
+            "one CSV of t, vehicle, position, velocity, acceleration at a rate",
+            "  frpqp export samples solution.json -o setpoints.csv --rate 100",
+        ),
     ):
         e = ex_verbs.add_parser(target, help=helptext, description=helptext, **_fmt(example))
-        e.add_argument("solution", metavar="SOLUTION.json|LIBRARY.json" if target == "crazyswarm"
-                       else "SOLUTION.json")
-        e.add_argument("-o", "--output", required=True,
-                       metavar="DIR" if target == "crazyswarm" else "FILE.csv")
+        e.add_argument("solution", metavar="SOLUTION.json|LIBRARY.json" if target == "crazyswarm" else "SOLUTION.json")
+        e.add_argument("-o", "--output", required=True, metavar="DIR" if target == "crazyswarm" else "FILE.csv")
         e.add_argument("--tau", type=float, default=1.0, help="time scale: solution time t flown at t / tau")
         e.add_argument("--scale", type=float, default=1.0, help="spatial scale (e.g. 0.05 for a lab)")
         e.add_argument("--offset", **_number_list("+", "X"), help="added to the scaled positions")
@@ -613,26 +776,42 @@ def build_parser() -> argparse.ArgumentParser:
         if target == "crazyswarm":
             e.add_argument("--tol", type=float, default=1e-3, help="position tolerance of the refit, m")
             e.add_argument("--names", nargs="+", default=None, help="file stems, one per vehicle")
-            e.add_argument("--sequence", nargs="+", default=None, metavar="FORMATION",
-                           help="library only: formations to fly in turn (a step that is not an edge is "
-                                "planned through the formation graph)")
-            e.add_argument("--hold", type=float, default=None,
-                           help="library only: hover seconds after every reconfiguration but the last "
-                                "(default 2; not scaled by --tau)")
-            e.add_argument("--center", **_number_list("+", "X"),
-                           help="library only: group center added to the edges (default the library's)")
+            e.add_argument(
+                "--sequence",
+                nargs="+",
+                default=None,
+                metavar="FORMATION",
+                help="library only: formations to fly in turn (a step that is not an edge is "
+                "planned through the formation graph)",
+            )
+            e.add_argument(
+                "--hold",
+                type=float,
+                default=None,
+                help="library only: hover seconds after every reconfiguration but the last "
+                "(default 2; not scaled by --tau)",
+            )
+            e.add_argument(
+                "--center",
+                **_number_list("+", "X"),
+                help="library only: group center added to the edges (default the library's)",
+            )
         else:
             e.add_argument("--rate", type=float, default=100.0, help="samples per second (default 100)")
         e.set_defaults(run=_cmd_export)
 
     pp = verbs.add_parser(
-        "paper", help="the paper's experiment end to end (library, runs, figures)",
+        "paper",
+        help="the paper's experiment end to end (library, runs, figures)",
         description="Build the paper's library (line, diamond, wedge, rectangle), fly the experiment "
-                    "with UAV1 in wind (synchronous and asynchronous switching) and write Figures 5, 6 "
-                    "and the automaton's state diagram.",
-        **_fmt("  frpqp paper -o out/\n"
-               "  frpqp paper -o out/ --communication async --seed 3\n"
-               "  frpqp paper -o out/ --library out/library.json --no-figures"))
+        "with UAV1 in wind (synchronous and asynchronous switching) and write Figures 5, 6 "
+        "and the automaton's state diagram.",
+        **_fmt(
+            "  frpqp paper -o out/\n"
+            "  frpqp paper -o out/ --communication async --seed 3\n"
+            "  frpqp paper -o out/ --library out/library.json --no-figures"
+        ),
+    )
     pp.add_argument("-o", "--output", metavar="DIR", default="out", help="output directory (default out)")
     pp.add_argument("--communication", nargs="+", choices=("sync", "async"), default=["sync", "async"])
     pp.add_argument("--seed", type=int, default=0)
@@ -686,8 +865,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # a bug: say so in one line, keep the traceback for --debug
         if debug:
             raise
-        _note(f"{PROG} {args.verb}: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
-              "(rerun with --debug and report the traceback)")
+        _note(
+            f"{PROG} {args.verb}: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+            "(rerun with --debug and report the traceback)"
+        )
         return EXIT_INTERNAL
 
 

@@ -19,14 +19,14 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
 from .errors import FrpqpError, InputError
 from .progress import Progress
 
-__all__ = ["DaskNotInstalledError", "ClusterError", "dask_executor", "executor_for", "map_tasks"]
+__all__ = ["DaskNotInstalledError", "ClusterError", "dask_executor", "executor_for", "map_tasks", "run_as_completed"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -47,9 +47,7 @@ def _client_class() -> Any:
     try:
         from distributed import Client
     except ImportError as exc:
-        raise DaskNotInstalledError(
-            "scheduler: Dask distributed is not installed; pip install 'frpqp[dask]'"
-        ) from exc
+        raise DaskNotInstalledError("scheduler: Dask distributed is not installed; pip install 'frpqp[dask]'") from exc
     return Client
 
 
@@ -92,14 +90,13 @@ def dask_executor(
             raise InputError(f"workers: expected a positive integer, got {n_workers!r}")
         from distributed import LocalCluster
 
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        )
         target: Any = cluster
     else:
         if not isinstance(address, str) or not _ADDRESS.match(address.strip()):
-            raise ClusterError(
-                f"scheduler: {address!r} is not a scheduler address; expected tcp://HOST:PORT"
-            )
+            raise ClusterError(f"scheduler: {address!r} is not a scheduler address; expected tcp://HOST:PORT")
         target = address.strip()
     try:
         try:
@@ -196,3 +193,48 @@ def map_tasks(
         finally:
             for fut in futures:
                 fut.cancel()
+
+
+def run_as_completed(
+    fn: Callable[[dict[str, Any]], Any],
+    tasks: list[dict[str, Any]],
+    record: Callable[[Any], None],
+    done: Callable[[], None],
+    executor: Executor | None,
+    workers: int | None,
+) -> None:
+    """``record(fn(task))``, then ``done()``, for every task: inline (``workers == 1``) or on an executor.
+
+    On an executor, the first failure cancels what has not started; every task that did
+    finish is recorded before the failure is raised.
+    """
+    if executor is None and workers == 1:
+        for task in tasks:
+            record(fn(task))
+            done()
+        return
+    own = executor is None
+    pool = ProcessPoolExecutor(max_workers=workers) if executor is None else executor
+    try:
+        futures: list[Future[Any]] = [pool.submit(fn, task) for task in tasks]
+        error: BaseException | None = None
+        try:
+            for fut in as_completed(futures):
+                if fut.cancelled():
+                    continue
+                exc = fut.exception()
+                if exc is None:
+                    record(fut.result())
+                    done()
+                elif error is None:
+                    error = exc
+                    for other in futures:
+                        other.cancel()
+        finally:
+            for fut in futures:
+                fut.cancel()
+        if error is not None:
+            raise error
+    finally:
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)

@@ -25,8 +25,15 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InputError, ShapeError
 
 __all__ = [
-    "Obstacle", "Sphere", "Cylinder", "obstacle_from_dict", "obstacle_to_dict", "coerce_obstacles", "check_outside",
-    "obstacle_arrays", "OBSTACLE_KINDS",
+    "Obstacle",
+    "Sphere",
+    "Cylinder",
+    "obstacle_from_dict",
+    "obstacle_to_dict",
+    "coerce_obstacles",
+    "check_outside",
+    "obstacle_arrays",
+    "OBSTACLE_KINDS",
 ]
 
 Array = NDArray[np.float64]
@@ -97,8 +104,10 @@ class Obstacle:
     def check_dim(self, dim: int) -> None:
         """Refuse an obstacle that does not fit positions of ``dim`` axes (:class:`ShapeError`)."""
         if self.center.size != dim:
-            raise ShapeError(f"center: a {type(self).__name__} in {dim}-D needs a center of shape ({dim},), "
-                             f"got ({self.center.size},)")
+            raise ShapeError(
+                f"center: a {type(self).__name__} in {dim}-D needs a center of shape ({dim},), "
+                f"got ({self.center.size},)"
+            )
 
     def distance(self, p: ArrayLike) -> Array:
         """Distance from points ``p`` (..., D) to the obstacle's center in its axes: shape (...)."""
@@ -112,8 +121,7 @@ class Obstacle:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Obstacle):
             return NotImplemented
-        return type(self) is type(other) and self.radius == other.radius and np.array_equal(self.center,
-                                                                                           other.center)
+        return type(self) is type(other) and self.radius == other.radius and np.array_equal(self.center, other.center)
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -237,8 +245,10 @@ def coerce_obstacles(obstacles: Any, dim: int, max_coordinate: float = math.inf)
                 raise InputError(f"expected a frpqp.Sphere, a frpqp.Cylinder or a dict, got {_what(o)}")
             o.check_dim(dim)
             if float(np.max(np.abs(o.center))) > max_coordinate or o.radius > max_coordinate:
-                raise InputError(f"a center coordinate or a radius beyond what frpqp accepts (<= {max_coordinate:g} m, "
-                                 f"got {o.describe()}); give positions in metres")
+                raise InputError(
+                    f"a center coordinate or a radius beyond what frpqp accepts (<= {max_coordinate:g} m, "
+                    f"got {o.describe()}); give positions in metres"
+                )
         except InputError as exc:
             raise type(exc)(f"obstacles[{k}]: {exc}") from None
         out.append(o)
@@ -252,8 +262,10 @@ def check_outside(obstacles: Sequence[Obstacle], p: Array, name: str) -> None:
         inside = np.flatnonzero(dist < o.radius)
         if inside.size:
             v = int(inside[np.argmin(dist[inside])])
-            raise InputError(f"{name}: vehicle {v} is {dist[v]:.6g} m from obstacle {k} ({o.describe()}), inside it; "
-                             "every vehicle must start and end outside the obstacles")
+            raise InputError(
+                f"{name}: vehicle {v} is {dist[v]:.6g} m from obstacle {k} ({o.describe()}), inside it; "
+                "every vehicle must start and end outside the obstacles"
+            )
 
 
 def obstacle_arrays(obstacles: Sequence[Obstacle], dim: int) -> tuple[Array, Array, Array]:

@@ -23,9 +23,22 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InputError
 
 __all__ = [
-    "legendre_to_monomial", "legendre_x_to_monomial", "affine_composition", "bernstein_on_parts", "horner",
-    "polyval", "derivative", "to_monomial", "squared_norm", "stacked_squares", "real_roots", "extrema", "bounds",
-    "poly_norm_max", "poly_norm_min", "PARTS",
+    "legendre_to_monomial",
+    "legendre_x_to_monomial",
+    "affine_composition",
+    "bernstein_on_parts",
+    "horner",
+    "polyval",
+    "derivative",
+    "to_monomial",
+    "squared_norm",
+    "stacked_squares",
+    "real_roots",
+    "extrema",
+    "bounds",
+    "poly_norm_max",
+    "poly_norm_min",
+    "PARTS",
 ]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike

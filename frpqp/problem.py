@@ -274,8 +274,7 @@ def _coerce_regions(regions: Any, n: int, d: int) -> tuple[Region, ...]:
         elif not isinstance(r, Region):
             if isinstance(r, (str, bytes)) or not hasattr(r, "__len__") or len(r) != 3:
                 raise InputError(
-                    "regions: each region is a Region, a dict or a (vehicle, lower, upper) tuple, "
-                    f"got {_describe(r)}"
+                    f"regions: each region is a Region, a dict or a (vehicle, lower, upper) tuple, got {_describe(r)}"
                 )
             r = Region(*r)
         if not 0 <= r.vehicle < n:
@@ -291,14 +290,17 @@ def _coerce_ellipsoid(ellipsoid: Any, d: int) -> tuple[float, ...] | None:
     if ellipsoid is None:
         return None
     if isinstance(ellipsoid, (str, bytes)) or not isinstance(ellipsoid, Iterable):
-        raise InputError(f"ellipsoid: expected None or a sequence of {d} positive axis scales, "
-                         f"got {_describe(ellipsoid)}")
+        raise InputError(
+            f"ellipsoid: expected None or a sequence of {d} positive axis scales, got {_describe(ellipsoid)}"
+        )
     scales = _finite_array(list(ellipsoid), "ellipsoid")
     if scales.shape != (d,):
         raise ShapeError(f"ellipsoid: expected {d} axis scales (one per axis, D = {d}), got shape {scales.shape}")
     if np.any(scales <= 0) or np.any(scales < 1e-3) or np.any(scales > 1e3):
-        raise InputError(f"ellipsoid: every axis scale must be positive, between 1e-3 and 1e3 (the shape; eps gives "
-                         f"the size), got {scales.tolist()}")
+        raise InputError(
+            f"ellipsoid: every axis scale must be positive, between 1e-3 and 1e3 (the shape; eps gives "
+            f"the size), got {scales.tolist()}"
+        )
     return tuple(float(x) for x in scales)
 
 
@@ -410,8 +412,9 @@ class Problem:
         if T <= 0:
             raise InputError(f"T: the duration must be positive, got {T}")
         if not 1e-6 <= T <= 1e9:
-            raise InputError(f"T: {T:g} s cannot be right (a reconfiguration lasts between 1e-6 s and 1e9 s); "
-                             "give T in seconds")
+            raise InputError(
+                f"T: {T:g} s cannot be right (a reconfiguration lasts between 1e-6 s and 1e9 s); give T in seconds"
+            )
         eps = _number(self.eps, "eps")
         if eps <= 0:
             raise InputError(f"eps: the minimum separation must be positive, got {eps}")
@@ -513,13 +516,15 @@ def check_magnitudes(problem: Problem) -> None:
             )
     T = problem.T
     with np.errstate(over="ignore", invalid="ignore"):
-        reach = np.stack([
-            np.linalg.norm(fin.p - init.p, axis=1),
-            np.linalg.norm(init.v, axis=1) * T,
-            np.linalg.norm(fin.v, axis=1) * T,
-            np.linalg.norm(init.a, axis=1) * T**2,
-            np.linalg.norm(fin.a, axis=1) * T**2,
-        ]).max(axis=0)
+        reach = np.stack(
+            [
+                np.linalg.norm(fin.p - init.p, axis=1),
+                np.linalg.norm(init.v, axis=1) * T,
+                np.linalg.norm(fin.v, axis=1) * T,
+                np.linalg.norm(init.a, axis=1) * T**2,
+                np.linalg.norm(fin.a, axis=1) * T**2,
+            ]
+        ).max(axis=0)
     i = int(np.argmax(reach))
     d = float(reach[i])
     speed, accel = d / T, d / T**2

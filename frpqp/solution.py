@@ -87,8 +87,10 @@ class Certificate:
         if self.region_vehicle >= 0:
             lines.append(f"region excess {self.region_violation:.3g} (vehicle {self.region_vehicle})")
         if self.obstacle_index >= 0:
-            lines.append(f"obstacle clearance {self.obstacle_clearance:.6g} (vehicle {self.obstacle_vehicle}, "
-                         f"obstacle {self.obstacle_index}, t = {self.obstacle_time:.4g} s)")
+            lines.append(
+                f"obstacle clearance {self.obstacle_clearance:.6g} (vehicle {self.obstacle_vehicle}, "
+                f"obstacle {self.obstacle_index}, t = {self.obstacle_time:.4g} s)"
+            )
         lines.append("holds" if self.holds else "DOES NOT HOLD")
         return "\n".join(lines)
 

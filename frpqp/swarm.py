@@ -23,8 +23,9 @@ Array = NDArray[np.float64]
 PROTOCOL = {"eps": 0.35, "T": 10.0, "K": 6, "dim": 3}
 
 
-def random_points(rng: np.random.Generator, n: int, side: float, eps: float, dim: int = 3,
-                  max_draws: int | None = None) -> Array:
+def random_points(
+    rng: np.random.Generator, n: int, side: float, eps: float, dim: int = 3, max_draws: int | None = None
+) -> Array:
     """N points uniform in [0, side]^dim, drawn one at a time, each kept if eps from all kept ones.
 
     Raises
@@ -39,8 +40,10 @@ def random_points(rng: np.random.Generator, n: int, side: float, eps: float, dim
     eps2 = eps * eps
     while count < n:
         if draws >= limit:
-            raise InputError(f"density: only {count} of {n} points at least {eps} apart fit after {draws} draws "
-                             f"in a cube of side {side:.3g}; lower the density")
+            raise InputError(
+                f"density: only {count} of {n} points at least {eps} apart fit after {draws} draws "
+                f"in a cube of side {side:.3g}; lower the density"
+            )
         p = rng.uniform(0.0, side, size=dim)
         draws += 1
         if count == 0 or np.min(np.sum((kept[:count] - p) ** 2, axis=1)) >= eps2:
@@ -62,11 +65,11 @@ def random_transition(n: int, density: float, seed: int, eps: float = PROTOCOL["
     return start, goal
 
 
-def protocol_problem(n: int, density: float, seed: int, a_max: float | None = None,
-                     **overrides: object) -> Problem:
+def protocol_problem(n: int, density: float, seed: int, a_max: float | None = None, **overrides: object) -> Problem:
     """The protocol's FRP problem for (n, density, seed), fixed assignment; ``overrides`` replace fields."""
     start, goal = random_transition(n, density, seed)
-    kwargs: dict[str, object] = dict(initial=start, final=goal, T=PROTOCOL["T"], eps=PROTOCOL["eps"],
-                                     K=PROTOCOL["K"], a_max=a_max)
+    kwargs: dict[str, object] = dict(
+        initial=start, final=goal, T=PROTOCOL["T"], eps=PROTOCOL["eps"], K=PROTOCOL["K"], a_max=a_max
+    )
     kwargs.update(overrides)
     return Problem(**kwargs)  # type: ignore[arg-type]

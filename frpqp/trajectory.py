@@ -170,8 +170,11 @@ class Trajectory:
         vc = derivative(pc)
         pr = self.problem
         worst = 0.0
-        for coef, ends in ((pc, (pr.initial.p, pr.final.p)), (vc, (pr.initial.v, pr.final.v)),
-                           (ac, (pr.initial.a, pr.final.a))):
+        for coef, ends in (
+            (pc, (pr.initial.p, pr.final.p)),
+            (vc, (pr.initial.v, pr.final.v)),
+            (ac, (pr.initial.a, pr.final.a)),
+        ):
             for t, target in zip((0.0, self.T), ends, strict=True):
                 got = polyval(coef, t)
                 worst = max(worst, float(np.max(np.abs(got - target)) / (1.0 + np.max(np.abs(target)))))

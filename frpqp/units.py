@@ -65,7 +65,9 @@ def check_units(problem: Problem) -> None:
         raise InfeasibleError(
             f"v_max: vehicle {i} moves {d:.6g} m in T = {T:.6g} s, a mean speed of {d / T:.6g} m/s "
             f"above v_max = {problem.v_max:g}; use T >= {d / problem.v_max:.6g} s or raise v_max",
-            kind="speed", vehicle=i, violation=d / T - problem.v_max,
+            kind="speed",
+            vehicle=i,
+            violation=d / T - problem.v_max,
         )
     rest = np.all(problem.initial.v == 0, axis=1) & np.all(problem.final.v == 0, axis=1)
     if not np.any(rest):
@@ -79,7 +81,9 @@ def check_units(problem: Problem) -> None:
             f"a_max: vehicle {i} moves {d:.6g} m rest to rest in T = {T:.6g} s, which needs at least "
             f"4 d / T^2 = {a_need:.6g} m/s^2 above a_max = {problem.a_max:g}; "
             f"use T >= {2.0 * np.sqrt(d / problem.a_max):.6g} s or raise a_max",
-            kind="accel", vehicle=i, violation=a_need - problem.a_max,
+            kind="accel",
+            vehicle=i,
+            violation=a_need - problem.a_max,
         )
     if problem.a_max is None and a_need > MAX_PLAUSIBLE_ACCEL:
         raise UnitsError(

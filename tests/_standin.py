@@ -32,8 +32,16 @@ def standin_solution(n: int = 4, dim: int = 2, K: int = 4, T: float = 20.0, seed
     problem = Problem(initial, final, T=T, eps=1.0, K=K, v_max=5.0, a_max=2.0, samples=20)
     cert = certify(Trajectory(problem, coef))
     history = [{"iteration": 1, "cost": 1.0, "violation": -0.5, "certified": True, "rows": 12}]
-    return Solution(problem=problem, coef=coef, certificate=cert, iterations=1, history=history,
-                    status="converged", solve_time=0.001, backend="standin")
+    return Solution(
+        problem=problem,
+        coef=coef,
+        certificate=cert,
+        iterations=1,
+        history=history,
+        status="converged",
+        solve_time=0.001,
+        backend="standin",
+    )
 
 
 def paper_solution(start: str = "line", goal: str = "diamond", **overrides: Any) -> Solution:

@@ -14,8 +14,14 @@ def aut():
 
 
 def test_modes_and_tables(aut):
-    assert aut.modes == ("keep:line", "keep:diamond", "keep:wedge",
-                         "reconf:line->diamond", "reconf:diamond->wedge", "reconf:wedge->line")
+    assert aut.modes == (
+        "keep:line",
+        "keep:diamond",
+        "keep:wedge",
+        "reconf:line->diamond",
+        "reconf:diamond->wedge",
+        "reconf:wedge->line",
+    )
     assert keep_mode("a") == "keep:a" and reconf_mode("a", "b") == "reconf:a->b"
     assert aut.next_mode[0, 1] == 3 and aut.next_mode[0, 2] == -1
     assert aut.target[3] == 1 and aut.source[3] == 0

@@ -43,8 +43,9 @@ def test_series_match_ode_integration(K):
     c = rng.normal(size=K + 1)
     p0, v0 = 1.5, -0.3
     P, V, A = b.series(c, p0, v0)
-    sol = solve_ivp(lambda t, y: [y[1], L.legval(2 * t / T - 1, c)], (0, T), [p0, v0], rtol=1e-12, atol=1e-12,
-                    dense_output=True)
+    sol = solve_ivp(
+        lambda t, y: [y[1], L.legval(2 * t / T - 1, c)], (0, T), [p0, v0], rtol=1e-12, atol=1e-12, dense_output=True
+    )
     t = np.linspace(0, T, 41)
     np.testing.assert_allclose(L.legval(2 * t / T - 1, P), sol.sol(t)[0], rtol=1e-8, atol=1e-8)
     np.testing.assert_allclose(L.legval(2 * t / T - 1, V), sol.sol(t)[1], rtol=1e-8, atol=1e-8)

@@ -32,8 +32,14 @@ def dense(traj: Trajectory, m: int = 20001):
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 6), d=st.sampled_from([1, 2, 3]), K=st.integers(4, 9),
-       T=st.floats(0.5, 60.0), spread=st.floats(0.1, 100.0))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(2, 6),
+    d=st.sampled_from([1, 2, 3]),
+    K=st.integers(4, 9),
+    T=st.floats(0.5, 60.0),
+    spread=st.floats(0.1, 100.0),
+)
 def test_certificate_matches_dense_sampling(seed, n, d, K, T, spread):
     traj = random_trajectory(seed, n, d, K, T, spread)
     cert = certify(traj)
@@ -48,7 +54,8 @@ def test_certificate_matches_dense_sampling(seed, n, d, K, T, spread):
     # Maxima: no sample above, attained at the reported time.
     assert cert.max_speed >= speed.max() - scale
     assert np.linalg.norm(traj.velocity(cert.speed_time)[cert.speed_vehicle]) == pytest.approx(
-        cert.max_speed, rel=1e-7, abs=scale)
+        cert.max_speed, rel=1e-7, abs=scale
+    )
     assert cert.max_accel >= accel.max() - scale
     # Region excess of vehicle 0: at least the sampled one.
     box = traj.problem.regions[0]
@@ -57,8 +64,13 @@ def test_certificate_matches_dense_sampling(seed, n, d, K, T, spread):
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), d=st.integers(1, 3), n=st.integers(1, 9), t0=st.floats(-5, 5),
-       length=st.floats(0.1, 20))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    d=st.integers(1, 3),
+    n=st.integers(1, 9),
+    t0=st.floats(-5, 5),
+    length=st.floats(0.1, 20),
+)
 def test_poly_norm_extrema_match_sampling(seed, d, n, t0, length):
     rng = np.random.default_rng(seed)
     c = rng.normal(size=(4, d, n)) / (1 + abs(t0) + length) ** np.arange(n)
@@ -97,16 +109,38 @@ def _full_certificate(traj: Trajectory):
 
 
 def _assert_same(a, b):
-    for name in ("min_separation", "time", "max_speed", "speed_time", "max_accel", "accel_time",
-                 "region_violation", "region_time", "boundary_error"):
+    for name in (
+        "min_separation",
+        "time",
+        "max_speed",
+        "speed_time",
+        "max_accel",
+        "accel_time",
+        "region_violation",
+        "region_time",
+        "boundary_error",
+    ):
         assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-12, abs=1e-12), name
     assert (a.pair, a.speed_vehicle, a.accel_vehicle, a.region_vehicle, a.holds) == (
-        b.pair, b.speed_vehicle, b.accel_vehicle, b.region_vehicle, b.holds)
+        b.pair,
+        b.speed_vehicle,
+        b.accel_vehicle,
+        b.region_vehicle,
+        b.holds,
+    )
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 12), d=st.sampled_from([1, 2, 3]), K=st.integers(4, 9),
-       T=st.floats(0.5, 60.0), spread=st.floats(0.1, 100.0), twins=st.booleans(), region=st.booleans())
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(2, 12),
+    d=st.sampled_from([1, 2, 3]),
+    K=st.integers(4, 9),
+    T=st.floats(0.5, 60.0),
+    spread=st.floats(0.1, 100.0),
+    twins=st.booleans(),
+    region=st.booleans(),
+)
 def test_pruned_certificate_equals_the_exhaustive_one(seed, n, d, K, T, spread, twins, region):
     """certify skips pairs, vehicles and region axes by Bernstein bounds: the certificate is the exhaustive one."""
     traj = random_trajectory(seed, n, d, K, T, spread, region)

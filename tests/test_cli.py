@@ -15,8 +15,19 @@ from frpqp import paper
 from frpqp.cli import build_parser, main
 from frpqp.io import dump_formations, dump_problem, load_library, load_solution, problem_to_dict, write_json_atomic
 
-VERBS = [[], ["solve"], ["library"], ["library", "build"], ["library", "show"], ["simulate"], ["plot"],
-         ["export"], ["export", "crazyswarm"], ["export", "samples"], ["paper"]]
+VERBS = [
+    [],
+    ["solve"],
+    ["library"],
+    ["library", "build"],
+    ["library", "show"],
+    ["simulate"],
+    ["plot"],
+    ["export"],
+    ["export", "crazyswarm"],
+    ["export", "samples"],
+    ["paper"],
+]
 
 
 @pytest.fixture(scope="module")
@@ -109,15 +120,18 @@ def test_infeasible_from_the_solver_exit_1(tmp_path, capsys):
     assert code == 1 and "infeasible" in one_line(err)
 
 
-@pytest.mark.parametrize("mutate, match", [
-    (lambda d: d.update(version=2), r"\$\.version: unsupported version 2"),
-    (lambda d: d["initial"]["p"][2].append(1.0), r"\$\.initial\.p\[2\]: expected 2 numbers, got 3"),
-    (lambda d: d.update(T="30"), r"\$\.T: expected a number"),
-    (lambda d: d.update(K=3), r"\$\.K: must be >= 4"),
-    (lambda d: d.update(eps=1000.0), r"\$\.initial: vehicles \d and \d are .* less than eps"),
-    (lambda d: d.update(colour="red"), r"\$\.colour: unknown field"),
-    (lambda d: d.update(T=1e-6), r"T: vehicle \d moves .*\(over 1000 g\)"),
-])
+@pytest.mark.parametrize(
+    "mutate, match",
+    [
+        (lambda d: d.update(version=2), r"\$\.version: unsupported version 2"),
+        (lambda d: d["initial"]["p"][2].append(1.0), r"\$\.initial\.p\[2\]: expected 2 numbers, got 3"),
+        (lambda d: d.update(T="30"), r"\$\.T: expected a number"),
+        (lambda d: d.update(K=3), r"\$\.K: must be >= 4"),
+        (lambda d: d.update(eps=1000.0), r"\$\.initial: vehicles \d and \d are .* less than eps"),
+        (lambda d: d.update(colour="red"), r"\$\.colour: unknown field"),
+        (lambda d: d.update(T=1e-6), r"T: vehicle \d moves .*\(over 1000 g\)"),
+    ],
+)
 def test_bad_problem_documents_exit_2_one_line(tmp_path, capsys, mutate, match):
     doc = _problem_doc()
     mutate(doc)
@@ -130,11 +144,14 @@ def test_bad_problem_documents_exit_2_one_line(tmp_path, capsys, mutate, match):
     assert re.search(match, line), line
 
 
-@pytest.mark.parametrize("text, match", [
-    ('{"format": "frpqp.problem", "version": 1, "initial": {"p": [[0, 0]', "truncated JSON"),
-    ("{not json}", "malformed JSON"),
-    ("[1, 2]", "expected a JSON object"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('{"format": "frpqp.problem", "version": 1, "initial": {"p": [[0, 0]', "truncated JSON"),
+        ("{not json}", "malformed JSON"),
+        ("[1, 2]", "expected a JSON object"),
+    ],
+)
 def test_malformed_files_exit_2(tmp_path, capsys, text, match):
     path = tmp_path / "p.json"
     path.write_text(text)
@@ -142,24 +159,34 @@ def test_malformed_files_exit_2(tmp_path, capsys, text, match):
     assert code == 2 and match in one_line(err) and "docs/file-formats.md" in err
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["solve", "missing.json"], "no such file (check the path)"),
-    (["solve"], "the following arguments are required: PROBLEM.json"),
-    (["solve", "{problem}", "--backend", "nosuch"], "unknown QP solver 'nosuch'"),
-    (["solve", "{problem}", "--max-iter", "0"], "max_iter: expected a positive integer"),
-    (["solve", "{problem}", "--tol", "x"], "argument --tol: invalid float value"),
-    (["frobnicate"], "invalid choice: 'frobnicate'"),
-    (["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line-wedge"],
-     "--pairs: expected FROM:TO"),
-    (["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line:hexagon"],
-     "unknown formation 'hexagon'"),
-    (["library", "show", "missing.json"], "no such file"),
-    (["export", "samples", "{solution}", "-o", "{tmp}/s.csv", "--rate", "-1"], "rate"),
-    (["simulate", "{solution}", "--sequence", "line", "diamond"], "$.format"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["solve", "missing.json"], "no such file (check the path)"),
+        (["solve"], "the following arguments are required: PROBLEM.json"),
+        (["solve", "{problem}", "--backend", "nosuch"], "unknown QP solver 'nosuch'"),
+        (["solve", "{problem}", "--max-iter", "0"], "max_iter: expected a positive integer"),
+        (["solve", "{problem}", "--tol", "x"], "argument --tol: invalid float value"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+        (
+            ["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line-wedge"],
+            "--pairs: expected FROM:TO",
+        ),
+        (
+            ["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line:hexagon"],
+            "unknown formation 'hexagon'",
+        ),
+        (["library", "show", "missing.json"], "no such file"),
+        (["export", "samples", "{solution}", "-o", "{tmp}/s.csv", "--rate", "-1"], "rate"),
+        (["simulate", "{solution}", "--sequence", "line", "diamond"], "$.format"),
+    ],
+)
 def test_user_errors_are_one_line_exit_2(files, tmp_path, capsys, argv, match):
-    subst = {"{problem}": files / "problem.json", "{formations}": files / "formations.json",
-             "{solution}": files / "solution.json"}
+    subst = {
+        "{problem}": files / "problem.json",
+        "{formations}": files / "formations.json",
+        "{solution}": files / "solution.json",
+    }
     argv = [str(subst.get(a, a)).replace("{tmp}", str(tmp_path)) for a in argv]
     code, out, err = run(argv, capsys)
     assert code == 2 and out == ""
@@ -177,9 +204,26 @@ def test_debug_shows_the_exception(files):
 @pytest.fixture(scope="module")
 def library(files):
     out = files / "lib.json"
-    assert main(["--no-progress", "library", "build", str(files / "formations.json"), "-o", str(out),
-                 "--workers", "1", "--pairs", "line:diamond", "diamond:line", "--center",
-                 *map(str, paper.center)]) == 0
+    assert (
+        main(
+            [
+                "--no-progress",
+                "library",
+                "build",
+                str(files / "formations.json"),
+                "-o",
+                str(out),
+                "--workers",
+                "1",
+                "--pairs",
+                "line:diamond",
+                "diamond:line",
+                "--center",
+                *map(str, paper.center),
+            ]
+        )
+        == 0
+    )
     return out
 
 
@@ -193,17 +237,55 @@ def test_library_build_and_show(library, capsys):
 
 def test_library_build_no_mirror_solves_both_ways(files, tmp_path, capsys):
     out = tmp_path / "lib.json"
-    code, _, err = run(["--no-progress", "library", "build", files / "formations.json", "-o", out, "--workers", "1",
-                        "--pairs", "line:diamond", "diamond:line", "--no-mirror"], capsys)
+    code, _, err = run(
+        [
+            "--no-progress",
+            "library",
+            "build",
+            files / "formations.json",
+            "-o",
+            out,
+            "--workers",
+            "1",
+            "--pairs",
+            "line:diamond",
+            "diamond:line",
+            "--no-mirror",
+        ],
+        capsys,
+    )
     assert code == 0, err
     assert all("time reversal" not in e.solver_status for e in load_library(out).entries.values())
 
 
 def test_simulate_writes_run_summaries(library, tmp_path, capsys):
     out = tmp_path / "runs.json"
-    code, _, err = run(["--no-progress", "simulate", library, "--sequence", "line", "diamond", "--runs", "2",
-                        "--dt", "0.05", "--hold", "1", "--wind", "0.1", "0", "--gust", "0.1",
-                        "--wind-vehicles", "0", "-o", out], capsys)
+    code, _, err = run(
+        [
+            "--no-progress",
+            "simulate",
+            library,
+            "--sequence",
+            "line",
+            "diamond",
+            "--runs",
+            "2",
+            "--dt",
+            "0.05",
+            "--hold",
+            "1",
+            "--wind",
+            "0.1",
+            "0",
+            "--gust",
+            "0.1",
+            "--wind-vehicles",
+            "0",
+            "-o",
+            out,
+        ],
+        capsys,
+    )
     assert code == 0, err
     doc = json.loads(out.read_text())
     assert [r["seed"] for r in doc["runs"]] == [0, 1]
@@ -217,20 +299,32 @@ def test_simulate_unknown_formation_exit_2(library, capsys):
 
 
 def test_export_crazyswarm_and_samples(files, tmp_path, capsys):
-    code, _, err = run(["export", "crazyswarm", files / "solution.json", "-o", tmp_path / "cf",
-                        "--names", "a", "b", "c", "d", "--scale", "0.05"], capsys)
+    code, _, err = run(
+        [
+            "export",
+            "crazyswarm",
+            files / "solution.json",
+            "-o",
+            tmp_path / "cf",
+            "--names",
+            "a",
+            "b",
+            "c",
+            "d",
+            "--scale",
+            "0.05",
+        ],
+        capsys,
+    )
     assert code == 0 and "max position error" in err
-    assert sorted(p.name for p in (tmp_path / "cf").iterdir()) == ["a.csv", "b.csv", "c.csv", "d.csv",
-                                                                   "summary.json"]
-    code, _, _ = run(["export", "samples", files / "solution.json", "-o", tmp_path / "s.csv", "--rate", "2"],
-                     capsys)
+    assert sorted(p.name for p in (tmp_path / "cf").iterdir()) == ["a.csv", "b.csv", "c.csv", "d.csv", "summary.json"]
+    code, _, _ = run(["export", "samples", files / "solution.json", "-o", tmp_path / "s.csv", "--rate", "2"], capsys)
     rows = (tmp_path / "s.csv").read_text().splitlines()
     assert code == 0 and rows[0].startswith("t,vehicle,x,y") and len(rows) == 1 + 4 * 61
 
 
 def test_plot_writes_files(files, tmp_path, capsys):
-    code, _, err = run(["plot", files / "solution.json", "-o", tmp_path, "--kind", "paths", "separation"],
-                       capsys)
+    code, _, err = run(["plot", files / "solution.json", "-o", tmp_path, "--kind", "paths", "separation"], capsys)
     assert code == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["solution_paths.png", "solution_separation.png"]
 
@@ -252,8 +346,7 @@ def test_paper_end_to_end(files, library, tmp_path, capsys):
 def test_console_script_in_a_subprocess(files, tmp_path):
     exe = shutil.which("frpqp", path=str(Path(sys.executable).parent))
     cmd = [exe] if exe else [sys.executable, "-m", "frpqp.cli"]
-    ok = subprocess.run([*cmd, "solve", str(files / "problem.json"), "-q"], capture_output=True, text=True,
-                        timeout=120)
+    ok = subprocess.run([*cmd, "solve", str(files / "problem.json"), "-q"], capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0, ok.stderr
     doc = json.loads(ok.stdout)
     expected = load_solution(files / "solution.json").pos_coeffs

@@ -25,8 +25,9 @@ PAIRS = [("line", "diamond"), ("diamond", "wedge"), ("wedge", "line")]
 
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1",
-                                  dashboard_address=None) as c:
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+    ) as c:
         yield c
 
 
@@ -63,19 +64,41 @@ def test_cli_library_build_through_scheduler_address(cluster, local_library, tmp
     dump_formations(paper.formations, forms)
     out = tmp_path / "lib.json"
     pairs = [f"{a}:{b}" for a, b in PAIRS]
-    code = main(["--no-progress", "library", "build", str(forms), "-o", str(out), "--pairs", *pairs,
-                 "--scheduler", cluster.scheduler_address, "--center", *map(str, paper.center)])
+    code = main(
+        [
+            "--no-progress",
+            "library",
+            "build",
+            str(forms),
+            "-o",
+            str(out),
+            "--pairs",
+            *pairs,
+            "--scheduler",
+            cluster.scheduler_address,
+            "--center",
+            *map(str, paper.center),
+        ]
+    )
     assert code == 0
     lib = load_library(out)
     # the CLI has no region flag: compare with a local build without UAV1's region
-    local = build_library(paper.formation_set(), PAIRS, T=paper.T, eps=paper.eps, K=paper.K,
-                          center=paper.center, workers=1)
+    local = build_library(
+        paper.formation_set(), PAIRS, T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, workers=1
+    )
     _same_library(lib, local)
 
 
 def test_simulation_batch_on_cluster_equals_local(client, local_library):
-    kw = dict(center=paper.center, v_max=paper.v_max, a_max=paper.a_max, dt=0.05, hold=1.0,
-              wind=[Wind((0,), [0.15, -0.1], gust=0.2, gust_time=3.0)], noise=0.01)
+    kw = dict(
+        center=paper.center,
+        v_max=paper.v_max,
+        a_max=paper.a_max,
+        dt=0.05,
+        hold=1.0,
+        wind=[Wind((0,), [0.15, -0.1], gust=0.2, gust_time=3.0)],
+        noise=0.01,
+    )
     seq = ["line", "diamond", "wedge"]
     local = simulate_batch(local_library, seq, [0, 1], **kw)
     remote = simulate_batch(local_library, seq, [0, 1], executor=client.get_executor(), **kw)
@@ -91,8 +114,10 @@ def test_map_tasks_keeps_order_and_reraises(client):
         map_tasks(abs, [1, "x"], executor=ex)
 
 
-@pytest.mark.parametrize("address, match", [("not an address!", "not a scheduler address"),
-                                            ("tcp://127.0.0.1:9", "no Dask scheduler answers")])
+@pytest.mark.parametrize(
+    "address, match",
+    [("not an address!", "not a scheduler address"), ("tcp://127.0.0.1:9", "no Dask scheduler answers")],
+)
 def test_bad_scheduler_is_a_cluster_error(address, match):
     with pytest.raises(ClusterError, match=match), dask_executor(address, timeout=1.0):
         pass
@@ -101,8 +126,19 @@ def test_bad_scheduler_is_a_cluster_error(address, match):
 def test_cli_bad_scheduler_is_one_line_exit_2(tmp_path, capsys):
     forms = tmp_path / "forms.json"
     dump_formations(paper.formations, forms)
-    code = main(["library", "build", str(forms), "-o", str(tmp_path / "l.json"), "--scheduler", "tcp://127.0.0.1:9",
-                 "--scheduler-timeout", "1"])
+    code = main(
+        [
+            "library",
+            "build",
+            str(forms),
+            "-o",
+            str(tmp_path / "l.json"),
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--scheduler-timeout",
+            "1",
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "no Dask scheduler answers" in err[0]
     assert not (tmp_path / "l.json").exists()

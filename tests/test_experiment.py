@@ -10,8 +10,17 @@ from frpqp.paper.run import BALL_RADIUS, paper_library
 
 pytestmark = pytest.mark.slow  # seconds each; make test-fast skips them
 
-VISITED = ["keep:line", "reconf:line->diamond", "keep:diamond", "reconf:diamond->wedge", "keep:wedge",
-           "reconf:wedge->rectangle", "keep:rectangle", "reconf:rectangle->line", "keep:line"]
+VISITED = [
+    "keep:line",
+    "reconf:line->diamond",
+    "keep:diamond",
+    "reconf:diamond->wedge",
+    "keep:wedge",
+    "reconf:wedge->rectangle",
+    "keep:rectangle",
+    "reconf:rectangle->line",
+    "keep:line",
+]
 
 
 @pytest.fixture(scope="module")
@@ -26,8 +35,10 @@ def sync(library):
 
 @pytest.fixture(scope="module")
 def asyncs(library):
-    return [paper.experiment(seed=s, communication="async", library=library, dt=0.05, hold=2.0, loss=0.3,
-                             delay=(0.05, 0.3)) for s in (1, 2)]
+    return [
+        paper.experiment(seed=s, communication="async", library=library, dt=0.05, hold=2.0, loss=0.3, delay=(0.05, 0.3))
+        for s in (1, 2)
+    ]
 
 
 def _target(mode):
@@ -141,8 +152,9 @@ def test_paper_without_matplotlib_is_an_install_hint(sync, tmp_path, monkeypatch
 
     lib = dump_library(sync.library, tmp_path / "lib.json")
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib now raises ImportError
-    code = main(["--no-progress", "paper", "-o", str(tmp_path / "out"), "--library", str(lib),
-                 "--communication", "sync"])
+    code = main(
+        ["--no-progress", "paper", "-o", str(tmp_path / "out"), "--library", str(lib), "--communication", "sync"]
+    )
     err = capsys.readouterr().err
     assert code == 2, err
     assert "pip install 'frpqp[plot]'" in err and "internal error" not in err

@@ -52,8 +52,7 @@ def flown(sol, s, tau, scale=1.0, offset=None, altitude=1.0):
 def test_crazyswarm_csv_reads_back_to_the_solution(tmp_path, sol4):
     tau = 0.5
     out = export_crazyswarm(sol4, tmp_path / "cf", names=paper.vehicles, tau=tau, altitude=1.5)
-    assert [p.name for p in out.paths] == ["UAV1_real.csv", "UAV2_virtual.csv", "UAV3_virtual.csv",
-                                           "UAV4_virtual.csv"]
+    assert [p.name for p in out.paths] == ["UAV1_real.csv", "UAV2_virtual.csv", "UAV3_virtual.csv", "UAV4_virtual.csv"]
     assert out.pieces.n_pieces == 2  # degree K + 2 = 6 fits one piece; the loader needs two rows
     summary = json.loads(out.summary.read_text())
     assert summary["max_position_error"] == out.max_error <= 1e-8

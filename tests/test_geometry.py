@@ -55,9 +55,11 @@ def dense_separation(sol: Any) -> float:
     best = np.inf
     for i in range(pr.n_vehicles):
         for j in range(i + 1, pr.n_vehicles):
+
             def f(s: float, i: int = i, j: int = j) -> float:
                 p = np.asarray(sol.position(s)) / scale
                 return float(np.linalg.norm(p[i] - p[j]))
+
             best = min(best, _refine(f, t, np.linalg.norm(q[:, i] - q[:, j], axis=1), pr.T))
     return best
 
@@ -70,8 +72,10 @@ def dense_clearance(sol: Any) -> float:
     best = np.inf
     for o in pr.obstacles:
         for i in range(pr.n_vehicles):
+
             def f(s: float, i: int = i, o: Any = o) -> float:
                 return float(o.distance(np.asarray(sol.position(s))[i]) - o.radius)
+
             best = min(best, _refine(f, t, o.distance(p[:, i]) - o.radius, pr.T))
     return best
 
@@ -130,15 +134,28 @@ def _obstacles_between(traj: Trajectory, dim: int, seed: int) -> list[Any]:
 def test_certificate_matches_dense_check_with_ellipsoid_and_obstacles(seed: int, dim: int) -> None:
     ell = (1.0, 1.5) if dim == 2 else (1.0, 0.7, 2.0)
     base = random_trajectory(seed, dim, ell, None)
-    traj = Trajectory(Problem(base.problem.initial, base.problem.final, T=base.T, eps=0.1, K=base.problem.K,
-                              ellipsoid=ell, obstacles=_obstacles_between(base, dim, seed)), base.coef)
+    traj = Trajectory(
+        Problem(
+            base.problem.initial,
+            base.problem.final,
+            T=base.T,
+            eps=0.1,
+            K=base.problem.K,
+            ellipsoid=ell,
+            obstacles=_obstacles_between(base, dim, seed),
+        ),
+        base.coef,
+    )
     assert_certified_like_dense(traj_as_solution(traj))
     # the pruned certificate is the exhaustive one
     fast, full = certify(traj), certificate_from(traj.problem, check(traj))
     for name in ("min_separation", "obstacle_clearance"):
         assert getattr(fast, name) == pytest.approx(getattr(full, name), rel=1e-12, abs=1e-12)
-    assert (fast.pair, fast.obstacle_vehicle, fast.obstacle_index) == (full.pair, full.obstacle_vehicle,
-                                                                         full.obstacle_index)
+    assert (fast.pair, fast.obstacle_vehicle, fast.obstacle_index) == (
+        full.pair,
+        full.obstacle_vehicle,
+        full.obstacle_index,
+    )
 
 
 @settings(max_examples=15, deadline=None)
@@ -203,8 +220,14 @@ def test_vehicles_go_around_spheres_and_cylinders(case: str, backend: str) -> No
 def test_split_steps_keep_obstacles_and_the_ellipsoid() -> None:
     start = np.array([[0.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 20.0, 1.0]])
     goal = np.array([[30.0, 0.0, 0.0], [30.0, 10.0, 0.0], [30.0, 20.0, 1.0]])
-    pr = Problem(start, goal, T=10, eps=2, ellipsoid=(1, 1, 2),
-                 obstacles=[Sphere([15.0, 0.5, 0.3], 3.0), Cylinder([20.0, 9.0], 2.0), Cylinder([15.0, 20.0], 2.0)])
+    pr = Problem(
+        start,
+        goal,
+        T=10,
+        eps=2,
+        ellipsoid=(1, 1, 2),
+        obstacles=[Sphere([15.0, 0.5, 0.3], 3.0), Cylinder([20.0, 9.0], 2.0), Cylinder([15.0, 20.0], 2.0)],
+    )
     for method in ("central", "split"):
         sol = run_scp(pr, SCPOptions(method=method))
         assert sol.certificate.holds and sol.certificate.obstacle_clearance >= 0
@@ -212,8 +235,10 @@ def test_split_steps_keep_obstacles_and_the_ellipsoid() -> None:
 
 
 def test_a_single_vehicle_through_a_center_goes_around_deterministically() -> None:
-    runs = [frpqp.solve([[0.0, 0.0]], [[20.0, 0.0]], T=10, eps=1, obstacles=[Sphere([10.0, 0.0], 3.0)],
-                        backend="auto") for _ in range(2)]
+    runs = [
+        frpqp.solve([[0.0, 0.0]], [[20.0, 0.0]], T=10, eps=1, obstacles=[Sphere([10.0, 0.0], 3.0)], backend="auto")
+        for _ in range(2)
+    ]
     assert all(r.certificate.holds for r in runs)
     assert np.array_equal(runs[0].coef, runs[1].coef)
     assert runs[0].certificate.obstacle_clearance == pytest.approx(0.0, abs=1e-3)  # tight: around, not far out
@@ -230,11 +255,22 @@ def test_without_ellipsoid_and_obstacles_nothing_changes() -> None:
 
 
 def test_an_obstacle_that_cannot_be_passed_is_named() -> None:
-    with pytest.raises(InfeasibleError, match=r"vehicle 0 comes within .* m of obstacle 0 \(Sphere at \[10\.0, 0\.0\], "
-                                              r"radius 5\) at t = .* s, .* m inside it; .*relax that region.*moving "
-                                              r"the obstacle") as exc:
-        frpqp.solve([[0.0, 0.0]], [[20.0, 0.0]], T=30, eps=10, obstacles=[Sphere([10.0, 0.0], 5.0)],
-                    regions=[frpqp.Region(0, [-1, -1], [21, 1])], backend="auto", max_iter=20)
+    with pytest.raises(
+        InfeasibleError,
+        match=r"vehicle 0 comes within .* m of obstacle 0 \(Sphere at \[10\.0, 0\.0\], "
+        r"radius 5\) at t = .* s, .* m inside it; .*relax that region.*moving "
+        r"the obstacle",
+    ) as exc:
+        frpqp.solve(
+            [[0.0, 0.0]],
+            [[20.0, 0.0]],
+            T=30,
+            eps=10,
+            obstacles=[Sphere([10.0, 0.0], 5.0)],
+            regions=[frpqp.Region(0, [-1, -1], [21, 1])],
+            backend="auto",
+            max_iter=20,
+        )
     e = exc.value
     assert e.kind == "obstacle" and e.vehicle == 0 and e.obstacle == 0 and e.violation > 0 and 0 < e.time < 30
 
@@ -242,17 +278,30 @@ def test_an_obstacle_that_cannot_be_passed_is_named() -> None:
 def test_a_region_blocked_swap_suggests_relaxing_the_region() -> None:
     box = ([-1.0, -1.0], [21.0, 1.0])
     with pytest.raises(InfeasibleError, match=r"rides its region's bound .*: relax that region, or try a larger T"):
-        frpqp.solve([[0.0, 0.0], [20.0, 0.0]], [[20.0, 0.0], [0.0, 0.0]], T=30, eps=10, backend="auto",
-                    regions=[frpqp.Region(0, *box), frpqp.Region(1, *box)], max_iter=20)
+        frpqp.solve(
+            [[0.0, 0.0], [20.0, 0.0]],
+            [[20.0, 0.0], [0.0, 0.0]],
+            T=30,
+            eps=10,
+            backend="auto",
+            regions=[frpqp.Region(0, *box), frpqp.Region(1, *box)],
+            max_iter=20,
+        )
 
 
 def test_separation_failures_say_the_ellipsoid_norm() -> None:
     with pytest.raises(InfeasibleError, match=r"in the ellipsoid norm \(axis scales \[1\.0, 1\.0, 3\.0\]\)"):
         # two vehicles that must swap through a tube too narrow for the ellipsoid
-        frpqp.solve([[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]], [[20.0, 0.0, 0.0], [0.0, 0.0, 0.0]], T=30, eps=10,
-                    ellipsoid=(1, 1, 3), regions=[frpqp.Region(0, [-1, -1, -1], [21, 1, 1]),
-                                                   frpqp.Region(1, [-1, -1, -1], [21, 1, 1])],
-                    backend="auto", max_iter=10)
+        frpqp.solve(
+            [[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]],
+            [[20.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+            T=30,
+            eps=10,
+            ellipsoid=(1, 1, 3),
+            regions=[frpqp.Region(0, [-1, -1, -1], [21, 1, 1]), frpqp.Region(1, [-1, -1, -1], [21, 1, 1])],
+            backend="auto",
+            max_iter=10,
+        )
 
 
 # --------------------------------------------------------------------------- bad inputs
@@ -261,20 +310,38 @@ S3 = np.array([[0.0, 0.0, 0.0], [30.0, 0.0, 0.0]])
 G3 = np.array([[0.0, 30.0, 0.0], [30.0, 30.0, 0.0]])
 
 BAD: list[tuple[dict[str, Any], type[Exception], str]] = [  # ids: BAD_IDS, rows of docs/bad-inputs.md
-    ({"obstacles": [Sphere([0.3, 0.0, 0.0], 1.0)]}, InputError,
-     r"^initial: vehicle 0 is 0\.3 m from obstacle 0 \(Sphere at \[0\.3, 0\.0, 0\.0\], radius 1\)"),
-    ({"obstacles": [Sphere([50.0, 50.0, 50.0], 1.0), Cylinder([30.2, 30.0], 0.5)]}, InputError,
-     r"^final: vehicle 1 is 0\.2 m from obstacle 1 \(Cylinder at \[30\.2, 30\.0\], radius 0\.5\)"),
+    (
+        {"obstacles": [Sphere([0.3, 0.0, 0.0], 1.0)]},
+        InputError,
+        r"^initial: vehicle 0 is 0\.3 m from obstacle 0 \(Sphere at \[0\.3, 0\.0, 0\.0\], radius 1\)",
+    ),
+    (
+        {"obstacles": [Sphere([50.0, 50.0, 50.0], 1.0), Cylinder([30.2, 30.0], 0.5)]},
+        InputError,
+        r"^final: vehicle 1 is 0\.2 m from obstacle 1 \(Cylinder at \[30\.2, 30\.0\], radius 0\.5\)",
+    ),
     ({"obstacles": 5}, InputError, r"^obstacles: expected a sequence of obstacles .* got 5"),
     ({"obstacles": ["ball"]}, InputError, r"^obstacles\[0\]: expected a frpqp\.Sphere"),
-    ({"obstacles": [{"kind": "sphere", "center": [9.0, 9.0, 9.0], "radius": 0.0}]}, InputError,
-     r"^obstacles\[0\]: radius: must be positive and finite, got 0"),
-    ({"obstacles": [{"kind": "box", "center": [9.0, 9.0, 9.0], "radius": 1.0}]}, InputError,
-     r"^obstacles\[0\]: kind: expected one of \['cylinder', 'sphere'\], got 'box'"),
-    ({"obstacles": [Sphere([9.0, 9.0], 1.0)]}, ShapeError,
-     r"^obstacles\[0\]: center: a Sphere in 3-D needs a center of shape \(3,\), got \(2,\)"),
-    ({"obstacles": [{"kind": "sphere", "center": [9.0, 9.0, 1e13], "radius": 1.0}]}, InputError,
-     r"^obstacles\[0\]: a center coordinate or a radius beyond what frpqp accepts"),
+    (
+        {"obstacles": [{"kind": "sphere", "center": [9.0, 9.0, 9.0], "radius": 0.0}]},
+        InputError,
+        r"^obstacles\[0\]: radius: must be positive and finite, got 0",
+    ),
+    (
+        {"obstacles": [{"kind": "box", "center": [9.0, 9.0, 9.0], "radius": 1.0}]},
+        InputError,
+        r"^obstacles\[0\]: kind: expected one of \['cylinder', 'sphere'\], got 'box'",
+    ),
+    (
+        {"obstacles": [Sphere([9.0, 9.0], 1.0)]},
+        ShapeError,
+        r"^obstacles\[0\]: center: a Sphere in 3-D needs a center of shape \(3,\), got \(2,\)",
+    ),
+    (
+        {"obstacles": [{"kind": "sphere", "center": [9.0, 9.0, 1e13], "radius": 1.0}]},
+        InputError,
+        r"^obstacles\[0\]: a center coordinate or a radius beyond what frpqp accepts",
+    ),
     ({"ellipsoid": (1.0, 2.0)}, ShapeError, r"^ellipsoid: expected 3 axis scales \(one per axis, D = 3\), got shape"),
     ({"ellipsoid": (1.0, 0.0, 2.0)}, InputError, r"^ellipsoid: every axis scale must be positive"),
     ({"ellipsoid": (1.0, -1.0, 2.0)}, InputError, r"^ellipsoid: every axis scale must be positive"),
@@ -285,9 +352,20 @@ BAD: list[tuple[dict[str, Any], type[Exception], str]] = [  # ids: BAD_IDS, rows
 
 
 BAD_IDS = [
-    "start-inside-sphere", "goal-inside-cylinder", "obstacles-int", "obstacle-string", "obstacle-radius-zero",
-    "obstacle-kind-unknown", "obstacle-center-shape", "obstacle-far", "ellipsoid-length", "ellipsoid-zero",
-    "ellipsoid-negative", "ellipsoid-nan", "ellipsoid-bool", "ellipsoid-scalar",
+    "start-inside-sphere",
+    "goal-inside-cylinder",
+    "obstacles-int",
+    "obstacle-string",
+    "obstacle-radius-zero",
+    "obstacle-kind-unknown",
+    "obstacle-center-shape",
+    "obstacle-far",
+    "ellipsoid-length",
+    "ellipsoid-zero",
+    "ellipsoid-negative",
+    "ellipsoid-nan",
+    "ellipsoid-bool",
+    "ellipsoid-scalar",
 ]
 
 
@@ -305,22 +383,29 @@ def test_every_bad_geometry_case_is_documented() -> None:
 
 
 def test_an_ellipsoid_can_make_the_ends_too_close() -> None:
-    with pytest.raises(SeparationError, match=r"^initial: vehicles 0 and 1 are 7\.5 apart in the ellipsoid norm "
-                                              r"\(axis scales \[1\.0, 1\.0, 2\.0\]\), less than eps = 10"):
-        frpqp.solve([[0.0, 0.0, 0.0], [0.0, 0.0, 15.0]], [[9.0, 0.0, 0.0], [9.0, 0.0, 15.0]], T=10, eps=10,
-                    ellipsoid=(1, 1, 2))
+    with pytest.raises(
+        SeparationError,
+        match=r"^initial: vehicles 0 and 1 are 7\.5 apart in the ellipsoid norm "
+        r"\(axis scales \[1\.0, 1\.0, 2\.0\]\), less than eps = 10",
+    ):
+        frpqp.solve(
+            [[0.0, 0.0, 0.0], [0.0, 0.0, 15.0]], [[9.0, 0.0, 0.0], [9.0, 0.0, 15.0]], T=10, eps=10, ellipsoid=(1, 1, 2)
+        )
 
 
-@pytest.mark.parametrize(("make", "match"), [
-    (lambda: Sphere([0.0, 0.0], -1.0), r"^radius: must be positive and finite, got -1"),
-    (lambda: Sphere([0.0, 0.0], float("inf")), r"^radius: must be positive and finite"),
-    (lambda: Sphere([0.0, 0.0], True), r"^radius: expected a number, got True"),
-    (lambda: Sphere([0.0, float("nan")], 1.0), r"^center: contains NaN or inf"),
-    (lambda: Sphere("abc", 1.0), r"^center: expected an array of numbers, got a string"),
-    (lambda: Sphere(np.zeros((1, 2)), 1.0), r"^center: expected a 1-D array of coordinates"),
-    (lambda: Sphere([[0.0, 1.0]], 1.0), r"^center: expected an array of numbers"),
-    (lambda: Cylinder([0.0, 0.0, 1.0], 1.0), r"^center: a Cylinder's center is its axis's \(x, y\)"),
-])
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: Sphere([0.0, 0.0], -1.0), r"^radius: must be positive and finite, got -1"),
+        (lambda: Sphere([0.0, 0.0], float("inf")), r"^radius: must be positive and finite"),
+        (lambda: Sphere([0.0, 0.0], True), r"^radius: expected a number, got True"),
+        (lambda: Sphere([0.0, float("nan")], 1.0), r"^center: contains NaN or inf"),
+        (lambda: Sphere("abc", 1.0), r"^center: expected an array of numbers, got a string"),
+        (lambda: Sphere(np.zeros((1, 2)), 1.0), r"^center: expected a 1-D array of coordinates"),
+        (lambda: Sphere([[0.0, 1.0]], 1.0), r"^center: expected an array of numbers"),
+        (lambda: Cylinder([0.0, 0.0, 1.0], 1.0), r"^center: a Cylinder's center is its axis's \(x, y\)"),
+    ],
+)
 def test_obstacles_refuse_bad_fields(make: Any, match: str) -> None:
     with pytest.raises(InputError, match=match):
         make()
@@ -343,16 +428,25 @@ def test_obstacle_classes() -> None:
 def geo_solution() -> Any:
     start = np.array([[0.0, 0.0, 0.0], [0.0, 10.0, 0.0]])
     goal = np.array([[30.0, 0.0, 0.0], [30.0, 10.0, 0.0]])
-    return frpqp.solve(start, goal, T=10, eps=2, ellipsoid=(1, 1, 2), backend="auto",
-                       obstacles=[Sphere([15.0, 0.5, 0.3], 3.0), Cylinder([20.0, 9.0], 2.0)])
+    return frpqp.solve(
+        start,
+        goal,
+        T=10,
+        eps=2,
+        ellipsoid=(1, 1, 2),
+        backend="auto",
+        obstacles=[Sphere([15.0, 0.5, 0.3], 3.0), Cylinder([20.0, 9.0], 2.0)],
+    )
 
 
 def test_problem_and_solution_documents_round_trip_bit_for_bit(geo_solution: Any, tmp_path: Path) -> None:
     pr = geo_solution.problem
     doc = problem_to_dict(pr)
     assert doc["ellipsoid"] == [1.0, 1.0, 2.0]
-    assert doc["obstacles"] == [{"kind": "sphere", "center": [15.0, 0.5, 0.3], "radius": 3.0},
-                                {"kind": "cylinder", "center": [20.0, 9.0], "radius": 2.0}]
+    assert doc["obstacles"] == [
+        {"kind": "sphere", "center": [15.0, 0.5, 0.3], "radius": 3.0},
+        {"kind": "cylinder", "center": [20.0, 9.0], "radius": 2.0},
+    ]
     text = dump_problem(pr, tmp_path / "p.json").read_text()
     again = load_problem(tmp_path / "p.json")
     assert again.ellipsoid == pr.ellipsoid and again.obstacles == pr.obstacles
@@ -376,18 +470,22 @@ def test_old_documents_without_the_new_fields_still_load(geo_solution: Any) -> N
     assert back.certificate == plain.certificate and back.problem.obstacles == () and back.problem.ellipsoid is None
 
 
-@pytest.mark.parametrize(("path", "value", "match"), [
-    (("ellipsoid",), [1.0, 1.0], r"\$\.ellipsoid: expected 3 numbers, got 2"),
-    (("ellipsoid",), [1.0, 0.0, 1.0], r"\$\.ellipsoid\[1\]: every axis scale must be positive"),
-    (("obstacles",), {"kind": "sphere"}, r"\$\.obstacles: expected an array, got an object"),
-    (("obstacles", 0, "kind"), "box", r"\$\.obstacles\[0\]\.kind: expected one of"),
-    (("obstacles", 0, "radius"), -1.0, r"\$\.obstacles\[0\]\.radius: must be positive"),
-    (("obstacles", 1, "center"), [1.0, 2.0, 3.0], r"\$\.obstacles\[1\]\.center: expected 2 numbers, got 3"),
-    (("obstacles", 0, "center"), [0.0, 0.0, 0.0], r"\$\.initial: vehicle 0 is .* m from obstacle 0"),
-    (("obstacles", 0, "colour"), "red", r"\$\.obstacles\[0\]\.colour: unknown field"),
-])
-def test_problem_documents_name_bad_geometry_fields(geo_solution: Any, path: tuple[Any, ...], value: Any,
-                                                    match: str) -> None:
+@pytest.mark.parametrize(
+    ("path", "value", "match"),
+    [
+        (("ellipsoid",), [1.0, 1.0], r"\$\.ellipsoid: expected 3 numbers, got 2"),
+        (("ellipsoid",), [1.0, 0.0, 1.0], r"\$\.ellipsoid\[1\]: every axis scale must be positive"),
+        (("obstacles",), {"kind": "sphere"}, r"\$\.obstacles: expected an array, got an object"),
+        (("obstacles", 0, "kind"), "box", r"\$\.obstacles\[0\]\.kind: expected one of"),
+        (("obstacles", 0, "radius"), -1.0, r"\$\.obstacles\[0\]\.radius: must be positive"),
+        (("obstacles", 1, "center"), [1.0, 2.0, 3.0], r"\$\.obstacles\[1\]\.center: expected 2 numbers, got 3"),
+        (("obstacles", 0, "center"), [0.0, 0.0, 0.0], r"\$\.initial: vehicle 0 is .* m from obstacle 0"),
+        (("obstacles", 0, "colour"), "red", r"\$\.obstacles\[0\]\.colour: unknown field"),
+    ],
+)
+def test_problem_documents_name_bad_geometry_fields(
+    geo_solution: Any, path: tuple[Any, ...], value: Any, match: str
+) -> None:
     doc = problem_to_dict(geo_solution.problem)
     target: Any = doc
     for key in path[:-1]:
@@ -412,11 +510,20 @@ def test_a_library_with_ellipsoid_and_obstacles_round_trips(tmp_path: Path) -> N
     from frpqp.hybrid.library import build_library
     from frpqp.io import dump_library, load_library
 
-    forms = [Formation("row", [[-10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]),
-             Formation("column", [[0.0, -10.0, 0.0], [0.0, 10.0, 0.0]])]
+    forms = [
+        Formation("row", [[-10.0, 0.0, 0.0], [10.0, 0.0, 0.0]]),
+        Formation("column", [[0.0, -10.0, 0.0], [0.0, 10.0, 0.0]]),
+    ]
     center = [100.0, 50.0, 10.0]
-    lib = build_library(forms, T=10, eps=4, center=center, ellipsoid=(1, 1, 2), workers=1,
-                        obstacles=[Sphere([100.0, 50.0, 10.0], 2.0), Cylinder([105.0, 55.0], 1.0)])
+    lib = build_library(
+        forms,
+        T=10,
+        eps=4,
+        center=center,
+        ellipsoid=(1, 1, 2),
+        workers=1,
+        obstacles=[Sphere([100.0, 50.0, 10.0], 2.0), Cylinder([105.0, 55.0], 1.0)],
+    )
     assert lib.params["ellipsoid"] == [1.0, 1.0, 2.0]
     assert lib.params["obstacles"][1] == {"kind": "cylinder", "center": [105.0, 55.0], "radius": 1.0}
     edge = lib[("row", "column")]
@@ -443,11 +550,32 @@ def test_cli_library_build_takes_an_ellipsoid(tmp_path: Path) -> None:
     from frpqp.cli import main
     from frpqp.io import dump_formations, load_library
 
-    dump_formations({"row": [[-10.0, 0.0, 0.0], [10.0, 0.0, 0.0]], "column": [[0.0, -10.0, 0.0], [0.0, 10.0, 0.0]]},
-                    tmp_path / "f.json")
+    dump_formations(
+        {"row": [[-10.0, 0.0, 0.0], [10.0, 0.0, 0.0]], "column": [[0.0, -10.0, 0.0], [0.0, 10.0, 0.0]]},
+        tmp_path / "f.json",
+    )
     out = tmp_path / "lib.json"
-    assert main(["--no-progress", "library", "build", str(tmp_path / "f.json"), "-o", str(out), "--T", "10",
-                 "--eps", "4", "--ellipsoid", "1", "1", "2"]) == 0
+    assert (
+        main(
+            [
+                "--no-progress",
+                "library",
+                "build",
+                str(tmp_path / "f.json"),
+                "-o",
+                str(out),
+                "--T",
+                "10",
+                "--eps",
+                "4",
+                "--ellipsoid",
+                "1",
+                "1",
+                "2",
+            ]
+        )
+        == 0
+    )
     lib = load_library(out)
     assert lib.params["ellipsoid"] == [1.0, 1.0, 2.0]
     assert all(e.problem.ellipsoid == (1.0, 1.0, 2.0) and e.certificate.holds for e in lib.entries.values())
@@ -457,8 +585,10 @@ def test_cli_solves_documents_with_obstacles(geo_solution: Any, tmp_path: Path, 
     from frpqp.cli import main
 
     dump_problem(geo_solution.problem, tmp_path / "p.json")
-    assert main(["--no-progress", "solve", str(tmp_path / "p.json"), "-o", str(tmp_path / "s.json"),
-                 "--backend", "auto"]) == 0
+    assert (
+        main(["--no-progress", "solve", str(tmp_path / "p.json"), "-o", str(tmp_path / "s.json"), "--backend", "auto"])
+        == 0
+    )
     err = capsys.readouterr().err
     assert "(ellipsoid norm)" in err and "obstacle clearance" in err
     assert load_solution(tmp_path / "s.json").certificate.holds
@@ -468,8 +598,14 @@ def test_figures_draw_obstacles_and_the_scaled_separation(geo_solution: Any, tmp
     pytest.importorskip("matplotlib")
     from frpqp.viz.figures import plot_paths, plot_separation
 
-    flat = frpqp.solve([[0.0, 0.0], [0.0, 8.0]], [[20.0, 0.0], [20.0, 8.0]], T=10, eps=2, backend="auto",
-                       obstacles=[Sphere([10.0, 0.2], 3.0), Cylinder([12.0, 8.0], 2.0)])
+    flat = frpqp.solve(
+        [[0.0, 0.0], [0.0, 8.0]],
+        [[20.0, 0.0], [20.0, 8.0]],
+        T=10,
+        eps=2,
+        backend="auto",
+        obstacles=[Sphere([10.0, 0.2], 3.0), Cylinder([12.0, 8.0], 2.0)],
+    )
     for sol, name in ((flat, "flat.png"), (geo_solution, "space.png")):
         assert plot_paths(sol, tmp_path / name).stat().st_size > 1000
     assert plot_separation(geo_solution, tmp_path / "sep.png").stat().st_size > 1000
@@ -483,8 +619,10 @@ def test_viewer_reads_the_obstacles_and_ellipsoid(geo_solution: Any, tmp_path: P
     assert m is not None
     (seg,) = json.loads(m.group(1))["clips"][0]["segments"]
     assert seg["ellipsoid"] == [1.0, 1.0, 2.0]
-    assert seg["obstacles"] == [{"kind": "sphere", "center": [15.0, 0.5, 0.3], "radius": 3.0},
-                                {"kind": "cylinder", "center": [20.0, 9.0], "radius": 2.0}]
+    assert seg["obstacles"] == [
+        {"kind": "sphere", "center": [15.0, 0.5, 0.3], "radius": 3.0},
+        {"kind": "cylinder", "center": [20.0, 9.0], "radius": 2.0},
+    ]
 
 
 def test_culling_works_in_the_ellipsoid_norm() -> None:

@@ -10,8 +10,15 @@ from frpqp.hybrid.library import Library, build_library
 
 @pytest.fixture(scope="module")
 def base():
-    return build_library(paper.formation_set(), [("line", "diamond")], workers=1, T=paper.T, eps=paper.eps,
-                         center=paper.center, regions=[paper.region])
+    return build_library(
+        paper.formation_set(),
+        [("line", "diamond")],
+        workers=1,
+        T=paper.T,
+        eps=paper.eps,
+        center=paper.center,
+        regions=[paper.region],
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,8 +43,15 @@ def _library(base, weights, broken=()):
 
 
 def test_cheapest_path_for_a_non_adjacent_command(base):
-    lib = _library(base, {("line", "diamond"): (1.0, 30.0), ("diamond", "wedge"): (1.0, 30.0),
-                          ("line", "wedge"): (5.0, 10.0), ("wedge", "rectangle"): (0.0, 30.0)})
+    lib = _library(
+        base,
+        {
+            ("line", "diamond"): (1.0, 30.0),
+            ("diamond", "wedge"): (1.0, 30.0),
+            ("line", "wedge"): (5.0, 10.0),
+            ("wedge", "rectangle"): (0.0, 30.0),
+        },
+    )
     g = FormationGraph(lib)
     assert g.shortest_path("line", "wedge") == (["line", "diamond", "wedge"], 2.0)
     assert g.shortest_path("line", "rectangle") == (["line", "diamond", "wedge", "rectangle"], 2.0)
@@ -50,8 +64,11 @@ def test_cheapest_path_for_a_non_adjacent_command(base):
 
 
 def test_uncertified_edges_are_left_out(base):
-    lib = _library(base, {("line", "diamond"): (1.0, 30.0), ("diamond", "wedge"): (1.0, 30.0),
-                          ("line", "wedge"): (0.5, 30.0)}, broken={("line", "wedge")})
+    lib = _library(
+        base,
+        {("line", "diamond"): (1.0, 30.0), ("diamond", "wedge"): (1.0, 30.0), ("line", "wedge"): (0.5, 30.0)},
+        broken={("line", "wedge")},
+    )
     assert FormationGraph(lib).shortest_path("line", "wedge")[0] == ["line", "diamond", "wedge"]
 
 

@@ -414,8 +414,7 @@ KNOWN_ESCAPES: tuple[tuple[type[Exception], str], ...] = ()  # none left: both f
 @given(data=st.data())
 def test_fuzz_random_arrays_into_solve(data):
     shape = data.draw(
-        st.sampled_from([(4, 2), (3, 2), (2, 3), (5, 1)])
-        | hnp.array_shapes(min_dims=0, max_dims=3, max_side=4)
+        st.sampled_from([(4, 2), (3, 2), (2, 3), (5, 1)]) | hnp.array_shapes(min_dims=0, max_dims=3, max_side=4)
     )
     elements = data.draw(st.sampled_from([_anything, _plausible]))
     p0 = data.draw(hnp.arrays(np.float64, shape, elements=elements))
@@ -575,9 +574,7 @@ def test_no_loader_ever_unpickles(tmp_path, monkeypatch):
     monkeypatch.setattr(np, "load", refuse)
     monkeypatch.setattr(np.lib.format, "read_array", refuse)
     assert problem_to_dict(load_problem(tmp_path / "p.json")) == problem_to_dict(sol.problem)
-    assert list(load_formations(tmp_path / "f.json")) == list(
-        formations_to_dict(paper.formation_set())["formations"]
-    )
+    assert list(load_formations(tmp_path / "f.json")) == list(formations_to_dict(paper.formation_set())["formations"])
     np.testing.assert_array_equal(load_solution(tmp_path / "s.json").pos_coeffs, sol.pos_coeffs)
     assert list(load_library(tmp_path / "l.json").entries) == [("line", "diamond")]
     coeffs, durations = read_crazyswarm_csv(tmp_path / "cf" / "vehicle0.csv")
@@ -628,9 +625,7 @@ def test_same_output_in_two_fresh_processes():
     runs = []
     for seed in ("1", "2"):
         env = {**os.environ, "PYTHONHASHSEED": seed}
-        res = subprocess.run(
-            [sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=120
-        )
+        res = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=120)
         assert res.returncode == 0, res.stderr
         runs.append(json.loads(res.stdout.strip().splitlines()[-1]))
     _same(runs[0], runs[1])

@@ -52,8 +52,14 @@ def rich_problem():
     return Problem(
         Configuration(p0, rng.normal(size=(3, 3)), rng.normal(size=(3, 3))),
         Configuration(p1, v=rng.normal(size=(3, 3))),
-        T=12.5, eps=2.0, K=6, W=[1.0, 2.0, 0.5], a_max=3.0, v_max=4.0,
-        regions=[Region(1, [-5.0, -5.0, -5.0], [50.0, 50.0, 50.0])], samples=33,
+        T=12.5,
+        eps=2.0,
+        K=6,
+        W=[1.0, 2.0, 0.5],
+        a_max=3.0,
+        v_max=4.0,
+        regions=[Region(1, [-5.0, -5.0, -5.0], [50.0, 50.0, 50.0])],
+        samples=33,
     )
 
 
@@ -74,7 +80,13 @@ def test_problem_round_trip(tmp_path, make):
         assert getattr(loaded, name) == getattr(problem, name)
     np.testing.assert_array_equal(loaded.W, problem.W)
     assert (loaded.T, loaded.eps, loaded.K, loaded.a_max, loaded.v_max, loaded.samples) == (
-        problem.T, problem.eps, problem.K, problem.a_max, problem.v_max, problem.samples)
+        problem.T,
+        problem.eps,
+        problem.K,
+        problem.a_max,
+        problem.v_max,
+        problem.samples,
+    )
     assert len(loaded.regions) == len(problem.regions)
     for a, b in zip(loaded.regions, problem.regions, strict=True):
         assert a.vehicle == b.vehicle
@@ -84,8 +96,14 @@ def test_problem_round_trip(tmp_path, make):
 
 
 def test_problem_defaults_are_optional():
-    doc = {"format": "frpqp.problem", "version": VERSION, "initial": {"p": [[0, 0], [20, 0]]},
-           "final": {"p": [[0, 20], [20, 20]]}, "T": 10, "eps": 5}
+    doc = {
+        "format": "frpqp.problem",
+        "version": VERSION,
+        "initial": {"p": [[0, 0], [20, 0]]},
+        "final": {"p": [[0, 20], [20, 20]]},
+        "T": 10,
+        "eps": 5,
+    }
     problem = load_problem(doc)
     assert problem.K == 4 and problem.regions == () and problem.a_max is None
     np.testing.assert_array_equal(problem.initial.v, 0.0)
@@ -113,7 +131,10 @@ def test_solution_round_trip(tmp_path, solution):
     assert loaded.cost == solution.cost
     assert loaded.certificate == solution.certificate
     assert (loaded.status, loaded.iterations, loaded.solve_time) == (
-        solution.status, solution.iterations, solution.solve_time)
+        solution.status,
+        solution.iterations,
+        solution.solve_time,
+    )
     assert loaded.history == solution.history and loaded.backend == "standin"
     # the record evaluates without re-solving, as the original does
     t = np.linspace(0, solution.T, 17)
@@ -121,8 +142,7 @@ def test_solution_round_trip(tmp_path, solution):
         np.testing.assert_allclose(getattr(loaded, name)(t), getattr(solution, name)(t), atol=1e-12)
     assert loaded.position(3.0).shape == (4, 2)
     # a loaded solution saves to the same document
-    assert solution_to_dict(load_solution(dump_solution(loaded, tmp_path / "again.json"))) == \
-        solution_to_dict(solution)
+    assert solution_to_dict(load_solution(dump_solution(loaded, tmp_path / "again.json"))) == solution_to_dict(solution)
 
 
 def test_solution_without_legendre_coefficients(solution_doc):
@@ -305,7 +325,14 @@ PROBLEM_CASES = [
     (("initial", "p", 1), [42.5, 57.5], r"\$\.initial: vehicles 0 and 1 are 0 apart, less than eps"),
     (("initial", "v"), [[0, 0]] * 3, r"\$\.initial\.v: expected 4 entries, got 3"),
     (("final", "p"), [[0, 0, 0]] * 4, r"\$\.final\.p\[0\]: expected 2 numbers, got 3"),
-    (("final", "a", ), [[0, 0]] * 5, r"\$\.final\.a: expected 4 entries, got 5"),
+    (
+        (
+            "final",
+            "a",
+        ),
+        [[0, 0]] * 5,
+        r"\$\.final\.a: expected 4 entries, got 5",
+    ),
     (("W",), -1.0, r"\$\.W: weights must be positive"),
     (("W",), [1, 1, 1], r"\$\.W: expected 4 numbers, got 3"),
     (("W",), [[1, 1]] * 3, r"\$\.W: expected 4 entries, got 3"),
@@ -379,8 +406,7 @@ SOLUTION_CASES = [
     (("pos_coeffs", 1, 0), [0.0] * 6, r"\$\.pos_coeffs\[1\]\[0\]: expected 7 numbers, got 6"),
     (("cost",), -1.0, r"\$\.cost: the input energy cannot be negative"),
     (("cost",), 123.0, r"\$\.cost: 123 is not the energy of the coefficients"),
-    (("legendre_coeffs", 0, 1), [0.0] * 5,
-     r"\$\.legendre_coeffs\[0\]\[1\]: does not give \$\.accel_coeffs\[0\]\[1\]"),
+    (("legendre_coeffs", 0, 1), [0.0] * 5, r"\$\.legendre_coeffs\[0\]\[1\]: does not give \$\.accel_coeffs\[0\]\[1\]"),
     (("legendre_coeffs",), "x", r"\$\.legendre_coeffs: expected a 3-D array"),
     (("cost",), None, r"\$\.cost: expected a number, got null"),
     (("status",), 3, r"\$\.status: expected a string, got a number"),
@@ -411,14 +437,22 @@ def test_malformed_solution(solution_doc, keys, value, match):
 @pytest.mark.parametrize(
     "keys, delta, match",
     [
-        (("pos_coeffs", 2, 1, 4), 1e-3,
-         r"\$\.pos_coeffs\[2\]\[1\]\[4\]: does not integrate accel_coeffs twice"),
-        (("pos_coeffs", 1, 0, 0), 0.5,
-         r"\$\.pos_coeffs\[1\]\[0\]\[0\]: does not match \$\.problem\.initial\.p\[1\]\[0\]"),
-        (("pos_coeffs", 3, 1, 1), 0.5,
-         r"\$\.pos_coeffs\[3\]\[1\]\[1\]: does not match \$\.problem\.initial\.v\[3\]\[1\]"),
-        (("problem", "final", "p", 2, 0), 0.5,
-         r"\$\.pos_coeffs\[2\]: p\(T\) = .* does not reach \$\.problem\.final\.p\[2\]\[0\]"),
+        (("pos_coeffs", 2, 1, 4), 1e-3, r"\$\.pos_coeffs\[2\]\[1\]\[4\]: does not integrate accel_coeffs twice"),
+        (
+            ("pos_coeffs", 1, 0, 0),
+            0.5,
+            r"\$\.pos_coeffs\[1\]\[0\]\[0\]: does not match \$\.problem\.initial\.p\[1\]\[0\]",
+        ),
+        (
+            ("pos_coeffs", 3, 1, 1),
+            0.5,
+            r"\$\.pos_coeffs\[3\]\[1\]\[1\]: does not match \$\.problem\.initial\.v\[3\]\[1\]",
+        ),
+        (
+            ("problem", "final", "p", 2, 0),
+            0.5,
+            r"\$\.pos_coeffs\[2\]: p\(T\) = .* does not reach \$\.problem\.final\.p\[2\]\[0\]",
+        ),
     ],
 )
 def test_solution_that_does_not_belong_to_its_problem(solution_doc, keys, delta, match):
@@ -446,9 +480,27 @@ def only_frpqp_errors(loader, doc):
 
 
 @FUZZ
-@given(doc=st.dictionaries(st.sampled_from(["format", "version", "initial", "final", "T", "eps", "dimension",
-                                             "formations", "problem", "certificate", "cost"]),
-                           json_values, max_size=8))
+@given(
+    doc=st.dictionaries(
+        st.sampled_from(
+            [
+                "format",
+                "version",
+                "initial",
+                "final",
+                "T",
+                "eps",
+                "dimension",
+                "formations",
+                "problem",
+                "certificate",
+                "cost",
+            ]
+        ),
+        json_values,
+        max_size=8,
+    )
+)
 def test_fuzz_random_documents(doc):
     for loader in LOADERS:
         only_frpqp_errors(loader, doc)
@@ -508,8 +560,11 @@ def test_fuzz_mutated_documents(which, data):
 @FUZZ
 @given(
     field=st.sampled_from([("initial", "p"), ("final", "v"), ("W",), ("regions", 0, "lower")]),
-    arr=hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=3, max_side=5),
-                   elements=st.floats(allow_nan=True, allow_infinity=True, width=64)),
+    arr=hnp.arrays(
+        np.float64,
+        hnp.array_shapes(min_dims=0, max_dims=3, max_side=5),
+        elements=st.floats(allow_nan=True, allow_infinity=True, width=64),
+    ),
 )
 def test_fuzz_random_arrays(field, arr):
     doc = problem_to_dict(rich_problem())
@@ -520,8 +575,11 @@ def test_fuzz_random_arrays(field, arr):
 @FUZZ
 @given(
     which=st.sampled_from([("accel_coeffs",), ("pos_coeffs",), ("pos_coeffs", 1), ("certificate", "pair")]),
-    arr=hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=4, max_side=4),
-                   elements=st.floats(allow_nan=True, allow_infinity=True, width=64)),
+    arr=hnp.arrays(
+        np.float64,
+        hnp.array_shapes(min_dims=0, max_dims=4, max_side=4),
+        elements=st.floats(allow_nan=True, allow_infinity=True, width=64),
+    ),
 )
 def test_fuzz_random_arrays_in_solutions(which, arr):
     doc = copy.deepcopy(VALID[2][1])
@@ -530,8 +588,13 @@ def test_fuzz_random_arrays_in_solutions(which, arr):
 
 
 @FUZZ
-@given(arr=hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=3, max_side=5),
-                      elements=st.floats(allow_nan=True, allow_infinity=True, width=64)))
+@given(
+    arr=hnp.arrays(
+        np.float64,
+        hnp.array_shapes(min_dims=0, max_dims=3, max_side=5),
+        elements=st.floats(allow_nan=True, allow_infinity=True, width=64),
+    )
+)
 def test_fuzz_random_arrays_in_formations(arr):
     doc = formations_doc()
     doc["formations"]["wedge"] = arr.tolist()
@@ -557,9 +620,13 @@ def test_written_files_get_the_umask_mode(tmp_path):
         sol = frpqp.solve_problem(paper.problem("line", "diamond"))
         lib_file = LibraryFile(tmp_path / "lib.json")
         paper_library([("line", "diamond")], workers=1, store=lib_file)
-        paths = [dump_problem(sol.problem, tmp_path / "p.json"), dump_solution(sol, tmp_path / "s.json"),
-                 lib_file.path, to_html(sol, tmp_path / "v.html"),
-                 *export_crazyswarm(sol, tmp_path / "cf").paths]
+        paths = [
+            dump_problem(sol.problem, tmp_path / "p.json"),
+            dump_solution(sol, tmp_path / "s.json"),
+            lib_file.path,
+            to_html(sol, tmp_path / "v.html"),
+            *export_crazyswarm(sol, tmp_path / "cf").paths,
+        ]
     finally:
         os.umask(old)
     for p in paths:

@@ -182,8 +182,15 @@ def test_resume_refuses_other_parameters(reference, tmp_path):
 def test_infeasible_edges_are_recorded_not_raised():
     forms = {"a": [[0.0, 0.0], [20.0, 0.0]], "b": [[20.0, 0.0], [0.0, 0.0]]}
     # A head-on swap in 1 s with eps 15 while both must stay in tight boxes: no certified solution.
-    lib = build_library(forms, [("a", "b")], workers=1, T=1.0, eps=15.0, max_iter=5,
-                        regions=[(0, [-1.0, -1.0], [21.0, 1.0]), (1, [-1.0, -1.0], [21.0, 1.0])])
+    lib = build_library(
+        forms,
+        [("a", "b")],
+        workers=1,
+        T=1.0,
+        eps=15.0,
+        max_iter=5,
+        regions=[(0, [-1.0, -1.0], [21.0, 1.0]), (1, [-1.0, -1.0], [21.0, 1.0])],
+    )
     assert ("a", "b") in lib.failures and ("a", "b") not in lib
     with pytest.raises(KeyError, match="infeasible"):
         lib[("a", "b")]

@@ -68,6 +68,6 @@ def test_make_demo_installs_no_development_toolchain():
     from pathlib import Path
 
     make = (Path(__file__).resolve().parent.parent / "Makefile").read_text()
-    demo_stamp = make[make.index("$(DEMO): pyproject.toml"):].split("\n\n")[0]
+    demo_stamp = make[make.index("$(DEMO): pyproject.toml") :].split("\n\n")[0]
     assert '-e ".[plot]"' in demo_stamp and "dev" not in demo_stamp
     assert "demo: $(DEMO)" in make

@@ -21,11 +21,13 @@ def _grid(n: int = 101) -> Grid:
 def test_dips_refine_a_parabola_exactly_and_count_end_points():
     g = _grid()
     s = g.s
-    dist = np.stack([
-        1.0 + (s - 0.30371) ** 2,  # one interior dip, off the grid points
-        2.0 + (s - 0.2) ** 2 * (s - 0.8) ** 2,  # two dips
-        5.0 - s,  # falling: the end point is its minimum
-    ])
+    dist = np.stack(
+        [
+            1.0 + (s - 0.30371) ** 2,  # one interior dip, off the grid points
+            2.0 + (s - 0.2) ** 2 * (s - 0.8) ** 2,  # two dips
+            5.0 - s,  # falling: the end point is its minimum
+        ]
+    )
     dips = g._dips(dist, 2)
     np.testing.assert_allclose(dips[0], 0.30371, atol=1e-12)  # the parabola through 3 points is exact
     assert np.all(np.abs(np.sort(dips[1]) - [0.2, 0.8]) < 0.25 * g.h)

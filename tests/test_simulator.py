@@ -57,8 +57,15 @@ def test_virtual_vehicles_track_within_1e_3():
 
 def test_wind_offset_of_the_slow_loop_and_saturation():
     mean = np.array([0.3, -0.2])
-    out = track(lambda t: (0.0, 0.0, 0.0), np.zeros((1, 2, 2)), dt=0.05, steps=600, omega_n=[1.0, W],
-                eta=0.7, wind=[Wind((0,), mean)])
+    out = track(
+        lambda t: (0.0, 0.0, 0.0),
+        np.zeros((1, 2, 2)),
+        dt=0.05,
+        steps=600,
+        omega_n=[1.0, W],
+        eta=0.7,
+        wind=[Wind((0,), mean)],
+    )
     np.testing.assert_allclose(out.p[0, 0], mean / 1.0**2, rtol=1e-3)  # steady error w / omega_n^2
     np.testing.assert_allclose(out.p[0, 1], 0.0, atol=1e-12)  # no wind on vehicle 1
     # A far-off start: the actuator limit caps the acceleration.

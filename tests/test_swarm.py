@@ -17,8 +17,13 @@ from frpqp.trajectory import Trajectory
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 40), K=st.integers(4, 8), radius=st.floats(0.05, 3.0),
-       windows=st.integers(1, 24))
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(2, 40),
+    K=st.integers(4, 8),
+    radius=st.floats(0.05, 3.0),
+    windows=st.integers(1, 24),
+)
 def test_culling_is_conservative(seed, n, K, radius, windows):
     """Every pair that comes within the radius (exact minimum) is among the near pairs."""
     rng = np.random.default_rng(seed)

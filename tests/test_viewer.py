@@ -369,8 +369,24 @@ def test_cli_plot_html_of_a_solution_and_a_library(tmp_path):
     sp = dump_solution(sol, tmp_path / "s.json")
     lp = dump_library(paper_library(workers=1), tmp_path / "lib.json")
     assert main(["--no-progress", "plot", str(sp), "-o", str(tmp_path / "out"), "--kind", "html"]) == 0
-    assert main(["--no-progress", "plot", str(lp), "-o", str(tmp_path / "out"), "--kind", "html",
-                 "--sequence", "line", "diamond", "wedge"]) == 0
+    assert (
+        main(
+            [
+                "--no-progress",
+                "plot",
+                str(lp),
+                "-o",
+                str(tmp_path / "out"),
+                "--kind",
+                "html",
+                "--sequence",
+                "line",
+                "diamond",
+                "wedge",
+            ]
+        )
+        == 0
+    )
     for name in ("s.html", "lib.html"):
         text = (tmp_path / "out" / name).read_text()
         assert "frpqp-data" in text and "http://" not in text and "https://" not in text

@@ -68,9 +68,15 @@ class RunSummary:
 
     def to_json(self) -> dict[str, Any]:
         """Plain-data form (for JSON output)."""
-        return {"seed": self.seed, "status": self.status, "duration": self.duration,
-                "modes": list(self.modes), "switch_times": list(self.switch_times),
-                "max_error": list(self.max_error), "violations": self.violations}
+        return {
+            "seed": self.seed,
+            "status": self.status,
+            "duration": self.duration,
+            "modes": list(self.modes),
+            "switch_times": list(self.switch_times),
+            "max_error": list(self.max_error),
+            "violations": self.violations,
+        }
 
 
 def fly(
@@ -127,9 +133,7 @@ def fly(
         raise InputError(f"sequence: expected at least two formation names, got {sequence!r}")
     for name in sequence:
         if name not in library.formations:
-            raise InputError(
-                f"sequence: unknown formation {name!r}; the library has {list(library.formations)}"
-            )
+            raise InputError(f"sequence: unknown formation {name!r}; the library has {list(library.formations)}")
     params = library.params
     v_max = params.get("v_max") if v_max is None else v_max
     a_max = params.get("a_max") if a_max is None else a_max
@@ -140,8 +144,7 @@ def fly(
     if not edges:
         raise InputError("library: no certified reconfiguration to fly")
     n, d = library.formations[names[0]].offsets.shape
-    automaton = HybridAutomaton.build(names, edges, n,
-                                      radius=float(params["eps"]) / 4 if radius is None else radius)
+    automaton = HybridAutomaton.build(names, edges, n, radius=float(params["eps"]) / 4 if radius is None else radius)
     if v_max is not None and a_max is not None:
         taus = [time_scale(library.entries[e], v_max, a_max) for e in edges]
     else:
@@ -152,9 +155,25 @@ def fly(
     table = ReferenceTable(coeffs, durations, [1.0] * len(names) + taus)
     if center is None:
         center = np.zeros(d) if params.get("center") is None else params["center"]
-    return simulate(automaton, table, initial=sequence[0], commands=steps, center=center, dt=dt,
-                    omega_n=omega_n, eta=eta, wind=wind, noise=noise, communication=communication,
-                    delay=delay, loss=loss, hold=hold, timeout=timeout, runs=runs, seed=seed)
+    return simulate(
+        automaton,
+        table,
+        initial=sequence[0],
+        commands=steps,
+        center=center,
+        dt=dt,
+        omega_n=omega_n,
+        eta=eta,
+        wind=wind,
+        noise=noise,
+        communication=communication,
+        delay=delay,
+        loss=loss,
+        hold=hold,
+        timeout=timeout,
+        runs=runs,
+        seed=seed,
+    )
 
 
 def summarise(run: HybridRun, seeds: Sequence[int] | None = None) -> list[RunSummary]:
@@ -165,15 +184,17 @@ def summarise(run: HybridRun, seeds: Sequence[int] | None = None) -> list[RunSum
     out = []
     for r in range(runs):
         ends = [e.time for e in run.log if e.run == r and e.kind in ("completed", "stopped")]
-        out.append(RunSummary(
-            seed=int(labels[r]),
-            status=run.status[r],
-            duration=float(ends[0]) if ends else float(run.t[-1]),
-            modes=tuple(run.modes(r)),
-            switch_times=tuple(float(s[0]) for s in run.switches(r)),
-            max_error=tuple(float(x) for x in err[:, r].max(axis=0)),
-            violations=sum(1 for e in run.log if e.run == r and e.kind == "invariant-violated"),
-        ))
+        out.append(
+            RunSummary(
+                seed=int(labels[r]),
+                status=run.status[r],
+                duration=float(ends[0]) if ends else float(run.t[-1]),
+                modes=tuple(run.modes(r)),
+                switch_times=tuple(float(s[0]) for s in run.switches(r)),
+                max_error=tuple(float(x) for x in err[:, r].max(axis=0)),
+                violations=sum(1 for e in run.log if e.run == r and e.kind == "invariant-violated"),
+            )
+        )
     return out
 
 
@@ -225,10 +246,27 @@ def simulate_batch(
     if "seed" in options or "runs" in options:
         raise InputError("seeds: give the seeds as `seeds`, one run each (not seed= or runs=)")
     plain = dict(options)
-    plain["wind"] = [{"vehicles": list(w.vehicles), "mean": w.mean.tolist(), "gust": w.gust,
-                      "gust_time": w.gust_time, "start": w.start, "stop": w.stop} for w in wind]
+    plain["wind"] = [
+        {
+            "vehicles": list(w.vehicles),
+            "mean": w.mean.tolist(),
+            "gust": w.gust,
+            "gust_time": w.gust_time,
+            "start": w.start,
+            "stop": w.stop,
+        }
+        for w in wind
+    ]
     fn = partial(_fly_seed, library=library, sequence=list(sequence), options=plain)
     results = map_tasks(fn, seed_list, executor=executor, progress=progress, desc="simulate")
-    return [RunSummary(**{**r, "modes": tuple(r["modes"]), "switch_times": tuple(r["switch_times"]),
-                          "max_error": tuple(r["max_error"])}) for r in results]
-
+    return [
+        RunSummary(
+            **{
+                **r,
+                "modes": tuple(r["modes"]),
+                "switch_times": tuple(r["switch_times"]),
+                "max_error": tuple(r["max_error"]),
+            }
+        )
+        for r in results
+    ]

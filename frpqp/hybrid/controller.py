@@ -110,8 +110,7 @@ def _center_coeffs(center: ArrayLike | None, dim: int) -> Array:
     if c.ndim == 1:
         c = c[:, None]
     if c.ndim != 2 or c.shape[0] != dim:
-        raise InputError(f"center: expected shape ({dim},) or ({dim}, n) polynomial coefficients, "
-                         f"got {c.shape}")
+        raise InputError(f"center: expected shape ({dim},) or ({dim}, n) polynomial coefficients, got {c.shape}")
     if not np.all(np.isfinite(c)):
         raise InputError("center: contains NaN or inf")
     return c
@@ -229,8 +228,12 @@ class ScaledTrajectory:
     def _eval(self, s: ArrayLike, order: int) -> Array:
         s_arr = np.asarray(s, dtype=float)
         T = self.T
-        if s_arr.ndim > 1 or not np.all(np.isfinite(s_arr)) or np.any(s_arr < -1e-9 * T) or np.any(
-                s_arr > T * (1 + 1e-9)):
+        if (
+            s_arr.ndim > 1
+            or not np.all(np.isfinite(s_arr))
+            or np.any(s_arr < -1e-9 * T)
+            or np.any(s_arr > T * (1 + 1e-9))
+        ):
             raise InputError(f"t: times must lie in [0, T] = [0, {T:g}] (a 1-D array or a scalar)")
         te = np.clip(s_arr * self.tau, 0.0, float(self.sol.T))
         rel = (self.sol.position, self.sol.velocity, self.sol.acceleration)[order](te) * self.tau**order
@@ -310,9 +313,7 @@ class ReferenceTable:
         """Whether the set point of each (run, vehicle) has reached its mode's T, shape of ``modes``."""
         return (t - t0 + dt) * self.tau[modes] >= self.T[modes]
 
-    def __call__(
-        self, modes: NDArray[np.int64], t: float, t0: Array, dt: float = 0.0
-    ) -> tuple[Array, Array, Array]:
+    def __call__(self, modes: NDArray[np.int64], t: float, t0: Array, dt: float = 0.0) -> tuple[Array, Array, Array]:
         """Relative reference (p, v, a), each (R, N, D), for modes and start times (R, N).
 
         Parameters
@@ -329,8 +330,14 @@ class ReferenceTable:
         if self._cached is None or not np.array_equal(self._cached[0], modes):
             # Modes change rarely (at switches): gather each vehicle's coefficients once per change.
             rows = np.arange(self.coeffs.shape[1])
-            self._cached = (modes.copy(), self.coeffs[modes, rows], self._vel[modes, rows],
-                            self._acc[modes, rows], self.tau[modes], self.T[modes])
+            self._cached = (
+                modes.copy(),
+                self.coeffs[modes, rows],
+                self._vel[modes, rows],
+                self._acc[modes, rows],
+                self.tau[modes],
+                self.T[modes],
+            )
         _, c, cv, ca, tau, T = self._cached
         raw = (t - t0 + dt) * tau
         te = np.clip(raw, 0.0, T)

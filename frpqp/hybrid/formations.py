@@ -189,9 +189,7 @@ def wedge(
     return _finish(name, xy, d, s)
 
 
-def circle(
-    n: int, spacing: float, *, phase: float = 0.0, dimension: int = 2, name: str = "circle"
-) -> Formation:
+def circle(n: int, spacing: float, *, phase: float = 0.0, dimension: int = 2, name: str = "circle") -> Formation:
     """``n`` vehicles evenly spaced on a circle whose chord between neighbours is ``spacing``.
 
     Parameters
@@ -227,9 +225,7 @@ def diamond(n: int, spacing: float, *, dimension: int = 2, name: str = "diamond"
     return circle(n, spacing, phase=np.pi / 2, dimension=dimension, name=name)
 
 
-def grid(
-    n: int, spacing: float, *, columns: int | None = None, dimension: int = 2, name: str = "grid"
-) -> Formation:
+def grid(n: int, spacing: float, *, columns: int | None = None, dimension: int = 2, name: str = "grid") -> Formation:
     """``n`` vehicles on a square lattice, filled row by row from the top.
 
     Parameters

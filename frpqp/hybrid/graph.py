@@ -52,9 +52,7 @@ class FormationGraph:
                 continue
             w = float(fn(rec))
             if not np.isfinite(w) or w < 0:
-                raise InputError(
-                    f"weight: edge {pair[0]!r} -> {pair[1]!r} has weight {w}; expected finite and >= 0"
-                )
+                raise InputError(f"weight: edge {pair[0]!r} -> {pair[1]!r} has weight {w}; expected finite and >= 0")
             self.edges[pair] = w
         self._out: dict[str, list[tuple[str, float]]] = {n: [] for n in self.nodes}
         for (a, b), w in self.edges.items():

@@ -27,7 +27,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any, Protocol
@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..api import solve_problem
 from ..basis import from_paper
 from ..errors import InfeasibleError, InputError
+from ..executors import run_as_completed
 from ..obstacles import Obstacle, coerce_obstacles, obstacle_to_dict
 from ..plan.certificate import certify
 from ..problem import Problem, Region, positive_scalar
@@ -90,10 +91,17 @@ class Reconfiguration(Solution):
         coef = getattr(sol, "coef", None)
         coef = from_paper(np.asarray(sol.accel_coeffs, dtype=float), problem.T) if coef is None else np.array(coef)
         coef.setflags(write=False)
-        return cls(problem=problem, coef=coef, certificate=sol.certificate,
-                   iterations=int(getattr(sol, "iterations", 0)), status=str(getattr(sol, "status", "")),
-                   solve_time=float(getattr(sol, "solve_time", float("nan"))),
-                   backend=str(getattr(sol, "backend", "")), start=start, goal=goal)
+        return cls(
+            problem=problem,
+            coef=coef,
+            certificate=sol.certificate,
+            iterations=int(getattr(sol, "iterations", 0)),
+            status=str(getattr(sol, "status", "")),
+            solve_time=float(getattr(sol, "solve_time", float("nan"))),
+            backend=str(getattr(sol, "backend", "")),
+            start=start,
+            goal=goal,
+        )
 
 
 class LibraryStore(Protocol):
@@ -219,18 +227,32 @@ def edge_problem(params: Mapping[str, Any], initial: Array, final: Array, T: flo
     The ellipsoid and the obstacles are optional parameters (older libraries have neither).
     """
     center = np.zeros(initial.shape[1]) if params["center"] is None else np.asarray(params["center"])
-    regions = [Region(r["vehicle"], np.asarray(r["lower"]) - center, np.asarray(r["upper"]) - center)
-               for r in params["regions"]]
-    obstacles = [{**o, "center": (np.asarray(o["center"]) - center[: len(o["center"])]).tolist()}
-                 for o in params.get("obstacles") or ()]
-    return Problem(initial, final, T=params["T"] if T is None else T, eps=params["eps"],  # type: ignore[arg-type]
-                   K=params["K"], W=params["W"], a_max=params["a_max"], v_max=params["v_max"],
-                   regions=tuple(regions), ellipsoid=params.get("ellipsoid"),
-                   obstacles=obstacles)  # type: ignore[arg-type]  # coerced there
+    regions = [
+        Region(r["vehicle"], np.asarray(r["lower"]) - center, np.asarray(r["upper"]) - center)
+        for r in params["regions"]
+    ]
+    obstacles = [
+        {**o, "center": (np.asarray(o["center"]) - center[: len(o["center"])]).tolist()}
+        for o in params.get("obstacles") or ()
+    ]
+    return Problem(  # Problem coerces the arrays and the obstacle dicts
+        initial,  # type: ignore[arg-type]
+        final,  # type: ignore[arg-type]
+        T=params["T"] if T is None else T,
+        eps=params["eps"],
+        K=params["K"],
+        W=params["W"],
+        a_max=params["a_max"],
+        v_max=params["v_max"],
+        regions=tuple(regions),
+        ellipsoid=params.get("ellipsoid"),
+        obstacles=obstacles,  # type: ignore[arg-type]
+    )
 
 
-def _solve_edge(task: dict[str, Any],
-                solve: Callable[..., Any] | None = None) -> Reconfiguration | tuple[str, str, str]:
+def _solve_edge(
+    task: dict[str, Any], solve: Callable[..., Any] | None = None
+) -> Reconfiguration | tuple[str, str, str]:
     """Solve one edge (in a worker process too): the edge, or (from, to, why) when it is infeasible."""
     if solve is None:
         solve = solve_problem
@@ -243,8 +265,9 @@ def _solve_edge(task: dict[str, Any],
     return Reconfiguration.from_solution(sol, task["from"], task["to"], problem)
 
 
-def _mirror_edge(forward: Reconfiguration, params: Mapping[str, Any], initial: Array,
-                 final: Array) -> Reconfiguration | None:
+def _mirror_edge(
+    forward: Reconfiguration, params: Mapping[str, Any], initial: Array, final: Array
+) -> Reconfiguration | None:
     """The edge from ``initial`` to ``final`` as ``forward`` (``final`` to ``initial``) run backwards in time.
 
     a(t) -> a(T - t) flips the sign of every odd shifted-Legendre coefficient; positions
@@ -261,10 +284,17 @@ def _mirror_edge(forward: Reconfiguration, params: Mapping[str, Any], initial: A
     if not cert.holds:
         return None
     coef.setflags(write=False)
-    return Reconfiguration(problem=problem, coef=coef, certificate=cert, iterations=0,
-                           status=f"time reversal of {forward.start}->{forward.goal}",
-                           solve_time=time.perf_counter() - t0, backend=forward.backend,
-                           start=forward.goal, goal=forward.start)
+    return Reconfiguration(
+        problem=problem,
+        coef=coef,
+        certificate=cert,
+        iterations=0,
+        status=f"time reversal of {forward.start}->{forward.goal}",
+        solve_time=time.perf_counter() - t0,
+        backend=forward.backend,
+        start=forward.goal,
+        goal=forward.start,
+    )
 
 
 def _coerce_formations(formations: Mapping[str, Any] | Sequence[Formation]) -> dict[str, Formation]:
@@ -361,8 +391,7 @@ def build_library(
     """
     forms = _coerce_formations(formations)
     n, dim = next(iter(forms.values())).offsets.shape
-    params = _params(T, eps, K, W, a_max, v_max, center, regions, backend, tol, max_iter, n, dim, ellipsoid,
-                     obstacles)
+    params = _params(T, eps, K, W, a_max, v_max, center, regions, backend, tol, max_iter, n, dim, ellipsoid, obstacles)
     todo = _edges(forms, pairs)
     lib = Library(forms, params, {}, {})
     old = None if store is None else store.load()
@@ -373,8 +402,13 @@ def build_library(
     mirrored = _mirrored(todo, set(lib.entries)) if mirror else []
 
     def task_of(a: str, b: str) -> dict[str, Any]:
-        return {"from": a, "to": b, "initial": forms[a].offsets.tolist(), "final": forms[b].offsets.tolist(),
-                "params": params}
+        return {
+            "from": a,
+            "to": b,
+            "initial": forms[a].offsets.tolist(),
+            "final": forms[b].offsets.tolist(),
+            "params": params,
+        }
 
     fn = partial(_solve_edge, solve=solve)
 
@@ -389,7 +423,7 @@ def build_library(
 
     with Progress(len(todo), "library", enable=progress) as bar:
         tasks = [task_of(a, b) for a, b in todo if (a, b) not in mirrored]
-        _run_tasks(fn, tasks, record, bar.update, executor, workers)
+        run_as_completed(fn, tasks, record, bar.update, executor, workers)
         for a, b in mirrored:
             forward = lib.entries.get((b, a))
             rec = None if forward is None else _mirror_edge(forward, params, forms[a].offsets, forms[b].offsets)
@@ -427,45 +461,6 @@ def _mirrored(todo: list[tuple[str, str]], solved: set[tuple[str, str]]) -> list
     return out
 
 
-def _run_tasks(fn: Callable[[dict[str, Any]], Any], tasks: list[dict[str, Any]], record: Callable[[Any], None],
-               done: Callable[[], None], executor: Executor | None, workers: int | None) -> None:
-    """``record(fn(task))`` for every task, inline (``workers == 1``) or on an executor, as they complete.
-
-    On an executor, the first failure cancels what has not started; every task that did
-    finish is recorded before the failure is raised.
-    """
-    if executor is None and workers == 1:
-        for task in tasks:
-            record(fn(task))
-            done()
-        return
-    own = executor is None
-    pool = ProcessPoolExecutor(max_workers=workers) if executor is None else executor
-    try:
-        futures: list[Future[Any]] = [pool.submit(fn, task) for task in tasks]
-        error: BaseException | None = None
-        try:
-            for fut in as_completed(futures):
-                if fut.cancelled():
-                    continue
-                exc = fut.exception()
-                if exc is None:
-                    record(fut.result())
-                    done()
-                elif error is None:
-                    error = exc
-                    for other in futures:
-                        other.cancel()
-        finally:
-            for fut in futures:
-                fut.cancel()
-        if error is not None:
-            raise error
-    finally:
-        if own:
-            pool.shutdown(wait=True, cancel_futures=True)
-
-
 def _sorted(lib: Library) -> Library:
     order = {name: k for k, name in enumerate(lib.formations)}
 
@@ -493,4 +488,3 @@ def _check_resumable(old: Library, forms: dict[str, Formation], params: dict[str
     extra = [name for name in old.formations if name not in forms]
     if extra:
         raise LibraryError(f"formations.{extra[0]}: in the library file but not asked for; cannot resume")
-

@@ -80,6 +80,7 @@ def solve_min_time(
         raise InputError(f"rtol: expected a relative tolerance in (0, 1), got {rtol}")
     start = Configuration.coerce(initial, "initial")
     goal = Configuration.coerce(final, "final")
+
     def attempt(T: float) -> Solution | None:
         try:
             return solve(start, goal, T=T, eps=eps, v_max=v_max, a_max=a_max, **solve_keywords)
@@ -136,12 +137,18 @@ def _scaled(free: Solution, tau: float, v_max: float | None, a_max: float | None
     pr = free.problem
     problem = replace(pr, T=pr.T / tau, v_max=v_max, a_max=a_max)
     # a(t) = tau^2 a_free(tau t): the Legendre coefficients in s = t / T are unchanged but for tau^2.
-    traj = Solution(problem=problem, coef=free.coef * tau**2, certificate=free.certificate,
-                    status="time scaled", backend=free.backend)
+    traj = Solution(
+        problem=problem,
+        coef=free.coef * tau**2,
+        certificate=free.certificate,
+        status="time scaled",
+        backend=free.backend,
+    )
     cert = certify(traj)
     if not cert.holds:
         raise InfeasibleError(
             f"no certified solution at any duration: the time-scaled solution does not hold ({cert.describe()})",
-            kind="limits", solution=traj,
+            kind="limits",
+            solution=traj,
         )
     return replace(traj, certificate=cert)

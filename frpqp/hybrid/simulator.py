@@ -187,10 +187,24 @@ def simulate(
     if communication not in ("sync", "async"):
         raise InputError(f"communication: expected 'sync' or 'async', got {communication!r}")
     if table.n_modes != len(automaton.modes):
-        raise InputError(f"table: expected {len(automaton.modes)} modes (as the automaton), "
-                         f"got {table.n_modes}")
-    flight = _Flight(automaton, table, initial, commands, center, dt, runs, seed, communication, hold, timeout,
-                     delay, loss, freshness, margin)
+        raise InputError(f"table: expected {len(automaton.modes)} modes (as the automaton), got {table.n_modes}")
+    flight = _Flight(
+        automaton,
+        table,
+        initial,
+        commands,
+        center,
+        dt,
+        runs,
+        seed,
+        communication,
+        hold,
+        timeout,
+        delay,
+        loss,
+        freshness,
+        margin,
+    )
     tracker = Tracker(flight.n, dt, omega_n, eta, a_max)
     winds = WindField(wind, runs, flight.n, flight.d, dt, flight.rng)
     std = per_vehicle(noise, flight.n, "noise")
@@ -222,9 +236,24 @@ def simulate(
 class _Flight:
     """The state of a :func:`simulate` run between steps: modes, the ground station, the channels, the log."""
 
-    def __init__(self, automaton: HybridAutomaton, table: ReferenceTable, initial: str, commands: Sequence[str],
-                 center: ArrayLike, dt: float, runs: int, seed: int | None, communication: str, hold: float,
-                 timeout: float, delay: tuple[float, float], loss: float, freshness: float, margin: float) -> None:
+    def __init__(
+        self,
+        automaton: HybridAutomaton,
+        table: ReferenceTable,
+        initial: str,
+        commands: Sequence[str],
+        center: ArrayLike,
+        dt: float,
+        runs: int,
+        seed: int | None,
+        communication: str,
+        hold: float,
+        timeout: float,
+        delay: tuple[float, float],
+        loss: float,
+        freshness: float,
+        margin: float,
+    ) -> None:
         self.automaton, self.table, self.dt = automaton, table, dt
         self.communication, self.hold, self.timeout, self.margin = communication, hold, timeout, margin
         self.n, self.d = int(table.coeffs.shape[1]), int(table.coeffs.shape[2])
@@ -293,8 +322,9 @@ class _Flight:
             self.t0 = np.where(switched, t, self.t0)
             rp, rv, ra = self.table(self.modes, t, self.t0, self.dt)
             rp = rp + cp
-            _log_switches(self.log, t, old, self.modes, switched, self.communication, self.automaton, self.issued,
-                          dist, radius)
+            _log_switches(
+                self.log, t, old, self.modes, switched, self.communication, self.automaton, self.issued, dist, radius
+            )
         self._held(t, old, in_keep, command, blocked, outside)
         return rp, rv + cv, ra + ca
 
@@ -305,8 +335,16 @@ class _Flight:
                 continue
             kind = "invariant-violated" if outside[r, i] else "invariant-restored"
             verb = "left" if outside[r, i] else "is back in"
-            self.log.append(Event(t, int(r), kind, f"vehicle {i} {verb} its ball in {names[self.modes[r, i]]} "
-                                  f"(distance {dist[r, i]:.3g} m, radius {radius[r, i]:.3g} m)", vehicle=int(i)))
+            self.log.append(
+                Event(
+                    t,
+                    int(r),
+                    kind,
+                    f"vehicle {i} {verb} its ball in {names[self.modes[r, i]]} "
+                    f"(distance {dist[r, i]:.3g} m, radius {radius[r, i]:.3g} m)",
+                    vehicle=int(i),
+                )
+            )
         self.outside_prev = outside
 
     def _ground_station(self, t: float) -> tuple[AnyArray, AnyArray]:
@@ -329,8 +367,9 @@ class _Flight:
             self.log.append(Event(t, int(r), "completed", f"sequence completed in {aut.modes[group[r]]}"))
         command = np.where(pending & ~(in_keep & (t - self.arrived < self.hold)), target_now, -1)
         for r in np.nonzero((command >= 0) & (command != self.issued))[0]:
-            self.log.append(Event(t, int(r), "command", f"goto {aut.formations[command[r]]}",
-                                  command=aut.formations[command[r]]))
+            self.log.append(
+                Event(t, int(r), "command", f"goto {aut.formations[command[r]]}", command=aut.formations[command[r]])
+            )
         self.issued = np.where(command >= 0, command, self.issued)
         return in_keep, command
 
@@ -340,8 +379,9 @@ class _Flight:
         finished = self.table.finished(modes, t, self.t0, self.dt)
         old = modes.copy()
         if self.communication == "sync":
-            new_group, switched_g, blocked_g = sync_step(aut, modes[:, 0], command, aut.deltas(modes, dist),
-                                                         finished[:, 0])
+            new_group, switched_g, blocked_g = sync_step(
+                aut, modes[:, 0], command, aut.deltas(modes, dist), finished[:, 0]
+            )
             switched = np.repeat(switched_g[:, None], self.n, axis=1)
             blocked = np.repeat(blocked_g[:, None], self.n, axis=1)
             modes = np.where(switched, new_group[:, None], modes)
@@ -357,14 +397,16 @@ class _Flight:
             peer_mode = np.where(heard >= 0, heard // 2, -1)
             peer_delta = np.where((heard >= 0) & (heard % 2 == 1), peer_mode, -1)
             fresh = (stamp >= 0) & (k - stamp <= self.fresh_steps)
-            modes, switched, blocked = async_step(aut, modes, cmd_local, aut.deltas(modes, dist), peer_mode,
-                                                  peer_delta, fresh, finished.astype(bool))
+            modes, switched, blocked = async_step(
+                aut, modes, cmd_local, aut.deltas(modes, dist), peer_mode, peer_delta, fresh, finished.astype(bool)
+            )
         switched &= self.active[:, None]
         self.modes = np.where(self.active[:, None], modes, old)
         return switched, blocked
 
-    def _held(self, t: float, old: AnyArray, in_keep: AnyArray, command: AnyArray, blocked: AnyArray,
-              outside: AnyArray) -> None:
+    def _held(
+        self, t: float, old: AnyArray, in_keep: AnyArray, command: AnyArray, blocked: AnyArray, outside: AnyArray
+    ) -> None:
         """Log a held transition the first moment; stop the run once it has waited ``timeout``.
 
         Waiting: an enabled transition is held, or a command to leave a keeping mode is
@@ -384,17 +426,34 @@ class _Flight:
         late = any_blocked & ~np.isnan(self.held_since) & (t - self.held_since > self.timeout)
         for r in np.nonzero(late)[0]:
             who = np.nonzero(outside[r])[0].tolist()
-            why = (f"vehicles {who} outside their balls" if who
-                   else "no vehicle heard every peer's delta (messages lost or late)")
-            self.log.append(Event(t, int(r), "stopped", f"stopped in {names[self.modes[r, 0]]} after waiting "
-                                  f"{self.timeout:g} s: {why}"))
+            why = (
+                f"vehicles {who} outside their balls"
+                if who
+                else "no vehicle heard every peer's delta (messages lost or late)"
+            )
+            self.log.append(
+                Event(
+                    t,
+                    int(r),
+                    "stopped",
+                    f"stopped in {names[self.modes[r, 0]]} after waiting {self.timeout:g} s: {why}",
+                )
+            )
             active[r] = False
             self.status[r] = "stopped"
 
 
 def _log_switches(
-    log: list[Event], t: float, old: IntArray, new: IntArray, switched: NDArray[np.bool_], communication: str,
-    automaton: HybridAutomaton, issued: IntArray, dist: AnyArray, radius: AnyArray,
+    log: list[Event],
+    t: float,
+    old: IntArray,
+    new: IntArray,
+    switched: NDArray[np.bool_],
+    communication: str,
+    automaton: HybridAutomaton,
+    issued: IntArray,
+    dist: AnyArray,
+    radius: AnyArray,
 ) -> None:
     names = automaton.modes
     for r in np.nonzero(np.any(switched, axis=1))[0]:
@@ -404,12 +463,14 @@ def _log_switches(
         if communication == "async":
             for i in np.nonzero(switched[r])[0]:
                 frm, to = names[old[r, i]], names[new[r, i]]
-                log.append(Event(t, int(r), "vehicle-switch", f"vehicle {i}: {frm} -> {to}",
-                                 frm, to, int(i), cmd, dd, rr))
+                log.append(
+                    Event(t, int(r), "vehicle-switch", f"vehicle {i}: {frm} -> {to}", frm, to, int(i), cmd, dd, rr)
+                )
         agreed_now = np.all(new[r] == new[r, 0])
         if agreed_now and (communication == "sync" or np.any(old[r] != new[r, 0])):
             # The group's mode changes when the last vehicle joins it (all of them at once when synchronous).
             came_from = old[r][old[r] != new[r, 0]]
             frm = names[int(came_from[0])] if came_from.size else names[old[r, 0]]
-            log.append(Event(t, int(r), "switch", f"{frm} -> {names[new[r, 0]]}", frm, names[new[r, 0]],
-                             -1, cmd, dd, rr))
+            log.append(
+                Event(t, int(r), "switch", f"{frm} -> {names[new[r, 0]]}", frm, names[new[r, 0]], -1, cmd, dd, rr)
+            )

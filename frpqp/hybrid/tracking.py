@@ -139,7 +139,11 @@ class Tracker:
         self._limited = bool(np.any(np.isfinite(self.a_max)))
 
     def step(
-        self, p: Array, v: Array, ref: tuple[Array, Array, Array], w: Array | float = 0.0,
+        self,
+        p: Array,
+        v: Array,
+        ref: tuple[Array, Array, Array],
+        w: Array | float = 0.0,
         noise: tuple[Array, Array] | None = None,
     ) -> tuple[Array, Array]:
         """Advance (p, v), each (R, N, D), by one step.

@@ -66,7 +66,6 @@ the exports a fleet flies: :mod:`~frpqp.io.crazyswarm` (with :mod:`~frpqp.io.pie
 :mod:`~frpqp.io.sequence`, :mod:`~frpqp.io.memory`) and :mod:`~frpqp.io.samples`.
 """
 
-
 from .crazyswarm import CrazyswarmExport, export_crazyswarm, export_crazyswarm_sequence, read_crazyswarm_csv
 from .document import (
     VERSION,
@@ -108,12 +107,40 @@ from .solution import (
 )
 
 __all__ = [
-    "VERSION", "DocumentError", "DocumentNotFoundError", "CERTIFICATE_SCHEMA", "load_problem", "dump_problem",
-    "problem_to_dict", "problem_from_dict", "load_formations", "dump_formations", "formations_to_dict",
-    "formations_from_dict", "load_solution", "dump_solution", "solution_to_dict", "solution_from_dict",
-    "load_library", "dump_library", "library_to_dict", "library_from_dict", "LibraryFile", "LibraryDocumentError",
-    "LibraryNotFoundError", "read_document", "write_json_atomic", "write_text_atomic", "dumps", "encode_number",
+    "VERSION",
+    "DocumentError",
+    "DocumentNotFoundError",
+    "CERTIFICATE_SCHEMA",
+    "load_problem",
+    "dump_problem",
+    "problem_to_dict",
+    "problem_from_dict",
+    "load_formations",
+    "dump_formations",
+    "formations_to_dict",
+    "formations_from_dict",
+    "load_solution",
+    "dump_solution",
+    "solution_to_dict",
+    "solution_from_dict",
+    "load_library",
+    "dump_library",
+    "library_to_dict",
+    "library_from_dict",
+    "LibraryFile",
+    "LibraryDocumentError",
+    "LibraryNotFoundError",
+    "read_document",
+    "write_json_atomic",
+    "write_text_atomic",
+    "dumps",
+    "encode_number",
     "ExportError",
-    "CrazyswarmPieces", "CrazyswarmExport", "crazyswarm_pieces", "export_crazyswarm", "export_crazyswarm_sequence",
-    "read_crazyswarm_csv", "export_samples",
+    "CrazyswarmPieces",
+    "CrazyswarmExport",
+    "crazyswarm_pieces",
+    "export_crazyswarm",
+    "export_crazyswarm_sequence",
+    "read_crazyswarm_csv",
+    "export_samples",
 ]

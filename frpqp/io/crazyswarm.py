@@ -131,15 +131,15 @@ def _file_names(names: Sequence[str] | None, n: int) -> list[str]:
     names = list(names)
     if len(names) != n:
         raise InputError(f"names: expected {n} names (one per vehicle), got {len(names)}")
-    safe = [re.sub(r"[^A-Za-z0-9_.-]+", "_", str(s)).strip("_.") or f"vehicle{i}"
-            for i, s in enumerate(names)]
+    safe = [re.sub(r"[^A-Za-z0-9_.-]+", "_", str(s)).strip("_.") or f"vehicle{i}" for i, s in enumerate(names)]
     if len(set(safe)) != n:
         raise InputError(f"names: file names must be distinct, got {safe}")
     return safe
 
 
-def _write(pieces: CrazyswarmPieces, stems: list[str], directory: PathLike, summary: dict[str, Any]
-           ) -> tuple[tuple[Path, ...], Path]:
+def _write(
+    pieces: CrazyswarmPieces, stems: list[str], directory: PathLike, summary: dict[str, Any]
+) -> tuple[tuple[Path, ...], Path]:
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     m = pieces.n_pieces
@@ -160,7 +160,7 @@ def _errors_summary(pieces: CrazyswarmPieces) -> dict[str, Any]:
         "max_position_error_float32": float(np.max(pieces.max_error_float32)),
         "segments": [s.to_json() for s in pieces.segments],
         "about": "position errors in metres against the time-scaled trajectory, measured on "
-                 f"{_ERROR_GRID} points a piece; float32: evaluated in single precision as the firmware does",
+        f"{_ERROR_GRID} points a piece; float32: evaluated in single precision as the firmware does",
     }
 
 
@@ -282,14 +282,14 @@ def export_crazyswarm_sequence(
     InputError
         An unknown or repeated formation, an unreachable step, a bad argument.
     """
-    pieces, formations = crazyswarm_sequence_pieces(library, sequence, hold=hold, tau=tau, tol=tol,
-                                                    center=center, altitude=altitude, scale=scale, offset=offset)
+    pieces, formations = crazyswarm_sequence_pieces(
+        library, sequence, hold=hold, tau=tau, tol=tol, center=center, altitude=altitude, scale=scale, offset=offset
+    )
     some = next(iter(library.formations.values()))
     n, dim = some.offsets.shape
     stems = _file_names(names, n)
     holds = sum(1 for s in pieces.segments if s.kind == "hold")
-    advice = ("upload fewer formations per flight (split the sequence and upload each part after the "
-              "previous one ends)")
+    advice = "upload fewer formations per flight (split the sequence and upload each part after the previous one ends)"
     advice += ", no holds (--hold 0: each hold takes one piece)" if holds else ""
     advice += ", a larger tol, or a library of lower K"
     path_text = " -> ".join(formations)
@@ -354,6 +354,8 @@ def read_crazyswarm_csv(path: PathLike) -> tuple[Array, Array]:
     rows = data.shape[0] if data.ndim == 2 else 1
     if rows < MIN_PIECES:
         why = "cannot read one (np.loadtxt without ndmin gives a 1-D array)" if rows else "reads none as empty"
-        raise InputError(f"{path}: {rows} data row{'s' if rows != 1 else ''}; Crazyswarm's uav_trajectory "
-                         f"loader {why}, frpqp writes at least {MIN_PIECES}")
+        raise InputError(
+            f"{path}: {rows} data row{'s' if rows != 1 else ''}; Crazyswarm's uav_trajectory "
+            f"loader {why}, frpqp writes at least {MIN_PIECES}"
+        )
     return data[:, 1:].reshape(-1, 4, 8), data[:, 0]

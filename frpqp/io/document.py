@@ -28,9 +28,21 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 
 __all__ = [
-    "VERSION", "DocumentError", "DocumentNotFoundError", "Doc", "read_document", "write_json_atomic",
-    "write_text_atomic", "remove_stale_temporaries", "dumps", "encode_number", "json_type", "tolist",
-    "history_value", "HistoryValue", "PathLike",
+    "VERSION",
+    "DocumentError",
+    "DocumentNotFoundError",
+    "Doc",
+    "read_document",
+    "write_json_atomic",
+    "write_text_atomic",
+    "remove_stale_temporaries",
+    "dumps",
+    "encode_number",
+    "json_type",
+    "tolist",
+    "history_value",
+    "HistoryValue",
+    "PathLike",
 ]
 
 VERSION = 1
@@ -108,9 +120,7 @@ def read_document(path_or_dict: PathLike | Mapping[str, Any]) -> tuple[dict[str,
     if isinstance(path_or_dict, Mapping):
         return dict(path_or_dict), None
     if not isinstance(path_or_dict, (str, os.PathLike)):
-        raise DocumentError(
-            "$", f"expected a file path or a dict, got {type(path_or_dict).__name__}"
-        )
+        raise DocumentError("$", f"expected a file path or a dict, got {type(path_or_dict).__name__}")
     source = os.fspath(path_or_dict)
     try:
         text = Path(source).read_text(encoding="utf-8")
@@ -280,9 +290,7 @@ class Doc:
                 raise self.fail(path, f"keys must be strings, got {key!r}")
         return value
 
-    def fields(
-        self, value: Any, path: str, required: Sequence[str], optional: Sequence[str] = ()
-    ) -> dict[str, Any]:
+    def fields(self, value: Any, path: str, required: Sequence[str], optional: Sequence[str] = ()) -> dict[str, Any]:
         """An object with every ``required`` field and no field outside ``required`` and ``optional``."""
         obj = self.obj(value, path)
         for key in required:
@@ -291,9 +299,7 @@ class Doc:
         allowed = set(required) | set(optional)
         for key in obj:
             if key not in allowed:
-                raise self.fail(
-                    f"{path}.{key}", f"unknown field; allowed fields are {sorted(allowed)}"
-                )
+                raise self.fail(f"{path}.{key}", f"unknown field; allowed fields are {sorted(allowed)}")
         return obj
 
     def header(self, doc: dict[str, Any], fmt: str, root: str = "$") -> None:
@@ -416,5 +422,3 @@ def history_value(value: Any) -> HistoryValue:
         x = float(value)
         return x if math.isfinite(x) else None
     return str(value)
-
-

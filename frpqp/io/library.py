@@ -55,8 +55,14 @@ from .problems import geometry_body
 from .solution import certificate_body, certificate_to_dict, coefficients_body
 
 __all__ = [
-    "LIBRARY_FORMAT", "LibraryDocumentError", "LibraryNotFoundError", "library_to_dict", "library_from_dict",
-    "load_library", "dump_library", "LibraryFile",
+    "LIBRARY_FORMAT",
+    "LibraryDocumentError",
+    "LibraryNotFoundError",
+    "library_to_dict",
+    "library_from_dict",
+    "load_library",
+    "dump_library",
+    "LibraryFile",
 ]
 
 LIBRARY_FORMAT = "frpqp.library"
@@ -72,10 +78,18 @@ class LibraryNotFoundError(LibraryDocumentError, DocumentNotFoundError):
 
 def _edge_to_dict(rec: Reconfiguration) -> dict[str, Any]:
     return {
-        "from": rec.start, "to": rec.goal, "status": "ok", "T": rec.T, "cost": rec.cost,
-        "accel_coeffs": tolist(rec.accel_coeffs), "pos_coeffs": tolist(rec.pos_coeffs),
-        "legendre_coeffs": tolist(rec.coef), "certificate": certificate_to_dict(rec.certificate),
-        "iterations": rec.iterations, "solve_time": encode_number(rec.solve_time), "solver_status": rec.status,
+        "from": rec.start,
+        "to": rec.goal,
+        "status": "ok",
+        "T": rec.T,
+        "cost": rec.cost,
+        "accel_coeffs": tolist(rec.accel_coeffs),
+        "pos_coeffs": tolist(rec.pos_coeffs),
+        "legendre_coeffs": tolist(rec.coef),
+        "certificate": certificate_to_dict(rec.certificate),
+        "iterations": rec.iterations,
+        "solve_time": encode_number(rec.solve_time),
+        "solver_status": rec.status,
     }
 
 
@@ -131,8 +145,9 @@ def _params(ctx: Doc, p: Any, n: int, dim: int) -> dict[str, Any]:
     return out
 
 
-def _edge(ctx: Doc, e: dict[str, Any], where: str, forms: dict[str, Formation],
-          params: dict[str, Any]) -> Reconfiguration:
+def _edge(
+    ctx: Doc, e: dict[str, Any], where: str, forms: dict[str, Formation], params: dict[str, Any]
+) -> Reconfiguration:
     e = ctx.fields(e, where, _EDGE_REQUIRED, _EDGE_OPTIONAL)
     T = ctx.number(e["T"], f"{where}.T", positive=True)
     a, b = e["from"], e["to"]
@@ -142,13 +157,17 @@ def _edge(ctx: Doc, e: dict[str, Any], where: str, forms: dict[str, Formation],
         raise ctx.fail(where, f"the edge's problem is invalid: {exc}") from None
     coef = coefficients_body(e, ctx, where, problem, shape_first=True, problem_path=f"$.formations.{a}->{b}")
     return Reconfiguration(
-        problem=problem, coef=coef,
-        certificate=certificate_body(e["certificate"], ctx, f"{where}.certificate", problem.n_vehicles,
-                                     len(problem.obstacles)),
+        problem=problem,
+        coef=coef,
+        certificate=certificate_body(
+            e["certificate"], ctx, f"{where}.certificate", problem.n_vehicles, len(problem.obstacles)
+        ),
         iterations=ctx.integer(e.get("iterations", 0), f"{where}.iterations", minimum=0),
         status=ctx.string(e.get("solver_status", ""), f"{where}.solver_status"),
         solve_time=ctx.number(e.get("solve_time", "nan"), f"{where}.solve_time", extended=True),
-        backend=str(params["backend"]), start=a, goal=b,
+        backend=str(params["backend"]),
+        start=a,
+        goal=b,
     )
 
 
@@ -262,4 +281,3 @@ class LibraryFile:
 
     def __repr__(self) -> str:
         return f"LibraryFile({str(self.path)!r})"
-

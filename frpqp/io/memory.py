@@ -82,15 +82,17 @@ def pack_trajectory(coeffs: ArrayLike, durations: ArrayLike) -> bytes:
 
         keep = _Keep()
         mem = TrajectoryMemory(id=0, type=MemoryElement.TYPE_TRAJ, size=TRAJECTORY_MEMORY_SIZE, mem_handler=keep)
-        mem.trajectory = [Poly4D(float(d[j]), *(Poly4D.Poly(values) for values in row))
-                          for j, row in enumerate(rows)]
+        mem.trajectory = [Poly4D(float(d[j]), *(Poly4D.Poly(values) for values in row)) for j, row in enumerate(rows)]
         n = mem.write_data(lambda *_: None)
         if n != len(keep.data):  # pragma: no cover - cflib's own bookkeeping
             raise RuntimeError(f"cflib's write_data reported {n} bytes, wrote {len(keep.data)}")
         return keep.data
     except (OverflowError, struct.error) as exc:
-        raise ExportError(f"a coefficient or duration does not fit in single precision ({exc}): "
-                          "lower scale, or split the flight", pieces=int(c.shape[0]), max_error=math.nan) from None
+        raise ExportError(
+            f"a coefficient or duration does not fit in single precision ({exc}): lower scale, or split the flight",
+            pieces=int(c.shape[0]),
+            max_error=math.nan,
+        ) from None
 
 
 def _packer() -> str:
@@ -113,10 +115,19 @@ def _memory(pieces: CrazyswarmPieces, what: str, advice: str) -> tuple[int, dict
             f"{what} does not fit in a Crazyflie's trajectory memory: it needs {m} pieces = {need} bytes, "
             f"the memory holds {TRAJECTORY_MEMORY_SIZE} bytes ({MAX_PIECES} pieces of {POLY4D_BYTES} bytes), "
             f"{over} bytes ({m - MAX_PIECES} piece{'s' if m - MAX_PIECES != 1 else ''}) over: {advice}",
-            pieces=m, max_error=float(np.max(pieces.max_error)), bytes_needed=need,
-            bytes_available=TRAJECTORY_MEMORY_SIZE)
-    entry = {"bytes": need, "capacity": TRAJECTORY_MEMORY_SIZE, "pieces": m, "max_pieces": MAX_PIECES,
-             "free_bytes": TRAJECTORY_MEMORY_SIZE - need, "packed_by": _packer(),
-             "about": "bytes of one vehicle's trajectory in the Crazyflie's trajectory memory, shared by "
-                      "everything uploaded to it; upload with piece offset 0"}
+            pieces=m,
+            max_error=float(np.max(pieces.max_error)),
+            bytes_needed=need,
+            bytes_available=TRAJECTORY_MEMORY_SIZE,
+        )
+    entry = {
+        "bytes": need,
+        "capacity": TRAJECTORY_MEMORY_SIZE,
+        "pieces": m,
+        "max_pieces": MAX_PIECES,
+        "free_bytes": TRAJECTORY_MEMORY_SIZE - need,
+        "packed_by": _packer(),
+        "about": "bytes of one vehicle's trajectory in the Crazyflie's trajectory memory, shared by "
+        "everything uploaded to it; upload with piece offset 0",
+    }
     return need, entry

@@ -18,8 +18,17 @@ from ..poly import horner
 from ..problem import positive_scalar
 
 __all__ = [
-    "ExportError", "CrazyswarmSegment", "CrazyswarmPieces", "MAX_PIECES", "MIN_PIECES", "POLY4D_BYTES",
-    "TRAJECTORY_MEMORY_SIZE", "DEGREE", "CRAZYSWARM_HEADER", "crazyswarm_pieces", "evaluate_pieces",
+    "ExportError",
+    "CrazyswarmSegment",
+    "CrazyswarmPieces",
+    "MAX_PIECES",
+    "MIN_PIECES",
+    "POLY4D_BYTES",
+    "TRAJECTORY_MEMORY_SIZE",
+    "DEGREE",
+    "CRAZYSWARM_HEADER",
+    "crazyswarm_pieces",
+    "evaluate_pieces",
 ]
 
 Array = NDArray[np.float64]
@@ -71,8 +80,15 @@ class ExportError(InputError):
         Bytes its trajectory memory holds (memory errors only).
     """
 
-    def __init__(self, message: str, *, pieces: int, max_error: float, bytes_needed: int | None = None,
-                 bytes_available: int | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        *,
+        pieces: int,
+        max_error: float,
+        bytes_needed: int | None = None,
+        bytes_available: int | None = None,
+    ) -> None:
         super().__init__(message)
         self.pieces = pieces
         self.max_error = max_error
@@ -112,8 +128,15 @@ class CrazyswarmSegment:
 
     def to_json(self) -> dict[str, Any]:
         """The segment as a ``summary.json`` entry."""
-        return {"kind": self.kind, "name": self.name, "start": self.start, "duration": self.duration,
-                "first_piece": self.first_piece, "pieces": self.n_pieces, "max_position_error": self.max_error}
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "start": self.start,
+            "duration": self.duration,
+            "first_piece": self.first_piece,
+            "pieces": self.n_pieces,
+            "max_position_error": self.max_error,
+        }
 
 
 @dataclass(frozen=True)
@@ -168,8 +191,9 @@ class CrazyswarmPieces:
 # --------------------------------------------------------------------------- validation
 
 
-def _frame(dim: int, scale: Any, offset: Any, altitude: Any, want3: bool, what: str = "solution"
-           ) -> tuple[float, Array, float | None]:
+def _frame(
+    dim: int, scale: Any, offset: Any, altitude: Any, want3: bool, what: str = "solution"
+) -> tuple[float, Array, float | None]:
     """Check the spatial transform; return scale, offset (D,) and the altitude (None: keep D)."""
     s = positive_scalar(scale, "scale")
     d = int(dim)
@@ -211,8 +235,9 @@ def _degree(traj: Any) -> int:
     return int(np.shape(traj.pos_coeffs)[-1]) - 1
 
 
-def _scaled_states(sol: Any, s: Array, tau: float, scale: float, offset: Array,
-                   altitude: float | None) -> tuple[Array, Array, Array]:
+def _scaled_states(
+    sol: Any, s: Array, tau: float, scale: float, offset: Array, altitude: float | None
+) -> tuple[Array, Array, Array]:
     """Position, velocity, acceleration (..., N, 3 or D) of the flown trajectory at times s."""
     s = np.asarray(s, dtype=float)
     # Solutions evaluate 1-D arrays of times: flatten, then restore the shape of s.
@@ -224,8 +249,11 @@ def _scaled_states(sol: Any, s: Array, tau: float, scale: float, offset: Array,
     if altitude is None:
         return p, v, a
     zero = np.zeros(p.shape[:-1] + (1,))
-    return (np.concatenate([p, zero + altitude], axis=-1), np.concatenate([v, zero], axis=-1),
-            np.concatenate([a, zero], axis=-1))
+    return (
+        np.concatenate([p, zero + altitude], axis=-1),
+        np.concatenate([v, zero], axis=-1),
+        np.concatenate([a, zero], axis=-1),
+    )
 
 
 # --------------------------------------------------------------------------- pieces
@@ -268,8 +296,15 @@ def _breaks(duration: float, m: int) -> Array:
     return b
 
 
-def _fit(traj: Any, breaks: Array, tau: float, scale: float, offset: Array, altitude: float | None,
-         pin: tuple[Array, Array] | None = None) -> Array:
+def _fit(
+    traj: Any,
+    breaks: Array,
+    tau: float,
+    scale: float,
+    offset: Array,
+    altitude: float | None,
+    pin: tuple[Array, Array] | None = None,
+) -> Array:
     """Coefficients (N, m, 3, 8) in local time of the C2 pieces between ``breaks`` (m+1,).
 
     ``pin`` (start, end), each (N, 3): positions at rest that replace the states of the
@@ -287,8 +322,7 @@ def _fit(traj: Any, breaks: Array, tau: float, scale: float, offset: Array, alti
     left = np.stack([p[:-1], hh * v[:-1], hh * hh * a[:-1]], axis=-1)  # (m, N, 3, 3)
     right = np.stack([p[1:], hh * v[1:], hh * hh * a[1:]], axis=-1)
     d = np.concatenate([left, right], axis=-1)  # (m, N, 3, 6)
-    y, _, _ = _scaled_states(traj, breaks[:-1, None] + h[:, None] * nodes, tau, scale, offset,
-                             altitude)  # (m, S, N, 3)
+    y, _, _ = _scaled_states(traj, breaks[:-1, None] + h[:, None] * nodes, tau, scale, offset, altitude)  # (m, S, N, 3)
     b = np.einsum("ks,msna->nmak", from_values, y) + np.einsum("ke,mnae->nmak", from_ends, d)
     return b / h[None, :, None, None] ** np.arange(DEGREE + 1)
 
@@ -335,9 +369,19 @@ def _position_error(coeffs: Array, durations: Array, grid: Array, want: Array, d
     return np.max(np.linalg.norm(got - want.transpose(1, 0, 2), axis=-1), axis=1)
 
 
-def _fit_segment(traj: Any, tau: float, tol: float, scale: float, offset: Array, altitude: float | None,
-                 *, min_pieces: int, max_pieces: int, pin: tuple[Array, Array] | None = None,
-                 what: str = "the trajectory") -> tuple[Array, Array, Array, Array]:
+def _fit_segment(
+    traj: Any,
+    tau: float,
+    tol: float,
+    scale: float,
+    offset: Array,
+    altitude: float | None,
+    *,
+    min_pieces: int,
+    max_pieces: int,
+    pin: tuple[Array, Array] | None = None,
+    what: str = "the trajectory",
+) -> tuple[Array, Array, Array, Array]:
     """Fit one trajectory flown at ``tau``: coeffs (N, m, 3, 8), durations (m,), errors (N,) x 2."""
     exact = traj.T / tau
     duration = round(exact / _TIME_QUANTUM) * _TIME_QUANTUM
@@ -362,7 +406,8 @@ def _fit_segment(traj: Any, tau: float, tol: float, scale: float, offset: Array,
                 f"vehicle {worst} needs more than {max_pieces} pieces for a position error below {tol:g} m in "
                 f"{what} ({m} pieces leave {err[worst]:.3g} m; degree-{degree} trajectory over {duration:g} s): "
                 "raise tol, lower K, or fly it slower in more uploads",
-                pieces=m, max_error=float(err[worst]),
+                pieces=m,
+                max_error=float(err[worst]),
             )
         m += 1
     err32 = _position_error(coeffs, durations, grid, want, np.float32)
@@ -427,8 +472,10 @@ def crazyswarm_pieces(
     """
     tau, tol = _check_pieces_args(tau, tol, max_pieces)
     scale, off, z = _frame(sol.dim, scale, offset, altitude, want3=True)
-    coeffs, durations, err, err32 = _fit_segment(sol, tau, tol, scale, off, z, min_pieces=MIN_PIECES,
-                                                 max_pieces=max_pieces, what="the solution")
-    seg = CrazyswarmSegment("solution", "solution", 0.0, float(durations.sum()), 0, int(durations.size),
-                            float(np.max(err)))
+    coeffs, durations, err, err32 = _fit_segment(
+        sol, tau, tol, scale, off, z, min_pieces=MIN_PIECES, max_pieces=max_pieces, what="the solution"
+    )
+    seg = CrazyswarmSegment(
+        "solution", "solution", 0.0, float(durations.sum()), 0, int(durations.size), float(np.max(err))
+    )
     return CrazyswarmPieces(_with_yaw(coeffs), durations, err, err32, tau, tol, (seg,))

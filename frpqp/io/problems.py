@@ -16,8 +16,18 @@ from ..problem import Configuration, Problem, Region
 from .document import VERSION, Doc, PathLike, json_type, read_document, tolist, write_json_atomic
 
 __all__ = [
-    "PROBLEM_FORMAT", "FORMATIONS_FORMAT", "problem_to_dict", "problem_from_dict", "load_problem", "dump_problem",
-    "problem_body", "geometry_body", "formations_to_dict", "formations_from_dict", "load_formations", "dump_formations",
+    "PROBLEM_FORMAT",
+    "FORMATIONS_FORMAT",
+    "problem_to_dict",
+    "problem_from_dict",
+    "load_problem",
+    "dump_problem",
+    "problem_body",
+    "geometry_body",
+    "formations_to_dict",
+    "formations_from_dict",
+    "load_formations",
+    "dump_formations",
 ]
 
 PROBLEM_FORMAT = "frpqp.problem"
@@ -60,8 +70,7 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         "a_max": problem.a_max,
         "v_max": problem.v_max,
         "regions": [
-            {"vehicle": r.vehicle, "lower": tolist(r.lower), "upper": tolist(r.upper)}
-            for r in problem.regions
+            {"vehicle": r.vehicle, "lower": tolist(r.lower), "upper": tolist(r.upper)} for r in problem.regions
         ],
         "samples": problem.samples,
         "ellipsoid": None if problem.ellipsoid is None else list(problem.ellipsoid),
@@ -325,5 +334,3 @@ def load_formations(path_or_dict: PathLike | Mapping[str, Any]) -> dict[str, For
 def dump_formations(formations: Any, path: PathLike) -> Path:
     """Write a formation set atomically (see :func:`formations_to_dict`); return the path."""
     return write_json_atomic(formations_to_dict(formations), path)
-
-

@@ -58,9 +58,7 @@ def export_samples(
     duration = sol.T / tau
     count = int(math.floor(duration * rate + 1e-9)) + 1
     if count > 10_000_000 // max(sol.n_vehicles, 1):
-        raise InputError(
-            f"rate: {rate:g} Hz over {duration:g} s for {sol.n_vehicles} vehicles is too many rows"
-        )
+        raise InputError(f"rate: {rate:g} Hz over {duration:g} s for {sol.n_vehicles} vehicles is too many rows")
     s = np.arange(count) / rate
     if duration - s[-1] > 1e-9 * duration:
         s = np.append(s, duration)
@@ -69,8 +67,15 @@ def export_samples(
     axes = "xyz"[:A]
     header = ",".join(["t", "vehicle", *axes, *(f"v{x}" for x in axes), *(f"a{x}" for x in axes)])
     table = np.concatenate(
-        [np.repeat(s, N)[:, None], np.tile(np.arange(N), M)[:, None],
-         p.reshape(M * N, A), v.reshape(M * N, A), a.reshape(M * N, A)], axis=1)
+        [
+            np.repeat(s, N)[:, None],
+            np.tile(np.arange(N), M)[:, None],
+            p.reshape(M * N, A),
+            v.reshape(M * N, A),
+            a.reshape(M * N, A),
+        ],
+        axis=1,
+    )
     fmt = ["%.6f", "%d"] + ["%.9g"] * (3 * A)
     lines = [header]
     row_fmt = ",".join(fmt)

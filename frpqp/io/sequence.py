@@ -45,8 +45,10 @@ def _sequence_edges(library: Any, sequence: Sequence[str]) -> list[tuple[str, st
         raise InputError(f"sequence: expected at least two formations (a start and a goal), got {names}")
     for k in range(1, len(names)):
         if names[k] == names[k - 1]:
-            raise InputError(f"sequence[{k}]: {names[k]!r} repeats the formation before it; "
-                             "give each step once (hold sets the hovering time between steps)")
+            raise InputError(
+                f"sequence[{k}]: {names[k]!r} repeats the formation before it; "
+                "give each step once (hold sets the hovering time between steps)"
+            )
     graph: FormationGraph | None = None
     edges: list[tuple[str, str]] = []
     for a, b in zip(names[:-1], names[1:], strict=True):
@@ -144,11 +146,23 @@ def crazyswarm_sequence_pieces(
         pin = (at_rest(a), at_rest(b))
         _check_rest(rec, pin, base, scale, z)
         coeffs, durations, err, err32 = _fit_segment(
-            rec, tau, tol, scale, base, z, min_pieces=MIN_PIECES if len(edges) == 1 else 1,
-            max_pieces=MAX_PIECES, pin=pin, what=f"edge {a}->{b}")
+            rec,
+            tau,
+            tol,
+            scale,
+            base,
+            z,
+            min_pieces=MIN_PIECES if len(edges) == 1 else 1,
+            max_pieces=MAX_PIECES,
+            pin=pin,
+            what=f"edge {a}->{b}",
+        )
         parts.append((coeffs, durations, err, err32))
-        segments.append(CrazyswarmSegment("edge", f"{a}->{b}", start, float(durations.sum()), first,
-                                          int(durations.size), float(np.max(err))))
+        segments.append(
+            CrazyswarmSegment(
+                "edge", f"{a}->{b}", start, float(durations.sum()), first, int(durations.size), float(np.max(err))
+            )
+        )
         start += float(durations.sum())
         first += int(durations.size)
         if hold_s > 0.0 and k < len(edges) - 1:
@@ -183,4 +197,6 @@ def _check_rest(rec: Any, pin: tuple[Array, Array], base: Array, scale: float, z
                 f"edge {rec.start}->{rec.goal}: does not {where} at rest in formation "
                 f"{rec.start if where == 'start' else rec.goal!r} (position off by {off:.3g} m, "
                 f"speed or acceleration {moving:.3g}); a sequence joins rest-to-rest edges only",
-                pieces=0, max_error=off)
+                pieces=0,
+                max_error=off,
+            )

@@ -30,8 +30,16 @@ from .document import (
 from .problems import problem_body, problem_to_dict
 
 __all__ = [
-    "SOLUTION_FORMAT", "CERTIFICATE_SCHEMA", "CERTIFICATE_DEFAULTS", "solution_to_dict", "solution_from_dict",
-    "load_solution", "dump_solution", "certificate_to_dict", "certificate_body", "check_consistent",
+    "SOLUTION_FORMAT",
+    "CERTIFICATE_SCHEMA",
+    "CERTIFICATE_DEFAULTS",
+    "solution_to_dict",
+    "solution_from_dict",
+    "load_solution",
+    "dump_solution",
+    "certificate_to_dict",
+    "certificate_body",
+    "check_consistent",
     "coefficients_body",
 ]
 
@@ -73,7 +81,10 @@ index, -1 for none), ``pair`` ([i, j]), ``bool``. The fields of :data:`CERTIFICA
 may be missing (documents written before them): they are read as those values."""
 
 CERTIFICATE_DEFAULTS: dict[str, Any] = {
-    "obstacle_clearance": "inf", "obstacle_vehicle": -1, "obstacle_index": -1, "obstacle_time": 0.0,
+    "obstacle_clearance": "inf",
+    "obstacle_vehicle": -1,
+    "obstacle_index": -1,
+    "obstacle_time": 0.0,
 }
 """Values of the certificate fields that older documents lack (no obstacles)."""
 
@@ -123,9 +134,7 @@ def solution_to_dict(solution: Any) -> dict[str, Any]:
         "iterations": int(getattr(solution, "iterations", 0)),
         "solve_time": encode_number(getattr(solution, "solve_time", 0.0)),
         "certificate": certificate,
-        "history": [
-            {str(k): history_value(v) for k, v in dict(h).items()} for h in getattr(solution, "history", ())
-        ],
+        "history": [{str(k): history_value(v) for k, v in dict(h).items()} for h in getattr(solution, "history", ())],
         "backend": str(getattr(solution, "backend", "") or ""),
         "permutation": _permutation_to_list(getattr(solution, "permutation", None)),
     }
@@ -135,8 +144,7 @@ def _permutation_to_list(perm: Any) -> list[int] | None:
     return None if perm is None else [int(i) for i in np.asarray(perm).ravel()]
 
 
-_SOLUTION_REQUIRED = ("format", "version", "problem", "accel_coeffs", "pos_coeffs", "cost", "certificate",
-                      "status")
+_SOLUTION_REQUIRED = ("format", "version", "problem", "accel_coeffs", "pos_coeffs", "cost", "certificate", "status")
 _SOLUTION_OPTIONAL = ("iterations", "solve_time", "history", "backend", "permutation", "legendre_coeffs")
 
 
@@ -162,8 +170,9 @@ def certificate_to_dict(cert: Any) -> dict[str, Any]:
 
 def certificate_body(value: Any, ctx: Doc, root: str, n: int, n_obstacles: int | None = None) -> Certificate:
     """Validate the certificate object at ``root`` (of an n-vehicle problem with ``n_obstacles``) and build it."""
-    c = ctx.fields(value, root, tuple(k for k in CERTIFICATE_SCHEMA if k not in CERTIFICATE_DEFAULTS),
-                   tuple(CERTIFICATE_DEFAULTS))
+    c = ctx.fields(
+        value, root, tuple(k for k in CERTIFICATE_SCHEMA if k not in CERTIFICATE_DEFAULTS), tuple(CERTIFICATE_DEFAULTS)
+    )
     out: dict[str, Any] = {}
     for name, kind in CERTIFICATE_SCHEMA.items():
         v, path = c.get(name, CERTIFICATE_DEFAULTS.get(name)), f"{root}.{name}"
@@ -223,15 +232,28 @@ def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Sol
     permutation = _permutation(d.get("permutation"), ctx, n)
     coef = coefficients_body(d, ctx, "$", problem)
     solution = Solution(
-        problem=problem, coef=coef, certificate=cert, iterations=iterations, history=list(history),
-        status=status, solve_time=solve_time, backend=backend,
+        problem=problem,
+        coef=coef,
+        certificate=cert,
+        iterations=iterations,
+        history=list(history),
+        status=status,
+        solve_time=solve_time,
+        backend=backend,
         permutation=None if permutation is None else np.array(permutation),
     )
     return solution
 
 
-def coefficients_body(d: Mapping[str, Any], ctx: Doc, root: str, problem: Problem, *,
-                      shape_first: bool = False, problem_path: str = "$.problem") -> Array:
+def coefficients_body(
+    d: Mapping[str, Any],
+    ctx: Doc,
+    root: str,
+    problem: Problem,
+    *,
+    shape_first: bool = False,
+    problem_path: str = "$.problem",
+) -> Array:
     """The Legendre coefficients (N, D, K+1) of the trajectory fields at ``root``, checked against ``problem``.
 
     Reads ``accel_coeffs``, ``pos_coeffs``, the optional ``legendre_coeffs`` and ``cost``;
@@ -288,8 +310,9 @@ def _history(value: Any, ctx: Doc) -> tuple[dict[str, HistoryValue], ...]:
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 ctx.number(v, f"$.history[{k}].{key}")
             elif not (v is None or isinstance(v, (bool, str))):
-                raise ctx.fail(f"$.history[{k}].{key}", f"expected a number, string, boolean or null, "
-                                                        f"got {json_type(v)}")
+                raise ctx.fail(
+                    f"$.history[{k}].{key}", f"expected a number, string, boolean or null, got {json_type(v)}"
+                )
         out.append(dict(entry))
     return tuple(out)
 
@@ -305,8 +328,9 @@ def _permutation(value: Any, ctx: Doc, n: int) -> tuple[int, ...] | None:
     return perm
 
 
-def check_consistent(problem: Problem, accel: Array, pos: Array, ctx: Doc, root: str = "$",
-                     problem_path: str = "$.problem") -> None:
+def check_consistent(
+    problem: Problem, accel: Array, pos: Array, ctx: Doc, root: str = "$", problem_path: str = "$.problem"
+) -> None:
     """Refuse ``pos_coeffs`` that do not integrate ``accel_coeffs`` or miss the problem's boundary states."""
     scale = 1.0 + float(np.max(np.abs(pos)))
     k = np.arange(accel.shape[2])

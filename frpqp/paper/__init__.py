@@ -33,8 +33,23 @@ from .instance import (
 )
 
 __all__ = [
-    "name", "formations", "sequence", "center", "T", "eps", "K", "region",
-    "v_max", "a_max", "eta", "omega_n", "vehicles", "data", "problem", "reconfigurations", "formation_set",
+    "name",
+    "formations",
+    "sequence",
+    "center",
+    "T",
+    "eps",
+    "K",
+    "region",
+    "v_max",
+    "a_max",
+    "eta",
+    "omega_n",
+    "vehicles",
+    "data",
+    "problem",
+    "reconfigurations",
+    "formation_set",
     "experiment",
 ]
 

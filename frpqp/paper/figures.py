@@ -26,8 +26,9 @@ def _pyplot() -> Any:
     try:
         import matplotlib
     except ImportError as exc:
-        raise PlotDependencyError("the paper's figures need matplotlib: pip install 'frpqp[plot]' "
-                                  "(or run frpqp paper --no-figures)") from exc
+        raise PlotDependencyError(
+            "the paper's figures need matplotlib: pip install 'frpqp[plot]' (or run frpqp paper --no-figures)"
+        ) from exc
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -97,7 +98,7 @@ def _figure6(rec: ExperimentRecord) -> Any:
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     names = _names(rec.actual.shape[1])
     lo, hi = paper.region.lower, paper.region.upper
-    for ax in axes.ravel()[len(visited):]:
+    for ax in axes.ravel()[len(visited) :]:
         ax.axis("off")
     for ax, mode in zip(axes.ravel(), visited, strict=False):
         sel = group == rec.automaton.modes.index(mode)
@@ -142,10 +143,21 @@ def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
         lw, color = (2.2, "tab:red") if seen else (0.9, "0.4")
         for s, e in ((pa, mid), (mid, pb)):
             u = (e - s) / np.linalg.norm(e - s)
-            ax.annotate("", xy=e - 0.6 * u * (e is pb), xytext=s + 0.6 * u * (s is pa),
-                        arrowprops=dict(arrowstyle="->", lw=lw, color=color))
-        ax.text(*mid, f"reconf:\n{a}->{b}", ha="center", va="center", fontsize=6.5, color=color,
-                bbox=dict(boxstyle="round", fc="white", ec=color, lw=0.6))
+            ax.annotate(
+                "",
+                xy=e - 0.6 * u * (e is pb),
+                xytext=s + 0.6 * u * (s is pa),
+                arrowprops=dict(arrowstyle="->", lw=lw, color=color),
+            )
+        ax.text(
+            *mid,
+            f"reconf:\n{a}->{b}",
+            ha="center",
+            va="center",
+            fontsize=6.5,
+            color=color,
+            bbox=dict(boxstyle="round", fc="white", ec=color, lw=0.6),
+        )
     ax.set_xlim(-4.2, 4.2)
     ax.set_ylim(-4.2, 4.2)
     ax.set_aspect("equal")
@@ -156,11 +168,13 @@ def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
         how = "synchronous: one group automaton sees every delta"
     else:
         own = sum(1 for e in rec.log if e.kind == "vehicle-switch")
-        how = (f"asynchronous: one automaton per vehicle over a lossy, delayed channel; "
-               f"{own} vehicle switches")
-    ax.set_title("Hybrid automaton: guards = all vehicles in their balls and the command present\n"
-                 f"{how}\n(red: transitions taken in this run: {switches} group switches, {held} held, "
-                 f"run {rec.status})", fontsize=9)
+        how = f"asynchronous: one automaton per vehicle over a lossy, delayed channel; {own} vehicle switches"
+    ax.set_title(
+        "Hybrid automaton: guards = all vehicles in their balls and the command present\n"
+        f"{how}\n(red: transitions taken in this run: {switches} group switches, {held} held, "
+        f"run {rec.status})",
+        fontsize=9,
+    )
     return _save(fig, path)
 
 

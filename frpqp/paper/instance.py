@@ -40,8 +40,23 @@ from ..hybrid.formations import Formation
 from ..problem import Problem, Region
 
 __all__ = [
-    "name", "formations", "sequence", "center", "T", "eps", "K", "region",
-    "v_max", "a_max", "eta", "omega_n", "vehicles", "data", "problem", "reconfigurations", "formation_set",
+    "name",
+    "formations",
+    "sequence",
+    "center",
+    "T",
+    "eps",
+    "K",
+    "region",
+    "v_max",
+    "a_max",
+    "eta",
+    "omega_n",
+    "vehicles",
+    "data",
+    "problem",
+    "reconfigurations",
+    "formation_set",
 ]
 
 

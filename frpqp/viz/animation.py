@@ -16,7 +16,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from ..solution import Solution
-from .figures import (
+from ._common import (
     PathLike,
     _aspect_3d,
     _check_solution,
@@ -103,22 +103,25 @@ def animate(
         ax.set_aspect("equal")
         ax.grid(True, alpha=0.3)
         ax.plot(*p[-1].T, ls="", marker="s", ms=5, mfc="none", mec="0.4")
-        discs = [Circle(tuple(p[0, i]), eps / 2, facecolor=colors[i], alpha=0.25, edgecolor=colors[i])
-                 for i in range(n)]
+        discs = [
+            Circle(tuple(p[0, i]), eps / 2, facecolor=colors[i], alpha=0.25, edgecolor=colors[i]) for i in range(n)
+        ]
         for disc in discs:
             ax.add_patch(disc)
         dots = ax.scatter(*p[0].T, c=colors, s=18, zorder=4)
         trails = [ax.plot([], [], color=colors[i], lw=1.0, alpha=0.7)[0] for i in range(n)]
-        handles.append(Line2D([], [], marker="o", ls="", ms=10, mfc="0.8", mec="0.5", alpha=0.6,
-                              label=f"eps/2 = {eps / 2:g} m disc"))
+        handles.append(
+            Line2D(
+                [], [], marker="o", ls="", ms=10, mfc="0.8", mec="0.5", alpha=0.6, label=f"eps/2 = {eps / 2:g} m disc"
+            )
+        )
     ax.scatter(*p[0].T, s=30, facecolors="none", edgecolors=colors, linewidths=1.0, zorder=3)
     handles.append(Line2D([], [], marker="o", ls="", mfc="none", mec="0.4", label="start"))
     handles.append(Line2D([], [], marker="s", ls="", mfc="none", mec="0.4", label="goal"))
     if n <= 10:
         dots_legend = [Line2D([], [], marker="o", ls="", color=colors[i], label=labels[i]) for i in range(n)]
         handles = dots_legend + handles
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(4, len(handles)), fontsize=8,
-               frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(4, len(handles)), fontsize=8, frameon=False)
     clock = ax.set_title("")
 
     def draw(k: int) -> None:

@@ -21,169 +21,39 @@ Needs the ``plot`` extra (``pip install 'frpqp[plot]'``).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ..errors import InputError, PlotDependencyError
 from ..problem import positive_scalar
 from ..solution import Solution
+from ._common import (
+    _DASHES,
+    PathLike,
+    _aspect_3d,
+    _check_solution,
+    _colors,
+    _draw_obstacles,
+    _draw_regions,
+    _figure,
+    _names,
+    _obstacle_extent,
+    _samples,
+    _save,
+    _target,
+)
 
 try:
     import matplotlib
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Circle, Rectangle
-    from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the "3d" projection)
 except ImportError as _exc:  # pragma: no cover - exercised only without matplotlib
-    raise PlotDependencyError(
-        "frpqp.viz needs matplotlib: pip install 'frpqp[plot]'"
-    ) from _exc
+    raise PlotDependencyError("frpqp.viz needs matplotlib: pip install 'frpqp[plot]'") from _exc
 
 __all__ = ["plot_paths", "plot_separation", "plot_limits"]
-
-Array = NDArray[np.float64]
-PathLike = str | os.PathLike[str]
-
-_DPI = 150
-# Symmetric formations give identical curves: dashes (drawn above solid lines) keep both visible.
-_DASHES = ["-", (0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2))]
-
-
-# --------------------------------------------------------------------------- helpers
-
-
-def _figure(width: float, height: float) -> Figure:
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _target(path: PathLike, fig: Figure | None = None, suffixes: Sequence[str] | None = None) -> Path:
-    out = Path(path)
-    suffix = out.suffix.lower().lstrip(".")
-    allowed = suffixes if suffixes is not None else list(FigureCanvasAgg.get_supported_filetypes())
-    if suffix not in allowed:
-        given = out.suffix or "(none)"
-        raise InputError(f"path: unsupported file type {given!r}; use one of {sorted(allowed)}")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    return out
-
-
-def _save(fig: Figure, out: Path) -> Path:
-    fig.savefig(out, dpi=_DPI)
-    return out
-
-
-def _check_solution(sol: Any, name: str = "sol") -> None:
-    for attr in ("problem", "position", "T", "n_vehicles", "dim"):
-        if not hasattr(sol, attr):
-            raise InputError(
-                f"{name}: expected a frpqp solution (missing {attr!r}), got {type(sol).__name__}"
-            )
-    if sol.dim not in (2, 3):
-        raise InputError(f"{name}: can plot 2-D and 3-D solutions, got D = {sol.dim}")
-
-
-def _names(names: Sequence[str] | None, n: int) -> list[str]:
-    if names is None:
-        return [f"vehicle {i}" for i in range(n)]
-    names = [str(s) for s in names]
-    if len(names) != n:
-        raise InputError(f"names: expected {n} names (one per vehicle), got {len(names)}")
-    return names
-
-
-def _colors(n: int) -> list[Any]:
-    cmap = matplotlib.colormaps["tab10" if n <= 10 else "viridis"]
-    return [cmap(i if n <= 10 else i / max(n - 1, 1)) for i in range(n)]
-
-
-def _samples(count: Any, name: str = "samples", minimum: int = 2) -> int:
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < minimum:
-        raise InputError(f"{name}: expected an integer >= {minimum}, got {count!r}")
-    return int(count)
-
-
-def _aspect_3d(ax: Any, points: Array) -> None:
-    # True scale, except that no axis shrinks below a third of the longest: a flat
-    # manoeuvre stays readable instead of collapsing onto a sliver with crowded ticks.
-    span = np.ptp(points, axis=0)
-    ax.set_box_aspect(np.maximum(span, max(float(span.max()), 1e-9) / 3.0))
-    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-        axis.set_major_locator(MaxNLocator(5))
-
-
-def _box_edges(lo: Array, hi: Array) -> list[Array]:
-    """Return the 12 edges of an axis-aligned box, each a (2, 3) array."""
-    corners = np.array([[lo[0] if i & 1 == 0 else hi[0], lo[1] if i & 2 == 0 else hi[1],
-                         lo[2] if i & 4 == 0 else hi[2]] for i in range(8)])
-    return [corners[[a, b]] for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
-
-
-def _draw_regions(ax: Any, sol: Any, colors: list[Any], names: list[str], three_d: bool) -> list[Any]:
-    handles = []
-    for r in sol.problem.regions:
-        color = colors[r.vehicle]
-        label = f"region of {names[r.vehicle]}"
-        if three_d:
-            for edge in _box_edges(r.lower, r.upper):
-                ax.plot(*edge.T, color=color, lw=1.0, ls="--", alpha=0.8)
-        else:
-            ax.add_patch(Rectangle(tuple(r.lower), *(r.upper - r.lower), fill=True, facecolor=color,
-                                   alpha=0.08, edgecolor=color, lw=1.2, ls="--"))
-            ax.add_patch(Rectangle(tuple(r.lower), *(r.upper - r.lower), fill=False, edgecolor=color,
-                                   lw=1.2, ls="--"))
-        handles.append(Line2D([], [], color=color, ls="--", lw=1.2, label=label))
-    return handles
-
-
-def _draw_obstacles(ax: Any, sol: Any, three_d: bool, points: Array) -> list[Any]:
-    """Draw the problem's obstacles (if it has any); a legend handle when there are some."""
-    obstacles = getattr(sol.problem, "obstacles", ())
-    style = {"color": "0.35", "lw": 0.8, "alpha": 0.7}
-    for o in obstacles:
-        c, r = np.asarray(o.center, dtype=float), float(o.radius)
-        if not three_d:
-            ax.add_patch(Circle((c[0], c[1]), r, facecolor="0.6", alpha=0.35, edgecolor="0.3", lw=1.0))
-            continue
-        u = np.linspace(0.0, 2.0 * np.pi, 25)
-        if o.kind == "cylinder":  # vertical, clipped to the paths' height (its length is infinite)
-            lo, hi = float(points[:, 2].min()), float(points[:, 2].max())
-            pad = 0.1 * max(hi - lo, r)
-            for z in np.linspace(lo - pad, hi + pad, 5):
-                ax.plot(c[0] + r * np.cos(u), c[1] + r * np.sin(u), np.full_like(u, z), **style)
-            for a in u[:-1:3]:
-                ax.plot([c[0] + r * np.cos(a)] * 2, [c[1] + r * np.sin(a)] * 2, [lo - pad, hi + pad], **style)
-        else:  # a wire sphere: meridians and parallels
-            for a in u[:-1:3]:
-                v = np.linspace(0.0, np.pi, 13)
-                ax.plot(c[0] + r * np.cos(a) * np.sin(v), c[1] + r * np.sin(a) * np.sin(v), c[2] + r * np.cos(v),
-                        **style)
-            for v in np.linspace(0.0, np.pi, 7)[1:-1]:
-                ax.plot(c[0] + r * np.sin(v) * np.cos(u), c[1] + r * np.sin(v) * np.sin(u),
-                        np.full_like(u, c[2] + r * np.cos(v)), **style)
-    if not obstacles:
-        return []
-    return [Line2D([], [], marker="o", ls="", ms=10, mfc="0.6", mec="0.3", alpha=0.6, label="obstacle")]
-
-
-def _obstacle_extent(sol: Any, dim: int) -> Array:
-    """Points (2 M, D) spanning the obstacles' extent in their axes (the paths' aspect must include them)."""
-    pts = []
-    for o in getattr(sol.problem, "obstacles", ()):
-        if len(o.center) == dim:
-            pts += [np.asarray(o.center) - o.radius, np.asarray(o.center) + o.radius]
-    return np.array(pts).reshape(-1, dim)
-
-
-# --------------------------------------------------------------------------- paths
 
 
 def plot_paths(
@@ -331,22 +201,41 @@ def plot_separation(
     shown = order[:max_pairs]
     cmap = matplotlib.colormaps["tab20" if len(shown) > 10 else "tab10"]
     for c, q in enumerate(shown):
-        ax.plot(t, dist[:, q], lw=1.4, color=cmap(c), ls=_DASHES[c % len(_DASHES)],
-                zorder=2 + 0.1 * (c % len(_DASHES)), label=f"{labels[iu[q]]} – {labels[ju[q]]}")
+        ax.plot(
+            t,
+            dist[:, q],
+            lw=1.4,
+            color=cmap(c),
+            ls=_DASHES[c % len(_DASHES)],
+            zorder=2 + 0.1 * (c % len(_DASHES)),
+            label=f"{labels[iu[q]]} – {labels[ju[q]]}",
+        )
     if len(order) > max_pairs:
-        ax.plot(t, dist.min(axis=1), color="black", lw=1.0, ls=":",
-                label=f"closest of all {len(order)} pairs")
+        ax.plot(t, dist.min(axis=1), color="black", lw=1.0, ls=":", label=f"closest of all {len(order)} pairs")
     ax.axhline(eps, color="crimson", ls="--", lw=1.5, label=f"eps = {eps:g}" + (" m" if ell is None else ""))
     top = max(float(np.max(dist[:, shown])), eps) * 1.05
     ax.axhspan(0.0, eps, color="crimson", alpha=0.07, lw=0)
     i, j = (int(x) for x in cert.pair)
     if i >= 0 and math.isfinite(cert.min_separation):
-        ax.plot(cert.time, cert.min_separation, marker="v", ms=10, color="black", ls="", zorder=5,
-                label=f"certified minimum {cert.min_separation:.4f} {unit}")
+        ax.plot(
+            cert.time,
+            cert.min_separation,
+            marker="v",
+            ms=10,
+            color="black",
+            ls="",
+            zorder=5,
+            label=f"certified minimum {cert.min_separation:.4f} {unit}",
+        )
         ax.annotate(
             f"{cert.min_separation:.4f} {unit}\n{labels[i]} – {labels[j]}\nt = {cert.time:.2f} s",
-            xy=(cert.time, cert.min_separation), xytext=(0, -14), textcoords="offset points",
-            ha="center", va="top", fontsize=8, bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85},
+            xy=(cert.time, cert.min_separation),
+            xytext=(0, -14),
+            textcoords="offset points",
+            ha="center",
+            va="top",
+            fontsize=8,
+            bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85},
         )
     ax.set_xlim(0.0, sol.T)
     ax.set_ylim(0.0, top)
@@ -412,23 +301,54 @@ def plot_limits(
     fig = _figure(8.0, 6.2)
     axes = fig.subplots(2, 1, sharex=True)
     rows = (
-        (axes[0], speed, v_lim, "speed ||v_i|| (m/s)", "v_max",
-         tau * cert.max_speed, cert.speed_time, cert.speed_vehicle),
-        (axes[1], accel, a_lim, "acceleration ||a_i|| (m/s²)", "a_max",
-         tau**2 * cert.max_accel, cert.accel_time, cert.accel_vehicle),
+        (
+            axes[0],
+            speed,
+            v_lim,
+            "speed ||v_i|| (m/s)",
+            "v_max",
+            tau * cert.max_speed,
+            cert.speed_time,
+            cert.speed_vehicle,
+        ),
+        (
+            axes[1],
+            accel,
+            a_lim,
+            "acceleration ||a_i|| (m/s²)",
+            "a_max",
+            tau**2 * cert.max_accel,
+            cert.accel_time,
+            cert.accel_vehicle,
+        ),
     )
     for ax, values, limit, ylabel, lname, peak, peak_t, peak_i in rows:
         for i in range(n):
-            ax.plot(t / tau, values[:, i], color=colors[i], lw=1.4, ls=_DASHES[i % len(_DASHES)],
-                    zorder=2 + 0.1 * (i % len(_DASHES)), label=labels[i] if n <= 10 else None)
+            ax.plot(
+                t / tau,
+                values[:, i],
+                color=colors[i],
+                lw=1.4,
+                ls=_DASHES[i % len(_DASHES)],
+                zorder=2 + 0.1 * (i % len(_DASHES)),
+                label=labels[i] if n <= 10 else None,
+            )
         top = float(np.max(values))
         if limit is not None:
             ax.axhline(limit, color="crimson", ls="--", lw=1.5, label=f"{lname} = {limit:g}")
             ax.axhspan(limit, max(limit, top) * 1.15, color="crimson", alpha=0.07, lw=0)
             top = max(top, limit)
         if int(peak_i) >= 0 and math.isfinite(peak):
-            ax.plot(peak_t / tau, peak, marker="^", ms=9, color="black", ls="", zorder=5,
-                    label=f"certified max {peak:.4g} ({labels[int(peak_i)]})")
+            ax.plot(
+                peak_t / tau,
+                peak,
+                marker="^",
+                ms=9,
+                color="black",
+                ls="",
+                zorder=5,
+                label=f"certified max {peak:.4g} ({labels[int(peak_i)]})",
+            )
         ax.set_ylim(0.0, top * 1.15 if top > 0 else 1.0)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
