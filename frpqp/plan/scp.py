@@ -50,6 +50,8 @@ Array = NDArray[Any]  # float arrays, and int index arrays alike
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
+CENTRAL_SYMMETRIC_MAX = 1200  # the same, when the first point is the roundabout (symmetric swaps)
+_MAX_REJECT = 20  # rejected steps per solve at most (each one adds rows)
 _START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
 _ROUNDABOUT = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # perturbed-start amplitudes: the first (eps), and how many are tried
 
@@ -112,7 +114,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
         return _Loop(problem, options, split=False).run()
     t0 = time.perf_counter()
     try:
-        return _Loop(problem, options, split=True).run()
+        return _Loop(problem, options, split=True, centralise=options.method == "auto").run()
     except InfeasibleError:
         if options.method == "split":
             raise
@@ -123,7 +125,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
 class _Loop:
     """One sequential-convexification solve, with split (per-vehicle) or central QPs."""
 
-    def __init__(self, problem: Problem, options: SCPOptions, split: bool) -> None:
+    def __init__(self, problem: Problem, options: SCPOptions, split: bool, centralise: bool = False) -> None:
         self.t_start = time.perf_counter()
         self.problem, self.options = problem, options
         self.var = var = Variables(problem)
@@ -136,6 +138,9 @@ class _Loop:
         self.candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
         self.closest: tuple[float, Array] | None = None
         self.start_near = self.near  # pairs this near the first linearisation point get rows
+        self.perturbed = False  # the first linearisation point is the roundabout of a symmetric swap
+        # Split, unless the start is the roundabout and the central QP small enough (method "auto").
+        self.centralise = centralise and var.n_z <= CENTRAL_SYMMETRIC_MAX
 
     def screen_near(self, z: Array) -> tuple[Array, Screen]:
         """The pairs that may come near at iterate z, and the grid's screen of them."""
@@ -163,6 +168,10 @@ class _Loop:
             first = certify(Trajectory(self.problem, var.coef(z)))
             if first.holds:
                 return z, cand, screen, self.solution(z, first, 0, "converged")
+        # Symmetric: half the vehicles or more nearly coincide with another one at z = 0 (a swap
+        # through a common point), not one chance encounter in a swarm.
+        coincide = cand[screen.pair_min < _START_MIN * eps]
+        symmetric = 2 * np.unique(coincide).size >= self.problem.n_vehicles
         bend = screen.obstacle_bend  # radii of the obstacles whose centers the paths nearly cross (or None)
         if screen.min_dist < _START_MIN * eps or bend is not None:
             # A roundabout: every vehicle bent to its right at mid-time, by the smallest of the
@@ -172,7 +181,9 @@ class _Loop:
             # that it stops near the smallest one that holds; the start's nearest pairs get rows.
             best: tuple[float, Array, Array, Screen] | None = None
             fraction = _ROUNDABOUT[0]
-            for _ in _ROUNDABOUT:
+            # A chance encounter in a swarm keeps the plain eps/4 bend: growing every vehicle's bend
+            # for one pair's sake costs the whole group (measured: N = 100 protocol, > 60 s).
+            for _ in _ROUNDABOUT if symmetric or bend is not None else _ROUNDABOUT[:1]:
                 zf = var.perturbed_start(fraction, bend)
                 cf, sf = self.screen_near(zf)
                 score = min(sf.min_dist - eps, -sf.obstacle_excess)  # >= 0: clear of each other and obstacles
@@ -184,6 +195,7 @@ class _Loop:
             assert best is not None
             _, z, cand, screen = best
             self.start_near = max(self.near, (1.0 + _NEAR) * screen.min_dist)
+            self.perturbed = symmetric
         return z, cand, screen, None
 
     def run(self) -> Solution:
@@ -193,6 +205,11 @@ class _Loop:
         z_lin, cand, screen, done = self.first_point()
         if done is not None:
             return done
+        if self.centralise and self.perturbed and isinstance(step, SplitStep):
+            # A symmetric swap: midpoint splits pull every vehicle towards the centre at once and
+            # oscillate (100 split QPs, 5 s, on a 30-vehicle antipodal swap); the central QP over
+            # the roundabout's few near pairs settles in 2 (0.1 s).
+            self.step = step = CentralStep(var, options.backend)
         limits = problem.v_max is not None or problem.a_max is not None
         rows = Rows(var, self.grid, cand[screen.pair_min < self.start_near],
                     spread=SPLIT_SPREAD if isinstance(step, SplitStep) else SPREAD,
@@ -203,6 +220,8 @@ class _Loop:
         prev_cost = np.inf
         stuck = 0
         it = 0
+        lin_feasible = screen.feasible  # the linearisation point keeps every bound on the grid
+        rejected = 0
         for it in range(1, options.max_iter + 1):
             z, slack = step.solve(rows, z_lin, moving, self.rho)
             cost = var.cost(z)
@@ -244,6 +263,13 @@ class _Loop:
                 self.closest = (float(violation), z)
             grow = rows.add_pairs(cand[screen.pair_min < self.near])  # pairs that came near
             grow += rows.add_obstacle_pairs(screen)
+            # Step acceptance: a step from a grid-feasible point to an infeasible one, because pairs
+            # without rows came near, is rejected; the point is linearised again with their rows.
+            # The iterates then stay feasible and the cost does not rise (symmetric swaps, split steps).
+            # (Central steps only: measured on the swarm protocol, rejecting split steps, with or
+            # without a trust region on |z - z_lin|, raised J/LB from 3 to 7-57 at N = 100.)
+            reject = (lin_feasible and not screen.feasible and grow > 0 and rejected < _MAX_REJECT
+                      and isinstance(step, CentralStep))
             if slack > _SAMPLE_TOL * eps:
                 if isinstance(step, SplitStep):
                     # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
@@ -266,8 +292,12 @@ class _Loop:
                 step.reset(rows)
                 fresh = np.full((len(rows.pairs) - n_old, rows.n_moving), 0.5)  # until their dips are seen
                 moving = _moving(rows, cand, screen.dips, np.concatenate([moving, fresh]))
+            if reject:
+                rejected += 1
+                continue
             z_lin = z
             prev_cost = cost
+            lin_feasible = bool(screen.feasible)
         return self.fallback(it)
 
     def fallback(self, iterations: int) -> Solution:

@@ -104,13 +104,16 @@ class BackendChain:
 def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
     """The backend of ``backend="auto"``: DAQP or OSQP.
 
-    DAQP up to ``AUTO_MAX_FREE`` free coefficients while A stays well within dense storage
-    (room to grow fourfold), OSQP beyond.
+    DAQP up to ``AUTO_MAX_FREE`` variables while A (separation, limit and region rows alike)
+    fits dense storage, OSQP beyond. No room to grow is kept: the ``"auto"`` backend chooses
+    again at every new pattern. Measured (2 cores): a 6-vehicle 3-D swap with speed and
+    acceleration limits (72 free coefficients, the polytope rows make A ~18000 x 90) takes
+    0.23 s with DAQP against 3.1 s with OSQP; the 4x room the rule kept sent it to OSQP.
     """
     from .daqp_ import DAQPBackend
 
     m, n = shape
-    if n_z <= AUTO_MAX_FREE and 4 * m * n <= DAQPBackend.max_dense and "daqp" in available_backends():
+    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and "daqp" in available_backends():
         return "daqp"
     return "osqp"
 
