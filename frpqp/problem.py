@@ -408,6 +408,30 @@ class Problem:
                 )
         object.__setattr__(self, "initial", init)
         object.__setattr__(self, "final", fin)
+        self._check_scalars()
+        n, d = init.p.shape
+        object.__setattr__(self, "W", _coerce_weights(self.W, n, d))
+        for name in ("a_max", "v_max"):
+            value = getattr(self, name)
+            if value is not None:
+                x = _number(value, name)
+                if x <= 0:
+                    raise InputError(f"{name}: must be positive, got {x}")
+                object.__setattr__(self, name, x)
+        object.__setattr__(self, "regions", _coerce_regions(self.regions, n, d))
+        if self.samples is not None:
+            samples = _integer(self.samples, "samples", "an integer >= 2")
+            if samples < 2:
+                raise InputError(f"samples: expected an integer >= 2, got {samples!r}")
+            object.__setattr__(self, "samples", samples)
+        ellipsoid = _coerce_ellipsoid(self.ellipsoid, d)
+        object.__setattr__(self, "ellipsoid", ellipsoid)
+        obstacles = coerce_obstacles(self.obstacles, d, MAX_COORDINATE)
+        object.__setattr__(self, "obstacles", obstacles)
+        self._check_ends()
+
+    def _check_scalars(self) -> None:
+        """T, eps and K: numbers of the right kind, in the ranges frpqp works in."""
         T = _number(self.T, "T")
         if T <= 0:
             raise InputError(f"T: the duration must be positive, got {T}")
@@ -429,31 +453,16 @@ class Problem:
         if K > 16:
             raise InputError(f"K: must be <= 16 for a well-conditioned basis, got {K}")
         object.__setattr__(self, "K", K)
-        n, d = init.p.shape
-        object.__setattr__(self, "W", _coerce_weights(self.W, n, d))
-        for name in ("a_max", "v_max"):
-            value = getattr(self, name)
-            if value is not None:
-                x = _number(value, name)
-                if x <= 0:
-                    raise InputError(f"{name}: must be positive, got {x}")
-                object.__setattr__(self, name, x)
-        object.__setattr__(self, "regions", _coerce_regions(self.regions, n, d))
-        if self.samples is not None:
-            samples = _integer(self.samples, "samples", "an integer >= 2")
-            if samples < 2:
-                raise InputError(f"samples: expected an integer >= 2, got {samples!r}")
-            object.__setattr__(self, "samples", samples)
-        ellipsoid = _coerce_ellipsoid(self.ellipsoid, d)
-        object.__setattr__(self, "ellipsoid", ellipsoid)
-        obstacles = coerce_obstacles(self.obstacles, d, MAX_COORDINATE)
-        object.__setattr__(self, "obstacles", obstacles)
+
+    def _check_ends(self) -> None:
+        """Both configurations keep eps (in the ellipsoid norm), stay out of obstacles and in their regions."""
+        init, fin, ellipsoid, obstacles = self.initial, self.final, self.ellipsoid, self.obstacles
         for name, cfg in (("initial", init), ("final", fin)):
             dmin, i, j = pairwise_min_distance(cfg.p if ellipsoid is None else cfg.p / np.asarray(ellipsoid))
-            if dmin < eps:
+            if dmin < self.eps:
                 norm = "" if ellipsoid is None else f" in the ellipsoid norm (axis scales {list(ellipsoid)})"
                 raise SeparationError(
-                    f"{name}: vehicles {i} and {j} are {dmin:.6g} apart{norm}, less than eps = {eps:g}"
+                    f"{name}: vehicles {i} and {j} are {dmin:.6g} apart{norm}, less than eps = {self.eps:g}"
                 )
             check_outside(obstacles, cfg.p, name)
         for r in self.regions:

@@ -62,8 +62,9 @@ class CentralStep:
         var = self.var
         pr = var.problem
         n_pairs = rows.n_slacks  # one slack per constrained pair and obstacle pair
-        P = diagonal_csc(np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free),
-                                         np.full(n_pairs, rho / pr.eps)]))
+        P = diagonal_csc(
+            np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free), np.full(n_pairs, rho / pr.eps)])
+        )
         q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)])
         Ax, l = rows.linearise(z_lin, moving)
         if self._need_setup:

@@ -41,7 +41,14 @@ from .culling import all_pairs, near_pairs_of
 from .geometry import geometry, obstacle_differences, scaled_series
 
 __all__ = [
-    "Checks", "check", "check_all", "pair_dips", "certificate_from", "certify", "pair_minima", "separation_series",
+    "Checks",
+    "check",
+    "check_all",
+    "pair_dips",
+    "certificate_from",
+    "certify",
+    "pair_minima",
+    "separation_series",
     "obstacle_dips",
 ]
 
@@ -186,8 +193,11 @@ def _constants(problem: Problem) -> _Constants:
     lower = np.array([r.lower for r in regions], dtype=float).ravel()
     upper = np.array([r.upper for r in regions], dtype=float).ravel()
     out = _Constants(
-        ends=ends, target=target, scale=1.0 + np.max(np.abs(target), axis=(0, 1)),
-        region_vehicle=np.array([r.vehicle for r in regions], dtype=np.int64), region_lower=lower,
+        ends=ends,
+        target=target,
+        scale=1.0 + np.max(np.abs(target), axis=(0, 1)),
+        region_vehicle=np.array([r.vehicle for r in regions], dtype=np.int64),
+        region_lower=lower,
         region_upper=upper,
         position_scale=1.0 + max(float(np.max(np.abs(init.p))), float(np.max(np.abs(fin.p)))),
     )
@@ -360,10 +370,21 @@ def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_loc
         dist, xs, local = np.empty(0), np.empty(0), np.empty((0, n_local))
     to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
     return Checks(
-        pairs=pairs, pair_dist=dist, pair_time=to_t(xs), speed=speed, speed_time=to_t(xv), accel=accel,
-        accel_time=to_t(xa), region_excess=exc, region_time=to_t(xr), region_vehicle=veh,
-        boundary_error=_boundary_error(problem, series) if full else 0.0, pair_local=to_t(local),
-        obstacle_clearance=clear, obstacle_time=to_t(xo), obstacle_local=to_t(olocal),
+        pairs=pairs,
+        pair_dist=dist,
+        pair_time=to_t(xs),
+        speed=speed,
+        speed_time=to_t(xv),
+        accel=accel,
+        accel_time=to_t(xa),
+        region_excess=exc,
+        region_time=to_t(xr),
+        region_vehicle=veh,
+        boundary_error=_boundary_error(problem, series) if full else 0.0,
+        pair_local=to_t(local),
+        obstacle_clearance=clear,
+        obstacle_time=to_t(xo),
+        obstacle_local=to_t(olocal),
     )
 
 
@@ -379,13 +400,29 @@ def certificate_from(problem: Problem, ch: Checks) -> Certificate:
     if ch.region_excess.size:
         r = int(np.argmax(ch.region_excess))
         region_violation, region_vehicle, region_time = (
-            float(ch.region_excess[r]), int(ch.region_vehicle[r]), float(ch.region_time[r]))
+            float(ch.region_excess[r]),
+            int(ch.region_vehicle[r]),
+            float(ch.region_time[r]),
+        )
     else:
         region_violation, region_vehicle, region_time = float("-inf"), -1, 0.0
     obstacle = _obstacle_min(ch.obstacle_clearance, ch.obstacle_time, problem)
     return _certificate(
-        problem, min_sep, pair, float(t_sep), float(ch.speed[iv]), iv, float(ch.speed_time[iv]), float(ch.accel[ia]),
-        ia, float(ch.accel_time[ia]), region_violation, region_vehicle, region_time, ch.boundary_error, obstacle,
+        problem,
+        min_sep,
+        pair,
+        float(t_sep),
+        float(ch.speed[iv]),
+        iv,
+        float(ch.speed_time[iv]),
+        float(ch.accel[ia]),
+        ia,
+        float(ch.accel_time[ia]),
+        region_violation,
+        region_vehicle,
+        region_time,
+        ch.boundary_error,
+        obstacle,
     )
 
 
@@ -401,10 +438,23 @@ def _obstacle_min(clear: Array, when: Array, problem: Problem) -> tuple[float, i
     return float(clear[q]), q // m, q % m, float(when[q])
 
 
-def _certificate(problem: Problem, min_sep: float, pair: tuple[int, int], t_sep: float, speed: float, iv: int,
-                 t_speed: float, accel: float, ia: int, t_accel: float, region_violation: float,
-                 region_vehicle: int, t_region: float, boundary_error: float,
-                 obstacle: tuple[float, int, int, float] = _NO_OBSTACLE) -> Certificate:
+def _certificate(
+    problem: Problem,
+    min_sep: float,
+    pair: tuple[int, int],
+    t_sep: float,
+    speed: float,
+    iv: int,
+    t_speed: float,
+    accel: float,
+    ia: int,
+    t_accel: float,
+    region_violation: float,
+    region_vehicle: int,
+    t_region: float,
+    boundary_error: float,
+    obstacle: tuple[float, int, int, float] = _NO_OBSTACLE,
+) -> Certificate:
     """The certificate of these extrema, and whether every bound of ``problem`` holds."""
     scale = _constants(problem).position_scale
     holds = (
@@ -416,11 +466,27 @@ def _certificate(problem: Problem, min_sep: float, pair: tuple[int, int], t_sep:
         and boundary_error <= 1e-8
     )
     return Certificate(
-        min_separation=min_sep, pair=pair, time=t_sep, max_speed=speed, speed_vehicle=iv, speed_time=t_speed,
-        max_accel=accel, accel_vehicle=ia, accel_time=t_accel, region_violation=region_violation,
-        region_vehicle=region_vehicle, region_time=t_region, boundary_error=boundary_error, eps=problem.eps,
-        v_max=problem.v_max, a_max=problem.a_max, holds=bool(holds), obstacle_clearance=obstacle[0],
-        obstacle_vehicle=obstacle[1], obstacle_index=obstacle[2], obstacle_time=obstacle[3],
+        min_separation=min_sep,
+        pair=pair,
+        time=t_sep,
+        max_speed=speed,
+        speed_vehicle=iv,
+        speed_time=t_speed,
+        max_accel=accel,
+        accel_vehicle=ia,
+        accel_time=t_accel,
+        region_violation=region_violation,
+        region_vehicle=region_vehicle,
+        region_time=t_region,
+        boundary_error=boundary_error,
+        eps=problem.eps,
+        v_max=problem.v_max,
+        a_max=problem.a_max,
+        holds=bool(holds),
+        obstacle_clearance=obstacle[0],
+        obstacle_vehicle=obstacle[1],
+        obstacle_index=obstacle[2],
+        obstacle_time=obstacle[3],
     )
 
 
@@ -457,8 +523,11 @@ def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     few = len(pairs) <= _CHUNK
     # One array of polynomials in x: squared speeds, squared accelerations, region axes, squared obstacle
     # distances, then (when few) squared pair distances; each part is kept only where it may attain its extremum.
-    sq = stacked_squares([mono_v, mono_a] + ([odiff] if odiff is not None else [])
-                         + ([mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]] if few else []))
+    sq = stacked_squares(
+        [mono_v, mono_a]
+        + ([odiff] if odiff is not None else [])
+        + ([mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]] if few else [])
+    )
     f = np.zeros((len(sq) + n_reg, sq.shape[1]))
     f[: 2 * n] = sq[: 2 * n]
     if n_reg:
@@ -519,9 +588,17 @@ def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
         sep = (float("inf"), (-1, -1), 0.0)
     iv, ia = int(fmax[:n].argmax()), n + int(fmax[n : 2 * n].argmax())
     return _certificate(
-        problem, *sep, float(np.sqrt(max(fmax[iv], 0.0))), iv, (float(xmax[iv]) + 1.0) * to_t,
-        float(np.sqrt(max(fmax[ia], 0.0))), ia - n, (float(xmax[ia]) + 1.0) * to_t, *region,
-        _boundary_error(problem, traj.series), obstacle,
+        problem,
+        *sep,
+        float(np.sqrt(max(fmax[iv], 0.0))),
+        iv,
+        (float(xmax[iv]) + 1.0) * to_t,
+        float(np.sqrt(max(fmax[ia], 0.0))),
+        ia - n,
+        (float(xmax[ia]) + 1.0) * to_t,
+        *region,
+        _boundary_error(problem, traj.series),
+        obstacle,
     )
 
 

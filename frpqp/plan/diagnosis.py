@@ -21,8 +21,7 @@ Array = NDArray[Any]  # float arrays, and int index arrays alike
 _TOUCH = 1e-2  # a vehicle within this many eps of its region's bound is held there
 
 
-def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | None,
-             iterations: int) -> InfeasibleError:
+def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | None, iterations: int) -> InfeasibleError:
     """The :class:`~frpqp.errors.InfeasibleError` to raise: the closest iterate's worst violation, named."""
     if closest is None:
         return InfeasibleError(f"no QP solution in {iterations} iterations", kind="separation")
@@ -41,7 +40,11 @@ def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | No
             f"no certified solution after {iterations} iterations: vehicles {i} and {j} come within "
             f"{cert.min_separation:.6g} of each other{norm} at t = {cert.time:.4g} s, {left:.3g} short of eps = "
             f"{problem.eps:g}; {_separation_hint(problem, cert)}",
-            kind="separation", pair=(i, j), time=cert.time, violation=left, solution=traj,
+            kind="separation",
+            pair=(i, j),
+            time=cert.time,
+            violation=left,
+            solution=traj,
         )
     if obs_short > -np.inf:
         k, v = cert.obstacle_index, cert.obstacle_vehicle
@@ -51,7 +54,12 @@ def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | No
             f"no certified solution after {iterations} iterations: vehicle {v} comes within {o.radius - left:.6g} m "
             f"of obstacle {k} ({o.describe()}) at t = {cert.obstacle_time:.4g} s, {left:.3g} m inside it; "
             f"{_region_hint(cert, problem)}try moving the obstacle (or a smaller radius), a larger T or a larger K",
-            kind="obstacle", vehicle=v, obstacle=k, time=cert.obstacle_time, violation=left, solution=traj,
+            kind="obstacle",
+            vehicle=v,
+            obstacle=k,
+            time=cert.obstacle_time,
+            violation=left,
+            solution=traj,
         )
     for kind, what, limit_name, limit, value, vehicle, when in (
         ("speed", "speed", "v_max", problem.v_max, cert.max_speed, cert.speed_vehicle, cert.speed_time),
@@ -61,18 +69,26 @@ def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | No
             return InfeasibleError(
                 f"no certified solution: vehicle {vehicle} reaches {what} {value:.6g} > {limit_name} "
                 f"{limit:g} at t = {when:.4g} s",
-                kind=kind, vehicle=vehicle, time=when, violation=value - limit, solution=traj,
+                kind=kind,
+                vehicle=vehicle,
+                time=when,
+                violation=value - limit,
+                solution=traj,
             )
     if cert.region_vehicle >= 0 and cert.region_violation > 0:
         return InfeasibleError(
             f"no certified solution: vehicle {cert.region_vehicle} leaves its region by "
             f"{cert.region_violation:.3g} at t = {cert.region_time:.4g} s",
-            kind="region", vehicle=cert.region_vehicle, time=cert.region_time,
-            violation=cert.region_violation, solution=traj,
+            kind="region",
+            vehicle=cert.region_vehicle,
+            time=cert.region_time,
+            violation=cert.region_violation,
+            solution=traj,
         )
     return InfeasibleError(
         f"no certified solution within {iterations} iterations (the closest iterate: {cert.describe()})",
-        kind="max_iter", solution=traj,
+        kind="max_iter",
+        solution=traj,
     )
 
 
@@ -83,15 +99,19 @@ def _separation_hint(problem: Problem, cert: Certificate) -> str:
     if region:
         return region + hint
     if problem.obstacles and cert.obstacle_clearance < _TOUCH * problem.eps:
-        return (f"vehicle {cert.obstacle_vehicle} is held at obstacle {cert.obstacle_index}'s surface: move that "
-                f"obstacle, or {hint}")
+        return (
+            f"vehicle {cert.obstacle_vehicle} is held at obstacle {cert.obstacle_index}'s surface: move that "
+            f"obstacle, or {hint}"
+        )
     return hint
 
 
 def _region_hint(cert: Certificate, problem: Problem) -> str:
-    """"vehicle k rides its region's bound ...: relax that region, or " when the closest iterate does, else ""."""
+    """The hint that the closest iterate rides a region's bound (relax that region), or "" when it does not."""
     if cert.region_vehicle >= 0 and cert.region_violation > -_TOUCH * problem.eps:
         # The closest iterate rides a region's bound (its rows keep MARGIN inside): the box blocks the way.
-        return (f"vehicle {cert.region_vehicle} rides its region's bound (at t = {cert.region_time:.4g} s): "
-                "relax that region, or ")
+        return (
+            f"vehicle {cert.region_vehicle} rides its region's bound (at t = {cert.region_time:.4g} s): "
+            "relax that region, or "
+        )
     return ""

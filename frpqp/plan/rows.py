@@ -1,5 +1,7 @@
 """Sample rows of the central QP: separation half-spaces, limits and regions, on a fixed sparse pattern.
 
+Longer than 500 lines: one class assembles every kind of row on one sparse pattern.
+
 Separation rows are *static* (uniform samples, plus refinements where a certificate
 found a violation) or *moving*: rows per constrained pair whose times follow the
 current iterate's lowest dips, so their values change between iterations and the
@@ -79,8 +81,15 @@ class Rows:
     half-space exactly where the next violation would be.
     """
 
-    def __init__(self, scp: Variables, grid: Grid, pairs: Array,
-                 spread: tuple[float, ...] = SPREAD, use_soc: bool = False, screen: Screen | None = None) -> None:
+    def __init__(
+        self,
+        scp: Variables,
+        grid: Grid,
+        pairs: Array,
+        spread: tuple[float, ...] = SPREAD,
+        use_soc: bool = False,
+        screen: Screen | None = None,
+    ) -> None:
         self.scp = scp
         self.grid = grid
         self.use_soc = use_soc  # speed/acceleration bounds as exact cones instead of polytopes
@@ -186,8 +195,12 @@ class Rows:
 
     def add(self, kind: str, index: Array, s: Array) -> int:
         """Add static rows (skipping times within 1e-9 of a row of the same owner)."""
-        owner_attr, s_attr = {"sep": ("sep_pair", "sep_s"), "lim": ("lim_vehicle", "lim_s"),
-                              "reg": ("reg_index", "reg_s"), "obs": ("obs_index", "obs_s")}[kind]
+        owner_attr, s_attr = {
+            "sep": ("sep_pair", "sep_s"),
+            "lim": ("lim_vehicle", "lim_s"),
+            "reg": ("reg_index", "reg_s"),
+            "obs": ("obs_index", "obs_s"),
+        }[kind]
         grown = self.add_obstacle_pairs(index) if kind == "obs" else 0  # a static obstacle row needs its slack
         owner, times = getattr(self, owner_attr), getattr(self, s_attr)
         new_o = np.asarray(np.atleast_1d(index), dtype=owner.dtype)
@@ -286,8 +299,14 @@ class Rows:
                 if limit is None:
                     continue
                 coef = U[None, :, :, None] * (phi @ Z)[:, None, None, :]  # (L, nu, D, nz)
-                veh_rows.append((np.repeat(V, nu), coef.reshape(L * nu, block), np.full(L * nu, -np.inf),
-                                 (h * limit - base @ U.T).ravel()))
+                veh_rows.append(
+                    (
+                        np.repeat(V, nu),
+                        coef.reshape(L * nu, block),
+                        np.full(L * nu, -np.inf),
+                        (h * limit - base @ U.T).ravel(),
+                    )
+                )
                 rows.append(np.repeat(r0 + np.arange(L * nu), block))
                 cols.append(np.broadcast_to(col[V][:, None], (L, nu, D, nz)).ravel())
                 vals.append(coef.ravel())
@@ -318,7 +337,7 @@ class Rows:
 
         r = np.concatenate(rows)
         c = np.concatenate(cols)
-        self.const_vals = np.concatenate(vals[1 + (n_obs > 0):])
+        self.const_vals = np.concatenate(vals[1 + (n_obs > 0) :])
         self._ones_const = np.concatenate([np.ones(R), self.const_vals])  # slack coefficients, constant rows
         if n_obs:  # the obstacle rows' values sit between the separation rows' and the constant ones
             self._ones_sep, self._obs_tail = np.ones(R), np.concatenate([np.ones(n_obs), self.const_vals])
@@ -364,8 +383,10 @@ class Rows:
         L = len(V)
         rows, cols, vals, rhs, dims = [], [], [], [], []
         r0 = 0
-        for limit, phi, base in ((pr.v_max, phi_v, scp.base_velocity(V, phi_v)),
-                                 (pr.a_max, phi_a, scp.base_accel(V, phi_a))):
+        for limit, phi, base in (
+            (pr.v_max, phi_v, scp.base_velocity(V, phi_v)),
+            (pr.a_max, phi_a, scp.base_accel(V, phi_a)),
+        ):
             if limit is None:
                 continue
             psi = phi @ b.nullspace  # (L, nz)
@@ -376,9 +397,13 @@ class Rows:
             rhs.append(np.concatenate([np.full((L, 1), limit), base], axis=1).ravel())
             dims += [D + 1] * L
             r0 += (D + 1) * L
-        G = sp.csc_matrix((np.concatenate([v.ravel() for v in vals]),
-                           (np.concatenate([r.ravel() for r in rows]).astype(np.int64),
-                            np.concatenate([c.ravel() for c in cols]))), shape=(r0, scp.n_z + self.n_slacks))
+        G = sp.csc_matrix(
+            (
+                np.concatenate([v.ravel() for v in vals]),
+                (np.concatenate([r.ravel() for r in rows]).astype(np.int64), np.concatenate([c.ravel() for c in cols])),
+            ),
+            shape=(r0, scp.n_z + self.n_slacks),
+        )
         return SOCBlocks(G=G, b=np.concatenate(rhs), dims=tuple(dims))
 
     def separation(self, z: Array, moving_s: Array) -> tuple[Array, Array, Array, Array]:
@@ -441,8 +466,9 @@ class Rows:
         l[len(d) : len(d) + len(olo)] = olo
         return np.concatenate([coef, -coef, self._ones_sep, ocoef.ravel(), self._obs_tail])[self.perm], l
 
-    def _obstacle_pattern(self, r0: int, rows: list[Array], cols: list[Array], vals: list[Array], lo: list[Array],
-                          hi: list[Array]) -> int:
+    def _obstacle_pattern(
+        self, r0: int, rows: list[Array], cols: list[Array], vals: list[Array], lo: list[Array], hi: list[Array]
+    ) -> int:
         """Append the obstacle rows' pattern (from row r0) and precompute their static geometry; how many rows."""
         if not self.n_obstacles or not (self.obs_index.size or self.obs_pairs.size):
             return 0
@@ -483,8 +509,9 @@ class Rows:
         mask = self._omask[k]
         rel = base - self._ocenter[k]  # the boundary-condition part of p_i(s) - c_k
         d = (rel + np.einsum("rk,rdk->rd", psi, z[veh])) * mask
-        n = obstacle_normals(d, self._oradius[self._obs_q], self._chord[veh], scp.right[veh], mask,
-                             1e-12 * scp.length_scale)
+        n = obstacle_normals(
+            d, self._oradius[self._obs_q], self._chord[veh], scp.right[veh], mask, 1e-12 * scp.length_scale
+        )
         coef = (n[:, :, None] * psi[:, None, :]).reshape(len(n), -1)
         return veh, coef, self._oradius[self._obs_q] * (1.0 + MARGIN) - (n * rel).sum(axis=1)
 

@@ -137,6 +137,7 @@ class _Loop:
         self.history: list[dict[str, Any]] = []
         self.candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
         self.closest: tuple[float, Array] | None = None
+        self.stuck = 0  # iterations with slacks left at the largest penalty
         self.start_near = self.near  # pairs this near the first linearisation point get rows
         self.perturbed = False  # the first linearisation point is the roundabout of a symmetric swap
         # Split, unless the start is the roundabout and the central QP small enough (method "auto").
@@ -149,9 +150,16 @@ class _Loop:
 
     def solution(self, z: Array, cert: Certificate, iterations: int, status: str) -> Solution:
         """The answer: a certified iterate."""
-        return Solution(problem=self.problem, coef=self.var.coef(z), certificate=cert, iterations=iterations,
-                        history=self.history, status=status, solve_time=time.perf_counter() - self.t_start,
-                        backend=self.step.name)
+        return Solution(
+            problem=self.problem,
+            coef=self.var.coef(z),
+            certificate=cert,
+            iterations=iterations,
+            history=self.history,
+            status=status,
+            solve_time=time.perf_counter() - self.t_start,
+            backend=self.step.name,
+        )
 
     def first_point(self) -> tuple[Array, Array, Screen, Solution | None]:
         """The first linearisation point, or the answer when the unconstrained optimum certifies.
@@ -200,25 +208,14 @@ class _Loop:
 
     def run(self) -> Solution:
         """Iterate until a certified iterate settles; the best certified one otherwise."""
-        problem, options, var, step = self.problem, self.options, self.var, self.step
-        T, eps = problem.T, problem.eps
+        problem, options, var = self.problem, self.options, self.var
+        eps = problem.eps
         z_lin, cand, screen, done = self.first_point()
         if done is not None:
             return done
-        if self.centralise and self.perturbed and isinstance(step, SplitStep):
-            # A symmetric swap: midpoint splits pull every vehicle towards the centre at once and
-            # oscillate (100 split QPs, 5 s, on a 30-vehicle antipodal swap); the central QP over
-            # the roundabout's few near pairs settles in 2 (0.1 s).
-            self.step = step = CentralStep(var, options.backend)
-        limits = problem.v_max is not None or problem.a_max is not None
-        rows = Rows(var, self.grid, cand[screen.pair_min < self.start_near],
-                    spread=SPLIT_SPREAD if isinstance(step, SplitStep) else SPREAD,
-                    use_soc=isinstance(step, CentralStep) and step.supports_soc and limits, screen=screen)
-        if isinstance(step, CentralStep):
-            step.reset(rows)
-        moving = _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
+        rows, moving = self._start_rows(cand, screen)
+        step = self.step
         prev_cost = np.inf
-        stuck = 0
         it = 0
         lin_feasible = screen.feasible  # the linearisation point keeps every bound on the grid
         rejected = 0
@@ -226,34 +223,22 @@ class _Loop:
             z, slack = step.solve(rows, z_lin, moving, self.rho)
             cost = var.cost(z)
             settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
-            holds: bool | None = None
-            ch: Checks | None = None
-            cert: Certificate | None = None
             traj = Trajectory(problem, var.coef(z))
-            if settled or it == options.max_iter:
-                # A candidate answer: certify it exactly, before the grid screen, which only an
-                # iterate that goes on needs.
-                cert = certify(traj)
-                holds = cert.holds
-            if not holds:
-                cand, screen = self.screen_near(z)
-                moving = _moving(rows, cand, screen.dips, moving)
-                rows.follow_obstacles(screen.obstacle_dips)
-                if isinstance(step, SplitStep):
-                    # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
-                    # the first untangles crossings, the second then lowers the cost without raising it.
-                    step.sequential = not screen.feasible
-                violation = max(eps - screen.min_dist, screen.obstacle_excess)
-                if screen.feasible:
-                    self.candidates.append((cost, it, z))
-                    if cert is not None:  # certified and failed: every pair's lowest dips, for rows
-                        ch, cert = check_all(traj, n_local=DIPS)
-                        moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
-                        rows.follow_obstacles(np.clip(ch.obstacle_local / T, *rows.s_range))
-            if cert is not None and (holds or ch is not None):
-                violation = max(eps - cert.min_separation, -cert.obstacle_clearance)
-            self.history.append(dict(iteration=it, cost=cost, violation=float(violation), certified=holds,
-                                     rows=rows.n_sep, pairs=len(rows.pairs), slack=slack, rho=self.rho))
+            holds, cert, ch, cand, screen, moving, violation = self._examine(
+                z, it, cost, settled, traj, rows, moving, cand, screen
+            )
+            self.history.append(
+                dict(
+                    iteration=it,
+                    cost=cost,
+                    violation=float(violation),
+                    certified=holds,
+                    rows=rows.n_sep,
+                    pairs=len(rows.pairs),
+                    slack=slack,
+                    rho=self.rho,
+                )
+            )
             if options.callback is not None:
                 options.callback(it, traj)
             if holds:
@@ -268,19 +253,16 @@ class _Loop:
             # The iterates then stay feasible and the cost does not rise (symmetric swaps, split steps).
             # (Central steps only: measured on the swarm protocol, rejecting split steps, with or
             # without a trust region on |z - z_lin|, raised J/LB from 3 to 7-57 at N = 100.)
-            reject = (lin_feasible and not screen.feasible and grow > 0 and rejected < _MAX_REJECT
-                      and isinstance(step, CentralStep))
+            reject = (
+                lin_feasible
+                and not screen.feasible
+                and grow > 0
+                and rejected < _MAX_REJECT
+                and isinstance(step, CentralStep)
+            )
             if slack > _SAMPLE_TOL * eps:
-                if isinstance(step, SplitStep):
-                    # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
-                    # the penalty grows slowly and the iteration goes on.
-                    self.rho = min(self.rho * 2.0, self.rho_max)
-                elif self.rho < self.rho_max:
-                    self.rho *= 10.0
-                else:
-                    stuck += 1
-                    if stuck >= 5:
-                        break
+                if self._raise_penalty():
+                    break
             elif ch is not None:
                 # Settled, yet a violation the moving rows do not reach: add static rows there.
                 grow += _refine(rows, problem, ch, traj)
@@ -299,6 +281,87 @@ class _Loop:
             prev_cost = cost
             lin_feasible = bool(screen.feasible)
         return self.fallback(it)
+
+    def _start_rows(self, cand: Array, screen: Screen) -> tuple[Rows, Array]:
+        """The first rows (the pairs near the first point) and their moving times; the step, settled."""
+        problem, var, step = self.problem, self.var, self.step
+        if self.centralise and self.perturbed and isinstance(step, SplitStep):
+            # A symmetric swap: midpoint splits pull every vehicle towards the centre at once and
+            # oscillate (100 split QPs, 5 s, on a 30-vehicle antipodal swap); the central QP over
+            # the roundabout's few near pairs settles in 2 (0.1 s).
+            self.step = step = CentralStep(var, self.options.backend)
+        limits = problem.v_max is not None or problem.a_max is not None
+        rows = Rows(
+            var,
+            self.grid,
+            cand[screen.pair_min < self.start_near],
+            spread=SPLIT_SPREAD if isinstance(step, SplitStep) else SPREAD,
+            use_soc=isinstance(step, CentralStep) and step.supports_soc and limits,
+            screen=screen,
+        )
+        if isinstance(step, CentralStep):
+            step.reset(rows)
+        return rows, _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
+
+    def _examine(
+        self,
+        z: Array,
+        it: int,
+        cost: float,
+        settled: bool,
+        traj: Trajectory,
+        rows: Rows,
+        moving: Array,
+        cand: Array,
+        screen: Screen,
+    ) -> tuple[bool | None, Certificate | None, Checks | None, Array, Screen, Array, float]:
+        """Certify a candidate answer, screen an iterate that goes on; its rows follow its dips.
+
+        Returns whether it holds (None: not certified), its certificate, the per-pair checks of
+        a certified iterate that failed, the pairs and the screen, the moving times and the
+        violation left.
+        """
+        T, eps = self.problem.T, self.problem.eps
+        holds: bool | None = None
+        ch: Checks | None = None
+        cert: Certificate | None = None
+        violation = np.inf
+        if settled or it == self.options.max_iter:
+            # A candidate answer: certify it exactly, before the grid screen, which only an
+            # iterate that goes on needs.
+            cert = certify(traj)
+            holds = cert.holds
+        if not holds:
+            cand, screen = self.screen_near(z)
+            moving = _moving(rows, cand, screen.dips, moving)
+            rows.follow_obstacles(screen.obstacle_dips)
+            if isinstance(self.step, SplitStep):
+                # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
+                # the first untangles crossings, the second then lowers the cost without raising it.
+                self.step.sequential = not screen.feasible
+            violation = max(eps - screen.min_dist, screen.obstacle_excess)
+            if screen.feasible:
+                self.candidates.append((cost, it, z))
+                if cert is not None:  # certified and failed: every pair's lowest dips, for rows
+                    ch, cert = check_all(traj, n_local=DIPS)
+                    moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
+                    rows.follow_obstacles(np.clip(ch.obstacle_local / T, *rows.s_range))
+        if cert is not None and (holds or ch is not None):
+            violation = max(eps - cert.min_separation, -cert.obstacle_clearance)
+        return holds, cert, ch, cand, screen, moving, float(violation)
+
+    def _raise_penalty(self) -> bool:
+        """Raise the slack penalty while slacks stay positive; True when it cannot be raised any more."""
+        if isinstance(self.step, SplitStep):
+            # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
+            # the penalty grows slowly and the iteration goes on.
+            self.rho = min(self.rho * 2.0, self.rho_max)
+            return False
+        if self.rho < self.rho_max:
+            self.rho *= 10.0
+            return False
+        self.stuck += 1
+        return self.stuck >= 5
 
     def fallback(self, iterations: int) -> Solution:
         """No settled iterate certified: the cheapest grid-feasible one that certifies, else the diagnosis."""
@@ -352,8 +415,9 @@ def _refine(rows: Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
         added += rows.add_pairs(pairs)
         idx, x = pair_dips(separation_series(traj), pairs, problem.eps * (1.0 + 1e-4))
         owner = rows.index_of(pairs)
-        added += rows.add("sep", np.concatenate([owner, owner[idx]]),
-                          np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0]))
+        added += rows.add(
+            "sep", np.concatenate([owner, owner[idx]]), np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0])
+        )
     for limit, val, tt in ((problem.v_max, ch.speed, ch.speed_time), (problem.a_max, ch.accel, ch.accel_time)):
         if limit is not None and np.any(val > limit):
             over = np.flatnonzero(val > limit)
@@ -364,6 +428,9 @@ def _refine(rows: Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
     obs_bad = np.flatnonzero(ch.obstacle_clearance < 0)
     if obs_bad.size:  # obstacle pairs (q = i M + k): rows at the worst time and at every dip inside
         idx, x = obstacle_dips(traj, obs_bad, 1.0 + 1e-4)
-        added += rows.add("obs", np.concatenate([obs_bad, obs_bad[idx]]),
-                          np.concatenate([ch.obstacle_time[obs_bad] / T, (x + 1.0) / 2.0]))
+        added += rows.add(
+            "obs",
+            np.concatenate([obs_bad, obs_bad[idx]]),
+            np.concatenate([ch.obstacle_time[obs_bad] / T, (x + 1.0) / 2.0]),
+        )
     return added

@@ -141,8 +141,9 @@ class Grid:
                 over.append(("lim", bad, self.s[np.argmax(norm[bad], axis=1)]))
         extra = self._obstacles(pos, n_dips, over) if self.n_obstacles else {}
         feasible = min_dist >= pr.eps and not over
-        return Screen(min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible,
-                      over=over, **extra)
+        return Screen(
+            min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible, over=over, **extra
+        )
 
     def _obstacles(self, pos: Array, n_dips: int, over: list[tuple[str, Array, Array]]) -> dict[str, Any]:
         """Obstacle pairs on the grid: clearances, dips, the broken ones (into ``over``) and the tie-break bends."""
@@ -157,8 +158,12 @@ class Grid:
         bend = None
         if tie.any():
             bend = np.where(tie, self._oradius, 0.0).reshape(pos.shape[0], -1).max(axis=1)
-        return dict(obstacle_clear=clear, obstacle_dips=self._dips(dist, n_dips),
-                    obstacle_excess=float(-clear.min()), obstacle_bend=bend)
+        return dict(
+            obstacle_clear=clear,
+            obstacle_dips=self._dips(dist, n_dips),
+            obstacle_excess=float(-clear.min()),
+            obstacle_bend=bend,
+        )
 
     def _dips(self, dist: Array, n_dips: int) -> Array:
         """Lowest local minima of each row of dist (P, G), refined by a parabola.

@@ -89,8 +89,13 @@ class SplitStep:
         base_other = np.concatenate([base_j, base_i, np.zeros((n_c, D))])
         psi2 = np.concatenate([psi, psi, np.zeros((n_c, nz))])
         order = np.argsort(veh, kind="stable")
-        veh, A, lo, hi, soft = veh[order], A[order], np.maximum(lo[order], -_BIG), np.minimum(hi[order], _BIG), \
-            soft[order]
+        veh, A, lo, hi, soft = (
+            veh[order],
+            A[order],
+            np.maximum(lo[order], -_BIG),
+            np.minimum(hi[order], _BIG),
+            soft[order],
+        )
         partner, base_own, base_other, psi2 = partner[order], base_own[order], base_other[order], psi2[order]
         A = np.concatenate([A, soft[:, None]], axis=1)  # the slack column
         starts = np.searchsorted(veh, np.arange(N + 1))
@@ -148,9 +153,13 @@ class SplitStep:
         bound = sp.eye(n, format="csr")[n - 1 :]  # slack >= 0
         backend = ClarabelBackend()
         try:
-            backend.setup(sp.csc_matrix(H), f, sp.vstack([sp.csr_matrix(A), bound], format="csc"),
-                          np.where(np.abs(np.append(lo, 0.0)) >= _BIG, -np.inf, np.append(lo, 0.0)),
-                          np.where(np.append(hi, _BIG) >= _BIG, np.inf, np.append(hi, _BIG)))
+            backend.setup(
+                sp.csc_matrix(H),
+                f,
+                sp.vstack([sp.csr_matrix(A), bound], format="csc"),
+                np.where(np.abs(np.append(lo, 0.0)) >= _BIG, -np.inf, np.append(lo, 0.0)),
+                np.where(np.append(hi, _BIG) >= _BIG, np.inf, np.append(hi, _BIG)),
+            )
             res = backend.solve()
         except Exception:  # a solver's own failure, whatever its type: the vehicle keeps its iterate
             res = None

@@ -17,11 +17,27 @@ __all__ = ["QPBackend", "QPResult", "make_backend", "available_backends", "QPSOL
 
 # qpsolvers solver name -> the pip package that provides it.
 QPSOLVERS_PACKAGES: dict[str, str] = {
-    "clarabel": "clarabel", "cvxopt": "cvxopt", "daqp": "daqp", "ecos": "ecos", "gurobi": "gurobipy",
-    "highs": "highspy", "hpipm": "hpipm_python", "jaxopt_osqp": "jaxopt", "kvxopt": "kvxopt",
-    "mosek": "mosek", "osqp": "osqp", "pdhcg": "pdhcg", "piqp": "piqp", "proxqp": "proxsuite",
-    "qpalm": "qpalm", "qpax": "qpax", "qpoases": "qpoases", "qpswift": "qpSWIFT",
-    "quadprog": "quadprog", "scs": "scs", "sip": "sip-python",
+    "clarabel": "clarabel",
+    "cvxopt": "cvxopt",
+    "daqp": "daqp",
+    "ecos": "ecos",
+    "gurobi": "gurobipy",
+    "highs": "highspy",
+    "hpipm": "hpipm_python",
+    "jaxopt_osqp": "jaxopt",
+    "kvxopt": "kvxopt",
+    "mosek": "mosek",
+    "osqp": "osqp",
+    "pdhcg": "pdhcg",
+    "piqp": "piqp",
+    "proxqp": "proxsuite",
+    "qpalm": "qpalm",
+    "qpax": "qpax",
+    "qpoases": "qpoases",
+    "qpswift": "qpSWIFT",
+    "quadprog": "quadprog",
+    "scs": "scs",
+    "sip": "sip-python",
 }
 _PERSISTENT = {
     "osqp": ("osqp", "osqp_", "OSQPBackend"),

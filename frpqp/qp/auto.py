@@ -41,9 +41,7 @@ class AutoBackend(QPBackend):
         self._inner.setup(self.P, self.q, self.A, self.l, self.u)
         self._checked = None
 
-    def _update(
-        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
-    ) -> None:
+    def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         assert self._inner is not None
         self._inner.update(q=q, Ax=Ax, l=l, u=u, Px=Px)
         self._checked = None

@@ -81,8 +81,9 @@ class QPBackend(ABC):
     def __init__(self) -> None:
         self._ready = False
 
-    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array,
-              soc: SOCBlocks | None = None) -> None:
+    def setup(
+        self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array, soc: SOCBlocks | None = None
+    ) -> None:
         """Take a new problem (and its sparsity pattern); ``soc`` only where :attr:`supports_soc`."""
         if soc is not None and not self.supports_soc:
             raise ValueError(f"backend {self.name!r} takes no second-order cones")
@@ -118,9 +119,7 @@ class QPBackend(ABC):
     @abstractmethod
     def _setup(self) -> None: ...
 
-    def _update(
-        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
-    ) -> None:
+    def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         # Non-persistent backends read the stored problem at solve time.
         return None
 
@@ -166,9 +165,7 @@ def upper_triangle(P: sp.csc_matrix) -> sp.csc_matrix:
     return sp.triu(P, format="csc")
 
 
-def split_bounds(
-    A: sp.csc_matrix, l: Array, u: Array
-) -> tuple[sp.csc_matrix, Array, sp.csc_matrix, Array]:
+def split_bounds(A: sp.csc_matrix, l: Array, u: Array) -> tuple[sp.csc_matrix, Array, sp.csc_matrix, Array]:
     """Rewrite ``l <= A x <= u`` as ``G x <= h`` (finite sides) and ``E x = b`` (where l == u).
 
     Returns

@@ -47,8 +47,9 @@ class ClarabelBackend(QPBackend):
         self._soc_b = np.empty(0)
         if soc is not None:  # constant cone rows, tagged after A's own entries
             S = sp.csc_matrix(soc.G)
-            blocks.append(sp.csc_matrix((self.A.nnz + 1 + np.arange(S.nnz, dtype=float), S.indices, S.indptr),
-                                        shape=S.shape))
+            blocks.append(
+                sp.csc_matrix((self.A.nnz + 1 + np.arange(S.nnz, dtype=float), S.indices, S.indptr), shape=S.shape)
+            )
             self._soc_values = S.data.copy()
             self._soc_b = soc.b
         tagged = sp.vstack(blocks, format="csc")
@@ -62,17 +63,14 @@ class ClarabelBackend(QPBackend):
         if soc is not None:
             cones += [self._clarabel.SecondOrderConeT(d) for d in soc.dims]
         self._solver = self._clarabel.DefaultSolver(
-            upper_triangle(self.P), self.q, M, np.concatenate([b, h, self._soc_b]), cones,
-            self._make_settings()
+            upper_triangle(self.P), self.q, M, np.concatenate([b, h, self._soc_b]), cones, self._make_settings()
         )
 
     def _values(self) -> Array:
         """A's values, then the constant cone rows' values (what the tags index)."""
         return self.A.data if self.soc is None else np.concatenate([self.A.data, self._soc_values])
 
-    def _update(
-        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
-    ) -> None:
+    def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         kwargs: dict[str, object] = {}
         if Px is not None:
             kwargs["P"] = upper_triangle(self.P).data

@@ -50,9 +50,7 @@ class DAQPBackend(QPBackend):
         self._lo = np.where(np.isfinite(self.l), self.l, -_BIG)
         self._up = np.where(np.isfinite(self.u), self.u, _BIG)
 
-    def _update(
-        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
-    ) -> None:
+    def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         if Ax is not None:
             self._A[self._rows, self._cols] = self.A.data
         if Px is not None:

@@ -42,12 +42,15 @@ class QpsolversBackend(QPBackend):
         if dense:
             P, G, E = P.toarray(), G.toarray(), E.toarray()
         problem = self._qpsolvers.Problem(
-            P, self.q, G if G.shape[0] else None, h if G.shape[0] else None,
-            E if E.shape[0] else None, b if E.shape[0] else None,
+            P,
+            self.q,
+            G if G.shape[0] else None,
+            h if G.shape[0] else None,
+            E if E.shape[0] else None,
+            b if E.shape[0] else None,
         )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            sol = self._qpsolvers.solve_problem(problem, solver=self.name, initvals=x0,
-                                                **self._settings)  # type: ignore[arg-type]
+            sol = self._qpsolvers.solve_problem(problem, solver=self.name, initvals=x0, **self._settings)  # type: ignore[arg-type]
         ok = bool(sol.found) and sol.x is not None and bool(np.all(np.isfinite(sol.x)))
         return QPResult(x=np.asarray(sol.x) if ok else None, ok=ok, status="found" if ok else "not found")

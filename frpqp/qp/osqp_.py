@@ -61,9 +61,7 @@ class OSQPBackend(QPBackend):
         self._solver = self._osqp.OSQP(**({} if algebra is None else {"algebra": algebra}))
         self._solver.setup(P=upper_triangle(self.P), q=self.q, A=self.A, l=self.l, u=self.u, **self._settings)
 
-    def _update(
-        self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None
-    ) -> None:
+    def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         # P is diagonal here, so its upper triangle is P itself.
         kwargs = {k: v for k, v in (("q", q), ("Ax", Ax), ("l", l), ("u", u), ("Px", Px)) if v is not None}
         if kwargs:

@@ -54,8 +54,11 @@ class BackendChain:
             if soc is None or candidate.supports_soc:
                 break
         self.backend = candidate
-        warnings.warn(f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
-                      BackendFallbackWarning, stacklevel=5)
+        warnings.warn(
+            f"QP backend {failed!r} {reason}; falling back to {self.backend.name!r}",
+            BackendFallbackWarning,
+            stacklevel=5,
+        )
         self._setup_current(problem)
 
     def _setup_current(self, problem: tuple[Any, ...]) -> None:
@@ -69,8 +72,9 @@ class BackendChain:
             return
         self._pending = None
 
-    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array,
-              soc: SOCBlocks | None = None) -> None:
+    def setup(
+        self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array, soc: SOCBlocks | None = None
+    ) -> None:
         """Set a new problem up in the current backend (falling back should it fail)."""
         self._setup_current((P, q, A, l, u, soc))
 
