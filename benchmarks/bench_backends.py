@@ -13,7 +13,11 @@ that backend (no fallbacks).
 
 Each case runs in a forked child under a wall-clock budget (harness.run_case); a timeout is a
 failure, and a solver that timed out on an instance is not run on the larger ones. The file
-stops starting cases after FILE_BUDGET seconds (recorded as not run). Records go to
+stops starting cases after FILE_BUDGET seconds (recorded as not run). A generic
+``qpsolvers:<name>`` case is not run (recorded as a timeout at the budget, "not run") on an
+instance where the persistent backend or peer of the same solver (``<name>``, ``peer:<name>``)
+timed out: the generic path is that solver with the problem rebuilt each QP, so no faster (on
+N = 64 this saves two 40 s timeouts, daqp and proxqp). Records go to
 benchmarks/results/bench_backends.json; run.py renders them.
 """
 
@@ -26,7 +30,7 @@ from harness import QUICK, Recorder
 
 from frpqp.qp import available_backends
 
-FILE_BUDGET = 150.0 if QUICK else 14 * 60.0
+FILE_BUDGET = 150.0 if QUICK else 8 * 60.0  # the last full run needed about 6.5 min
 
 INSTANCES = [
     # key, spec, per-case budget (s), rounds
@@ -74,6 +78,14 @@ def test_backend(benchmark, inst, solver):
     if REC.elapsed() > FILE_BUDGET:
         REC.add(f"{key}|{solver}", dict(certified=False, skipped="file budget spent"), **meta)
         pytest.skip("file budget spent")
+    if solver.startswith("qpsolvers:"):
+        base = solver.split(":", 1)[1]
+        same = [s for s in (base, f"peer:{base}") if TIMED_OUT.get(s) == key]
+        if same:
+            why = f"not run: {same[0]} timed out on {key} (the generic path is the same solver, rebuilt each QP)"
+            REC.add(f"{key}|{solver}", dict(certified=False, timeout=True, skipped=why), **meta)
+            TIMED_OUT[solver] = key
+            pytest.skip(why)
     full = dict(spec, solver=solver, rounds=rounds)
     warm(solver, bool(spec.get("assign", False)))
     rec = benchmark.pedantic(run_case, args=(full, budget), rounds=1, iterations=1)
@@ -81,8 +93,5 @@ def test_backend(benchmark, inst, solver):
         TIMED_OUT[solver] = key
     rec = REC.add(f"{key}|{solver}", rec, **meta)
     benchmark.extra_info.update(
-        {
-            k: rec.get(k)
-            for k in ("certified", "time", "iterations", "cost", "error", "min_separation", "timeout")
-        }
+        {k: rec.get(k) for k in ("certified", "time", "iterations", "cost", "error", "min_separation", "timeout")}
     )

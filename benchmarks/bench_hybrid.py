@@ -62,8 +62,9 @@ def simulate_solve_ivp(vehicles):
             a = polyval(acc, t) - 2 * ETA * OMEGA * (v - polyval(vel, t)) - OMEGA**2 * (p - polyval(pos, t))
             return np.concatenate([v, a])
 
-        sol = solve_ivp(rhs, (0, t_eval[-1]), np.concatenate([pos[:, 0], np.zeros(3)]), t_eval=t_eval,
-                        rtol=1e-6, atol=1e-9)
+        sol = solve_ivp(
+            rhs, (0, t_eval[-1]), np.concatenate([pos[:, 0], np.zeros(3)]), t_eval=t_eval, rtol=1e-6, atol=1e-9
+        )
         out.append(sol.y[:3, -1])
     return np.array(out)
 
@@ -78,8 +79,10 @@ def test_simulator_1000_vehicles_3000_steps(benchmark):
     t_peer = (time.perf_counter() - start) * N / PEER_SUBSET  # extrapolated linearly to N vehicles
     np.testing.assert_allclose(peer_final, res.p[0, :PEER_SUBSET], atol=1e-5)
     benchmark.extra_info.update(vehicle_steps=N * STEPS, solve_ivp_s=t_peer, ratio=t_peer / t_vec)
-    print(f"\nsimulator {N} x {STEPS}: {t_vec:.3f} s (best of 3); solve_ivp per vehicle, {PEER_SUBSET} "
-          f"vehicles timed, extrapolated to {N}: {t_peer:.1f} s; ratio {t_peer / t_vec:.0f}x")
+    print(
+        f"\nsimulator {N} x {STEPS}: {t_vec:.3f} s (best of 3); solve_ivp per vehicle, {PEER_SUBSET} "
+        f"vehicles timed, extrapolated to {N}: {t_peer:.1f} s; ratio {t_peer / t_vec:.0f}x"
+    )
 
 
 KW = dict(T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
@@ -87,16 +90,27 @@ KW = dict(T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[pap
 
 @pytest.mark.parametrize("backend, mirror", [("auto", True), ("osqp", True), ("auto", False), ("osqp", False)])
 def test_library_12_pairs_inline(benchmark, backend, mirror):
-    lib = benchmark.pedantic(lambda: paper_library(pairs=_all_pairs(), backend=backend, mirror=mirror), rounds=7,
-                             iterations=1, warmup_rounds=1)
-    benchmark.extra_info.update(backend=backend, mirror=mirror, edges=len(lib.entries), failures=len(lib.failures),
-                                mirrored=sum("time reversal" in r.solver_status for r in lib.entries.values()),
-                                failed_pairs=["->".join(p) for p in lib.failures],
-                                edge_ms={"->".join(p): r.solve_time * 1e3 for p, r in lib.entries.items()})
-    print(f"\nlibrary, 12 pairs inline ({backend}, mirror {mirror}): {benchmark.stats.stats.min * 1e3:.0f} ms; "
-          f"{len(lib.entries)} certified, {len(lib.failures)} without a certified solution "
-          f"({', '.join('->'.join(p) for p in lib.failures)}); per-edge solve times (ms): "
-          + ", ".join(f"{'->'.join(p)} {r.solve_time * 1e3:.0f}" for p, r in lib.entries.items()))
+    lib = benchmark.pedantic(
+        lambda: paper_library(pairs=_all_pairs(), backend=backend, mirror=mirror),
+        rounds=7,
+        iterations=1,
+        warmup_rounds=1,
+    )
+    benchmark.extra_info.update(
+        backend=backend,
+        mirror=mirror,
+        edges=len(lib.entries),
+        failures=len(lib.failures),
+        mirrored=sum("time reversal" in r.solver_status for r in lib.entries.values()),
+        failed_pairs=["->".join(p) for p in lib.failures],
+        edge_ms={"->".join(p): r.solve_time * 1e3 for p, r in lib.entries.items()},
+    )
+    print(
+        f"\nlibrary, 12 pairs inline ({backend}, mirror {mirror}): {benchmark.stats.stats.min * 1e3:.0f} ms; "
+        f"{len(lib.entries)} certified, {len(lib.failures)} without a certified solution "
+        f"({', '.join('->'.join(p) for p in lib.failures)}); per-edge solve times (ms): "
+        + ", ".join(f"{'->'.join(p)} {r.solve_time * 1e3:.0f}" for p, r in lib.entries.items())
+    )
 
 
 def _all_pairs():
@@ -113,5 +127,4 @@ def test_library_12_pairs_process_pool(benchmark, workers):
             lambda: build_library(paper.formation_set(), executor=pool, **KW), rounds=7, iterations=1, warmup_rounds=1
         )
     best = benchmark.stats.stats.min * 1e3
-    print(f"\nlibrary, 12 pairs, process pool of {workers} (warm): {best:.0f} ms; "
-          f"{len(lib.entries)} certified")
+    print(f"\nlibrary, 12 pairs, process pool of {workers} (warm): {best:.0f} ms; {len(lib.entries)} certified")

@@ -1,7 +1,7 @@
 """Issue 3 scaling: time and peak memory against N, fixed and optimal assignment (pytest-benchmark).
 
 Protocol instances at rho = 5, seed 0, N = 4 ... 1024; each solve is ``frpqp.solve_problem``
-with the swarm default backend (harness.swarm_backend) in a forked child under a 120 s budget;
+with frpqp's defaults (harness solver "auto") in a forked child under a 60 s budget;
 peak memory is the child's ``ru_maxrss`` (it includes the interpreter and the imported
 modules, ``base_rss_mb``, which the child inherits at fork). Once an assignment times out at
 some N, its larger N are not run (recorded as such). The last test profiles the
@@ -19,7 +19,7 @@ import pytest
 from harness import HERE, QUICK, Recorder, run_case, warm
 
 NS = [4, 8, 16, 32, 64, 128, 256, 512, 1024]
-BUDGET = 120.0
+BUDGET = 60.0  # fixed N = 1024 has its own 150 s case in bench_swarm.py
 PROFILE_N = 1024
 if QUICK:
     NS, BUDGET, PROFILE_N = [4, 8, 16, 32, 64], 30.0, 64
@@ -38,9 +38,7 @@ def test_scaling(benchmark, assign, n):
 
     meta = dict(kind="case", assign=assign, n=n, solver=swarm_backend(n))
     if assign in TIMED_OUT:
-        REC.add(
-            f"{assign}|{n}", dict(certified=False, skipped=f"timed out at N = {TIMED_OUT[assign]}"), **meta
-        )
+        REC.add(f"{assign}|{n}", dict(certified=False, skipped=f"timed out at N = {TIMED_OUT[assign]}"), **meta)
         pytest.skip(f"{assign} timed out at N = {TIMED_OUT[assign]}")
     spec = dict(instance="protocol", n=n, rho=5.0, seed=0, assign=assign == "optimal", solver="auto")
     warm("auto", assign == "optimal")
@@ -62,7 +60,7 @@ def test_profile_largest_optimal():
         profile=True,
         profile_top=30,
     )
-    rec = run_case(spec, 2.5 * BUDGET)
+    rec = run_case(spec, 5.0 * BUDGET)
     REC.add(f"profile|{PROFILE_N}", rec, kind="profile", assign="optimal", n=PROFILE_N)
 
 

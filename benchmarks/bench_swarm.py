@@ -1,17 +1,21 @@
-"""Issue 3 targets: the swarm protocol cases (pytest-benchmark), one record per (case, seed).
+"""Swarm targets (issues 3 and 10): the protocol cases, one record per (case, seed).
 
 | case | target |
 |---|---|
-| rho = 5, fixed, N = 20, 20 seeds | 100 % certified; median <= 0.5 s |
-| rho = 5, fixed, N = 100 (5 seeds) | 100 % certified; median <= 3 s |
-| rho = 1, fixed, N = 256 | certified; <= 60 s |
-| rho = 5, optimal, N = 1024 | certified; <= 60 s; peak memory <= 4 GB |
+| rho = 5, fixed, N = 20, 20 seeds | 100 % certified; median <= 0.5 s (issue 3) |
+| rho = 5, fixed, N = 100, seeds 0-4 | certified; median <= 3 s; median J / LB <= 1.4 |
+| rho = 5, fixed, N = 256, seed 0 | certified; <= 20 s; J / LB <= 1.5 |
+| rho = 5, fixed, N = 1024, seed 0 | certified; <= 120 s; J / LB <= 1.6; peak RSS <= 4 GB |
+| rho = 5, optimal, N = 1024, seed 0 | certified; about 2 s (not worse: <= 2.5 s); peak RSS <= 4 GB |
 
-Each solve is ``frpqp.solve_problem(problem, backend=swarm_backend(N), assign=...)`` with frpqp's
-defaults otherwise, in a forked child under a wall-clock budget (a timeout is a failure). A
-case whose first seed times out does not run its other seeds. A record keeps certified, time,
-iterations, cost, peak RSS, and for an uncertified answer the certificate's worst pair and
-the slack left (eps - min separation). Records: benchmarks/results/bench_swarm.json.
+LB is the cost of the unconstrained minimum-energy trajectories with the same boundary data
+(no separation; :func:`corpus.unconstrained`). Each solve is ``frpqp.solve_problem(problem,
+assign=...)`` with frpqp's defaults (backend "auto", method "auto"), in a forked child under a
+hard wall-clock budget (a timeout is a failure, never a hang). A case whose first seed times out
+does not run its other seeds. A side table runs ``method="split"`` and ``method="central"`` on
+N = 100, seeds 0 and 1 (information, no target). A record keeps certified, time, iterations,
+cost, LB, J / LB, peak RSS, and for an uncertified answer the certificate's worst pair and the
+slack left (eps - min separation). Records: benchmarks/results/bench_swarm.json.
 """
 
 from __future__ import annotations
@@ -20,18 +24,23 @@ import pytest
 from harness import QUICK, Recorder, run_case, swarm_backend, warm
 
 CASES = [
-    # key, n, rho, assign, seeds, budget per seed (s), target (s), memory target (MB)
-    ("rho5 fixed N20", 20, 5.0, False, list(range(20)), 30.0, 0.5, None),
-    ("rho5 fixed N100", 100, 5.0, False, list(range(5)), 60.0, 3.0, None),
-    ("rho1 fixed N256", 256, 1.0, False, [0], 180.0, 60.0, None),
-    ("rho5 optimal N1024", 1024, 5.0, True, [0], 180.0, 60.0, 4096.0),
+    # key, n, rho, assign, seeds, budget per seed (s), target (s), memory target (MB), J/LB target, method
+    ("rho5 fixed N20", 20, 5.0, False, list(range(20)), 30.0, 0.5, None, None, "auto"),
+    ("rho5 fixed N100", 100, 5.0, False, list(range(5)), 30.0, 3.0, None, 1.4, "auto"),
+    ("rho5 fixed N256", 256, 5.0, False, [0], 60.0, 20.0, None, 1.5, "auto"),
+    ("rho5 fixed N1024", 1024, 5.0, False, [0], 150.0, 120.0, 4096.0, 1.6, "auto"),
+    ("rho5 optimal N1024", 1024, 5.0, True, [0], 60.0, 2.5, 4096.0, None, "auto"),
+    ("side: split, rho5 fixed N100", 100, 5.0, False, [0, 1], 45.0, None, None, None, "split"),
+    ("side: central, rho5 fixed N100", 100, 5.0, False, [0, 1], 45.0, None, None, None, "central"),
 ]
 if QUICK:
     CASES = [
-        ("rho5 fixed N20", 20, 5.0, False, [0, 1, 2], 20.0, 0.5, None),
-        ("rho5 fixed N100", 100, 5.0, False, [0], 20.0, 3.0, None),
-        ("rho1 fixed N64 (quick stand-in for N256)", 64, 1.0, False, [0], 20.0, 60.0, None),
-        ("rho5 optimal N128 (quick stand-in for N1024)", 128, 5.0, True, [0], 30.0, 60.0, 4096.0),
+        ("rho5 fixed N20", 20, 5.0, False, [0, 1, 2], 20.0, 0.5, None, None, "auto"),
+        ("rho5 fixed N100", 100, 5.0, False, [0], 30.0, 3.0, None, 1.4, "auto"),
+        ("rho5 fixed N64 (quick stand-in for N256)", 64, 5.0, False, [0], 20.0, 20.0, None, 1.5, "auto"),
+        ("rho5 optimal N128 (quick stand-in for N1024)", 128, 5.0, True, [0], 30.0, 2.5, 4096.0, None, "auto"),
+        ("side: split, rho5 fixed N100", 100, 5.0, False, [0], 30.0, None, None, None, "split"),
+        ("side: central, rho5 fixed N100", 100, 5.0, False, [0], 30.0, None, None, None, "central"),
     ]
 
 PARAMS = [(c, s) for c in CASES for s in c[4]]
@@ -42,8 +51,8 @@ TIMED_OUT: set[str] = set()
 @pytest.mark.benchmark(group="swarm targets")
 @pytest.mark.parametrize("case,seed", PARAMS, ids=[f"{c[0]}|seed{s}" for c, s in PARAMS])
 def test_swarm(benchmark, case, seed):
-    key, n, rho, assign, seeds, budget, target, mem = case
-    backend = swarm_backend(n)
+    key, n, rho, assign, seeds, budget, target, mem, jlb, method = case
+    solver = "auto" if method == "auto" else f"method:{method}"
     meta = dict(
         case=key,
         n=n,
@@ -52,13 +61,16 @@ def test_swarm(benchmark, case, seed):
         seed=seed,
         target_s=target,
         target_mb=mem,
+        target_jlb=jlb,
+        side=target is None,
+        method=method,
         n_seeds=len(seeds),
-        solver=backend,
+        solver=swarm_backend(n) if method == "auto" else solver,
     )
     if key in TIMED_OUT:
         REC.add(f"{key}|{seed}", dict(certified=False, skipped="an earlier seed timed out"), **meta)
         pytest.skip("an earlier seed of this case timed out")
-    spec = dict(instance="protocol", n=n, rho=rho, seed=seed, assign=assign, solver="auto")
+    spec = dict(instance="protocol", n=n, rho=rho, seed=seed, assign=assign, solver=solver)
     warm("auto", assign)
     rec = benchmark.pedantic(run_case, args=(spec, budget), rounds=1, iterations=1)
     if rec.get("timeout"):
@@ -72,6 +84,7 @@ def test_swarm(benchmark, case, seed):
                 "time",
                 "iterations",
                 "cost",
+                "j_lb",
                 "slack",
                 "worst_pair",
                 "peak_rss_mb",

@@ -447,7 +447,7 @@ def textbook_markdown(results: dict[str, Any]) -> str:
     for c in results["configs"]:
         rows.append(
             [
-                c["label"],
+                c["label"] + (" (extra information, not the textbook peer)" if c["inflate"] else ""),
                 str(c["M"]),
                 "/".join(c["solvers"]),
                 f"{c['certified']}/4",

@@ -13,7 +13,13 @@ Solver names
 - ``"peer:piqp"``, ``"peer:proxqp"``: persistent PIQP / ProxQP (benchmarks/peers/persistent_qp.py);
 - ``"peer:cvxpy"``: the same SCP with each QP modelled in CVXPY (benchmarks/peers/cvxpy_scp.py);
 - ``"peer:casadi"``: the non-convex problem handed to CasADi + IPOPT (benchmarks/peers/casadi_ipopt.py);
-- ``"auto"``: the swarm default (:func:`swarm_backend`), with frpqp's default method.
+- ``"auto"``: frpqp's defaults (``frpqp.solve_problem(problem, assign=...)``: backend "auto",
+  method "auto"); FRPQP_BENCH_SWARM_BACKEND=<name> forces a backend instead;
+- ``"method:<m>"``: frpqp's default backend with ``method=<m>`` (``"split"``, ``"central"``).
+
+Every certified record also has ``lb`` (the cost of the unconstrained minimum-energy
+trajectories with the same boundary data, :func:`corpus.unconstrained`, of the problem solved,
+after goal assignment) and ``j_lb`` = cost / lb.
 """
 
 from __future__ import annotations
@@ -42,11 +48,17 @@ if str(HERE) not in sys.path:
 
 
 def swarm_backend(n: int) -> str:
-    """The backend the swarm benchmarks use (override: FRPQP_BENCH_SWARM_BACKEND)."""
+    """The backend the swarm benchmarks use: frpqp's default (override: FRPQP_BENCH_SWARM_BACKEND)."""
     forced = os.environ.get("FRPQP_BENCH_SWARM_BACKEND")
     if forced:
         return forced
-    return "daqp" if n < 64 else "clarabel"
+    return str(inspect.signature(_solve_problem()).parameters["backend"].default)
+
+
+def _solve_problem() -> Any:
+    import frpqp
+
+    return frpqp.solve_problem
 
 
 # ---- instances -------------------------------------------------------------------------------
@@ -91,8 +103,13 @@ def _scp_solve(problem: Any, backend: str, assign: bool, max_iter: int) -> Any:
     from frpqp.plan.scp import SCPOptions, run_scp
 
     if backend == "auto":
-        n = problem.n_vehicles
-        return frpqp.solve_problem(problem, backend=swarm_backend(n), assign=assign, max_iter=max_iter)
+        if os.environ.get("FRPQP_BENCH_SWARM_BACKEND"):
+            return frpqp.solve_problem(
+                problem, backend=swarm_backend(problem.n_vehicles), assign=assign, max_iter=max_iter
+            )
+        return frpqp.solve_problem(problem, assign=assign, max_iter=max_iter)
+    if backend.startswith("method:"):
+        return frpqp.solve_problem(problem, assign=assign, max_iter=max_iter, method=backend.split(":", 1)[1])
     fields = {f.name for f in dataclasses.fields(SCPOptions)}
     tol = inspect.signature(frpqp.solve_problem).parameters["tol"].default
     kw: dict[str, Any] = dict(backend=(_make_backend(backend),), tol=tol, max_iter=max_iter)
@@ -124,6 +141,9 @@ def _failure_fields(exc: BaseException) -> dict[str, Any]:
                 slack=cert.eps - cert.min_separation,
                 cost=float(traj.cost),
             )
+            lb = lower_bound([traj])
+            if lb:
+                out.update(lb=lb, j_lb=float(traj.cost) / lb)
         except Exception as e2:  # noqa: BLE001 - inspection only
             out["inspect_error"] = repr(e2)[:200]
     return out
@@ -186,6 +206,16 @@ def execute(spec: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def lower_bound(sols: list[Any]) -> float | None:
+    """Sum over ``sols`` of LB, the unconstrained minimum-energy cost of the problem each solved."""
+    try:
+        from corpus import unconstrained
+
+        return float(sum(unconstrained(s.problem).cost for s in sols))
+    except Exception:  # noqa: BLE001 - a figure for the tables only
+        return None
+
+
 def _summary(sols: list[Any]) -> dict[str, Any]:
     certs = [s.certificate for s in sols]
     worst = min(range(len(certs)), key=lambda k: certs[k].min_separation)
@@ -193,9 +223,13 @@ def _summary(sols: list[Any]) -> dict[str, Any]:
     hist = [h for s in sols for h in getattr(s, "history", [])]
     rows = [h.get("rows") for h in hist if h.get("rows") is not None]
     pairs = [h.get("pairs") for h in hist if h.get("pairs") is not None]
+    cost = float(sum(s.cost for s in sols))
+    lb = lower_bound(sols)
     return dict(
         certified=all(bool(x.holds) for x in certs),
-        cost=float(sum(s.cost for s in sols)),
+        cost=cost,
+        lb=lb,
+        j_lb=cost / lb if lb else None,
         iterations=int(sum(getattr(s, "iterations", 0) for s in sols)),
         min_separation=float(c.min_separation),
         worst_pair=[int(x) for x in c.pair],
@@ -230,9 +264,7 @@ def _profile_rows(prof: Any, top: int, cumulative: bool = False) -> list[dict[st
     root = str(Path(__file__).resolve().parents[1]) + "/"
     rows = []
     for (file, line, func), (_cc, nc, tt, ct, _) in st.stats.items():  # type: ignore[attr-defined]
-        rows.append(
-            dict(function=f"{file.replace(root, '')}:{line}({func})", calls=nc, tottime=tt, cumtime=ct)
-        )
+        rows.append(dict(function=f"{file.replace(root, '')}:{line}({func})", calls=nc, tottime=tt, cumtime=ct))
     if cumulative:
         rows = [r for r in rows if r["function"].startswith("frpqp/")]
         rows.sort(key=lambda r: -r["cumtime"])
@@ -269,7 +301,7 @@ def warm(solver: str, assign: bool) -> None:
     if (solver, assign) in _WARM:
         return
     _WARM.add((solver, assign))
-    names = [solver] + (["daqp", "clarabel"] if solver == "auto" else [])
+    names = [solver] + (["daqp", "clarabel", "method:split", "method:central"] if solver == "auto" else [])
     for name in names:
         try:
             execute(dict(instance="protocol", n=4, rho=5.0, seed=0, assign=assign, solver=name))
@@ -336,9 +368,7 @@ class Recorder:
         RESULTS_DIR.mkdir(exist_ok=True)
         tmp = self.path.with_suffix(".tmp")
         tmp.write_text(
-            json.dumps(
-                {"name": self.name, "quick": QUICK, "records": self.records}, indent=1, default=_json_default
-            )
+            json.dumps({"name": self.name, "quick": QUICK, "records": self.records}, indent=1, default=_json_default)
         )
         tmp.replace(self.path)
 

@@ -2,15 +2,20 @@
 
 Usage
 -----
-    .venv/bin/python benchmarks/run.py            # the full suite (about 11 min on 2 cores)
+    .venv/bin/python benchmarks/run.py            # the full suite (about 35 min on 2 cores)
     .venv/bin/python benchmarks/run.py --quick    # small sizes only (a few minutes), for testing
     .venv/bin/python benchmarks/run.py --render   # rewrite RESULTS.md from the last results only
     .venv/bin/python benchmarks/run.py --only bench_swarm bench_scaling   # a subset, then render
 
-Each script runs in its own pytest process (``--benchmark-json`` to
+Each pytest script runs in its own pytest process (``--benchmark-json`` to
 benchmarks/results/<script>.pytest.json, its output to benchmarks/results/<script>.log);
 the scripts that keep per-case records (backends, swarm, scaling) also write
-benchmarks/results/<script>.json. RESULTS.md is rendered from those files.
+benchmarks/results/<script>.json. bench_textbook and bench_corpus run through their own
+command lines (``benchmarks/bench_textbook.py``, ``benchmarks/bench_corpus.py --no-progress``)
+and write benchmarks/results/textbook.json and benchmarks/results/corpus.json. Every script
+runs under a hard wall-clock limit (SCRIPT_LIMIT: its whole process group is killed, recorded
+as exit "timeout"). RESULTS.md is rendered from those files; a subset run (``--only``) keeps
+the other scripts' results.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import json
 import math
 import os
 import platform
+import signal
 import statistics
 import subprocess
 import sys
@@ -36,7 +42,30 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results"
 OUT = HERE / "RESULTS.md"
-SCRIPTS = ["bench_core", "bench_hybrid", "bench_backends", "bench_swarm", "bench_scaling"]
+SCRIPTS = [
+    "bench_core",
+    "bench_hybrid",
+    "bench_textbook",
+    "bench_swarm",
+    "bench_scaling",
+    "bench_backends",
+    "bench_corpus",
+]
+#: scripts with their own command line (the others run under pytest); output JSON under results/
+OWN_RUNNER = {
+    "bench_textbook": (["bench_textbook.py"], ["--quick"], "textbook.json"),
+    "bench_corpus": (["bench_corpus.py", "--no-progress"], ["--quick"], "corpus.json"),
+}
+#: hard wall-clock limit per script (s); the process group is killed after it
+SCRIPT_LIMIT = {
+    "bench_core": 300.0,
+    "bench_hybrid": 300.0,
+    "bench_textbook": 900.0,
+    "bench_swarm": 1200.0,
+    "bench_scaling": 900.0,
+    "bench_backends": 1200.0,
+    "bench_corpus": 2400.0,
+}
 SHIFT = 10.0  # qpbenchmark's shift for run times (s)
 PACKAGES = [
     "numpy",
@@ -67,35 +96,52 @@ def run_scripts(names: list[str], quick: bool) -> dict[str, dict[str, Any]]:
     env = dict(os.environ, FRPQP_BENCH_QUICK="1" if quick else "0")
     runs: dict[str, dict[str, Any]] = {}
     for name in names:
-        for stale in (RESULTS / f"{name}.json", RESULTS / f"{name}.pytest.json"):
-            stale.unlink(missing_ok=True)
-        cmd = [
-            sys.executable,
-            "-m",
-            "pytest",
-            str(HERE / f"{name}.py"),
-            "-q",
-            "-s",
-            "-p",
-            "no:cacheprovider",
-            "--rootdir",
-            str(HERE),
-            f"--benchmark-json={RESULTS / f'{name}.pytest.json'}",
-            "--benchmark-sort=name",
-            "--benchmark-columns=min,median,max,rounds",
-        ]
+        if name in OWN_RUNNER:
+            args, quick_args, _ = OWN_RUNNER[name]
+            cmd = [sys.executable, str(HERE / args[0]), *args[1:], *(quick_args if quick else [])]
+        else:
+            for stale in (RESULTS / f"{name}.json", RESULTS / f"{name}.pytest.json"):
+                stale.unlink(missing_ok=True)
+            cmd = [
+                sys.executable,
+                "-m",
+                "pytest",
+                str(HERE / f"{name}.py"),
+                "-q",
+                "-s",
+                "-p",
+                "no:cacheprovider",
+                "--rootdir",
+                str(HERE),
+                f"--benchmark-json={RESULTS / f'{name}.pytest.json'}",
+                "--benchmark-sort=name",
+                "--benchmark-columns=min,median,max,rounds",
+            ]
         print(f"[bench] {name} ...", flush=True)
         t0 = time.perf_counter()
-        with open(RESULTS / f"{name}.log", "w") as log:
-            rc = subprocess.call(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
+        rc = _call(cmd, env, RESULTS / f"{name}.log", SCRIPT_LIMIT.get(name, 1800.0))
         took = time.perf_counter() - t0
         print(f"[bench] {name}: exit {rc}, {took:.0f} s", flush=True)
-        runs[name] = dict(rc=rc, seconds=took)
+        runs[name] = dict(rc=rc, seconds=took, quick=quick, date=_now())
     prev = _load("runs.json") or {}
     if set(names) != set(SCRIPTS) and prev.get("runs"):  # a subset: keep the other scripts' entries
-        runs = {**prev["runs"], **runs}
+        kept = {k: {"quick": bool(prev.get("quick")), **v} for k, v in prev["runs"].items()}
+        runs = {**kept, **runs}
     (RESULTS / "runs.json").write_text(json.dumps(dict(quick=quick, runs=runs, date=_now()), indent=1))
     return runs
+
+
+def _call(cmd: list[str], env: dict[str, str], log_path: Path, limit: float) -> int | str:
+    """Run ``cmd`` in its own process group, output to ``log_path``; kill the group after ``limit`` s."""
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            return proc.wait(timeout=limit)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            log.write(f"\n[bench] killed: no end within the {limit:g} s limit of this script\n")
+            return "timeout"
 
 
 # ---- loading ---------------------------------------------------------------------------------
@@ -208,47 +254,47 @@ def default_backend() -> str:
 
 
 def section_issue2() -> list[str]:
+    """The paper's four reconfigurations: frpqp's default, the textbook CVXPY peer, the QP-layer peer."""
     core = _load("bench_core.pytest.json")
+    tb = _load("textbook.json")
     out = ["## Issue 2: the paper's four reconfigurations", ""]
+    dflt = default_backend()
+    frp: dict[str, dict[str, Any]] = {}
+    for b in (core or {}).get("benchmarks", []):
+        if b["name"].startswith("test_paper_frpqp"):
+            frp[b["params"]["backend"]] = b
+    peer = _bench(core, "test_paper_cvxpy_peer")
+    tg: list[list[Any]] = []
+    d = frp.get(dflt)
+    if d:
+        med = d["stats"]["median"]
+        ok = bool(d["extra_info"].get("certified"))
+        tg.append(
+            [
+                f"4 reconfigurations solved and certified, default backend ({dflt}), bench_core.py",
+                fmt_time(med) + (", 4/4 certified" if ok else ", **not all certified**"),
+                "certified, <= 10 ms",
+                met(ok and med <= 0.010),
+            ]
+        )
+    elif core:
+        tg.append([f"4 reconfigurations, default backend ({dflt})", "not measured", "<= 10 ms", met(False)])
+    if tb:
+        tg += _textbook_targets(tb)
+    if tg:
+        out += ["Targets:", "", table(["figure", "value", "target", ""], tg), ""]
+    if tb:
+        out += _textbook_per_m(tb)
     if not core:
         return out + ["bench_core.py did not produce results.", ""]
-    dflt = default_backend()
     rows = []
-    frp: dict[str, dict[str, Any]] = {}
-    for b in core["benchmarks"]:
-        if b["name"].startswith("test_paper_frpqp"):
-            be = b["params"]["backend"]
-            frp[be] = b
-    peer = _bench(core, "test_paper_cvxpy_peer")
     for be, b in sorted(frp.items()):
-        ex = b.get("extra_info", {})
-        rows.append(
-            [
-                f"frpqp, {be}" + (" (default)" if be == dflt else ""),
-                fmt_time(b["stats"]["median"]),
-                fmt_time(b["stats"]["min"]),
-                b["stats"]["rounds"],
-                ex.get("certified"),
-                f"{ex.get('cost', 0):.6g}",
-                ex.get("iterations"),
-                f"{ex.get('min_separation', 0):.6g}",
-            ]
-        )
+        rows.append(_core_row(f"frpqp, {be}" + (" (default)" if be == dflt else ""), b))
     if peer:
-        ex = peer.get("extra_info", {})
-        rows.append(
-            [
-                "CVXPY peer (same SCP, QPs in CVXPY + Clarabel)",
-                fmt_time(peer["stats"]["median"]),
-                fmt_time(peer["stats"]["min"]),
-                peer["stats"]["rounds"],
-                ex.get("certified"),
-                f"{ex.get('cost', 0):.6g}",
-                ex.get("iterations"),
-                f"{ex.get('min_separation', 0):.6g}",
-            ]
-        )
-    out.append(
+        rows.append(_core_row("CVXPY peer: frpqp's SCP, each QP in CVXPY + Clarabel (QP layer)", peer))
+    out += [
+        "Per backend (bench_core.py, pytest-benchmark; each round solves and certifies the four):",
+        "",
         table(
             [
                 "solver",
@@ -261,52 +307,128 @@ def section_issue2() -> list[str]:
                 "min separation (eps = 10)",
             ],
             rows,
-        )
-    )
-    out.append("")
-    tg = []
-    d = frp.get(dflt) or (min(frp.values(), key=lambda b: b["stats"]["median"]) if frp else None)
-    if d:
-        med = d["stats"]["median"]
-        best = min(frp.values(), key=lambda b: b["stats"]["median"])
-        tg.append(
-            [
-                f"4 reconfigurations, solved and certified (default backend {dflt})",
-                fmt_time(med),
-                "<= 10 ms",
-                met(med <= 0.010),
-            ]
-        )
-        tg.append(
-            [
-                f"same, fastest backend ({best['params']['backend']})",
-                fmt_time(best["stats"]["median"]),
-                "<= 10 ms",
-                met(best["stats"]["median"] <= 0.010),
-            ]
-        )
-        if peer:
-            ratio = peer["stats"]["median"] / med
-            c_f, c_p = d["extra_info"].get("cost"), peer["extra_info"].get("cost")
-            rel = (c_f - c_p) / c_p if c_f and c_p else None
-            tg.append([f"CVXPY peer / frpqp ({dflt}), medians", f"{ratio:.1f}x", ">= 50x", met(ratio >= 50)])
-            fast = peer["stats"]["median"] / best["stats"]["median"]
-            tg.append([f"CVXPY peer / frpqp ({best['params']['backend']}), medians", f"{fast:.1f}x", ">= 50x",
-                       met(fast >= 50)])
-            tg.append(
-                [
-                    "frpqp cost above the peer's",
-                    f"{100 * rel:+.4f} %" if rel is not None else "-",
-                    "<= +0.1 %",
-                    met(rel is not None and rel <= 1e-3),
-                ]
-            )
-    out += [table(["figure", "median", "target", ""], tg), ""]
+        ),
+        "",
+    ]
+    if peer and d:
+        ratio = peer["stats"]["median"] / d["stats"]["median"]
+        c_f, c_p = d["extra_info"].get("cost"), peer["extra_info"].get("cost")
+        rel = f"{100 * (c_f - c_p) / c_p:+.4f} %" if c_f and c_p else "-"
+        out += [
+            f"QP-layer figure (no target): the same SCP with each QP modelled in CVXPY takes {ratio:.1f}x the "
+            f"time of frpqp with its default backend ({dflt}); frpqp's J relative to it: {rel}. This isolates "
+            "the QP layer (same algorithm, same iterates); the issue's CVXPY target is the textbook peer above.",
+            "",
+        ]
     return out
 
 
+def _core_row(label: str, b: dict[str, Any]) -> list[Any]:
+    ex = b.get("extra_info", {})
+    return [
+        label,
+        fmt_time(b["stats"]["median"]),
+        fmt_time(b["stats"]["min"]),
+        b["stats"]["rounds"],
+        ex.get("certified"),
+        f"{ex.get('cost', 0):.6g}",
+        ex.get("iterations"),
+        f"{ex.get('min_separation', 0):.6g}",
+    ]
+
+
+def _textbook_targets(tb: dict[str, Any]) -> list[list[Any]]:
+    """The ">= 100x the textbook sampled SCP in CVXPY" row(s), from results/textbook.json."""
+    by = {c["key"]: c for c in tb["configs"]}
+    plain = [c for c in tb["configs"] if c["key"].startswith("textbook|")]
+    ms = ", ".join(str(c["M"]) for c in plain)
+    acc = tb.get("accepted_M")
+    quick = " (--quick: M = 31, 61 only)" if tb.get("quick") else ""
+    fr = tb["frpqp"]
+    label = (
+        "textbook sampled SCP in CVXPY / frpqp default, at the smallest M of "
+        f"{ms} whose four answers frpqp's certificate accepts (bench_textbook.py){quick}"
+    )
+    if acc is not None:
+        c = by[tb["accepted_key"]]
+        val = f"M = {acc}: {fmt_time(c['time'])} / {fmt_time(fr['time'])} = {c['ratio']:.0f}x"
+        return [[label, val, ">= 100x", met(c["ratio"] >= 100)]]
+    worst = ", ".join(f"M = {c['M']}: {c['certified']}/4" for c in plain)
+    return [
+        [
+            label,
+            f"no M certifies ({worst} answers certified); ratio undefined, per-M ratios below",
+            ">= 100x",
+            "**not evaluable** (no certified textbook answer)",
+        ]
+    ]
+
+
+def _textbook_per_m(tb: dict[str, Any]) -> list[str]:
+    eps = tb["eps"]
+    fr = tb["frpqp"]
+    rows = []
+    for c in tb["configs"]:
+        if not c["key"].startswith("textbook|"):
+            continue
+        rows.append(
+            [
+                c["M"],
+                f"{c['certified']}/4",
+                f"{c['min_separation']:.4f} m"
+                + (f" ({eps - c['min_separation']:.4f} m short)" if c["min_separation"] < eps else ""),
+                fmt_time(c["time"]),
+                f"{c['ratio']:.0f}x",
+                f"{100 * c['frpqp_cost_rel']:+.3f} %",
+            ]
+        )
+    out = [
+        f"The textbook peer at each M (CVXPY's default QP solver; frpqp {fmt_time(fr['time'])} in the same "
+        f"process, interleaved; eps = {eps:g} m; full detail in the Issue 10 textbook section below):",
+        "",
+        table(
+            ["M", "certified", "min separation (certificate)", "peer time", "peer / frpqp", "frpqp J rel. to peer"],
+            rows,
+        ),
+        "",
+    ]
+    d = tb.get("dip")
+    if d:
+        worst = min(d["edges"], key=lambda e: e["min_separation"])
+        out += [
+            f"M = {d['M']}'s uncertified dip: minimum separation {d['min_separation']:.4f} m against eps = "
+            f"{eps:g} m ({d['shortfall']:.4f} m short; {worst['edge']}, pair {tuple(worst['pair'])}, "
+            f"t = {worst['time']:.2f} s).",
+            "",
+        ]
+    extra = [c for c in tb["configs"] if c.get("inflate")]
+    if extra:
+        out += [
+            "Extra information, **not the textbook peer**: certify-and-inflate (the peer wrapped in a loop "
+            "that uses frpqp's certificate to inflate the sampled rows' margin): "
+            + "; ".join(
+                f"{c['label']} at M = {c['M']}: {c['certified']}/4 certified, {fmt_time(c['time'])}, "
+                f"{c['ratio']:.0f}x frpqp"
+                for c in extra
+            )
+            + ".",
+            "",
+        ]
+    return out
+
+
+def section_textbook() -> list[str]:
+    """Issue 10's textbook-peer detail, from results/textbook.json (``benchmarks/bench_textbook.py``)."""
+    data = _load("textbook.json")
+    if not data:
+        return ["## Issue 10: the textbook sampled SCP in CVXPY", "", "bench_textbook.py did not produce results.", ""]
+    from bench_textbook import textbook_markdown
+
+    return _quick_note(data) + textbook_markdown(data).splitlines() + [""]
+
+
 def section_issue3() -> list[str]:
-    out = ["## Issue 3: swarm scale", ""]
+    out = ["## Issues 3 and 10: swarm scale", ""]
     out += swarm_targets() + backends() + scaling()
     return out
 
@@ -316,44 +438,74 @@ def _median_with_failures(recs: list[dict[str, Any]]) -> float:
     return statistics.median(vals) if vals else math.inf
 
 
+def _jlb(r: dict[str, Any] | None) -> str:
+    v = (r or {}).get("j_lb")
+    return f"{v:.3f}" if isinstance(v, (int, float)) and math.isfinite(v) else "-"
+
+
 def swarm_targets() -> list[str]:
     data = _load("bench_swarm.json")
-    out = ["### Targets (rho in vehicles per m^3; eps = 0.35 m, T = 10 s, K = 6; median over seeds)", ""]
+    out = [
+        "### Targets (protocol: rho = 5 vehicles per m^3, eps = 0.35 m, T = 10 s, K = 6; median over the seeds listed)",
+        "",
+    ]
     if not data:
         return out + ["bench_swarm.py did not produce results.", ""]
     out += _quick_note(data)
     cases: dict[str, list[dict[str, Any]]] = {}
     for r in data["records"]:
         cases.setdefault(r["case"], []).append(r)
-    rows, fails = [], []
+    rows, side, fails = [], [], []
     for key, recs in cases.items():
         ran = [r for r in recs if not r.get("skipped")]
         cert = [r for r in ran if r.get("certified")]
         med = _median_with_failures(ran)
-        target, mem_t = recs[0]["target_s"], recs[0].get("target_mb")
+        target, mem_t, jlb_t = recs[0].get("target_s"), recs[0].get("target_mb"), recs[0].get("target_jlb")
         peak = max((r.get("peak_rss_mb") or 0 for r in ran), default=0)
         its = statistics.median([r["iterations"] for r in cert]) if cert else None
         rate = len(cert) / len(recs) if recs else 0
-        ok_time = med <= target
-        ok = rate == 1.0 and ok_time and (mem_t is None or peak <= mem_t)
-        med_s = fmt_time(med) if math.isfinite(med) else f"> {recs[0].get('budget', '?')} s (budget)"
-        tgt = f"100 % certified, median <= {target:g} s" + (f", peak <= {mem_t / 1024:g} GB" if mem_t else "")
-        rows.append(
-            [
-                key,
-                f"{len(ran)}/{len(recs)}",
-                f"{100 * rate:.0f} %",
-                med_s,
-                fmt_time(min((r["time"] for r in cert), default=None))
-                + " / "
-                + fmt_time(max((r["time"] for r in cert), default=None)),
-                its if its is not None else "-",
-                f"{peak:.0f} MB" if peak else "-",
-                ", ".join(sorted({str(r.get("backend_used") or r.get("solver")) for r in ran})) or "-",
-                tgt,
-                met(ok),
-            ]
+        jl = [r["j_lb"] if r.get("certified") and r.get("j_lb") is not None else math.inf for r in ran]
+        jlb_med = statistics.median(jl) if jl else math.inf
+        seeds = [r.get("seed") for r in recs]
+        seed_txt = f"{min(seeds)}-{max(seeds)}" if len(seeds) > 1 else str(seeds[0])
+        med_s = (
+            fmt_time(med)
+            if math.isfinite(med)
+            else (f"> {recs[0].get('budget', '?'):g} s (budget)" if any(r.get("timeout") for r in ran) else "-")
         )
+        how = ", ".join(
+            sorted({f"{r.get('method', 'auto')} / {r.get('backend_used') or r.get('solver')}" for r in cert})
+        ) or ", ".join(sorted({str(r.get("method", "auto")) for r in recs}))
+        common = [
+            key,
+            seed_txt,
+            f"{len(cert)}/{len(recs)}",
+            med_s,
+            fmt_time(min((r["time"] for r in cert), default=None))
+            + " / "
+            + fmt_time(max((r["time"] for r in cert), default=None)),
+            f"{jlb_med:.3f}" if math.isfinite(jlb_med) else "-",
+            its if its is not None else "-",
+            f"{peak:.0f} MB" if peak else "-",
+            how,
+        ]
+        if target is None:
+            side.append(common + [f"{statistics.median([r['cost'] for r in cert]):.4f}" if cert else "-"])
+        else:
+            ok = (
+                rate == 1.0
+                and med <= target
+                and (mem_t is None or peak <= mem_t)
+                and (jlb_t is None or jlb_med <= jlb_t)
+            )
+            tgt = (
+                "certified, "
+                + ("median " if len(recs) > 1 else "")
+                + f"<= {target:g} s"
+                + (f", J/LB <= {jlb_t:g}" if jlb_t else "")
+                + (f", peak <= {mem_t / 1024:g} GB" if mem_t else "")
+            )
+            rows.append(common + [tgt, met(ok)])
         for r in recs:
             if not r.get("certified"):
                 why = r.get("skipped") or r.get("error") or "certificate does not hold"
@@ -366,39 +518,47 @@ def swarm_targets() -> list[str]:
                         why[:120],
                         pair if pair else "-",
                         f"{slack:.3g} m" if isinstance(slack, (int, float)) else "-",
+                        _jlb(r),
                     ]
                 )
-    out.append(
-        table(
-            [
-                "case",
-                "seeds run",
-                "certified",
-                "median time",
-                "min / max (certified)",
-                "median SCP its",
-                "peak RSS",
-                "backend",
-                "target",
-                "",
-            ],
-            rows,
-        )
-    )
+    head = [
+        "case",
+        "seeds",
+        "certified",
+        "median time",
+        "min / max (certified)",
+        "median J / LB",
+        "median SCP its",
+        "peak RSS",
+        "method / backend",
+    ]
+    out.append(table(head + ["target", ""], rows))
     out += [
         "",
-        "Timeouts and uncertified answers count as failures; the median treats them as +inf. "
-        "Peak RSS is the solving process's maximum resident set (interpreter and imports included). "
+        "J / LB: the answer's cost over LB, the cost of the unconstrained minimum-energy trajectories with the "
+        "same boundary data (no separation; `corpus.unconstrained`; after goal assignment for the optimal "
+        "case); summed over the vehicles. Each solve is `frpqp.solve_problem(problem, assign=...)` with the "
+        'defaults (method and backend "auto") in a forked child under a hard budget (N = 1024 fixed: 150 s); '
+        "a timeout is a failure. Timeouts and uncertified answers count as failures; the medians treat them "
+        "as +inf. Peak RSS is the solving process's maximum resident set (interpreter and imports included). "
+        'The optimal-assignment N = 1024 target ("about 2 s, not worse") is read as <= 2.5 s. '
         "Published figures for the fixed-assignment protocol at rho = 5 (MATLAB, unrecorded hardware): "
         "N = 20: SCP 345 s, DMPC 9.57 s (96 %); N = 100: C++ DMPC 12.4 s.",
         "",
     ]
+    if side:
+        out += [
+            "Side table (no target): the split (per-vehicle QPs) and central (one QP) methods forced, default backend:",
+            "",
+            table(head + ["median J"], side),
+            "",
+        ]
     if fails:
         out += [
             "Failures (worst pair and slack left, eps - min separation, from frpqp.certify on the best "
             "uncertified iterate where the solver returned one):",
             "",
-            table(["case", "seed", "what", "worst pair", "slack"], fails),
+            table(["case", "seed", "what", "worst pair", "slack", "J / LB"], fails),
             "",
         ]
     return out
@@ -487,6 +647,7 @@ def backends() -> list[str]:
                     fmt_time(r.get("time")),
                     r.get("iterations", "-"),
                     f"{r['cost']:.6g}" if r.get("cost") is not None else "-",
+                    _jlb(r),
                     status[:90],
                     ratio,
                     dcost,
@@ -498,7 +659,16 @@ def backends() -> list[str]:
             f"{_solver_label(ref['solver']) if ref else '-'}, the fastest certified QP backend of frpqp):",
             "",
             table(
-                ["solver", "time", "SCP iterations", "final cost J", "result", "time ratio", "cost vs ref"],
+                [
+                    "solver",
+                    "time",
+                    "SCP iterations",
+                    "final cost J",
+                    "J / LB",
+                    "result",
+                    "time ratio",
+                    "cost vs ref",
+                ],
                 rows,
             ),
             "",
@@ -506,9 +676,7 @@ def backends() -> list[str]:
     return out
 
 
-def _reference(
-    by: dict[tuple[str, str], dict[str, Any]], inst: str, solvers: list[str]
-) -> dict[str, Any] | None:
+def _reference(by: dict[tuple[str, str], dict[str, Any]], inst: str, solvers: list[str]) -> dict[str, Any] | None:
     cands = [
         by[(inst, s)]
         for s in solvers
@@ -565,21 +733,23 @@ def scaling() -> list[str]:
         for a in ("fixed", "optimal"):
             r = by.get((a, n))
             if r is None:
-                row += ["-"] * 4
+                row += ["-"] * 5
             elif r.get("certified"):
                 row += [
                     fmt_time(r["time"]),
                     r.get("iterations"),
+                    _jlb(r),
                     f"{r.get('peak_rss_mb', 0):.0f}",
                     r.get("max_pairs") if r.get("max_pairs") is not None else "-",
                 ]
             else:
-                why = r.get("skipped") or (
-                    "timeout" if r.get("timeout") else (r.get("error") or "not certified")
-                )
-                row += [why[:60], "-", f"{r['peak_rss_mb']:.0f}" if r.get("peak_rss_mb") else "-", "-"]
-        used = {str(r.get("backend_used") or r.get("solver")) for a in ("fixed", "optimal")
-                if (r := by.get((a, n))) and r.get("certified")}
+                why = r.get("skipped") or ("timeout" if r.get("timeout") else (r.get("error") or "not certified"))
+                row += [why[:60], "-", "-", f"{r['peak_rss_mb']:.0f}" if r.get("peak_rss_mb") else "-", "-"]
+        used = {
+            str(r.get("backend_used") or r.get("solver"))
+            for a in ("fixed", "optimal")
+            if (r := by.get((a, n))) and r.get("certified")
+        }
         row.append(", ".join(sorted(used)) or "-")
         rows.append(row)
     out.append(
@@ -588,10 +758,12 @@ def scaling() -> list[str]:
                 "N",
                 "fixed: time",
                 "its",
+                "J / LB",
                 "peak RSS (MB)",
                 "pairs in QP",
                 "optimal: time",
                 "its",
+                "J / LB",
                 "peak RSS (MB)",
                 "pairs in QP",
                 "backend",
@@ -604,6 +776,7 @@ def scaling() -> list[str]:
     out += [
         "",
         f"Budget {budget:g} s per case; after a timeout the larger N of that assignment are not run. "
+        "J / LB as in the targets table (LB: unconstrained minimum-energy cost, same boundary data). "
         + (
             f"The solving process starts at about {base:.0f} MB (interpreter, numpy, solvers). "
             if math.isfinite(base)
@@ -667,9 +840,7 @@ def section_issue4() -> list[str]:
         return out + ["bench_hybrid.py did not produce results.", ""]
     sim = _bench(hy, "test_simulator_1000_vehicles_3000_steps")
     libs = [b for b in hy["benchmarks"] if b["name"].startswith("test_library_12_pairs_inline")]
-    pool = next(
-        (b for b in hy["benchmarks"] if b["name"].startswith("test_library_12_pairs_process_pool")), None
-    )
+    pool = next((b for b in hy["benchmarks"] if b["name"].startswith("test_library_12_pairs_process_pool")), None)
     rows = []
     if sim:
         ex = sim["extra_info"]
@@ -696,8 +867,11 @@ def section_issue4() -> list[str]:
         ex = lib["extra_info"]
         failed = ex.get("failed_pairs") or []
         default = " (the defaults)" if ex.get("backend") == "auto" and ex.get("mirror", True) else ""
-        how = (f"{ex.get('mirrored')} of them by time reversal" if ex.get("mirror", True)
-               else "mirror=False: every edge by the SCP")
+        how = (
+            f"{ex.get('mirrored')} of them by time reversal"
+            if ex.get("mirror", True)
+            else "mirror=False: every edge by the SCP"
+        )
         rows.append(
             [
                 f"library of the paper's 4 formations, 12 ordered pairs, inline, backend {ex.get('backend')}, "
@@ -710,8 +884,9 @@ def section_issue4() -> list[str]:
             ]
         )
     if pool:
-        rows.append(["same (the defaults), process pool of 2 (workers warm)",
-                     fmt_time(pool["stats"]["median"]), "", ""])
+        rows.append(
+            ["same (the defaults), process pool of 2 (workers warm)", fmt_time(pool["stats"]["median"]), "", ""]
+        )
     out += [table(["figure", "median", "target", ""], rows), ""]
     for lib in libs:
         e = lib["extra_info"].get("edge_ms")
@@ -738,8 +913,8 @@ def section_corpus() -> list[str]:
 
 def render(quick: bool | None = None) -> str:
     runs = _load("runs.json") or {}
-    if quick is None:
-        quick = bool(runs.get("quick"))
+    if quick is None:  # any script's last run was a --quick one
+        quick = any(v.get("quick", runs.get("quick")) for v in runs.get("runs", {}).values()) or bool(runs.get("quick"))
     cmd = "make bench" if not quick else ".venv/bin/python benchmarks/run.py --quick"
     head = [
         "# Benchmark results",
@@ -757,10 +932,14 @@ def render(quick: bool | None = None) -> str:
     if runs.get("runs"):
         head += [
             "Scripts: "
-            + ", ".join(f"`{k}.py` {v['seconds']:.0f} s (exit {v['rc']})" for k, v in runs["runs"].items()),
+            + ", ".join(
+                f"`{k}.py` {v['seconds']:.0f} s (exit {v['rc']}{', --quick' if v.get('quick') else ''})"
+                for k, v in runs["runs"].items()
+            )
+            + f"; {sum(v['seconds'] for v in runs['runs'].values()) / 60:.0f} min in all.",
             "",
         ]
-    body = section_issue2() + section_issue3() + section_issue4() + section_corpus()
+    body = section_issue2() + section_issue3() + section_issue4() + section_textbook() + section_corpus()
     return "\n".join(head + body).rstrip() + "\n"
 
 
@@ -768,7 +947,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes only (for testing the suite)")
     ap.add_argument("--render", action="store_true", help="only rewrite RESULTS.md from benchmarks/results/")
-    ap.add_argument("--only", nargs="+", choices=SCRIPTS, help="run only these scripts, then render")
+    ap.add_argument(
+        "--only",
+        nargs="+",
+        choices=SCRIPTS,
+        help="run only these scripts, then render (the other scripts' last results are kept)",
+    )
     args = ap.parse_args(argv)
     if not args.render:
         t0 = time.perf_counter()

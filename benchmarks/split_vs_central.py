@@ -31,8 +31,11 @@ def main(argv: list[str]) -> int:
         for method, backend in (("split", "daqp"), ("central", "clarabel")):
             t = time.perf_counter()
             sol = run_scp(problem, SCPOptions(method=method, backend=backend))
-            print(f"{seed:>4} {method:>8} {sol.certificate.holds!s:>9} {time.perf_counter() - t:>7.2f} "
-                  f"{sol.iterations:>4} {sol.cost:>9.4f}", flush=True)
+            print(
+                f"{seed:>4} {method:>8} {sol.certificate.holds!s:>9} {time.perf_counter() - t:>7.2f} "
+                f"{sol.iterations:>4} {sol.cost:>9.4f}",
+                flush=True,
+            )
     return 0
 
 

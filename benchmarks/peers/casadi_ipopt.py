@@ -47,9 +47,7 @@ class IpoptResult:
     history: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _pairs(
-    problem: Any, phi_p: np.ndarray, base: np.ndarray, c0: np.ndarray, max_rows: int, cull: float
-) -> np.ndarray:
+def _pairs(problem: Any, phi_p: np.ndarray, base: np.ndarray, c0: np.ndarray, max_rows: int, cull: float) -> np.ndarray:
     n = problem.n_vehicles
     iu, ju = np.triu_indices(n, 1)
     m = phi_p.shape[0]
@@ -111,9 +109,7 @@ def solve_ipopt(
     ubg = [np.zeros(4 * N * D)]
     if P:
         pos = ca.DM(base.reshape(M, N * D)) + ca.mtimes(ca.DM(phi_p), C)  # (M, N D)
-        rows = np.concatenate(
-            [pairs[:, 0:1] * D + np.arange(D), pairs[:, 1:2] * D + np.arange(D)], axis=0
-        ).ravel()
+        rows = np.concatenate([pairs[:, 0:1] * D + np.arange(D), pairs[:, 1:2] * D + np.arange(D)], axis=0).ravel()
         cols = np.tile(np.arange(P * D), 2)
         vals = np.concatenate([np.ones(P * D), -np.ones(P * D)])
         S = sp.csc_matrix((vals, (rows, cols)), shape=(N * D, P * D))

@@ -42,5 +42,9 @@ class CvxpyBackend(QPBackend):
         prob = cp.Problem(cp.Minimize(objective), constraints)
         prob.solve(solver=self._solver)
         ok = prob.status in ("optimal", "optimal_inaccurate") and x.value is not None
-        return QPResult(x=np.asarray(x.value) if ok else None, ok=ok, status=str(prob.status),
-                        infeasible=prob.status == "infeasible")
+        return QPResult(
+            x=np.asarray(x.value) if ok else None,
+            ok=ok,
+            status=str(prob.status),
+            infeasible=prob.status == "infeasible",
+        )
