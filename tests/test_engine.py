@@ -173,3 +173,20 @@ def test_auto_counts_limit_rows() -> None:
         pytest.skip("needs daqp")
     assert auto_backend(87, (18000, 87)) == "daqp"
     assert auto_backend(2000, (4000, 2000)) == "osqp"
+
+
+def test_auto_tries_an_interior_point_before_calling_a_problem_infeasible():
+    """Corpus extremes-10: DAQP's iterates settle infeasible where Clarabel certifies; auto must not give up."""
+    p = [[0.0, 0.0], [0.024234263852648714, 0.0]]
+    kw = dict(T=610.8517291079022, eps=0.019498365336110962, K=11)
+    with pytest.raises(frpqp.InfeasibleError):
+        frpqp.solve(p, p[::-1], backend="daqp", **kw)
+    sol = frpqp.solve(p, p[::-1], **kw)
+    assert sol.certificate.holds and sol.backend == "clarabel"
+
+
+def test_auto_takes_exact_cones_for_limits():
+    a = 2 * np.pi * np.arange(3) / 3
+    p = 15.0 * np.c_[np.cos(a), np.sin(a)]
+    sol = frpqp.solve(p, -p, T=40.0, eps=8.0, K=6, v_max=2.0, a_max=0.4)
+    assert sol.certificate.holds and sol.backend == "clarabel"

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InfeasibleError, InputError
+from ..errors import InfeasibleError, InputError, SolverError
 from ..problem import Problem
 from ..qp import QPBackend
 from ..solution import Solution
@@ -109,6 +109,35 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     options = options or SCPOptions()
     if options.method not in ("auto", "central", "split"):
         raise InputError(f"method: expected 'auto', 'central' or 'split', got {options.method!r}")
+    auto = isinstance(options.backend, str) and options.backend.strip().lower() == "auto"
+    limits = problem.v_max is not None or problem.a_max is not None
+    t0 = time.perf_counter()
+    if auto and limits:
+        # Speed and acceleration limits: Clarabel's exact cones are a few rows where the polytopes of
+        # DAQP and OSQP are many (the corpus's limits category: Clarabel certifies 25 of 25 at a median
+        # of 66 ms, auto's polytopes 20 with 5 timeouts). Should it fail, the polytopes follow.
+        try:
+            return _central_or_split(problem, replace(options, backend="clarabel"))
+        except (InfeasibleError, SolverError):
+            pass
+    try:
+        sol = _central_or_split(problem, options)
+    except InfeasibleError as exc:
+        n_z = problem.n_vehicles * problem.dim * (problem.K - 3)
+        if not auto or limits or exc.kind not in ("separation", "max_iter") or n_z > CENTRAL_SYMMETRIC_MAX:
+            raise
+        # "auto" never gives up where another backend certifies: an active set's iterates can settle
+        # in a corner an interior point avoids (the corpus: 10 instances DAQP calls infeasible and
+        # OSQP and Clarabel certify). One more central solve, with Clarabel, before the verdict.
+        try:
+            sol = _Loop(problem, replace(options, backend="clarabel"), split=False).run()
+        except InfeasibleError:
+            raise exc from None
+    return replace(sol, solve_time=time.perf_counter() - t0)
+
+
+def _central_or_split(problem: Problem, options: SCPOptions) -> Solution:
+    """The central loop for formation-size groups, else split QPs with the central one to fall back on."""
     n_z = problem.n_vehicles * problem.dim * (problem.K - 3)
     if options.method == "central" or (options.method == "auto" and n_z <= CENTRAL_MAX):
         return _Loop(problem, options, split=False).run()
