@@ -75,6 +75,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..trajectory import TrajectoryLike
 from .document import VERSION, write_json_atomic, write_text_atomic
 from .memory import _memory
 from .pieces import (
@@ -165,7 +166,7 @@ def _errors_summary(pieces: CrazyswarmPieces) -> dict[str, Any]:
 
 
 def export_crazyswarm(
-    sol: Any,
+    sol: TrajectoryLike,
     directory: PathLike,
     *,
     names: Sequence[str] | None = None,

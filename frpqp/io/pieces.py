@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..poly import horner
 from ..problem import positive_scalar
+from ..trajectory import TrajectoryLike
 
 __all__ = [
     "ExportError",
@@ -227,7 +228,7 @@ def _vector(value: Any, d: int, name: str) -> Array:
     return vec
 
 
-def _degree(traj: Any) -> int:
+def _degree(traj: TrajectoryLike) -> int:
     """Degree of the position polynomials of a solution or a library edge."""
     problem = getattr(traj, "problem", None)
     if problem is not None:
@@ -236,7 +237,7 @@ def _degree(traj: Any) -> int:
 
 
 def _scaled_states(
-    sol: Any, s: Array, tau: float, scale: float, offset: Array, altitude: float | None
+    sol: TrajectoryLike, s: Array, tau: float, scale: float, offset: Array, altitude: float | None
 ) -> tuple[Array, Array, Array]:
     """Position, velocity, acceleration (..., N, 3 or D) of the flown trajectory at times s."""
     s = np.asarray(s, dtype=float)
@@ -297,7 +298,7 @@ def _breaks(duration: float, m: int) -> Array:
 
 
 def _fit(
-    traj: Any,
+    traj: TrajectoryLike,
     breaks: Array,
     tau: float,
     scale: float,
@@ -370,7 +371,7 @@ def _position_error(coeffs: Array, durations: Array, grid: Array, want: Array, d
 
 
 def _fit_segment(
-    traj: Any,
+    traj: TrajectoryLike,
     tau: float,
     tol: float,
     scale: float,
@@ -430,7 +431,7 @@ def _with_yaw(coeffs: Array) -> Array:
 
 
 def crazyswarm_pieces(
-    sol: Any,
+    sol: TrajectoryLike,
     *,
     tau: float = 1.0,
     tol: float = 1e-3,

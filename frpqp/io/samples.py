@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..problem import positive_scalar
+from ..trajectory import TrajectoryLike
 from .document import write_text_atomic
 from .pieces import PathLike, _frame, _scaled_states
 
@@ -18,7 +18,7 @@ __all__ = ["export_samples"]
 
 
 def export_samples(
-    sol: Any,
+    sol: TrajectoryLike,
     path: PathLike,
     *,
     rate: float = 100.0,

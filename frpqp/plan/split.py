@@ -33,7 +33,7 @@ class SplitStep:
     (:attr:`sequential`): against a partner already solved in this sweep a vehicle takes
     the whole row, linearised at the partner's new trajectory, and the sweep order
     alternates. The price is energy: on dense crossing traffic the split answers cost
-    two to three times the central QP's (benchmarks/split_vs_central.py; README). The
+    several times the central QP's (benchmarks/RESULTS.md gives J / LB for both). The
     loop over vehicles dispatches one compiled solve per vehicle; the row geometry is
     computed vectorised before it.
     """
