@@ -499,3 +499,18 @@ def test_cli_solution_export_pluralises(tmp_path, capsys):
     assert "1 pieces" not in err
     code, err = run(["export", "crazyswarm", path, "--sequence", "line", "diamond", "-o", tmp_path / "x"], capsys)
     assert code == 2 and "only for a library document" in err
+
+
+def test_summary_carries_the_separation_norm_and_what_the_files_keep(tmp_path):
+    import json
+
+    import frpqp
+
+    p = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 2.6]])
+    q = p + np.array([[4.0, 0.0, 0.0], [-4.0, 0.0, 0.0]])
+    sol = frpqp.solve(p, q, T=10.0, eps=0.6, K=6, ellipsoid=(1, 1, 2))
+    out = export_crazyswarm(sol, tmp_path / "cf", scale=0.5)
+    sep = json.loads(out.summary.read_text())["separation"]
+    assert sep["ellipsoid"] == [1.0, 1.0, 2.0] and sep["eps"] == pytest.approx(0.3)
+    assert sep["certified_min_separation"] == pytest.approx(0.5 * sol.certificate.min_separation)
+    assert sep["flown_min_separation_at_least"] <= sep["certified_min_separation"]

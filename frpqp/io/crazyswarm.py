@@ -75,8 +75,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..trajectory import TrajectoryLike
-from .document import VERSION, write_json_atomic, write_text_atomic
+from ..solution import Solution
+from .document import VERSION, encode_number, write_json_atomic, write_text_atomic
 from .memory import _memory
 from .pieces import (
     _ERROR_GRID,
@@ -153,6 +153,25 @@ def _write(
     return tuple(paths), write_json_atomic(doc, out / "summary.json")
 
 
+def _separation(eps: float, ellipsoid: Any, certs: list[Any], scale: float, max_error: float) -> dict[str, Any]:
+    """What the flown files keep of the certified separation, scaled: eps, the norm, the minima, the refit's share.
+
+    The pieces move each vehicle by at most ``max_error`` from the certified trajectory, so a
+    pair's distance in the flown files is at least the certified minimum less twice that
+    (less twice that over the smallest axis scale, in the ellipsoid norm).
+    """
+    shrink = 1.0 if ellipsoid is None else float(min(ellipsoid))
+    separation = scale * min(float(c.min_separation) for c in certs)
+    clearance = min(float(getattr(c, "obstacle_clearance", float("inf"))) for c in certs)
+    return {
+        "eps": scale * float(eps),
+        "ellipsoid": None if ellipsoid is None else [float(x) for x in ellipsoid],
+        "certified_min_separation": encode_number(separation),
+        "flown_min_separation_at_least": encode_number(separation - 2.0 * max_error / shrink),
+        "certified_obstacle_clearance": encode_number(scale * clearance),
+    }
+
+
 def _errors_summary(pieces: CrazyswarmPieces) -> dict[str, Any]:
     return {
         "tolerance": pieces.tolerance,
@@ -166,7 +185,7 @@ def _errors_summary(pieces: CrazyswarmPieces) -> dict[str, Any]:
 
 
 def export_crazyswarm(
-    sol: TrajectoryLike,
+    sol: Solution,
     directory: PathLike,
     *,
     names: Sequence[str] | None = None,
@@ -211,6 +230,9 @@ def export_crazyswarm(
         "altitude": None if sol.dim == 3 else (1.0 if altitude is None else float(altitude)),
         "degree": _degree(sol),
         "memory": memory,
+        "separation": _separation(
+            sol.problem.eps, sol.problem.ellipsoid, [sol.certificate], float(scale), float(np.max(pieces.max_error))
+        ),
         **_errors_summary(pieces),
     }
     paths, path = _write(pieces, stems, directory, summary)
@@ -309,6 +331,13 @@ def export_crazyswarm_sequence(
         "altitude": None if dim == 3 else (1.0 if altitude is None else float(altitude)),
         "degree": max(_degree(library.entries[e]) for e in zip(formations[:-1], formations[1:], strict=True)),
         "memory": memory,
+        "separation": _separation(
+            library.params["eps"],
+            library.params.get("ellipsoid"),
+            [library.entries[e].certificate for e in zip(formations[:-1], formations[1:], strict=True)],
+            float(scale),
+            float(np.max(pieces.max_error)),
+        ),
         **_errors_summary(pieces),
     }
     paths, path = _write(pieces, stems, directory, summary)
