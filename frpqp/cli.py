@@ -556,7 +556,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--backend",
         default="auto",
         help="QP backend, or a comma-separated list tried in order (default auto; "
-        "auto: daqp for formation-size problems, osqp beyond)",
+        "auto: daqp for formation-size problems, clarabel beyond)",
     )
     s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
     s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
@@ -623,7 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(e.g. 1 1 2: twice the distance vertically); default a sphere",
     )
     b.add_argument(
-        "--backend", default="auto", help="QP backend (default auto: daqp for formation-size edges, osqp beyond)"
+        "--backend", default="auto", help="QP backend (default auto: daqp for formation-size edges, clarabel beyond)"
     )
     b.add_argument("--tol", type=float, default=1e-4)
     b.add_argument("--max-iter", type=int, default=100)

@@ -167,14 +167,14 @@ def test_second_order_cones_where_the_backend_has_them():
         frpqp.solve(start, goal, T=20, eps=4, K=5, a_max=0.215, v_max=1.2, backend="daqp")
 
 
-def test_auto_backend_is_daqp_for_formations_and_osqp_beyond():
+def test_auto_backend_is_daqp_for_formations_and_clarabel_beyond():
     from frpqp.qp.select import auto_backend as _auto_backend
 
     sol = frpqp.solve_problem(paper.problem("line", "wedge"), backend="auto")
     assert sol.backend == "daqp" and sol.certificate.holds
     assert _auto_backend(300, (2000, 320)) == "daqp"
-    assert _auto_backend(301, (2000, 320)) == "osqp"  # beyond the central size: sparse ADMM
-    assert _auto_backend(200, (20000, 250)) == "osqp"  # A would not stay dense
+    assert _auto_backend(301, (2000, 320)) == "clarabel"  # beyond the dense size: sparse interior point
+    assert _auto_backend(200, (20000, 250)) == "clarabel"  # A would not stay dense
 
 
 def test_daqp_too_large_to_stay_dense_falls_back(monkeypatch):

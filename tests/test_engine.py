@@ -172,7 +172,7 @@ def test_auto_counts_limit_rows() -> None:
     if "daqp" not in available_backends():
         pytest.skip("needs daqp")
     assert auto_backend(87, (18000, 87)) == "daqp"
-    assert auto_backend(2000, (4000, 2000)) == "osqp"
+    assert auto_backend(2000, (4000, 2000)) == "clarabel"
 
 
 def test_auto_tries_an_interior_point_before_calling_a_problem_infeasible():

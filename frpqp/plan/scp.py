@@ -66,7 +66,7 @@ class SCPOptions:
         QP backend name(s) or instance(s); after a failure the next one takes over (with a
         warning). A single name also brings the other installed persistent backends as fallbacks.
         ``"auto"`` picks DAQP for QPs small enough to keep dense (formation-size problems,
-        where its active set beats ADMM) and OSQP beyond.
+        where its active set beats ADMM) and Clarabel beyond.
     tol : float
         Stop when a certified iterate lowers the cost by less than ``tol`` (relative).
     max_iter : int

@@ -1,9 +1,10 @@
-"""The ``"auto"`` backend: DAQP or OSQP by the QP's size, and a second opinion before a QP is called infeasible.
+"""The ``"auto"`` backend: DAQP or Clarabel by the QP's size, and a second opinion before a QP is called infeasible.
 
 DAQP (dense, dual active set) solves the small QPs of formation-size problems in tens of
 microseconds, where OSQP's operator splitting needs hundreds of iterations on the
-near-parallel separation rows; beyond dense sizes OSQP's sparse factorisation wins. Which
-one is decided at every :meth:`setup` (a new pattern) by :func:`frpqp.qp.select.auto_backend`.
+near-parallel separation rows; beyond dense sizes Clarabel's sparse interior point (OSQP where
+Clarabel is not installed). Which one is decided at every :meth:`setup` (a new pattern) by
+:func:`frpqp.qp.select.auto_backend`.
 An active-set method can stall or report infeasibility on degenerate rows where an interior
 point method finds the optimum: a failed or "infeasible" answer of the chosen backend is
 checked by Clarabel on the same data before it is passed on.
@@ -17,7 +18,7 @@ __all__ = ["AutoBackend"]
 
 
 class AutoBackend(QPBackend):
-    """DAQP or OSQP, chosen per pattern; Clarabel as the second opinion."""
+    """DAQP or Clarabel, chosen per pattern; Clarabel as the second opinion of a DAQP failure."""
 
     persistent = True
 

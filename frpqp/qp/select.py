@@ -106,20 +106,22 @@ class BackendChain:
 
 
 def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
-    """The backend of ``backend="auto"``: DAQP or OSQP.
+    """The backend of ``backend="auto"``: DAQP, else Clarabel, else OSQP.
 
     DAQP up to ``AUTO_MAX_FREE`` variables while A (separation, limit and region rows alike)
-    fits dense storage, OSQP beyond. No room to grow is kept: the ``"auto"`` backend chooses
-    again at every new pattern. Measured (2 cores): a 6-vehicle 3-D swap with speed and
-    acceleration limits (72 free coefficients, the polytope rows make A ~18000 x 90) takes
-    0.23 s with DAQP against 3.1 s with OSQP; the 4x room the rule kept sent it to OSQP.
+    fits dense storage; beyond, Clarabel's interior point (sparse, with no ADMM iterations to
+    run out on the near-parallel separation rows), and OSQP where Clarabel is not installed.
+    No room to grow is kept: the ``"auto"`` backend chooses again at every new pattern. The
+    measurements behind the rule are in benchmarks/RESULTS.md (the corpus per backend: OSQP
+    times out on mid-size antipodal swaps and grid transposes that Clarabel certifies).
     """
     from .daqp_ import DAQPBackend
 
     m, n = shape
-    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and "daqp" in available_backends():
+    installed = available_backends()
+    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and "daqp" in installed:
         return "daqp"
-    return "osqp"
+    return "clarabel" if "clarabel" in installed else "osqp"
 
 
 def backend_names(backend: Any) -> tuple[str | QPBackend, ...]:
