@@ -38,13 +38,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.metadata as md
 import importlib.util
 import json
 import os
-import platform
 import statistics
-import subprocess
 import sys
 import time
 import warnings
@@ -58,6 +55,8 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
+
+from harness import git_commit, machine, versions  # noqa: E402
 
 import frpqp  # noqa: E402
 from frpqp import paper  # noqa: E402
@@ -305,7 +304,7 @@ def measure(rounds: int = 5, ms: tuple[int, ...] = M_VALUES, inner: int = FRPQP_
         ms=list(ms),
         frpqp_inner=inner,
         machine=machine(),
-        versions=versions(),
+        versions=versions(PACKAGES),
         commit=git_commit(),
         eps=float(PROBLEMS[0].eps),
         edges=[f"{a} -> {b}" for a, b in EDGES],
@@ -335,50 +334,6 @@ def measure(rounds: int = 5, ms: tuple[int, ...] = M_VALUES, inner: int = FRPQP_
         ),
         wall=time.perf_counter() - started,
     )
-
-
-# ---- machine and versions --------------------------------------------------------------------
-
-
-def machine() -> dict[str, str]:
-    """CPU model, logical CPUs, memory, OS."""
-    info = {"platform": platform.platform(), "cpus": str(os.cpu_count())}
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                info["cpu"] = line.split(":", 1)[1].strip()
-                break
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemTotal"):
-                info["memory"] = f"{int(line.split()[1]) / 1024**2:.1f} GiB"
-    except OSError:
-        pass
-    return info
-
-
-def versions() -> dict[str, str]:
-    """Python and the packages that take part."""
-    v = {"python": platform.python_version()}
-    for p in PACKAGES:
-        try:
-            v[p] = md.version(p)
-        except md.PackageNotFoundError:
-            v[p] = "not installed"
-    return v
-
-
-def git_commit() -> str:
-    """HEAD, and whether frpqp/ has uncommitted changes."""
-    try:
-        rev = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "frpqp"], cwd=ROOT, capture_output=True, text=True, timeout=10
-        ).stdout.strip()
-        return rev + (" (frpqp/ with uncommitted changes)" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "?"
 
 
 # ---- rendering -------------------------------------------------------------------------------

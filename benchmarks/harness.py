@@ -25,12 +25,15 @@ after goal assignment) and ``j_lb`` = cost / lb.
 from __future__ import annotations
 
 import dataclasses
+import importlib.metadata as md
 import inspect
 import json
 import math
 import multiprocessing as mp
 import os
+import platform
 import resource
+import subprocess
 import sys
 import time
 import traceback
@@ -396,3 +399,71 @@ def fmt_time(t: float | None) -> str:
     if t < 1:
         return f"{t * 1e3:.1f} ms"
     return f"{t:.2f} s"
+
+
+# ---- where a result came from ----------------------------------------------------------------
+
+_REPO = Path(__file__).resolve().parent.parent
+
+
+def machine() -> dict[str, str]:
+    """CPU (lscpu), memory and the load average now: the machine a result came from."""
+    info: dict[str, str] = {}
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
+        for line in out.splitlines():
+            k, _, v = line.partition(":")
+            if k.strip() in (
+                "Model name",
+                "CPU(s)",
+                "Thread(s) per core",
+                "Core(s) per socket",
+                "Architecture",
+            ):
+                info[k.strip()] = v.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal"):
+                info["Memory"] = f"{int(line.split()[1]) / 1024**2:.1f} GiB"
+    except OSError:
+        pass
+    try:
+        info["Load average at render"] = " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        pass
+    return info
+
+
+def versions(packages: list[str]) -> dict[str, str]:
+    """Python and the given packages' versions ("not installed" where absent)."""
+    v = {"python": platform.python_version()}
+    for p in packages:
+        try:
+            v[p] = md.version(p)
+        except md.PackageNotFoundError:
+            v[p] = "not installed"
+    return v
+
+
+def git_commit() -> str:
+    """HEAD, and whether frpqp/ has uncommitted changes."""
+    try:
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=_REPO,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "frpqp"],
+            cwd=_REPO,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
+        return rev + (" (frpqp/ with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "?"

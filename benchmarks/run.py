@@ -22,12 +22,10 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import importlib.metadata as md
 import inspect
 import json
 import math
 import os
-import platform
 import signal
 import statistics
 import subprocess
@@ -36,7 +34,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harness import fmt_time  # benchmarks/ is on sys.path: this script runs from there
+from harness import fmt_time, git_commit, machine, versions  # benchmarks/ is on sys.path: this script runs from there
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -186,62 +184,6 @@ def _now() -> str:
 
 
 # ---- machine and versions --------------------------------------------------------------------
-
-
-def machine() -> dict[str, str]:
-    info: dict[str, str] = {}
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
-        for line in out.splitlines():
-            k, _, v = line.partition(":")
-            if k.strip() in (
-                "Model name",
-                "CPU(s)",
-                "Thread(s) per core",
-                "Core(s) per socket",
-                "Architecture",
-            ):
-                info[k.strip()] = v.strip()
-    except (OSError, subprocess.SubprocessError):
-        pass
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemTotal"):
-                info["Memory"] = f"{int(line.split()[1]) / 1024**2:.1f} GiB"
-    except OSError:
-        pass
-    try:
-        info["Load average at render"] = " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    except OSError:
-        pass
-    return info
-
-
-def versions() -> dict[str, str]:
-    v = {"python": platform.python_version()}
-    for p in PACKAGES:
-        try:
-            v[p] = md.version(p)
-        except md.PackageNotFoundError:
-            v[p] = "not installed"
-    return v
-
-
-def git_commit() -> str:
-    try:
-        rev = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", "frpqp"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        ).stdout.strip()
-        return rev + (" (frpqp/ with uncommitted changes)" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "?"
 
 
 # ---- sections --------------------------------------------------------------------------------
@@ -925,7 +867,7 @@ def render(quick: bool | None = None) -> str:
         f"- Command: `{cmd}`",
         f"- Date: {runs.get('date', _now())}; frpqp commit {git_commit()}",
         "- Machine: " + "; ".join(f"{k} {v}" for k, v in machine().items()),
-        "- Versions: " + ", ".join(f"{k} {v}" for k, v in versions().items()),
+        "- Versions: " + ", ".join(f"{k} {v}" for k, v in versions(PACKAGES).items()),
         "- The machine is shared (other jobs may run while this does); times are wall-clock medians.",
         "",
     ]
