@@ -1,17 +1,18 @@
-"""Dask distributed glue: library builds and simulation batches on a cluster.
+"""Executors: process pools and Dask for library builds and simulation batches, and the loops that use them.
 
 Everything in frpqp that fans out work takes a :class:`concurrent.futures.Executor`
-(:func:`frpqp.library.build_library`, :func:`frpqp.batch.simulate_batch`), so a Dask
+(:func:`frpqp.hybrid.library.build_library`, :func:`frpqp.hybrid.batch.simulate_batch`), so a Dask
 cluster enters through ``distributed.Client.get_executor()``. This module makes that
 executor from a scheduler address (or a local cluster), with errors that say what
 to do, and maps a function over tasks in order with a progress bar::
 
-    from frpqp.distributed import dask_executor
+    from frpqp.executors import dask_executor
     with dask_executor("tcp://10.0.0.5:8786") as ex:
         lib = build_library(formations, executor=ex, store=LibraryFile("lib.json"))
 
-Tasks travel as plain data (dicts, lists, numbers); results come back the same way
-and are validated where they land. Needs the ``dask`` extra
+Tasks travel as plain data (dicts, lists, numbers); results come back as the objects
+they are (a library edge is a ``Reconfiguration``), pickled by the executor on the way:
+nothing is unpickled from a file. Needs the ``dask`` extra
 (``pip install 'frpqp[dask]'``).
 """
 

@@ -6,7 +6,7 @@ controller time-scales every reconfiguration to the speed and acceleration limit
 and the vectorised simulator flies it, with wind and sensor noise, synchronously or
 over a lossy, delayed channel. :func:`simulate_batch` runs :func:`fly` once per seed
 through any :class:`concurrent.futures.Executor` (a process pool, a Dask cluster
-through :func:`frpqp.distributed.dask_executor`) and returns one :class:`RunSummary`
+through :func:`frpqp.executors.dask_executor`) and returns one :class:`RunSummary`
 per seed, in seed order: the same seeds give the same summaries wherever they ran.
 The library travels to the workers as the object it is (its arrays pickled by the executor).
 """
@@ -119,11 +119,11 @@ def fly(
     noise : float or array_like (N,)
         Sensor noise standard deviation (m, m/s).
     communication, delay, loss
-        See :func:`frpqp.simulator.simulate`.
+        See :func:`frpqp.hybrid.simulator.simulate`.
     radius : float or array_like (N,), optional
         Ball radii of guards and invariants (default ``eps / 4``).
     omega_n, eta, dt, hold, timeout, runs, seed
-        See :func:`frpqp.simulator.simulate`.
+        See :func:`frpqp.hybrid.simulator.simulate`.
 
     Returns
     -------

@@ -122,7 +122,7 @@ def scaled_limits(
     """Certified max speed and max acceleration of the executed reference over its motion.
 
     The reference is ``c(t) + p(tau (t - t0 + dt))`` for t in ``[t0 - dt, t0 - dt + T / tau]``;
-    the maxima are exact (:func:`frpqp.certificate.poly_norm_max` on the composed
+    the maxima are exact (:func:`frpqp.poly.poly_norm_max` on the composed
     coefficients), not sampled.
 
     Parameters

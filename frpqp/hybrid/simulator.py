@@ -147,7 +147,7 @@ def simulate(
         Formation kept at t = 0 (the vehicles start on its reference, at rest).
     commands : sequence of str
         Formations to take, in order; each must be adjacent to the one before (plan
-        longer moves with :class:`frpqp.graph.FormationGraph`).
+        longer moves with :class:`frpqp.hybrid.graph.FormationGraph`).
     center : array_like, shape (D,) or (D, n)
         Group center: constant, or ascending polynomial coefficients in t.
     dt : float

@@ -136,7 +136,7 @@ def experiment(
     winds : list of Wind, optional
         Replace the default wind (``wind`` is then ignored).
     delay, loss, timeout
-        See :func:`frpqp.simulator.simulate`.
+        See :func:`frpqp.hybrid.simulator.simulate`.
     noise : float
         Standard deviation of UAV1's position and velocity sensors (m, m/s).
 

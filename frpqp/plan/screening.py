@@ -3,7 +3,7 @@
 Exact certification needs polynomial roots; between SCP iterations a dense grid
 is enough to tell whether an iterate is worth certifying and where each pair's
 dips are (the moving rows of the next QP go there). Nothing here certifies: the
-exact check of :mod:`frpqp.certificate` has the last word.
+exact check of :mod:`frpqp.plan.certificate` has the last word.
 """
 
 from __future__ import annotations
