@@ -24,6 +24,7 @@ from .errors import (
 )
 from .hybrid.controller import time_scale
 from .hybrid.mintime import solve_min_time
+from .hybrid.replan import Replan, replan
 from .obstacles import Cylinder, Obstacle, Sphere
 from .problem import Configuration, Problem, Region
 from .qp import available_backends
@@ -34,6 +35,8 @@ __all__ = [
     "solve",
     "solve_problem",
     "solve_min_time",
+    "replan",
+    "Replan",
     "time_scale",
     "Configuration",
     "Problem",

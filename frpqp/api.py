@@ -28,8 +28,15 @@ def solve_problem(
     assign: bool = False,
     method: str = "auto",
     callback: Callable[[int, Any], object] | None = None,
+    warm_start: Trajectory | None = None,
 ) -> Solution:
-    """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords)."""
+    """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords).
+
+    ``warm_start``: trajectories of the same N, D and K (e.g. the rest of a plan,
+    :meth:`frpqp.trajectory.Trajectory.tail`) whose input, in normalised time and corrected to
+    this problem's boundary conditions by the minimum-energy correction, is the first
+    linearisation point instead of the unconstrained optimum (:func:`frpqp.replan` uses it).
+    """
     if not isinstance(problem, Problem):
         raise InputError(f"problem: expected a frpqp.Problem, got {type(problem).__name__}")
     max_iter = _integer(max_iter, "max_iter", "a positive integer")
@@ -40,7 +47,18 @@ def solve_problem(
         raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
     assign = _flag(assign, "assign")
     check_magnitudes(problem)
-    options = SCPOptions(backend=backend, tol=tol, max_iter=max_iter, callback=callback, method=method)
+    start = None
+    if warm_start is not None:
+        if not isinstance(warm_start, Trajectory):
+            raise InputError(f"warm_start: expected a frpqp Trajectory or Solution, got {type(warm_start).__name__}")
+        want = (problem.n_vehicles, problem.dim, problem.K + 1)
+        if warm_start.coef.shape != want:
+            raise InputError(
+                f"warm_start: expected trajectories of shape (N, D, K+1) = {want} (as the problem), "
+                f"got {warm_start.coef.shape}"
+            )
+        start = warm_start.coef
+    options = SCPOptions(backend=backend, tol=tol, max_iter=max_iter, callback=callback, method=method, start=start)
     if not assign:
         return run_scp(problem, options)
     assigned, perm = assign_goals(problem)

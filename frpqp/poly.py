@@ -26,6 +26,7 @@ __all__ = [
     "legendre_to_monomial",
     "legendre_x_to_monomial",
     "affine_composition",
+    "legendre_affine",
     "bernstein_on_parts",
     "horner",
     "polyval",
@@ -84,6 +85,25 @@ def affine_composition(n: int, a: float, b: float) -> Array:
         for j in range(k + 1):
             m[k, j] = comb(k, j) * a**j * b ** (k - j)
     return m
+
+
+def legendre_affine(series: Array, a: float, b: float) -> Array:
+    """Legendre series (..., n) in x of ``f(a x + b)``, f a Legendre series (..., n) in x.
+
+    The composition is exact for polynomials (the degree stays n - 1): the values at the n
+    Gauss-Legendre nodes are projected back by that quadrature, which integrates the products of
+    degree 2n - 2 exactly, so the result is the same polynomial up to rounding, without the
+    monomial form's loss of accuracy. A time shift of a series in x = 2 t / T - 1 to the interval
+    [t0, T] (its own x' = 2 (t - t0) / (T - t0) - 1) is ``a = (T - t0) / T``, ``b = t0 / T``.
+    """
+    c = np.asarray(series, dtype=float)
+    n = c.shape[-1]
+    nodes, weights = L.leggauss(n)
+    vander = L.legvander(nodes, n - 1)  # (n, n): P_k at the nodes
+    values = L.legvander(a * nodes + b, n - 1) @ np.moveaxis(c, -1, 0).reshape(n, -1)  # (n, batch)
+    proj = (vander * weights[:, None]).T * ((2.0 * np.arange(n) + 1.0) / 2.0)[:, None]  # (n, n)
+    out = (proj @ values).reshape((n,) + c.shape[:-1])
+    return np.moveaxis(out, 0, -1)
 
 
 @lru_cache(maxsize=64)

@@ -9,7 +9,7 @@ Vandermonde products in x = 2 t / T - 1), which stay accurate for large K and T.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Protocol, runtime_checkable
 
@@ -19,8 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .basis import Basis, basis, to_paper
 from .errors import InputError
-from .poly import derivative, polyval
-from .problem import Problem, _finite_array
+from .poly import derivative, legendre_affine, polyval
+from .problem import Configuration, Problem, _finite_array
 
 __all__ = ["Trajectory", "TrajectoryLike"]
 
@@ -156,6 +156,22 @@ class Trajectory:
     def acceleration(self, t: ArrayLike) -> Array:
         """Accelerations at time(s) t: a scalar gives (N, D), an array of M times (M, N, D)."""
         return self._evaluate(2, t)
+
+    def tail(self, t: float) -> Trajectory:
+        """The part of the trajectories after time t, as trajectories of their own over [0, T - t].
+
+        The same polynomials shifted exactly in time (:func:`frpqp.poly.legendre_affine`): the
+        tail's time 0 is t, its initial configuration the state (p, v, a) at t, its final the
+        problem's, every other field of the problem unchanged.
+        """
+        T = self.T
+        t = float(t)
+        if not 0.0 <= t < T:
+            raise InputError(f"t: expected a time in [0, T) = [0, {T:g}), got {t:g}")
+        state = Configuration(self.position(t), self.velocity(t), self.acceleration(t))
+        rest = T - t
+        problem = replace(self.problem, initial=state, T=rest)
+        return Trajectory(problem, legendre_affine(self.coef, rest / T, t / T))
 
     @cached_property
     def monomial_error(self) -> float:

@@ -78,6 +78,10 @@ class SCPOptions:
         "central": one QP over all vehicles, solved by ``backend``; "split": one QP per
         vehicle with every separation half-space split at the pair's midpoint (see
         :class:`_SplitStep`); "auto": central up to 300 free coefficients, split beyond.
+    start : ndarray, shape (N, D, K+1), optional
+        Input coefficients (normalised time) of a warm start, e.g. the rest of a plan being
+        replanned: corrected to the boundary conditions (minimum energy), it is the first
+        linearisation point instead of the unconstrained optimum.
     """
 
     backend: str | QPBackend | tuple[str | QPBackend, ...] = "auto"
@@ -85,6 +89,7 @@ class SCPOptions:
     max_iter: int = 100
     callback: Callable[[int, Trajectory], object] | None = None
     method: str = "auto"
+    start: NDArray[Any] | None = None
 
 
 def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
@@ -197,6 +202,12 @@ class _Loop:
         (normals undefined); then the perturbed start breaks the tie.
         """
         var, eps = self.var, self.problem.eps
+        if self.options.start is not None:
+            # A warm start: its topology (who passes whom on which side) is kept, no roundabout.
+            # Even a feasible one is iterated on: the QPs lower its cost and keep it feasible.
+            z = var.project(self.options.start)
+            cand, screen = self.screen_near(z)
+            return z, cand, screen, None
         z = np.zeros(var.shape)
         cand, screen = self.screen_near(z)
         if screen.feasible:

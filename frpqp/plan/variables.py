@@ -117,6 +117,15 @@ class Variables:
         """Input coefficients (N, D, K+1) for free coefficients z."""
         return self.c_part + z @ self.basis.nullspace.T
 
+    def project(self, coef: Array) -> Array:
+        """Free coefficients z of the admissible input nearest to ``coef`` (N, D, K+1) in energy.
+
+        ``coef(project(c))`` is c corrected to this problem's boundary conditions by the
+        minimum-energy correction (the null space is energy-orthonormal, the particular
+        solution energy-orthogonal to it): a warm start from another plan.
+        """
+        return (np.asarray(coef, dtype=float) * self.basis.energy_diag) @ self.basis.nullspace
+
     def cost(self, z: Array) -> float:
         """J for free coefficients z."""
         return self.cost_const + float(np.vdot(z, self._w * z))
