@@ -63,7 +63,8 @@ document (:func:`~frpqp.io.document.encode_number`); non-finite history entries 
 Modules: :mod:`~frpqp.io.document` (reading, the validator, the atomic writer),
 :mod:`~frpqp.io.problems`, :mod:`~frpqp.io.solution`, :mod:`~frpqp.io.library`;
 the exports a fleet flies: :mod:`~frpqp.io.crazyswarm` (with :mod:`~frpqp.io.pieces`,
-:mod:`~frpqp.io.sequence`, :mod:`~frpqp.io.memory`) and :mod:`~frpqp.io.samples`.
+:mod:`~frpqp.io.sequence`, :mod:`~frpqp.io.memory`), :mod:`~frpqp.io.skybrush` (Skybrush
+shows) and :mod:`~frpqp.io.samples`.
 """
 
 from .crazyswarm import CrazyswarmExport, export_crazyswarm, export_crazyswarm_sequence, read_crazyswarm_csv
@@ -74,6 +75,7 @@ from .document import (
     dumps,
     encode_number,
     read_document,
+    write_bytes_atomic,
     write_json_atomic,
     write_text_atomic,
 )
@@ -98,6 +100,7 @@ from .problems import (
     problem_to_dict,
 )
 from .samples import export_samples
+from .skybrush import SkybrushExport, export_skybrush
 from .solution import (
     CERTIFICATE_SCHEMA,
     dump_solution,
@@ -133,6 +136,7 @@ __all__ = [
     "read_document",
     "write_json_atomic",
     "write_text_atomic",
+    "write_bytes_atomic",
     "dumps",
     "encode_number",
     "ExportError",
@@ -143,4 +147,6 @@ __all__ = [
     "export_crazyswarm_sequence",
     "read_crazyswarm_csv",
     "export_samples",
+    "export_skybrush",
+    "SkybrushExport",
 ]

@@ -35,6 +35,7 @@ __all__ = [
     "read_document",
     "write_json_atomic",
     "write_text_atomic",
+    "write_bytes_atomic",
     "remove_stale_temporaries",
     "dumps",
     "encode_number",
@@ -184,14 +185,19 @@ def _format(value: Any, indent: str) -> str:
 
 def write_text_atomic(text: str, path: PathLike) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically, as :func:`write_json_atomic` does."""
+    return write_bytes_atomic(text.encode("utf-8"), path)
+
+
+def write_bytes_atomic(data: bytes, path: PathLike) -> Path:
+    """Write ``data`` to ``path`` atomically, as :func:`write_json_atomic` does."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
         # mkstemp makes the file 0600; a written file gets what the umask gives new files.
         os.fchmod(fd, 0o666 & ~_umask())
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
