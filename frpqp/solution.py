@@ -42,8 +42,9 @@ class Certificate:
     eps, v_max, a_max : float or None
         The bounds that were checked.
     holds : bool
-        Every bound holds (separation >= eps, limits, regions, obstacle clearance >= 0 (to 1e-12 relative),
-        boundary error <= 1e-8).
+        Every bound holds: ``min_separation - separation_error_bound >= eps``, ``obstacle_clearance -
+        obstacle_error_bound >= 0``, the speed and acceleration limits and the regions (to 1e-12
+        relative: a limit or a box edge met exactly holds), boundary error <= 1e-8.
     obstacle_clearance : float
         Minimum over t in [0, T], vehicles and obstacles of (distance to the obstacle) - radius, the
         distance taken in the obstacle's axes (to a sphere's center, a cylinder's vertical axis); inf
@@ -52,6 +53,11 @@ class Certificate:
         The vehicle and the obstacle (its index in ``problem.obstacles``) of that minimum (-1 without).
     obstacle_time : float
         When.
+    separation_error_bound, obstacle_error_bound : float
+        Absolute bounds (m) on the rounding error of ``min_separation`` and ``obstacle_clearance``,
+        from the magnitudes of the position series and their degree (docs/certificate.md): the exact
+        minima are at least ``min_separation - separation_error_bound`` and ``obstacle_clearance -
+        obstacle_error_bound``.
     """
 
     min_separation: float
@@ -75,12 +81,15 @@ class Certificate:
     obstacle_vehicle: int = -1
     obstacle_index: int = -1
     obstacle_time: float = 0.0
+    separation_error_bound: float = 0.0
+    obstacle_error_bound: float = 0.0
 
     def describe(self) -> str:
         """One line per checked bound, for people."""
         i, j = self.pair
         lines = [
-            f"min separation {self.min_separation:.6g} (eps {self.eps:g}) between {i} and {j} at t = {self.time:.4g} s",
+            f"min separation {self.min_separation:.6g} (eps {self.eps:g}, rounding bound "
+            f"{self.separation_error_bound:.2g}) between {i} and {j} at t = {self.time:.4g} s",
             f"max speed {self.max_speed:.6g}" + (f" (v_max {self.v_max:g})" if self.v_max else ""),
             f"max accel {self.max_accel:.6g}" + (f" (a_max {self.a_max:g})" if self.a_max else ""),
         ]

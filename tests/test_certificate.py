@@ -103,9 +103,9 @@ def test_poly_norm_rejects_bad_interval():
 
 
 def _full_certificate(traj: Trajectory):
-    from frpqp.plan.certificate import certificate_from, check
+    from frpqp.plan.certificate import check, summarise
 
-    return certificate_from(traj.problem, check(traj))
+    return summarise(traj.problem, check(traj))
 
 
 def _assert_same(a, b):
@@ -183,3 +183,121 @@ def test_bernstein_bounds_enclose_the_polynomial(seed, m):
     assert np.all(lower <= vals.min(axis=1) + tol) and np.all(upper >= vals.max(axis=1) - tol)
     # The end values are attained: within the sampled range.
     assert np.all(end_min >= vals.min(axis=1) - tol) and np.all(end_max <= vals.max(axis=1) + tol)
+
+
+# ------------------------------------------------------------ the rounding bound, against exact rationals
+
+
+def _far_trajectory(seed: int, growth: float = 1.4) -> Trajectory:
+    """Two vehicles, K = 16, T = 1000 s, coordinates near 8.5e4 m; the problem's end states are the trajectory's."""
+    rng = np.random.default_rng(seed)
+    K, T = 16, 1000.0
+    p0 = 8.5e4 + np.array([[0.0, 0.0], [30.0, 0.0]])
+    coef = rng.normal(size=(2, 2, K + 1)) * growth ** np.arange(K + 1) * 1e-5
+    draft = Trajectory(frpqp.Problem(p0, p0 + 1.0, T=T, eps=1e-3, K=K), coef)
+    init = frpqp.Configuration(p0, draft.velocity(0.0), draft.acceleration(0.0))
+    fin = frpqp.Configuration(draft.position(T), draft.velocity(T), draft.acceleration(T))
+    return Trajectory(frpqp.Problem(init, fin, T=T, eps=1e-3, K=K), coef)
+
+
+def _exact_min_squared(traj: Trajectory):
+    """min over x in [-1, 1] of ||p_0 - p_1||^2 in rational arithmetic, from the position series' floats.
+
+    Legendre to monomials by Bonnet's recursion, then the derivative's sign changes on a grid of
+    4000 cells, each bisected 60 times with exact signs; the least of f there and at the ends.
+    """
+    from fractions import Fraction as F
+
+    series = traj.series[0]
+    n = series.shape[-1]
+    leg = [[F(1)], [F(0), F(1)]]
+    for j in range(1, n - 1):
+        up, down = [F(0), *leg[j]], [*leg[j - 1], F(0), F(0)]
+        leg.append([(F(2 * j + 1) * up[k] - F(j) * down[k]) / (j + 1) for k in range(j + 2)])
+
+    def mono(c):
+        out = [F(0)] * n
+        for j in range(n):
+            for k, m in enumerate(leg[j]):
+                out[k] += F(float(c[j])) * m
+        return out
+
+    f = [F(0)] * (2 * n - 1)
+    for d in range(series.shape[1]):
+        diff = [a - b for a, b in zip(mono(series[0, d]), mono(series[1, d]), strict=True)]
+        for i, a in enumerate(diff):
+            for k, b in enumerate(diff):
+                f[i + k] += a * b
+    g = [k * f[k] for k in range(1, len(f))]
+
+    def at(c, x):
+        s = F(0)
+        for ck in reversed(c):
+            s = s * x + ck
+        return s
+
+    xs = [F(-1) + F(i, 2000) for i in range(4001)]
+    gs = [at(g, x) for x in xs]
+    best = min(at(f, F(-1)), at(f, F(1)))
+    for i in range(4000):
+        if gs[i] < 0 <= gs[i + 1]:
+            lo, hi = xs[i], xs[i + 1]
+            for _ in range(60):
+                mid = F(float((lo + hi) / 2))  # dyadic, so the numbers stay short
+                lo, hi = (mid, hi) if at(g, mid) < 0 else (lo, mid)
+            best = min(best, at(f, lo), at(f, hi))
+    return best
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_rounding_bound_covers_the_exact_minimum_far_from_the_origin(seed):
+    """K = 16, T = 1000 s, coordinates near 8.5e4 m: the exact minimum lies within the bound of min_separation.
+
+    And ``holds`` follows the bound: an eps 3e-10 m above the exact minimum is refused (the float minimum may
+    be that much above it), one 10 bounds below it is certified.
+    """
+    from dataclasses import replace
+    from fractions import Fraction as F
+
+    traj = _far_trajectory(seed)
+    cert = certify(traj)
+    exact = _exact_min_squared(traj)
+    lo, hi = F(cert.min_separation - cert.separation_error_bound), F(cert.min_separation + cert.separation_error_bound)
+    assert 0 < cert.separation_error_bound < 1e-6
+    assert lo > 0 and lo * lo <= exact <= hi * hi
+    exact_dist = float(exact) ** 0.5
+    over = replace(traj.problem, eps=exact_dist + 3e-10)
+    assert not certify(Trajectory(over, traj.coef)).holds
+    under = replace(traj.problem, eps=exact_dist - 10 * cert.separation_error_bound)
+    assert certify(Trajectory(under, traj.coef)).holds
+
+
+def test_rounding_bound_grows_with_the_coordinates():
+    """The same smooth motion 8.5e4 m from the origin has a bound far above that of the motion near it."""
+    traj = _far_trajectory(0, growth=1.0)
+    pr = traj.problem
+    shift = pr.initial.p[0]
+    near = frpqp.Problem(
+        frpqp.Configuration(pr.initial.p - shift, pr.initial.v, pr.initial.a),
+        frpqp.Configuration(pr.final.p - shift, pr.final.v, pr.final.a),
+        T=pr.T,
+        eps=pr.eps,
+        K=pr.K,
+    )
+    far_bound = certify(traj).separation_error_bound
+    near_bound = certify(Trajectory(near, traj.coef)).separation_error_bound
+    assert 10 * near_bound < far_bound
+
+
+def test_certificate_records_name_value_index_time_and_bound():
+    """check gives per-row records; summarise keeps the worst of each, as certify does."""
+    from frpqp.plan.certificate import check, summarise
+
+    traj = random_trajectory(3, 5, 2, 6, 10.0, 20.0)
+    ch = check(traj)
+    assert ch.separation.index.shape == (10, 2) and ch.separation.value.shape == (10,)
+    assert np.all(ch.separation.bound > 0) and ch.speed.index.tolist() == list(range(5))
+    cert = summarise(traj.problem, ch)
+    k = int(np.argmin(ch.separation.value))
+    assert cert.pair == tuple(ch.separation.index[k]) and cert.min_separation == ch.separation.value[k]
+    assert cert.separation_error_bound >= ch.separation.bound[k]

@@ -22,7 +22,7 @@ import frpqp
 from frpqp import Cylinder, Sphere
 from frpqp.errors import InfeasibleError, InputError, SeparationError, ShapeError
 from frpqp.io import dump_problem, dump_solution, load_problem, load_solution, problem_to_dict, solution_to_dict
-from frpqp.plan.certificate import certificate_from, certify, check
+from frpqp.plan.certificate import certify, check, summarise
 from frpqp.plan.scp import SCPOptions, run_scp
 from frpqp.plan.variables import Variables
 from frpqp.problem import Configuration, Problem
@@ -148,7 +148,7 @@ def test_certificate_matches_dense_check_with_ellipsoid_and_obstacles(seed: int,
     )
     assert_certified_like_dense(traj_as_solution(traj))
     # the pruned certificate is the exhaustive one
-    fast, full = certify(traj), certificate_from(traj.problem, check(traj))
+    fast, full = certify(traj), summarise(traj.problem, check(traj))
     for name in ("min_separation", "obstacle_clearance"):
         assert getattr(fast, name) == pytest.approx(getattr(full, name), rel=1e-12, abs=1e-12)
     assert (fast.pair, fast.obstacle_vehicle, fast.obstacle_index) == (

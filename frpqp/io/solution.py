@@ -72,6 +72,8 @@ CERTIFICATE_SCHEMA: dict[str, str] = {
     "obstacle_vehicle": "index",
     "obstacle_index": "obstacle",
     "obstacle_time": "number",
+    "separation_error_bound": "number",
+    "obstacle_error_bound": "number",
 }
 """Certificate fields by kind: ``number`` (finite), ``extended`` (finite, or ``"inf"``, ``"-inf"``,
 ``"nan"`` as :func:`~frpqp.io.document.encode_number` writes them: the minimum separation of
@@ -85,8 +87,10 @@ CERTIFICATE_DEFAULTS: dict[str, Any] = {
     "obstacle_vehicle": -1,
     "obstacle_index": -1,
     "obstacle_time": 0.0,
+    "separation_error_bound": 0.0,
+    "obstacle_error_bound": 0.0,
 }
-"""Values of the certificate fields that older documents lack (no obstacles)."""
+"""Values of the certificate fields that older documents lack (no obstacles, no rounding bound)."""
 
 
 def solution_to_dict(solution: Any) -> dict[str, Any]:

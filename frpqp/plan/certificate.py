@@ -4,36 +4,49 @@ Samples say nothing between samples. The certificate finds, for every pair, the
 minimum over the whole interval of ``||p_i(t) - p_j(t)||^2`` (a polynomial of degree
 2K+4) from the real roots of its derivative plus the end points, vectorised over
 pairs with batched companion-matrix eigenvalues; likewise the maxima of
-``||v_i||`` and ``||a_i||`` and the extrema of each position axis for region bounds.
+``||v_i||`` and ``||a_i||``, the extrema of each position axis for region bounds and the
+clearance ``||mask (p_i - c)|| - r`` of every (vehicle, obstacle) pair.
 
 Roots are taken of polynomials in x = 2 t / T - 1 on [-1, 1] (monomials there are
 well-scaled) and joined by a fixed grid of candidate points (2 deg + 1 Chebyshev
-points): a root lost to rounding could only make the reported extremum that of the
-nearest grid point. Tests compare the certificate against dense sampling.
+points). With an ellipsoid the pairs are measured in ``||(p_i - p_j) / ellipsoid||``
+(positions scaled axis by axis, :mod:`frpqp.plan.geometry`).
 
-:func:`certify` roots only what can matter: Bernstein coefficients on 16 parts of
-[-1, 1] bound every polynomial from both sides, and a pair (vehicle, region axis)
-whose bound cannot beat a value another one attains cannot hold the extremum. The
-certificate is the exhaustive one (:func:`check`), which tests compare it with.
+One implementation, :func:`check`, gives every row (pair, vehicle, region, obstacle pair)
+its extremum as an :class:`Extrema` record; :func:`summarise` keeps the worst of each
+quantity as an :class:`Extremum` and decides whether the problem's bounds hold. With
+``prune=True`` (what :func:`certify` does) rows whose Bernstein bounds on 16 parts of
+[-1, 1] show that they cannot attain their quantity's extremum skip the root finding:
+the summary is that of the exhaustive check, which tests compare it with.
 
-With an ellipsoid the pairs are measured in ``||(p_i - p_j) / ellipsoid||`` (positions scaled
-axis by axis, :mod:`frpqp.plan.geometry`); obstacles add the clearance ``||mask (p_i - c)|| - r``
-of every (vehicle, obstacle) pair, rooted and pruned like the pairs.
+Every value carries an absolute bound on its rounding error, from the magnitudes of the
+position series and the degree (:func:`_norm_bound`): separation and obstacle clearance
+hold when ``value - bound`` clears eps (0), so a minimum that rounding raised cannot pass.
 
-Longer than 500 lines: one exact certificate (pairs, limits, regions, obstacles) and its pruned twin.
+Longer than 500 lines: one exact certificate (pairs, limits, regions, obstacles), its pruning and its bounds.
 """
 
 from __future__ import annotations
 
 import weakref
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..poly import bounds, extrema, horner, real_roots, squared_norm, stacked_squares, to_monomial
+from ..poly import (
+    bounds,
+    extrema,
+    horner,
+    legendre_x_to_monomial,
+    real_roots,
+    squared_norm,
+    stacked_squares,
+    to_monomial,
+)
 from ..problem import Problem
 from ..solution import Certificate
 from ..trajectory import Trajectory
@@ -42,18 +55,120 @@ from .geometry import geometry, obstacle_differences, scaled_series
 
 __all__ = [
     "Checks",
+    "Extrema",
+    "Extremum",
     "check",
     "check_all",
-    "pair_dips",
-    "certificate_from",
+    "summarise",
     "certify",
+    "pair_dips",
     "pair_minima",
     "separation_series",
     "obstacle_dips",
+    "UNIT_ROUNDOFF",
 ]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
+UNIT_ROUNDOFF = float(np.finfo(float).eps) / 2.0
+"""u = 2**-53, the relative rounding error of one float64 operation."""
+
+
+@lru_cache(maxsize=64)
+def _weights(n: int) -> Array:
+    """(n,): sum of |monomial coefficients| of P_k in x, so that |A| @ w bounds sum_k |monomial coefficient|."""
+    w = np.abs(legendre_x_to_monomial(n)).sum(axis=0)
+    w.setflags(write=False)
+    return w
+
+
+def _gamma(n: int) -> float:
+    """Relative rounding bound of converting n Legendre coefficients to monomials and evaluating them.
+
+    Two dot products of length n (conversion, evaluation: gamma_n = n u / (1 - n u) each), the
+    subtraction of two vehicles and the ellipsoid's scaling (u each): 4 n u / (1 - 4 n u) covers them.
+    """
+    g = 4.0 * n * UNIT_ROUNDOFF
+    return g / (1.0 - g)
+
+
+def _norm_bound(magnitude: Array, value: Array) -> Array:
+    """Absolute rounding bound of ``||y(x)||`` for vectors y whose per-axis magnitudes are ``magnitude`` (R, D, n).
+
+    ``magnitude[..., k]`` are |Legendre coefficients| of the summed operands; an axis's error is at most
+    gamma * (|A| @ w), the norm's at most the norm of those plus (D + 2) u of the value (squares, sum, sqrt).
+    """
+    n, d = magnitude.shape[-1], magnitude.shape[1]
+    axis = _gamma(n) * (magnitude @ _weights(n))  # (R, D)
+    return np.sqrt((axis * axis).sum(axis=1)) + (d + 2) * UNIT_ROUNDOFF * np.abs(value)
+
+
+@dataclass(frozen=True)
+class Extrema:
+    """One quantity's extremum over [0, T] for every row of it (pairs, vehicles, regions, obstacle pairs).
+
+    Attributes
+    ----------
+    value : ndarray, shape (R,)
+        The extremum (+-inf for a row pruned because it cannot attain its quantity's extremum).
+    time : ndarray, shape (R,)
+        When (s).
+    index : ndarray of int, shape (R,) or (R, 2)
+        Whose: the pair (i, j), the vehicle, the region's vehicle, the obstacle pair q = i M + k.
+    bound : ndarray, shape (R,)
+        Absolute bound on the rounding error of ``value``.
+    local : ndarray, shape (R, n_local)
+        Times (s) of the row's lowest interior dips (pairs and obstacle pairs of an exhaustive
+        check with ``n_local``; see :func:`pair_minima`).
+    """
+
+    value: Array
+    time: Array
+    index: Array
+    bound: Array
+    local: Array
+
+    @staticmethod
+    def empty(index_shape: tuple[int, ...] = (0,), n_local: int = 0) -> Extrema:
+        """No rows."""
+        z = np.empty(0)
+        return Extrema(z, z, np.empty(index_shape, dtype=np.int64), z, np.empty((0, n_local)))
+
+
+@dataclass(frozen=True)
+class Checks:
+    """Per-row extrema over [0, T], from which a certificate is summarised.
+
+    Attributes
+    ----------
+    separation : Extrema
+        Minimum distance (the separation norm) of each pair; ``index`` (P, 2).
+    speed, accel : Extrema
+        Maximum speed and acceleration norm of each vehicle.
+    region : Extrema
+        Largest excess of each region's vehicle over its box (<= 0 holds); ``index`` the vehicle.
+    obstacle : Extrema
+        Minimum of distance - radius of every (vehicle i, obstacle k) pair q = i M + k.
+    boundary_error : float
+        Largest relative mismatch of p, v, a at t = 0 and T with the problem's.
+    """
+
+    separation: Extrema
+    speed: Extrema
+    accel: Extrema
+    region: Extrema
+    obstacle: Extrema
+    boundary_error: float
+
+
+@dataclass(frozen=True)
+class Extremum:
+    """The worst row of one quantity: its value, whose it is, when, and the value's rounding bound."""
+
+    value: float
+    index: Any  # int, or (i, j) for a pair; -1 (or (-1, -1)) when there is none
+    time: float
+    bound: float = 0.0
 
 
 def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Array, Array, Array]:
@@ -84,9 +199,8 @@ def pair_minima(pos_series: Array, pairs: Array, n_local: int = 0) -> tuple[Arra
     local = np.empty((n_pairs, n_local))
     for start in range(0, n_pairs, _CHUNK):  # chunks bound memory, each chunk vectorised
         sl = slice(start, start + _CHUNK)
-        i, j = pairs[sl, 0], pairs[sl, 1]
-        diff = mono[i] - mono[j]
-        fmin, xmin, _, _, roots, rvals = extrema(squared_norm(diff), keep_roots=True)
+        diff = mono[pairs[sl, 0]] - mono[pairs[sl, 1]]
+        _, xmin, _, _, roots, rvals = extrema(squared_norm(diff), keep_roots=True)
         dist[sl] = _distance_at(diff, xmin)
         xs[sl] = xmin
         if n_local:
@@ -214,83 +328,6 @@ def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> flo
     return float(np.max(np.abs(got - c.target) / c.scale))
 
 
-def _region_excess(problem: Problem, fmin: Array, xmin: Array, fmax: Array, xmax: Array) -> tuple[Array, Array]:
-    """Per region, from the axis extrema (R * D,) of its vehicle: the largest excess and its x."""
-    c = _constants(problem)
-    d = problem.dim
-    below, above = c.region_lower - fmin, fmax - c.region_upper
-    exc = np.maximum(below, above).reshape(-1, d)
-    xs = np.where(below >= above, xmin, xmax).reshape(-1, d)
-    k = np.argmax(exc, axis=1)
-    rows = np.arange(exc.shape[0])
-    return exc[rows, k], xs[rows, k]
-
-
-@dataclass(frozen=True)
-class Checks:
-    """Per-pair and per-vehicle extrema over [0, T], from which a certificate is built.
-
-    Attributes
-    ----------
-    pairs : ndarray of int, shape (P, 2)
-    pair_dist, pair_time : ndarray, shape (P,)
-        Minimum distance of each pair and when (s).
-    speed, speed_time, accel, accel_time : ndarray, shape (N,)
-        Maximum speed and acceleration norm of each vehicle and when.
-    region_excess, region_time : ndarray, shape (R,)
-        Largest excess of each region's vehicle over its box (<= 0 holds) and when.
-    region_vehicle : ndarray of int, shape (R,)
-    boundary_error : float
-    pair_local : ndarray, shape (P, n_local)
-        Times (s) of each pair's lowest interior dips (see :func:`pair_minima`).
-    obstacle_clearance, obstacle_time : ndarray, shape (N * M,)
-        Minimum of distance - radius of every (vehicle i, obstacle k) pair q = i M + k, and when (s).
-    obstacle_local : ndarray, shape (N * M, n_local)
-        Times (s) of each obstacle pair's lowest interior dips.
-    """
-
-    pairs: Array
-    pair_dist: Array
-    pair_time: Array
-    speed: Array
-    speed_time: Array
-    accel: Array
-    accel_time: Array
-    region_excess: Array
-    region_time: Array
-    region_vehicle: Array
-    boundary_error: float
-    pair_local: Array
-    obstacle_clearance: Array = field(default_factory=lambda: np.empty(0))
-    obstacle_time: Array = field(default_factory=lambda: np.empty(0))
-    obstacle_local: Array = field(default_factory=lambda: np.empty((0, 0)))
-
-
-def _squared_norms(vectors: list[Array]) -> list[Array]:
-    """:func:`~frpqp.poly.stacked_squares`, batch by batch: (B_k, 2 n_k - 1) each."""
-    if not vectors:
-        return []
-    f = stacked_squares(vectors)
-    out, r0 = [], 0
-    for v in vectors:
-        out.append(f[r0 : r0 + v.shape[0], : 2 * v.shape[2] - 1])
-        r0 += v.shape[0]
-    return out
-
-
-def _stacked_extrema(polys: list[Array], keep_roots: bool = False) -> list[tuple[Array, ...]]:
-    """:func:`~frpqp.poly.extrema` of several batches of polynomials in one vectorised pass."""
-    m = max(p.shape[1] for p in polys)
-    f = np.zeros((sum(p.shape[0] for p in polys), m))
-    r0 = 0
-    for p in polys:
-        f[r0 : r0 + p.shape[0], : p.shape[1]] = p
-        r0 += p.shape[0]
-    out = extrema(f, keep_roots=keep_roots)
-    ends = np.cumsum([p.shape[0] for p in polys])
-    return [tuple(o[e - p.shape[0] : e] for o in out) for p, e in zip(polys, ends, strict=True)]
-
-
 def _pair_array(pairs: Array | None, n: int) -> Array:
     """(P, 2) int64 pairs; None gives all i < j."""
     if pairs is None:
@@ -298,234 +335,32 @@ def _pair_array(pairs: Array | None, n: int) -> Array:
     return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
 
 
-def check(traj: Trajectory, pairs: Array | None = None, full: bool = True, n_local: int = 0) -> Checks:
-    """Exact extrema over [0, T] for the given pairs (default all) and every vehicle.
+@dataclass(frozen=True)
+class _Rows:
+    """The polynomials in x of one certificate pass, stacked in one array ``f``.
 
-    With ``full=False``, the cheaper check used between iterations, the speed and
-    acceleration maxima are computed only where the problem bounds them (NaN
-    otherwise) and the boundary conditions, which hold by construction, are not
-    re-evaluated (``boundary_error`` 0).
+    Squared speeds, squared accelerations, region axes, squared obstacle distances, then (when
+    few) squared pair distances; the slices say where each quantity's rows are.
     """
+
+    f: Array
+    speed: slice
+    accel: slice
+    region: slice
+    obstacle: slice
+    pairs: slice | None  # None: the pairs are taken chunk by chunk
+
+
+def _rows(traj: Trajectory, mono: tuple[Array, Array, Array], mono_s: Array, pairs: Array, few: bool) -> _Rows:
     problem = traj.problem
-    T = problem.T
-    n = problem.n_vehicles
-    series = traj.series
-    pairs = _pair_array(pairs, n)
-    mono_p = to_monomial(series[0])
-    mono_s = scaled_series(problem, mono_p)
-    geo = geometry(problem)
-    # Speed, acceleration, region axes, obstacle pairs (and the pairs, when few) share one root-finding pass.
-    want_v = full or problem.v_max is not None
-    want_a = full or problem.a_max is not None
-    few = 0 < len(pairs) <= _CHUNK
-    n_obs = geo.n_obstacles
-    vectors = [to_monomial(series[1])] if want_v else []
-    if want_a:
-        vectors.append(to_monomial(series[2]))
-    if n_obs:
-        odiff = obstacle_differences(problem, mono_p)
-        vectors.append(odiff)
-    if few:
-        diff = mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]
-        vectors.append(diff)
-    squares = _squared_norms(vectors)
-    polys = squares[: int(want_v) + int(want_a)]
-    veh = np.array([r.vehicle for r in problem.regions], dtype=np.int64)
-    if veh.size:
-        polys.append(mono_p[veh].reshape(veh.size * problem.dim, -1))
-    if n_obs:
-        polys.append(squares[int(want_v) + int(want_a)])
-    if few:
-        polys.append(squares[-1])
-    results = _stacked_extrema(polys, keep_roots=(few or n_obs > 0) and n_local > 0) if polys else []
-    nan = np.full(n, np.nan)
-    k = 0
-    speed = xv = accel = xa = nan
-    if want_v:
-        speed, xv = np.sqrt(np.maximum(results[k][2], 0.0)), results[k][3]
-        k += 1
-    if want_a:
-        accel, xa = np.sqrt(np.maximum(results[k][2], 0.0)), results[k][3]
-        k += 1
-    if veh.size:
-        exc, xr = _region_excess(problem, *results[k][:4])
-        k += 1
-    else:
-        exc, xr = np.empty(0), np.empty(0)
-    if n_obs:
-        res = results[k]
-        k += 1
-        clear = _distance_at(odiff, res[1]) - np.tile(geo.radius, n)
-        xo, olocal = res[1], (_lowest(res[4], res[5], res[1], n_local) if n_local else np.empty((len(odiff), 0)))
-    else:
-        clear, xo, olocal = np.empty(0), np.empty(0), np.empty((0, n_local))
-    if few:
-        res = results[k]
-        xs = res[1]
-        dist = _distance_at(diff, xs)
-        local = _lowest(res[4], res[5], xs, n_local) if n_local else np.empty((len(pairs), 0))
-    elif len(pairs):
-        dist, xs, local = pair_minima(scaled_series(problem, series[0]), pairs, n_local)
-    else:
-        dist, xs, local = np.empty(0), np.empty(0), np.empty((0, n_local))
-    to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
-    return Checks(
-        pairs=pairs,
-        pair_dist=dist,
-        pair_time=to_t(xs),
-        speed=speed,
-        speed_time=to_t(xv),
-        accel=accel,
-        accel_time=to_t(xa),
-        region_excess=exc,
-        region_time=to_t(xr),
-        region_vehicle=veh,
-        boundary_error=_boundary_error(problem, series) if full else 0.0,
-        pair_local=to_t(local),
-        obstacle_clearance=clear,
-        obstacle_time=to_t(xo),
-        obstacle_local=to_t(olocal),
-    )
-
-
-def certificate_from(problem: Problem, ch: Checks) -> Certificate:
-    """Summarise :class:`Checks` into a :class:`Certificate` for ``problem``'s bounds."""
-    if ch.pair_dist.size:
-        k = int(np.argmin(ch.pair_dist))
-        min_sep, pair, t_sep = float(ch.pair_dist[k]), (int(ch.pairs[k, 0]), int(ch.pairs[k, 1])), ch.pair_time[k]
-    else:
-        min_sep, pair, t_sep = float("inf"), (-1, -1), 0.0
-    iv = int(np.argmax(ch.speed)) if not np.isnan(ch.speed).all() else 0
-    ia = int(np.argmax(ch.accel)) if not np.isnan(ch.accel).all() else 0
-    if ch.region_excess.size:
-        r = int(np.argmax(ch.region_excess))
-        region_violation, region_vehicle, region_time = (
-            float(ch.region_excess[r]),
-            int(ch.region_vehicle[r]),
-            float(ch.region_time[r]),
-        )
-    else:
-        region_violation, region_vehicle, region_time = float("-inf"), -1, 0.0
-    obstacle = _obstacle_min(ch.obstacle_clearance, ch.obstacle_time, problem)
-    return _certificate(
-        problem,
-        min_sep,
-        pair,
-        float(t_sep),
-        float(ch.speed[iv]),
-        iv,
-        float(ch.speed_time[iv]),
-        float(ch.accel[ia]),
-        ia,
-        float(ch.accel_time[ia]),
-        region_violation,
-        region_vehicle,
-        region_time,
-        ch.boundary_error,
-        obstacle,
-    )
-
-
-_NO_OBSTACLE = (float("inf"), -1, -1, 0.0)
-
-
-def _obstacle_min(clear: Array, when: Array, problem: Problem) -> tuple[float, int, int, float]:
-    """(clearance, vehicle, obstacle, time) of the smallest clearance (q = i M + k), or no obstacle."""
-    if not clear.size:
-        return _NO_OBSTACLE
-    q = int(np.argmin(clear))
-    m = len(problem.obstacles)
-    return float(clear[q]), q // m, q % m, float(when[q])
-
-
-def _certificate(
-    problem: Problem,
-    min_sep: float,
-    pair: tuple[int, int],
-    t_sep: float,
-    speed: float,
-    iv: int,
-    t_speed: float,
-    accel: float,
-    ia: int,
-    t_accel: float,
-    region_violation: float,
-    region_vehicle: int,
-    t_region: float,
-    boundary_error: float,
-    obstacle: tuple[float, int, int, float] = _NO_OBSTACLE,
-) -> Certificate:
-    """The certificate of these extrema, and whether every bound of ``problem`` holds."""
-    scale = _constants(problem).position_scale
-    holds = (
-        min_sep >= problem.eps * (1.0 - 1e-12)
-        and (problem.v_max is None or speed <= problem.v_max * (1.0 + 1e-12))
-        and (problem.a_max is None or accel <= problem.a_max * (1.0 + 1e-12))
-        and region_violation <= 1e-12 * scale
-        and obstacle[0] >= -1e-12 * scale
-        and boundary_error <= 1e-8
-    )
-    return Certificate(
-        min_separation=min_sep,
-        pair=pair,
-        time=t_sep,
-        max_speed=speed,
-        speed_vehicle=iv,
-        speed_time=t_speed,
-        max_accel=accel,
-        accel_vehicle=ia,
-        accel_time=t_accel,
-        region_violation=region_violation,
-        region_vehicle=region_vehicle,
-        region_time=t_region,
-        boundary_error=boundary_error,
-        eps=problem.eps,
-        v_max=problem.v_max,
-        a_max=problem.a_max,
-        holds=bool(holds),
-        obstacle_clearance=obstacle[0],
-        obstacle_vehicle=obstacle[1],
-        obstacle_index=obstacle[2],
-        obstacle_time=obstacle[3],
-    )
-
-
-def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
-    """Certify a trajectory against its problem's bounds over all of [0, T], for the given pairs.
-
-    The certificate of ``certificate_from(problem, check(traj, pairs))``, found with
-    less work: pairs and vehicles whose Bernstein bounds show that they cannot attain
-    the minimum separation, the maximum speed or the maximum acceleration skip the
-    exact root finding (tests compare the two).
-
-    Parameters
-    ----------
-    traj : Trajectory
-        Trajectories (a solution is one).
-    pairs : ndarray of int, shape (P, 2), optional
-        Pairs to check; default all N (N-1) / 2. A caller that passes fewer must
-        have proved the others apart by other means.
-
-    Returns
-    -------
-    Certificate
-    """
-    problem = traj.problem
-    n, T = problem.n_vehicles, problem.T
-    pairs = _pair_array(pairs, n)
-    mono_p, mono_v, mono_a = (to_monomial(s) for s in traj.series)
-    mono_s = scaled_series(problem, mono_p)
+    n, d = problem.n_vehicles, problem.dim
     c = _constants(problem)
-    n_reg = c.region_vehicle.size * problem.dim
-    geo = geometry(problem)
-    n_obs = n * geo.n_obstacles
-    odiff = obstacle_differences(problem, mono_p) if n_obs else None
-    few = len(pairs) <= _CHUNK
-    # One array of polynomials in x: squared speeds, squared accelerations, region axes, squared obstacle
-    # distances, then (when few) squared pair distances; each part is kept only where it may attain its extremum.
+    n_reg = c.region_vehicle.size * d
+    n_obs = n * geometry(problem).n_obstacles
+    mono_p, mono_v, mono_a = mono
     sq = stacked_squares(
         [mono_v, mono_a]
-        + ([odiff] if odiff is not None else [])
+        + ([obstacle_differences(problem, mono_p)] if n_obs else [])
         + ([mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]] if few else [])
     )
     f = np.zeros((len(sq) + n_reg, sq.shape[1]))
@@ -533,72 +368,275 @@ def _certify_pairs(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     if n_reg:
         f[2 * n : 2 * n + n_reg, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
     f[2 * n + n_reg :] = sq[2 * n :]
+    obs = slice(2 * n + n_reg, 2 * n + n_reg + n_obs)
+    return _Rows(
+        f=f,
+        speed=slice(0, n),
+        accel=slice(n, 2 * n),
+        region=slice(2 * n, 2 * n + n_reg),
+        obstacle=obs,
+        pairs=slice(obs.stop, len(f)) if few else None,
+    )
+
+
+def _keep(problem: Problem, rows: _Rows) -> Array:
+    """Rows whose Bernstein bounds allow them to attain their quantity's extremum (the others cannot)."""
+    f = rows.f
     lower, upper, end_min, end_max = bounds(f)
-    keep = np.empty(len(f), dtype=bool)
-    keep[:n] = upper[:n] >= end_max[:n].max()  # may attain the maximum speed
-    keep[n : 2 * n] = upper[n : 2 * n] >= end_max[n : 2 * n].max()
-    reg = slice(2 * n, 2 * n + n_reg)
-    if n_reg:  # an axis whose excess bound stays below an excess that another axis of the region attains
+    keep = np.ones(len(f), dtype=bool)
+    for part in (rows.speed, rows.accel):  # may attain the maximum speed (acceleration)
+        keep[part] = upper[part] >= end_max[part].max(initial=-np.inf)
+    reg = rows.region
+    if reg.stop > reg.start:  # an axis whose excess bound stays below an excess that another axis of the region attains
+        c = _constants(problem)
         bound = np.maximum(c.region_lower - lower[reg], upper[reg] - c.region_upper).reshape(-1, problem.dim)
         attained = np.maximum(c.region_lower - end_min[reg], end_max[reg] - c.region_upper).reshape(-1, problem.dim)
         keep[reg] = (bound >= attained.max(axis=1, keepdims=True)).ravel()
-    obs = slice(2 * n + n_reg, 2 * n + n_reg + n_obs)
-    if n_obs:  # a clearance bound above a clearance that another obstacle pair attains
-        radius = np.tile(geo.radius, n)
+    obs = rows.obstacle
+    if obs.stop > obs.start:  # a clearance bound above a clearance that another obstacle pair attains
+        radius = np.tile(geometry(problem).radius, problem.n_vehicles)
         attained = np.min(np.sqrt(np.maximum(end_min[obs], 0.0)) - radius)
         keep[obs] = np.sqrt(np.maximum(lower[obs], 0.0)) - radius <= attained
-    first = obs.stop
-    if few:
-        keep[first:] = lower[first:] <= end_min[first:].min(initial=np.inf)
-        kept = pairs[keep[first:]]
-    else:  # by chunks: bounds for all, then the exact minima of those that may attain it
-        low, least = [], np.inf
-        for start in range(0, len(pairs), _CHUNK):
-            sl = pairs[start : start + _CHUNK]
-            lo, _, e_min, _ = bounds(squared_norm(mono_s[sl[:, 0]] - mono_s[sl[:, 1]]))
-            low.append(lo)
-            least = min(least, float(e_min.min()))
-        kept = pairs[np.concatenate(low) <= least]
-    rows = np.flatnonzero(keep)
+    if rows.pairs is not None:
+        pr = rows.pairs
+        keep[pr] = lower[pr] <= end_min[pr].min(initial=np.inf)
+    return keep
+
+
+def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, n_local: int = 0) -> Checks:
+    """Extrema over [0, T] of every row: the given pairs (default all), every vehicle, region and obstacle pair.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    pairs : ndarray of int, shape (P, 2), optional
+    prune : bool
+        Skip the root finding of rows that cannot attain their quantity's extremum (their
+        value is +-inf): the :func:`summarise` of the result is unchanged.
+    n_local : int
+        Times of each pair's and obstacle pair's lowest interior dips to keep (exhaustive only).
+
+    Returns
+    -------
+    Checks
+    """
+    if prune and n_local:
+        raise ValueError("n_local needs the exhaustive check (prune=False)")
+    problem = traj.problem
+    n, T = problem.n_vehicles, problem.T
+    pairs = _pair_array(pairs, n)
+    series = traj.series
+    mono = tuple(to_monomial(s) for s in series)
+    scaled = scaled_series(problem, series[0])
+    mono_s = to_monomial(scaled)
+    few = len(pairs) <= _CHUNK
+    rows = _rows(traj, mono, mono_s, pairs, few)  # type: ignore[arg-type]
+    f = rows.f
+    keep = _keep(problem, rows) if prune else np.ones(len(f), dtype=bool)
+    kept = np.flatnonzero(keep)
     # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
     fmin, xmin, fmax, xmax = np.full(len(f), np.inf), np.zeros(len(f)), np.full(len(f), -np.inf), np.zeros(len(f))
-    fmin[rows], xmin[rows], fmax[rows], xmax[rows] = extrema(f[rows])
-    to_t = T / 2.0
-    if n_reg:
-        exc, xr = _region_excess(problem, fmin[reg], xmin[reg], fmax[reg], xmax[reg])
-        r = int(exc.argmax())
-        region = (float(exc[r]), int(c.region_vehicle[r]), (float(xr[r]) + 1.0) * to_t)
+    roots = np.full((len(f) if n_local else 0, max(f.shape[1] - 2, 1)), np.nan)
+    rvals = np.zeros_like(roots)
+    if kept.size:
+        out = extrema(f[kept], keep_roots=n_local > 0)
+        fmin[kept], xmin[kept], fmax[kept], xmax[kept] = out[:4]
+        if n_local:
+            roots[kept], rvals[kept] = out[4], out[5]
+    to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
+    vehicles = np.arange(n)
+
+    def norm_max(part: slice, k: int) -> Extrema:
+        value = np.full(n, -np.inf)
+        ok = keep[part]
+        value[ok] = _distance_at(mono[k][ok], xmax[part][ok])
+        bound = np.zeros(n)
+        bound[ok] = _norm_bound(np.abs(series[k][ok]), value[ok])
+        return Extrema(value, to_t(xmax[part]), vehicles, bound, np.empty((n, 0)))
+
+    speed, accel = norm_max(rows.speed, 1), norm_max(rows.accel, 2)
+    region = _region(problem, series[0], fmin, xmin, fmax, xmax, rows.region, to_t)
+    obstacle = _obstacle(problem, series[0], mono[0], keep, xmin, rows.obstacle, roots, rvals, n_local, to_t)
+    if rows.pairs is not None:
+        pr = rows.pairs
+        ok = keep[pr]
+        xs = xmin[pr]
+        dist = np.full(len(pairs), np.inf)
+        dist[ok] = _distance_at(mono_s[pairs[ok, 0]] - mono_s[pairs[ok, 1]], xs[ok])
+        local = _lowest(roots[pr], rvals[pr], xs, n_local) if n_local else np.empty((len(pairs), 0))
     else:
-        region = (float("-inf"), -1, 0.0)
-    obstacle = _NO_OBSTACLE
-    if odiff is not None:
-        q = np.flatnonzero(keep[obs])
-        clear = np.full(n_obs, np.inf)
-        clear[q] = _distance_at(odiff[q], xmin[obs][q]) - radius[q]
-        obstacle = _obstacle_min(clear, (xmin[obs] + 1.0) * to_t, problem)
-    if few:
-        xs = xmin[first:][keep[first:]]
-        dist = _distance_at(mono_s[kept[:, 0]] - mono_s[kept[:, 1]], xs)
+        dist, xs, local = _many_pairs(scaled, mono_s, pairs, prune, n_local)
+        ok = np.isfinite(dist)
+    bound = np.zeros(len(pairs))
+    bound[ok] = _norm_bound(np.abs(scaled[pairs[ok, 0]]) + np.abs(scaled[pairs[ok, 1]]), dist[ok])
+    separation = Extrema(dist, to_t(xs), pairs, bound, to_t(local))
+    return Checks(
+        separation=separation,
+        speed=speed,
+        accel=accel,
+        region=region,
+        obstacle=obstacle,
+        boundary_error=_boundary_error(problem, series),
+    )
+
+
+def _many_pairs(scaled: Array, mono_s: Array, pairs: Array, prune: bool, n_local: int) -> tuple[Array, Array, Array]:
+    """(dist, x, local) of more pairs than one batch holds: bounds chunk by chunk, then the exact minima of the kept."""
+    if not prune:
+        return pair_minima(scaled, pairs, n_local)
+    low, least = [], np.inf
+    for start in range(0, len(pairs), _CHUNK):
+        sl = pairs[start : start + _CHUNK]
+        lo, _, e_min, _ = bounds(squared_norm(mono_s[sl[:, 0]] - mono_s[sl[:, 1]]))
+        low.append(lo)
+        least = min(least, float(e_min.min()))
+    ok = np.concatenate(low) <= least
+    dist, xs = np.full(len(pairs), np.inf), np.zeros(len(pairs))
+    dist[ok], xs[ok], _ = pair_minima(scaled, pairs[ok])
+    return dist, xs, np.empty((len(pairs), 0))
+
+
+def _region(
+    problem: Problem,
+    pos: Array,
+    fmin: Array,
+    xmin: Array,
+    fmax: Array,
+    xmax: Array,
+    part: slice,
+    to_t: Callable[[Array], Array],
+) -> Extrema:
+    """Per region, from its vehicle's axis extrema (R * D,): the largest excess, when, and its bound."""
+    c = _constants(problem)
+    if not c.region_vehicle.size:
+        return Extrema.empty()
+    d = problem.dim
+    below, above = c.region_lower - fmin[part], fmax[part] - c.region_upper
+    exc = np.maximum(below, above).reshape(-1, d)
+    xs = np.where(below >= above, xmin[part], xmax[part]).reshape(-1, d)
+    k = np.argmax(exc, axis=1)
+    r = np.arange(exc.shape[0])
+    value = exc[r, k]
+    n = pos.shape[-1]
+    axis = _gamma(n) * (np.abs(pos[c.region_vehicle]) @ _weights(n))  # (R, D)
+    edge = np.maximum(np.abs(c.region_lower), np.abs(c.region_upper)).reshape(-1, d)
+    bound = axis[r, k] + UNIT_ROUNDOFF * (edge[r, k] + np.abs(np.where(np.isfinite(value), value, 0.0)))
+    return Extrema(value, to_t(xs[r, k]), c.region_vehicle, bound, np.empty((len(value), 0)))
+
+
+def _obstacle(
+    problem: Problem,
+    pos: Array,
+    mono_p: Array,
+    keep: Array,
+    xmin: Array,
+    part: slice,
+    roots: Array,
+    rvals: Array,
+    n_local: int,
+    to_t: Callable[[Array], Array],
+) -> Extrema:
+    """Per obstacle pair q = i M + k: the least clearance ``||mask (p_i - c_k)|| - r_k``, when, and its bound."""
+    geo = geometry(problem)
+    if not geo.n_obstacles:
+        return Extrema.empty(n_local=n_local)
+    n, m = problem.n_vehicles, geo.n_obstacles
+    radius = np.tile(geo.radius, n)
+    ok = keep[part]
+    xo = xmin[part]
+    odiff = obstacle_differences(problem, mono_p)
+    clear = np.full(n * m, np.inf)
+    dist = _distance_at(odiff[ok], xo[ok])
+    clear[ok] = dist - radius[ok]
+    # mask |A_i| with |c_k| added to the constant coefficient (P_0 = 1): the operands' magnitudes
+    mag = obstacle_differences(problem, np.abs(pos))
+    mag[..., 0] += np.tile(geo.center + np.abs(geo.center), (n, 1))
+    bound = np.zeros(n * m)
+    bound[ok] = _norm_bound(mag[ok], dist) + UNIT_ROUNDOFF * (dist + radius[ok])
+    local = _lowest(roots[part], rvals[part], xo, n_local) if n_local else np.empty((n * m, 0))
+    return Extrema(clear, to_t(xo), np.arange(n * m), bound, to_t(local))
+
+
+def _worst(e: Extrema, lowest: bool, none: Extremum) -> Extremum:
+    """The row of ``e`` that attains the quantity's extremum; its bound makes ``value -+ bound`` the guaranteed one."""
+    if not e.value.size or not np.isfinite(e.value).any():
+        return none if not e.value.size else Extremum(float(e.value[0]), none.index, 0.0)
+    k = int(np.argmin(e.value)) if lowest else int(np.argmax(e.value))
+    value = float(e.value[k])
+    ok = np.isfinite(e.value)
+    if lowest:
+        bound = value - float(np.min(e.value[ok] - e.bound[ok]))
     else:
-        dist, xs, _ = pair_minima(scaled_series(problem, traj.series[0]), kept)
-    if len(kept):
-        k = int(dist.argmin())
-        sep = (float(dist[k]), (int(kept[k, 0]), int(kept[k, 1])), (float(xs[k]) + 1.0) * to_t)
-    else:
-        sep = (float("inf"), (-1, -1), 0.0)
-    iv, ia = int(fmax[:n].argmax()), n + int(fmax[n : 2 * n].argmax())
-    return _certificate(
-        problem,
-        *sep,
-        float(np.sqrt(max(fmax[iv], 0.0))),
-        iv,
-        (float(xmax[iv]) + 1.0) * to_t,
-        float(np.sqrt(max(fmax[ia], 0.0))),
-        ia - n,
-        (float(xmax[ia]) + 1.0) * to_t,
-        *region,
-        _boundary_error(problem, traj.series),
-        obstacle,
+        bound = float(np.max(e.value[ok] + e.bound[ok])) - value
+    idx = e.index[k]
+    index = (int(idx[0]), int(idx[1])) if np.ndim(idx) else int(idx)
+    return Extremum(value, index, float(e.time[k]), max(bound, float(e.bound[k])))
+
+
+_NO_PAIR = Extremum(float("inf"), (-1, -1), 0.0)
+_NO_REGION = Extremum(float("-inf"), -1, 0.0)
+_NO_OBSTACLE = Extremum(float("inf"), -1, 0.0)
+
+
+def summarise(problem: Problem, ch: Checks) -> Certificate:
+    """The :class:`Certificate` of :class:`Checks`: each quantity's worst row, and whether ``problem``'s bounds hold."""
+    sep = _worst(ch.separation, True, _NO_PAIR)
+    speed = _worst(ch.speed, False, Extremum(float("nan"), 0, 0.0))
+    accel = _worst(ch.accel, False, Extremum(float("nan"), 0, 0.0))
+    region = _worst(ch.region, False, _NO_REGION)
+    obstacle = _worst(ch.obstacle, True, _NO_OBSTACLE)
+    return _certificate(problem, sep, speed, accel, region, obstacle, ch.boundary_error)
+
+
+def _certificate(
+    problem: Problem,
+    sep: Extremum,
+    speed: Extremum,
+    accel: Extremum,
+    region: Extremum,
+    obstacle: Extremum,
+    boundary_error: float,
+) -> Certificate:
+    """The certificate of these extrema, and whether every bound of ``problem`` holds.
+
+    Separation and obstacle clearance hold when the value less its rounding bound clears eps (0);
+    limits and regions keep the relative tolerance of 1e-12 (a box edge or limit met exactly holds).
+    """
+    scale = _constants(problem).position_scale
+    m = max(len(problem.obstacles), 1)
+    oq = obstacle.index
+    holds = (
+        sep.value - sep.bound >= problem.eps
+        and (problem.v_max is None or speed.value <= problem.v_max * (1.0 + 1e-12))
+        and (problem.a_max is None or accel.value <= problem.a_max * (1.0 + 1e-12))
+        and region.value <= 1e-12 * scale
+        and obstacle.value - obstacle.bound >= 0.0
+        and boundary_error <= 1e-8
+    )
+    return Certificate(
+        min_separation=sep.value,
+        pair=sep.index,
+        time=sep.time,
+        max_speed=speed.value,
+        speed_vehicle=speed.index,
+        speed_time=speed.time,
+        max_accel=accel.value,
+        accel_vehicle=accel.index,
+        accel_time=accel.time,
+        region_violation=region.value,
+        region_vehicle=region.index,
+        region_time=region.time,
+        boundary_error=boundary_error,
+        eps=problem.eps,
+        v_max=problem.v_max,
+        a_max=problem.a_max,
+        holds=bool(holds),
+        obstacle_clearance=obstacle.value,
+        obstacle_vehicle=oq // m if oq >= 0 else -1,
+        obstacle_index=oq % m if oq >= 0 else -1,
+        obstacle_time=obstacle.time,
+        separation_error_bound=sep.bound,
+        obstacle_error_bound=obstacle.bound,
     )
 
 
@@ -608,10 +646,9 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     Every pair is covered: exactly where the swept boxes of :mod:`frpqp.plan.culling`
     cannot prove the pair farther apart than the minimum found, by those boxes elsewhere
     (the culling radius is raised to the exact minimum found until that minimum is no
-    larger than it, so the reported minimum is the minimum over all pairs). Pairs and
-    vehicles whose Bernstein bounds show that they cannot attain an extremum skip the
-    exact root finding: the result equals ``certificate_from(problem, check(traj))``
-    (tests compare the two).
+    larger than it, so the reported minimum is the minimum over all pairs). The result is
+    ``summarise(problem, check(traj, pairs, prune=True))``, which equals the exhaustive
+    ``summarise(problem, check(traj))`` (tests compare the two).
 
     Parameters
     ----------
@@ -625,16 +662,16 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     Certificate
     """
     if pairs is not None:
-        return _certify_pairs(traj, pairs)
-    return _over_all_pairs(traj, lambda p: (None, _certify_pairs(traj, p)))[1]
+        return summarise(traj.problem, check(traj, pairs, prune=True))
+    return _over_all_pairs(traj, lambda p: (None, summarise(traj.problem, check(traj, p, prune=True))))[1]
 
 
 def check_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
-    """:func:`certify` over every pair, with the per-pair and per-vehicle :class:`Checks` it is built from."""
+    """:func:`certify` over every pair, exhaustively, with the per-row :class:`Checks` it is summarised from."""
 
     def run(pairs: Array) -> tuple[Checks, Certificate]:
         ch = check(traj, pairs, n_local=n_local)
-        return ch, certificate_from(traj.problem, ch)
+        return ch, summarise(traj.problem, ch)
 
     return _over_all_pairs(traj, run)
 

@@ -384,8 +384,9 @@ class _Loop:
                 self.candidates.append((cost, it, z))
                 if cert is not None:  # certified and failed: every pair's lowest dips, for rows
                     ch, cert = check_all(traj, n_local=DIPS)
-                    moving = _moving(rows, ch.pairs, np.clip(ch.pair_local / T, *rows.s_range), moving)
-                    rows.follow_obstacles(np.clip(ch.obstacle_local / T, *rows.s_range))
+                    sep = ch.separation
+                    moving = _moving(rows, sep.index, np.clip(sep.local / T, *rows.s_range), moving)
+                    rows.follow_obstacles(np.clip(ch.obstacle.local / T, *rows.s_range))
         if cert is not None and (holds or ch is not None):
             violation = max(eps - cert.min_separation, -cert.obstacle_clearance)
         return holds, cert, ch, cand, screen, moving, float(violation)
@@ -449,28 +450,29 @@ def _refine(rows: Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
     """
     T = problem.T
     added = 0
-    bad = np.flatnonzero(ch.pair_dist < problem.eps)
+    sep = ch.separation
+    bad = np.flatnonzero(sep.value < problem.eps)
     if bad.size:
-        pairs = ch.pairs[bad]
+        pairs = sep.index[bad]
         added += rows.add_pairs(pairs)
         idx, x = pair_dips(separation_series(traj), pairs, problem.eps * (1.0 + 1e-4))
         owner = rows.index_of(pairs)
         added += rows.add(
-            "sep", np.concatenate([owner, owner[idx]]), np.concatenate([ch.pair_time[bad] / T, (x + 1.0) / 2.0])
+            "sep", np.concatenate([owner, owner[idx]]), np.concatenate([sep.time[bad] / T, (x + 1.0) / 2.0])
         )
-    for limit, val, tt in ((problem.v_max, ch.speed, ch.speed_time), (problem.a_max, ch.accel, ch.accel_time)):
-        if limit is not None and np.any(val > limit):
-            over = np.flatnonzero(val > limit)
-            added += rows.add("lim", over, tt[over] / T)
-    reg_bad = np.flatnonzero(ch.region_excess > 0)
+    for limit, e in ((problem.v_max, ch.speed), (problem.a_max, ch.accel)):
+        if limit is not None and np.any(e.value > limit):
+            over = np.flatnonzero(e.value > limit)
+            added += rows.add("lim", over, e.time[over] / T)
+    reg_bad = np.flatnonzero(ch.region.value > 0)
     if reg_bad.size:
-        added += rows.add("reg", reg_bad, ch.region_time[reg_bad] / T)
-    obs_bad = np.flatnonzero(ch.obstacle_clearance < 0)
+        added += rows.add("reg", reg_bad, ch.region.time[reg_bad] / T)
+    obs_bad = np.flatnonzero(ch.obstacle.value < 0)
     if obs_bad.size:  # obstacle pairs (q = i M + k): rows at the worst time and at every dip inside
         idx, x = obstacle_dips(traj, obs_bad, 1.0 + 1e-4)
         added += rows.add(
             "obs",
             np.concatenate([obs_bad, obs_bad[idx]]),
-            np.concatenate([ch.obstacle_time[obs_bad] / T, (x + 1.0) / 2.0]),
+            np.concatenate([ch.obstacle.time[obs_bad] / T, (x + 1.0) / 2.0]),
         )
     return added
