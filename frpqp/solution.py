@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .problem import Problem  # noqa: F401  (named by the inherited annotations; pdoc resolves them here)
 from .trajectory import Array, Trajectory  # noqa: F401
 
-__all__ = ["Certificate", "Solution"]
+__all__ = ["Certificate", "Solution", "Iteration", "Attempt"]
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,99 @@ class Certificate:
 
 
 @dataclass(frozen=True, eq=False)
+class Iteration(Mapping[str, Any]):
+    """One SCP iteration, as :attr:`Solution.history` keeps it.
+
+    Also a read-only mapping of its fields (``entry["cost"]``, ``dict(entry)``), the form a
+    solution file stores and reads back; it equals a dict with the same items.
+
+    Attributes
+    ----------
+    iteration : int
+        1 for the first QP.
+    cost : float
+        J of the iterate.
+    violation : float
+        Worst ``eps - ||p_i - p_j||`` on the screening grid (or from the certificate of a
+        certified iterate), or an obstacle's ``radius - distance`` where that is larger; <= 0 is
+        feasible there.
+    certified : bool or None
+        The exact certificate's verdict (None when the iterate was only screened).
+    rows : int
+        Separation rows in the QP.
+    pairs : int
+        Constrained pairs.
+    slack : float
+        The largest slack of the QP's answer.
+    rho : float
+        The slack penalty of the QP.
+    """
+
+    iteration: int
+    cost: float
+    violation: float
+    certified: bool | None
+    rows: int
+    pairs: int
+    slack: float
+    rho: float
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self._names():
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    @classmethod
+    def _names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One attempt of a solve: a method and a QP backend tried, for how long, and how it ended.
+
+    ``method="auto"`` solves by an ordered list of attempts (:mod:`frpqp.plan.policy`); an
+    explicit method and backend is a list of one. :attr:`Solution.attempts` keeps them all, the
+    one that gave the answer last.
+
+    Attributes
+    ----------
+    method : str
+        The step: ``"central"``, ``"split"``, ...
+    backend : str
+        The QP backend(s) asked for (``"auto"``: DAQP while the QP fits dense storage, Clarabel
+        beyond), and after ``->`` the one that solved the last QP.
+    reason : str
+        Why the policy tried it.
+    seconds : float
+        Wall time of the attempt.
+    iterations : int
+        QPs solved.
+    outcome : str
+        ``"certified"``, or why the solve moved on: ``"infeasible (separation): ..."``,
+        ``"left: ..."`` (the attempt was in trouble and left early), ``"solver error: ..."``.
+    """
+
+    method: str
+    backend: str
+    reason: str
+    seconds: float
+    iterations: int
+    outcome: str
+
+    @property
+    def certified(self) -> bool:
+        """Whether this attempt gave the answer."""
+        return self.outcome == "certified"
+
+
+@dataclass(frozen=True, eq=False)
 class Solution(Trajectory):
     """Certified FRP trajectories (see :class:`~frpqp.trajectory.Trajectory` for evaluation).
 
@@ -123,10 +217,9 @@ class Solution(Trajectory):
         solution that :func:`frpqp.solve` returns.
     iterations : int
         SCP iterations (QPs solved).
-    history : list of dict
-        Per iteration: ``cost``, ``violation`` (worst ``eps - ||p_i - p_j||`` at the sample
-        rows, or an obstacle's ``radius - distance`` where that is larger; <= 0 is feasible there),
-        ``certified`` (None when not checked), ``rows`` (separation rows in the QP), ``slack`` and ``rho``.
+    history : list of Iteration
+        Per iteration of the attempt that gave the answer: ``cost``, ``violation``, ``certified``,
+        ``rows``, ``pairs``, ``slack`` and ``rho`` (:class:`Iteration`; read back from a file, plain dicts).
     status : str
         ``"converged"`` (relative cost decrease below tol) or ``"max_iter"`` (best
         certified iterate after max_iter).
@@ -136,12 +229,16 @@ class Solution(Trajectory):
         The QP backend that produced it.
     permutation : ndarray of int or None
         With goal assignment, ``final`` slot of each vehicle.
+    attempts : tuple of Attempt
+        What the solve tried, in order (methods, backends, seconds, why it moved on); the last
+        one gave the answer. Empty for a solution read from a file.
     """
 
     certificate: Certificate = field(default=None)  # type: ignore[assignment]
     iterations: int = 0
-    history: list[dict[str, Any]] = field(default_factory=list, repr=False)
+    history: list[Iteration] | list[dict[str, Any]] = field(default_factory=list, repr=False)
     status: str = ""
     solve_time: float = 0.0
     backend: str = ""
     permutation: Any = None
+    attempts: tuple[Attempt, ...] = field(default=(), repr=False)

@@ -105,5 +105,5 @@ def test_generator_is_seeded_and_spaced():
 
 
 def test_bad_method():
-    with pytest.raises(frpqp.InputError, match="method: expected 'auto', 'central' or 'split'"):
+    with pytest.raises(frpqp.InputError, match="method: expected one of 'auto', 'central', 'split'"):
         run_scp(protocol_problem(4, 5.0, 0), SCPOptions(method="fast"))

@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 from ..errors import InfeasibleError
 from ..qp.base import diagonal_csc
 from ..qp.select import BackendChain, backend_names
-from .rows import Rows
+from .rows import SPREAD, Rows
+from .screening import Screen
 from .variables import Variables
 
 __all__ = ["CentralStep"]
@@ -36,6 +37,11 @@ class CentralStep:
         As :class:`~frpqp.plan.scp.SCPOptions` takes it.
     """
 
+    spread = SPREAD
+    rejects_steps = True
+    penalty_factor = 10.0
+    penalty_capped = False
+
     def __init__(self, var: Variables, backend: Any) -> None:
         self.var = var
         self.chain = BackendChain(backend_names(backend))
@@ -51,6 +57,9 @@ class CentralStep:
     def supports_soc(self) -> bool:
         """Whether the backend takes second-order cones (exact speed and acceleration bounds)."""
         return self.chain.backend.supports_soc
+
+    def observe(self, screen: Screen) -> None:
+        """Nothing to adapt: every central QP is the same kind of problem."""
 
     def reset(self, rows: Rows) -> None:
         """The rows' pattern changed: the next solve sets the backend up anew."""

@@ -23,37 +23,37 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from ..errors import InfeasibleError, InputError, SolverError
+from ..errors import FrpqpError, InfeasibleError, InputError, SolverError
 from ..problem import Problem
 from ..qp import QPBackend
-from ..solution import Solution
+from ..solution import Attempt, Certificate, Iteration, Solution
 from ..trajectory import Trajectory
 from .central import CentralStep
-from .certificate import Certificate, Checks, certify, check_all, obstacle_dips, pair_dips, separation_series
+from .certificate import Checks, certify, check_all, obstacle_dips, pair_dips, separation_series
 from .culling import near_pairs_of
 from .diagnosis import diagnose
 from .geometry import scaled_series
-from .rows import DIPS, SPLIT_SPREAD, SPREAD, Rows
+from .policy import CENTRAL_MAX, Plan, attempts, backend_label
+from .rows import DIPS, Rows
 from .screening import Grid, Screen
 from .split import SplitStep
+from .step import STEPS, Array, Examined, Step, register_step
 from .variables import Variables
 
 __all__ = ["SCPOptions", "run_scp", "CENTRAL_MAX"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
-
 _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feasible there
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
-CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
-CENTRAL_SYMMETRIC_MAX = 1200  # the same, when the first point is the roundabout (symmetric swaps)
 _MAX_REJECT = 20  # rejected steps per solve at most (each one adds rows)
 _START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
 _ROUNDABOUT = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # perturbed-start amplitudes: the first (eps), and how many are tried
+_STUCK = 5  # iterations at the largest penalty with slacks left before a step that cannot raise it gives up
+
+register_step("central", CentralStep)
+register_step("split", lambda var, backend: SplitStep(var))
 
 
 @dataclass(frozen=True)
@@ -65,19 +65,19 @@ class SCPOptions:
     backend : str, QPBackend or sequence of them
         QP backend name(s) or instance(s); after a failure the next one takes over (with a
         warning). A single name also brings the other installed persistent backends as fallbacks.
-        ``"auto"`` picks DAQP for QPs small enough to keep dense (formation-size problems,
-        where its active set beats ADMM) and Clarabel beyond.
+        ``"auto"``: see :mod:`frpqp.plan.policy`.
     tol : float
         Stop when a certified iterate lowers the cost by less than ``tol`` (relative).
     max_iter : int
-        QPs at most.
+        QPs at most (per attempt).
     callback : callable, optional
         Called as ``callback(iteration, trajectory)`` after every QP (for progress
         displays and tests); its return value is ignored.
-    method : {"auto", "central", "split"}
-        "central": one QP over all vehicles, solved by ``backend``; "split": one QP per
-        vehicle with every separation half-space split at the pair's midpoint (see
-        :class:`_SplitStep`); "auto": central up to 300 free coefficients, split beyond.
+    method : str
+        ``"auto"`` or a registered step (:data:`frpqp.plan.step.STEPS`): "central", one QP over
+        all vehicles, solved by ``backend``; "split", one QP per vehicle with every separation
+        half-space split at the pair's midpoint (:class:`~frpqp.plan.split.SplitStep`); "auto":
+        the ordered attempts of :func:`frpqp.plan.policy.attempts`.
     start : ndarray, shape (N, D, K+1), optional
         Input coefficients (normalised time) of a warm start, e.g. the rest of a plan being
         replanned: corrected to the boundary conditions (minimum energy), it is the first
@@ -89,15 +89,15 @@ class SCPOptions:
     max_iter: int = 100
     callback: Callable[[int, Trajectory], object] | None = None
     method: str = "auto"
-    start: NDArray[Any] | None = None
+    start: Array | None = None
 
 
 def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     """Solve ``problem`` by sequential convexification and certify the answer.
 
-    With ``method="auto"``, groups beyond 300 free coefficients are solved by split
-    (per-vehicle) QPs first; should those not reach a certified answer, the central QP
-    takes over from scratch (its time adds to ``solve_time``).
+    The attempts of :func:`frpqp.plan.policy.attempts` run in order until one certifies; each
+    is recorded on the solution (:attr:`~frpqp.solution.Solution.attempts`), and ``solve_time``
+    counts them all.
 
     Returns
     -------
@@ -109,73 +109,72 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     InfeasibleError
         No certified iterate within ``max_iter``, slacks that never vanish, or limits
         that cannot hold; the error names the pair (or vehicle), the time and the
-        violation left.
+        violation left (and carries the attempts as ``attempts``).
     """
     options = options or SCPOptions()
-    if options.method not in ("auto", "central", "split"):
-        raise InputError(f"method: expected 'auto', 'central' or 'split', got {options.method!r}")
-    auto = isinstance(options.backend, str) and options.backend.strip().lower() == "auto"
-    limits = problem.v_max is not None or problem.a_max is not None
+    if options.method != "auto" and options.method not in STEPS:
+        known = ", ".join(repr(m) for m in ("auto", *STEPS))
+        raise InputError(f"method: expected one of {known}, got {options.method!r}")
     t0 = time.perf_counter()
-    if auto and limits:
-        # Speed and acceleration limits: Clarabel's exact cones are a few rows where the polytopes of
-        # DAQP and OSQP are many (the corpus's limits category: Clarabel certifies 25 of 25 at a median
-        # of 66 ms, auto's polytopes 20 with 5 timeouts). Should it fail, the polytopes follow.
+    done: list[Attempt] = []
+    verdict: FrpqpError | None = None
+    failed = ""
+    for plan in attempts(problem, options.method, options.backend):
+        if done and not plan.runs_after(failed):
+            continue
+        ta = time.perf_counter()
+        loop = _Loop(problem, replace(options, backend=plan.backend), plan)
         try:
-            return _central_or_split(problem, replace(options, backend="clarabel"))
-        except (InfeasibleError, SolverError):
-            pass
-    try:
-        sol = _central_or_split(problem, options)
-    except InfeasibleError as exc:
-        n_z = problem.n_vehicles * problem.dim * (problem.K - 3)
-        if not auto or limits or exc.kind not in ("separation", "max_iter") or n_z > CENTRAL_SYMMETRIC_MAX:
-            raise
-        # "auto" never gives up where another backend certifies: an active set's iterates can settle
-        # in a corner an interior point avoids (the corpus: 10 instances DAQP calls infeasible and
-        # OSQP and Clarabel certify). One more central solve, with Clarabel, before the verdict.
-        try:
-            sol = _Loop(problem, replace(options, backend="clarabel"), split=False).run()
-        except InfeasibleError:
-            raise exc from None
-    return replace(sol, solve_time=time.perf_counter() - t0)
-
-
-def _central_or_split(problem: Problem, options: SCPOptions) -> Solution:
-    """The central loop for formation-size groups, else split QPs with the central one to fall back on."""
-    n_z = problem.n_vehicles * problem.dim * (problem.K - 3)
-    if options.method == "central" or (options.method == "auto" and n_z <= CENTRAL_MAX):
-        return _Loop(problem, options, split=False).run()
-    t0 = time.perf_counter()
-    try:
-        return _Loop(problem, options, split=True, centralise=options.method == "auto").run()
-    except InfeasibleError:
-        if options.method == "split":
-            raise
-    sol = _Loop(problem, options, split=False).run()
-    return replace(sol, solve_time=time.perf_counter() - t0)
+            sol = loop.run()
+        except (InfeasibleError, SolverError) as exc:
+            failed = exc.kind if isinstance(exc, InfeasibleError) else "solver"
+            done.append(loop.attempt(ta, f"{failed}: {exc}"))
+            if plan.verdict or verdict is None:
+                verdict = exc
+            continue
+        done.append(loop.attempt(ta, "certified", sol.iterations))
+        return replace(sol, solve_time=time.perf_counter() - t0, attempts=tuple(done))
+    assert verdict is not None
+    verdict.attempts = tuple(done)  # type: ignore[attr-defined]
+    raise verdict
 
 
 class _Loop:
-    """One sequential-convexification solve, with split (per-vehicle) or central QPs."""
+    """One sequential-convexification solve with one step (an attempt of the policy)."""
 
-    def __init__(self, problem: Problem, options: SCPOptions, split: bool, centralise: bool = False) -> None:
+    def __init__(self, problem: Problem, options: SCPOptions, plan: Plan) -> None:
         self.t_start = time.perf_counter()
-        self.problem, self.options = problem, options
+        self.problem, self.options, self.plan = problem, options, plan
         self.var = var = Variables(problem)
         self.near = problem.eps * (1.0 + _NEAR)
         self.grid = Grid(problem, var.basis, var.c_part, 4 * (problem.n_samples + 1) + 1)
-        self.step: SplitStep | CentralStep = SplitStep(var) if split else CentralStep(var, options.backend)
+        self.step: Step = STEPS[plan.method](var, options.backend)
         self.rho = 10.0 * max(var.cost_const, 1e-12) / problem.eps * max(1.0, problem.n_samples / 4)
         self.rho_max = self.rho * 1e8
-        self.history: list[dict[str, Any]] = []
+        self.history: list[Iteration] = []
         self.candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
         self.closest: tuple[float, Array] | None = None
         self.stuck = 0  # iterations with slacks left at the largest penalty
         self.start_near = self.near  # pairs this near the first linearisation point get rows
         self.perturbed = False  # the first linearisation point is the roundabout of a symmetric swap
-        # Split, unless the start is the roundabout and the central QP small enough (method "auto").
-        self.centralise = centralise and var.n_z <= CENTRAL_SYMMETRIC_MAX
+        self.iterations = 0
+        self.centralised = False  # a split attempt turned central (the roundabout of a symmetric swap)
+
+    def attempt(self, t0: float, outcome: str, iterations: int | None = None) -> Attempt:
+        """The record of this attempt, started at ``t0``."""
+        asked = backend_label(self.plan.backend)
+        used = self.step.name
+        method = self.plan.method
+        if self.centralised:
+            method += " -> central (symmetric swap)"
+        return Attempt(
+            method=method,
+            backend=asked if used in ("", asked) else f"{asked} -> {used}",
+            reason=self.plan.reason,
+            seconds=time.perf_counter() - t0,
+            iterations=self.iterations if iterations is None else iterations,
+            outcome=outcome[:300],
+        )
 
     def screen_near(self, z: Array) -> tuple[Array, Screen]:
         """The pairs that may come near at iterate z, and the grid's screen of them."""
@@ -260,19 +259,19 @@ class _Loop:
         lin_feasible = screen.feasible  # the linearisation point keeps every bound on the grid
         rejected = 0
         for it in range(1, options.max_iter + 1):
+            self.iterations = it
             z, slack = step.solve(rows, z_lin, moving, self.rho)
             cost = var.cost(z)
             settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
             traj = Trajectory(problem, var.coef(z))
-            holds, cert, ch, cand, screen, moving, violation = self._examine(
-                z, it, cost, settled, traj, rows, moving, cand, screen
-            )
+            ex = self._examine(z, it, cost, settled, traj, rows, moving, cand, screen)
+            cand, screen, moving = ex.pairs, ex.screen, ex.moving
             self.history.append(
-                dict(
+                Iteration(
                     iteration=it,
                     cost=cost,
-                    violation=float(violation),
-                    certified=holds,
+                    violation=ex.violation,
+                    certified=ex.holds,
                     rows=rows.n_sep,
                     pairs=len(rows.pairs),
                     slack=slack,
@@ -281,31 +280,23 @@ class _Loop:
             )
             if options.callback is not None:
                 options.callback(it, traj)
-            if holds:
-                assert cert is not None
-                return self.solution(z, cert, it, "converged" if settled else "max_iter")
-            if self.closest is None or violation < self.closest[0]:
-                self.closest = (float(violation), z)
+            if ex.holds:
+                assert ex.certificate is not None
+                return self.solution(z, ex.certificate, it, "converged" if settled else "max_iter")
+            if self.closest is None or ex.violation < self.closest[0]:
+                self.closest = (ex.violation, z)
             grow = rows.add_pairs(cand[screen.pair_min < self.near])  # pairs that came near
             grow += rows.add_obstacle_pairs(screen)
             # Step acceptance: a step from a grid-feasible point to an infeasible one, because pairs
             # without rows came near, is rejected; the point is linearised again with their rows.
-            # The iterates then stay feasible and the cost does not rise (symmetric swaps, split steps).
-            # (Central steps only: measured on the swarm protocol, rejecting split steps, with or
-            # without a trust region on |z - z_lin|, raised J/LB from 3 to 7-57 at N = 100.)
-            reject = (
-                lin_feasible
-                and not screen.feasible
-                and grow > 0
-                and rejected < _MAX_REJECT
-                and isinstance(step, CentralStep)
-            )
+            # The iterates then stay feasible and the cost does not rise (symmetric swaps, central steps).
+            reject = lin_feasible and not screen.feasible and grow > 0 and rejected < _MAX_REJECT and step.rejects_steps
             if slack > _SAMPLE_TOL * eps:
                 if self._raise_penalty():
                     break
-            elif ch is not None:
+            elif ex.checks is not None:
                 # Settled, yet a violation the moving rows do not reach: add static rows there.
-                grow += _refine(rows, problem, ch, traj)
+                grow += _refine(rows, problem, ex.checks, traj)
             elif settled and not screen.feasible:
                 grow += _settle(rows, cand, screen, eps)
             if grow:
@@ -324,23 +315,24 @@ class _Loop:
 
     def _start_rows(self, cand: Array, screen: Screen) -> tuple[Rows, Array]:
         """The first rows (the pairs near the first point) and their moving times; the step, settled."""
-        problem, var, step = self.problem, self.var, self.step
-        if self.centralise and self.perturbed and isinstance(step, SplitStep):
+        problem, var = self.problem, self.var
+        if self.plan.centralise and self.perturbed and not isinstance(self.step, CentralStep):
             # A symmetric swap: midpoint splits pull every vehicle towards the centre at once and
             # oscillate (100 split QPs, 5 s, on a 30-vehicle antipodal swap); the central QP over
             # the roundabout's few near pairs settles in 2 (0.1 s).
-            self.step = step = CentralStep(var, self.options.backend)
+            self.step = CentralStep(var, self.options.backend)
+            self.centralised = True
+        step = self.step
         limits = problem.v_max is not None or problem.a_max is not None
         rows = Rows(
             var,
             self.grid,
             cand[screen.pair_min < self.start_near],
-            spread=SPLIT_SPREAD if isinstance(step, SplitStep) else SPREAD,
-            use_soc=isinstance(step, CentralStep) and step.supports_soc and limits,
+            spread=step.spread,
+            use_soc=step.supports_soc and limits,
             screen=screen,
         )
-        if isinstance(step, CentralStep):
-            step.reset(rows)
+        step.reset(rows)
         return rows, _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
 
     def _examine(
@@ -354,13 +346,8 @@ class _Loop:
         moving: Array,
         cand: Array,
         screen: Screen,
-    ) -> tuple[bool | None, Certificate | None, Checks | None, Array, Screen, Array, float]:
-        """Certify a candidate answer, screen an iterate that goes on; its rows follow its dips.
-
-        Returns whether it holds (None: not certified), its certificate, the per-pair checks of
-        a certified iterate that failed, the pairs and the screen, the moving times and the
-        violation left.
-        """
+    ) -> Examined:
+        """Certify a candidate answer, screen an iterate that goes on; its rows follow its dips."""
         T, eps = self.problem.T, self.problem.eps
         holds: bool | None = None
         ch: Checks | None = None
@@ -375,10 +362,7 @@ class _Loop:
             cand, screen = self.screen_near(z)
             moving = _moving(rows, cand, screen.dips, moving)
             rows.follow_obstacles(screen.obstacle_dips)
-            if isinstance(self.step, SplitStep):
-                # Gauss-Seidel sweeps until the group is feasible, midpoint (Jacobi) splits after:
-                # the first untangles crossings, the second then lowers the cost without raising it.
-                self.step.sequential = not screen.feasible
+            self.step.observe(screen)
             violation = max(eps - screen.min_dist, screen.obstacle_excess)
             if screen.feasible:
                 self.candidates.append((cost, it, z))
@@ -389,20 +373,18 @@ class _Loop:
                     rows.follow_obstacles(np.clip(ch.obstacle.local / T, *rows.s_range))
         if cert is not None and (holds or ch is not None):
             violation = max(eps - cert.min_separation, -cert.obstacle_clearance)
-        return holds, cert, ch, cand, screen, moving, float(violation)
+        return Examined(holds, cert, ch, cand, screen, moving, float(violation))
 
     def _raise_penalty(self) -> bool:
-        """Raise the slack penalty while slacks stay positive; True when it cannot be raised any more."""
-        if isinstance(self.step, SplitStep):
-            # Split QPs: a boxed-in vehicle keeps a slack until its neighbours' midpoints move;
-            # the penalty grows slowly and the iteration goes on.
-            self.rho = min(self.rho * 2.0, self.rho_max)
-            return False
+        """Raise the slack penalty while slacks stay positive; True when the iteration should end."""
         if self.rho < self.rho_max:
-            self.rho *= 10.0
+            f = self.step.penalty_factor
+            self.rho = min(self.rho * f, self.rho_max) if self.step.penalty_capped else self.rho * f
+            return False
+        if self.step.penalty_capped:
             return False
         self.stuck += 1
-        return self.stuck >= 5
+        return self.stuck >= _STUCK
 
     def fallback(self, iterations: int) -> Solution:
         """No settled iterate certified: the cheapest grid-feasible one that certifies, else the diagnosis."""

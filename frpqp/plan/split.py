@@ -9,7 +9,8 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..qp.clarabel_ import ClarabelBackend
-from .rows import Rows
+from .rows import SPLIT_SPREAD, Rows
+from .screening import Screen
 from .variables import Variables
 
 __all__ = ["SplitStep", "SPLIT_MARGIN"]
@@ -39,6 +40,11 @@ class SplitStep:
     """
 
     name = "split+daqp"
+    spread = SPLIT_SPREAD
+    supports_soc = False
+    rejects_steps = False  # measured on the swarm protocol: rejecting split steps raised J/LB from 3 to 7-57
+    penalty_factor = 2.0  # a boxed-in vehicle keeps a slack until its neighbours' midpoints move
+    penalty_capped = True
 
     def __init__(self, scp: Variables, sequential: bool = True) -> None:
         import daqp
@@ -48,6 +54,13 @@ class SplitStep:
         self.sequential = sequential
         self.sweeps = 0
         self.kept = 0  # vehicle QPs that failed in DAQP and Clarabel (the vehicle kept its iterate)
+
+    def observe(self, screen: Screen) -> None:
+        """Gauss-Seidel sweeps until the group is feasible on the grid, midpoint (Jacobi) splits after.
+
+        The first untangles crossings, the second then lowers the cost without raising it.
+        """
+        self.sequential = not screen.feasible
 
     def reset(self, rows: Rows) -> None:
         """The rows' pattern changed: nothing to do (every split QP is built anew)."""

@@ -1,0 +1,141 @@
+"""The one home of ``"auto"``: which method and QP backend to try, in which order, and when to move on.
+
+:func:`attempts` turns a problem and the requested method and backend into an ordered tuple of
+:class:`Plan`; :func:`frpqp.plan.scp.run_scp` runs them in order until one certifies and records
+each on the solution (:attr:`Solution.attempts <frpqp.solution.Solution.attempts>`). Every
+threshold of the choice is written here once.
+
+For ``method="auto"``, ``backend="auto"``:
+
+1. With speed or acceleration limits: Clarabel first, whose exact second-order cones are a few
+   rows where DAQP's and OSQP's polytopes are many.
+2. The group's own attempt: one central QP while the free coefficients fit dense storage
+   (:data:`CENTRAL_MAX`), its QPs by the ``"auto"`` QP backend (DAQP while the QP is dense-sized,
+   Clarabel beyond: :func:`frpqp.qp.select.auto_backend`, with Clarabel's second opinion on a
+   DAQP failure: :class:`frpqp.qp.auto.AutoBackend`); per-vehicle split QPs beyond, the central
+   QP after them should they not certify.
+3. Before calling a formation-size problem infeasible (separation or iterations), one more
+   central solve with Clarabel: an active set's iterates can settle in a corner an interior
+   point avoids.
+
+An explicit method or backend is tried as asked (a split solve falls back on the central one
+only for ``method="auto"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ..problem import Problem
+from ..qp import QPBackend
+from ..qp.select import AUTO_MAX_FREE
+
+__all__ = ["Plan", "attempts", "CENTRAL_MAX", "CENTRAL_SYMMETRIC_MAX", "is_auto", "backend_label"]
+
+CENTRAL_MAX = AUTO_MAX_FREE  # free coefficients up to which method="auto" solves one central QP
+CENTRAL_SYMMETRIC_MAX = 1200  # the same, when the first point is the roundabout (symmetric swaps)
+_SECOND_OPINION = ("separation", "max_iter")  # the verdicts Clarabel's central solve checks first
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One attempt to run: a method (a registered step) and a QP backend, and when it runs.
+
+    Attributes
+    ----------
+    method : str
+        A step of :data:`frpqp.plan.step.STEPS`.
+    backend : str, QPBackend or tuple of them
+        As :class:`~frpqp.plan.scp.SCPOptions` takes it.
+    reason : str
+        Why it is tried (recorded on the solution).
+    after : tuple of str or None
+        Runs only when the attempt before it failed with one of these kinds (an
+        :class:`~frpqp.errors.InfeasibleError`'s ``kind``, ``"solver"`` for a
+        :class:`~frpqp.errors.SolverError`, ``"*"`` for any); None: after any infeasibility. The
+        first plan always runs.
+    verdict : bool
+        Its failure is the solve's verdict; False for a second opinion, whose failure leaves the
+        earlier verdict standing.
+    centralise : bool
+        A split attempt whose first point is the roundabout of a symmetric swap solves central QPs
+        instead (midpoint splits pull every vehicle towards the centre at once and oscillate).
+    """
+
+    method: str
+    backend: str | QPBackend | tuple[str | QPBackend, ...]
+    reason: str
+    after: tuple[str, ...] | None = None
+    verdict: bool = True
+    centralise: bool = False
+
+    def runs_after(self, kind: str) -> bool:
+        """Whether this plan runs after an attempt that failed with ``kind``."""
+        if self.after is None:
+            return kind != "solver"
+        return "*" in self.after or kind in self.after
+
+
+def is_auto(backend: Any) -> bool:
+    """Whether ``backend`` is the plain ``"auto"``."""
+    return isinstance(backend, str) and backend.strip().lower() == "auto"
+
+
+def backend_label(backend: Any) -> str:
+    """A backend request as text: a name, an instance's name, or names joined by commas."""
+    if isinstance(backend, QPBackend):
+        return backend.name or type(backend).__name__
+    if isinstance(backend, (tuple, list)):
+        return ",".join(backend_label(b) for b in backend)
+    return str(backend)
+
+
+def _n_free(problem: Problem) -> int:
+    return problem.n_vehicles * problem.dim * (problem.K - 3)
+
+
+def _group(problem: Problem, method: str, backend: Any, why: str) -> list[Plan]:
+    """The group's own attempt: central for formation sizes, split beyond (the central one after it)."""
+    n_z = _n_free(problem)
+    if method == "central" or (method == "auto" and n_z <= CENTRAL_MAX):
+        reason = why or ("asked for" if method == "central" else f"{n_z} free coefficients <= {CENTRAL_MAX}: one QP")
+        return [Plan("central", backend, reason)]
+    if method != "auto":
+        return [Plan(method, backend, why or "asked for")]
+    split = Plan(
+        "split",
+        backend,
+        why or f"{n_z} free coefficients > {CENTRAL_MAX}: one QP per vehicle",
+        centralise=n_z <= CENTRAL_SYMMETRIC_MAX,
+    )
+    return [split, Plan("central", backend, "the split iteration did not certify")]
+
+
+def attempts(problem: Problem, method: str, backend: Any) -> tuple[Plan, ...]:
+    """The ordered attempts for ``problem`` with the requested ``method`` and ``backend``."""
+    auto = is_auto(backend)
+    limits = problem.v_max is not None or problem.a_max is not None
+    plans: list[Plan] = []
+    if auto and limits:
+        # Speed and acceleration limits: Clarabel's exact cones (the corpus's limits category:
+        # Clarabel certifies 25 of 25 at a median of 66 ms, auto's polytopes 20 with 5 timeouts).
+        plans += _group(problem, method, "clarabel", "speed or acceleration limits: Clarabel's exact cones")
+        rest = _group(problem, method, backend, "")
+        plans += [Plan(rest[0].method, backend, "the cones did not certify: polytopes", after=("*",))]
+        plans += rest[1:]
+        return tuple(plans)
+    plans += _group(problem, method, backend, "")
+    if auto and _n_free(problem) <= CENTRAL_SYMMETRIC_MAX:
+        # "auto" never gives up where another backend certifies (the corpus: 10 instances DAQP
+        # calls infeasible and OSQP and Clarabel certify).
+        plans.append(
+            Plan(
+                "central",
+                "clarabel",
+                "Clarabel's second opinion before calling the problem infeasible",
+                after=_SECOND_OPINION,
+                verdict=False,
+            )
+        )
+    return tuple(plans)

@@ -1,0 +1,217 @@
+"""Sample rows of the QP, one class per kind behind one interface, assembled on one fixed sparse pattern.
+
+The kinds (:class:`~frpqp.plan.rows.base.RowKind`): separation (:mod:`.separation`), obstacles
+(:mod:`.obstacles`), speed and acceleration limits (:mod:`.limits`), regions (:mod:`.regions`).
+Each has its static rows (owner, time), its pattern in A, its values at an iterate (the
+linearised kinds) and its per-vehicle rows (for per-vehicle QPs). :class:`Rows` stacks them:
+separation rows, obstacle rows, the slacks' bounds, limit polytopes, regions; speed and
+acceleration bounds are exact second-order cones instead (:attr:`Rows.soc`) for a backend that
+takes them. Moving rows change values only, never the pattern, between iterations.
+
+Every step reads the assembled arrays (:attr:`Rows.shape`, :attr:`Rows.indices`,
+:attr:`Rows.indptr`, :attr:`Rows.l`, :attr:`Rows.u`, :meth:`Rows.linearise`) or the kinds
+themselves (:attr:`Rows.sep`, :attr:`Rows.obstacles`, :attr:`Rows.limits`, :attr:`Rows.regions`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+
+from ...qp.base import SOCBlocks, csc_with_values
+from ..screening import Grid, Screen
+from .base import DIPS, MARGIN, SPLIT_SPREAD, SPREAD, Array, Block, RowKind, VehicleRows
+from .limits import LimitRows, norm_directions
+from .obstacles import ObstacleRows
+from .regions import RegionRows
+from .separation import SeparationRows
+
+if TYPE_CHECKING:
+    from ..variables import Variables
+
+__all__ = [
+    "Rows",
+    "RowKind",
+    "Block",
+    "VehicleRows",
+    "SeparationRows",
+    "ObstacleRows",
+    "LimitRows",
+    "RegionRows",
+    "norm_directions",
+    "MARGIN",
+    "DIPS",
+    "SPREAD",
+    "SPLIT_SPREAD",
+]
+
+
+class Rows:
+    """Every row of the QP: the four kinds, and the fixed sparse pattern they give together.
+
+    Parameters
+    ----------
+    var : Variables
+    grid : Grid
+    pairs : ndarray (P, 2)
+        The first constrained pairs.
+    spread : tuple of float
+        Moving rows per dip, in grid steps around it.
+    use_soc : bool
+        Speed and acceleration bounds as exact cones (:attr:`soc`) instead of polytopes.
+    screen : Screen, optional
+        The first point's screen: its near obstacle pairs get rows.
+    """
+
+    def __init__(
+        self,
+        var: Variables,
+        grid: Grid,
+        pairs: Array,
+        spread: tuple[float, ...] = SPREAD,
+        use_soc: bool = False,
+        screen: Screen | None = None,
+    ) -> None:
+        self.var = var
+        self.grid = grid
+        self.sep = SeparationRows(var, grid, spread)
+        self.obstacles = ObstacleRows(var, grid, self.sep.n_moving, self.sep.spread)
+        self.limits = LimitRows(var, grid, use_soc)
+        self.regions = RegionRows(var, grid)
+        self.kinds: dict[str, RowKind] = {k.name: k for k in (self.sep, self.obstacles, self.limits, self.regions)}
+        self.use_soc = use_soc
+        self.soc: SOCBlocks | None = None
+        self.samples, self.s_range = self.sep.samples, self.sep.s_range
+        self.n_moving, self.spread, self.metric = self.sep.n_moving, self.sep.spread, self.sep.metric
+        if self.obstacles.n_obstacles and screen is not None:
+            self.add_obstacle_pairs(screen)
+            self.follow_obstacles(screen.obstacle_dips)
+        self.add_pairs(pairs)
+        self.build()
+
+    # ---- what the loop grows ---------------------------------------------------------------
+    @property
+    def pairs(self) -> Array:
+        """Constrained pairs (P, 2), i < j, in the order they came."""
+        return self.sep.pairs
+
+    def index_of(self, pairs: Array) -> Array:
+        """Position in :attr:`pairs` of each given pair (i < j), -1 where it is not constrained."""
+        return self.sep.index_of(pairs)
+
+    def add_pairs(self, pairs: Array) -> int:
+        """Constrain new pairs (ignoring known ones); they start with moving rows only.
+
+        Static rows come later, where a settled iterate still breaks the pair's bound.
+        """
+        return self.sep.add_pairs(pairs)
+
+    def add_obstacle_pairs(self, screen: Screen | Array) -> int:
+        """Constrain the obstacle pairs (q = i M + k) that come near at a screened iterate, or those given."""
+        return self.obstacles.add_pairs(screen)
+
+    def follow_obstacles(self, dips: Array) -> None:
+        """Moving obstacle rows to the dips (N * M, DIPS) (normalised times) of every obstacle pair."""
+        self.obstacles.follow(dips)
+
+    def add(self, kind: str, index: Array, s: Array) -> int:
+        """Add static rows of ``kind`` ("sep", "obs", "lim", "reg"); how many were added."""
+        return self.kinds[kind].add(index, s)
+
+    @property
+    def n_slacks(self) -> int:
+        """Slack variables: one per constrained pair, then one per constrained obstacle pair."""
+        return len(self.sep.pairs) + len(self.obstacles.pairs)
+
+    # ---- the pattern -------------------------------------------------------------------------
+    def build(self) -> None:
+        """Stack the kinds' blocks (and the slacks' bounds) into the CSC pattern of A."""
+        var = self.var
+        n_z, n_slack = var.n_z, self.n_slacks
+        n_var = n_z + n_slack
+        slack = Block(
+            rows=np.arange(n_slack),
+            cols=n_z + np.arange(n_slack),
+            vals=np.ones(n_slack),
+            lo=np.zeros(n_slack),
+            hi=np.full(n_slack, np.inf),
+        )
+        sep = self.sep.block(n_z)
+        obs = self.obstacles.block(n_z + len(self.sep.pairs))
+        blocks = [sep, obs, slack, self.limits.block(), self.regions.block()]
+        self.soc = self.limits.cones(n_var)
+        r0, rows = 0, []
+        for blk in blocks:
+            rows.append(blk.rows + r0)
+            r0 += blk.n_rows
+        r = np.concatenate(rows)
+        c = np.concatenate([blk.cols for blk in blocks])
+        self.const_vals = np.concatenate([blk.vals for blk in blocks[2:]])
+        self.perm = np.lexsort((r, c))
+        indptr = np.zeros(n_var + 1, dtype=np.int64)
+        np.cumsum(np.bincount(c, minlength=n_var), out=indptr[1:])
+        self.indices = r[self.perm].astype(np.int32)
+        self.indptr = indptr
+        self.shape = (r0, n_var)
+        self._pattern: sp.csc_matrix | None = None  # A's pattern, validated once, for matrix()
+        self.l = np.concatenate([blk.lo for blk in blocks])
+        self.u = np.concatenate([blk.hi for blk in blocks])
+        self.n_sep = sep.n_rows
+        self.n_obstacle_rows = obs.n_rows
+        self.sep_I, self.sep_J = self.sep.I, self.sep.J
+        self._vehicle_rows: VehicleRows | None = None
+
+    def linearise(self, z: Array, moving_s: Array) -> tuple[Array, Array]:
+        """A values (CSC order) and lower bounds at iterate z, moving rows at times ``moving_s``.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+        moving_s : ndarray, shape (P, n_moving)
+            Normalised times of the moving rows.
+        """
+        vals, lo = self.sep.values(z, moving_s)
+        l = self.l.copy()
+        l[: self.n_sep] = lo
+        if not self.n_obstacle_rows:
+            return np.concatenate([vals, self.const_vals])[self.perm], l
+        ovals, olo = self.obstacles.values(z)
+        l[self.n_sep : self.n_sep + self.n_obstacle_rows] = olo
+        return np.concatenate([vals, ovals, self.const_vals])[self.perm], l
+
+    def matrix(self, Ax: Array) -> sp.csc_matrix:
+        """A as CSC with the fixed pattern (explicit zeros kept)."""
+        if self._pattern is None:
+            self._pattern = sp.csc_matrix((np.zeros(len(self.indices)), self.indices, self.indptr), shape=self.shape)
+            self._pattern.indices.setflags(write=False)  # shared by every matrix made from it
+            self._pattern.indptr.setflags(write=False)
+        return csc_with_values(self._pattern, Ax)
+
+    # ---- what per-vehicle steps read -------------------------------------------------------
+    @property
+    def vehicle_rows(self) -> tuple[Array, Array, Array, Array]:
+        """Constant rows (limits, regions) per vehicle, for split QPs: vehicle, coefficients (r, D nz), lo, hi."""
+        if self._vehicle_rows is None:
+            parts = [p for p in (self.limits.vehicle_rows(), self.regions.vehicle_rows()) if p is not None]
+            self._vehicle_rows = VehicleRows.concat(parts, self.var.problem.dim * self.var.basis.n_free)
+        v = self._vehicle_rows
+        return v.vehicle, v.coef, v.lo, v.hi
+
+    def obstacle_rows(self, z: Array) -> tuple[Array, Array, Array]:
+        """Obstacle rows linearised at iterate z: vehicle (Q,), coefficients (Q, D nz), lower bounds (Q,)."""
+        r = self.obstacles.rows_at(z)
+        return r.vehicle, r.coef, r.lo
+
+    def separation(self, z: Array, moving_s: Array) -> tuple[Array, Array, Array, Array]:
+        """Geometry of every separation row at iterate z: psi (R, nz), base difference (R, D), d (R, D), times."""
+        return self.sep.separation(z, moving_s)
+
+    def normals(self, d: Array) -> Array:
+        """Normals of the separation rows for separation vectors d (R, D) (see :meth:`SeparationRows.normals`)."""
+        return self.sep.normals(d)
+
+    def pair_sum_base(self, s: Array) -> Array:
+        """Boundary-condition part of p_i(s) + p_j(s) at every separation row: (R, D)."""
+        return self.sep.pair_sum_base(s)

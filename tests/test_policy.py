@@ -1,0 +1,84 @@
+"""frpqp/plan/policy.py: "auto" as an ordered list of attempts, run in order and recorded on the Solution."""
+
+import numpy as np
+import pytest
+
+import frpqp
+from frpqp.plan import policy
+from frpqp.plan.scp import run_scp
+from frpqp.solution import Attempt
+
+
+def _swarm(n: int, K: int = 6) -> frpqp.Problem:
+    rng = np.random.default_rng(0)
+    start = np.stack(np.meshgrid(np.arange(n), [0.0]), -1).reshape(-1, 2) * 3.0
+    goal = start + rng.uniform(-1, 1, size=start.shape)
+    return frpqp.Problem(initial=start, final=goal, T=10.0, eps=1.0, K=K)
+
+
+def test_auto_small_groups_are_central_then_clarabel_before_a_verdict(pieces):
+    plans = policy.attempts(pieces.problem, "auto", "auto")
+    assert [(p.method, p.backend) for p in plans] == [("central", "auto"), ("central", "clarabel")]
+    assert plans[1].after == ("separation", "max_iter") and not plans[1].verdict
+    assert not plans[1].runs_after("limits") and plans[1].runs_after("max_iter")
+
+
+def test_auto_large_groups_split_then_central():
+    problem = _swarm(60)  # 60 x 2 x 3 = 360 free coefficients > CENTRAL_MAX
+    assert problem.n_vehicles * problem.dim * (problem.K - 3) > policy.CENTRAL_MAX
+    plans = policy.attempts(problem, "auto", "osqp")
+    assert [p.method for p in plans] == ["split", "central"] and plans[0].centralise
+    assert plans[1].after is None and not plans[1].runs_after("solver")
+
+
+def test_limits_try_the_cones_first():
+    from conftest import small_problem
+
+    plans = policy.attempts(small_problem(v_max=5.0), "auto", "auto")
+    assert [(p.method, p.backend) for p in plans] == [("central", "clarabel"), ("central", "auto")]
+    assert plans[1].runs_after("solver") and plans[1].runs_after("limits")
+
+
+def test_explicit_method_and_backend_are_one_attempt(pieces):
+    assert [(p.method, p.backend) for p in policy.attempts(pieces.problem, "central", "osqp")] == [("central", "osqp")]
+    assert [p.method for p in policy.attempts(_swarm(60), "split", "osqp")] == ["split"]
+
+
+def test_the_attempts_are_recorded_on_the_solution(pieces):
+    sol = run_scp(pieces.problem)
+    assert sol.certificate.holds and len(sol.attempts) >= 1 and sol.iterations >= 1
+    last = sol.attempts[-1]
+    assert isinstance(last, Attempt) and last.certified and last.method == "central"
+    assert last.backend.startswith("auto") and last.iterations == sol.iterations
+    assert 0 < sum(a.seconds for a in sol.attempts) <= sol.solve_time
+    assert all(not a.certified for a in sol.attempts[:-1])
+
+
+def test_an_attempt_that_fails_is_recorded_with_why(pieces, monkeypatch):
+    from frpqp.plan import step as step_module
+    from frpqp.plan.central import CentralStep
+
+    class Broken(CentralStep):
+        def solve(self, *args):
+            raise frpqp.SolverError("no QP today")
+
+    monkeypatch.setitem(step_module.STEPS, "broken", Broken)
+    plans = (
+        policy.Plan("broken", "osqp", "a step that fails"),
+        policy.Plan("central", "clarabel", "after any failure", after=("*",)),
+    )
+    monkeypatch.setattr("frpqp.plan.scp.attempts", lambda *a: plans)
+    sol = run_scp(pieces.problem)
+    first, last = sol.attempts
+    assert first.method == "broken" and first.outcome == "solver: no QP today" and not first.certified
+    assert last.reason == "after any failure" and last.certified and last.backend.startswith("clarabel")
+    assert sol.backend == "clarabel"
+
+
+def test_infeasible_carries_the_attempts():
+    problem = frpqp.Problem(initial=[[0.0], [2.0]], final=[[2.0], [0.0]], T=5.0, eps=1.0, K=4)  # 1-D swap
+    with pytest.raises(frpqp.InfeasibleError) as info:
+        run_scp(problem)
+    tried = info.value.attempts
+    assert [a.method for a in tried][0] == "central" and all(not a.certified for a in tried)
+    assert all(a.seconds > 0 and a.outcome for a in tried)
