@@ -24,7 +24,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_complet
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
-from .errors import FrpqpError, InputError
+from .errors import ClusterError, DaskNotInstalledError, InputError
 from .progress import Progress
 
 __all__ = ["DaskNotInstalledError", "ClusterError", "dask_executor", "executor_for", "map_tasks", "run_as_completed"]
@@ -34,14 +34,6 @@ R = TypeVar("R")
 
 # tcp://host:port, tls://host:port, host:port, or an in-process inproc:// address.
 _ADDRESS = re.compile(r"^(?:(tcp|tls|inproc|ucx)://)?[^\s:/]+(?::\d{1,5})?(?:/\S*)?$")
-
-
-class DaskNotInstalledError(FrpqpError, ImportError):
-    """Dask distributed is asked for but not installed."""
-
-
-class ClusterError(FrpqpError, ConnectionError):
-    """A Dask scheduler address that is malformed or cannot be reached."""
 
 
 def _client_class() -> Any:

@@ -25,17 +25,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InfeasibleError, InputError
+from .errors import InfeasibleError, InputError, UnitsError
 from .problem import Problem
 
 __all__ = ["MAX_PLAUSIBLE_ACCEL", "UnitsError", "check_units"]
 
 MAX_PLAUSIBLE_ACCEL = 1.0e4
 """m/s^2 (about 1000 g): no vehicle flies a rest-to-rest move that needs more."""
-
-
-class UnitsError(InputError):
-    """Valid numbers that cannot be metres and seconds (a move that needs over 1000 g)."""
 
 
 def check_units(problem: Problem) -> None:

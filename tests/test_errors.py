@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import ast
+import importlib
+import inspect
+import pkgutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import frpqp
+from frpqp import errors
 from frpqp.errors import (
     BackendError,
     BackendNotInstalledError,
@@ -107,3 +114,98 @@ def test_times_outside_horizon():
 def test_unknown_paper_formation():
     with pytest.raises(InputError, match=r"unknown formation 'hexagon'"):
         frpqp.paper.problem("line", "hexagon")
+
+
+# --------------------------------------------------------------------------- one home for the exception tree
+
+PACKAGE = Path(frpqp.__file__).resolve().parent
+
+#: Where users import each class today besides frpqp.errors (the same object, re-exported).
+REEXPORTS = {
+    "frpqp": [
+        "FrpqpError",
+        "InputError",
+        "ShapeError",
+        "SeparationError",
+        "BackendError",
+        "BackendNotInstalledError",
+        "SolverError",
+        "InfeasibleError",
+    ],
+    "frpqp.io": [
+        "DocumentError",
+        "DocumentNotFoundError",
+        "LibraryDocumentError",
+        "LibraryNotFoundError",
+        "ExportError",
+    ],
+    "frpqp.io.document": ["DocumentError", "DocumentNotFoundError"],
+    "frpqp.io.library": ["LibraryDocumentError", "LibraryNotFoundError"],
+    "frpqp.io.pieces": ["ExportError"],
+    "frpqp.hybrid.library": ["LibraryError"],
+    "frpqp.hybrid.graph": ["UnreachableError"],
+    "frpqp.units": ["UnitsError"],
+    "frpqp.executors": ["ClusterError", "DaskNotInstalledError"],
+    "frpqp.qp.select": ["BackendFallbackWarning"],
+}
+
+
+def _all_modules():
+    for info in pkgutil.walk_packages([str(PACKAGE)], prefix="frpqp."):
+        yield importlib.import_module(info.name)
+
+
+def test_every_exception_class_is_defined_in_frpqp_errors():
+    # Private ones (a leading underscore) are control flow caught in their own module:
+    # cli._UsageError becomes exit 2 and one line, replan._OutOfTime ends a solve at its deadline.
+    elsewhere = set()
+    for module in _all_modules():
+        for name, obj in vars(module).items():
+            if isinstance(obj, type) and issubclass(obj, BaseException) and obj.__module__ == module.__name__:
+                if module.__name__ != "frpqp.errors" and not name.startswith("_"):
+                    elsewhere.add(f"{module.__name__}.{name}")
+    assert not elsewhere, f"exception classes outside frpqp.errors: {sorted(elsewhere)}"
+    defined = {
+        name
+        for name, obj in vars(errors).items()
+        if isinstance(obj, type) and issubclass(obj, BaseException) and obj.__module__ == "frpqp.errors"
+    }
+    assert defined == {n for n in errors.__all__ if isinstance(getattr(errors, n), type)}
+
+
+@pytest.mark.parametrize("module", sorted(REEXPORTS))
+def test_exceptions_are_reexported_where_users_import_them(module):
+    mod = importlib.import_module(module)
+    for name in REEXPORTS[module]:
+        assert getattr(mod, name) is getattr(errors, name), f"{module}.{name}"
+        assert name in mod.__all__, f"{module}.__all__ lacks {name}"
+
+
+def _raised_kinds() -> set[str]:
+    """Every string given as ``kind=`` to InfeasibleError, or in a tuple a loop hands to it, in the package."""
+    kinds = set()
+    for path in PACKAGE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "InfeasibleError":
+                for kw in node.keywords:
+                    if kw.arg == "kind" and isinstance(kw.value, ast.Constant):
+                        kinds.add(kw.value.value)
+                    elif kw.arg == "kind":
+                        assert isinstance(kw.value, ast.Name), f"{path}: kind= neither a string nor a name"
+            if isinstance(node, ast.AnnAssign) and "InfeasibleKind" in ast.unparse(node.annotation):
+                kinds |= {
+                    c.value
+                    for c in ast.walk(node.value)
+                    if isinstance(c, ast.Constant) and c.value in errors.INFEASIBLE_KINDS
+                }
+    return kinds
+
+
+def test_infeasible_kind_names_every_value_raised_and_no_other():
+    assert _raised_kinds() == set(errors.INFEASIBLE_KINDS)
+    doc = (PACKAGE.parent / "docs" / "bad-inputs.md").read_text(encoding="utf-8")
+    for kind in errors.INFEASIBLE_KINDS:
+        assert f'`"{kind}"`' in doc, f"docs/bad-inputs.md does not document kind {kind!r}"
+        assert f'``"{kind}"``' in inspect.getsource(errors), f"frpqp.errors does not document kind {kind!r}"
+    with pytest.raises(ValueError, match=r"kind: expected one of \['separation'"):
+        errors.InfeasibleError("x", kind="bogus")  # type: ignore[arg-type]

@@ -14,14 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, UnreachableError
 from .library import Library, Reconfiguration
 
 __all__ = ["UnreachableError", "FormationGraph"]
-
-
-class UnreachableError(InputError):
-    """No sequence of feasible reconfigurations leads from one formation to the other."""
 
 
 class FormationGraph:

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..api import solve_problem
 from ..basis import from_paper
-from ..errors import InfeasibleError, InputError
+from ..errors import InfeasibleError, InputError, LibraryError
 from ..executors import run_as_completed
 from ..obstacles import Obstacle, coerce_obstacles, obstacle_to_dict
 from ..plan.certificate import certify
@@ -50,10 +50,6 @@ from .formations import Formation
 __all__ = ["LibraryError", "LibraryStore", "Reconfiguration", "Library", "build_library", "edge_problem"]
 
 Array = NDArray[np.float64]
-
-
-class LibraryError(InputError):
-    """A library or its arguments are invalid; the message starts with the offending field."""
 
 
 @dataclass(frozen=True, eq=False)

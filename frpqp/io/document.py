@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError
+from ..errors import DocumentError, DocumentNotFoundError
 
 __all__ = [
     "VERSION",
@@ -51,28 +51,6 @@ VERSION = 1
 
 Array = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
-
-
-class DocumentError(InputError):
-    """A document that cannot be read or does not follow its schema.
-
-    Attributes
-    ----------
-    path : str
-        JSON path of the offending field (``"$"`` for the whole document).
-    source : str or None
-        The file it came from, if any.
-    """
-
-    def __init__(self, path: str, message: str, source: str | None = None) -> None:
-        self.path = path
-        self.source = source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{path}: {message}")
-
-
-class DocumentNotFoundError(DocumentError, FileNotFoundError):
-    """The document's file does not exist."""
 
 
 # --------------------------------------------------------------------------- reading

@@ -35,9 +35,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, LibraryDocumentError, LibraryNotFoundError
 from ..hybrid.formations import Formation
-from ..hybrid.library import Library, LibraryError, Reconfiguration, edge_problem
+from ..hybrid.library import Library, Reconfiguration, edge_problem
 from ..obstacles import obstacle_to_dict
 from .document import (
     VERSION,
@@ -66,14 +66,6 @@ __all__ = [
 ]
 
 LIBRARY_FORMAT = "frpqp.library"
-
-
-class LibraryDocumentError(DocumentError, LibraryError):
-    """A library document that cannot be read or does not follow its schema (named by JSON path)."""
-
-
-class LibraryNotFoundError(LibraryDocumentError, DocumentNotFoundError):
-    """A library file that does not exist."""
 
 
 def _edge_to_dict(rec: Reconfiguration) -> dict[str, Any]:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError
+from ..errors import ExportError, InputError
 from ..poly import horner
 from ..problem import positive_scalar
 from ..trajectory import TrajectoryLike
@@ -64,37 +64,6 @@ _TIME_QUANTUM = 2.0**-30
 _MAX_FLIGHT = 2.0**22
 # An edge of a library must start and end at rest in its formations, to this (m, m/s, m/s^2).
 _REST_TOL = 1e-6
-
-
-class ExportError(InputError):
-    """An export that the target cannot hold (too many pieces for the firmware's memory).
-
-    Attributes
-    ----------
-    pieces : int
-        Pieces tried last (a refit), or the pieces the trajectory needs (the memory).
-    max_error : float
-        Position error (m) they left.
-    bytes_needed : int or None
-        Bytes one Crazyflie would have to hold (memory errors only).
-    bytes_available : int or None
-        Bytes its trajectory memory holds (memory errors only).
-    """
-
-    def __init__(
-        self,
-        message: str,
-        *,
-        pieces: int,
-        max_error: float,
-        bytes_needed: int | None = None,
-        bytes_available: int | None = None,
-    ) -> None:
-        super().__init__(message)
-        self.pieces = pieces
-        self.max_error = max_error
-        self.bytes_needed = bytes_needed
-        self.bytes_available = bytes_available
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InfeasibleError
+from ..errors import InfeasibleError, InfeasibleKind
 from ..problem import Problem
 from ..solution import Certificate
 from ..trajectory import Trajectory
@@ -61,10 +61,11 @@ def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | No
             violation=left,
             solution=traj,
         )
-    for kind, what, limit_name, limit, value, vehicle, when in (
+    limits: tuple[tuple[InfeasibleKind, str, str, float | None, float, int, float], ...] = (
         ("speed", "speed", "v_max", problem.v_max, cert.max_speed, cert.speed_vehicle, cert.speed_time),
         ("accel", "acceleration", "a_max", problem.a_max, cert.max_accel, cert.accel_vehicle, cert.accel_time),
-    ):
+    )
+    for kind, what, limit_name, limit, value, vehicle, when in limits:
         if limit is not None and value > limit:
             return InfeasibleError(
                 f"no certified solution: vehicle {vehicle} reaches {what} {value:.6g} > {limit_name} "

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ..errors import BackendError, FrpqpError, SolverError
+from ..errors import BackendError, BackendFallbackWarning, FrpqpError, SolverError
 from . import available_backends, make_backend
 from .base import QPBackend, SOCBlocks
 
@@ -18,10 +18,6 @@ __all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_na
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 AUTO_MAX_FREE = 300  # free coefficients up to which "auto" may pick DAQP
-
-
-class BackendFallbackWarning(UserWarning):
-    """A QP backend failed mid-iteration and the next installed one took over."""
 
 
 class BackendChain:
