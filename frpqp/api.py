@@ -127,10 +127,12 @@ def solve(
         (``scipy.optimize.linear_sum_assignment``); ``solution.permutation[i]`` is the
         slot of ``final`` that vehicle i goes to, and the solution's problem carries the
         permuted final configuration.
-    method : {"auto", "central", "split"}, default "auto"
+    method : {"auto", "central", "split", "consensus"}, default "auto"
         ``"central"``: one QP over all vehicles per iteration; ``"split"``: one small QP per
-        vehicle; ``"auto"``: central for formation-size groups, split beyond, falling back to
-        central if the split iteration does not certify.
+        vehicle; ``"consensus"``: the central QP by consensus ADMM across the separation rows
+        (batched per-vehicle solves), then a split sweep that keeps every row; ``"auto"``:
+        central for formation-size groups, consensus beyond (split where vehicles have limits,
+        regions or obstacles), falling back to central if that iteration does not certify.
     callback : callable, optional
         ``callback(iteration, trajectory)`` after every QP, e.g. to drive a progress bar.
 

@@ -607,9 +607,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rtol", type=float, default=0.01, help="relative accuracy of --min-time (default 0.01)")
     s.add_argument(
         "--method",
-        choices=("auto", "central", "split"),
+        choices=("auto", "central", "split", "consensus"),
         default="auto",
-        help="one central QP, one QP per vehicle, or auto (central for formations, split beyond)",
+        help="one central QP, one QP per vehicle, the central QP by consensus ADMM, or auto "
+        "(central for formations, consensus beyond)",
     )
     s.add_argument(
         "--assign",

@@ -12,8 +12,9 @@ For ``method="auto"``, ``backend="auto"``:
 2. The group's own attempt: one central QP while the free coefficients fit dense storage
    (:data:`CENTRAL_MAX`), its QPs by the ``"auto"`` QP backend (DAQP while the QP is dense-sized,
    Clarabel beyond: :func:`frpqp.qp.select.auto_backend`, with Clarabel's second opinion on a
-   DAQP failure: :class:`frpqp.qp.auto.AutoBackend`); per-vehicle split QPs beyond, the central
-   QP after them should they not certify.
+   DAQP failure: :class:`frpqp.qp.auto.AutoBackend`); beyond, the consensus step (the central QP
+   by consensus ADMM, :mod:`frpqp.plan.consensus`), or per-vehicle split QPs where vehicles have
+   limits, regions or obstacles; the central QP after them should they not certify.
 3. Before calling a formation-size problem infeasible (separation or iterations), one more
    central solve with Clarabel: an active set's iterates can settle in a corner an interior
    point avoids.
@@ -103,6 +104,12 @@ def _group(problem: Problem, method: str, backend: Any, why: str) -> list[Plan]:
         return [Plan("central", backend, reason)]
     if method != "auto":
         return [Plan(method, backend, why or "asked for")]
+    if not (problem.v_max is not None or problem.a_max is not None or problem.regions or problem.obstacles):
+        # The consensus step reaches the central optimum (measured J / LB 1.2-1.4 on the swarm protocol,
+        # where split QPs give 3-9). Vehicles with rows of their own (limits, regions, obstacles) would
+        # make its vehicle update a QP per ADMM iteration: split QPs for those.
+        consensus = Plan("consensus", backend, why or f"{n_z} free coefficients > {CENTRAL_MAX}: consensus ADMM")
+        return [consensus, Plan("central", backend, "the consensus iteration did not certify")]
     split = Plan(
         "split",
         backend,

@@ -32,6 +32,7 @@ from ..qp import QPBackend
 from ..solution import Attempt, Certificate, Iteration, Solution
 from ..trajectory import Trajectory
 from .central import CentralStep
+from .consensus import ConsensusStep
 from .certificate import Checks, certify, check_all, obstacle_dips, pair_dips, separation_series
 from .culling import near_pairs_of
 from .diagnosis import diagnose
@@ -54,6 +55,7 @@ _STUCK = 5  # iterations at the largest penalty with slacks left before a step t
 
 register_step("central", CentralStep)
 register_step("split", lambda var, backend: SplitStep(var))
+register_step("consensus", lambda var, backend: ConsensusStep(var))
 
 
 @dataclass(frozen=True)
@@ -297,7 +299,8 @@ class _Loop:
             elif ex.checks is not None:
                 # Settled, yet a violation the moving rows do not reach: add static rows there.
                 grow += _refine(rows, problem, ex.checks, traj)
-            elif settled and not screen.feasible:
+            elif (settled or getattr(step, "settles_always", False)) and not screen.feasible:
+                # (A step with settles_always: rows at the violating dips of every infeasible iterate.)
                 grow += _settle(rows, cand, screen, eps)
             if grow:
                 n_old = len(moving)

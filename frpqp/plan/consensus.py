@@ -1,0 +1,440 @@
+"""The consensus step: the central QP by consensus ADMM across the separation rows, then a split sweep.
+
+The central QP (:mod:`frpqp.plan.central`) couples vehicles only through separation rows.
+Row r of pair (i, j) reads ``g_r^T z_i - g_r^T z_j + s_ij >= b_r`` (``g_r = n_r (x) psi(s_r)``, one
+slack per pair at the exact-penalty price ``rho s + rho s^2 / (2 eps)``). Consensus ADMM gives each
+row two scalar copies, ``y_r^i = g_r^T z_i`` and ``y_r^j = -g_r^T z_j``, coupled only by
+``y_r^i + y_r^j + s_ij >= b_r``, each with a scaled dual u (Boyd et al. 2011, section 7; Bento et
+al. 2013). One iteration is
+
+- per vehicle, batched: ``(2 W_i + beta sum_r g_r g_r^T) z_i = beta sum_r (+-g_r) (y_r - u_r)``,
+  a (D (K-3))-square system per vehicle with the same matrix while beta and the rows stay (a
+  vehicle's own speed, acceleration, region and obstacle rows make it a small QP instead, solved
+  by :func:`frpqp.qp.batched.solve_each`);
+- per pair, in closed form: the copies projected onto their rows' half-planes together with the
+  pair's slack (the exact-penalty prox, :func:`slack_prox`: not a cap, so an inconsistent first
+  linearisation keeps its rows at the penalty's price);
+- the duals: ``u += g^T z - y``.
+
+At a fixed point the copies agree, the two duals of a row are equal, and z is the central QP's
+optimum. Duals carry over between SCP iterations keyed by row identity (static row index, or
+constrained pair and moving slot), and beta by residual balancing.
+
+Then one sweep of per-vehicle QPs restores every row whatever the ADMM residual: each row is
+split between its two vehicles at the ADMM point, ``+-g_r^T z_i >= a_r^i + theta_r / 2`` with a
+the ADMM point's values and theta the row's residual there, so the two halves sum to the row. A
+converged ADMM point satisfies its halves with the central multipliers and is the sweep's own
+optimum (the sweep then changes nothing); an unconverged one is moved until its rows hold. The
+certificate keeps the last word.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from ..qp.batched import solve_each
+from .rows import MARGIN, SPREAD, Rows
+from .screening import Screen
+from .variables import Variables
+
+__all__ = ["ConsensusStep", "slack_prox"]
+
+Array = NDArray[Any]  # float arrays, and int index arrays alike
+
+_BALANCE = 10.0  # residual balancing: beta moves when one residual is this many times the other
+_SWEEP_PRICE = 10.0  # a sweep slack costs this many times the pair's: halves give way only where they conflict
+_PASSES = 8  # sweep passes at most (the second and later only for rows still short)
+_SAMPLE_SHORT = 1e-9  # relative to eps: a row this short after a pass counts as kept
+_BETA = 3.0  # the first beta: this many times the cost's curvature over the rows' (measured on the swarm protocol)
+_TOL_STEP = 0.1  # the ADMM's tolerance: this fraction of the last SCP step (relative), ...
+_TOL_MIN = 1e-6  # ... down to this
+_RELAX = 1.6  # over-relaxation factor
+_CHECK = 10  # ADMM iterations between residual checks
+
+
+def _norm(x: Array) -> float:
+    """Euclidean norm without BLAS (whose threads cost more than the sum on a shared machine)."""
+    return float(np.sqrt(np.einsum("i,i->", x, x)))
+
+
+def slack_prox(e: Array, owner: Array, n_owners: int, price: float, quad: float, beta: float) -> Array:
+    """Per owner (pair), the slack s >= 0 minimising ``price s + quad s^2 / 2 + beta / 4 sum_r (e_r - s)_+^2``.
+
+    ``e_r`` is how far row r's two copies fall short of its bound (b_r - v_r^i - v_r^j); a
+    row's copies each move by ``(e_r - s)_+ / 2`` after. The derivative is piecewise linear
+    and increasing in s: with the rows of an owner sorted by e descending, the slack lies on
+    the segment where the k largest are active. Only owners whose rows ask more than the price
+    (most have s = 0) are sorted.
+    """
+    s = np.zeros(n_owners)
+    short = np.bincount(owner, weights=np.maximum(e, 0.0), minlength=n_owners)
+    pos = np.flatnonzero(0.5 * beta * short > price)
+    if not pos.size:
+        return s
+    sel = np.flatnonzero(np.isin(owner, pos) & (e > 0))
+    o, ev = owner[sel], e[sel]
+    order = np.lexsort((-ev, o))
+    o, ev = o[order], ev[order]
+    start = np.searchsorted(o, o, side="left")  # first row of each row's owner
+    k = np.arange(len(o)) - start + 1.0  # rank within the owner
+    csum = np.cumsum(ev)
+    before = np.where(start > 0, csum[np.maximum(start - 1, 0)], 0.0)
+    top = csum - before  # sum of the k largest
+    cand = (0.5 * beta * top - price) / (quad + 0.5 * beta * k)
+    nxt = np.append(ev[1:], 0.0)
+    last = np.append(o[1:] != o[:-1], True)
+    nxt = np.where(last, 0.0, nxt)  # below the owner's smallest positive e: s >= 0 bounds it
+    ok = (cand <= ev * (1.0 + 1e-12)) & (cand >= nxt * (1.0 - 1e-12)) & (cand > 0)
+    s[o[ok]] = cand[ok]
+    return s
+
+
+class ConsensusStep:
+    """The central QP of each iteration by consensus ADMM over the vehicles, then a split sweep.
+
+    Parameters
+    ----------
+    var : Variables
+        The solve's free coefficients.
+    max_iter : int
+        ADMM iterations per QP at most.
+    tol : float
+        Relative primal and dual residual at which the ADMM stops.
+    """
+
+    name = "consensus"
+    spread = SPREAD
+    supports_soc = False  # limits as the vehicles' own polytope rows
+    rejects_steps = True  # as the central QP it solves
+    penalty_factor = 10.0
+    penalty_capped = False
+    settles_always = True  # rows at the violating grid dips of every infeasible iterate, not only settled ones
+
+    def __init__(self, var: Variables, max_iter: int = 200, tol: float = 1e-3) -> None:
+        self.var = var
+        self.max_iter = max_iter
+        self.tol = tol
+        self.relax = _RELAX
+        self.beta_factor = _BETA
+        pr = var.problem
+        self._h = 2.0 * np.repeat(pr.W, var.basis.n_free, axis=1)  # (N, m): the cost's Hessian diagonal
+        self.beta: float | None = None
+        self._z_last: Array | None = None  # the last linearisation point
+        self.admm_point: Array | None = None  # the last ADMM point, before the sweep
+        self._lam_static = np.zeros((0, 2))  # row multipliers kept across iterations, by row identity
+        self._lam_moving = np.zeros((0, 0, 2))
+        self.tols: list[float] = []  # the ADMM tolerance of every solve
+        self.iterations: list[int] = []  # ADMM iterations of every solve
+        self.residuals: list[float] = []  # relative primal residual at the end of every solve
+
+    def reset(self, rows: Rows) -> None:
+        """The rows' pattern changed: nothing to set up again (rows keep their identity)."""
+
+    def observe(self, screen: Screen) -> None:
+        """Nothing to adapt to the grid's view of the iterate."""
+
+    # ---- row identity -----------------------------------------------------------------
+    def _warm_duals(self, rows: Rows) -> Array:
+        """Multipliers (R, 2) of the current rows from the last solve; zero for new rows."""
+        n_static, n_pairs, n_mov = rows.sep.owner.size, len(rows.pairs), rows.n_moving
+        st = np.zeros((n_static, 2))
+        k = min(n_static, len(self._lam_static))
+        st[:k] = self._lam_static[:k]
+        mv = np.zeros((n_pairs, n_mov, 2))
+        if self._lam_moving.shape[1] == n_mov:
+            p = min(n_pairs, len(self._lam_moving))
+            mv[:p] = self._lam_moving[:p]
+        return np.concatenate([st, mv.reshape(-1, 2)])
+
+    def _keep_duals(self, rows: Rows, lam: Array) -> None:
+        n_static = rows.sep.owner.size
+        self._lam_static = lam[:n_static].copy()
+        self._lam_moving = lam[n_static:].reshape(len(rows.pairs), rows.n_moving, 2).copy()
+
+    # ---- the step -----------------------------------------------------------------------
+    def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
+        """Free coefficients (N, D, nz) after ADMM and the sweep, and the largest row violation (the slack)."""
+        var = self.var
+        pr = var.problem
+        N, D, nz = z_lin.shape
+        m = D * nz
+        psi, dbase, d, _ = rows.separation(z_lin, moving)
+        n = rows.normals(d)
+        R = len(n)
+        g = (n[:, :, None] * psi[:, None, :]).reshape(R, m)
+        b = pr.eps * (1.0 + MARGIN) - np.einsum("rd,rd->r", n, dbase)
+        owner = rows.sep.row_pair
+        n_pairs = len(rows.pairs)
+        veh = np.concatenate([rows.sep_I, rows.sep_J])  # copy k < R: vehicle i of row k; k >= R: vehicle j
+        G = np.concatenate([g, -g])  # (2R, m): each copy's row of its own vehicle's coefficients
+        # B (N m, 2R), one vehicle block per column: B^T z gives every copy's value, B w sums per vehicle.
+        Bt = sp.csr_matrix(
+            (G.ravel(), (veh[:, None] * m + np.arange(m)).ravel(), np.arange(0, 2 * R * m + 1, m)),
+            shape=(2 * R, N * m),
+        )
+        B = Bt.T.tocsr()
+        incidence = sp.csr_matrix((np.ones(2 * R), (veh, np.arange(2 * R))), shape=(N, 2 * R))
+        gram = np.asarray(incidence @ (G[:, :, None] * G[:, None, :]).reshape(2 * R, m * m)).reshape(N, m, m)
+        own = self._own_rows(rows, z_lin)
+        # The ADMM asks more as the iteration settles: a residual well below the last step's size, so that
+        # successive iterates (and their dips, where the moving rows go) converge as the central QP's do.
+        tol = self.tol
+        if self._z_last is not None and self._z_last.shape == z_lin.shape:
+            step = _norm((z_lin - self._z_last).ravel()) / max(_norm(z_lin.ravel()), 1e-300)
+            tol = min(tol, max(_TOL_MIN, _TOL_STEP * step))
+        self._z_last = z_lin.copy()
+        self.tols.append(tol)
+        z = self._admm(rows, z_lin, G, B, Bt, gram, b, owner, n_pairs, rho, own, tol)
+        self.admm_point = z
+        z = self._sweep(z, G, Bt, b, veh, owner, n_pairs, rho, own)
+        a = Bt @ z.ravel()
+        short = b - a[:R] - a[R:]
+        slack = float(np.max(short, initial=0.0))
+        if own is not None and own[4].size:
+            ov, oc, ol = own[3], own[4], own[5]
+            slack = max(slack, float(np.max(ol - np.einsum("rk,rk->r", oc, z.reshape(N, m)[ov]), initial=0.0)))
+        # Rows ask eps (1 + MARGIN): a shortfall within half that margin (a compiled solve's last digits,
+        # or what the sweep's passes left) still keeps eps (1 + MARGIN / 2) at the row, and counts as kept.
+        return z, max(slack - 0.5 * MARGIN * pr.eps, 0.0)
+
+    def _own_rows(self, rows: Rows, z_lin: Array) -> tuple[Any, ...] | None:
+        """A vehicle's own rows: limits and regions (two-sided, hard), obstacles (one-sided, soft); None without."""
+        cveh, ccoef, clo, chi = rows.vehicle_rows
+        if rows.n_obstacle_rows:
+            ov, oc, ol = rows.obstacle_rows(z_lin)
+        else:
+            ov, oc, ol = np.empty(0, dtype=np.int64), np.empty((0, ccoef.shape[1])), np.empty(0)
+        if not (cveh.size or ov.size):
+            return None
+        return cveh, ccoef, (clo, chi), ov, oc, ol
+
+    def _admm(
+        self,
+        rows: Rows,
+        z0: Array,
+        G: Array,
+        B: sp.csr_matrix,
+        Bt: sp.csr_matrix,
+        gram: Array,
+        b: Array,
+        owner: Array,
+        n_pairs: int,
+        rho: float,
+        own: tuple[Any, ...] | None,
+        tol: float,
+    ) -> Array:
+        """Consensus ADMM from z0 and the kept duals; the ADMM point z (N, D, nz)."""
+        N, D, nz = z0.shape
+        m = D * nz
+        R = len(b)
+        eps = self.var.problem.eps
+        if self.beta is None:  # the cost's curvature over the rows' curvature
+            per = float(np.mean(np.einsum("rk,rk->r", G, G))) if len(G) else 1.0
+            self.beta = self.beta_factor * float(np.mean(self._h)) / max(per, 1e-300)
+        beta = self.beta
+        lam = self._warm_duals(rows)
+        veh_of = np.concatenate([rows.sep_I, rows.sep_J])
+        u = np.concatenate([lam[:, 0], lam[:, 1]]) / beta
+        z = z0.reshape(N, m).copy()
+        a = Bt @ z.ravel()
+        y = a.copy()
+        H = np.zeros((N, m, m))
+        idx = np.arange(m)
+
+        def factor(beta: float) -> Array:
+            H[:] = beta * gram
+            H[:, idx, idx] += self._h
+            return np.linalg.inv(H)
+
+        Minv = factor(beta)
+        it = 0
+        r_rel = 0.0
+        relax = self.relax
+        for it in range(1, self.max_iter + 1):
+            a_r = relax * a + (1.0 - relax) * y  # over-relaxation (Boyd et al. 2011, 3.4.3)
+            v = a_r + u
+            e = b - v[:R] - v[R:]
+            s = slack_prox(e, owner, n_pairs, rho, rho / eps, beta)
+            shift = 0.5 * np.maximum(e - s[owner], 0.0)
+            y_old = y
+            y = v + np.concatenate([shift, shift])
+            u = v - y  # u + a_r - y
+            rhs = (B @ (beta * (y - u))).reshape(N, m)
+            z = self._vehicle_update(rhs, Minv, H, own) if own is not None else np.einsum("nij,nj->ni", Minv, rhs)
+            a = Bt @ z.ravel()
+            if it % _CHECK == 0 or it == self.max_iter:
+                r_pri = _norm(a - y)
+                r_dual = beta * _norm(B @ (y - y_old))
+                scale_p = max(_norm(a), _norm(y), 1e-300)
+                scale_d = max(beta * _norm(B @ u), 1e-300)
+                r_rel = r_pri / scale_p
+                if r_rel <= tol and r_dual / scale_d <= tol:
+                    break
+                if r_pri / scale_p > _BALANCE * r_dual / scale_d:
+                    beta, u = beta * 2.0, u / 2.0
+                    Minv = factor(beta)
+                elif r_dual / scale_d > _BALANCE * r_pri / scale_p:
+                    beta, u = beta / 2.0, u * 2.0
+                    Minv = factor(beta)
+        self.beta = beta
+        self.iterations.append(it)
+        self.residuals.append(r_rel)
+        self._keep_duals(rows, np.stack([u[:R], u[R:]], axis=1) * beta)
+        self._lam_vehicle = np.bincount(veh_of, weights=np.abs(u) * beta, minlength=N)
+        return z.reshape(z0.shape)
+
+    def _vehicle_update(self, rhs: Array, Minv: Array, H: Array, own: tuple[Any, ...]) -> Array:
+        """The vehicle update with own rows: the batched small QPs of the vehicles that have some."""
+        z = np.einsum("nij,nj->ni", Minv, rhs)
+        cveh, ccoef, (clo, chi), ov, oc, ol = own
+        vehs, A, c, soft = _stack_own(cveh, ccoef, clo, chi, ov, oc, ol)
+        if not vehs.size:
+            return z
+        n_b, _, m = A.shape
+        # Obstacle rows are soft: one slack per vehicle, at a price far above the ADMM's scale.
+        price = 1e6 * float(np.max(np.abs(rhs), initial=1.0))
+        Hb = np.zeros((n_b, m + 1, m + 1))
+        Hb[:, :m, :m] = H[vehs]
+        Hb[:, m, m] = price * 1e-6
+        f = np.concatenate([-rhs[vehs], np.full((n_b, 1), price)], axis=1)
+        Ab = np.concatenate([A, soft[:, :, None]], axis=2)
+        Ab = np.concatenate([Ab, np.zeros((n_b, 1, m + 1))], axis=1)
+        Ab[:, -1, m] = 1.0
+        cb = np.concatenate([c, np.zeros((n_b, 1))], axis=1)
+        x, ok = solve_each(Hb, f, Ab, cb)
+        z[vehs[ok]] = x[ok, :m]
+        return z
+
+    def _sweep(
+        self,
+        z_a: Array,
+        G: Array,
+        Bt: sp.csr_matrix,
+        b: Array,
+        veh: Array,
+        owner: Array,
+        n_pairs: int,
+        rho: float,
+        own: tuple[Any, ...] | None,
+    ) -> Array:
+        """A Jacobi sweep of per-vehicle QPs with every row split at the ADMM point z_a.
+
+        Where a vehicle's halves conflict (it is pushed from two sides; its slack then takes
+        them), its partners take the whole of those rows in a second pass, which re-solves the
+        vehicles of the rows still short only (at most :data:`_PASSES` passes).
+        """
+        N, D, nz = z_a.shape
+        m = D * nz
+        R = len(b)
+        z = z_a.reshape(N, m).copy()
+        todo = np.unique(veh)  # vehicles with rows; those without keep z = 0, their unconstrained optimum
+        z[np.setdiff1d(np.arange(N), todo)] = 0.0
+        a = Bt @ z_a.reshape(-1)
+        weight = np.full(2 * R, 0.5)  # each copy's share of its row's residual
+        for _ in range(_PASSES):
+            theta = b - a[:R] - a[R:]
+            half = a + weight * np.concatenate([theta, theta])  # the two shares sum to b
+            sigma = self._solve_vehicles(z, todo, half, G, veh, rho, own)
+            a = Bt @ z.ravel()
+            short = b - a[:R] - a[R:]
+            bad = short > _SAMPLE_SHORT * self.var.problem.eps
+            if not bad.any():
+                break
+            # Rows still short: the copy whose vehicle kept its slack yields, its partner takes the rest.
+            yielded = sigma[veh] > 0
+            both = np.concatenate([bad, bad])
+            pair_yield = np.concatenate([yielded[R:], yielded[:R]])  # the partner's copy yielded
+            weight = np.where(both & yielded & ~pair_yield, 0.0, np.where(both & pair_yield & ~yielded, 1.0, 0.5))
+            todo = np.unique(np.concatenate([veh[:R][bad], veh[R:][bad]]))
+        return z.reshape(z_a.shape)
+
+    def _solve_vehicles(
+        self, z: Array, todo: Array, half: Array, G: Array, veh: Array, rho: float, own: tuple[Any, ...] | None
+    ) -> Array:
+        """Per-vehicle QPs of the vehicles ``todo`` (in place in z (N, m)); every vehicle's sweep slack (N,)."""
+        N, m = z.shape
+        eps = self.var.problem.eps
+        sel = np.zeros(N, dtype=bool)
+        sel[todo] = True
+        keep = sel[veh]
+        if own is not None:
+            cveh, ccoef, (clo, chi), ov, oc, ol = own
+            ck, ok_ = sel[cveh], sel[ov]
+            cveh, ccoef, clo, chi = cveh[ck], ccoef[ck], clo[ck], chi[ck]
+            ov, oc, ol = ov[ok_], oc[ok_], ol[ok_]
+        else:
+            cveh = ov = np.empty(0, dtype=np.int64)
+            ccoef = oc = np.empty((0, m))
+            clo = chi = ol = np.empty(0)
+        # One-sided rows A x >= c per vehicle: the halves and obstacle rows (soft), limits and regions (hard).
+        rv = np.concatenate([veh[keep], ov])
+        vehs, A, c, soft = _stack_own(
+            np.concatenate([cveh, rv]),
+            np.concatenate([ccoef, G[keep], oc]),
+            np.concatenate([clo, half[keep], ol]),
+            np.concatenate([chi, np.full(len(rv), np.inf)]),
+            np.empty(0, dtype=np.int64),
+            np.empty((0, m)),
+            np.empty(0),
+            soft_two=np.concatenate([np.zeros(len(cveh)), np.ones(len(rv))]),
+        )
+        sigma = np.zeros(N)
+        if not vehs.size:
+            return sigma
+        n_b = len(vehs)
+        # Each vehicle's slack priced well above the sum of its rows' ADMM multipliers, what a converged
+        # ADMM point's halves need (see above): the slack stays zero there, and numbers stay moderate.
+        price = _SWEEP_PRICE * (self._lam_vehicle[vehs] + 1e-3 * rho)
+        Hb = np.zeros((n_b, m + 1, m + 1))
+        Hb[:, np.arange(m), np.arange(m)] = self._h[vehs]
+        Hb[:, m, m] = price / eps
+        f = np.concatenate([np.zeros((n_b, m)), price[:, None]], axis=1)
+        Ab = np.concatenate([A, soft[:, :, None]], axis=2)
+        Ab = np.concatenate([Ab, np.zeros((n_b, 1, m + 1))], axis=1)
+        Ab[:, -1, m] = 1.0
+        cb = np.concatenate([c, np.zeros((n_b, 1))], axis=1)
+        x, ok = solve_each(Hb, f, Ab, cb)
+        z[vehs[ok]] = x[ok, :m]  # a vehicle DAQP fails on keeps its point
+        sigma[vehs[ok]] = x[ok, m]
+        return sigma
+
+
+def _stack_own(
+    cveh: Array,
+    ccoef: Array,
+    clo: Array,
+    chi: Array,
+    ov: Array,
+    oc: Array,
+    ol: Array,
+    soft_two: Array | None = None,
+) -> tuple[Array, Array, Array, Array]:
+    """Rows per vehicle as padded one-sided arrays: vehicles (V,), A (V, r, m), c (V, r), soft (V, r).
+
+    Two-sided rows ``lo <= C z <= hi`` become ``C z >= lo`` and ``-C z >= -hi`` (infinite sides
+    dropped); obstacle rows ``o z >= l`` are soft. Padded rows are ``0 >= -1``.
+    """
+    m = ccoef.shape[1] if ccoef.ndim == 2 else oc.shape[1]
+    st = np.zeros(len(cveh)) if soft_two is None else soft_two
+    lo_ok, hi_ok = np.isfinite(clo), np.isfinite(chi)
+    v = np.concatenate([cveh[lo_ok], cveh[hi_ok], ov])
+    A = np.concatenate([ccoef[lo_ok], -ccoef[hi_ok], oc])
+    c = np.concatenate([clo[lo_ok], -chi[hi_ok], ol])
+    soft = np.concatenate([st[lo_ok], st[hi_ok], np.ones(len(ov))])
+    if not v.size:
+        return np.empty(0, dtype=np.int64), np.empty((0, 0, m)), np.empty((0, 0)), np.empty((0, 0))
+    order = np.argsort(v, kind="stable")
+    v, A, c, soft = v[order], A[order], c[order], soft[order]
+    vehs, start, count = np.unique(v, return_index=True, return_counts=True)
+    slot = np.arange(len(v)) - np.repeat(start, count)
+    k = np.repeat(np.arange(len(vehs)), count)
+    width = int(count.max())
+    Ap = np.zeros((len(vehs), width, m))
+    cp = np.full((len(vehs), width), -1.0)
+    sp_ = np.zeros((len(vehs), width))
+    Ap[k, slot], cp[k, slot], sp_[k, slot] = A, c, soft
+    return vehs, Ap, cp, sp_
