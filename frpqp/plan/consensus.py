@@ -48,10 +48,9 @@ Array = NDArray[Any]  # float arrays, and int index arrays alike
 _BALANCE = 10.0  # residual balancing: beta moves when one residual is this many times the other
 _SWEEP_PRICE = 10.0  # a sweep slack costs this many times the pair's: halves give way only where they conflict
 _PASSES = 8  # sweep passes at most (the second and later only for rows still short)
-_SAMPLE_SHORT = 1e-9  # relative to eps: a row this short after a pass counts as kept
 _BETA = 3.0  # the first beta: this many times the cost's curvature over the rows' (measured on the swarm protocol)
-_TOL_STEP = 0.1  # the ADMM's tolerance: this fraction of the last SCP step (relative), ...
-_TOL_MIN = 1e-6  # ... down to this
+_TOL_RATE = 0.7  # the ADMM's tolerance shrinks by this factor per SCP iteration, ...
+_TOL_MIN = 1e-4  # ... down to this
 _RELAX = 1.6  # over-relaxation factor
 _CHECK = 10  # ADMM iterations between residual checks
 
@@ -180,12 +179,9 @@ class ConsensusStep:
         incidence = sp.csr_matrix((np.ones(2 * R), (veh, np.arange(2 * R))), shape=(N, 2 * R))
         gram = np.asarray(incidence @ (G[:, :, None] * G[:, None, :]).reshape(2 * R, m * m)).reshape(N, m, m)
         own = self._own_rows(rows, z_lin)
-        # The ADMM asks more as the iteration settles: a residual well below the last step's size, so that
-        # successive iterates (and their dips, where the moving rows go) converge as the central QP's do.
-        tol = self.tol
-        if self._z_last is not None and self._z_last.shape == z_lin.shape:
-            step = _norm((z_lin - self._z_last).ravel()) / max(_norm(z_lin.ravel()), 1e-300)
-            tol = min(tol, max(_TOL_MIN, _TOL_STEP * step))
+        # The ADMM asks more as the iteration goes on, so that successive iterates (and their dips, where
+        # the moving rows go) converge as the central QP's do, not within the ADMM's noise.
+        tol = max(min(_TOL_MIN, self.tol), self.tol * _TOL_RATE ** len(self.tols))
         self._z_last = z_lin.copy()
         self.tols.append(tol)
         z = self._admm(rows, z_lin, G, B, Bt, gram, b, owner, n_pairs, rho, own, tol)
@@ -341,7 +337,7 @@ class ConsensusStep:
             sigma = self._solve_vehicles(z, todo, half, G, veh, rho, own)
             a = Bt @ z.ravel()
             short = b - a[:R] - a[R:]
-            bad = short > _SAMPLE_SHORT * self.var.problem.eps
+            bad = short > 0.25 * MARGIN * self.var.problem.eps  # within the margin's rounding (see solve)
             if not bad.any():
                 break
             # Rows still short: the copy whose vehicle kept its slack yields, its partner takes the rest.
