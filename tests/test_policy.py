@@ -23,12 +23,21 @@ def test_auto_small_groups_are_central_then_clarabel_before_a_verdict(pieces):
     assert not plans[1].runs_after("limits") and plans[1].runs_after("max_iter")
 
 
-def test_auto_large_groups_split_then_central():
+def test_auto_large_groups_consensus_then_central():
     problem = _swarm(60)  # 60 x 2 x 3 = 360 free coefficients > CENTRAL_MAX
     assert problem.n_vehicles * problem.dim * (problem.K - 3) > policy.CENTRAL_MAX
     plans = policy.attempts(problem, "auto", "osqp")
-    assert [p.method for p in plans] == ["split", "central"] and plans[0].centralise
+    assert [p.method for p in plans] == ["consensus", "central"]
     assert plans[1].after is None and not plans[1].runs_after("solver")
+
+
+@pytest.mark.parametrize("own", [dict(v_max=50.0), dict(regions=[frpqp.Region(0, [-10.0, -10.0], [500.0, 10.0])])])
+def test_auto_large_groups_with_own_rows_split_then_central(own):
+    from dataclasses import replace
+
+    problem = replace(_swarm(60), **own)
+    plans = [p for p in policy.attempts(problem, "auto", "osqp") if p.backend == "osqp"]
+    assert [p.method for p in plans] == ["split", "central"] and plans[0].centralise
 
 
 def test_limits_try_the_cones_first():
