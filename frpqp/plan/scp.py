@@ -32,8 +32,8 @@ from ..qp import QPBackend
 from ..solution import Attempt, Certificate, Iteration, Solution
 from ..trajectory import Trajectory
 from .central import CentralStep
-from .consensus import ConsensusStep
 from .certificate import Checks, certify, check_all, obstacle_dips, pair_dips, separation_series
+from .consensus import ConsensusStep
 from .culling import near_pairs_of
 from .diagnosis import diagnose
 from .geometry import scaled_series
