@@ -42,6 +42,7 @@ from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 if str(HERE) not in sys.path:
@@ -172,40 +173,6 @@ def warm(backends: Iterable[str]) -> None:
                 pass
 
 
-class _Bar:
-    """A small progress bar on stderr (a line every 5 % when stderr is not a terminal)."""
-
-    def __init__(self, total: int, enable: bool = True) -> None:
-        self.total, self.n, self.enable = total, 0, enable
-        self.t0 = time.perf_counter()
-        self.tty = sys.stderr.isatty()
-        self.last = -1.0
-        self.counts: dict[str, int] = {}
-
-    def update(self, status: str) -> None:
-        self.n += 1
-        self.counts[status] = self.counts.get(status, 0) + 1
-        if not self.enable:
-            return
-        now = time.perf_counter()
-        step = max(1, self.total // 20)
-        if self.tty and now - self.last < 0.2 and self.n < self.total:
-            return
-        if not self.tty and self.n % step and self.n < self.total:
-            return
-        self.last = now
-        el = now - self.t0
-        eta = el / self.n * (self.total - self.n)
-        width = 30
-        fill = int(width * self.n / max(self.total, 1))
-        counts = " ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
-        line = f"corpus [{'#' * fill}{'.' * (width - fill)}] {self.n}/{self.total} {counts} {el:.0f} s, eta {eta:.0f} s"
-        sys.stderr.write(("\r" + line + "\033[K") if self.tty else line + "\n")
-        if self.tty and self.n >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 def _loadavg() -> str:
     try:
         return " ".join(Path("/proc/loadavg").read_text().split()[:3])
@@ -295,7 +262,9 @@ def run_corpus(
     data: dict[str, Any] = {"meta": meta, "instances": info, "records": list(kept)}
 
     jobs = [(inst, b) for inst in instances for b in backends]
-    bar = _Bar(len(jobs), progress)
+    # On a terminal the bar redraws in place; in a log, a line every 30 s.
+    bar = tqdm(total=len(jobs), desc="corpus", disable=not progress, mininterval=0.2 if sys.stderr.isatty() else 30.0)
+    counts: dict[str, int] = {}
     ctx = mp.get_context("fork")
     running: dict[Any, dict[str, Any]] = {}
     nxt = 0
@@ -316,7 +285,9 @@ def run_corpus(
             rec["ratio_lb"] = rec["cost"] / lb
         rec.pop("dense_follows", None)
         data["records"].append(rec)
-        bar.update(rec["status"])
+        counts[rec["status"]] = counts.get(rec["status"], 0) + 1
+        bar.set_postfix_str(" ".join(f"{k} {v}" for k, v in sorted(counts.items())), refresh=False)
+        bar.update()
         if len(data["records"]) % 20 == 0 and path is not None:
             data["meta"]["elapsed"] = time.perf_counter() - started
             _write(path, data)
@@ -375,6 +346,7 @@ def run_corpus(
             else:
                 job["rec"]["dense"] = {"check_error": f"dense check over {dense_limit:g} s"}
             finish(job)
+    bar.close()
     data["meta"]["elapsed"] = time.perf_counter() - started
     data["meta"]["load_at_end"] = _loadavg()
     if path is not None:

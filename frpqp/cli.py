@@ -158,9 +158,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         return _solve_min_time(args, problem)
     if not args.no_unit_check:
         check_units(problem)
-    from .progress import Progress
+    from tqdm import tqdm
 
-    with _stdout_to_stderr(), Progress(args.max_iter, "SCP iterations", enable=_progress(args)) as bar:
+    # No total: a solve stops after a few QPs, far below max_iter.
+    with _stdout_to_stderr(), tqdm(desc="SCP iterations", unit="QP", disable=True if args.no_progress else None) as bar:
         sol = solve_problem(
             problem,
             backend=_backend(args.backend),
@@ -505,11 +506,11 @@ def _export_skybrush(args: argparse.Namespace, is_library: bool) -> int:
 
 def _cmd_paper(args: argparse.Namespace) -> int:
     import numpy as np
+    from tqdm import tqdm
 
     from . import paper
     from .io import dump_library
     from .paper.run import paper_library
-    from .progress import Progress
 
     out = Path(args.output)
     if args.library:
@@ -525,7 +526,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
             f"(eps {paper.eps:g}), {r.iterations} iterations"
         )
     records = []
-    with Progress(len(args.communication), "experiment", enable=_progress(args)) as bar:
+    with tqdm(total=len(args.communication), desc="experiment", disable=True if args.no_progress else None) as bar:
         for communication in args.communication:
             records.append(
                 paper.experiment(seed=args.seed, wind=not args.no_wind, communication=communication, library=lib)

@@ -24,8 +24,9 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_complet
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
+from tqdm import tqdm
+
 from .errors import ClusterError, DaskNotInstalledError, InputError
-from .progress import Progress
 
 __all__ = ["DaskNotInstalledError", "ClusterError", "dask_executor", "executor_for", "map_tasks", "run_as_completed"]
 
@@ -171,7 +172,7 @@ def map_tasks(
         exception re-raised once every other task has been cancelled or finished.
     """
     items: Sequence[T] = list(tasks)
-    with Progress(len(items), desc, enable=progress) as bar:
+    with tqdm(total=len(items), desc=desc, disable=None if progress is None else not progress) as bar:
         if executor is None:
             out = []
             for item in items:

@@ -24,7 +24,6 @@ LAYERS = [
     "problem",
     "trajectory",
     "solution",
-    "progress",
     "executors",
     "units",
     "swarm",

@@ -1,4 +1,3 @@
-import io
 import json
 import os
 import signal
@@ -15,7 +14,6 @@ import frpqp
 from frpqp import paper
 from frpqp.hybrid.library import LibraryError, Reconfiguration, build_library
 from frpqp.io import LibraryFile, library_to_dict, load_library
-from frpqp.progress import Progress
 
 PAIRS = paper.reconfigurations()  # four edges the solver certifies quickly
 KW = dict(T=paper.T, eps=paper.eps, K=paper.K, center=paper.center, regions=[paper.region])
@@ -203,16 +201,13 @@ def test_bad_arguments():
         build_library({"a": [[0.0, 0.0]], "b": [[0.0, 0.0], [1.0, 1.0]]}, workers=1)
 
 
-def test_progress_bar():
-    out = io.StringIO()
-    with Progress(3, "lib", enable=True, stream=out, min_interval=0.0) as bar:
-        for _ in range(3):
-            bar.update()
-    assert "3/3" in out.getvalue() and out.getvalue().endswith("\n")
-    quiet = io.StringIO()
-    with Progress(3, stream=quiet) as bar:  # not a terminal: silent unless forced
-        bar.update(3)
-    assert quiet.getvalue() == ""
+def test_progress_bar_is_tqdm_on_stderr(capsys):
+    # Forced on: tqdm's bar over the edges, on stderr; the default (None) draws only on a terminal.
+    build_library(paper.formation_set(), [("line", "wedge")], workers=1, progress=True, **KW)
+    err = capsys.readouterr().err
+    assert "library: 100%" in err and "1/1" in err
+    build_library(paper.formation_set(), [("line", "wedge")], workers=1, **KW)
+    assert capsys.readouterr().err == ""
 
 
 BOTH_WAYS = [("line", "wedge"), ("wedge", "line"), ("diamond", "rectangle"), ("rectangle", "diamond")]

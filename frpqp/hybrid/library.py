@@ -34,6 +34,7 @@ from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from tqdm import tqdm
 
 from ..api import solve_problem
 from ..basis import from_paper
@@ -42,7 +43,6 @@ from ..executors import run_as_completed
 from ..obstacles import Obstacle, coerce_obstacles, obstacle_to_dict
 from ..plan.certificate import certify
 from ..problem import Problem, Region, positive_scalar
-from ..progress import Progress
 from ..solution import Solution
 from ..trajectory import Trajectory
 from .formations import Formation
@@ -417,7 +417,7 @@ def build_library(
         if store is not None:
             store.save(lib)
 
-    with Progress(len(todo), "library", enable=progress) as bar:
+    with tqdm(total=len(todo), desc="library", disable=None if progress is None else not progress) as bar:
         tasks = [task_of(a, b) for a, b in todo if (a, b) not in mirrored]
         run_as_completed(fn, tasks, record, bar.update, executor, workers)
         for a, b in mirrored:
