@@ -59,6 +59,7 @@ from typing import Any
 import numpy as np
 
 import frpqp
+from frpqp.instances import random_points
 
 __all__ = ["Instance", "CATEGORIES", "corpus", "get", "quick_subset", "unconstrained", "lower_bound"]
 
@@ -147,17 +148,12 @@ def min_distance(*configs: Array) -> float:
 
 
 def scatter(rng: Rng, n: int, d: int, side: float, gap: float) -> Array:
-    """``n`` uniform points in ``[0, side]^d``, none closer than ``gap`` (greedy rejection)."""
-    out = np.empty((0, d))
-    for _ in range(200):
-        cand = rng.uniform(0.0, side, size=(4 * n, d))
-        for c in cand:
-            if out.shape[0] == 0 or np.min(np.sum((out - c) ** 2, axis=1)) >= gap * gap:
-                out = np.vstack([out, c])
-                if out.shape[0] == n:
-                    return out
-        side *= 1.1  # too crowded: widen the box
-    raise RuntimeError("scatter: could not place the points")
+    """``n`` uniform points in ``[0, side]^d``, none closer than ``gap``: :func:`frpqp.instances.random_points`.
+
+    Candidates come 4 n at a time, and the box widens by 10 % after every batch that leaves
+    points missing (200 batches at most), so a crowded draw still succeeds.
+    """
+    return random_points(rng, n, side, gap, dim=d, max_draws=800 * n, batch=4 * n, widen=1.1)
 
 
 def rotation_matrix(rng: Rng, d: int, angle: float | None = None) -> Array:

@@ -73,7 +73,7 @@ def make_problems(spec: dict[str, Any]) -> list[Any]:
         from frpqp import paper
 
         return [paper.problem(a, b) for a, b in paper.reconfigurations()]
-    from frpqp.swarm import protocol_problem
+    from frpqp.instances import protocol_problem
 
     return [protocol_problem(int(spec["n"]), float(spec["rho"]), int(spec.get("seed", 0)))]
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 import sys
 import time
 
+from frpqp.instances import protocol_problem
 from frpqp.plan.assignment import assign_goals
 from frpqp.plan.scp import SCPOptions, run_scp
-from frpqp.swarm import protocol_problem
 
 
 def main(argv: list[str]) -> int:

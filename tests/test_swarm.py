@@ -8,11 +8,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import frpqp
+from frpqp.instances import protocol_problem, random_transition
 from frpqp.plan.certificate import certify as certify_every_pair
 from frpqp.plan.certificate import pair_minima
 from frpqp.plan.culling import all_pairs, near_pairs, swept_boxes
 from frpqp.plan.scp import SCPOptions, run_scp
-from frpqp.swarm import protocol_problem, random_transition
 from frpqp.trajectory import Trajectory
 
 
