@@ -98,12 +98,20 @@ def legendre_affine(series: Array, a: float, b: float) -> Array:
     """
     c = np.asarray(series, dtype=float)
     n = c.shape[-1]
-    nodes, weights = L.leggauss(n)
-    vander = L.legvander(nodes, n - 1)  # (n, n): P_k at the nodes
+    nodes, proj = _gauss_projection(n)
     values = L.legvander(a * nodes + b, n - 1) @ np.moveaxis(c, -1, 0).reshape(n, -1)  # (n, batch)
-    proj = (vander * weights[:, None]).T * ((2.0 * np.arange(n) + 1.0) / 2.0)[:, None]  # (n, n)
     out = (proj @ values).reshape((n,) + c.shape[:-1])
     return np.moveaxis(out, 0, -1)
+
+
+@lru_cache(maxsize=32)
+def _gauss_projection(n: int) -> tuple[Array, Array]:
+    """The n Gauss-Legendre nodes and the matrix (n, n) from values there to Legendre coefficients; read-only."""
+    nodes, weights = L.leggauss(n)
+    proj = (L.legvander(nodes, n - 1) * weights[:, None]).T * ((2.0 * np.arange(n) + 1.0) / 2.0)[:, None]
+    nodes.setflags(write=False)
+    proj.setflags(write=False)
+    return nodes, proj
 
 
 @lru_cache(maxsize=64)

@@ -100,7 +100,7 @@ def replan(
     T: float | None = None,
     obstacles: Any = (),
     deadline: float | None = None,
-    vehicles: Sequence[int] | None = None,
+    vehicles: Sequence[int] | ArrayLike | None = None,
     **solve_keywords: Any,
 ) -> Replan:
     """Replan a plan in flight from the state at its time t.
@@ -254,7 +254,7 @@ def _stop_point(init: Configuration, K: int, T_b: float) -> Array:
     return init.p + init.v * T_b + r3 * T_b**2
 
 
-def _rows(vehicles: Sequence[int] | None, n: int) -> Array:
+def _rows(vehicles: Sequence[int] | ArrayLike | None, n: int) -> Array:
     if vehicles is None:
         return np.arange(n)
     rows = np.asarray(vehicles)

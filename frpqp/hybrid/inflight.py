@@ -1,0 +1,460 @@
+"""A flight that replans: legs flown by tracking vehicles, events on the way, certified replans at a rate.
+
+:func:`simulate_inflight` flies a sequence of plans (the legs: certified solutions in absolute
+coordinates, e.g. the reconfigurations of a formation sequence), holding each formation for
+``hold`` seconds in between: the automaton's keeping and reconfiguration modes, logged as
+switches. Every vehicle tracks its reference (:class:`~frpqp.hybrid.tracking.Tracker`: the
+exact closed loop, wind, sensor noise). Events (:mod:`frpqp.hybrid.events`) happen on the way:
+a keep-out zone appears, a vehicle leaves, a new formation is commanded, a vehicle is off plan.
+
+The simulator replans at ``replan_hz`` from the tracked states (p and v as flown, a as
+commanded) with :func:`frpqp.replan`, at once after an event, and at the start of every leg; a
+replanned or fallback solution becomes the reference from that instant. Every replan is logged
+(time, latency, status, certified minimum separation and clearance, cost), and so are the flown
+minimum separation and clearance to the zones that have appeared. With ``replan=False`` the legs
+are flown as planned, whatever happens (the comparison the benchmark makes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import FrpqpError, InputError
+from ..obstacles import Obstacle
+from ..problem import Configuration
+from ..trajectory import Trajectory
+from .events import FlightEvent, FormationCommanded, OffPlan, VehicleLeaves, ZoneAppears, check_events
+from .replan import replan as _replan
+from .simulator import Event
+from .tracking import Tracker, Wind, WindField, per_vehicle, sensor_noise
+
+__all__ = ["ReplanRecord", "InflightRun", "simulate_inflight"]
+
+Array = NDArray[Any]
+
+
+@dataclass(frozen=True)
+class ReplanRecord:
+    """One replan of a flight.
+
+    Attributes
+    ----------
+    time : float
+        Flight time (s).
+    latency : float
+        Wall time of the replan (s).
+    status : str
+        ``"kept"``, ``"replanned"``, ``"fallback"``, or ``"failed"`` (not even a brake and hold
+        certified, or the state admits no plan; the reference stays).
+    trigger : str
+        ``"rate"``, ``"event"``, ``"off-plan"`` or ``"leg"`` (the start of a leg).
+    min_separation, clearance, cost : float
+        Of the certified solution (nan when failed; clearance inf without zones).
+    reason : str
+        For people.
+    """
+
+    time: float
+    latency: float
+    status: str
+    trigger: str
+    min_separation: float
+    clearance: float
+    cost: float
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class InflightRun:
+    """Result of :func:`simulate_inflight`.
+
+    Attributes
+    ----------
+    t : ndarray, shape (M,)
+    desired, actual : ndarray, shape (M, N, D)
+        Reference and true positions (nan once a vehicle has left).
+    separation : ndarray, shape (M,)
+        Flown minimum separation over the vehicles still there (in the ellipsoid's norm).
+    clearance : ndarray, shape (M,)
+        Flown minimum over vehicles and appeared zones of distance - radius (inf before any zone).
+    replans : list of ReplanRecord
+    log : list of Event
+        Events, switches, replans and incursions, for people.
+    zones : list of (float, Obstacle)
+        The zones that appeared, and when.
+    eps : float
+    incursions : int
+        How many times a vehicle entered a zone that had appeared.
+    tracking_error : float
+        Largest distance of a vehicle from its reference (m).
+    """
+
+    t: Array
+    desired: Array
+    actual: Array
+    separation: Array
+    clearance: Array
+    replans: list[ReplanRecord]
+    log: list[Event]
+    zones: list[tuple[float, Obstacle]]
+    eps: float
+    incursions: int
+    tracking_error: float
+
+    @property
+    def min_separation(self) -> float:
+        """Flown minimum separation over the whole flight."""
+        return float(np.min(self.separation))
+
+    @property
+    def min_clearance(self) -> float:
+        """Flown minimum clearance to the appeared zones (inf without zones)."""
+        return float(np.min(self.clearance))
+
+    @property
+    def tracking_bound(self) -> float:
+        """Twice the largest tracking error: how far below the planned separation two vehicles can fly."""
+        return 2.0 * self.tracking_error
+
+    def latencies(self) -> Array:
+        """Replan latencies (s)."""
+        return np.array([r.latency for r in self.replans])
+
+    def statuses(self) -> dict[str, int]:
+        """How many replans had each status."""
+        out: dict[str, int] = {}
+        for r in self.replans:
+            out[r.status] = out.get(r.status, 0) + 1
+        return out
+
+
+def simulate_inflight(
+    plans: Trajectory | Sequence[Trajectory],
+    events: Sequence[FlightEvent] = (),
+    *,
+    replan_hz: float = 10.0,
+    replan: bool = True,
+    replan_from: str = "measured",
+    deadline: float | None = None,
+    dt: float = 0.02,
+    hold: float = 2.0,
+    omega_n: ArrayLike = 10 * np.pi,
+    eta: ArrayLike = 0.7,
+    a_max: ArrayLike = np.inf,
+    wind: Sequence[Wind] = (),
+    noise: ArrayLike = 0.0,
+    min_time: float | None = None,
+    modes: Sequence[str] | None = None,
+    seed: int | None = 0,
+    **solve_keywords: Any,
+) -> InflightRun:
+    """Fly ``plans`` one after the other, replanning at ``replan_hz`` and after every event.
+
+    Parameters
+    ----------
+    plans : Solution or sequence of Solution
+        The legs, in absolute coordinates, each starting where the one before ends.
+    events : sequence of ZoneAppears, VehicleLeaves, FormationCommanded, OffPlan
+        What happens, at flight times. A formation commanded replaces the current leg's goal
+        and ends the sequence there.
+    replan_hz : float
+        Replans per second during a leg (10 by default).
+    replan : bool
+        False: fly the legs as planned (events still happen; nothing answers them).
+    replan_from : {"measured", "reference"}
+        The state every replan starts from: the flown one (p and v as flown, a as commanded), or
+        the reference's own while every vehicle is within the off-plan tolerance of it (the
+        :class:`OffPlan` event's, 0.1 eps without one) and the flown one once a vehicle is not:
+        the tracking loops absorb small errors, and the rest of the plan is kept. The replans then
+        keep out of the zones grown by the tolerance.
+    deadline : float, optional
+        Seconds per replan (default: one period, ``1 / replan_hz``; ``inf``: none).
+    dt : float
+        Simulation step (s).
+    hold : float
+        Time kept in each formation between legs and after the last (s).
+    omega_n, eta, a_max, wind, noise
+        The vehicles' loops and disturbances (see :class:`~frpqp.hybrid.tracking.Tracker`).
+    min_time : float, optional
+        Shortest time given to reach the goal after a fallback (default half the leg's duration).
+    modes : sequence of str, optional
+        Names of the legs' reconfiguration modes for the log (e.g. ``"reconf:line->diamond"``).
+    seed : int or None
+        Seed of the gusts and the noise.
+    **solve_keywords
+        ``backend``, ``tol``, ``max_iter``, ``method`` for the replans.
+
+    Returns
+    -------
+    InflightRun
+    """
+    legs = [plans] if isinstance(plans, Trajectory) else list(plans)
+    if not legs or not all(isinstance(p, Trajectory) for p in legs):
+        raise InputError("plans: expected a frpqp Solution or a non-empty sequence of them")
+    n, d = legs[0].n_vehicles, legs[0].dim
+    if any((p.n_vehicles, p.dim) != (n, d) for p in legs):
+        raise InputError(f"plans: expected legs of {n} vehicles in {d} axes each")
+    if not replan_hz > 0:
+        raise InputError(f"replan_hz: expected a positive rate, got {replan_hz!r}")
+    if deadline is not None and not (isinstance(deadline, (int, float)) and deadline >= 0):
+        raise InputError(f"deadline: expected seconds >= 0 (or inf), got {deadline!r}")
+    if replan_from not in ("measured", "reference"):
+        raise InputError(f"replan_from: expected 'measured' or 'reference', got {replan_from!r}")
+    if modes is not None and len(modes) != len(legs):
+        raise InputError(f"modes: expected {len(legs)} names (one per leg), got {len(modes)}")
+    flight = _Flight(
+        legs,
+        check_events(events, n, d),
+        replan,
+        1.0 / replan_hz if deadline is None else deadline,
+        hold,
+        min_time,
+        list(modes) if modes is not None else [f"leg {k}" for k in range(len(legs))],
+        solve_keywords,
+        replan_from,
+    )
+    tracker = Tracker(n, dt, omega_n, eta, a_max)
+    rng = np.random.default_rng(seed)
+    winds = WindField(wind, 1, n, d, dt, rng)
+    std = per_vehicle(noise, n, "noise")
+    every = max(1, int(round(1.0 / (replan_hz * dt))))
+    total = sum(p.T for p in legs) + hold * (len(legs) + 1)
+    steps = int(np.ceil(4.0 * total / dt))  # fallbacks and new goals lengthen a flight; this bounds it
+    p = legs[0].position(0.0)[None].copy()
+    v = legs[0].velocity(0.0)[None].copy()
+    rec_t, rec_des, rec_act = [], [], []
+    for k in range(steps + 1):
+        t = k * dt
+        rp, rv, ra = flight.step(k, t, p[0], v[0], k % every == 0)
+        rec_t.append(t)
+        rec_des.append(np.where(flight.alive[:, None], rp, np.nan))
+        rec_act.append(np.where(flight.alive[:, None], p[0], np.nan))
+        if flight.done:
+            break
+        p, v = tracker.step(p, v, (rp[None], rv[None], ra[None]), winds(t), sensor_noise(std, p.shape, rng))
+    actual = np.array(rec_act)
+    desired = np.array(rec_des)
+    sep, clear, inc = _flown(actual, flight.zones, rec_t, flight.ellipsoid)
+    for time_in, who, k_zone in inc:
+        flight.log.append(Event(time_in, 0, "incursion", f"vehicle {who} entered zone {k_zone}", vehicle=who))
+    err = np.linalg.norm(actual - desired, axis=-1)
+    return InflightRun(
+        t=np.array(rec_t),
+        desired=desired,
+        actual=actual,
+        separation=sep,
+        clearance=clear,
+        replans=flight.replans,
+        log=sorted(flight.log, key=lambda e: e.time),
+        zones=flight.zones,
+        eps=legs[0].problem.eps,
+        incursions=len(inc),
+        tracking_error=float(np.nanmax(err)) if np.any(np.isfinite(err)) else 0.0,
+    )
+
+
+class _Flight:
+    """The reference, the legs, the events and the replans between steps of :func:`simulate_inflight`."""
+
+    def __init__(
+        self,
+        legs: list[Trajectory],
+        events: tuple[FlightEvent, ...],
+        replan: bool,
+        deadline: float | None,
+        hold: float,
+        min_time: float | None,
+        modes: list[str],
+        solve_keywords: dict[str, Any],
+        replan_from: str,
+    ) -> None:
+        self.legs, self.events, self.replan_on = legs, list(events), replan
+        self.deadline = None if deadline == np.inf else deadline
+        self.hold, self.min_time, self.modes, self.keywords = hold, min_time, modes, solve_keywords
+        first = legs[0]
+        n = first.n_vehicles
+        self.ellipsoid = first.problem.ellipsoid
+        self.alive = np.ones(n, dtype=bool)
+        self.zones: list[tuple[float, Obstacle]] = []
+        self.from_reference = replan_from == "reference"
+        self.tolerance = 0.1 * first.problem.eps if self.from_reference else np.inf
+        self.replans: list[ReplanRecord] = []
+        self.log: list[Event] = []
+        self.leg = 0
+        self.ref: Trajectory = first
+        self.rows = np.arange(n)
+        self.t0 = 0.0
+        self.goal = first.problem.final
+        self.end = first.T  # flight time by which the goal is due
+        self.on_mission = True  # the reference goes to the goal by the due time
+        self.flying = True  # in a leg (else holding a formation between legs)
+        self.next_leg_at = np.inf
+        self.done = False
+        self.log.append(Event(0.0, 0, "switch", f"-> {modes[0]}", to_mode=modes[0]))
+
+    # ---- the reference -----------------------------------------------------------------------
+    def reference(self, t: float, n: int, p: Array) -> tuple[Array, Array, Array]:
+        """(p, v, a) of every vehicle at t; vehicles not in the reference hold where they are."""
+        rp, rv, ra = p.copy(), np.zeros_like(p), np.zeros_like(p)
+        tau = min(t - self.t0, self.ref.T)
+        rp[self.rows] = self.ref.position(tau)
+        if tau < self.ref.T:
+            rv[self.rows] = self.ref.velocity(tau)
+            ra[self.rows] = self.ref.acceleration(tau)
+        return rp, rv, ra
+
+    def step(self, k: int, t: float, p: Array, v: Array, tick: bool) -> tuple[Array, Array, Array]:
+        """Events, leg changes and replans at t; the reference the vehicles track next."""
+        trigger = ""
+        while self.events and self.events[0].time <= t + 1e-12:
+            if self._apply(self.events.pop(0), t):
+                trigger = "event"
+        rp, rv, ra = self.reference(t, len(p), p)
+        if self.flying and t - self.t0 >= self.ref.T and self.on_mission and t >= self.end - 1e-9:
+            self._arrive(t)
+        if not self.flying and t >= self.next_leg_at:
+            if self.leg + 1 < len(self.legs):
+                self._start_leg(t)
+                trigger = "leg"
+            else:
+                self.done = True
+        if self.replan_on and self.flying:
+            off = bool(np.any((np.linalg.norm(p - rp, axis=-1) > self.tolerance)[self.rows] & self.alive[self.rows]))
+            if not trigger and off:
+                trigger = "off-plan"
+            running = t - self.t0 < self.ref.T * (1.0 - 1e-6)  # (its very end is its goal: nothing to replan)
+            if not trigger and tick and (running or not self.on_mission):
+                trigger = "rate"
+            if trigger:
+                measured = off or not self.from_reference
+                self._replan(t, p if measured else rp, v if measured else rv, ra, trigger)
+                rp, rv, ra = self.reference(t, len(p), p)
+        return rp, rv, ra
+
+    # ---- events ------------------------------------------------------------------------------
+    def _apply(self, e: FlightEvent, t: float) -> bool:
+        """Apply an event; True when it calls for a replan."""
+        self.log.append(Event(t, 0, "event", e.describe()))
+        if isinstance(e, ZoneAppears):
+            self.zones.append((t, e.obstacle))
+            return True
+        if isinstance(e, VehicleLeaves):
+            self.alive[e.vehicle] = False
+            return True
+        if isinstance(e, OffPlan):
+            self.tolerance = e.tolerance
+            return False
+        assert isinstance(e, FormationCommanded)
+        if not self.replan_on:
+            self.log.append(Event(t, 0, "event", "formation commanded: ignored (replanning off)"))
+            return False
+        left = self.end - t if self.flying else self.ref.T
+        self.goal = Configuration(e.final)
+        self.end = t + (e.T if e.T is not None else max(left, self._min_time()))
+        self.on_mission = False
+        self.legs = self.legs[: self.leg + 1]  # the sequence ends with the new formation
+        if not self.flying:
+            self.flying = True
+            self.log.append(Event(t, 0, "switch", f"-> reconf to {e.name or 'new formation'}"))
+        return True
+
+    def _min_time(self) -> float:
+        return self.min_time if self.min_time is not None else 0.5 * self.legs[self.leg].T
+
+    # ---- legs --------------------------------------------------------------------------------
+    def _arrive(self, t: float) -> None:
+        self.flying = False
+        self.next_leg_at = t + self.hold
+        name = self.modes[self.leg]
+        target = name.split("->")[-1] if "->" in name else "goal"
+        self.log.append(Event(t, 0, "switch", f"{name} -> keep:{target}", from_mode=name, to_mode=f"keep:{target}"))
+
+    def _start_leg(self, t: float) -> None:
+        self.leg += 1
+        leg = self.legs[self.leg]
+        self.ref, self.rows, self.t0 = leg, np.arange(leg.n_vehicles), t
+        self.goal, self.end, self.on_mission, self.flying = leg.problem.final, t + leg.T, True, True
+        self.log.append(Event(t, 0, "switch", f"-> {self.modes[self.leg]}", to_mode=self.modes[self.leg]))
+
+    # ---- replans -----------------------------------------------------------------------------
+    def _replan(self, t: float, p: Array, v: Array, a: Array, trigger: str) -> None:
+        keep = np.flatnonzero(self.alive[self.rows])
+        ids = self.rows[keep]
+        tau = min(t - self.t0, self.ref.T)
+        state = Configuration(p[ids], v[ids], a[ids])
+        known = self.ref.problem.obstacles
+        # From the reference, a vehicle may be up to the tolerance off it: the zones grow by that much.
+        pad = self.tolerance if self.from_reference else 0.0
+        zones = [replace(z, radius=z.radius + pad) for _, z in self.zones]
+        new = [z for z in zones if not any(z == o for o in known)]
+        extra: dict[str, Any] = {}
+        if not self.on_mission:
+            extra = {"final": Configuration(*(np.asarray(x)[ids] for x in (self.goal.p, self.goal.v, self.goal.a)))}
+            extra["T"] = max(self.end - t, self._min_time())
+        try:
+            r = _replan(
+                self.ref, tau, state, obstacles=new, deadline=self.deadline, vehicles=keep, **extra, **self.keywords
+            )
+        except FrpqpError as exc:
+            self.replans.append(ReplanRecord(t, 0.0, "failed", trigger, np.nan, np.nan, np.nan, str(exc)))
+            self.log.append(Event(t, 0, "replan", f"replan failed ({trigger}): {exc}"))
+            return
+        cert = r.solution.certificate
+        rec = ReplanRecord(
+            t, r.solve_time, r.status, trigger, cert.min_separation, cert.obstacle_clearance, r.cost, r.reason
+        )
+        self.replans.append(rec)
+        if r.status != "kept" or trigger != "rate":
+            self.log.append(Event(t, 0, "replan", f"{r.status} ({trigger}, {1e3 * r.solve_time:.1f} ms): {r.reason}"))
+        self.ref, self.rows, self.t0 = r.solution, ids, t
+        if r.status == "fallback":
+            self.on_mission = False
+        else:
+            self.end = max(self.end, t + r.solution.T)
+            self.on_mission = True
+            self.goal = Configuration(
+                *(np.where(self.alive[:, None], _full(x, ids, len(self.alive)), 0.0) for x in _ends(r.solution))
+            )
+
+
+def _ends(sol: Trajectory) -> tuple[Array, Array, Array]:
+    f = sol.problem.final
+    return f.p, f.v, f.a
+
+
+def _full(x: Array, ids: Array, n: int) -> Array:
+    out = np.zeros((n,) + np.shape(x)[1:])
+    out[ids] = x
+    return out
+
+
+def _flown(
+    actual: Array, zones: list[tuple[float, Obstacle]], t: list[float], ellipsoid: tuple[float, ...] | None
+) -> tuple[Array, Array, list[tuple[float, int, int]]]:
+    """Flown minimum separation and clearance per step, and the incursions (time, vehicle, zone)."""
+    m, n, _ = actual.shape
+    x = actual if ellipsoid is None else actual / np.asarray(ellipsoid)
+    iu, ju = np.triu_indices(n, 1)
+    sep = np.full(m, np.inf)
+    if iu.size:
+        dist = np.linalg.norm(x[:, iu] - x[:, ju], axis=-1)
+        sep = np.nanmin(np.where(np.isnan(dist), np.inf, dist), axis=1)
+    clear = np.full(m, np.inf)
+    inc: list[tuple[float, int, int]] = []
+    times = np.asarray(t)
+    for k, (t_zone, zone) in enumerate(zones):
+        c = zone.distance(actual.reshape(-1, actual.shape[-1])).reshape(m, n) - zone.radius
+        c = np.where(np.isnan(c) | (times[:, None] < t_zone), np.inf, c)
+        clear = np.minimum(clear, c.min(axis=1))
+        inside = c < 0
+        entered = inside[1:] & ~inside[:-1]
+        for step, who in zip(*np.nonzero(entered), strict=True):
+            inc.append((float(times[step + 1]), int(who), k))
+        for who in np.flatnonzero(inside[0]):
+            inc.append((float(times[0]), int(who), k))
+    return sep, clear, inc

@@ -1,0 +1,112 @@
+"""Flights that replan: pop-up zones avoided (entered without replanning), vehicles that leave, new goals, off plan."""
+
+import numpy as np
+import pytest
+
+import frpqp
+from frpqp.errors import InputError
+from frpqp.hybrid.events import FormationCommanded, OffPlan, VehicleLeaves, ZoneAppears, check_events
+from frpqp.hybrid.inflight import simulate_inflight
+from frpqp.hybrid.tracking import Wind
+
+NO_DEADLINE = float("inf")  # tests do not depend on the machine's speed: no replan is cut short
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return frpqp.solve_problem(frpqp.paper.problem("line", "diamond"))
+
+
+@pytest.fixture(scope="module")
+def zone(plan):
+    return frpqp.Cylinder(plan.position(18.0)[1], 1.5)
+
+
+def test_pop_up_zone_avoided_with_replanning_entered_without(plan, zone):
+    events = [ZoneAppears(8.0, zone)]
+    flown = simulate_inflight(plan, events, deadline=NO_DEADLINE, dt=0.05, replan_hz=5)
+    blind = simulate_inflight(plan, events, replan=False, dt=0.05)
+    assert flown.incursions == 0
+    assert flown.min_clearance >= 0
+    assert blind.incursions >= 1
+    assert blind.min_clearance < -1.0  # straight through it
+    statuses = flown.statuses()
+    assert set(statuses) <= {"kept", "replanned", "fallback"}
+    assert statuses.get("replanned", 0) >= 1  # the zone was answered
+    first = next(r for r in flown.replans if r.time >= 8.0)
+    assert first.trigger == "event" and first.status == "replanned" and first.clearance >= 0
+    assert flown.min_separation >= flown.eps - flown.tracking_bound
+    # the flight ends where the plan does
+    assert np.max(np.abs(flown.actual[-1] - plan.problem.final.p)) < 0.05
+    kinds = {e.kind for e in flown.log}
+    assert {"event", "replan", "switch"} <= kinds
+    assert any(e.kind == "incursion" for e in blind.log)
+
+
+def test_replans_at_the_rate_from_the_tracked_states(plan):
+    run = simulate_inflight(plan, [], deadline=NO_DEADLINE, dt=0.02, replan_hz=10, hold=0.0)
+    times = np.array([r.time for r in run.replans])
+    assert np.allclose(np.diff(times), 0.1)  # every 0.1 s while the plan runs
+    assert times[-1] < plan.T and times[-1] > plan.T - 0.2
+    assert all(r.status == "kept" for r in run.replans)  # perfect tracking: nothing to change
+    assert all(np.isfinite(r.latency) and r.latency > 0 for r in run.replans)
+    assert all(r.min_separation >= plan.problem.eps for r in run.replans)
+
+
+def test_a_vehicle_leaves(plan):
+    run = simulate_inflight(plan, [VehicleLeaves(10.0, 2)], deadline=NO_DEADLINE, dt=0.05, replan_hz=5)
+    after = run.t > 10.0
+    assert np.all(np.isnan(run.actual[after, 2]))
+    assert np.all(np.isfinite(run.actual[after][:, [0, 1, 3]]))
+    assert np.max(np.abs(run.actual[-1, [0, 1, 3]] - plan.problem.final.p[[0, 1, 3]])) < 0.05
+    assert set(run.statuses()) <= {"kept", "replanned"}
+
+
+def test_new_formation_commanded_mid_reconfiguration(plan):
+    wedge = frpqp.paper.formation_set()["wedge"].offsets + np.asarray(frpqp.paper.center)
+    run = simulate_inflight(
+        plan, [FormationCommanded(12.0, wedge, T=20.0, name="wedge")], deadline=NO_DEADLINE, dt=0.05, replan_hz=5
+    )
+    assert np.max(np.abs(run.actual[-1] - wedge)) < 0.05
+    assert run.t[-1] >= 12.0 + 20.0
+    first = next(r for r in run.replans if r.time >= 12.0)
+    assert first.status == "replanned" and first.trigger == "event"
+    assert run.min_separation >= run.eps - run.tracking_bound
+
+
+def test_off_plan_vehicle_triggers_a_replan_from_its_state(plan):
+    gust = [Wind((0,), np.array([0.3, -0.2]), start=5.0, stop=9.0)]
+    omega = np.full(4, 10 * np.pi)
+    omega[0] = 1.0  # the real helicopter's slow loop
+    run = simulate_inflight(
+        plan,
+        [OffPlan(0.3)],
+        replan_from="reference",
+        wind=gust,
+        omega_n=omega,
+        deadline=NO_DEADLINE,
+        dt=0.05,
+        replan_hz=5,
+    )
+    off = [r for r in run.replans if r.trigger == "off-plan"]
+    assert off and all(r.status in ("replanned", "kept", "fallback") for r in off)
+    assert off[0].time > 5.0
+    assert run.min_separation >= run.eps - run.tracking_bound
+
+
+def test_bad_input(plan, zone):
+    with pytest.raises(InputError, match="replan_hz"):
+        simulate_inflight(plan, replan_hz=0)
+    with pytest.raises(InputError, match="replan_from"):
+        simulate_inflight(plan, replan_from="guess")
+    with pytest.raises(InputError, match=r"events\[0\]: expected a ZoneAppears"):
+        check_events(["zone"], 4, 2)
+    with pytest.raises(InputError, match=r"events\[0\]: vehicle: expected an index"):
+        check_events([VehicleLeaves(1.0, 7)], 4, 2)
+    with pytest.raises(InputError, match=r"events\[0\]: final: expected shape"):
+        check_events([FormationCommanded(1.0, np.zeros((3, 2)))], 4, 2)
+    with pytest.raises(InputError, match="time: expected seconds"):
+        ZoneAppears(-1.0, zone)
+    with pytest.raises(InputError, match="tolerance"):
+        OffPlan(0.0)
+    assert [e.time for e in check_events([ZoneAppears(5.0, zone), VehicleLeaves(1.0, 0)], 4, 2)] == [1.0, 5.0]
