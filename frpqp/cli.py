@@ -318,6 +318,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for key in ("center", "v_max", "a_max", "radius"):
         if getattr(args, key) is not None:
             options[key] = getattr(args, key)
+    if args.event or args.events or args.replan_hz is not None or args.no_replan:
+        return _simulate_inflight(args, lib, seeds, winds)
     with executor_for(args.scheduler, args.workers, args.scheduler_timeout) as ex:
         runs = simulate_batch(lib, args.sequence, seeds, executor=ex, progress=_progress(args), wind=winds, **options)
     for r in runs:
@@ -339,6 +341,115 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         _note(f"wrote {args.output}")
     return EXIT_OK if all(r.status == "completed" for r in runs) else EXIT_INFEASIBLE
+
+
+def _parse_event(spec: str, lib: Any, center: Any) -> Any:
+    """One ``--event``: zone:T:X,Y[,Z]:R, cylinder:T:X,Y:R, leave:T:I, formation:T:NAME[:WITHIN], off-plan:TOL[:T]."""
+    import numpy as np
+
+    from .hybrid.events import FormationCommanded, OffPlan, VehicleLeaves, ZoneAppears
+    from .obstacles import Cylinder, Sphere
+
+    parts = spec.split(":")
+    kind, rest = parts[0], parts[1:]
+    forms = {"zone": 3, "cylinder": 3, "leave": 2, "formation": (2, 3), "off-plan": (1, 2)}
+    want = forms.get(kind)
+    counts = want if isinstance(want, tuple) else (want,)
+    if want is None or len(rest) not in counts:
+        raise InputError(
+            f"--event: {spec!r} is not zone:TIME:X,Y[,Z]:RADIUS, cylinder:TIME:X,Y:RADIUS, leave:TIME:VEHICLE, "
+            "formation:TIME:NAME[:WITHIN] or off-plan:TOLERANCE[:TIME]"
+        )
+    try:
+        if kind in ("zone", "cylinder"):
+            xyz = [float(x) for x in rest[1].split(",")]
+            shape = Sphere if kind == "zone" else Cylinder
+            return ZoneAppears(float(rest[0]), shape(np.asarray(xyz), float(rest[2])))
+        if kind == "leave":
+            return VehicleLeaves(float(rest[0]), int(rest[1]))
+        if kind == "formation":
+            if rest[1] not in lib.formations:
+                raise InputError(f"unknown formation {rest[1]!r}; the library has {list(lib.formations)}")
+            final = lib.formations[rest[1]].offsets + center
+            return FormationCommanded(float(rest[0]), final, float(rest[2]) if len(rest) > 2 else None, rest[1])
+        return OffPlan(float(rest[0]), float(rest[1]) if len(rest) > 1 else 0.0)
+    except ValueError as exc:  # InputError included: the message names the field
+        raise InputError(f"--event {spec!r}: {exc}") from None
+
+
+def _simulate_inflight(args: argparse.Namespace, lib: Any, seeds: list[int], winds: list[Any]) -> int:
+    """``frpqp simulate`` with events or ``--replan-hz``: the flight replans in the air."""
+    import numpy as np
+
+    from .hybrid.inflight import simulate_inflight
+    from .hybrid.legs import library_legs
+    from .io import encode_number, load_events, write_json_atomic
+
+    if args.communication != "sync":
+        raise InputError("--communication: a flight that replans is synchronous (one ground station replans)")
+    if args.replan_hz is not None and not args.replan_hz > 0:
+        raise InputError(f"--replan-hz: expected a positive rate, got {args.replan_hz:g}")
+    legs, modes = library_legs(lib, args.sequence, center=args.center, v_max=args.v_max, a_max=args.a_max)
+    center = legs[0].problem.initial.p[0] - lib.formations[args.sequence[0]].offsets[0]
+    events = [_parse_event(spec, lib, center) for spec in args.event or ()]
+    for path in args.events or ():
+        events += load_events(path)
+    failed = False
+    runs = []
+    for seed in seeds:
+        run = simulate_inflight(
+            legs,
+            events,
+            replan_hz=10.0 if args.replan_hz is None else args.replan_hz,
+            replan=not args.no_replan,
+            replan_from=args.replan_from,
+            deadline=args.deadline,
+            dt=args.dt,
+            hold=args.hold,
+            wind=winds,
+            noise=args.noise,
+            modes=modes,
+            seed=seed,
+        )
+        lat = 1e3 * run.latencies()
+        stat = ", ".join(f"{n} {k}" for k, n in sorted(run.statuses().items()))
+        times = (
+            f"latency median {np.median(lat):.1f} / p99 {np.percentile(lat, 99):.1f} / max {lat.max():.1f} ms"
+            if lat.size
+            else "no replans"
+        )
+        _note(
+            f"seed {seed}: {len(run.replans)} replans ({stat or 'none'}), {times}; flown min separation "
+            f"{run.min_separation:.4g} m (eps {run.eps:g}), min clearance {run.min_clearance:.4g} m, "
+            f"{run.incursions} incursions"
+        )
+        failed |= run.incursions > 0 or "failed" in run.statuses()
+        runs.append(
+            {
+                "seed": seed,
+                "min_separation": encode_number(run.min_separation),
+                "min_clearance": encode_number(run.min_clearance),
+                "incursions": run.incursions,
+                "tracking_error": run.tracking_error,
+                "replans": [
+                    {
+                        "time": r.time,
+                        "latency": r.latency,
+                        "status": r.status,
+                        "trigger": r.trigger,
+                        "min_separation": encode_number(r.min_separation),
+                        "clearance": encode_number(r.clearance),
+                        "cost": encode_number(r.cost),
+                    }
+                    for r in run.replans
+                ],
+            }
+        )
+    if args.output:
+        doc = {"format": "frpqp.inflight", "version": 1, "library": str(args.library), "sequence": list(args.sequence)}
+        write_json_atomic({**doc, "runs": runs}, args.output)
+        _note(f"wrote {args.output}")
+    return EXIT_INFEASIBLE if failed else EXIT_OK
 
 
 _PLOTS = ("paths", "separation", "limits", "animation", "html")
@@ -708,7 +819,9 @@ def build_parser() -> argparse.ArgumentParser:
             "--wind-vehicles 0\n"
             "  frpqp simulate library.json --sequence line diamond --communication async --loss 0.3 "
             "--runs 16 --workers 4 -o runs.json\n"
-            "  frpqp simulate library.json --sequence line diamond --seeds 3 7 --scheduler tcp://head:8786"
+            "  frpqp simulate library.json --sequence line diamond --seeds 3 7 --scheduler tcp://head:8786\n"
+            "  frpqp simulate library.json --sequence line diamond wedge --event cylinder:10:60,62:2 "
+            "--event leave:70:2 --replan-hz 10 -o replans.json"
         ),
     )
     sim.add_argument("library", metavar="LIB.json")
@@ -738,6 +851,20 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="seconds to wait for the scheduler (default 10)",
     )
+    sim.add_argument(
+        "--event",
+        action="append",
+        metavar="SPEC",
+        help="an event of a flight that replans (repeatable): zone:TIME:X,Y[,Z]:RADIUS (a sphere), "
+        "cylinder:TIME:X,Y:RADIUS, leave:TIME:VEHICLE, formation:TIME:NAME[:WITHIN], off-plan:TOLERANCE[:TIME]",
+    )
+    sim.add_argument("--events", action="append", metavar="EVENTS.json", help="an events document (repeatable)")
+    sim.add_argument(
+        "--replan-hz", type=float, default=None, help="replan in flight at this rate (default 10 with events)"
+    )
+    sim.add_argument("--replan-from", choices=("measured", "reference"), default="measured", help="replans start from")
+    sim.add_argument("--deadline", type=float, default=None, help="seconds per replan (default one period)")
+    sim.add_argument("--no-replan", action="store_true", help="fly the legs as planned whatever happens")
     sim.add_argument("-o", "--output", metavar="RUNS.json", help="write the run summaries (JSON)")
     sim.set_defaults(run=_cmd_simulate)
 

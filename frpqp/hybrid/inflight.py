@@ -332,7 +332,7 @@ class _Flight:
                 trigger = "rate"
             if trigger:
                 measured = off or not self.from_reference
-                self._replan(t, p if measured else rp, v if measured else rv, ra, trigger)
+                self._replan(t, (p, v) if measured else (rp, rv), (rp, rv), ra, trigger)
                 rp, rv, ra = self.reference(t, len(p), p)
         return rp, rv, ra
 
@@ -382,11 +382,10 @@ class _Flight:
         self.log.append(Event(t, 0, "switch", f"-> {self.modes[self.leg]}", to_mode=self.modes[self.leg]))
 
     # ---- replans -----------------------------------------------------------------------------
-    def _replan(self, t: float, p: Array, v: Array, a: Array, trigger: str) -> None:
+    def _replan(self, t: float, flown: tuple[Array, Array], ref: tuple[Array, Array], a: Array, trigger: str) -> None:
         keep = np.flatnonzero(self.alive[self.rows])
         ids = self.rows[keep]
         tau = min(t - self.t0, self.ref.T)
-        state = Configuration(p[ids], v[ids], a[ids])
         known = self.ref.problem.obstacles
         # From the reference, a vehicle may be up to the tolerance off it: the zones grow by that much.
         pad = self.tolerance if self.from_reference else 0.0
@@ -396,14 +395,25 @@ class _Flight:
         if not self.on_mission:
             extra = {"final": Configuration(*(np.asarray(x)[ids] for x in (self.goal.p, self.goal.v, self.goal.a)))}
             extra["T"] = max(self.end - t, self._min_time())
-        try:
-            r = _replan(
-                self.ref, tau, state, obstacles=new, deadline=self.deadline, vehicles=keep, **extra, **self.keywords
-            )
-        except FrpqpError as exc:
-            self.replans.append(ReplanRecord(t, 0.0, "failed", trigger, np.nan, np.nan, np.nan, str(exc)))
-            self.log.append(Event(t, 0, "replan", f"replan failed ({trigger}): {exc}"))
+        r = None
+        why = ""
+        # From the flown state; should that admit no plan (vehicles a hair closer than eps, inside a
+        # zone), from the reference's, which the tracking loops are bringing the vehicles back to.
+        for p, v in (flown, ref) if flown[0] is not ref[0] else (ref,):
+            try:
+                state = Configuration(p[ids], v[ids], a[ids])
+                r = _replan(
+                    self.ref, tau, state, obstacles=new, deadline=self.deadline, vehicles=keep, **extra, **self.keywords
+                )
+                break
+            except FrpqpError as exc:
+                why += ("; from the reference: " if why else "") + str(exc)
+        if r is None:
+            self.replans.append(ReplanRecord(t, 0.0, "failed", trigger, np.nan, np.nan, np.nan, why))
+            self.log.append(Event(t, 0, "replan", f"replan failed ({trigger}): {why}"))
             return
+        if why:
+            r = replace(r, reason=f"{r.reason} (from the reference; the flown state: {why})")
         cert = r.solution.certificate
         rec = ReplanRecord(
             t, r.solve_time, r.status, trigger, cert.min_separation, cert.obstacle_clearance, r.cost, r.reason

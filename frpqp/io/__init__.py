@@ -61,7 +61,8 @@ document (:func:`~frpqp.io.document.encode_number`); non-finite history entries 
 ``null``. The library document is described in :mod:`frpqp.io.library`.
 
 Modules: :mod:`~frpqp.io.document` (reading, the validator, the atomic writer),
-:mod:`~frpqp.io.problems`, :mod:`~frpqp.io.solution`, :mod:`~frpqp.io.library`;
+:mod:`~frpqp.io.problems`, :mod:`~frpqp.io.solution`, :mod:`~frpqp.io.library`,
+:mod:`~frpqp.io.events` (what happens in a flight that replans);
 the exports a fleet flies: :mod:`~frpqp.io.crazyswarm` (with :mod:`~frpqp.io.pieces`,
 :mod:`~frpqp.io.sequence`, :mod:`~frpqp.io.memory`), :mod:`~frpqp.io.skybrush` (Skybrush
 shows) and :mod:`~frpqp.io.samples`.
@@ -79,6 +80,7 @@ from .document import (
     write_json_atomic,
     write_text_atomic,
 )
+from .events import dump_events, events_from_dict, events_to_dict, load_events
 from .library import (
     LibraryDocumentError,
     LibraryFile,
@@ -126,6 +128,10 @@ __all__ = [
     "dump_solution",
     "solution_to_dict",
     "solution_from_dict",
+    "load_events",
+    "dump_events",
+    "events_to_dict",
+    "events_from_dict",
     "load_library",
     "dump_library",
     "library_to_dict",

@@ -18,7 +18,10 @@ from numpy.typing import NDArray
 from ..errors import InputError
 from ..hybrid.automaton import HybridAutomaton
 from ..hybrid.controller import ReferenceTable, time_scale
+from ..hybrid.events import FlightEvent
 from ..hybrid.graph import FormationGraph
+from ..hybrid.inflight import InflightRun, simulate_inflight
+from ..hybrid.legs import library_legs
 from ..hybrid.library import Library, build_library
 from ..hybrid.simulator import Event, HybridRun, simulate
 from ..hybrid.tracking import Wind
@@ -114,8 +117,18 @@ def experiment(
     loss: float = 0.2,
     timeout: float = 30.0,
     noise: float = 0.02,
-) -> ExperimentRecord:
+    events: list[FlightEvent] | None = None,
+    replan_hz: float | None = None,
+    replan: bool = True,
+    replan_from: str = "measured",
+    deadline: float | None = None,
+) -> ExperimentRecord | InflightRun:
     """Run the paper's four reconfigurations with UAV1 in wind and UAV2-4 virtual.
+
+    With ``events`` or ``replan_hz``, the flight replans in the air
+    (:func:`frpqp.hybrid.inflight.simulate_inflight`): the four reconfigurations are its legs
+    (shifted by the center, time-scaled to the limits), replanned at ``replan_hz`` (10 by default)
+    and after every event, and the result is an :class:`~frpqp.hybrid.inflight.InflightRun`.
 
     Parameters
     ----------
@@ -139,14 +152,24 @@ def experiment(
         See :func:`frpqp.hybrid.simulator.simulate`.
     noise : float
         Standard deviation of UAV1's position and velocity sensors (m, m/s).
+    events : list of ZoneAppears, VehicleLeaves, FormationCommanded, OffPlan, optional
+        What happens in flight (:mod:`frpqp.hybrid.events`).
+    replan_hz, replan, replan_from, deadline
+        See :func:`frpqp.hybrid.inflight.simulate_inflight`.
 
     Returns
     -------
-    ExperimentRecord
+    ExperimentRecord, or InflightRun with events or replan_hz
     """
     if communication not in ("sync", "async"):
         raise InputError(f"communication: expected 'sync' or 'async', got {communication!r}")
     lib = paper_library() if library is None else library
+    if winds is None:
+        winds = [Wind((0,), np.array([0.15, -0.1]), gust=0.2, gust_time=3.0)] if wind else []
+    if events is not None or replan_hz is not None:
+        return _inflight(
+            lib, winds, events or [], replan_hz or 10.0, replan, replan_from, deadline, dt, hold, noise, seed
+        )
     graph = FormationGraph(lib)
     start = paper.sequence[0]
     steps = graph.plan(start, paper.sequence[1:])
@@ -159,14 +182,7 @@ def experiment(
     coeffs += [lib.entries[e].pos_coeffs for e in edges]
     durations = [0.0] * len(names) + [lib.entries[e].T for e in edges]
     table = ReferenceTable(coeffs, durations, [1.0] * len(names) + [taus[e] for e in edges])
-    if winds is None:
-        winds = [Wind((0,), np.array([0.15, -0.1]), gust=0.2, gust_time=3.0)] if wind else []
-    omega = np.full(n, paper.omega_n)
-    omega[0] = REAL_OMEGA_N
-    noise_std = np.zeros(n)
-    noise_std[0] = noise
-    a_limit = np.full(n, np.inf)
-    a_limit[0] = 4.0 * paper.a_max  # the real vehicle's actuators; the virtual ones have none
+    omega, noise_std, a_limit = _vehicles(n, noise)
     run: HybridRun = simulate(
         automaton,
         table,
@@ -199,4 +215,50 @@ def experiment(
         library=lib,
         automaton=automaton,
         communication=communication,
+    )
+
+
+def _vehicles(n: int, noise: float) -> tuple[Array, Array, Array]:
+    """UAV1's slow loop, sensor noise and actuator limit; the virtual vehicles' paper gains."""
+    omega = np.full(n, paper.omega_n)
+    omega[0] = REAL_OMEGA_N
+    noise_std = np.zeros(n)
+    noise_std[0] = noise
+    a_limit = np.full(n, np.inf)
+    a_limit[0] = 4.0 * paper.a_max  # the real vehicle's actuators; the virtual ones have none
+    return omega, noise_std, a_limit
+
+
+def _inflight(
+    lib: Library,
+    winds: list[Wind],
+    events: list[FlightEvent],
+    replan_hz: float,
+    replan: bool,
+    replan_from: str,
+    deadline: float | None,
+    dt: float,
+    hold: float,
+    noise: float,
+    seed: int,
+) -> InflightRun:
+    """The experiment flown leg by leg, replanning in the air."""
+    legs, modes = library_legs(lib, paper.sequence, center=paper.center, v_max=paper.v_max, a_max=paper.a_max)
+    omega, noise_std, a_limit = _vehicles(legs[0].n_vehicles, noise)
+    return simulate_inflight(
+        legs,
+        events,
+        replan_hz=replan_hz,
+        replan=replan,
+        replan_from=replan_from,
+        deadline=deadline,
+        dt=dt,
+        hold=hold,
+        omega_n=omega,
+        eta=paper.eta,
+        a_max=a_limit,
+        wind=winds,
+        noise=noise_std,
+        modes=modes,
+        seed=seed,
     )
