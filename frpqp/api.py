@@ -9,10 +9,13 @@ from typing import Any
 from numpy.typing import ArrayLike
 
 from .errors import InputError
+from .numbers import flag as _flag
+from .numbers import integer as _integer
+from .numbers import number as _number
 from .plan.assignment import assign_goals
 from .plan.certificate import certify as _certify
 from .plan.scp import SCPOptions, run_scp
-from .problem import Configuration, Problem, _flag, _integer, _number, check_magnitudes
+from .problem import Configuration, Problem, check_magnitudes
 from .solution import Certificate, Solution
 from .trajectory import Trajectory
 

@@ -663,13 +663,33 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- parser
 
 
-def _number_list(n: int | str, metavar: str) -> dict[str, Any]:
-    return {"nargs": n, "type": float, "metavar": metavar, "default": None}
+def _num(kind: str, minimum: int | None = None, maximum: int | None = None) -> Callable[[str], Any]:
+    """An argparse ``type`` reading a number under the rule of :mod:`frpqp.numbers` (refusals: one line, exit 2).
+
+    ``kind`` as for :func:`frpqp.numbers.from_text`; ``"count"`` with ``minimum`` (default 0) and ``maximum``.
+    """
+    from .numbers import count, from_text
+
+    def parse(text: str) -> Any:
+        try:
+            if kind == "count":
+                return count(from_text(text, "value", "integer"), "value", minimum or 0, maximum)
+            return from_text(text, "value", kind)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix("value: ")) from None
+
+    parse.__name__ = kind
+    return parse
+
+
+def _number_list(n: int | str, metavar: str, kind: str = "number") -> dict[str, Any]:
+    return {"nargs": n, "type": _num(kind), "metavar": metavar, "default": None}
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Make the ``frpqp`` argument parser (every verb with examples in its ``--help``)."""
     from .version import __version__
+    from .viz import MAX_FRAMES
 
     parser = _Parser(
         prog=PROG,
@@ -709,14 +729,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="QP backend, or a comma-separated list tried in order (default auto; "
         "auto: daqp for formation-size problems, clarabel beyond)",
     )
-    s.add_argument("--tol", type=float, default=1e-4, help="relative cost decrease that stops (default 1e-4)")
-    s.add_argument("--max-iter", type=int, default=100, help="QPs at most (default 100)")
+    s.add_argument(
+        "--tol", type=_num("positive"), default=1e-4, help="relative cost decrease that stops (default 1e-4)"
+    )
+    s.add_argument("--max-iter", type=_num("count", 1), default=100, help="QPs at most (default 100)")
     s.add_argument(
         "--min-time",
         action="store_true",
         help="find the shortest T (within --rtol) that keeps the document's v_max and a_max",
     )
-    s.add_argument("--rtol", type=float, default=0.01, help="relative accuracy of --min-time (default 0.01)")
+    s.add_argument("--rtol", type=_num("positive"), default=0.01, help="relative accuracy of --min-time (default 0.01)")
     s.add_argument(
         "--method",
         choices=("auto", "central", "split", "consensus"),
@@ -762,30 +784,33 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("formations", metavar="FORMATIONS.json")
     b.add_argument("-o", "--output", metavar="LIB.json", required=True, help="library file (resumed if it exists)")
     b.add_argument("--pairs", nargs="+", metavar="FROM:TO", help="edges to solve (default: every ordered pair)")
-    b.add_argument("--T", type=float, default=30.0, help="duration of every reconfiguration, s (default 30)")
-    b.add_argument("--eps", type=float, default=10.0, help="minimum separation, m (default 10)")
-    b.add_argument("--K", type=int, default=4, help="order of the input polynomial (default 4)")
-    b.add_argument("--a-max", type=float, default=None, help="acceleration limit, m/s^2")
-    b.add_argument("--v-max", type=float, default=None, help="speed limit, m/s")
+    b.add_argument("--T", type=_num("positive"), default=30.0, help="duration of every reconfiguration, s (default 30)")
+    b.add_argument("--eps", type=_num("positive"), default=10.0, help="minimum separation, m (default 10)")
+    b.add_argument("--K", type=_num("integer"), default=4, help="order of the input polynomial (default 4)")
+    b.add_argument("--a-max", type=_num("positive"), default=None, help="acceleration limit, m/s^2")
+    b.add_argument("--v-max", type=_num("positive"), default=None, help="speed limit, m/s")
     b.add_argument("--center", **_number_list("+", "X"), help="group center, absolute")
     b.add_argument(
         "--ellipsoid",
-        **_number_list("+", "S"),
+        **_number_list("+", "S", "positive"),
         help="axis scales of the separation norm ||(p_i - p_j) / S|| >= eps, one per axis "
         "(e.g. 1 1 2: twice the distance vertically); default a sphere",
     )
     b.add_argument(
         "--backend", default="auto", help="QP backend (default auto: daqp for formation-size edges, clarabel beyond)"
     )
-    b.add_argument("--tol", type=float, default=1e-4)
-    b.add_argument("--max-iter", type=int, default=100)
+    b.add_argument("--tol", type=_num("positive"), default=1e-4)
+    b.add_argument("--max-iter", type=_num("count", 1), default=100)
     b.add_argument(
         "--no-mirror",
         action="store_true",
         help="solve every edge (default: an edge whose reverse is solved is its time reversal)",
     )
     b.add_argument(
-        "--workers", type=int, default=None, help="processes (default: one per core; 1 solves in this process)"
+        "--workers",
+        type=_num("count", 1),
+        default=None,
+        help="processes (default: one per core; 1 solves in this process)",
     )
     b.add_argument(
         "--scheduler",
@@ -795,7 +820,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--scheduler-timeout",
-        type=float,
+        type=_num("positive"),
         default=10.0,
         metavar="S",
         help="seconds to wait for the scheduler (default 10)",
@@ -828,25 +853,29 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--sequence", nargs="+", required=True, metavar="FORMATION", help="formations to fly, the first kept at t = 0"
     )
-    sim.add_argument("--runs", type=int, default=1, help="runs, with seeds 0..RUNS-1 (default 1)")
-    sim.add_argument("--seeds", type=int, nargs="+", default=None, help="explicit seeds, one run each")
+    sim.add_argument("--runs", type=_num("count", 1), default=1, help="runs, with seeds 0..RUNS-1 (default 1)")
+    sim.add_argument("--seeds", type=_num("count"), nargs="+", default=None, help="explicit seeds, one run each")
     sim.add_argument("--communication", choices=("sync", "async"), default="sync")
-    sim.add_argument("--loss", type=float, default=0.2, help="message loss probability (async)")
+    sim.add_argument("--loss", type=_num("probability"), default=0.2, help="message loss probability (async)")
     sim.add_argument("--wind", **_number_list("+", "A"), help="mean wind acceleration, m/s^2 per axis")
-    sim.add_argument("--gust", type=float, default=0.0, help="gust standard deviation, m/s^2")
-    sim.add_argument("--wind-vehicles", type=int, nargs="+", default=None, help="vehicles in the wind (default all)")
-    sim.add_argument("--noise", type=float, default=0.0, help="sensor noise standard deviation (m, m/s)")
+    sim.add_argument("--gust", type=_num("nonnegative"), default=0.0, help="gust standard deviation, m/s^2")
+    sim.add_argument(
+        "--wind-vehicles", type=_num("count"), nargs="+", default=None, help="vehicles in the wind (default all)"
+    )
+    sim.add_argument("--noise", type=_num("nonnegative"), default=0.0, help="sensor noise standard deviation (m, m/s)")
     sim.add_argument("--center", **_number_list("+", "X"), help="group center (default the library's)")
-    sim.add_argument("--v-max", type=float, default=None, help="speed limit for time scaling (default the library's)")
-    sim.add_argument("--a-max", type=float, default=None, help="acceleration limit (default the library's)")
-    sim.add_argument("--radius", type=float, default=None, help="guard ball radius, m (default eps/4)")
-    sim.add_argument("--dt", type=float, default=0.02, help="step, s (default 0.02)")
-    sim.add_argument("--hold", type=float, default=5.0, help="time kept in each formation, s (default 5)")
-    sim.add_argument("--workers", type=int, default=1, help="processes (default 1: this process)")
+    sim.add_argument(
+        "--v-max", type=_num("positive"), default=None, help="speed limit for time scaling (default the library's)"
+    )
+    sim.add_argument("--a-max", type=_num("positive"), default=None, help="acceleration limit (default the library's)")
+    sim.add_argument("--radius", type=_num("positive"), default=None, help="guard ball radius, m (default eps/4)")
+    sim.add_argument("--dt", type=_num("positive"), default=0.02, help="step, s (default 0.02)")
+    sim.add_argument("--hold", type=_num("nonnegative"), default=5.0, help="time kept in each formation, s (default 5)")
+    sim.add_argument("--workers", type=_num("count", 1), default=1, help="processes (default 1: this process)")
     sim.add_argument("--scheduler", metavar="ADDRESS", default=None, help="Dask scheduler address, or 'local'")
     sim.add_argument(
         "--scheduler-timeout",
-        type=float,
+        type=_num("positive"),
         default=10.0,
         metavar="S",
         help="seconds to wait for the scheduler (default 10)",
@@ -891,10 +920,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="figures to draw (default paths separation limits)",
     )
     pl.add_argument("--format", default="png", choices=("png", "pdf", "svg"), help="file format (default png)")
-    pl.add_argument("--v-max", type=float, default=None, help="speed limit line (default the problem's)")
-    pl.add_argument("--a-max", type=float, default=None, help="acceleration limit line (default the problem's)")
-    pl.add_argument("--tau", type=float, default=1.0, help="time scale of the limits plot")
-    pl.add_argument("--frames", type=int, default=60, help="frames of the GIF")
+    pl.add_argument("--v-max", type=_num("positive"), default=None, help="speed limit line (default the problem's)")
+    pl.add_argument(
+        "--a-max", type=_num("positive"), default=None, help="acceleration limit line (default the problem's)"
+    )
+    pl.add_argument("--tau", type=_num("positive"), default=1.0, help="time scale of the limits plot")
+    pl.add_argument(
+        "--frames", type=_num("count", 2, MAX_FRAMES), default=60, help=f"frames of the GIF (2 to {MAX_FRAMES})"
+    )
     pl.add_argument(
         "--sequence",
         nargs="+",
@@ -954,12 +987,12 @@ def build_parser() -> argparse.ArgumentParser:
             required=True,
             metavar={"crazyswarm": "DIR", "skybrush": "SHOW.skyc"}.get(target, "FILE.csv"),
         )
-        e.add_argument("--tau", type=float, default=1.0, help="time scale: solution time t flown at t / tau")
-        e.add_argument("--scale", type=float, default=1.0, help="spatial scale (e.g. 0.05 for a lab)")
+        e.add_argument("--tau", type=_num("positive"), default=1.0, help="time scale: solution time t flown at t / tau")
+        e.add_argument("--scale", type=_num("positive"), default=1.0, help="spatial scale (e.g. 0.05 for a lab)")
         e.add_argument("--offset", **_number_list("+", "X"), help="added to the scaled positions")
-        e.add_argument("--altitude", type=float, default=None, help="z of a 2-D solution (default 1 m)")
+        e.add_argument("--altitude", type=_num("number"), default=None, help="z of a 2-D solution (default 1 m)")
         if flies:
-            e.add_argument("--tol", type=float, default=1e-3, help="position tolerance of the refit, m")
+            e.add_argument("--tol", type=_num("positive"), default=1e-3, help="position tolerance of the refit, m")
             e.add_argument(
                 "--names", nargs="+", default=None, help="file stems (drone names for skybrush), one per vehicle"
             )
@@ -975,7 +1008,7 @@ def build_parser() -> argparse.ArgumentParser:
             )
             e.add_argument(
                 "--hold",
-                type=float,
+                type=_num("nonnegative"),
                 default=None,
                 help="library only: hover seconds after every reconfiguration but the last "
                 "(default 2; not scaled by --tau)",
@@ -986,7 +1019,7 @@ def build_parser() -> argparse.ArgumentParser:
                 help="library only: group center added to the edges (default the library's)",
             )
         else:
-            e.add_argument("--rate", type=float, default=100.0, help="samples per second (default 100)")
+            e.add_argument("--rate", type=_num("positive"), default=100.0, help="samples per second (default 100)")
         e.set_defaults(run=_cmd_export)
 
     pp = verbs.add_parser(
@@ -1003,7 +1036,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pp.add_argument("-o", "--output", metavar="DIR", default="out", help="output directory (default out)")
     pp.add_argument("--communication", nargs="+", choices=("sync", "async"), default=["sync", "async"])
-    pp.add_argument("--seed", type=int, default=0)
+    pp.add_argument("--seed", type=_num("count"), default=0)
     pp.add_argument("--no-wind", action="store_true", help="no wind on UAV1")
     pp.add_argument("--library", metavar="LIB.json", help="use this library instead of building it")
     pp.add_argument("--no-figures", action="store_true", help="only the runs and their summary")

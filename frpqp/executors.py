@@ -95,6 +95,10 @@ def dask_executor(
     try:
         try:
             client = client_cls(target, timeout=timeout)
+        except ValueError as exc:  # distributed's own reading of the address (e.g. a missing port)
+            raise ClusterError(
+                f"scheduler: {address!r} is not a scheduler address ({exc}); expected tcp://HOST:PORT"
+            ) from None
         except (OSError, TimeoutError) as exc:
             raise ClusterError(
                 f"scheduler: no Dask scheduler answers at {target} ({type(exc).__name__}); "

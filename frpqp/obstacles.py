@@ -14,7 +14,6 @@ strings and complex numbers are refused, with the argument named.
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -23,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, ShapeError
+from .numbers import describe, finite_array, positive_scalar
 
 __all__ = [
     "Obstacle",
@@ -39,41 +39,12 @@ __all__ = [
 Array = NDArray[np.float64]
 
 
-def _is_real(x: Any) -> bool:
-    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
-
-
 def _vector(value: Any, name: str) -> Array:
-    """``value`` as a read-only 1-D float array of finite real numbers."""
-    if isinstance(value, (str, bytes)):
-        raise InputError(f"{name}: expected an array of numbers, got a string")
-    if isinstance(value, (list, tuple)):
-        for k, x in enumerate(value):
-            if not _is_real(x):
-                raise InputError(f"{name}: expected an array of numbers, got {x!r} at index {k}")
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected an array of numbers, got {type(value).__name__}") from None
-    if raw.dtype.kind not in "iuf":
-        raise InputError(f"{name}: expected an array of real numbers, got dtype {raw.dtype}")
-    arr = np.array(raw, dtype=float)
+    """``value`` as a read-only 1-D float array of finite real numbers (the rule of :mod:`frpqp.numbers`)."""
+    arr = finite_array(value, name)
     if arr.ndim != 1 or arr.size == 0:
         raise ShapeError(f"{name}: expected a 1-D array of coordinates, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name}: contains NaN or inf")
-    arr.setflags(write=False)
     return arr
-
-
-def _radius(value: Any, name: str) -> float:
-    x = value[()] if isinstance(value, np.ndarray) and value.ndim == 0 else value
-    if not _is_real(x):
-        raise InputError(f"{name}: expected a number, got {x!r}")
-    r = float(x)
-    if not (math.isfinite(r) and r > 0):
-        raise InputError(f"{name}: must be positive and finite, got {x!r}")
-    return r
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,7 +65,7 @@ class Obstacle:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _vector(self.center, "center"))
-        object.__setattr__(self, "radius", _radius(self.radius, "radius"))
+        object.__setattr__(self, "radius", positive_scalar(self.radius, "radius"))
 
     @property
     def axes(self) -> tuple[int, ...]:
@@ -202,14 +173,6 @@ def obstacle_from_dict(d: Mapping[str, Any]) -> Obstacle:
     return cls(d["center"], d["radius"])
 
 
-def _what(value: Any) -> str:
-    text = repr(value)
-    text = text if len(text) <= 60 else text[:57] + "..."
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return text
-    return f"{text} (a {type(value).__name__})"
-
-
 def coerce_obstacles(obstacles: Any, dim: int, max_coordinate: float = math.inf) -> tuple[Obstacle, ...]:
     """Obstacles as a tuple, each checked against positions of ``dim`` axes.
 
@@ -234,7 +197,7 @@ def coerce_obstacles(obstacles: Any, dim: int, max_coordinate: float = math.inf)
     if isinstance(obstacles, (str, bytes)) or not isinstance(obstacles, Iterable):
         raise InputError(
             "obstacles: expected a sequence of obstacles (each a frpqp.Sphere, a frpqp.Cylinder or a dict with "
-            f"'kind', 'center' and 'radius'), got {_what(obstacles)}"
+            f"'kind', 'center' and 'radius'), got {describe(obstacles)}"
         )
     out = []
     for k, o in enumerate(obstacles):
@@ -242,7 +205,7 @@ def coerce_obstacles(obstacles: Any, dim: int, max_coordinate: float = math.inf)
             if isinstance(o, Mapping):
                 o = obstacle_from_dict(o)
             elif not isinstance(o, Obstacle):
-                raise InputError(f"expected a frpqp.Sphere, a frpqp.Cylinder or a dict, got {_what(o)}")
+                raise InputError(f"expected a frpqp.Sphere, a frpqp.Cylinder or a dict, got {describe(o)}")
             o.check_dim(dim)
             if float(np.max(np.abs(o.center))) > max_coordinate or o.radius > max_coordinate:
                 raise InputError(

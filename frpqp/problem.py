@@ -3,19 +3,15 @@
 Arrays are checked once, here, at the public boundary; the layers above trust
 them. Messages name the argument, the shape expected and the shape given.
 
-One rule for numbers (:func:`_number`, :func:`_integer`, :func:`_flag`, :func:`_finite_array`):
-Python and numpy ints and floats, and 0-d arrays of them, are numbers; bools, strings and complex
-numbers are not. :class:`Problem` refuses a coordinate beyond :data:`MAX_COORDINATE`;
-:func:`check_magnitudes` (run by :func:`frpqp.solve_problem`) what the solver cannot certify.
-
-Longer than 500 lines: the one boundary where every problem field is checked; the number rule is written once.
+Numbers follow the one rule of :mod:`frpqp.numbers` (Python and numpy ints and floats, and 0-d
+arrays of them, are numbers; bools, strings and complex numbers are not). :class:`Problem`
+refuses a coordinate beyond :data:`MAX_COORDINATE`; :func:`check_magnitudes` (run by
+:func:`frpqp.solve_problem`) what the solver cannot certify.
 """
 
 from __future__ import annotations
 
 import math
-import numbers
-import reprlib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,6 +20,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, SeparationError, ShapeError
+from .numbers import describe as _describe
+from .numbers import finite_array as _finite_array
+from .numbers import first_index as _first_index
+from .numbers import integer as _integer
+from .numbers import number as _number
+from .numbers import positive_scalar
 from .obstacles import Obstacle, check_outside, coerce_obstacles
 
 __all__ = ["Configuration", "Problem", "Region", "check_magnitudes", "positive_scalar"]
@@ -43,127 +45,6 @@ MAX_MEAN_SPEED = 1e5
 """Largest motion / T (m/s) that :func:`frpqp.solve` takes (boundary error <= 2e-15 x peak; fails ~5e6)."""
 MAX_MEAN_ACCEL = 1e5
 """Largest motion / T^2 (m/s^2) that :func:`frpqp.solve` takes (boundary error <= 1e-15 x peak; fails ~7e6)."""
-
-
-def _describe(value: Any) -> str:
-    """``value`` for a message: its repr, and what it is when that is the problem."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    text = reprlib.repr(value)
-    if isinstance(value, bool):
-        return f"{text} (a bool)"
-    if isinstance(value, (str, bytes)):
-        return f"{text} (a string)"
-    if value is None or isinstance(value, (int, float, complex)):
-        return text
-    return f"{text} (a {type(value).__name__})"
-
-
-def _scalar(value: Any) -> Any:
-    """A 0-d numpy array as its element; anything else unchanged."""
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        return value[()]
-    return value
-
-
-def _real(value: Any, name: str) -> float:
-    """``value`` as a float (maybe NaN or inf) under the rule of :func:`_number`, finiteness unchecked."""
-    x: Any = _scalar(value)
-    if isinstance(x, (complex, np.complexfloating)):
-        raise InputError(f"{name}: expected a real number, got complex {_describe(x)}")
-    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
-        raise InputError(f"{name}: expected a number, got {_describe(x)}")
-    big: Any = x  # numbers.Real has no typed comparison
-    try:
-        return float(x)
-    except OverflowError:  # an int (or Fraction) beyond the floats
-        return math.inf if big > 0 else -math.inf
-
-
-def _number(value: Any, name: str) -> float:
-    """``value`` (an int, float, numpy integer or floating, or a 0-d array of one) as a finite float.
-
-    Bools, strings (numeric ones too), complex numbers and other types raise an :class:`InputError`
-    whose message starts with ``name``: "expected a number", "expected a real number" or "must be finite".
-    """
-    x = _real(value, name)
-    if not math.isfinite(x):
-        raise InputError(f"{name}: must be finite, got {x}")
-    return x
-
-
-def _integer(value: Any, name: str, expected: str = "an integer") -> int:
-    """``value`` as an int: Python and numpy integers (and 0-d arrays of them) only.
-
-    Floats (``4.0`` too), bools, strings and complex numbers are refused with
-    ``"{name}: expected {expected}, got ..."``; the caller checks the range.
-    """
-    x = _scalar(value)
-    if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Integral):
-        raise InputError(f"{name}: expected {expected}, got {_describe(x)}")
-    return int(x)
-
-
-def _flag(value: Any, name: str) -> bool:
-    """``value`` as a bool: True, False or a numpy bool; ``"{name}: expected True or False"`` otherwise."""
-    x = _scalar(value)
-    if not isinstance(x, (bool, np.bool_)):
-        raise InputError(f"{name}: expected True or False, got {_describe(x)}")
-    return bool(x)
-
-
-def _first(mask: Array) -> tuple[int, ...]:
-    return tuple(int(b) for b in np.argwhere(mask)[0])
-
-
-def _finite_array(value: ArrayLike, name: str) -> Array:
-    """``value`` as a read-only float array of finite real numbers (the rule of :func:`_number`)."""
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: expected an array of numbers, got {type(value).__name__}") from exc
-    if isinstance(value, (list, tuple)) and raw.dtype.kind in "iufcb" and raw.size:
-        # Nested lists: numpy makes True among floats 1.0, 1+0j among floats complex; see each entry.
-        entries = np.array(value, dtype=object)
-        if entries.shape == raw.shape:
-            raw = entries
-    kind = raw.dtype.kind
-    if kind == "O":
-        for idx, x in np.ndenumerate(raw):
-            if isinstance(x, (complex, np.complexfloating)):
-                raise InputError(f"{name}: expected real numbers, got complex (at index {idx})")
-            if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
-                raise InputError(f"{name}: expected an array of numbers, got {_describe(x)} at index {idx}")
-    elif kind == "c":
-        raise InputError(f"{name}: expected real numbers, got complex")
-    elif kind == "b":
-        raise InputError(f"{name}: expected an array of numbers, got bools")
-    elif kind in "US":
-        what = type(value).__name__ if isinstance(value, (str, bytes)) else "strings"
-        raise InputError(f"{name}: expected an array of numbers, got {what}")
-    elif kind not in "iuf":
-        raise InputError(f"{name}: expected an array of numbers, got dtype {raw.dtype}")
-    try:
-        arr = np.array(raw, dtype=float)
-    except OverflowError:
-        raise InputError(f"{name}: contains a number beyond the floats (must be finite)") from None
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: expected an array of numbers, got {type(value).__name__}") from exc
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name}: contains NaN or inf (first at index {_first(~np.isfinite(arr))})")
-    arr.setflags(write=False)
-    return arr
-
-
-def positive_scalar(value: Any, name: str) -> float:
-    """``value`` as a float that is positive and finite; an :class:`InputError` naming ``name`` otherwise.
-
-    Numbers follow the rule of :func:`_number` (no bools, strings or complex numbers).
-    """
-    x = _real(value, name)
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(f"{name}: must be positive and finite, got {value!r}")
-    return x
 
 
 @dataclass(frozen=True, eq=False)
@@ -401,7 +282,7 @@ class Problem:
         for name, cfg in (("initial", init), ("final", fin)):
             far = np.abs(cfg.p) > MAX_COORDINATE
             if np.any(far):
-                at = _first(far)
+                at = _first_index(far)
                 raise InputError(
                     f"{name}: p: a coordinate of {cfg.p[at]:g} m (at index {at}) is beyond what frpqp accepts "
                     f"(|coordinate| <= {MAX_COORDINATE:g} m); give positions in metres"

@@ -18,6 +18,7 @@ README = PACKAGE.parent / "README.md"
 LAYERS = [
     "version",
     "errors",
+    "numbers",
     "poly",
     "basis",
     "obstacles",

@@ -165,8 +165,8 @@ def test_malformed_files_exit_2(tmp_path, capsys, text, match):
         (["solve", "missing.json"], "no such file (check the path)"),
         (["solve"], "the following arguments are required: PROBLEM.json"),
         (["solve", "{problem}", "--backend", "nosuch"], "unknown QP solver 'nosuch'"),
-        (["solve", "{problem}", "--max-iter", "0"], "max_iter: expected a positive integer"),
-        (["solve", "{problem}", "--tol", "x"], "argument --tol: invalid float value"),
+        (["solve", "{problem}", "--max-iter", "0"], "argument --max-iter: expected an integer >= 1, got 0"),
+        (["solve", "{problem}", "--tol", "x"], "argument --tol: expected a number, got 'x'"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
         (
             ["library", "build", "{formations}", "-o", "{tmp}/l.json", "--pairs", "line-wedge"],

@@ -402,7 +402,7 @@ def test_an_ellipsoid_can_make_the_ends_too_close() -> None:
         (lambda: Sphere([0.0, float("nan")], 1.0), r"^center: contains NaN or inf"),
         (lambda: Sphere("abc", 1.0), r"^center: expected an array of numbers, got a string"),
         (lambda: Sphere(np.zeros((1, 2)), 1.0), r"^center: expected a 1-D array of coordinates"),
-        (lambda: Sphere([[0.0, 1.0]], 1.0), r"^center: expected an array of numbers"),
+        (lambda: Sphere([[0.0, 1.0]], 1.0), r"^center: expected a 1-D array of coordinates, got shape \(1, 2\)"),
         (lambda: Cylinder([0.0, 0.0, 1.0], 1.0), r"^center: a Cylinder's center is its axis's \(x, y\)"),
     ],
 )

@@ -79,7 +79,7 @@ def test_bad_arguments(tmp_path, sols):
         plot_separation(standin_solution(n=1, dim=2), tmp_path / "s.png")
     with pytest.raises(InputError, match=r"titles: expected 4 titles"):
         plot_paths(sols, tmp_path / "p.png", titles=["x"])
-    with pytest.raises(InputError, match="frames: expected an integer >= 2"):
+    with pytest.raises(InputError, match=r"frames: expected an integer in \[2, 10000\], got 1"):
         animate(sols[0], tmp_path / "a.gif", frames=1)
     with pytest.raises(InputError, match="tau: must be positive"):
         plot_limits(sols[0], tmp_path / "l.png", tau=-1)

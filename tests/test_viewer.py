@@ -128,7 +128,7 @@ def test_library_clips(library: Any, tmp_path: Path) -> None:
     data = page_data(to_html(library, tmp_path / "seq.html", sequence=seq))
     assert [len(c["segments"]) for c in data["clips"]] == [2, 1, 1]
     assert data["clips"][0]["label"] == "sequence: line \u2192 diamond \u2192 wedge"
-    with pytest.raises(KeyError):
+    with pytest.raises(frpqp.InputError, match=r"sequence\[1\]: unknown formation .nowhere."):
         to_html(library, tmp_path / "bad.html", sequence=["line", "nowhere"])
 
 

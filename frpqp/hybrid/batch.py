@@ -145,7 +145,7 @@ def fly(
         raise InputError("library: no certified reconfiguration to fly")
     n, d = library.formations[names[0]].offsets.shape
     automaton = HybridAutomaton.build(names, edges, n, radius=float(params["eps"]) / 4 if radius is None else radius)
-    if v_max is not None and a_max is not None:
+    if v_max is not None or a_max is not None:  # either limit alone scales the flights too
         taus = [time_scale(library.entries[e], v_max, a_max) for e in edges]
     else:
         taus = [1.0] * len(edges)

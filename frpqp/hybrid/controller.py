@@ -59,7 +59,7 @@ def _extrema(sol: TrajectoryLike) -> tuple[float, float]:
     return float(speed), float(accel)
 
 
-def time_scale(sol: TrajectoryLike, v_max: float, a_max: float, rule: str = "exact") -> float:
+def time_scale(sol: TrajectoryLike, v_max: float | None, a_max: float | None, rule: str = "exact") -> float:
     """Time scale tau that brings a trajectory to the speed and acceleration limits.
 
     Parameters
@@ -67,8 +67,8 @@ def time_scale(sol: TrajectoryLike, v_max: float, a_max: float, rule: str = "exa
     sol : solution or Reconfiguration
         Anything with ``T``, ``pos_coeffs``, ``accel_coeffs`` and, preferably, a
         ``certificate`` with the exact ``max_speed`` and ``max_accel`` over [0, T].
-    v_max, a_max : float
-        Limits (> 0).
+    v_max, a_max : float or None
+        Limits (> 0); ``None`` for a limit that does not apply (at least one must).
     rule : {"exact", "paper"}
         ``"exact"``: ``min(v_max / max||v||, sqrt(a_max / max||a||))``, the largest tau
         that keeps both limits. ``"paper"``: eq. (13), ``min(v_max / max||v||, a_max / max||a||)``.
@@ -78,13 +78,15 @@ def time_scale(sol: TrajectoryLike, v_max: float, a_max: float, rule: str = "exa
     float
         tau > 0; ``inf`` for a trajectory that does not move (any speed-up keeps the limits).
     """
-    v_max = positive_scalar(v_max, "v_max")
-    a_max = positive_scalar(a_max, "a_max")
+    if v_max is None and a_max is None:
+        raise InputError("v_max, a_max: give at least one limit to scale to")
+    v_max = None if v_max is None else positive_scalar(v_max, "v_max")
+    a_max = None if a_max is None else positive_scalar(a_max, "a_max")
     if rule not in ("exact", "paper"):
         raise InputError(f"rule: expected 'exact' or 'paper', got {rule!r}")
     speed, accel = _extrema(sol)
-    tau_v = v_max / speed if speed > 0 else np.inf
-    if accel > 0:
+    tau_v = v_max / speed if v_max is not None and speed > 0 else np.inf
+    if a_max is not None and accel > 0:
         tau_a = np.sqrt(a_max / accel) if rule == "exact" else a_max / accel
     else:
         tau_a = np.inf

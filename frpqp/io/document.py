@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import DocumentError, DocumentNotFoundError
+from ..errors import DocumentError, DocumentNotFoundError, InputError
+from ..numbers import real
 
 __all__ = [
     "VERSION",
@@ -306,12 +307,12 @@ class Doc:
         """A finite number (``extended``: also ``"inf"``, ``"-inf"``, ``"nan"``, see :func:`encode_number`)."""
         if extended and value in ("inf", "-inf", "nan"):
             return float(value)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(path, f"expected a number, got {json_type(value)}")
-        try:
-            x = float(value)
-        except OverflowError:
-            raise self.fail(path, "number too large to be finite") from None
+        try:  # the rule of frpqp.numbers, in JSON's words
+            x = real(value, path)
+        except InputError:
+            raise self.fail(path, f"expected a number, got {json_type(value)}") from None
+        if isinstance(value, int) and not math.isfinite(x):
+            raise self.fail(path, "number too large to be finite")
         if not math.isfinite(x):
             raise self.fail(path, f"expected a finite number, got {value!r}")
         if positive and x <= 0:

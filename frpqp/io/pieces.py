@@ -384,6 +384,23 @@ def _fit_segment(
     return coeffs, durations, err, err32
 
 
+MIN_FLIGHT = 1e-3
+"""Shortest flown duration (s) of an exported trajectory: T / tau below it is no flight (and overflows)."""
+
+
+def flown_tau(tau: Any, T: float, what: str = "the solution") -> float:
+    """``tau`` as a positive float whose flown duration T / tau lies in [MIN_FLIGHT, 2^22 s]; else name tau."""
+    tau = positive_scalar(tau, "tau")
+    flown = float(T) / tau
+    if not MIN_FLIGHT <= flown <= _MAX_FLIGHT:
+        lo, hi = float(T) / _MAX_FLIGHT, float(T) / MIN_FLIGHT
+        raise InputError(
+            f"tau: {tau:g} flies {what} ({float(T):g} s) in {flown:.3g} s; the flown duration must lie in "
+            f"[{MIN_FLIGHT:g}, {_MAX_FLIGHT:g}] s, so tau in [{lo:.3g}, {hi:.3g}]"
+        )
+    return tau
+
+
 def _check_pieces_args(tau: Any, tol: Any, max_pieces: Any) -> tuple[float, float]:
     tau = positive_scalar(tau, "tau")
     tol = positive_scalar(tol, "tol")
@@ -441,6 +458,7 @@ def crazyswarm_pieces(
         A non-positive ``tau``, ``tol`` or ``scale``, a wrong ``offset`` shape.
     """
     tau, tol = _check_pieces_args(tau, tol, max_pieces)
+    tau = flown_tau(tau, sol.T)
     scale, off, z = _frame(sol.dim, scale, offset, altitude, want3=True)
     coeffs, durations, err, err32 = _fit_segment(
         sol, tau, tol, scale, off, z, min_pieces=MIN_PIECES, max_pieces=max_pieces, what="the solution"

@@ -12,7 +12,7 @@ from ..errors import InputError
 from ..problem import positive_scalar
 from ..trajectory import TrajectoryLike
 from .document import write_text_atomic
-from .pieces import PathLike, _frame, _scaled_states
+from .pieces import PathLike, _frame, _scaled_states, flown_tau
 
 __all__ = ["export_samples"]
 
@@ -53,7 +53,7 @@ def export_samples(
     pathlib.Path
     """
     rate = positive_scalar(rate, "rate")
-    tau = positive_scalar(tau, "tau")
+    tau = flown_tau(tau, sol.T)
     scale, off, z = _frame(sol.dim, scale, offset, altitude, want3=False)
     duration = sol.T / tau
     count = int(math.floor(duration * rate + 1e-9)) + 1

@@ -27,13 +27,17 @@ from .pieces import (
     _frame,
     _vector,
     _with_yaw,
+    flown_tau,
 )
 
-__all__ = ["crazyswarm_sequence_pieces"]
+__all__ = ["crazyswarm_sequence_pieces", "sequence_edges"]
 
 
-def _sequence_edges(library: Any, sequence: Sequence[str]) -> list[tuple[str, str]]:
-    """The edges to fly for ``sequence``: direct certified edges, else the graph's cheapest path."""
+def sequence_edges(library: Any, sequence: Sequence[str]) -> list[tuple[str, str]]:
+    """The edges to fly for ``sequence``: direct certified edges, else the graph's cheapest path.
+
+    The one reading of a sequence of formation names (the exports and the viewer share it).
+    """
     if isinstance(sequence, str) or not isinstance(sequence, Sequence):
         raise InputError(f"sequence: expected a list of formation names, got {sequence!r}")
     names = list(sequence)
@@ -132,7 +136,9 @@ def crazyswarm_sequence_pieces(
     default_center = library.params.get("center")
     c = _vector(default_center if center is None else center, dim, "center")
     base = off + scale * c  # flown position of the group center
-    edges = _sequence_edges(library, sequence)
+    edges = sequence_edges(library, sequence)
+    for a, b in edges:
+        flown_tau(tau, library.entries[(a, b)].T, f"edge {a} -> {b}")
 
     def at_rest(name: str) -> Array:
         q = base + scale * np.asarray(library.formations[name].offsets, dtype=float)

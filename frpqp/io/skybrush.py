@@ -58,7 +58,7 @@ from .pieces import (
     _scaled_states,
     _vector,
 )
-from .sequence import _check_rest, _sequence_edges
+from .sequence import _check_rest, sequence_edges
 
 __all__ = ["SkybrushExport", "SkybrushSegment", "export_skybrush", "MAX_LIVE_DRONES"]
 
@@ -456,7 +456,7 @@ def _library_parts(
     s, off, z = _frame(dim, scale, offset, altitude, want3=True, what="library")
     c = _vector(library.params.get("center") if center is None else center, dim, "center")
     base = off + s * c
-    edges = _sequence_edges(library, sequence)
+    edges = sequence_edges(library, sequence)
 
     def at_rest(name: str) -> Array:
         q = base + s * np.asarray(library.formations[name].offsets, dtype=float)

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError, PlotDependencyError
+from ..numbers import count as rule_count
 
 try:
     import matplotlib
@@ -84,10 +85,8 @@ def _colors(n: int) -> list[Any]:
     return [cmap(i if n <= 10 else i / max(n - 1, 1)) for i in range(n)]
 
 
-def _samples(count: Any, name: str = "samples", minimum: int = 2) -> int:
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < minimum:
-        raise InputError(f"{name}: expected an integer >= {minimum}, got {count!r}")
-    return int(count)
+def _samples(count: Any, name: str = "samples", minimum: int = 2, maximum: int | None = None) -> int:
+    return rule_count(count, name, minimum, maximum)
 
 
 def _aspect_3d(ax: Any, points: Array) -> None:

@@ -16,6 +16,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from ..solution import Solution
+from . import MAX_FRAMES
 from ._common import (
     PathLike,
     _aspect_3d,
@@ -67,7 +68,7 @@ def animate(
     pathlib.Path
     """
     _check_solution(sol)
-    frames = _samples(frames, "frames")
+    frames = _samples(frames, "frames", maximum=MAX_FRAMES)
     fps = _samples(fps, "fps", minimum=1)
     dpi = _samples(dpi, "dpi", minimum=10)
     out = _target(path, suffixes=["gif"])

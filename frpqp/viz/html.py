@@ -89,9 +89,11 @@ def to_html(
     ------
     InputError
         Nothing to show, mismatched N or D, a bad ``samples``, ``sequence`` given for a
-        non-library, or coefficients that do not reproduce ``position(t)``.
+        non-library, coefficients that do not reproduce ``position(t)``, or a ``sequence`` of
+        names with an unknown formation or an unreachable step (names are read as the exports
+        read them: a step that is not an edge goes through the formation graph).
     KeyError
-        An edge of ``sequence`` that the library does not hold.
+        An edge ``(from, to)`` of ``sequence`` that the library does not hold.
     """
     if samples is None:
         n_samples = _DEFAULT_SAMPLES
@@ -177,9 +179,9 @@ def _library_clips(lib: Any, sequence: Any) -> tuple[list[dict[str, Any]], str]:
     else:
         seq = list(sequence)
         if seq and all(isinstance(s, str) for s in seq):
-            if len(seq) < 2:
-                raise InputError(f"sequence: expected at least two formation names, got {seq!r}")
-            edges = list(zip(seq, seq[1:], strict=False))
+            from ..io.sequence import sequence_edges  # as the exports fly it: through the formation graph
+
+            edges = sequence_edges(lib, seq)
         else:
             try:
                 edges = [(str(a), str(b)) for a, b in seq]
