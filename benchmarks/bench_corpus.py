@@ -1,4 +1,4 @@
-"""Issue 10: the adversarial corpus, solved with every persistent backend and checked densely.
+"""The adversarial corpus, solved with every persistent backend and checked densely.
 
 Usage
 -----
@@ -30,7 +30,6 @@ import datetime as dt  # noqa: E402
 import gc  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
-import multiprocessing as mp  # noqa: E402
 import multiprocessing.connection as mpc  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -50,7 +49,7 @@ if str(HERE) not in sys.path:
 
 from corpus import CATEGORIES, Instance, corpus, lower_bound, quick_subset  # noqa: E402
 from dense_check import check_solution  # noqa: E402
-from harness import fmt_time  # noqa: E402
+from harness import fmt_time, fork, loadavg, met, plain, table, write_json  # noqa: E402
 
 import frpqp  # noqa: E402
 
@@ -60,21 +59,11 @@ PERSISTENT = ("osqp", "clarabel", "daqp")
 LIMIT = 10.0  #: hard wall-clock limit per solve (s): the worker is killed
 OVER = 5.0  #: "over 5 s"
 DENSE_LIMIT = 180.0  #: wall-clock limit of the dense check after a solve (s)
+HEADING = "## The adversarial corpus: every persistent backend, checked densely"  #: its RESULTS.md section
 WITHIN = 0.01  #: "within 1 % of the best backend's cost"
 
 
 # ---- one solve, in a worker --------------------------------------------------------------------
-
-
-def _plain(v: Any) -> Any:
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (np.floating, float)):
-        f = float(v)
-        return f if math.isfinite(f) else str(f)
-    if isinstance(v, (tuple, list, np.ndarray)):
-        return [_plain(x) for x in v]
-    return v
 
 
 def solve_record(inst: Instance, backend: str) -> tuple[dict[str, Any], Any]:
@@ -99,7 +88,7 @@ def solve_record(inst: Instance, backend: str) -> tuple[dict[str, Any], Any]:
                 iterations=int(sol.iterations),
                 solver_status=str(sol.status),
                 backend_used=str(getattr(sol, "backend", "")),
-                cert_min_separation=_plain(cert.min_separation),
+                cert_min_separation=plain(cert.min_separation),
             )
         except frpqp.InfeasibleError as exc:
             rec["time"] = time.perf_counter() - t0
@@ -107,9 +96,9 @@ def solve_record(inst: Instance, backend: str) -> tuple[dict[str, Any], Any]:
             rec.update(
                 status="infeasible",
                 kind=str(exc.kind),
-                pair=_plain(exc.pair),
-                fail_time=_plain(exc.time),
-                violation=_plain(exc.violation),
+                pair=plain(exc.pair),
+                fail_time=plain(exc.time),
+                violation=plain(exc.violation),
                 message=str(exc)[:300],
             )
         except Exception as exc:  # noqa: BLE001 - a failure is a result
@@ -173,20 +162,6 @@ def warm(backends: Iterable[str]) -> None:
                 pass
 
 
-def _loadavg() -> str:
-    try:
-        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    except OSError:
-        return "?"
-
-
-def _write(path: Path, data: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=_plain))
-    tmp.replace(path)
-
-
 def run_corpus(
     instances: list[Instance],
     backends: Iterable[str] = BACKENDS,
@@ -242,7 +217,7 @@ def run_corpus(
         frpqp=getattr(frpqp, "__version__", "?"),
         python=sys.version.split()[0],
         cpu_count=os.cpu_count(),
-        load_at_start=_loadavg(),
+        load_at_start=loadavg(),
     )
     info: dict[str, dict[str, Any]] = {}
     for inst in instances:
@@ -265,20 +240,16 @@ def run_corpus(
     # On a terminal the bar redraws in place; in a log, a line every 30 s.
     bar = tqdm(total=len(jobs), desc="corpus", disable=not progress, mininterval=0.2 if sys.stderr.isatty() else 30.0)
     counts: dict[str, int] = {}
-    ctx = mp.get_context("fork")
     running: dict[Any, dict[str, Any]] = {}
     nxt = 0
     started = time.perf_counter()
 
     def finish(job: dict[str, Any]) -> None:
-        proc = job["proc"]
-        if proc.is_alive():
-            proc.kill()
-        proc.join(5)
-        job["conn"].close()
+        job["child"].kill()
+        job["child"].conn.close()
         rec = job["rec"]
         rec.setdefault("status", "error")
-        rec["exitcode"] = proc.exitcode
+        rec["exitcode"] = job["child"].proc.exitcode
         s = info.get(rec["name"], {})
         lb = s.get("LB")
         if rec.get("cost") is not None and lb:
@@ -290,22 +261,17 @@ def run_corpus(
         bar.update()
         if len(data["records"]) % 20 == 0 and path is not None:
             data["meta"]["elapsed"] = time.perf_counter() - started
-            _write(path, data)
+            write_json(path, data)
 
     while nxt < len(jobs) or running:
         while nxt < len(jobs) and len(running) < workers:
             inst, b = jobs[nxt]
             nxt += 1
-            parent, child = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_worker, args=(inst, b, child), daemon=True)
-            t0 = time.perf_counter()
-            proc.start()
-            child.close()
-            running[parent] = dict(
-                proc=proc,
-                conn=parent,
-                t0=t0,
-                deadline=t0 + limit,
+            child = fork(_worker, inst, b)
+            running[child.conn] = dict(
+                child=child,
+                t0=child.t0,
+                deadline=child.t0 + limit,
                 phase="solve",
                 rec={"name": inst.name, "category": inst.category, "backend": b},
             )
@@ -348,9 +314,9 @@ def run_corpus(
             finish(job)
     bar.close()
     data["meta"]["elapsed"] = time.perf_counter() - started
-    data["meta"]["load_at_end"] = _loadavg()
+    data["meta"]["load_at_end"] = loadavg()
     if path is not None:
-        _write(path, data)
+        write_json(path, data)
     return data
 
 
@@ -370,16 +336,6 @@ def _pct(k: int, n: int) -> str:
 
 def _ratio(x: float | None, digits: int = 3) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}g}"
-
-
-def _table(head: list[str], rows: list[list[Any]]) -> str:
-    out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(out)
-
-
-def _met(ok: bool) -> str:
-    return "met" if ok else "**not met**"
 
 
 def _short(rec: dict[str, Any] | None, limit: float) -> str:
@@ -436,7 +392,7 @@ def corpus_markdown(results: dict[str, Any]) -> str:
     certified_somewhere = {r["name"] for r in recs if r.get("status") == "certified"}
     names = list(dict.fromkeys(r["name"] for r in recs))
 
-    out = ["## Issue 10: the adversarial corpus", ""]
+    out = [HEADING, ""]
     out += [
         f"`benchmarks/bench_corpus.py` ({meta.get('date', '?')}, {len(names)} instances of `benchmarks/corpus.py` "
         f"seed {meta.get('seed', 0)}, backends {', '.join(backends)}; each solve in its own forked worker, "
@@ -510,7 +466,7 @@ def corpus_markdown(results: dict[str, Any]) -> str:
                 rows.append(row(c, rs, b))
     for b in backends:
         rows.append(row("**all**", [r for r in recs if r["backend"] == b], b))
-    out += [_table(head, rows), ""]
+    out += [table(head, rows), ""]
 
     # targets of the default backend
     dflt = "auto"
@@ -535,20 +491,20 @@ def corpus_markdown(results: dict[str, Any]) -> str:
             [
                 f"every instance answered (certified or InfeasibleError) within {over:g} s",
                 f"{len(answered)}/{len(ra)}",
-                _met(len(answered) == len(ra)),
+                met(len(answered) == len(ra)),
             ],
-            ["median time <= 10 ms", fmt_time(med) + cpu, _met(med <= 0.010)],
+            ["median time <= 10 ms", fmt_time(med) + cpu, met(med <= 0.010)],
             [
                 "every antipodal swap certified within 2 s",
                 f"{len(anti_ok)}/{len(anti)} (max {fmt_time(max((_t(r, limit) for r in anti), default=None))})",
-                _met(len(anti_ok) == len(anti)),
+                met(len(anti_ok) == len(anti)),
             ],
-            ["0 false certificates", f"{fc} (all backends: {fc_all})", _met(fc == 0)],
+            ["0 false certificates", f"{fc} (all backends: {fc_all})", met(fc == 0)],
             [
                 "never fails where another backend certifies",
                 f"{len(lost)} instance(s)"
                 + (f": {', '.join(lost[:12])}{' ...' if len(lost) > 12 else ''}" if lost else ""),
-                _met(not lost),
+                met(not lost),
             ],
         ]
         for b in backends:
@@ -561,13 +517,13 @@ def corpus_markdown(results: dict[str, Any]) -> str:
                 [
                     f"{b}: within 1 % of the best cost on >= 97 % of its certified instances, never above 1.5x",
                     f"{100 * share:.1f} % of {len(rb)}, worst {worst:.4g}x",
-                    _met(share >= 0.97 and worst <= 1.5),
+                    met(share >= 0.97 and worst <= 1.5),
                 ]
             )
         out += [
             f"Targets of the default backend `{dflt}` (cost rows: every backend):",
             "",
-            _table(["target", "measured", ""], tg),
+            table(["target", "measured", ""], tg),
             "",
         ]
 
@@ -579,7 +535,7 @@ def corpus_markdown(results: dict[str, Any]) -> str:
     out += [
         "15 slowest instances (by the slowest backend):",
         "",
-        _table(
+        table(
             ["instance", "what", *backends],
             [[n, info.get(n, {}).get("note", ""), *[_short(by.get((n, b)), limit) for b in backends]] for n in slow],
         ),
@@ -597,7 +553,7 @@ def corpus_markdown(results: dict[str, Any]) -> str:
         out += [
             "15 worst cost ratios (a backend's certified cost over the best one's; J / LB of the best):",
             "",
-            _table(
+            table(
                 ["instance", "what", "best J/LB", *backends],
                 [
                     [
@@ -633,7 +589,7 @@ def corpus_markdown(results: dict[str, Any]) -> str:
         out += [
             f"Instances some backend did not certify ({len(other)}):",
             "",
-            _table(
+            table(
                 ["instance", "what", *backends],
                 [
                     [
@@ -652,7 +608,7 @@ def corpus_markdown(results: dict[str, Any]) -> str:
         out += [
             "False certificates:",
             "",
-            _table(
+            table(
                 ["instance", "backend", "dense verdict"],
                 [[r["name"], r["backend"], "; ".join(r["dense"].get("gross", []))[:200]] for r in fcs],
             ),

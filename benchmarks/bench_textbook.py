@@ -1,4 +1,4 @@
-"""Issue 10: frpqp's default against the textbook sampled SCP a user would write in CVXPY.
+"""frpqp's default against the textbook sampled SCP a user would write in CVXPY.
 
 The peer is benchmarks/peers/textbook_cvxpy.py (:func:`peers.textbook_cvxpy.solve_textbook`):
 sampled half-spaces at M uniform times, re-linearised each iteration, every QP solved by
@@ -56,7 +56,7 @@ ROOT = HERE.parent
 if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
 
-from harness import git_commit, machine, versions  # noqa: E402
+from harness import git_commit, machine, table, versions, write_json  # noqa: E402
 
 import frpqp  # noqa: E402
 from frpqp import paper  # noqa: E402
@@ -70,6 +70,7 @@ PROBLEMS: list[frpqp.Problem] = [paper.problem(a, b) for a, b in EDGES]
 FRPQP_INNER = 15
 INFLATE_ROUNDS = 6
 RESULTS_PATH = HERE / "results" / "textbook.json"
+HEADING = "## frpqp against the textbook sampled SCP in CVXPY"  #: its RESULTS.md section
 PACKAGES = ["numpy", "scipy", "cvxpy", "osqp", "clarabel", "daqp", "frpqp"]
 
 
@@ -343,12 +344,6 @@ def _ms(t: float) -> str:
     return f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s"
 
 
-def _table(head: list[str], rows: list[list[str]]) -> list[str]:
-    return ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"] + [
-        "| " + " | ".join(r) + " |" for r in rows
-    ]
-
-
 def textbook_markdown(results: dict[str, Any]) -> str:
     """A RESULTS.md section of :func:`measure`'s results."""
     fr = results["frpqp"]
@@ -356,7 +351,7 @@ def textbook_markdown(results: dict[str, Any]) -> str:
     by_key = {c["key"]: c for c in results["configs"]}
     acc = results.get("accepted_M")
     out = [
-        "## Issue 10: frpqp against the textbook sampled SCP in CVXPY",
+        HEADING,
         "",
         "The peer (`benchmarks/peers/textbook_cvxpy.py`): monomial input coefficients in s = t/T, boundary "
         "conditions as equalities, exact energy (Gauss-Legendre), the separation half-spaces at M uniform "
@@ -414,7 +409,7 @@ def textbook_markdown(results: dict[str, Any]) -> str:
                 f"{c['ratio']:.0f}x",
             ]
         )
-    out += _table(
+    out += table(
         [
             "peer",
             "M",
@@ -428,7 +423,7 @@ def textbook_markdown(results: dict[str, Any]) -> str:
             "peer / frpqp",
         ],
         rows,
-    )
+    ).splitlines()
     out += [
         "",
         "Per edge, J of frpqp and of the textbook peer (CVXPY default solver), certified minimum separation:",
@@ -445,14 +440,14 @@ def textbook_markdown(results: dict[str, Any]) -> str:
             e = c["edges"][k]
             row += [f"{e['cost']:.6f}", f"{e['min_separation']:.4f}" + ("" if e["certified"] else " ✗")]
         rows.append(row)
-    out += _table(head, rows)
+    out += table(head, rows).splitlines()
     infl = [c for c in results["configs"] if c["inflate"]]
     if infl:
         out += ["", "Certify-and-inflate margins (m) per edge, and peer solves:", ""]
-        out += _table(
+        out += table(
             ["variant", "M"] + results["edges"],
             [[c["label"], str(c["M"])] + [f"{e['margin']:.4g} ({e['solves']})" for e in c["edges"]] for c in infl],
-        )
+        ).splitlines()
     for name, s in results.get("inflate_search", {}).items():
         if s["M"] is None:
             out += ["", f"{name}: no M certified all four edges (tried {s['tried']})."]
@@ -478,10 +473,7 @@ def textbook_markdown(results: dict[str, Any]) -> str:
 
 def write_results(results: dict[str, Any], path: Path = RESULTS_PATH) -> None:
     """Write the results as JSON."""
-    path.parent.mkdir(exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(results, indent=1))
-    tmp.replace(path)
+    write_json(path, results)
 
 
 def main(argv: list[str] | None = None) -> int:

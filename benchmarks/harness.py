@@ -1,4 +1,10 @@
-"""Shared machinery of the benchmark scripts: instances, solvers by name, a wall-clock budget per case.
+"""The one benchmark harness: every script's forked child with a hard limit, tables, "met", the shifted
+geometric mean, JSON records, and the machine, versions and commit a result came from.
+
+The scripts (``bench_*.py``, ``run.py``) import these instead of keeping copies:
+:func:`fork` (a child process with a pipe, killed at its limit), :func:`run_case` (one case
+in one child), :func:`table`, :func:`met`, :func:`sgm`, :func:`fmt_time`, :func:`plain`,
+:func:`write_json`, :func:`machine`, :func:`loadavg`, :func:`versions`, :func:`git_commit`.
 
 Every case runs in a forked child process (``multiprocessing`` "fork" context): the child
 inherits the imported modules, times the solve itself with ``time.perf_counter`` and
@@ -130,7 +136,7 @@ def _failure_fields(exc: BaseException) -> dict[str, Any]:
     for attr in ("kind", "pair", "time", "violation"):
         v = getattr(exc, attr, None)
         if v is not None:
-            out[f"fail_{attr}"] = _plain(v)
+            out[f"fail_{attr}"] = plain(v)
     traj = getattr(exc, "solution", None)
     if traj is not None:
         try:
@@ -152,13 +158,15 @@ def _failure_fields(exc: BaseException) -> dict[str, Any]:
     return out
 
 
-def _plain(v: Any) -> Any:
+def plain(v: Any) -> Any:
+    """``v`` as JSON data: numpy scalars and arrays as Python numbers and lists, non-finite floats as strings."""
     if isinstance(v, (np.integer,)):
         return int(v)
-    if isinstance(v, (np.floating,)):
-        return float(v)
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else str(f)
     if isinstance(v, (tuple, list, np.ndarray)):
-        return [_plain(x) for x in v]
+        return [plain(x) for x in v]
     return v
 
 
@@ -312,25 +320,50 @@ def warm(solver: str, assign: bool) -> None:
             pass
 
 
-def run_case(spec: dict[str, Any], budget: float) -> dict[str, Any]:
-    """Run ``spec`` in a forked child with a wall-clock budget (s); a timeout is a failure."""
-    warm(str(spec["solver"]), bool(spec.get("assign", False)))
+@dataclasses.dataclass(frozen=True)
+class Child:
+    """A forked child process, the reading end of its pipe, and when it started (``perf_counter``)."""
+
+    proc: Any
+    conn: Any
+    t0: float
+
+    def kill(self) -> None:
+        """End the child now (its limit has run out, or its answer is in) and reap it."""
+        if self.proc.is_alive():
+            self.proc.kill()
+        self.proc.join(5)
+
+
+def fork(target: Any, *args: Any) -> Child:
+    """Run ``target(*args, conn)`` in a forked child (``multiprocessing`` "fork"); it sends on ``conn``.
+
+    The child inherits what the parent imported and warmed, so its times are the solve's; the
+    parent waits on ``Child.conn`` for as long as its limit allows, then :meth:`Child.kill`.
+    """
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     t0 = time.perf_counter()
-    proc = ctx.Process(target=_child, args=(spec, child), daemon=True)
+    proc = ctx.Process(target=target, args=(*args, child), daemon=True)
     proc.start()
     child.close()
+    return Child(proc, parent, t0)
+
+
+def run_case(spec: dict[str, Any], budget: float) -> dict[str, Any]:
+    """Run ``spec`` in a forked child with a wall-clock budget (s); a timeout is a failure."""
+    warm(str(spec["solver"]), bool(spec.get("assign", False)))
+    child = fork(_child, spec)
+    proc, t0 = child.proc, child.t0
     out: dict[str, Any]
-    if parent.poll(budget):
+    if child.conn.poll(budget):
         try:
-            out = parent.recv()
+            out = child.conn.recv()
         except EOFError:
             out = {"certified": False, "error": "child died without an answer"}
         proc.join(10)
     else:
-        proc.kill()
-        proc.join()
+        child.kill()
         out = {
             "certified": False,
             "timeout": True,
@@ -368,26 +401,43 @@ class Recorder:
         return rec
 
     def write(self) -> None:
-        RESULTS_DIR.mkdir(exist_ok=True)
-        tmp = self.path.with_suffix(".tmp")
-        tmp.write_text(
-            json.dumps({"name": self.name, "quick": QUICK, "records": self.records}, indent=1, default=_json_default)
-        )
-        tmp.replace(self.path)
+        write_json(self.path, {"name": self.name, "quick": QUICK, "records": self.records})
 
 
 def _json_default(o: Any) -> Any:
     if isinstance(o, (np.integer, np.floating, np.ndarray)):
-        return _plain(o)
-    if isinstance(o, float) and not math.isfinite(o):
-        return str(o)
+        return plain(o)
     return str(o)
 
 
+def write_json(path: Path, data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` atomically (a temporary file beside it, then a rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=_json_default))
+    tmp.replace(path)
+
+
+# ---- tables ----------------------------------------------------------------------------------
+
+
 def sgm(values: list[float], shift: float) -> float:
-    """Shifted geometric mean, as qpbenchmark's ``shgeom``: exp(mean(log(v + shift))) - shift."""
-    v = np.asarray(values, dtype=float)
-    return float(np.exp(np.mean(np.log(v + shift))) - shift)
+    """Shifted geometric mean, as qpbenchmark's ``shgeom``: exp(mean(log(v + shift))) - shift (NaN if empty)."""
+    if not len(values):
+        return math.nan
+    return math.exp(sum(math.log(v + shift) for v in values) / len(values)) - shift
+
+
+def table(head: list[str], rows: list[list[Any]]) -> str:
+    """A markdown table."""
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def met(ok: bool | None) -> str:
+    """A target's verdict: **met**, **not met**, or - (not evaluable)."""
+    return "-" if ok is None else ("**met**" if ok else "**not met**")
 
 
 def fmt_time(t: float | None) -> str:
@@ -429,11 +479,16 @@ def machine() -> dict[str, str]:
                 info["Memory"] = f"{int(line.split()[1]) / 1024**2:.1f} GiB"
     except OSError:
         pass
-    try:
-        info["Load average at render"] = " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    except OSError:
-        pass
+    info["Load average at render"] = loadavg()
     return info
+
+
+def loadavg() -> str:
+    """The 1, 5 and 15 minute load averages now ("?" where /proc has none)."""
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "?"
 
 
 def versions(packages: list[str]) -> dict[str, str]:

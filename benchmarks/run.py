@@ -34,7 +34,16 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harness import fmt_time, git_commit, machine, versions  # benchmarks/ is on sys.path: this script runs from there
+from harness import (  # benchmarks/ is on sys.path: this script runs from there
+    fmt_time,
+    git_commit,
+    machine,
+    met,
+    sgm,
+    table,
+    versions,
+    write_json,
+)
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -125,7 +134,7 @@ def run_scripts(names: list[str], quick: bool) -> dict[str, dict[str, Any]]:
     if set(names) != set(SCRIPTS) and prev.get("runs"):  # a subset: keep the other scripts' entries
         kept = {k: {"quick": bool(prev.get("quick")), **v} for k, v in prev["runs"].items()}
         runs = {**kept, **runs}
-    (RESULTS / "runs.json").write_text(json.dumps(dict(quick=quick, runs=runs, date=_now()), indent=1))
+    write_json(RESULTS / "runs.json", dict(quick=quick, runs=runs, date=_now()))
     return runs
 
 
@@ -169,16 +178,6 @@ def _bench(pyjson: Any, name: str) -> dict[str, Any] | None:
 # ---- formatting ------------------------------------------------------------------------------
 
 
-def met(ok: bool | None) -> str:
-    return "-" if ok is None else ("**met**" if ok else "**not met**")
-
-
-def table(head: list[str], rows: list[list[Any]]) -> str:
-    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(out)
-
-
 def _now() -> str:
     return dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
 
@@ -195,11 +194,11 @@ def default_backend() -> str:
     return str(inspect.signature(frpqp.solve).parameters["backend"].default)
 
 
-def section_issue2() -> list[str]:
+def section_paper() -> list[str]:
     """The paper's four reconfigurations: frpqp's default, the textbook CVXPY peer, the QP-layer peer."""
     core = _load("bench_core.pytest.json")
     tb = _load("textbook.json")
-    out = ["## Issue 2: the paper's four reconfigurations", ""]
+    out = ["## The paper's four reconfigurations: frpqp against its peers", ""]
     dflt = default_backend()
     frp: dict[str, dict[str, Any]] = {}
     for b in (core or {}).get("benchmarks", []):
@@ -259,7 +258,7 @@ def section_issue2() -> list[str]:
         out += [
             f"QP-layer figure (no target): the same SCP with each QP modelled in CVXPY takes {ratio:.1f}x the "
             f"time of frpqp with its default backend ({dflt}); frpqp's J relative to it: {rel}. This isolates "
-            "the QP layer (same algorithm, same iterates); the issue's CVXPY target is the textbook peer above.",
+            "the QP layer (same algorithm, same iterates); the CVXPY target is the textbook peer above.",
             "",
         ]
     return out
@@ -326,7 +325,7 @@ def _textbook_per_m(tb: dict[str, Any]) -> list[str]:
         )
     out = [
         f"The textbook peer at each M (CVXPY's default QP solver; frpqp {fmt_time(fr['time'])} in the same "
-        f"process, interleaved; eps = {eps:g} m; full detail in the Issue 10 textbook section below):",
+        f"process, interleaved; eps = {eps:g} m; full detail in the textbook section below):",
         "",
         table(
             ["M", "certified", "min separation (certificate)", "peer time", "peer / frpqp", "frpqp J rel. to peer"],
@@ -360,17 +359,18 @@ def _textbook_per_m(tb: dict[str, Any]) -> list[str]:
 
 
 def section_textbook() -> list[str]:
-    """Issue 10's textbook-peer detail, from results/textbook.json (``benchmarks/bench_textbook.py``)."""
+    """The textbook-peer detail, from results/textbook.json (``benchmarks/bench_textbook.py``)."""
+    from bench_textbook import HEADING, textbook_markdown
+
     data = _load("textbook.json")
     if not data:
-        return ["## Issue 10: the textbook sampled SCP in CVXPY", "", "bench_textbook.py did not produce results.", ""]
-    from bench_textbook import textbook_markdown
+        return [HEADING, "", "bench_textbook.py did not produce results.", ""]
 
     return _quick_note(data) + textbook_markdown(data).splitlines() + [""]
 
 
-def section_issue3() -> list[str]:
-    out = ["## Issues 3 and 10: swarm scale", ""]
+def section_swarm() -> list[str]:
+    out = ["## Swarm scale: the Luis & Schoellig protocol, QP backends, scaling in N", ""]
     out += swarm_targets() + backends() + scaling()
     return out
 
@@ -527,7 +527,7 @@ def backends() -> list[str]:
     means = {}
     for s in solvers:
         vals = [t_eff(by.get((i, s))) for i in insts]
-        means[s] = _sgm([v for v in vals if math.isfinite(v)], SHIFT)
+        means[s] = sgm([v for v in vals if math.isfinite(v)], SHIFT)
     best = min(means.values())
     rows = []
     for s in sorted(solvers, key=lambda s: means[s]):
@@ -539,7 +539,7 @@ def backends() -> list[str]:
                 f"{ok}/{len(insts)} ({100 * ok / len(insts):.0f} %)",
                 f"{means[s] / best:.3f}",
                 fmt_time(means[s]),
-                fmt_time(_sgm([t_eff(r) for r in rs if r is not None], 1e-3)),
+                fmt_time(sgm([t_eff(r) for r in rs if r is not None], 1e-3)),
             ]
         )
     out += [
@@ -651,12 +651,6 @@ def _solver_label(s: str) -> str:
         "peer:cvxpy": "peer: same SCP, QPs in CVXPY (+Clarabel)",
         "peer:casadi": "peer: non-convex NLP in CasADi + IPOPT",
     }.get(s, f"{s} (generic, rebuilt each QP)" if s.startswith("qpsolvers:") else f"{s} (persistent)")
-
-
-def _sgm(vals: list[float], shift: float) -> float:
-    if not vals:
-        return math.nan
-    return math.exp(sum(math.log(v + shift) for v in vals) / len(vals)) - shift
 
 
 def scaling() -> list[str]:
@@ -775,9 +769,9 @@ def profile_section(prof: dict[str, Any]) -> list[str]:
     return out + [""]
 
 
-def section_issue4() -> list[str]:
+def section_hybrid() -> list[str]:
     hy = _load("bench_hybrid.pytest.json")
-    out = ["## Issue 4: hybrid layer", ""]
+    out = ["## The hybrid layer: simulator and library build", ""]
     if not hy:
         return out + ["bench_hybrid.py did not produce results.", ""]
     sim = _bench(hy, "test_simulator_1000_vehicles_3000_steps")
@@ -844,10 +838,12 @@ def section_issue4() -> list[str]:
 
 
 def section_corpus() -> list[str]:
-    """Issue 10: the adversarial corpus, from results/corpus.json (``benchmarks/bench_corpus.py``)."""
+    """The adversarial corpus, from results/corpus.json (``benchmarks/bench_corpus.py``)."""
     data = _load("corpus.json")
     if not data:
-        return ["## Issue 10: the adversarial corpus", "", "Run `benchmarks/bench_corpus.py` for this section.", ""]
+        from bench_corpus import HEADING
+
+        return [HEADING, "", "Run `benchmarks/bench_corpus.py` for this section.", ""]
     from bench_corpus import corpus_markdown
 
     return corpus_markdown(data).splitlines() + [""]
@@ -881,7 +877,7 @@ def render(quick: bool | None = None) -> str:
             + f"; {sum(v['seconds'] for v in runs['runs'].values()) / 60:.0f} min in all.",
             "",
         ]
-    body = section_issue2() + section_issue3() + section_issue4() + section_textbook() + section_corpus()
+    body = section_paper() + section_swarm() + section_hybrid() + section_textbook() + section_corpus()
     return "\n".join(head + body).rstrip() + "\n"
 
 
