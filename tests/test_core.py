@@ -157,7 +157,9 @@ def test_second_order_cones_where_the_backend_has_them():
     poly = frpqp.solve(start, goal, T=20, eps=4, K=5, a_max=0.3, v_max=1.08, backend="daqp")
     for sol in (cone, poly):
         assert sol.certificate.holds and sol.certificate.max_speed <= 1.08
-    assert cone.certificate.max_speed == pytest.approx(1.08, rel=1e-6)  # the cone is reached exactly
+    from frpqp.plan.rows import MARGIN
+
+    assert cone.certificate.max_speed == pytest.approx(1.08 * (1 - MARGIN), rel=1e-6)  # the cone (less the margin)
     assert poly.certificate.max_speed < 1.08 * 0.99  # the inner polytope stops short of it
     assert cone.cost < poly.cost
     # A bound only the exact cone can meet: the 3-D polytope (48 directions) is 8 % inside the ball.

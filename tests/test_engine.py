@@ -49,20 +49,7 @@ def _reversal(backend: str) -> Any:
     return frpqp.solve(q, q[::-1], T=1.8347441061199306, eps=26.985430853423182, K=7, backend=backend)
 
 
-@pytest.mark.parametrize(
-    "backend",
-    [
-        pytest.param(
-            b,
-            marks=pytest.mark.xfail(
-                strict=True, reason="issue 10, open: OSQP's inexact answers settle at 645x the optimum"
-            ),
-        )
-        if b == "osqp"
-        else b
-        for b in PERSISTENT
-    ],
-)
+@pytest.mark.parametrize("backend", PERSISTENT)
 def test_collinear_reversal_8_every_backend_within_one_percent(backend: str) -> None:
     best = min(float(_reversal(b).cost) for b in ("daqp", "clarabel") if b in available_backends())
     sol = _reversal(backend)
@@ -175,14 +162,16 @@ def test_auto_counts_limit_rows() -> None:
     assert auto_backend(2000, (4000, 2000)) == "clarabel"
 
 
-def test_auto_tries_an_interior_point_before_calling_a_problem_infeasible():
-    """Corpus extremes-10: DAQP's iterates settle infeasible where Clarabel certifies; auto must not give up."""
+def test_tiny_problems_are_solved_in_natural_units():
+    """Corpus extremes-10 (eps 2 cm, T 10 min, J ~ 1e-13): DAQP's absolute tolerances once left its
+    iterates breaking the rows (infeasible after 100 iterations) where Clarabel certified; in units of
+    eps and of the cost of a step of eps every backend certifies, at one cost."""
     p = [[0.0, 0.0], [0.024234263852648714, 0.0]]
     kw = dict(T=610.8517291079022, eps=0.019498365336110962, K=11)
-    with pytest.raises(frpqp.InfeasibleError):
-        frpqp.solve(p, p[::-1], backend="daqp", **kw)
-    sol = frpqp.solve(p, p[::-1], **kw)
-    assert sol.certificate.holds and sol.backend == "clarabel"
+    costs = {b: frpqp.solve(p, p[::-1], backend=b, **kw) for b in PERSISTENT}
+    assert all(s.certificate.holds for s in costs.values())
+    best = min(s.cost for s in costs.values())
+    assert all(s.cost <= 1.01 * best for s in costs.values()), {b: s.cost for b, s in costs.items()}
 
 
 def test_auto_takes_exact_cones_for_limits():

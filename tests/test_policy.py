@@ -91,3 +91,20 @@ def test_infeasible_carries_the_attempts():
     tried = info.value.attempts
     assert [a.method for a in tried][0] == "central" and all(not a.certified for a in tried)
     assert all(a.seconds > 0 and a.outcome for a in tried)
+
+
+def test_auto_asks_clarabel_before_calling_a_problem_infeasible(pieces, monkeypatch):
+    from frpqp.plan import step as step_module
+    from frpqp.plan.central import CentralStep
+
+    class Stuck(CentralStep):
+        def solve(self, *args):
+            raise frpqp.InfeasibleError("stuck in a corner", kind="separation")
+
+    monkeypatch.setitem(
+        step_module.STEPS, "central", lambda var, b: CentralStep(var, b) if b == "clarabel" else Stuck(var, b)
+    )
+    sol = run_scp(pieces.problem)
+    first, second = sol.attempts
+    assert first.outcome.startswith("separation: stuck") and second.certified and sol.backend == "clarabel"
+    assert second.reason.startswith("Clarabel's second opinion")

@@ -5,7 +5,7 @@ Checked against velocities and accelerations evaluated by frpqp.Trajectory.
 
 import numpy as np
 
-from frpqp.plan.rows import Rows, norm_directions
+from frpqp.plan.rows import MARGIN, Rows, norm_directions
 
 V_MAX, A_MAX = 2.0, 0.5
 
@@ -48,9 +48,9 @@ def test_limit_cones_hold_the_values(make_pieces):
     traj = pieces.trajectory(pieces.z)
     r = np.arange(len(veh))
     cones = w.reshape(-1, 3)
-    np.testing.assert_allclose(cones[: len(veh), 0], V_MAX)
+    np.testing.assert_allclose(cones[: len(veh), 0], V_MAX * (1 - MARGIN))  # the margin, as separation rows
     np.testing.assert_allclose(cones[: len(veh), 1:], traj.velocity(t)[r, veh], rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(cones[len(veh) :, 0], A_MAX)
+    np.testing.assert_allclose(cones[len(veh) :, 0], A_MAX * (1 - MARGIN))
     np.testing.assert_allclose(cones[len(veh) :, 1:], traj.acceleration(t)[r, veh], rtol=1e-9, atol=1e-9)
     assert rows.limits.vehicle_rows() is None  # cones are for the central QP only
 

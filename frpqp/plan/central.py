@@ -5,6 +5,14 @@ of :class:`~frpqp.plan.rows.Rows`. The slack's L1 part keeps the penalty exact (
 whenever the row multipliers stay below rho); the small quadratic part keeps the QP
 strongly convex, which first-order solvers (OSQP) need to converge fast. Between pattern
 changes the backend keeps its factorisation and is only updated (values, warm start).
+
+The backend sees the QP in natural units: z in units of :attr:`Variables.z_scale` (the step that
+moves a position by eps), slacks in units of eps, every row divided by its natural size
+(:attr:`Rows.row_scale`: eps for lengths, the limit for speed and acceleration rows) and the
+objective by the cost of a z-unit step. The solvers' tolerances are absolute (DAQP's primal
+tolerance, Clarabel's gap, OSQP's residuals): in metres and joules they stopped at points that
+break the rows (eps = 1 mm) or a cost far from the optimum (costs of 1e-11), and the loop then
+cycled or settled there.
 """
 
 from __future__ import annotations
@@ -12,10 +20,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..errors import InfeasibleError
-from ..qp.base import diagonal_csc
+from ..qp.base import SOCBlocks, diagonal_csc
 from ..qp.select import BackendChain, backend_names
 from .rows import SPREAD, Rows
 from .screening import Screen
@@ -66,18 +75,40 @@ class CentralStep:
         self._need_setup = True
         self._x = None
 
+    def _scale(self, rows: Rows) -> None:
+        """The variable scales, and each stored entry's factor ``sigma[column] / row_scale[row]``."""
+        var = self.var
+        n_var = rows.shape[1]
+        self._sigma = sigma = np.concatenate([np.full(var.n_z, var.z_scale), np.full(n_var - var.n_z, var.problem.eps)])
+        self._cost_unit = var.z_scale**2
+        cols = np.repeat(np.arange(n_var), np.diff(rows.indptr))
+        self._row_scale = rows.row_scale
+        self._factor = sigma[cols] / rows.row_scale[rows.indices]
+        self._soc = None
+        if rows.soc is not None:
+            soc = rows.soc
+            G = sp.diags(1.0 / rows.soc_scale) @ soc.G @ sp.diags(sigma)
+            self._soc = SOCBlocks(G=sp.csc_matrix(G), b=soc.b / rows.soc_scale, dims=soc.dims)
+
     def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
         """Free coefficients (N, D, nz) of the QP linearised at ``z_lin``, and the largest slack."""
         var = self.var
         pr = var.problem
         n_pairs = rows.n_slacks  # one slack per constrained pair and obstacle pair
+        if self._need_setup:
+            self._scale(rows)
+        sigma, unit = self._sigma, self._cost_unit
         P = diagonal_csc(
             np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free), np.full(n_pairs, rho / pr.eps)])
+            * sigma**2
+            / unit
         )
-        q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)])
+        q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)]) * sigma / unit
         Ax, l = rows.linearise(z_lin, moving)
+        Ax = Ax * self._factor
+        l, u = l / self._row_scale, rows.u / self._row_scale
         if self._need_setup:
-            self.chain.setup(P, q, rows.matrix(Ax), l, rows.u, rows.soc)
+            self.chain.setup(P, q, rows.matrix(Ax), l, u, self._soc)
             self._need_setup = False
             x0 = None
         else:
@@ -90,6 +121,7 @@ class CentralStep:
                 f"(QP backend {self.chain.backend.name!r}: {res.status}); relax a_max, v_max, the regions or T",
                 kind="limits",
             )
-        self._x = x = res.x
+        self._x = res.x  # in the backend's units, for the next warm start
+        x = res.x * sigma
         z = x[: var.n_z].reshape(z_lin.shape)
         return z, float(np.max(x[var.n_z :], initial=0.0))

@@ -264,7 +264,15 @@ class _Loop:
             self.iterations = it
             z, slack = step.solve(rows, z_lin, moving, self.rho)
             cost = var.cost(z)
-            settled = prev_cost - cost <= options.tol * max(abs(cost), 1e-300)
+            # Settled: the cost changed by less than tol. A rise beyond it (the linearisation point was
+            # infeasible, or rows were added) is examined like a settled iterate (certified, rows where
+            # it still breaks a bound) but never ends the iteration: from a feasible point the cost
+            # goes down again (measured on the corpus: returning a certified rise gave answers 900 to
+            # 20,000 times the optimum on collinear reversals).
+            change = prev_cost - cost
+            tol = options.tol * max(abs(cost), 1e-300)
+            converged = abs(change) <= tol
+            settled = converged or change < -tol
             traj = Trajectory(problem, var.coef(z))
             ex = self._examine(z, it, cost, settled, traj, rows, moving, cand, screen)
             cand, screen, moving = ex.pairs, ex.screen, ex.moving
@@ -284,22 +292,28 @@ class _Loop:
                 options.callback(it, traj)
             if ex.holds:
                 assert ex.certificate is not None
-                return self.solution(z, ex.certificate, it, "converged" if settled else "max_iter")
+                if converged or it == options.max_iter:
+                    return self.solution(z, ex.certificate, it, "converged" if converged else "max_iter")
+                self.candidates.append((cost, it, z))  # a certified rise: the iteration goes on from it
+                z_lin, prev_cost, lin_feasible = z, cost, True
+                continue
             if self.closest is None or ex.violation < self.closest[0]:
                 self.closest = (ex.violation, z)
             grow = rows.add_pairs(cand[screen.pair_min < self.near])  # pairs that came near
             grow += rows.add_obstacle_pairs(screen)
-            # Step acceptance: a step from a grid-feasible point to an infeasible one, because pairs
-            # without rows came near, is rejected; the point is linearised again with their rows.
-            # The iterates then stay feasible and the cost does not rise (symmetric swaps, central steps).
-            reject = lin_feasible and not screen.feasible and grow > 0 and rejected < _MAX_REJECT and step.rejects_steps
+            # Step acceptance: a step from a grid-feasible point to an infeasible one is rejected; the
+            # point is linearised again with rows for the pairs that came near and at the new
+            # iterate's violating dips. The iterates then stay feasible and the cost does not rise
+            # (symmetric swaps, collinear reversals; central steps only: measured on the swarm
+            # protocol, rejecting split steps raised J/LB from 3 to 7-57 at N = 100).
+            guard = lin_feasible and not screen.feasible and rejected < _MAX_REJECT and step.rejects_steps
             if slack > _SAMPLE_TOL * eps:
                 if self._raise_penalty():
                     break
             elif ex.checks is not None:
                 # Settled, yet a violation the moving rows do not reach: add static rows there.
                 grow += _refine(rows, problem, ex.checks, traj)
-            elif (settled or getattr(step, "settles_always", False)) and not screen.feasible:
+            elif (settled or guard or getattr(step, "settles_always", False)) and not screen.feasible:
                 # (A step with settles_always: rows at the violating dips of every infeasible iterate.)
                 grow += _settle(rows, cand, screen, eps)
             if grow:
@@ -308,7 +322,7 @@ class _Loop:
                 step.reset(rows)
                 fresh = np.full((len(rows.pairs) - n_old, rows.n_moving), 0.5)  # until their dips are seen
                 moving = _moving(rows, cand, screen.dips, np.concatenate([moving, fresh]))
-            if reject:
+            if guard and grow > 0:
                 rejected += 1
                 continue
             z_lin = z

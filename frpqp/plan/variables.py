@@ -62,6 +62,16 @@ class Variables:
         self.base_feat = feat
 
     @cached_property
+    def z_scale(self) -> float:
+        """The size of a free coefficient that moves a position by eps: the QP's unit of z.
+
+        ``eps / max |psi(s)|`` over the sample times, psi the position's coefficients of z.
+        """
+        m = self.problem.n_samples
+        psi = self.basis.position_features((np.arange(m) + 1.0) / (m + 1.0)) @ self.psi_feat
+        return float(self.problem.eps / max(float(np.abs(psi).max()), 1e-300))
+
+    @cached_property
     def right(self) -> Array:
         """Deterministic unit vector to the right of each vehicle's chord (N, D): the tie break."""
         return _lateral(self.problem.final.p - self.problem.initial.p)

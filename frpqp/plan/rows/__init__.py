@@ -9,7 +9,8 @@ acceleration bounds are exact second-order cones instead (:attr:`Rows.soc`) for 
 takes them. Moving rows change values only, never the pattern, between iterations.
 
 Every step reads the assembled arrays (:attr:`Rows.shape`, :attr:`Rows.indices`,
-:attr:`Rows.indptr`, :attr:`Rows.l`, :attr:`Rows.u`, :meth:`Rows.linearise`) or the kinds
+:attr:`Rows.indptr`, :attr:`Rows.l`, :attr:`Rows.u`, :meth:`Rows.linearise`, and each row's
+natural size :attr:`Rows.row_scale`, :attr:`Rows.soc_scale`) or the kinds
 themselves (:attr:`Rows.sep`, :attr:`Rows.obstacles`, :attr:`Rows.limits`, :attr:`Rows.regions`).
 """
 
@@ -158,6 +159,9 @@ class Rows:
         self._pattern: sp.csc_matrix | None = None  # A's pattern, validated once, for matrix()
         self.l = np.concatenate([blk.lo for blk in blocks])
         self.u = np.concatenate([blk.hi for blk in blocks])
+        eps = var.problem.eps
+        self.row_scale = np.concatenate([np.full(b.n_rows, eps) if b.scale is None else b.scale for b in blocks])
+        self.soc_scale = self.limits.cone_scale if self.soc is not None else np.empty(0)
         self.n_sep = sep.n_rows
         self.n_obstacle_rows = obs.n_rows
         self.sep_I, self.sep_J = self.sep.I, self.sep.J

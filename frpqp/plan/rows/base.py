@@ -38,7 +38,9 @@ class Block:
     """One kind's rows in A: stored entries (local row, column, value) and the rows' bounds.
 
     Values of a kind whose rows follow the iterate (:attr:`RowKind.varying`) are placeholders
-    here; :meth:`RowKind.values` gives them, in the same entry order.
+    here; :meth:`RowKind.values` gives them, in the same entry order. ``scale`` is each row's
+    natural size (None: a length, eps), by which a step may divide the row to solve a QP of
+    unit-sized numbers.
     """
 
     rows: Array
@@ -46,6 +48,7 @@ class Block:
     vals: Array
     lo: Array
     hi: Array
+    scale: Array | None = None
 
     @property
     def n_rows(self) -> int:

@@ -15,7 +15,7 @@ import scipy.sparse as sp
 
 from ...errors import InputError
 from ...qp.base import SOCBlocks
-from .base import Array, Block, RowKind, VehicleRows
+from .base import MARGIN, Array, Block, RowKind, VehicleRows
 
 if TYPE_CHECKING:
     from ..screening import Grid
@@ -90,7 +90,9 @@ class LimitRows(RowKind):
         V = self.owner
         L, nu, width = len(V), len(U), D * nz
         parts = []
+        scale = []
         for limit, phi, base in self._bounds():
+            scale.append(np.full(L * nu, limit))
             coef = U[None, :, :, None] * (phi @ Z)[:, None, None, :]  # (L, nu, D, nz)
             hi = (h * limit - base @ U.T).ravel()
             self._vehicle.append(
@@ -106,7 +108,7 @@ class LimitRows(RowKind):
             lo.append(np.full(L * nu, -np.inf))
             hi_all.append(hi)
             r0 += L * nu
-        return Block(*(np.concatenate(a) for a in (rows, cols, vals, lo, hi_all)))
+        return Block(*(np.concatenate(a) for a in (rows, cols, vals, lo, hi_all, scale)))
 
     def vehicle_rows(self) -> VehicleRows | None:
         """The polytope rows per vehicle (after :meth:`block`)."""
@@ -122,15 +124,17 @@ class LimitRows(RowKind):
         D, nz = var.problem.dim, var.basis.n_free
         V = self.owner
         L = len(V)
-        rows, cols, vals, rhs, dims = [], [], [], [], []
+        rows, cols, vals, rhs, dims, scale = [], [], [], [], [], []
         r0 = 0
         for limit, phi, base in self._bounds():
+            scale.append(np.full((D + 1) * L, limit))
             psi = phi @ var.basis.nullspace  # (L, nz)
             cone = r0 + (D + 1) * np.arange(L)  # first row of each cone
             rows.append((cone[:, None, None] + 1 + np.arange(D)[None, :, None]) + 0 * psi[:, None, :])
             cols.append(var.col[V])
             vals.append(-np.broadcast_to(psi[:, None, :], (L, D, nz)))
-            rhs.append(np.concatenate([np.full((L, 1), limit), base], axis=1).ravel())
+            # The cone asks limit (1 - MARGIN): the QP's rounding stays on the safe side.
+            rhs.append(np.concatenate([np.full((L, 1), limit * (1.0 - MARGIN)), base], axis=1).ravel())
             dims += [D + 1] * L
             r0 += (D + 1) * L
         G = sp.csc_matrix(
@@ -140,4 +144,5 @@ class LimitRows(RowKind):
             ),
             shape=(r0, n_var),
         )
+        self.cone_scale = np.concatenate(scale)  # each cone row's natural size: its limit
         return SOCBlocks(G=G, b=np.concatenate(rhs), dims=tuple(dims))
