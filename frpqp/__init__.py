@@ -3,9 +3,16 @@
 >>> import frpqp
 >>> sol = frpqp.solve(initial, final, T=30, eps=10)   # doctest: +SKIP
 
-The layers, each importing only from those before it: basis -> problem ->
-trajectory -> certificate -> qp -> scp -> solve; the hybrid system (formations,
-library, graph, controller, automaton, simulator) builds on ``solve``.
+The main path of a solve: :func:`frpqp.solve` (:mod:`frpqp.api`) builds a
+:class:`~frpqp.problem.Problem` and calls :func:`~frpqp.plan.scp.run_scp`, which runs the
+attempts :mod:`frpqp.plan.policy` orders; each iteration takes a step
+(:mod:`frpqp.plan.central`, :mod:`frpqp.plan.split`, ...) on the rows of
+:mod:`frpqp.plan.rows`, solved by a QP backend of :mod:`frpqp.qp`, and
+:func:`~frpqp.plan.certificate.certify` checks every iterate over all of [0, T] before
+a :class:`~frpqp.Solution` leaves. The hybrid system (:mod:`frpqp.hybrid`: formations,
+library, graph, controller, automaton, simulator, replanning) builds on ``solve``;
+:mod:`frpqp.io` reads and writes documents and exports. The layers, bottom first, are
+drawn in the README ("How it works") and held by ``tests/test_architecture.py``.
 """
 
 from __future__ import annotations

@@ -183,7 +183,7 @@ def solve(
 def certify(traj: Trajectory) -> Certificate:
     """Certify trajectories (a solution, a library entry's trajectory, ...) over all of [0, T].
 
-    Every pair is covered: exactly where the swept boxes of :mod:`frpqp.culling` cannot prove
+    Every pair is covered: exactly where the swept boxes of :mod:`frpqp.plan.culling` cannot prove
     the pair farther apart than the minimum found, by those boxes elsewhere; small groups are
     checked pair by pair.
     """

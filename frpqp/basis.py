@@ -24,17 +24,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
-from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as L
-from numpy.typing import NDArray
 
+from .arrays import Array
 from .poly import legendre_to_monomial, legendre_x_to_monomial
 
 __all__ = ["Basis", "basis", "to_paper", "from_paper"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 _MONO_MAX_K = 12  # position features are monomials in x up to this K (see Basis.position_features)
 

@@ -24,8 +24,9 @@ import reprlib
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .arrays import Array
 from .errors import InputError
 
 __all__ = [
@@ -42,8 +43,6 @@ __all__ = [
     "from_text",
     "first_index",
 ]
-
-Array = NDArray[Any]
 
 
 def describe(value: Any) -> str:

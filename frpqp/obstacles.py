@@ -19,8 +19,9 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .arrays import Array
 from .errors import InputError, ShapeError
 from .numbers import describe, finite_array, positive_scalar
 
@@ -35,8 +36,6 @@ __all__ = [
     "obstacle_arrays",
     "OBSTACLE_KINDS",
 ]
-
-Array = NDArray[np.float64]
 
 
 def _vector(value: Any, name: str) -> Array:

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 from functools import lru_cache
 from math import comb
-from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as L
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .arrays import Array
 from .errors import InputError
 
 __all__ = [
@@ -42,7 +42,6 @@ __all__ = [
     "PARTS",
 ]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 PARTS = 16
 """Equal parts of [-1, 1] on which :func:`bounds` takes Bernstein coefficients."""

@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .arrays import Array
 from .errors import InputError, SeparationError, ShapeError
 from .numbers import describe as _describe
 from .numbers import finite_array as _finite_array
@@ -30,7 +31,6 @@ from .obstacles import Obstacle, check_outside, coerce_obstacles
 
 __all__ = ["Configuration", "Problem", "Region", "check_magnitudes", "positive_scalar"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 # Accepted magnitudes, measured (docs/bad-inputs.md, "Magnitudes"): 2-, 4- and 5-vehicle swaps
 # scaled by 10**k, k in -300..300, durations 1e-6..1e9 s, offsets up to 1e16, K = 4..16. Each

@@ -6,8 +6,9 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from .arrays import Array  # noqa: F401  (named by the inherited annotations; pdoc resolves them here)
 from .problem import Problem  # noqa: F401  (named by the inherited annotations; pdoc resolves them here)
-from .trajectory import Array, Trajectory  # noqa: F401
+from .trajectory import Trajectory
 
 __all__ = ["Certificate", "Solution", "Iteration", "Attempt"]
 

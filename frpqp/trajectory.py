@@ -11,20 +11,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.polynomial import legendre as L
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .arrays import Array
 from .basis import Basis, basis, to_paper
 from .errors import InputError
 from .poly import derivative, legendre_affine, polyval
 from .problem import Configuration, Problem, _finite_array
 
 __all__ = ["Trajectory", "TrajectoryLike"]
-
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 @runtime_checkable

@@ -17,6 +17,7 @@ README = PACKAGE.parent / "README.md"
 #: Bottom first. A module may import modules of its own layer (no cycles) and of the layers below.
 LAYERS = [
     "version",
+    "arrays",
     "errors",
     "numbers",
     "poly",
@@ -151,3 +152,39 @@ def test_readme_draws_the_layers_as_the_tree_has_them():
     # Each line: the layer names, then (after two spaces) what they hold.
     drawn = [name.strip("/") for line in block.group(1).splitlines() for name in re.split(r"\s{2,}", line)[0].split()]
     assert drawn == LAYERS
+
+
+#: Document formats ("format": "frpqp.library"), not modules.
+FORMATS = {"frpqp.problem", "frpqp.formations", "frpqp.solution", "frpqp.library"}
+_DOTTED = re.compile(r"(?<![\w\"'.])frpqp(?:\.[A-Za-z_]\w*)+")
+
+
+def _resolves(name: str) -> bool:
+    import importlib
+
+    parts = name.split(".")
+    for k in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:k]))
+        except ImportError:
+            continue
+        for attr in parts[k:]:
+            if not hasattr(obj, attr):
+                return False
+            obj = getattr(obj, attr)
+        return True
+    return False
+
+
+def test_every_frpqp_name_in_docstrings_and_docs_exists():
+    """A module or function named in a docstring, the README or docs/ is where the name says (nothing stale)."""
+    files = sorted(PACKAGE.rglob("*.py")) + [README] + sorted((PACKAGE.parent / "docs").glob("*.md"))
+    stale = []
+    for path in files:
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            for match in _DOTTED.finditer(line):
+                name = match.group(0)
+                if name in FORMATS or name.endswith((".py", ".json", ".md")) or _resolves(name):
+                    continue
+                stale.append(f"{path.relative_to(PACKAGE.parent)}:{number}: {name}")
+    assert not stale, "names of modules or functions that do not exist:\n" + "\n".join(stale)

@@ -29,11 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..arrays import Array
 from ..errors import InputError
 
 __all__ = ["keep_mode", "reconf_mode", "HybridAutomaton", "Channel", "sync_step", "async_step"]
 
-Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 

@@ -20,7 +20,7 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..executors import map_tasks
@@ -32,8 +32,6 @@ from .simulator import HybridRun, simulate
 from .tracking import Wind
 
 __all__ = ["RunSummary", "fly", "summarise", "simulate_batch"]
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..arrays import Array
 from ..errors import InputError
 from ..poly import affine_composition, derivative, poly_norm_max, polyval
 from ..problem import positive_scalar
@@ -43,8 +44,6 @@ __all__ = [
     "ScaledTrajectory",
     "ReferenceTable",
 ]
-
-Array = NDArray[np.float64]
 
 
 def _extrema(sol: TrajectoryLike) -> tuple[float, float]:

@@ -22,8 +22,9 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ..arrays import Array
 from ..errors import FrpqpError, InputError
 from ..obstacles import Obstacle
 from ..problem import Configuration
@@ -34,8 +35,6 @@ from .simulator import Event
 from .tracking import Tracker, Wind, WindField, per_vehicle, sensor_noise
 
 __all__ = ["ReplanRecord", "InflightRun", "simulate_inflight"]
-
-Array = NDArray[Any]
 
 
 @dataclass(frozen=True)

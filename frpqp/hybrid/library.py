@@ -33,10 +33,11 @@ from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from tqdm import tqdm
 
 from ..api import solve_problem
+from ..arrays import Array
 from ..basis import from_paper
 from ..errors import InfeasibleError, InputError, LibraryError
 from ..executors import run_as_completed
@@ -48,8 +49,6 @@ from ..trajectory import Trajectory
 from .formations import Formation
 
 __all__ = ["LibraryError", "LibraryStore", "Reconfiguration", "Library", "build_library", "edge_problem"]
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

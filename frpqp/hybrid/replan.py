@@ -27,9 +27,10 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from ..api import solve_problem
+from ..arrays import Array
 from ..basis import basis
 from ..errors import InfeasibleError, InputError, SolverError
 from ..obstacles import coerce_obstacles
@@ -41,7 +42,6 @@ from ..trajectory import Trajectory
 
 __all__ = ["Replan", "replan", "brake"]
 
-Array = NDArray[Any]
 
 _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
 _BRAKE_FACTORS = (1.0, 0.5, 2.0, 0.25, 4.0, 0.125, 8.0)  # braking times tried, in units of the reference time

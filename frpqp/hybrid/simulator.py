@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..arrays import Array
 from ..errors import InputError
 from ..poly import derivative, polyval
 from .automaton import Channel, HybridAutomaton, async_step, sync_step
@@ -26,9 +26,7 @@ from .tracking import Tracker, Wind, WindField, per_vehicle, sensor_noise
 
 __all__ = ["Event", "HybridRun", "simulate"]
 
-Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-AnyArray = NDArray[Any]  # int, bool and float arrays of the flight state
 
 
 @dataclass(frozen=True)
@@ -295,18 +293,18 @@ class _Flight:
             self.peer_ch = Channel(runs, self.n, self.n, (lo, hi), loss, self.rng)
             self.fresh_steps = int(round(freshness / dt))
 
-    def start(self) -> tuple[AnyArray, AnyArray]:
+    def start(self) -> tuple[Array, Array]:
         """Positions and velocities at t = 0: on the initial formation's reference, at rest with the center."""
         rel, _, _ = self.table(self.modes, 0.0, self.t0, self.dt)
         return rel + polyval(self.c, 0.0), np.zeros_like(rel) + polyval(self.c_vel, 0.0)
 
-    def center_at(self, t: float) -> tuple[AnyArray, AnyArray, AnyArray]:
+    def center_at(self, t: float) -> tuple[Array, Array, Array]:
         """The group center's position, velocity and acceleration at t."""
         if self.c.shape[1] > 1:
             return polyval(self.c, t), polyval(self.c_vel, t), polyval(self.c_acc, t)
         return self.c[:, 0], np.zeros(self.d), np.zeros(self.d)
 
-    def step(self, k: int, t: float, p: AnyArray) -> tuple[AnyArray, AnyArray, AnyArray]:
+    def step(self, k: int, t: float, p: Array) -> tuple[Array, Array, Array]:
         """One step of the hybrid system at time t: the reference (p, v, a) the vehicles track next."""
         cp, cv, ca = self.center_at(t)
         rp, rv, ra = self.table(self.modes, t, self.t0, self.dt)
@@ -328,7 +326,7 @@ class _Flight:
         self._held(t, old, in_keep, command, blocked, outside)
         return rp, rv + cv, ra + ca
 
-    def _log_invariants(self, t: float, outside: AnyArray, dist: AnyArray, radius: AnyArray) -> None:
+    def _log_invariants(self, t: float, outside: Array, dist: Array, radius: Array) -> None:
         names = self.automaton.modes
         for r, i in zip(*np.nonzero(outside != self.outside_prev), strict=True):
             if not self.active[r]:
@@ -347,7 +345,7 @@ class _Flight:
             )
         self.outside_prev = outside
 
-    def _ground_station(self, t: float) -> tuple[AnyArray, AnyArray]:
+    def _ground_station(self, t: float) -> tuple[Array, Array]:
         """The next command of every run once its formation has been kept for ``hold``; (in a keeping mode, command)."""
         aut, plan = self.automaton, self.plan_arr
         group = np.where(np.all(self.modes == self.modes[:, :1], axis=1), self.modes[:, 0], -1)
@@ -373,7 +371,7 @@ class _Flight:
         self.issued = np.where(command >= 0, command, self.issued)
         return in_keep, command
 
-    def _switch(self, k: int, t: float, command: AnyArray, dist: AnyArray) -> tuple[AnyArray, AnyArray]:
+    def _switch(self, k: int, t: float, command: Array, dist: Array) -> tuple[Array, Array]:
         """The automaton's transitions this step (synchronous or over the channels): (switched, blocked)."""
         aut, modes = self.automaton, self.modes
         finished = self.table.finished(modes, t, self.t0, self.dt)
@@ -404,9 +402,7 @@ class _Flight:
         self.modes = np.where(self.active[:, None], modes, old)
         return switched, blocked
 
-    def _held(
-        self, t: float, old: AnyArray, in_keep: AnyArray, command: AnyArray, blocked: AnyArray, outside: AnyArray
-    ) -> None:
+    def _held(self, t: float, old: Array, in_keep: Array, command: Array, blocked: Array, outside: Array) -> None:
         """Log a held transition the first moment; stop the run once it has waited ``timeout``.
 
         Waiting: an enabled transition is held, or a command to leave a keeping mode is
@@ -452,8 +448,8 @@ def _log_switches(
     communication: str,
     automaton: HybridAutomaton,
     issued: IntArray,
-    dist: AnyArray,
-    radius: AnyArray,
+    dist: Array,
+    radius: Array,
 ) -> None:
     names = automaton.modes
     for r in np.nonzero(np.any(switched, axis=1))[0]:

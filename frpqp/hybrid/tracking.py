@@ -28,11 +28,10 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from ..arrays import Array
 from ..errors import InputError
 
 __all__ = ["Wind", "WindField", "Tracker", "closed_loop_step", "track", "Track", "per_vehicle", "sensor_noise"]
-
-Array = NDArray[np.float64]
 
 
 def closed_loop_step(omega_n: float, eta: float, dt: float) -> Array:

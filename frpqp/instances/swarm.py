@@ -11,14 +11,13 @@ reassign the goals (``assign=True``).
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import InputError
 from ..problem import Problem
 
 __all__ = ["random_points", "random_transition", "protocol_problem", "PROTOCOL"]
 
-Array = NDArray[np.float64]
 
 PROTOCOL = {"eps": 0.35, "T": 10.0, "K": 6, "dim": 3}
 

@@ -43,7 +43,7 @@ Solution document (``"frpqp.solution"``)::
      "accel_coeffs": [N][D][K+1], "pos_coeffs": [N][D][K+3],   # ascending powers of t (s)
      "legendre_coeffs": [N][D][K+1],                          # optional, see below
      "cost": J, "status": "...", "iterations": n, "solve_time": seconds,
-     "certificate": {every field of frpqp.certificate.Certificate, see CERTIFICATE_SCHEMA},
+     "certificate": {every field of frpqp.Certificate, see CERTIFICATE_SCHEMA},
      "history": [{"cost": .., "violation": .., "rows": ..}, ...],         # optional
      "backend": "osqp", "permutation": null | [slot of each vehicle]}     # optional
 

@@ -265,7 +265,7 @@ def export_crazyswarm_sequence(
     Parameters
     ----------
     library : Library
-        A reconfiguration library (:func:`frpqp.hybrid.library.load_library`).
+        A reconfiguration library (:func:`frpqp.io.load_library`).
     sequence : sequence of str
         Formations in turn, at least two, e.g. ``["line", "diamond", "wedge"]``. A
         step that is not a certified edge of the library is planned through its

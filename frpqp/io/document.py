@@ -23,8 +23,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ..arrays import Array
 from ..errors import DocumentError, DocumentNotFoundError, InputError
 from ..numbers import real
 
@@ -50,7 +51,6 @@ __all__ = [
 VERSION = 1
 """Schema version written into, and required of, every document."""
 
-Array = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
 
 

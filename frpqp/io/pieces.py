@@ -11,8 +11,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ..arrays import Array
 from ..errors import ExportError, InputError
 from ..poly import horner
 from ..problem import positive_scalar
@@ -32,7 +33,6 @@ __all__ = [
     "evaluate_pieces",
 ]
 
-Array = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
 
 TRAJECTORY_MEMORY_SIZE = 4096

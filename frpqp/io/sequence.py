@@ -86,7 +86,7 @@ def crazyswarm_sequence_pieces(
     Parameters
     ----------
     library : Library
-        A reconfiguration library (:func:`frpqp.hybrid.library.load_library`).
+        A reconfiguration library (:func:`frpqp.io.load_library`).
     sequence : sequence of str
         Formations in turn, at least two; a step that is not a certified edge is
         planned through the library's formation graph.

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ..arrays import Array
 from ..basis import from_paper, to_paper
 from ..errors import InputError
 from ..poly import polyval
@@ -44,8 +45,6 @@ __all__ = [
 ]
 
 SOLUTION_FORMAT = "frpqp.solution"
-
-Array = np.ndarray
 
 
 # The certificate's fields and their JSON kinds; tests hold this table to

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import InputError
 from ..hybrid.automaton import HybridAutomaton
 from ..hybrid.controller import ReferenceTable, time_scale
@@ -29,7 +30,6 @@ from . import instance as paper
 
 __all__ = ["ExperimentRecord", "experiment", "paper_library", "REAL_OMEGA_N", "BALL_RADIUS"]
 
-Array = NDArray[np.float64]
 
 #: Position-loop bandwidth (rad/s) of the real helicopter.
 REAL_OMEGA_N = 1.0

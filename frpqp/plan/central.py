@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import InfeasibleError
 from ..qp.base import SOCBlocks, diagonal_csc
 from ..qp.select import BackendChain, backend_names
@@ -31,8 +31,6 @@ from .screening import Screen
 from .variables import Variables
 
 __all__ = ["CentralStep"]
-
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 class CentralStep:

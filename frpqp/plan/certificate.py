@@ -35,8 +35,8 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..poly import (
     bounds,
     extrema,
@@ -68,7 +68,6 @@ __all__ = [
     "UNIT_ROUNDOFF",
 ]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
 UNIT_ROUNDOFF = float(np.finfo(float).eps) / 2.0
 """u = 2**-53, the relative rounding error of one float64 operation."""

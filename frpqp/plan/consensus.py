@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..qp.batched import solve_each
 from .rows import MARGIN, SPREAD, Rows
 from .screening import Screen
@@ -43,7 +43,6 @@ from .variables import Variables
 
 __all__ = ["ConsensusStep", "slack_prox"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 _BALANCE = 10.0  # residual balancing: beta moves when one residual is this many times the other
 _SWEEP_PRICE = 10.0  # a sweep slack costs this many times the pair's: halves give way only where they conflict

@@ -12,17 +12,15 @@ not with N^2.
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from ..arrays import Array
 from ..poly import bernstein_on_parts, legendre_x_to_monomial
 
 __all__ = ["swept_boxes", "near_pairs", "near_pairs_of", "all_pairs", "ALL_PAIRS"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 ALL_PAIRS = 4096  # up to this many pairs every pair is checked; beyond, swept-box culling decides
 

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import InfeasibleError, InfeasibleKind
 from ..problem import Problem
 from ..solution import Certificate
@@ -16,7 +14,6 @@ from .variables import Variables
 
 __all__ = ["diagnose"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 _TOUCH = 1e-2  # a vehicle within this many eps of its region's bound is held there
 

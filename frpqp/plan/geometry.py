@@ -16,17 +16,14 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..obstacles import obstacle_arrays
 from ..problem import Problem
 
 __all__ = ["Geometry", "geometry", "scaled_series", "obstacle_differences", "obstacle_normals"]
-
-Array = NDArray[Any]
 
 
 @dataclass(frozen=True)

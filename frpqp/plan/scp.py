@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..arrays import Array
 from ..errors import FrpqpError, InfeasibleError, InputError, SolverError
 from ..problem import Problem
 from ..qp import QPBackend
@@ -41,7 +42,7 @@ from .policy import CENTRAL_MAX, Plan, attempts, backend_label
 from .rows import DIPS, Rows
 from .screening import Grid, Screen
 from .split import SplitStep
-from .step import STEPS, Array, Examined, Step, register_step
+from .step import STEPS, Examined, Step, register_step
 from .variables import Variables
 
 __all__ = ["SCPOptions", "run_scp", "CENTRAL_MAX"]

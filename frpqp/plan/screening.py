@@ -12,15 +12,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..basis import Basis
 from ..problem import Problem
 from .geometry import geometry
 
 __all__ = ["Grid", "Screen"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 _TRIPLE = np.arange(3)  # a grid point's left neighbour, itself and its right neighbour (in the padded row)
 _OBSTACLE_TIE = 0.25  # a path this many radii from an obstacle's center (or closer) asks for the tie-breaking start
 

@@ -2,23 +2,20 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..qp.clarabel_ import ClarabelBackend
+from ..qp.daqp_ import NO_BOUND
 from .rows import SPLIT_SPREAD, Rows
 from .screening import Screen
 from .variables import Variables
 
 __all__ = ["SplitStep", "SPLIT_MARGIN"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 SPLIT_MARGIN = 1e-3  # split QPs ask more: their iterates move more between linearisations
-_BIG = 1e30  # "no bound" for DAQP
 
 
 class SplitStep:
@@ -105,16 +102,16 @@ class SplitStep:
         veh, A, lo, hi, soft = (
             veh[order],
             A[order],
-            np.maximum(lo[order], -_BIG),
-            np.minimum(hi[order], _BIG),
+            np.maximum(lo[order], -NO_BOUND),
+            np.minimum(hi[order], NO_BOUND),
             soft[order],
         )
         partner, base_own, base_other, psi2 = partner[order], base_own[order], base_other[order], psi2[order]
         A = np.concatenate([A, soft[:, None]], axis=1)  # the slack column
         starts = np.searchsorted(veh, np.arange(N + 1))
         w = 2.0 * np.repeat(pr.W, nz, axis=1)  # (N, m)
-        simple_lo = np.concatenate([np.full(m, -_BIG), [0.0]])
-        simple_hi = np.full(m + 1, _BIG)
+        simple_lo = np.concatenate([np.full(m, -NO_BOUND), [0.0]])
+        simple_hi = np.full(m + 1, NO_BOUND)
         f = np.concatenate([np.zeros(m), [rho]])
         hdiag = np.concatenate([w, np.full((N, 1), rho / pr.eps)], axis=1)
         z = z_lin.reshape(N, m).copy()
@@ -170,8 +167,8 @@ class SplitStep:
                 sp.csc_matrix(H),
                 f,
                 sp.vstack([sp.csr_matrix(A), bound], format="csc"),
-                np.where(np.abs(np.append(lo, 0.0)) >= _BIG, -np.inf, np.append(lo, 0.0)),
-                np.where(np.append(hi, _BIG) >= _BIG, np.inf, np.append(hi, _BIG)),
+                np.where(np.abs(np.append(lo, 0.0)) >= NO_BOUND, -np.inf, np.append(lo, 0.0)),
+                np.where(np.append(hi, NO_BOUND) >= NO_BOUND, np.inf, np.append(hi, NO_BOUND)),
             )
             res = backend.solve()
         except Exception:  # a solver's own failure, whatever its type: the vehicle keeps its iterate

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
-from numpy.typing import NDArray
+from ..arrays import Array
 
 if TYPE_CHECKING:
     from ..solution import Certificate
@@ -24,8 +24,6 @@ if TYPE_CHECKING:
     from .variables import Variables
 
 __all__ = ["Step", "StepFactory", "STEPS", "register_step", "Examined"]
-
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 class Step(Protocol):

@@ -12,14 +12,13 @@ from functools import cached_property
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..basis import basis
 from ..problem import Problem
 
 __all__ = ["Variables"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 _PERTURB = 0.25  # the perturbed start passes every vehicle eps/4 to its right
 

@@ -12,7 +12,8 @@ checked by Clarabel on the same data before it is passed on.
 
 from __future__ import annotations
 
-from .base import Array, QPBackend, QPResult
+from ..arrays import Array
+from .base import QPBackend, QPResult
 
 __all__ = ["AutoBackend"]
 

@@ -12,15 +12,13 @@ import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import NDArray
+
+from ..arrays import Array
 
 __all__ = ["QPBackend", "QPResult", "SOCBlocks"]
-
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 
 @dataclass(frozen=True)

@@ -10,16 +10,12 @@ equations lose the small problems' accuracy near degenerate rows).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from numpy.typing import NDArray
+
+from ..arrays import Array
+from .daqp_ import NO_BOUND
 
 __all__ = ["solve_each"]
-
-Array = NDArray[Any]
-
-_BIG = 1e30  # DAQP's "no bound"
 
 
 def solve_each(H: Array, f: Array, A: Array, c: Array) -> tuple[Array, Array]:
@@ -39,9 +35,9 @@ def solve_each(H: Array, f: Array, A: Array, c: Array) -> tuple[Array, Array]:
     nb, m, n = A.shape
     x = np.full((nb, n), np.nan)
     ok = np.zeros(nb, dtype=bool)
-    upper = np.full(m, _BIG)
+    upper = np.full(m, NO_BOUND)
     for k in range(nb):  # compiled solves; the batch is built vectorised by the caller
-        xk, _, flag, _ = daqp.solve(H[k], f[k], A[k], upper, np.maximum(c[k], -_BIG))
+        xk, _, flag, _ = daqp.solve(H[k], f[k], A[k], upper, np.maximum(c[k], -NO_BOUND))
         if flag in (1, 2):
             x[k], ok[k] = xk, True
     return x, ok

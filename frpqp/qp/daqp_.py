@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Array, QPBackend, QPResult
+from ..arrays import Array
+from .base import QPBackend, QPResult
 
 __all__ = ["DAQPBackend"]
 
-_BIG = 1e30  # DAQP's "no bound"
+NO_BOUND = 1e30
+"""DAQP's "no bound": bounds at or beyond it are infinite (every caller of DAQP passes it)."""
 _ACTIVE = 1  # DAQP sense flag: start with this row in the working set
 
 
@@ -47,8 +49,8 @@ class DAQPBackend(QPBackend):
         self._bounds()
 
     def _bounds(self) -> None:
-        self._lo = np.where(np.isfinite(self.l), self.l, -_BIG)
-        self._up = np.where(np.isfinite(self.u), self.u, _BIG)
+        self._lo = np.where(np.isfinite(self.l), self.l, -NO_BOUND)
+        self._up = np.where(np.isfinite(self.u), self.u, NO_BOUND)
 
     def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         if Ax is not None:

@@ -7,7 +7,8 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 
-from .base import Array, QPBackend, QPResult, bound_masks, split_bounds, stacked_rhs, take_values
+from ..arrays import Array
+from .base import QPBackend, QPResult, bound_masks, split_bounds, stacked_rhs, take_values
 
 __all__ = ["QpsolversBackend"]
 

@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from .base import Array, QPBackend, QPResult, upper_triangle
+from ..arrays import Array
+from .base import QPBackend, QPResult, upper_triangle
 
 __all__ = ["OSQPBackend"]
 

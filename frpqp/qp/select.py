@@ -7,15 +7,14 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import BackendError, BackendFallbackWarning, FrpqpError, SolverError
 from . import available_backends, make_backend
 from .base import QPBackend, SOCBlocks
 
 __all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names", "AUTO_MAX_FREE"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 AUTO_MAX_FREE = 300  # free coefficients up to which "auto" may pick DAQP
 

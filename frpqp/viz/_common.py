@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import InputError, PlotDependencyError
 from ..numbers import count as rule_count
 
@@ -30,7 +30,6 @@ except ImportError as _exc:  # pragma: no cover - exercised only without matplot
 
 __all__: list[str] = []
 
-Array = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
 
 _DPI = 150

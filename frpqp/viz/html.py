@@ -34,14 +34,13 @@ from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as L
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import InputError, ShapeError
 from ..io.document import write_text_atomic
 
 __all__ = ["to_html"]
 
-Array = NDArray[np.float64]
 
 _DEFAULT_SAMPLES = 240
 

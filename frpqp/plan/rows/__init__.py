@@ -21,9 +21,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 
+from ...arrays import Array
 from ...qp.base import SOCBlocks, csc_with_values
 from ..screening import Grid, Screen
-from .base import DIPS, MARGIN, SPLIT_SPREAD, SPREAD, Array, Block, RowKind, VehicleRows
+from .base import DIPS, MARGIN, SPLIT_SPREAD, SPREAD, Block, RowKind, VehicleRows
 from .limits import LimitRows, norm_directions
 from .obstacles import ObstacleRows
 from .regions import RegionRows

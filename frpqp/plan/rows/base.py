@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+
+from ...arrays import Array
 
 if TYPE_CHECKING:
     from ..screening import Grid
@@ -20,7 +21,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Block", "VehicleRows", "RowKind", "MARGIN", "DIPS", "SPREAD", "SPLIT_SPREAD", "sample_times"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 MARGIN = 1e-5  # rows ask eps (1 + margin): the QP's rounding stays on the safe side
 DIPS = 2  # dips per pair followed by moving rows (3 rows each)

@@ -13,9 +13,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 
+from ...arrays import Array
 from ...errors import InputError
 from ...qp.base import SOCBlocks
-from .base import MARGIN, Array, Block, RowKind, VehicleRows
+from .base import MARGIN, Block, RowKind, VehicleRows
 
 if TYPE_CHECKING:
     from ..screening import Grid

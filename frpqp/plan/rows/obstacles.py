@@ -11,9 +11,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...arrays import Array
 from ..geometry import geometry, obstacle_normals
 from ..screening import Screen
-from .base import MARGIN, Array, Block, RowKind, VehicleRows
+from .base import MARGIN, Block, RowKind, VehicleRows
 
 if TYPE_CHECKING:
     from ..screening import Grid

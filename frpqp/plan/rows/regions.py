@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .base import MARGIN, Array, Block, RowKind, VehicleRows
+from ...arrays import Array
+from .base import MARGIN, Block, RowKind, VehicleRows
 
 if TYPE_CHECKING:
     from ..screening import Grid

@@ -13,8 +13,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...arrays import Array
 from ..geometry import geometry
-from .base import DIPS, MARGIN, SPREAD, Array, Block, RowKind
+from .base import DIPS, MARGIN, SPREAD, Block, RowKind
 
 if TYPE_CHECKING:
     from ..screening import Grid
