@@ -165,6 +165,39 @@ them all with `allcfs.startTrajectory(0, timescale=1.0, relative=False)` (Crazys
 relative, which would offset the show by where each drone happens to hover), wait the duration,
 land. Take-off and `goTo` are not part of the certified plan: keep them apart in time.""",
         ),
+        (
+            "md",
+            """\
+## Shape to shape: a sphere becomes a star, for Skybrush
+
+Show designers move hundreds to thousands of drones between point clouds. `frpqp.instances.show_shape`
+gives a few (`"sphere"`, `"grid"`, `"ring"`, `"logo"`: a star in a vertical plane), every two
+points at least `spacing` apart. 600 drones fly from a sphere to the star 30 m away in 20 s,
+goals assigned, separation certified; the viewer plays the show (the closest pair drawn at every
+frame, its distance over time in the chart), and `export_skybrush` writes a `.skyc` that Skybrush
+Live and the Skybrush server load, with the fit error and the certified separation in its
+metadata. The file starts and ends in the air: take-off and landing are added in Skybrush.""",
+        ),
+        (
+            "code",
+            """\
+from frpqp.io.skybrush import export_skybrush
+from frpqp.instances import show_shape
+
+sphere_pts = show_shape("sphere", 600, spacing=1.0, center=(0.0, 0.0, 30.0))
+star_pts = show_shape("logo", 600, spacing=1.0, center=(0.0, 30.0, 30.0))
+show = frpqp.solve(sphere_pts, star_pts, T=20.0, eps=0.35, K=6, assign=True)
+print(f"{show.status}, certified min separation {show.certificate.min_separation:.3f} m "
+      f"(eps 0.35 m), cost {show.cost:.4g}, {show.solve_time:.2f} s")
+print("the viewer:", to_html(show, OUT / "sphere_to_star.html"))
+skyc = export_skybrush(show, OUT / "sphere_to_star.skyc", title="sphere to star")
+meta = skyc.show["meta"]["frpqp"]
+print(f"{skyc.path}: {skyc.n_drones} drones, {skyc.duration:g} s, max position error "
+      f"{meta['max_position_error']:.2e} m (tol {meta['tolerance']:g})")
+print("separation:", meta["separation"])
+print("not covered:", meta["not_covered"])
+assert show.certificate.holds and meta["max_position_error"] <= 1e-3""",
+        ),
     ],
     "hybrid_wind_lossy": [
         (

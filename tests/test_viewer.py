@@ -360,6 +360,49 @@ def test_browser_library_sequence_and_edges(browser: Any, library: Any, tmp_path
         page.screenshot(path=str(tmp_path / "library.png"))
 
 
+def _unconstrained(start: np.ndarray, goal: np.ndarray, **kw: Any) -> Any:
+    """The minimum-energy trajectories of a transition, uncertified: thousands of vehicles in no time."""
+    from frpqp.plan.variables import Variables
+    from frpqp.trajectory import Trajectory
+
+    problem = frpqp.Problem(start, goal, **kw)
+    v = Variables(problem)
+    return Trajectory(problem, v.coef(np.zeros(v.shape)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ellipsoid", [None, (1.0, 1.0, 2.0)])
+def test_browser_many_vehicles_closest_pair_is_exact(browser: Any, tmp_path: Path, ellipsoid: Any) -> None:
+    """Beyond 64 vehicles the page finds the closest pair in a grid and keeps a neighbour list between
+    frames; beyond 1000 it writes the dots into the pixels. Every frame's pair is the exact closest one."""
+    from frpqp.instances import random_transition, show_shape
+
+    start = show_shape("sphere", 1200, spacing=1.0, center=(0.0, 0.0, 20.0))
+    goal = show_shape("logo", 1200, spacing=1.0, center=(3.0, 8.0, 20.0))
+    cases = [_unconstrained(start, goal, T=20.0, eps=0.35, K=6, ellipsoid=ellipsoid)]
+    if ellipsoid is None:
+        s3, g3 = random_transition(300, density=5.0, seed=1)
+        cases.append(_unconstrained(s3, g3, T=10.0, eps=0.35, K=6))
+    for k, traj in enumerate(cases):
+        path = to_html(traj, tmp_path / f"many{k}.html")
+        with viewer(browser, path) as v:
+            # a sweep forwards (the neighbour list carries from frame to frame), then jumps
+            times = list(np.linspace(0.0, traj.T, 21)) + [traj.T * 0.77, 0.1, traj.T * 0.5]
+            times += list(traj.T * 0.3 + np.linspace(0.0, 0.4, 21))  # small steps: the list holds
+            for t in times:
+                st = v.set_time(float(t))
+                check_frame(st, traj, st["t"], ellipsoid=ellipsoid)
+            v.page.click("#play")
+            v.page.wait_for_function("() => window.frpqpViewer.state().t > 0.2", timeout=10000)
+            v.page.click("#play")
+            st = v.state()
+            check_frame(st, traj, st["t"], ellipsoid=ellipsoid)
+            assert v.page.is_checked("#o-safety") == (traj.n_vehicles <= 1000)  # thousands: on request
+            shot = tmp_path / f"many{k}.png"
+            v.page.screenshot(path=str(shot))
+            assert len(shot.read_bytes()) > 10_000
+
+
 def test_cli_plot_html_of_a_solution_and_a_library(tmp_path):
     from frpqp.cli import main
     from frpqp.io import dump_library, dump_solution

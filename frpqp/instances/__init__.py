@@ -5,6 +5,10 @@
     :func:`protocol_problem`, and the point draw under them, :func:`random_points`, which the
     benchmarks' adversarial corpus (``benchmarks/corpus.py``) draws its groups with too.
 
+:mod:`~frpqp.instances.shapes`
+    Point clouds of drone shows (:func:`show_shape`: sphere, grid, ring, logo), the ends of
+    shape-to-shape transitions.
+
 The paper's own instance is :mod:`frpqp.paper`. This layer sits above ``qp/``, ``plan/``
 and ``api``: a generator may solve (to draw limits from an unconstrained solution, say),
 the planner never imports a generator.
@@ -12,6 +16,7 @@ the planner never imports a generator.
 
 from __future__ import annotations
 
+from .shapes import SHAPES, show_shape
 from .swarm import PROTOCOL, protocol_problem, random_points, random_transition
 
-__all__ = ["PROTOCOL", "protocol_problem", "random_points", "random_transition"]
+__all__ = ["PROTOCOL", "SHAPES", "protocol_problem", "random_points", "random_transition", "show_shape"]

@@ -13,6 +13,12 @@ draws at time t equals ``trajectory.position(t)`` to rounding. Samples serve onl
 drawn paths, the trails and the distance chart. The page's Content-Security-Policy
 (``default-src 'none'``) forbids every load, so it cannot reach the network either.
 
+At show size (thousands of vehicles) the page stays interactive: the closest pair is found
+exactly in O(N) (a hashed grid of cells, then a neighbour list kept between frames while no
+vehicle has moved far enough to change it), beyond 1,000 vehicles the dots are written into the
+canvas's pixels in one step and the safety zones and trails are off until asked for. The page
+carries every coefficient in full precision (about 0.5 MB per 1,000 vehicles at K = 6).
+
 For tests and scripting the page exposes a read-only hook, ``window.frpqpViewer.state()``,
 that returns the frame currently drawn: ``t`` (time in the selected clip, s), ``clip``
 (index in the edge drop-down), ``segment`` and ``localT`` (the edge of a sequence and

@@ -4,8 +4,10 @@ var DATA = JSON.parse(document.getElementById("frpqp-data").textContent);
 var N = DATA.n, D = DATA.dim, S = DATA.samples;
 var PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b",
   "#e377c2", "#17becf", "#bcbd22", "#7f7f7f", "#d62728"];
+var MANY = N > 1000, HUES = 24;  // thousands of vehicles: HUES colours, dots written as pixels
 function colour(i) {
-  return N <= PALETTE.length ? PALETTE[i] : "hsl(" + ((i * 137.508) % 360).toFixed(1) + ",65%,45%)";
+  if (N <= PALETTE.length) return PALETTE[i];
+  return "hsl(" + (((MANY ? i % HUES : i) * 137.508) % 360).toFixed(1) + ",65%,45%)";
 }
 function $(id) { return document.getElementById(id); }
 function fmt(x, d) { return x === null || x === undefined ? "\u2014" : (+x).toFixed(d === undefined ? 3 : d); }
@@ -53,7 +55,7 @@ function separation(pos, i, j, ell) {  // ||(p_i - p_j) / ellipsoid||
   }
   return Math.sqrt(s);
 }
-function closest(pos, ell) {
+function closestBrute(pos, ell) {
   var best = Infinity, bi = -1, bj = -1;
   for (var i = 0; i < N; i++) {
     for (var j = i + 1; j < N; j++) {
@@ -62,6 +64,114 @@ function closest(pos, ell) {
     }
   }
   return bi < 0 ? null : {pair: [bi, bj], distance: best};
+}
+// The exact closest pair in O(N) expected, and O(N) light work a frame while playing.
+// A grid pass bins the vehicles in cells c wide (in the ellipsoid's scaled coordinates; cells
+// hashed into about 2 N buckets) and measures every pair in neighbouring cells, keeping those
+// within c: a pair closer than c always lies in neighbouring cells, so a best distance <= c is
+// the minimum over all pairs (otherwise c grows to it and the pass repeats). The pairs kept
+// (within R = c) serve the next frames as a neighbour list: a pair not in it was farther than R
+// and has come at most 2 delta nearer, delta the largest move of a vehicle since, so the list's
+// minimum is the minimum over all pairs while it is at most R - 2 delta. Then a new pass.
+var HB = 1;
+while (HB < 2 * N) HB *= 2;
+var GRIDBUF = {q: new Float64Array(N * 3), cx: new Int32Array(N * 3), bucket: new Int32Array(N),
+  order: new Int32Array(N), start: new Int32Array(HB + 1), fill: new Int32Array(HB)};
+function cellHash(x, y, z) { return (Math.imul(x, 73856093) ^ Math.imul(y, 19349663) ^ Math.imul(z, 83492791)) & (HB - 1); }
+function newNeighbours() { return {R: 0, base: new Float64Array(N * 3), pairs: new Int32Array(16 * N), count: 0, hint: 0}; }
+function gridPass(q, c, nb) {  // every pair within c: into nb.pairs; returns the closest one found
+  var G = GRIDBUF, cx = G.cx, bucket = G.bucket, order = G.order, start = G.start, fill = G.fill, i, k;
+  var lo3 = [Infinity, Infinity, Infinity];
+  for (i = 0; i < 3 * N; i++) if (q[i] < lo3[i % 3]) lo3[i % 3] = q[i];
+  for (k = 0; k <= HB; k++) start[k] = 0;
+  for (i = 0; i < N; i++) {
+    var a0 = Math.floor((q[i * 3] - lo3[0]) / c), a1 = Math.floor((q[i * 3 + 1] - lo3[1]) / c);
+    var a2 = Math.floor((q[i * 3 + 2] - lo3[2]) / c), h = cellHash(a0, a1, a2);
+    cx[i * 3] = a0;
+    cx[i * 3 + 1] = a1;
+    cx[i * 3 + 2] = a2;
+    bucket[i] = h;
+    start[h + 1]++;
+  }
+  for (k = 0; k < HB; k++) start[k + 1] += start[k];
+  for (k = 0; k < HB; k++) fill[k] = start[k];
+  for (i = 0; i < N; i++) order[fill[bucket[i]]++] = i;
+  var best = Infinity, bi = -1, bj = -1, r1 = D > 1 ? 1 : 0, r2 = D > 2 ? 1 : 0, c2 = c * c, count = 0;
+  for (i = 0; i < N; i++) {
+    var x0 = cx[i * 3], y0 = cx[i * 3 + 1], z0 = cx[i * 3 + 2], qx = q[i * 3], qy = q[i * 3 + 1], qz = q[i * 3 + 2];
+    for (var dz = -r2; dz <= r2; dz++) {
+      for (var dy = -r1; dy <= r1; dy++) {
+        for (var dx = -1; dx <= 1; dx++) {
+          var hb = cellHash(x0 + dx, y0 + dy, z0 + dz), end = start[hb + 1];
+          for (var m = start[hb]; m < end; m++) {
+            var j = order[m];
+            if (j <= i || cx[j * 3] - x0 !== dx || cx[j * 3 + 1] - y0 !== dy || cx[j * 3 + 2] - z0 !== dz) continue;
+            var e0 = qx - q[j * 3], e1 = qy - q[j * 3 + 1], e2 = qz - q[j * 3 + 2], s2 = e0 * e0 + e1 * e1 + e2 * e2;
+            if (s2 < best) { best = s2; bi = i; bj = j; }
+            if (s2 <= c2) {
+              if (2 * count + 2 > nb.pairs.length) {
+                var grown = new Int32Array(2 * nb.pairs.length);
+                grown.set(nb.pairs);
+                nb.pairs = grown;
+              }
+              nb.pairs[2 * count] = i;
+              nb.pairs[2 * count + 1] = j;
+              count++;
+            }
+          }
+        }
+      }
+    }
+  }
+  nb.count = count;
+  return {bi: bi, bj: bj, d: Math.sqrt(best)};
+}
+var FRAME_NB = newNeighbours(), CHART_NB = newNeighbours();  // the frame's and the chart's lists
+function closest(pos, ell, nb) {
+  if (N <= 64) return closestBrute(pos, ell);
+  nb = nb || newNeighbours();
+  var q = GRIDBUF.q, i, d, k, lo3 = [Infinity, Infinity, Infinity], hi3 = [-Infinity, -Infinity, -Infinity];
+  for (i = 0; i < N; i++) {
+    for (d = 0; d < 3; d++) {
+      var v = d < D ? pos[i * D + d] / (ell ? ell[d] : 1) : 0;
+      q[i * 3 + d] = v;
+      if (v < lo3[d]) lo3[d] = v;
+      if (v > hi3[d]) hi3[d] = v;
+    }
+  }
+  if (nb.R > 0 && nb.ell === ell) {  // the neighbour list, while it holds the minimum
+    var moved = 0, best = Infinity, bi = -1, bj = -1, P2 = nb.pairs, base = nb.base;
+    for (i = 0; i < 3 * N; i += 3) {
+      var m0 = q[i] - base[i], m1 = q[i + 1] - base[i + 1], m2 = q[i + 2] - base[i + 2], mv = m0 * m0 + m1 * m1 + m2 * m2;
+      if (mv > moved) moved = mv;
+    }
+    moved = Math.sqrt(moved);
+    for (k = 0; k < nb.count; k++) {
+      var a = 3 * P2[2 * k], b = 3 * P2[2 * k + 1];
+      var e0 = q[a] - q[b], e1 = q[a + 1] - q[b + 1], e2 = q[a + 2] - q[b + 2], s2 = e0 * e0 + e1 * e1 + e2 * e2;
+      if (s2 < best) { best = s2; bi = a / 3; bj = b / 3; }
+    }
+    if (bi >= 0 && Math.sqrt(best) <= nb.R - 2 * moved) {
+      nb.hint = Math.sqrt(best);
+      return {pair: [bi, bj], distance: separation(pos, bi, bj, ell)};
+    }
+  }
+  var vol = 1;
+  for (d = 0; d < D; d++) vol *= Math.max(hi3[d] - lo3[d], 1e-12);
+  var c = nb.hint > 0 ? nb.hint * 1.6 : Math.pow(vol / N, 1 / D);
+  for (d = 0; d < D; d++) c = Math.max(c, (hi3[d] - lo3[d]) / 1e9);  // cell indices stay well inside int32
+  for (var pass = 0; pass < 80; pass++) {
+    var r = gridPass(q, c, nb);
+    if (r.bi >= 0 && r.d <= c) {
+      nb.R = c;
+      nb.ell = ell;
+      nb.base.set(q);
+      nb.hint = r.d;
+      return {pair: [r.bi, r.bj], distance: separation(pos, r.bi, r.bj, ell)};
+    }
+    c = r.bi >= 0 ? Math.max(r.d * 1.6, c * 1.01) : 2 * c;  // r.d bounds the minimum: the next pass is exact
+  }
+  return closestBrute(pos, ell);
 }
 // samples: paths, trails, chart and the bounding box; never the drawn vehicles
 clips.forEach(function (clip) {
@@ -78,9 +188,9 @@ clips.forEach(function (clip) {
 });
 function chartOf(clip) {
   if (clip.chart) return clip.chart;
-  var stride = Math.max(1, Math.ceil(clip.ts.length * N * N / 4e7)), ct = [], cd = [];
+  var stride = N > 64 ? 1 : Math.max(1, Math.ceil(clip.ts.length * N * N / 4e7)), ct = [], cd = [];
   for (var s = 0; s < clip.ts.length; s += stride) {
-    var seg = clip.segs[locate(clip, clip.ts[s])], r = closest(clip.pts[s], seg.src.ellipsoid);
+    var seg = clip.segs[locate(clip, clip.ts[s])], r = closest(clip.pts[s], seg.src.ellipsoid, CHART_NB);
     ct.push(clip.ts[s]);
     cd.push(r ? r.distance : NaN);
   }
@@ -151,6 +261,8 @@ var DEF = D === 3 ? {yaw: -0.6, pitch: 0.45, persp: true} : {yaw: 0, pitch: Math
 var view = {yaw: DEF.yaw, pitch: DEF.pitch, zoom: 1, persp: DEF.persp};
 $("o-persp").checked = view.persp;
 if (N > 50) $("o-paths").checked = false;
+if (MANY) $("o-safety").checked = false;  // thousands of ellipses a frame: on request
+if (N > 1000) $("o-trails").checked = false;
 var canvas = $("view"), ctx = canvas.getContext("2d"), W = 0, H = 0, SC = 1, CX = 0, CY = 0, R = {};
 function setupView() {
   var cu = Math.cos(view.yaw), su = Math.sin(view.yaw), cp = Math.cos(view.pitch), sp = Math.sin(view.pitch);
@@ -342,6 +454,54 @@ function drawSafety(seg, q, i) {  // the ellipsoid of semi-axes eps/2 * ellipsoi
   ctx.globalAlpha = 1;
 }
 function opt(id) { return $(id).checked; }
+// many vehicles: projected into typed arrays, drawn as squares in one path a colour
+var QX = new Float64Array(N), QY = new Float64Array(N), QS = new Float64Array(N), BUCKETS = [];
+if (MANY) {
+  for (var b0 = 0; b0 < HUES; b0++) BUCKETS.push([]);
+  for (var i0 = 0; i0 < N; i0++) BUCKETS[i0 % HUES].push(i0);
+  BUCKETS = BUCKETS.map(function (l) { return Int32Array.from(l); });
+}
+function projectAll(pos) {
+  var persp = view.persp, dc = 3.2 * RAD, u = R.u, v = R.v, w = R.w;
+  for (var i = 0; i < N; i++) {
+    var x = pos[i * D] - CEN[0], y = (D > 1 ? pos[i * D + 1] : 0) - CEN[1], z = (D > 2 ? pos[i * D + 2] : 0) - CEN[2];
+    var a = u[0] * x + u[1] * y, b = v[0] * x + v[1] * y + v[2] * z, s = SC;
+    if (persp) s = SC * dc / Math.max(dc - (w[0] * x + w[1] * y + w[2] * z), 0.2 * RAD);
+    QX[i] = CX + a * s;
+    QY[i] = CY - b * s;
+    QS[i] = s;
+  }
+}
+// Thousands of dots are written into the canvas's pixels (one putImageData, which also clears
+// the frame): a path of 10,000 squares takes the software rasteriser several times as long.
+var IMG = null, IMG32 = null, RGBA = [];
+function rgba(b) {  // the bucket's colour as a little-endian 0xAABBGGRR pixel
+  var h = ((b * 137.508) % 360) / 360, sat = 0.65, l = 0.45, q = l < 0.5 ? l * (1 + sat) : l + sat - l * sat, p = 2 * l - q;
+  function ch(t) {
+    t = t < 0 ? t + 1 : t > 1 ? t - 1 : t;
+    return t < 1 / 6 ? p + (q - p) * 6 * t : t < 1 / 2 ? q : t < 2 / 3 ? p + (q - p) * (2 / 3 - t) * 6 : p;
+  }
+  return ((255 << 24) | (Math.round(ch(h - 1 / 3) * 255) << 16) | (Math.round(ch(h) * 255) << 8) |
+    Math.round(ch(h + 1 / 3) * 255)) >>> 0;
+}
+for (var b1 = 0; b1 < HUES; b1++) RGBA.push(rgba(b1));
+function drawDots(r) {  // squares of side 2 r (CSS pixels) at QX, QY; replaces the whole frame
+  var cw = canvas.width, chh = canvas.height, dpr = cw / Math.max(W, 1), side = Math.max(2, Math.round(2 * r * dpr));
+  if (!IMG || IMG.width !== cw || IMG.height !== chh) {
+    IMG = ctx.createImageData(cw, chh);
+    IMG32 = new Uint32Array(IMG.data.buffer);
+  }
+  IMG32.fill(0);
+  for (var b = 0; b < BUCKETS.length; b++) {
+    var list = BUCKETS[b], col = RGBA[b];
+    for (var k = 0; k < list.length; k++) {
+      var x0 = Math.round(QX[list[k]] * dpr - side / 2), y0 = Math.round(QY[list[k]] * dpr - side / 2);
+      if (x0 < 0 || y0 < 0 || x0 + side > cw || y0 + side > chh) continue;
+      for (var y = y0; y < y0 + side; y++) IMG32.fill(col, y * cw + x0, y * cw + x0 + side);
+    }
+  }
+  ctx.putImageData(IMG, 0, 0);
+}
 
 // ---- the frame: exact positions at the current time, then everything drawn from them
 var clipIdx = 0, time = 0, playing = false, speed = 1, frames = 0;
@@ -353,7 +513,7 @@ function compute() {
   cur.segment = k;
   cur.localT = tl;
   evalSeg(seg, tl, cur.pos);
-  cur.close = closest(cur.pos, seg.src.ellipsoid);
+  cur.close = closest(cur.pos, seg.src.ellipsoid, FRAME_NB);
 }
 var projCache = {key: "", xy: null};
 function projectedSamples(clip) {  // screen x, y of every sample, kept while the view does not change
@@ -386,12 +546,22 @@ function render() {
   var clip = clips[clipIdx], seg = clip.segs[cur.segment], i, xy = projectedSamples(clip), many = N > 50;
   var k0 = indexAt(clip, seg.t0), k1 = indexAt(clip, seg.t0 + seg.T), last = k0;
   while (last <= k1 && clip.ts[last] <= time) last++;
-  ctx.clearRect(0, 0, W, H);
+  if (MANY) {  // the dots first: writing the pixels clears the frame
+    projectAll(cur.pos);
+    drawDots(N > 2000 ? 1.5 : 2);
+  } else {
+    ctx.clearRect(0, 0, W, H);
+  }
   drawGrid();
   if (opt("o-regions")) drawRegions(seg);
   if (opt("o-obstacles")) drawObstacles(seg);
   var qs = [];
-  for (i = 0; i < N; i++) qs.push(project(pt(cur.pos, i)));
+  if (MANY) {
+    qs = {length: N};  // the pair and its label need two points only
+    if (cur.close) [cur.close.pair[0], cur.close.pair[1]].forEach(function (k) { qs[k] = project(pt(cur.pos, k)); });
+  } else {
+    for (i = 0; i < N; i++) qs.push(project(pt(cur.pos, i)));
+  }
   if (D === 3 && N <= 200) {  // drop lines to the floor grid: a depth cue
     ctx.strokeStyle = "rgba(0,0,0,0.18)";
     ctx.lineWidth = 1;
@@ -410,6 +580,7 @@ function render() {
     ctx.stroke();
   }
   for (i = 0; i < N; i++) {  // paths and trails of the current edge, its start (circle) and goal (cross)
+    if (many && !opt("o-trails")) break;
     ctx.strokeStyle = colour(i);
     if (!many && opt("o-paths")) {
       ctx.globalAlpha = 0.28;
@@ -423,7 +594,8 @@ function render() {
     if (opt("o-trails") && last > k0) {  // many vehicles: the last fifth of the edge only
       ctx.lineWidth = many ? 1.2 : 2.2;
       strokeSamples(xy, i, many ? Math.max(k0, last - Math.ceil(S / 5)) : k0, last, true);
-      ctx.lineTo(qs[i][0], qs[i][1]);
+      if (MANY) ctx.lineTo(QX[i], QY[i]);
+      else ctx.lineTo(qs[i][0], qs[i][1]);
       ctx.stroke();
     }
     if (many) continue;
@@ -436,9 +608,14 @@ function render() {
     line([s1[0] - 4, s1[1] + 4], [s1[0] + 4, s1[1] - 4]);
   }
   var order = [];
-  for (i = 0; i < N; i++) order.push(i);
-  order.sort(function (a, b) { return qs[a][2] - qs[b][2]; });  // far first
-  if (opt("o-safety")) order.forEach(function (i) { drawSafety(seg, qs[i], i); });
+  if (!MANY) {
+    for (i = 0; i < N; i++) order.push(i);
+    order.sort(function (a, b) { return qs[a][2] - qs[b][2]; });  // far first
+  }
+  if (opt("o-safety")) {
+    if (MANY) for (i = 0; i < N; i++) drawSafety(seg, [QX[i], QY[i], 0, QS[i]], i);
+    else order.forEach(function (i) { drawSafety(seg, qs[i], i); });
+  }
   var cl = cur.close, eps = seg.src.eps, bad = cl && eps && cl.distance < eps * (1 - 1e-9), ink = bad ? "#d00" : "#111";
   if (cl) {
     var qa = qs[cl.pair[0]], qb = qs[cl.pair[1]];
