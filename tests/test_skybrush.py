@@ -271,12 +271,23 @@ def test_a_library_needs_a_sequence(tmp_path, lib):
         export_skybrush(lib, tmp_path / "x.skyc")
 
 
+NOT_KEPT = {1001, 1003, 4063, 64002}  # durations (ms) Skybrush's encoder floors one short
+
+
+def test_the_durations_the_encoder_floors():
+    assert all(int(np.floor(round(x / 1000.0, 3) * 1000.0)) == x - 1 for x in NOT_KEPT)
+    for total in NOT_KEPT:  # one segment would lose a millisecond: two are written
+        b = skybrush._breaks_ms(total, 1)
+        assert len(b) == 3 and all(skybrush._encodable(y - x) for x, y in zip(b[:-1], b[1:]))
+
+
 @given(total=st.integers(1, 200_000), m=st.integers(1, 40))
 def test_breakpoints_are_kept_exactly_by_skybrushs_encoder(total, m):
     if total < 3 * m:
         return
     b = skybrush._breaks_ms(total, m)
-    assert b[0] == 0 and b[-1] == total and len(b) == m + 1
+    kept = skybrush._encodable(total)
+    assert b[0] == 0 and b[-1] == total and len(b) == m + 1 + (m == 1 and not kept)
     d = np.diff(b)
     assert np.all(d > 0)
     # the encoder's own arithmetic: floor(round(dt, 3) * 1000)

@@ -84,11 +84,13 @@ def _good_ms(ms: int) -> int:
 
 
 def _breaks_ms(total: int, m: int) -> list[int]:
-    """Breakpoints (ms, m + 1 of them) from 0 to ``total``: nearly equal segments, each kept exactly."""
+    """Breakpoints (ms) from 0 to ``total``: m nearly equal segments (m + 1 when one cannot be kept exactly)."""
+    if m == 1 and not _encodable(total):
+        m = 2  # a flight of a duration the encoder floors: two segments that it keeps
     b = [round(k * total / m) for k in range(m + 1)]
     for k in range(1, m):
         b[k] = b[k - 1] + _good_ms(b[k] - b[k - 1])
-    while m > 1 and not _encodable(total - b[m - 1]):
+    while not _encodable(total - b[m - 1]):
         b[m - 1] -= 1  # the last segment: move its start back (the one before stays encodable: checked)
         if not _encodable(b[m - 1] - b[m - 2]):
             b[m - 1] = b[m - 2] + _good_ms(b[m - 1] - b[m - 2] - 1)
