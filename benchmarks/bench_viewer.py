@@ -1,7 +1,7 @@
 """Frame rate of the offline viewer (frpqp.viz.html.to_html) at show size, in headless Chromium.
 
 For each N: a page of N drones flying from a sphere to a star-shaped "logo"
-(:func:`frpqp.instances.show_shape`, 1 m apart), the unconstrained minimum-energy
+(:func:`frpqp.instances.shapes.show_shape`, 1 m apart), the unconstrained minimum-energy
 trajectories of that transition (the frame cost does not depend on the certificate;
 ``--solution DOC`` plays a solution document instead). The page is opened in Debian's
 Chromium (headless, software rendering, 1280 x 800, the flags of tests/test_viewer.py),
@@ -26,7 +26,7 @@ import numpy as np
 from harness import RESULTS_DIR, git_commit, machine, versions
 
 import frpqp
-from frpqp.instances import show_shape
+from frpqp.instances.shapes import show_shape
 from frpqp.viz.html import to_html
 
 ARGS = [

@@ -170,7 +170,7 @@ land. Take-off and `goTo` are not part of the certified plan: keep them apart in
             """\
 ## Shape to shape: a sphere becomes a star, for Skybrush
 
-Show designers move hundreds to thousands of drones between point clouds. `frpqp.instances.show_shape`
+Show designers move hundreds to thousands of drones between point clouds. `frpqp.instances.shapes.show_shape`
 gives a few (`"sphere"`, `"grid"`, `"ring"`, `"logo"`: a star in a vertical plane), every two
 points at least `spacing` apart. 600 drones fly from a sphere to the star 30 m away in 20 s,
 goals assigned, separation certified; the viewer plays the show (the closest pair drawn at every
@@ -182,7 +182,7 @@ metadata. The file starts and ends in the air: take-off and landing are added in
             "code",
             """\
 from frpqp.io.skybrush import export_skybrush
-from frpqp.instances import show_shape
+from frpqp.instances.shapes import show_shape
 
 sphere_pts = show_shape("sphere", 600, spacing=1.0, center=(0.0, 0.0, 30.0))
 star_pts = show_shape("logo", 600, spacing=1.0, center=(0.0, 30.0, 30.0))

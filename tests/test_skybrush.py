@@ -278,7 +278,7 @@ def test_the_durations_the_encoder_floors():
     assert all(int(np.floor(round(x / 1000.0, 3) * 1000.0)) == x - 1 for x in NOT_KEPT)
     for total in NOT_KEPT:  # one segment would lose a millisecond: two are written
         b = skybrush._breaks_ms(total, 1)
-        assert len(b) == 3 and all(skybrush._encodable(y - x) for x, y in zip(b[:-1], b[1:]))
+        assert len(b) == 3 and all(skybrush._encodable(y - x) for x, y in zip(b[:-1], b[1:], strict=True))
 
 
 @given(total=st.integers(1, 200_000), m=st.integers(1, 40))

@@ -375,7 +375,8 @@ def _unconstrained(start: np.ndarray, goal: np.ndarray, **kw: Any) -> Any:
 def test_browser_many_vehicles_closest_pair_is_exact(browser: Any, tmp_path: Path, ellipsoid: Any) -> None:
     """Beyond 64 vehicles the page finds the closest pair in a grid and keeps a neighbour list between
     frames; beyond 1000 it writes the dots into the pixels. Every frame's pair is the exact closest one."""
-    from frpqp.instances import random_transition, show_shape
+    from frpqp.instances import random_transition
+    from frpqp.instances.shapes import show_shape
 
     start = show_shape("sphere", 1200, spacing=1.0, center=(0.0, 0.0, 20.0))
     goal = show_shape("logo", 1200, spacing=1.0, center=(3.0, 8.0, 20.0))

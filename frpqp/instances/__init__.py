@@ -6,8 +6,8 @@
     benchmarks' adversarial corpus (``benchmarks/corpus.py``) draws its groups with too.
 
 :mod:`~frpqp.instances.shapes`
-    Point clouds of drone shows (:func:`show_shape`: sphere, grid, ring, logo), the ends of
-    shape-to-shape transitions.
+    Point clouds of drone shows (``show_shape``: sphere, grid, ring, logo), the ends of
+    shape-to-shape transitions; imported from the module.
 
 The paper's own instance is :mod:`frpqp.paper`. This layer sits above ``qp/``, ``plan/``
 and ``api``: a generator may solve (to draw limits from an unconstrained solution, say),
@@ -16,7 +16,6 @@ the planner never imports a generator.
 
 from __future__ import annotations
 
-from .shapes import SHAPES, show_shape
 from .swarm import PROTOCOL, protocol_problem, random_points, random_transition
 
-__all__ = ["PROTOCOL", "SHAPES", "protocol_problem", "random_points", "random_transition", "show_shape"]
+__all__ = ["PROTOCOL", "protocol_problem", "random_points", "random_transition"]
