@@ -180,13 +180,21 @@ def solve(
     )
 
 
-def certify(traj: Trajectory) -> Certificate:
+def certify(traj: Any) -> Certificate:
     """Certify trajectories (a solution, a library entry's trajectory, ...) over all of [0, T].
+
+    A :class:`~frpqp.hybrid.controller.ScaledTrajectory` is certified as the motion it is (its
+    ``as_trajectory()``: the stored problem flown in ``T / tau``, against the same limits).
 
     Every pair is covered: exactly where the swept boxes of :mod:`frpqp.plan.culling` cannot prove
     the pair farther apart than the minimum found, by those boxes elsewhere; small groups are
     checked pair by pair.
     """
     if not isinstance(traj, Trajectory):
-        raise InputError(f"traj: expected a frpqp Trajectory or Solution, got {type(traj).__name__}")
+        as_trajectory = getattr(traj, "as_trajectory", None)  # a scaled motion: its own problem and trajectory
+        if not callable(as_trajectory):
+            raise InputError(
+                f"traj: expected a frpqp Trajectory, Solution or ScaledTrajectory, got {type(traj).__name__}"
+            )
+        traj = as_trajectory()
     return _certify(traj)

@@ -274,7 +274,7 @@ def _cmd_library_show(args: argparse.Namespace) -> int:
     p = lib.params
     print(
         f"{args.library}: {len(lib.formations)} formations of {n} vehicles in {d}-D; "
-        f"T = {p['T']:g} s, eps = {p['eps']:g} m, K = {p['K']}"
+        f"T = {p['T']:g} s, eps = {p['eps']:g} m, K = {p['K']}; every edge's certificate computed anew on load"
     )
     for (a, b), r in lib.entries.items():
         c = r.certificate
@@ -889,7 +889,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--events", action="append", metavar="EVENTS.json", help="an events document (repeatable)")
     sim.add_argument(
-        "--replan-hz", type=float, default=None, help="replan in flight at this rate (default 10 with events)"
+        "--replan-hz",
+        type=_num("positive"),
+        default=None,
+        help="replan in flight at this rate (default 10 with events)",
     )
     sim.add_argument("--replan-from", choices=("measured", "reference"), default="measured", help="replans start from")
     sim.add_argument("--deadline", type=float, default=None, help="seconds per replan (default one period)")

@@ -301,3 +301,38 @@ def test_certificate_records_name_value_index_time_and_bound():
     k = int(np.argmin(ch.separation.value))
     assert cert.pair == tuple(ch.separation.index[k]) and cert.min_separation == ch.separation.value[k]
     assert cert.separation_error_bound >= ch.separation.bound[k]
+
+
+@pytest.mark.parametrize(
+    "tau, center",
+    [(2.0, None), (0.5, [3.0, -2.0]), (1.5, [[0.0, 0.2, 0.01], [1.0, 0.0, 0.0]])],
+    ids=["faster", "slower-shifted", "moving-center"],
+)
+def test_certify_takes_a_scaled_trajectory(tau, center):
+    """frpqp.certify(ScaledTrajectory(sol, tau, center)) certifies the motion flown, as dense samples of it show."""
+    from frpqp.hybrid.controller import ScaledTrajectory
+
+    start = np.array([[0.0, 0.0], [30.0, 0.0], [15.0, 20.0]])
+    sol = frpqp.solve(start, start[[1, 2, 0]], T=30, eps=10)
+    scaled = ScaledTrajectory(sol, tau, center=center)
+    cert = frpqp.certify(scaled)
+    t = np.linspace(0.0, scaled.T, 20001)
+    p, v, a = scaled.position(t), scaled.velocity(t), scaled.acceleration(t)
+    iu, ju = np.triu_indices(3, 1)
+    assert cert.holds and cert.boundary_error < 1e-12
+    assert np.linalg.norm(p[:, iu] - p[:, ju], axis=-1).min() >= cert.min_separation - 1e-9
+    assert cert.min_separation == pytest.approx(sol.certificate.min_separation, rel=1e-9)
+    assert np.linalg.norm(v, axis=-1).max() == pytest.approx(cert.max_speed, rel=1e-6)
+    assert np.linalg.norm(a, axis=-1).max() == pytest.approx(cert.max_accel, rel=1e-6)
+    if center is None:
+        assert cert.max_speed == pytest.approx(tau * sol.certificate.max_speed, rel=1e-9)
+
+
+def test_certify_a_scaled_trajectory_with_a_moving_center_and_a_region_is_refused():
+    from frpqp import paper
+    from frpqp.hybrid.controller import ScaledTrajectory
+
+    sol = frpqp.solve_problem(paper.problem("line", "diamond"))
+    with pytest.raises(frpqp.InputError, match="center: a moving center with regions or obstacles"):
+        frpqp.certify(ScaledTrajectory(sol, 1.0, center=[[0.0, 0.1], [0.0, 0.0]]))
+    assert frpqp.certify(ScaledTrajectory(sol, 1.0, center=[1.0, 1.0])).holds  # a shift moves the region along

@@ -23,17 +23,18 @@ separations are unchanged, speed and acceleration limits are not (use
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..arrays import Array
+from ..basis import from_paper
 from ..errors import InputError
 from ..poly import affine_composition, derivative, poly_norm_max, polyval
-from ..problem import positive_scalar
-from ..trajectory import TrajectoryLike
+from ..problem import Configuration, Region, positive_scalar
+from ..trajectory import Trajectory, TrajectoryLike
 
 __all__ = [
     "time_scale",
@@ -258,6 +259,56 @@ class ScaledTrajectory:
     def limits(self) -> tuple[float, float]:
         """Certified (max speed, max acceleration) of the scaled motion; see :func:`scaled_limits`."""
         return scaled_limits(self.sol, self.tau, center=self.center)
+
+    def as_trajectory(self) -> Trajectory:
+        """The scaled motion as a :class:`~frpqp.trajectory.Trajectory` of its own problem (what certify takes).
+
+        The problem is the stored one flown in ``T / tau``: boundary velocities times tau and
+        accelerations times tau^2, the center added; regions and obstacles move with a constant
+        center, the limits stay (the vehicles' own). The input is the stored one scaled by tau^2 in
+        normalised time, plus the center's acceleration.
+
+        Raises
+        ------
+        InputError
+            ``sol`` has no problem (a bare protocol object), the center's polynomial is of a higher
+            degree than the input's, or a moving center with regions or obstacles (no box moves so).
+        """
+        sol, tau = self.sol, self.tau
+        problem, coef = getattr(sol, "problem", None), getattr(sol, "coef", None)
+        if problem is None or coef is None:
+            raise InputError("sol: certifying a scaled motion needs a solution or a library edge (with its problem)")
+        c = self.center
+        T = self.T
+        K = problem.K
+        moving = c.shape[1] > 1 and bool(np.any(c[:, 1:]))
+        if moving and (problem.regions or problem.obstacles):
+            raise InputError("center: a moving center with regions or obstacles; certify the stored motion instead")
+        if c.shape[1] > K + 3:
+            raise InputError(f"center: a polynomial of degree {c.shape[1] - 1} exceeds the input's K + 2 = {K + 2}")
+
+        def at(order: int, t: float) -> Array:
+            d = c
+            for _ in range(order):
+                d = derivative(d)
+            return np.asarray(polyval(d, t))
+
+        init, fin = problem.initial, problem.final
+        shift = at(0, 0.0)
+        start = Configuration(init.p + shift, tau * init.v + at(1, 0.0), tau**2 * init.a + at(2, 0.0))
+        end = Configuration(fin.p + at(0, T), tau * fin.v + at(1, T), tau**2 * fin.a + at(2, T))
+        scaled = replace(
+            problem,
+            initial=start,
+            final=end,
+            T=T,
+            regions=[Region(r.vehicle, r.lower + shift, r.upper + shift) for r in problem.regions] or None,
+            obstacles=[type(o)(o.center + shift[list(o.axes)], o.radius) for o in problem.obstacles] or None,
+        )
+        center_accel = derivative(derivative(c))  # (D, m) in local time
+        extra = np.zeros((c.shape[0], K + 1))
+        extra[:, : center_accel.shape[1]] = center_accel
+        return Trajectory(scaled, np.asarray(coef) * tau**2 + from_paper(extra, T)[None])
 
 
 class ReferenceTable:

@@ -65,7 +65,12 @@ seconds of flight, whatever tau).
 
 from __future__ import annotations
 
+import errno
+import json
+import os
 import re
+import shutil
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,6 +80,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..plan.certificate import certify
 from ..solution import Solution
 from .document import VERSION, encode_number, write_json_atomic, write_text_atomic
 from .memory import _memory
@@ -141,16 +147,66 @@ def _file_names(names: Sequence[str] | None, n: int) -> list[str]:
 def _write(
     pieces: CrazyswarmPieces, stems: list[str], directory: PathLike, summary: dict[str, Any]
 ) -> tuple[tuple[Path, ...], Path]:
+    """Write the set all or nothing: staged in a hidden folder, checked, then moved in; summary.json last.
+
+    A file that an earlier export into the same folder wrote and ``summary.json`` listed, but this
+    export does not write (fewer vehicles), is removed: the folder holds the set summary.json lists.
+    Errors name the user's paths, never the staging ones.
+    """
     out = Path(directory)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(out))
+    names = [f"{stem}.csv" for stem in stems]
+    for name in [*names, "summary.json"]:
+        if (out / name).is_dir():
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(out / name))
+    stale = [out / f for f in _listed(out / "summary.json") if f not in names]
     out.mkdir(parents=True, exist_ok=True)
     m = pieces.n_pieces
-    paths = []
-    for i, stem in enumerate(stems):
-        rows = np.concatenate([pieces.durations[:, None], pieces.coeffs[i].reshape(m, -1)], axis=1)
-        body = "\n".join(",".join(repr(float(x)) for x in row) for row in rows)
-        paths.append(write_text_atomic(f"{CRAZYSWARM_HEADER}\n{body}\n", out / f"{stem}.csv"))
-    doc = {"format": "frpqp.crazyswarm", "version": VERSION, "files": [p.name for p in paths], **summary}
-    return tuple(paths), write_json_atomic(doc, out / "summary.json")
+    doc = {"format": "frpqp.crazyswarm", "version": VERSION, "files": names, **summary}
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".frpqp-export."))
+    try:
+        for i, name in enumerate(names):
+            rows = np.concatenate([pieces.durations[:, None], pieces.coeffs[i].reshape(m, -1)], axis=1)
+            body = "\n".join(",".join(repr(float(x)) for x in row) for row in rows)
+            write_text_atomic(f"{CRAZYSWARM_HEADER}\n{body}\n", stage / name)
+        write_json_atomic(doc, stage / "summary.json")
+        for name in [*names, "summary.json"]:
+            try:
+                os.replace(stage / name, out / name)
+            except OSError as exc:
+                raise type(exc)(exc.errno, exc.strerror or str(exc), str(out / name)) from None
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    for path in stale:
+        if path.is_file():
+            path.unlink()
+    return tuple(out / name for name in names), out / "summary.json"
+
+
+def _listed(summary: Path) -> list[str]:
+    """The CSV files a previous export's summary.json lists (none if there is no readable one)."""
+    try:
+        files = json.loads(summary.read_text(encoding="utf-8")).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    return [f for f in files if isinstance(f, str) and f.endswith(".csv") and Path(f).name == f]
+
+
+def _flown(traj: Any, what: str) -> Any:
+    """The certificate of what is flown, computed anew from the coefficients (a stored one is not trusted).
+
+    The flown trajectory is ``offset + scale (center + p(tau t))``: time scaling and translation keep
+    every distance, the spatial scale multiplies them, so the claims of summary.json are this
+    certificate's, scaled. One that does not hold is refused: no claim is made for it.
+    """
+    cert = certify(traj)
+    if not cert.holds:
+        raise InputError(
+            f"{what} does not hold its bounds when certified anew ({'; '.join(cert.describe().splitlines()[:-1])}); "
+            "refusing to export a flight that is not certified"
+        )
+    return cert
 
 
 def _separation(eps: float, ellipsoid: Any, certs: list[Any], scale: float, max_error: float) -> dict[str, Any]:
@@ -169,6 +225,8 @@ def _separation(eps: float, ellipsoid: Any, certs: list[Any], scale: float, max_
         "certified_min_separation": encode_number(separation),
         "flown_min_separation_at_least": encode_number(separation - 2.0 * max_error / shrink),
         "certified_obstacle_clearance": encode_number(scale * clearance),
+        "verified": "certified anew from the exported coefficients when exporting (a stored certificate is not "
+        "trusted); time scaling, the center and the offset keep distances, --scale multiplies them",
     }
 
 
@@ -231,7 +289,11 @@ def export_crazyswarm(
         "degree": _degree(sol),
         "memory": memory,
         "separation": _separation(
-            sol.problem.eps, sol.problem.ellipsoid, [sol.certificate], float(scale), float(np.max(pieces.max_error))
+            sol.problem.eps,
+            sol.problem.ellipsoid,
+            [_flown(sol, "the solution")],
+            float(scale),
+            float(np.max(pieces.max_error)),
         ),
         **_errors_summary(pieces),
     }
@@ -334,7 +396,10 @@ def export_crazyswarm_sequence(
         "separation": _separation(
             library.params["eps"],
             library.params.get("ellipsoid"),
-            [library.entries[e].certificate for e in zip(formations[:-1], formations[1:], strict=True)],
+            [
+                _flown(library.entries[e], f"edge {e[0]} -> {e[1]}")
+                for e in zip(formations[:-1], formations[1:], strict=True)
+            ],
             float(scale),
             float(np.max(pieces.max_error)),
         ),

@@ -14,6 +14,7 @@ and the file gets the mode the umask gives new files.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -170,6 +171,8 @@ def write_text_atomic(text: str, path: PathLike) -> Path:
 def write_bytes_atomic(data: bytes, path: PathLike) -> Path:
     """Write ``data`` to ``path`` atomically, as :func:`write_json_atomic` does."""
     target = Path(path)
+    if target.is_dir():  # say so of the user's path, before a temporary name can be the one named
+        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target))
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
@@ -179,7 +182,10 @@ def write_bytes_atomic(data: bytes, path: PathLike) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, target)
+        try:
+            os.replace(tmp, target)
+        except OSError as exc:  # name the user's path, never the temporary file
+            raise type(exc)(exc.errno, exc.strerror or str(exc), str(target)) from None
     except BaseException:
         with _suppress_os_error():
             os.unlink(tmp)

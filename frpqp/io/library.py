@@ -39,6 +39,7 @@ from ..errors import InputError, LibraryDocumentError, LibraryNotFoundError
 from ..hybrid.formations import Formation
 from ..hybrid.library import Library, Reconfiguration, edge_problem
 from ..obstacles import obstacle_to_dict
+from ..trajectory import Trajectory
 from .document import (
     VERSION,
     Doc,
@@ -52,7 +53,7 @@ from .document import (
     write_json_atomic,
 )
 from .problems import geometry_body
-from .solution import certificate_body, certificate_to_dict, coefficients_body
+from .solution import certificate_body, certificate_to_dict, coefficients_body, verified_certificate
 
 __all__ = [
     "LIBRARY_FORMAT",
@@ -148,12 +149,11 @@ def _edge(
     except InputError as exc:
         raise ctx.fail(where, f"the edge's problem is invalid: {exc}") from None
     coef = coefficients_body(e, ctx, where, problem, shape_first=True, problem_path=f"$.formations.{a}->{b}")
+    stored = certificate_body(e["certificate"], ctx, f"{where}.certificate", problem.n_vehicles, len(problem.obstacles))
     return Reconfiguration(
         problem=problem,
         coef=coef,
-        certificate=certificate_body(
-            e["certificate"], ctx, f"{where}.certificate", problem.n_vehicles, len(problem.obstacles)
-        ),
+        certificate=verified_certificate(Trajectory(problem, coef), stored, ctx, f"{where}.certificate"),
         iterations=ctx.integer(e.get("iterations", 0), f"{where}.iterations", minimum=0),
         status=ctx.string(e.get("solver_status", ""), f"{where}.solver_status"),
         solve_time=ctx.number(e.get("solve_time", "nan"), f"{where}.solve_time", extended=True),

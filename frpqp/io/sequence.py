@@ -30,7 +30,7 @@ from .pieces import (
     flown_tau,
 )
 
-__all__ = ["crazyswarm_sequence_pieces", "sequence_edges"]
+__all__ = ["crazyswarm_sequence_pieces", "sequence_edges", "flown_center"]
 
 
 def sequence_edges(library: Any, sequence: Sequence[str]) -> list[tuple[str, str]]:
@@ -67,6 +67,28 @@ def sequence_edges(library: Any, sequence: Sequence[str]) -> list[tuple[str, str
             raise InputError(f"sequence: {a!r} -> {b!r} is not an edge of the library and {exc}") from None
         edges.extend(zip(path[:-1], path[1:], strict=True))
     return edges
+
+
+def flown_center(library: Any, center: ArrayLike | None, dim: int) -> Array:
+    """The group center a sequence is flown around: ``center``, else the library's.
+
+    The library's obstacles are absolute, certified around the library's center: a flight around
+    another center would move the vehicles relative to them while the exports still claimed the
+    certified clearance, so that is refused. (Regions are not claimed by the exports: a lab flight
+    around another center, e.g. the origin at a smaller scale, stays possible.)
+    """
+    own = library.params.get("center")
+    c = _vector(own if center is None else center, dim, "center")
+    base = np.zeros(dim) if own is None else np.asarray(own, dtype=float)
+    if library.params.get("obstacles") and not np.allclose(
+        c, base, rtol=0.0, atol=1e-9 * (1.0 + float(np.max(np.abs(base))))
+    ):
+        raise InputError(
+            f"center: the library's obstacles are absolute, certified around center {base.tolist()}; "
+            f"flying it around {c.tolist()} would move the vehicles relative to them: build the library at that "
+            "center (or give no --center)"
+        )
+    return c
 
 
 def crazyswarm_sequence_pieces(
@@ -133,8 +155,7 @@ def crazyswarm_sequence_pieces(
     some = next(iter(library.formations.values()))
     n, dim = some.offsets.shape
     scale, off, z = _frame(dim, scale, offset, altitude, want3=True, what="library")
-    default_center = library.params.get("center")
-    c = _vector(default_center if center is None else center, dim, "center")
+    c = flown_center(library, center, dim)
     base = off + scale * c  # flown position of the group center
     edges = sequence_edges(library, sequence)
     for a, b in edges:

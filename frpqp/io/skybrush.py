@@ -56,9 +56,8 @@ from .pieces import (
     _frame,
     _position_error,
     _scaled_states,
-    _vector,
 )
-from .sequence import _check_rest, sequence_edges
+from .sequence import _check_rest, flown_center, sequence_edges
 
 __all__ = ["SkybrushExport", "SkybrushSegment", "export_skybrush", "MAX_LIVE_DRONES"]
 
@@ -456,7 +455,7 @@ def _library_parts(
     some = next(iter(library.formations.values()))
     n, dim = some.offsets.shape
     s, off, z = _frame(dim, scale, offset, altitude, want3=True, what="library")
-    c = _vector(library.params.get("center") if center is None else center, dim, "center")
+    c = flown_center(library, center, dim)
     base = off + s * c
     edges = sequence_edges(library, sequence)
 

@@ -12,6 +12,7 @@ import numpy as np
 from ..arrays import Array
 from ..basis import from_paper, to_paper
 from ..errors import InputError
+from ..plan.certificate import certify
 from ..poly import polyval
 from ..problem import Problem
 from ..solution import Certificate, Solution
@@ -42,6 +43,7 @@ __all__ = [
     "certificate_body",
     "check_consistent",
     "coefficients_body",
+    "verified_certificate",
 ]
 
 SOLUTION_FORMAT = "frpqp.solution"
@@ -201,13 +203,59 @@ def certificate_body(value: Any, ctx: Doc, root: str, n: int, n_obstacles: int |
     return Certificate(**out)
 
 
+_CHECKED = ("min_separation", "max_speed", "max_accel", "region_violation", "obstacle_clearance")
+
+
+def verified_certificate(traj: Trajectory, stored: Certificate, ctx: Doc, root: str) -> Certificate:
+    """The certificate of ``traj`` computed anew; the stored one must agree with it, else the document is refused.
+
+    A stored certificate is never trusted: a problem edited after solving (eps raised, an obstacle
+    added on a path) or a value edited in the file would otherwise claim what the trajectory does
+    not have. Agreement means: the bounds it states (eps, v_max, a_max) are the problem's, ``holds``
+    is the same, and each extremum (separation, speed, acceleration, region excess, obstacle
+    clearance) equals the fresh one to 1e-6 relative (plus the fresh rounding bound).
+    """
+    fresh = certify(traj)
+    problem = traj.problem
+    for name in ("eps", "v_max", "a_max"):
+        want, got = getattr(problem, name), getattr(stored, name)
+        if (want is None) != (got is None) or (want is not None and not math.isclose(want, got, rel_tol=1e-12)):
+            raise ctx.fail(
+                f"{root}.{name}",
+                f"the stored certificate was checked against {name} = {got}, the problem has {want}: "
+                "the document was edited after it was certified; solve it again",
+            )
+    for name in _CHECKED:
+        want, got = float(getattr(fresh, name)), float(getattr(stored, name))
+        slack = 1e-6 * (1.0 + abs(want)) + fresh.separation_error_bound + fresh.obstacle_error_bound
+        if not (want == got or (math.isfinite(want) and math.isfinite(got) and abs(want - got) <= slack)):
+            raise ctx.fail(
+                f"{root}.{name}",
+                f"stored {got:.9g}, but the trajectory's is {want:.9g} (re-certified on load): the document was "
+                "edited after it was certified; solve it again",
+            )
+    if stored.holds != fresh.holds:
+        raise ctx.fail(
+            f"{root}.holds",
+            f"stored {str(stored.holds).lower()}, but re-certified on load it is {str(fresh.holds).lower()} "
+            f"({_one_line(fresh)}): the document was edited after it was certified; solve it again",
+        )
+    return fresh
+
+
+def _one_line(cert: Certificate) -> str:
+    return "; ".join(line for line in cert.describe().splitlines() if line not in ("holds", "DOES NOT HOLD"))
+
+
 def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Solution:
     """Validate a solution document and build its :class:`frpqp.Solution`.
 
     Besides the schema, the loader checks that ``pos_coeffs`` is the double
     integral of ``accel_coeffs`` from the initial position and velocity, and that it
     reaches the final position at T (to 1e-6 relative): a document whose
-    coefficients do not belong to its problem is refused.
+    coefficients do not belong to its problem is refused. The certificate is computed
+    anew from the coefficients and the problem (:func:`verified_certificate`): the
+    solution carries the fresh one, and a stored one that disagrees is refused.
 
     Parameters
     ----------
@@ -234,6 +282,7 @@ def solution_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Sol
     backend = ctx.string(d.get("backend", ""), "$.backend")
     permutation = _permutation(d.get("permutation"), ctx, n)
     coef = coefficients_body(d, ctx, "$", problem)
+    cert = verified_certificate(Trajectory(problem, coef), cert, ctx, "$.certificate")
     solution = Solution(
         problem=problem,
         coef=coef,
