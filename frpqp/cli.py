@@ -889,10 +889,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--events", action="append", metavar="EVENTS.json", help="an events document (repeatable)")
     sim.add_argument(
-        "--replan-hz",
-        type=_num("positive"),
-        default=None,
-        help="replan in flight at this rate (default 10 with events)",
+        "--replan-hz", type=float, default=None, help="replan in flight at this rate (default 10 with events)"
     )
     sim.add_argument("--replan-from", choices=("measured", "reference"), default="measured", help="replans start from")
     sim.add_argument("--deadline", type=float, default=None, help="seconds per replan (default one period)")
