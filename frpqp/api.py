@@ -33,12 +33,39 @@ def solve_problem(
     callback: Callable[[int, Any], object] | None = None,
     warm_start: Trajectory | None = None,
 ) -> Solution:
-    """Solve a validated :class:`~frpqp.problem.Problem` (see :func:`solve` for the keywords).
+    """Solve a validated :class:`~frpqp.problem.Problem`; :func:`solve` builds one and calls this.
 
-    ``warm_start``: trajectories of the same N, D and K (e.g. the rest of a plan,
-    :meth:`frpqp.trajectory.Trajectory.tail`) whose input, in normalised time and corrected to
-    this problem's boundary conditions by the minimum-energy correction, is the first
-    linearisation point instead of the unconstrained optimum (:func:`frpqp.replan` uses it).
+    Parameters
+    ----------
+    problem : Problem
+        The instance (configurations, T, eps, K, weights, limits, regions, obstacles).
+    backend : str or tuple of str, default "auto"
+        QP backend, or a chain tried in turn (as in :func:`solve`).
+    tol : float, default 1e-4
+        Relative cost decrease, in (0, 1), below which a certified iterate stops the iteration.
+    max_iter : int, default 100
+        QPs at most.
+    assign : bool, default False
+        Reassign the goals first (the final slot of each vehicle is in ``sol.permutation``).
+    method : {"auto", "central", "split", ...}, default "auto"
+        The step of each iteration (as in :func:`solve`).
+    callback : callable or None
+        ``callback(iteration, trajectory)`` after every QP.
+    warm_start : Trajectory or None
+        Trajectories of the same N, D and K (e.g. the rest of a plan,
+        :meth:`frpqp.trajectory.Trajectory.tail`) whose input, in normalised time and corrected to
+        this problem's boundary conditions by the minimum-energy correction, is the first
+        linearisation point instead of the unconstrained optimum (:func:`frpqp.replan` uses it).
+
+    Returns
+    -------
+    Solution
+        Certified over all of [0, T].
+
+    Raises
+    ------
+    InputError
+        A keyword out of range; :class:`InfeasibleError` and :class:`SolverError` as in :func:`solve`.
     """
     if not isinstance(problem, Problem):
         raise InputError(f"problem: expected a frpqp.Problem, got {type(problem).__name__}")
@@ -189,6 +216,16 @@ def certify(traj: Any) -> Certificate:
     Every pair is covered: exactly where the swept boxes of :mod:`frpqp.plan.culling` cannot prove
     the pair farther apart than the minimum found, by those boxes elsewhere; small groups are
     checked pair by pair.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A :class:`~frpqp.Solution`, a library edge, or any :class:`~frpqp.trajectory.Trajectory`.
+
+    Returns
+    -------
+    Certificate
+        The exact extrema over [0, T] and whether every bound holds.
     """
     if not isinstance(traj, Trajectory):
         as_trajectory = getattr(traj, "as_trajectory", None)  # a scaled motion: its own problem and trajectory

@@ -72,7 +72,13 @@ class Obstacle:
         return tuple(range(self.center.size))
 
     def check_dim(self, dim: int) -> None:
-        """Refuse an obstacle that does not fit positions of ``dim`` axes (:class:`ShapeError`)."""
+        """Refuse an obstacle that does not fit positions of ``dim`` axes (:class:`ShapeError`).
+
+        Parameters
+        ----------
+        dim : int
+            Axes of the problem's positions.
+        """
         if self.center.size != dim:
             raise ShapeError(
                 f"center: a {type(self).__name__} in {dim}-D needs a center of shape ({dim},), "
@@ -80,7 +86,17 @@ class Obstacle:
             )
 
     def distance(self, p: ArrayLike) -> Array:
-        """Distance from points ``p`` (..., D) to the obstacle's center in its axes: shape (...)."""
+        """Distance from points to the obstacle's center in its axes.
+
+        Parameters
+        ----------
+        p : array_like, shape (..., D)
+            Positions.
+
+        Returns
+        -------
+        ndarray, shape (...)
+        """
         q = np.asarray(p, dtype=float)[..., list(self.axes)] - self.center
         return np.sqrt(np.sum(q * q, axis=-1))
 
@@ -144,7 +160,13 @@ class Cylinder(Obstacle):
         return (0, 1)
 
     def check_dim(self, dim: int) -> None:
-        """Refuse a cylinder in fewer than 2 dimensions (:class:`ShapeError`)."""
+        """Refuse a cylinder in fewer than 2 dimensions (:class:`ShapeError`).
+
+        Parameters
+        ----------
+        dim : int
+            Axes of the problem's positions.
+        """
         if dim < 2:
             raise ShapeError(f"center: a Cylinder needs positions of 2 or more axes, got D = {dim}")
 

@@ -203,8 +203,14 @@ class Attempt:
 class Solution(Trajectory):
     """Certified FRP trajectories (see :class:`~frpqp.trajectory.Trajectory` for evaluation).
 
+    Made by :func:`frpqp.solve` (or read by :func:`frpqp.io.load_solution`), not by hand.
+
     Attributes
     ----------
+    problem : Problem
+        The instance solved.
+    coef : ndarray, shape (N, D, K+1)
+        The solver's shifted-Legendre input coefficients in normalised time s = t / T.
     accel_coeffs : ndarray, shape (N, D, K+1)
         ``a_i(t) = sum_k accel_coeffs[i, :, k] t**k``, t in seconds.
     pos_coeffs : ndarray, shape (N, D, K+3)

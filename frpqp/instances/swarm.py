@@ -88,7 +88,23 @@ def random_points(
 
 
 def random_transition(n: int, density: float, seed: int, eps: float = PROTOCOL["eps"]) -> tuple[Array, Array]:
-    """Start and goal sets (n, 3) of the protocol; one generator draws the start set, then the goals."""
+    """Start and goal sets of the protocol; one generator draws the start set, then the goals.
+
+    Parameters
+    ----------
+    n : int
+        Vehicles.
+    density : float
+        Vehicles per cubic metre (rho): the cube's side is ``(n / density) ** (1/3)``.
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    eps : float, default 0.35
+        Smallest distance within each set.
+
+    Returns
+    -------
+    start, goal : ndarray, shape (n, 3)
+    """
     if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
         raise InputError(f"n: expected a positive integer, got {n!r}")
     if not density > 0:
@@ -101,7 +117,21 @@ def random_transition(n: int, density: float, seed: int, eps: float = PROTOCOL["
 
 
 def protocol_problem(n: int, density: float, seed: int, a_max: float | None = None, **overrides: object) -> Problem:
-    """The protocol's FRP problem for (n, density, seed), fixed assignment; ``overrides`` replace fields."""
+    """The protocol's FRP problem for (n, density, seed), fixed assignment.
+
+    Parameters
+    ----------
+    n, density, seed
+        As in :func:`random_transition`.
+    a_max : float or None
+        Acceleration limit (m/s^2).
+    **overrides
+        :class:`~frpqp.Problem` fields that replace the protocol's (``T=``, ``K=``, ...).
+
+    Returns
+    -------
+    Problem
+    """
     start, goal = random_transition(n, density, seed)
     kwargs: dict[str, object] = dict(
         initial=start, final=goal, T=PROTOCOL["T"], eps=PROTOCOL["eps"], K=PROTOCOL["K"], a_max=a_max

@@ -145,6 +145,15 @@ def dumps(doc: Any) -> str:
     Objects are indented one key a line; an array of numbers stays on one line, so
     an (N, D) array is N lines. Numbers keep ``repr`` precision; NaN and infinities
     are refused (``ValueError``).
+
+    Parameters
+    ----------
+    doc : dict
+        A JSON-ready document.
+
+    Returns
+    -------
+    str
     """
     return _format(doc, "")
 
@@ -164,12 +173,36 @@ def _format(value: Any, indent: str) -> str:
 
 
 def write_text_atomic(text: str, path: PathLike) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically, as :func:`write_json_atomic` does."""
+    """Write ``text`` (UTF-8) to ``path`` atomically, as :func:`write_json_atomic` does.
+
+    Parameters
+    ----------
+    text : str
+    path : str or os.PathLike
+        The file (its directory is made if missing).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     return write_bytes_atomic(text.encode("utf-8"), path)
 
 
 def write_bytes_atomic(data: bytes, path: PathLike) -> Path:
-    """Write ``data`` to ``path`` atomically, as :func:`write_json_atomic` does."""
+    """Write ``data`` to ``path`` atomically, as :func:`write_json_atomic` does.
+
+    Parameters
+    ----------
+    data : bytes
+    path : str or os.PathLike
+        The file (its directory is made if missing).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     target = Path(path)
     if target.is_dir():  # say so of the user's path, before a temporary name can be the one named
         raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target))
@@ -217,7 +250,16 @@ def remove_stale_temporaries(path: PathLike) -> list[Path]:
 
 
 def encode_number(x: float) -> float | str:
-    """A float for JSON: itself when finite, else ``"inf"``, ``"-inf"`` or ``"nan"`` (JSON has neither)."""
+    """A float for JSON: itself when finite, else ``"inf"``, ``"-inf"`` or ``"nan"`` (JSON has neither).
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    float or str
+    """
     x = float(x)
     if math.isfinite(x):
         return x

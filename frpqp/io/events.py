@@ -39,12 +39,36 @@ def _event_to_dict(e: FlightEvent) -> dict[str, Any]:
 
 
 def events_to_dict(events: Sequence[FlightEvent], dim: int) -> dict[str, Any]:
-    """An events document of ``events`` in ``dim`` axes."""
+    """An events document of ``events`` in ``dim`` axes.
+
+    Parameters
+    ----------
+    events : sequence of FlightEvent
+    dim : int
+        Axes of the positions in the events.
+
+    Returns
+    -------
+    dict
+        JSON-ready.
+    """
     return {"format": EVENTS_FORMAT, "version": VERSION, "dim": int(dim), "events": [_event_to_dict(e) for e in events]}
 
 
 def events_from_dict(doc: Mapping[str, Any], source: str | None = None) -> list[FlightEvent]:
-    """Validate an events document and build its events (in the document's order)."""
+    """Validate an events document and build its events (in the document's order).
+
+    Parameters
+    ----------
+    doc : dict
+        A decoded events document.
+    source : str or None
+        The file it came from, for messages.
+
+    Returns
+    -------
+    list of FlightEvent
+    """
     ctx = Doc(source)
     d = ctx.fields(dict(doc) if isinstance(doc, Mapping) else doc, "$", ("format", "version", "dim", "events"))
     ctx.header(d, EVENTS_FORMAT)
@@ -86,11 +110,35 @@ def _time(ctx: Doc, f: Mapping[str, Any], path: str) -> float:
 
 
 def load_events(path_or_dict: PathLike | Mapping[str, Any]) -> list[FlightEvent]:
-    """Load an events document from a file (or a decoded dict)."""
+    """Load an events document from a file (or a decoded dict).
+
+    Parameters
+    ----------
+    path_or_dict : str or os.PathLike or dict
+        A file, or a document already decoded.
+
+    Returns
+    -------
+    list of FlightEvent
+    """
     doc, source = read_document(path_or_dict)
     return events_from_dict(doc, source)
 
 
 def dump_events(events: Sequence[FlightEvent], dim: int, path: PathLike) -> Path:
-    """Write ``events`` as an events document, atomically; return the path."""
+    """Write ``events`` as an events document, atomically; return the path.
+
+    Parameters
+    ----------
+    events : sequence of FlightEvent
+    dim : int
+        Axes of the positions in the events.
+    path : str or os.PathLike
+        The file (its directory is made if missing).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     return write_json_atomic(events_to_dict(events, dim), path)

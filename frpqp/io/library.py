@@ -87,7 +87,17 @@ def _edge_to_dict(rec: Reconfiguration) -> dict[str, Any]:
 
 
 def library_to_dict(library: Library) -> dict[str, Any]:
-    """Return the library document of ``library`` (a JSON-ready dict)."""
+    """Return the library document of ``library`` (a JSON-ready dict).
+
+    Parameters
+    ----------
+    library : Library
+
+    Returns
+    -------
+    dict
+        JSON-ready.
+    """
     if not isinstance(library, Library):
         raise InputError(f"library: expected a frpqp Library, got {type(library).__name__}")
     order = {name: k for k, name in enumerate(library.formations)}
@@ -166,6 +176,17 @@ def _edge(
 def library_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Library:
     """Validate a library document and build the :class:`~frpqp.hybrid.library.Library`.
 
+    Parameters
+    ----------
+    doc : dict
+        A decoded library document.
+    source : str or None
+        The file it came from, for messages.
+
+    Returns
+    -------
+    Library
+
     Raises
     ------
     LibraryDocumentError
@@ -220,6 +241,15 @@ def library_from_dict(doc: Mapping[str, Any], source: str | None = None) -> Libr
 def load_library(path_or_dict: PathLike | Mapping[str, Any]) -> Library:
     """Read and validate a library document (file or decoded dict); see :func:`library_from_dict`.
 
+    Parameters
+    ----------
+    path_or_dict : str or os.PathLike or dict
+        A file, or a document already decoded.
+
+    Returns
+    -------
+    Library
+
     Raises
     ------
     LibraryNotFoundError
@@ -237,7 +267,19 @@ def load_library(path_or_dict: PathLike | Mapping[str, Any]) -> Library:
 
 
 def dump_library(library: Library, path: PathLike) -> Path:
-    """Write a library as a library document, atomically; return the path."""
+    """Write a library as a library document, atomically; return the path.
+
+    Parameters
+    ----------
+    library : Library
+    path : str or os.PathLike
+        The file (its directory is made if missing).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     return write_json_atomic(library_to_dict(library), path)
 
 
@@ -268,7 +310,17 @@ class LibraryFile:
         return load_library(self.path)
 
     def save(self, library: Library) -> Path:
-        """Rewrite the file with ``library``."""
+        """Rewrite the file with ``library``.
+
+        Parameters
+        ----------
+        library : Library
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         return dump_library(library, self.path)
 
     def __repr__(self) -> str:

@@ -232,7 +232,19 @@ def load_problem(path_or_dict: PathLike | Mapping[str, Any]) -> Problem:
 
 
 def dump_problem(problem: Problem, path: PathLike) -> Path:
-    """Write ``problem`` as a problem document, atomically; return the path."""
+    """Write ``problem`` as a problem document, atomically; return the path.
+
+    Parameters
+    ----------
+    problem : Problem
+    path : str or os.PathLike
+        The file (its directory is made if missing).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     return write_json_atomic(problem_to_dict(problem), path)
 
 
@@ -326,11 +338,34 @@ def formations_from_dict(doc: Mapping[str, Any], source: str | None = None) -> d
 
 
 def load_formations(path_or_dict: PathLike | Mapping[str, Any]) -> dict[str, Formation]:
-    """Load a formation-set document; see :func:`formations_from_dict`."""
+    """Load a formation-set document; see :func:`formations_from_dict`.
+
+    Parameters
+    ----------
+    path_or_dict : str or os.PathLike or dict
+        A file, or a document already decoded.
+
+    Returns
+    -------
+    dict of str to Formation
+        In the document's order.
+    """
     doc, source = read_document(path_or_dict)
     return formations_from_dict(doc, source)
 
 
 def dump_formations(formations: Any, path: PathLike) -> Path:
-    """Write a formation set atomically (see :func:`formations_to_dict`); return the path."""
+    """Write a formation set atomically (see :func:`formations_to_dict`); return the path.
+
+    Parameters
+    ----------
+    formations : dict of str to Formation, or sequence of Formation
+    path : str or os.PathLike
+        The file (its directory is made if missing).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     return write_json_atomic(formations_to_dict(formations), path)

@@ -408,11 +408,35 @@ def check_consistent(
 
 
 def load_solution(path_or_dict: PathLike | Mapping[str, Any]) -> Solution:
-    """Load a solution document (file or decoded dict); see :func:`solution_from_dict`."""
+    """Load a solution document (file or decoded dict); see :func:`solution_from_dict`.
+
+    Parameters
+    ----------
+    path_or_dict : str or os.PathLike or dict
+        A file, or a document already decoded.
+
+    Returns
+    -------
+    Solution
+        Evaluates without re-solving.
+    """
     doc, source = read_document(path_or_dict)
     return solution_from_dict(doc, source)
 
 
 def dump_solution(solution: Any, path: PathLike) -> Path:
-    """Write a solution (solver result or record) as a solution document, atomically; return the path."""
+    """Write a solution (solver result or record) as a solution document, atomically; return the path.
+
+    Parameters
+    ----------
+    solution : Solution
+        A solver result (or a record with the same fields).
+    path : str or os.PathLike
+        The file (its directory is made if missing).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     return write_json_atomic(solution_to_dict(solution), path)
