@@ -108,7 +108,12 @@ def _group(problem: Problem, method: str, backend: Any, why: str) -> list[Plan]:
         # The consensus step reaches the central optimum (measured J / LB 1.2-1.4 on the swarm protocol,
         # where split QPs give 3-9). Vehicles with rows of their own (limits, regions, obstacles) would
         # make its vehicle update a QP per ADMM iteration: split QPs for those.
-        consensus = Plan("consensus", backend, why or f"{n_z} free coefficients > {CENTRAL_MAX}: consensus ADMM")
+        consensus = Plan(
+            "consensus",
+            backend,
+            why or f"{n_z} free coefficients > {CENTRAL_MAX}: consensus ADMM",
+            centralise=n_z <= CENTRAL_SYMMETRIC_MAX,  # symmetric swaps: the roundabout's few pairs, central
+        )
         return [consensus, Plan("central", backend, "the consensus iteration did not certify")]
     split = Plan(
         "split",

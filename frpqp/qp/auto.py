@@ -7,7 +7,10 @@ Clarabel is not installed). Which one is decided at every :meth:`setup` (a new p
 :func:`frpqp.qp.select.auto_backend`.
 An active-set method can stall or report infeasibility on degenerate rows where an interior
 point method finds the optimum: a failed or "infeasible" answer of the chosen backend is
-checked by Clarabel on the same data before it is passed on.
+checked by Clarabel on the same data before it is passed on; a backend whose answer Clarabel
+had to replace is in trouble and left: Clarabel solves every later QP of this backend, new
+patterns included (measured on the corpus: DAQP failing only after 2-4 s of retries where
+Clarabel certifies in 0.2-0.4 s).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ class AutoBackend(QPBackend):
         self._settings = settings
         self._inner: QPBackend | None = None
         self._checked: QPBackend | None = None  # Clarabel, set up on demand for the current data
+        self.left: str | None = None  # the backend left after a failure Clarabel answered (then Clarabel only)
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -39,7 +43,8 @@ class AutoBackend(QPBackend):
         from .select import auto_backend
 
         m, n = self.A.shape
-        self._inner = make_backend(auto_backend(n, (m, n)), **self._settings)
+        name = "clarabel" if self.left is not None else auto_backend(n, (m, n))
+        self._inner = make_backend(name, **self._settings)
         self._inner.setup(self.P, self.q, self.A, self.l, self.u)
         self._checked = None
 
@@ -62,4 +67,7 @@ class AutoBackend(QPBackend):
             self._checked = make_backend("clarabel")
             self._checked.setup(self.P, self.q, self.A, self.l, self.u)
         second = self._checked.solve()
-        return second if second.ok or second.infeasible else res
+        if second.ok and second.x is not None:
+            self.left, self._inner, self._checked = self._inner.name, self._checked, None  # leave it
+            return second
+        return second if second.infeasible else res
