@@ -46,7 +46,7 @@ def test_fixed_point_is_the_central_optimum():
     assert s_c < 1e-9  # a consistent linearisation: the comparison is about the rows, not the penalty
     assert _row_short(rows, z_c, moving, z_lin).max() < 1e-9
     assert (_row_short(rows, z_c, moving, z_lin) > -1e-9).sum() >= 3  # rows are active: not the trivial optimum
-    step = ConsensusStep(var, max_iter=20000, tol=1e-11)
+    step = ConsensusStep(var, max_iter=20000, tol=1e-11, margin=MARGIN)
     z, slack = step.solve(rows, z_lin, moving, rho)
     j_c, j = var.cost(z_c), var.cost(z)
     assert abs(j - j_c) <= 1e-6 * j_c
@@ -58,7 +58,7 @@ def test_fixed_point_is_the_central_optimum():
 
 def test_unconverged_admm_still_keeps_every_row():
     problem, var, rows, z_lin, moving, rho = _first_qp()
-    step = ConsensusStep(var, max_iter=3, tol=1e-12)
+    step = ConsensusStep(var, max_iter=3, tol=1e-12, margin=MARGIN)
     z, slack = step.solve(rows, z_lin, moving, rho)
     assert step.iterations == [3]
     # The ADMM point breaks rows (the test could fail) ...
@@ -72,7 +72,7 @@ def test_unconverged_admm_still_keeps_every_row():
 
 def test_duals_carry_over_by_row_identity():
     problem, var, rows, z_lin, moving, rho = _first_qp()
-    step = ConsensusStep(var, max_iter=5000, tol=1e-7)
+    step = ConsensusStep(var, max_iter=5000, tol=1e-7, margin=MARGIN)
     step.solve(rows, z_lin, moving, rho)
     cold = step.iterations[-1]
     step.solve(rows, z_lin, moving, rho)  # the same QP again, warm: far fewer iterations

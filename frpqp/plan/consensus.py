@@ -48,8 +48,8 @@ _BALANCE = 10.0  # residual balancing: beta moves when one residual is this many
 _SWEEP_PRICE = 10.0  # a sweep slack costs this many times the pair's: halves give way only where they conflict
 _PASSES = 8  # sweep passes at most (the second and later only for rows still short)
 _BETA = 3.0  # the first beta: this many times the cost's curvature over the rows' (measured on the swarm protocol)
-_TOL_RATE = 0.7  # the ADMM's tolerance shrinks by this factor per SCP iteration, ...
-_TOL_MIN = 1e-4  # ... down to this
+_MARGIN = 1e-3  # rows ask eps (1 + margin): an ADMM iterate moves a little between linearisations, and the
+# dips between its rows with it (measured: certificates then fail by 1e-7 to 3e-5 m at eps 0.35 m)
 _RELAX = 1.6  # over-relaxation factor
 _CHECK = 10  # ADMM iterations between residual checks
 
@@ -112,16 +112,16 @@ class ConsensusStep:
     penalty_capped = False
     settles_always = True  # rows at the violating grid dips of every infeasible iterate, not only settled ones
 
-    def __init__(self, var: Variables, max_iter: int = 200, tol: float = 1e-3) -> None:
+    def __init__(self, var: Variables, max_iter: int = 200, tol: float = 3e-3, margin: float = _MARGIN) -> None:
         self.var = var
         self.max_iter = max_iter
         self.tol = tol
+        self.margin = margin
         self.relax = _RELAX
         self.beta_factor = _BETA
         pr = var.problem
         self._h = 2.0 * np.repeat(pr.W, var.basis.n_free, axis=1)  # (N, m): the cost's Hessian diagonal
         self.beta: float | None = None
-        self._z_last: Array | None = None  # the last linearisation point
         self.admm_point: Array | None = None  # the last ADMM point, before the sweep
         self._lam_static = np.zeros((0, 2))  # row multipliers kept across iterations, by row identity
         self._lam_moving = np.zeros((0, 0, 2))
@@ -164,7 +164,7 @@ class ConsensusStep:
         n = rows.normals(d)
         R = len(n)
         g = (n[:, :, None] * psi[:, None, :]).reshape(R, m)
-        b = pr.eps * (1.0 + MARGIN) - np.einsum("rd,rd->r", n, dbase)
+        b = pr.eps * (1.0 + self.margin) - np.einsum("rd,rd->r", n, dbase)
         owner = rows.sep.row_pair
         n_pairs = len(rows.pairs)
         veh = np.concatenate([rows.sep_I, rows.sep_J])  # copy k < R: vehicle i of row k; k >= R: vehicle j
@@ -178,10 +178,7 @@ class ConsensusStep:
         incidence = sp.csr_matrix((np.ones(2 * R), (veh, np.arange(2 * R))), shape=(N, 2 * R))
         gram = np.asarray(incidence @ (G[:, :, None] * G[:, None, :]).reshape(2 * R, m * m)).reshape(N, m, m)
         own = self._own_rows(rows, z_lin)
-        # The ADMM asks more as the iteration goes on, so that successive iterates (and their dips, where
-        # the moving rows go) converge as the central QP's do, not within the ADMM's noise.
-        tol = max(min(_TOL_MIN, self.tol), self.tol * _TOL_RATE ** len(self.tols))
-        self._z_last = z_lin.copy()
+        tol = self.tol
         self.tols.append(tol)
         z = self._admm(rows, z_lin, G, B, Bt, gram, b, owner, n_pairs, rho, own, tol)
         self.admm_point = z

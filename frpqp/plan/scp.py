@@ -38,6 +38,7 @@ from .consensus import ConsensusStep
 from .culling import near_pairs_of
 from .diagnosis import diagnose
 from .geometry import scaled_series
+from .incremental import Incremental
 from .policy import CENTRAL_MAX, Plan, attempts, backend_label
 from .rows import DIPS, Rows
 from .screening import Grid, Screen
@@ -151,6 +152,7 @@ class _Loop:
         self.var = var = Variables(problem)
         self.near = problem.eps * (1.0 + _NEAR)
         self.grid = Grid(problem, var.basis, var.c_part, 4 * (problem.n_samples + 1) + 1)
+        self.incremental = Incremental(problem, self.grid, self.near)
         self.step: Step = STEPS[plan.method](var, options.backend)
         self.rho = 10.0 * max(var.cost_const, 1e-12) / problem.eps * max(1.0, problem.n_samples / 4)
         self.rho_max = self.rho * 1e8
@@ -373,11 +375,11 @@ class _Loop:
         violation = np.inf
         if settled or it == self.options.max_iter:
             # A candidate answer: certify it exactly, before the grid screen, which only an
-            # iterate that goes on needs.
-            cert = certify(traj)
+            # iterate that goes on needs (both cull pairs again only where vehicles moved far).
+            cert = self.incremental.certify(traj)
             holds = cert.holds
         if not holds:
-            cand, screen = self.screen_near(z)
+            cand, screen = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
             moving = _moving(rows, cand, screen.dips, moving)
             rows.follow_obstacles(screen.obstacle_dips)
             self.step.observe(screen)
