@@ -1,11 +1,11 @@
-"""Swarm targets (issues 3 and 10): the protocol cases, one record per (case, seed).
+"""Swarm targets (issues 3, 10 and 19): the protocol cases, one record per (case, seed).
 
 | case | target |
 |---|---|
 | rho = 5, fixed, N = 20, 20 seeds | 100 % certified; median <= 0.5 s (issue 3) |
-| rho = 5, fixed, N = 100, seeds 0-4 | certified; median <= 3 s; median J / LB <= 1.4 |
-| rho = 5, fixed, N = 256, seed 0 | certified; <= 20 s; J / LB <= 1.5 |
-| rho = 5, fixed, N = 1024, seed 0 | certified; <= 120 s; J / LB <= 1.6; peak RSS <= 4 GB |
+| rho = 5, fixed, N = 100, seeds 0-4 | certified; median <= 1.5 s; J / LB <= 1.4 on every seed (issue 19) |
+| rho = 5, fixed, N = 256, seeds 0-4 | certified; median <= 8 s; J / LB <= 1.4 on every seed (issue 19) |
+| rho = 5, fixed, N = 1024, seeds 0-4 | certified; median <= 90 s; J / LB <= 1.5; peak RSS <= 4 GB (issue 19) |
 | rho = 5, optimal, N = 1024, seed 0 | certified; about 2 s (not worse: <= 2.5 s); peak RSS <= 4 GB |
 
 LB is the cost of the unconstrained minimum-energy trajectories with the same boundary data
@@ -13,7 +13,7 @@ LB is the cost of the unconstrained minimum-energy trajectories with the same bo
 assign=...)`` with frpqp's defaults (backend "auto", method "auto"), in a forked child under a
 hard wall-clock budget (a timeout is a failure, never a hang). A case whose first seed times out
 does not run its other seeds. A side table runs ``method="split"`` and ``method="central"`` on
-N = 100, seeds 0 and 1 (information, no target). A record keeps certified, time, iterations,
+N = 100, seeds 0 and 1 (information, no target; "auto" is the consensus step there). A record keeps certified, time, iterations,
 cost, LB, J / LB, peak RSS, and for an uncertified answer the certificate's worst pair and the
 slack left (eps - min separation). Records: benchmarks/results/bench_swarm.json.
 """
@@ -26,9 +26,9 @@ from harness import QUICK, Recorder, run_case, swarm_backend, warm
 CASES = [
     # key, n, rho, assign, seeds, budget per seed (s), target (s), memory target (MB), J/LB target, method
     ("rho5 fixed N20", 20, 5.0, False, list(range(20)), 30.0, 0.5, None, None, "auto"),
-    ("rho5 fixed N100", 100, 5.0, False, list(range(5)), 30.0, 3.0, None, 1.4, "auto"),
-    ("rho5 fixed N256", 256, 5.0, False, [0], 60.0, 20.0, None, 1.5, "auto"),
-    ("rho5 fixed N1024", 1024, 5.0, False, [0], 150.0, 120.0, 4096.0, 1.6, "auto"),
+    ("rho5 fixed N100", 100, 5.0, False, list(range(5)), 30.0, 1.5, None, 1.4, "auto"),
+    ("rho5 fixed N256", 256, 5.0, False, list(range(5)), 60.0, 8.0, None, 1.4, "auto"),
+    ("rho5 fixed N1024", 1024, 5.0, False, list(range(5)), 150.0, 90.0, 4096.0, 1.5, "auto"),
     ("rho5 optimal N1024", 1024, 5.0, True, [0], 60.0, 2.5, 4096.0, None, "auto"),
     ("side: split, rho5 fixed N100", 100, 5.0, False, [0, 1], 45.0, None, None, None, "split"),
     ("side: central, rho5 fixed N100", 100, 5.0, False, [0, 1], 45.0, None, None, None, "central"),

@@ -408,6 +408,7 @@ def swarm_targets() -> list[str]:
         rate = len(cert) / len(recs) if recs else 0
         jl = [r["j_lb"] if r.get("certified") and r.get("j_lb") is not None else math.inf for r in ran]
         jlb_med = statistics.median(jl) if jl else math.inf
+        jlb_max = max(jl) if jl else math.inf  # the J / LB targets hold on every seed (issue 19)
         seeds = [r.get("seed") for r in recs]
         seed_txt = f"{min(seeds)}-{max(seeds)}" if len(seeds) > 1 else str(seeds[0])
         med_s = (
@@ -426,7 +427,8 @@ def swarm_targets() -> list[str]:
             fmt_time(min((r["time"] for r in cert), default=None))
             + " / "
             + fmt_time(max((r["time"] for r in cert), default=None)),
-            f"{jlb_med:.3f}" if math.isfinite(jlb_med) else "-",
+            (f"{jlb_med:.3f}" if math.isfinite(jlb_med) else "-")
+            + (f" (max {jlb_max:.3f})" if len(jl) > 1 and math.isfinite(jlb_max) else ""),
             its if its is not None else "-",
             f"{peak:.0f} MB" if peak else "-",
             how,
@@ -438,13 +440,13 @@ def swarm_targets() -> list[str]:
                 rate == 1.0
                 and med <= target
                 and (mem_t is None or peak <= mem_t)
-                and (jlb_t is None or jlb_med <= jlb_t)
+                and (jlb_t is None or jlb_max <= jlb_t)
             )
             tgt = (
                 "certified, "
                 + ("median " if len(recs) > 1 else "")
                 + f"<= {target:g} s"
-                + (f", J/LB <= {jlb_t:g}" if jlb_t else "")
+                + (f", J/LB <= {jlb_t:g} every seed" if jlb_t else "")
                 + (f", peak <= {mem_t / 1024:g} GB" if mem_t else "")
             )
             rows.append(common + [tgt, met(ok)])

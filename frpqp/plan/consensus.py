@@ -111,6 +111,10 @@ class ConsensusStep:
     penalty_factor = 10.0
     penalty_capped = False
     settles_always = True  # rows at the violating grid dips of every infeasible iterate, not only settled ones
+    # The first point keeps the plain eps/4 bend: at N = 1024 on the swarm protocol, half the vehicles meet
+    # another one by chance at the straight lines, which the loop would take for a symmetric swap and bend
+    # every path by up to 8 eps (J / LB 2700 at the first iterate, measured).
+    roundabout = False
 
     def __init__(self, var: Variables, max_iter: int = 200, tol: float = 3e-3, margin: float = _MARGIN) -> None:
         self.var = var
@@ -182,7 +186,9 @@ class ConsensusStep:
         self.tols.append(tol)
         z = self._admm(rows, z_lin, G, B, Bt, gram, b, owner, n_pairs, rho, own, tol)
         self.admm_point = z
-        z = self._sweep(z, G, Bt, b, veh, owner, n_pairs, rho, own)
+        # The sweep keeps the rows less the pairs' slacks the ADMM settled on: where the linearisation is
+        # inconsistent (the first one of a dense swarm), the penalty, not the sweep, decides what gives.
+        z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)
         a = Bt @ z.ravel()
         short = b - a[:R] - a[R:]
         slack = float(np.max(short, initial=0.0))
@@ -245,6 +251,7 @@ class ConsensusStep:
         Minv = factor(beta)
         it = 0
         r_rel = 0.0
+        s = np.zeros(n_pairs)
         relax = self.relax
         for it in range(1, self.max_iter + 1):
             a_r = relax * a + (1.0 - relax) * y  # over-relaxation (Boyd et al. 2011, 3.4.3)
@@ -273,6 +280,7 @@ class ConsensusStep:
                     beta, u = beta / 2.0, u * 2.0
                     Minv = factor(beta)
         self.beta = beta
+        self._pair_slack = s if self.max_iter else np.zeros(n_pairs)
         self.iterations.append(it)
         self.residuals.append(r_rel)
         self._keep_duals(rows, np.stack([u[:R], u[R:]], axis=1) * beta)

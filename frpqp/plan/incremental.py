@@ -43,7 +43,7 @@ __all__ = ["Incremental", "moved"]
 
 Array = NDArray[Any]  # float arrays, and int index arrays alike
 
-_SCREEN_PAD = 0.25  # the screen's pairs are culled this many eps beyond the loop's near radius
+_SCREEN_PAD = 0.1  # the screen's pairs are culled this many eps beyond the loop's near radius
 _CERT_RADIUS = 1.5  # the certificate's pairs are culled at this many eps
 _CERT_KEEP = 1.05  # ... and kept while every other pair is proved this many eps apart
 _ROUND = 1e-9  # relative pad on the movement bounds (their own rounding)

@@ -224,6 +224,8 @@ class _Loop:
         # through a common point), not one chance encounter in a swarm.
         coincide = cand[screen.pair_min < _START_MIN * eps]
         symmetric = 2 * np.unique(coincide).size >= self.problem.n_vehicles
+        # (A step without the roundabout: a large swarm's many chance encounters are not a symmetric swap.)
+        symmetric = symmetric and getattr(self.step, "roundabout", True)
         bend = screen.obstacle_bend  # radii of the obstacles whose centers the paths nearly cross (or None)
         if screen.min_dist < _START_MIN * eps or bend is not None:
             # A roundabout: every vehicle bent to its right at mid-time, by the smallest of the
