@@ -45,8 +45,9 @@ __all__ = ["ConsensusStep", "slack_prox"]
 
 
 _BALANCE = 10.0  # residual balancing: beta moves when one residual is this many times the other
-_SWEEP_PRICE = 10.0  # a sweep slack costs this many times the pair's: halves give way only where they conflict
-_PASSES = 8  # sweep passes at most (the second and later only for rows still short)
+_SWEEP_PRICE = 1e3  # a sweep slack costs this many times the pair's: halves give way only where they conflict
+_SHARE_PASSES = 3  # passes that share a row still short; later ones give each vehicle all of it
+_PASSES = 12  # sweep passes at most (the second and later only for rows still short)
 _BETA = 3.0  # the first beta: this many times the cost's curvature over the rows' (measured on the swarm protocol)
 _MARGIN = 1e-3  # rows ask eps (1 + margin): an ADMM iterate moves a little between linearisations, and the
 # dips between its rows with it (measured: certificates then fail by 1e-7 to 3e-5 m at eps 0.35 m)
@@ -109,7 +110,7 @@ class ConsensusStep:
     supports_soc = False  # limits as the vehicles' own polytope rows
     rejects_steps = True  # as the central QP it solves
     penalty_factor = 10.0
-    penalty_capped = False
+    penalty_capped = True  # a row the sweep's passes leave short is no reason to end the iteration
     settles_always = True  # rows at the violating grid dips of every infeasible iterate, not only settled ones
     # The first point keeps the plain eps/4 bend: at N = 1024 on the swarm protocol, half the vehicles meet
     # another one by chance at the straight lines, which the loop would take for a symmetric swap and bend
@@ -121,6 +122,8 @@ class ConsensusStep:
         self.max_iter = max_iter
         self.tol = tol
         self.margin = margin
+        self.split_at_copies = False
+        self._copies: Array | None = None
         self.relax = _RELAX
         self.beta_factor = _BETA
         pr = var.problem
@@ -281,6 +284,7 @@ class ConsensusStep:
                     Minv = factor(beta)
         self.beta = beta
         self._pair_slack = s if self.max_iter else np.zeros(n_pairs)
+        self._copies = y
         self.iterations.append(it)
         self.residuals.append(r_rel)
         self._keep_duals(rows, np.stack([u[:R], u[R:]], axis=1) * beta)
@@ -331,13 +335,21 @@ class ConsensusStep:
         m = D * nz
         R = len(b)
         z = z_a.reshape(N, m).copy()
-        todo = np.unique(veh)  # vehicles with rows; those without keep z = 0, their unconstrained optimum
-        z[np.setdiff1d(np.arange(N), todo)] = 0.0
-        a = Bt @ z_a.reshape(-1)
+        z[np.setdiff1d(np.arange(N), veh)] = 0.0  # vehicles without rows: their unconstrained optimum
+        a = Bt @ z.ravel()
+        # Only the vehicles of rows the ADMM point breaks move; the others keep their point, which keeps
+        # their halves (a row's share of a negative residual is below the point's own value).
+        short = b - a[:R] - a[R:]
+        bad = short > 0.25 * MARGIN * self.var.problem.eps
+        todo = np.unique(np.concatenate([veh[:R][bad], veh[R:][bad]]))
         weight = np.full(2 * R, 0.5)  # each copy's share of its row's residual
-        for _ in range(_PASSES):
+        for k in range(_PASSES):
+            if not todo.size:
+                break
             theta = b - a[:R] - a[R:]
             half = a + weight * np.concatenate([theta, theta])  # the two shares sum to b
+            if k == 0 and self.split_at_copies and self._copies is not None and len(self._copies) == 2 * R:
+                half = self._copies
             sigma = self._solve_vehicles(z, todo, half, G, veh, rho, own)
             a = Bt @ z.ravel()
             short = b - a[:R] - a[R:]
@@ -349,6 +361,8 @@ class ConsensusStep:
             both = np.concatenate([bad, bad])
             pair_yield = np.concatenate([yielded[R:], yielded[:R]])  # the partner's copy yielded
             weight = np.where(both & yielded & ~pair_yield, 0.0, np.where(both & pair_yield & ~yielded, 1.0, 0.5))
+            if k >= _SHARE_PASSES:  # chains of conflicts: both vehicles of a row still short take all of it
+                weight = np.where(both, 1.0, weight)
             todo = np.unique(np.concatenate([veh[:R][bad], veh[R:][bad]]))
         return z.reshape(z_a.shape)
 
