@@ -14,8 +14,8 @@ assign=...)`` with frpqp's defaults (backend "auto", method "auto"), in a forked
 hard wall-clock budget (a timeout is a failure, never a hang). A case whose first seed times out
 does not run its other seeds. A side table runs ``method="split"`` and ``method="central"`` on
 N = 100, seeds 0 and 1 (information, no target; "auto" is the consensus step there). A record
-keeps certified, time, iterations, cost, LB, J / LB, peak RSS, and for an uncertified answer the certificate's worst pair and the
-slack left (eps - min separation). Records: benchmarks/results/bench_swarm.json.
+keeps certified, time, iterations, cost, LB, J / LB, peak RSS, and for an uncertified answer the
+certificate's worst pair and the slack left (eps - min separation). Records: benchmarks/results/bench_swarm.json.
 """
 
 from __future__ import annotations
