@@ -112,9 +112,10 @@ class ConsensusStep:
     penalty_factor = 10.0
     penalty_capped = True  # a row the sweep's passes leave short is no reason to end the iteration
     settles_always = True  # rows at the violating grid dips of every infeasible iterate, not only settled ones
-    # The first point keeps the plain eps/4 bend: at N = 1024 on the swarm protocol, half the vehicles meet
-    # another one by chance at the straight lines, which the loop would take for a symmetric swap and bend
-    # every path by up to 8 eps (J / LB 2700 at the first iterate, measured).
+    # Beyond the sizes where a symmetric swap turns central, the first point keeps the plain eps/4 bend: at
+    # N = 1024 on the swarm protocol half the vehicles meet another one by chance at the straight lines,
+    # which the loop would take for a symmetric swap and bend every path by up to 8 eps (J / LB 2700 at the
+    # first iterate, measured).
     roundabout = False
 
     def __init__(self, var: Variables, max_iter: int = 200, tol: float = 3e-3, margin: float = _MARGIN) -> None:

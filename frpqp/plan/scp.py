@@ -224,8 +224,9 @@ class _Loop:
         # through a common point), not one chance encounter in a swarm.
         coincide = cand[screen.pair_min < _START_MIN * eps]
         symmetric = 2 * np.unique(coincide).size >= self.problem.n_vehicles
-        # (A step without the roundabout: a large swarm's many chance encounters are not a symmetric swap.)
-        symmetric = symmetric and getattr(self.step, "roundabout", True)
+        # (A step without the roundabout, beyond the sizes that turn central on it: a large swarm's many
+        # chance encounters are not a symmetric swap.)
+        symmetric = symmetric and (getattr(self.step, "roundabout", True) or self.plan.centralise)
         bend = screen.obstacle_bend  # radii of the obstacles whose centers the paths nearly cross (or None)
         if screen.min_dist < _START_MIN * eps or bend is not None:
             # A roundabout: every vehicle bent to its right at mid-time, by the smallest of the
