@@ -108,7 +108,7 @@ class ConsensusStep:
     name = "consensus"
     spread = SPREAD
     supports_soc = False  # limits as the vehicles' own polytope rows
-    rejects_steps = True  # as the central QP it solves
+    rejects_steps = False  # measured: rejected ADMM steps double the SCP iterations (their cost noise)
     penalty_factor = 10.0
     penalty_capped = True  # a row the sweep's passes leave short is no reason to end the iteration
     settles_always = True  # rows at the violating grid dips of every infeasible iterate, not only settled ones
