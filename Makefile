@@ -7,7 +7,7 @@ SUM    := $(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 STAMP  := $(VENV)/.installed-$(SUM)
 DEMO   := $(VENV)/.demo-$(SUM)
 # pdoc lists only the submodules named in frpqp.__all__: name every module
-API_MODULES := $(sort $(subst /,.,$(patsubst %/__init__,%,$(patsubst %.py,%,$(shell find frpqp -name '*.py')))))
+API_MODULES := $(sort $(subst /,.,$(patsubst %/__init__,%,$(patsubst %.py,%,$(shell find frpqp -name '*.py' ! -name __main__.py)))))
 
 .PHONY: install demo test test-fast bench lint docs clean
 

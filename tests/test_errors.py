@@ -152,7 +152,8 @@ REEXPORTS = {
 
 def _all_modules():
     for info in pkgutil.walk_packages([str(PACKAGE)], prefix="frpqp."):
-        yield importlib.import_module(info.name)
+        if not info.name.endswith(".__main__"):  # python -m frpqp.cli: importing it runs the command
+            yield importlib.import_module(info.name)
 
 
 def test_every_exception_class_is_defined_in_frpqp_errors():

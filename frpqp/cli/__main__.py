@@ -1,0 +1,7 @@
+"""``python -m frpqp.cli``: the ``frpqp`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
