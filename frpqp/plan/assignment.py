@@ -1,19 +1,234 @@
-"""Goal assignment: which vehicle flies to which final slot."""
+"""Goal assignment: which vehicle flies to which final slot (minimum sum of squared distances).
+
+Up to :data:`DENSE_MAX` vehicles the dense cost matrix goes to
+``scipy.optimize.linear_sum_assignment``. Beyond, a dense matrix is 8 N^2 bytes (800 MB at
+N = 10,000) and the dense solver takes seconds to minutes, so the assignment is solved on a
+sparse candidate graph and *proven* optimal for the dense problem, or its gap bounded:
+
+1. Candidates: each start's nearest goals and each goal's nearest starts after both clouds
+   are centred and scaled to unit RMS radius (the assignment is the same for any translation of
+   one cloud and any scaling of either: the cost differs by terms of one vehicle or one slot
+   only), and the pairs of the two clouds sorted along their principal axis (a perfect matching,
+   so one always exists).
+2. The minimum-cost perfect matching of the candidate graph
+   (``scipy.sparse.csgraph.min_weight_full_bipartite_matching``).
+3. Its dual: slot potentials v from shortest paths in the residual graph (Bellman-Ford; the
+   matching is optimal on the graph, so there is no negative cycle), vehicle potentials
+   u_i = min over candidates of c_ij - v_j.
+4. Pricing over *all* N^2 pairs without forming them: min_j (c_ij - v_j) is a nearest-neighbour
+   query in R^(D+1), ``||(s_i, 0) - (g_j, sqrt(K - v_j))||^2 - K`` with K >= max v (one k-d tree).
+   A pair of negative reduced cost joins the candidates and the matching is solved again
+   (column generation); when none is left the dual is feasible for the dense problem and the
+   matching is optimal.
+
+Whatever round it stops at, ``sum_i min(u_i, min_j (c_ij - v_j)) + sum_j v_j`` is a feasible dual
+of the dense problem, a lower bound on its optimum: :class:`Assignment` carries it.
+"""
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from ..problem import Configuration, Problem
 
-__all__ = ["assign_goals"]
+__all__ = ["Assignment", "assign_goals", "optimal_assignment", "DENSE_MAX", "DENSE_FALLBACK"]
+
+Array = NDArray[np.float64]
+
+DENSE_MAX = 1024
+"""Largest N solved with the dense ``linear_sum_assignment`` straight away."""
+
+DENSE_FALLBACK = 4096
+"""Largest N solved densely when the sparse rounds leave a gap."""
+
+_NEIGHBOURS = 6
+_ROUNDS = 8
+_ROUNDS_BEFORE_DENSE = 3  # N <= DENSE_FALLBACK: what the rounds do not close fast (shapes far apart) goes dense
+_RELAXATIONS = 400
+_PRICED = 4  # pairs of least reduced cost added per vehicle that has a negative one
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """A goal assignment and what is proven about it.
+
+    Attributes
+    ----------
+    permutation : ndarray of int, shape (N,)
+        Vehicle i goes to goal ``permutation[i]``.
+    cost : float
+        Its sum of squared start-goal distances.
+    lower_bound : float
+        A lower bound on the optimum (a feasible dual of the dense problem); ``cost`` for the
+        dense solver.
+    method : str
+        ``"dense"`` or ``"sparse"``.
+    rounds : int
+        Matchings solved (sparse only; each round adds the pairs of negative reduced cost).
+    candidates : int
+        Pairs in the final candidate graph (N^2 for dense).
+    """
+
+    permutation: NDArray[np.intp]
+    cost: float
+    lower_bound: float
+    method: str
+    rounds: int = 1
+    candidates: int = 0
+
+    @property
+    def gap(self) -> float:
+        """Relative bound on the distance to the optimum: (cost - lower_bound) / cost, 0 when proven optimal."""
+        return max(0.0, (self.cost - self.lower_bound) / self.cost) if self.cost > 0 else 0.0
+
+
+def _normalised(p: Array) -> Array:
+    c = p - p.mean(axis=0)
+    rms = float(np.sqrt(np.mean(np.sum(c * c, axis=1))))
+    return c / rms if rms > 0 else c
+
+
+def _candidates(start: Array, goal: Array) -> tuple[Array, Array]:
+    from scipy.spatial import cKDTree
+
+    n = len(start)
+    k = min(_NEIGHBOURS, n)
+    ns, ng = _normalised(start), _normalised(goal)
+    _, near_goal = cKDTree(ng).query(ns, k=k)
+    _, near_start = cKDTree(ns).query(ng, k=k)
+    rows = [np.repeat(np.arange(n), k), near_start.reshape(-1)]
+    cols = [near_goal.reshape(-1), np.repeat(np.arange(n), k)]
+    # the two clouds sorted along their principal axis: a perfect matching of the candidates
+    both = np.concatenate([ns, ng])
+    axis = np.linalg.svd(both - both.mean(axis=0), full_matrices=False)[2][0]
+    rows.append(np.argsort(ns @ axis, kind="stable"))
+    cols.append(np.argsort(ng @ axis, kind="stable"))
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def _unique_pairs(rows: Array, cols: Array, n: int) -> tuple[Array, Array]:
+    key = np.unique(rows.astype(np.int64) * n + cols)
+    return key // n, key % n
+
+
+def _costs(start: Array, goal: Array, rows: Array, cols: Array) -> Array:
+    d = start[rows] - goal[cols]
+    return np.asarray(np.einsum("ij,ij->i", d, d))
+
+
+def _match(n: int, rows: Array, cols: Array, cost: Array) -> NDArray[np.intp]:
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
+    # explicit zeros would vanish from the sparse matrix: a cost of 0 is stored as the tiniest float
+    graph = csr_matrix((np.maximum(cost, np.finfo(float).tiny), (rows, cols)), shape=(n, n))
+    r, c = min_weight_full_bipartite_matching(graph)
+    perm = np.empty(n, dtype=np.intp)
+    perm[r] = c
+    return perm
+
+
+def _slot_potentials(n: int, perm: NDArray[np.intp], rows: Array, cols: Array, cost: Array) -> Array:
+    """Potentials v (n,) of the slots: shortest paths in the residual graph of the matching.
+
+    Residual edges: start i -> slot j (cost c_ij) for each unmatched candidate, slot perm[i] ->
+    start i (cost -c_i,perm[i]) for each matched one; every node starts at distance 0 (a virtual
+    source). Synchronous relaxations over all edges at once while they settle quickly (local
+    instances), else scipy's Bellman-Ford; an optimal matching leaves no negative cycle.
+    """
+    is_matched = perm[rows] == cols
+    r, c, w = rows[~is_matched], cols[~is_matched], cost[~is_matched]
+    match_cost = np.zeros(n)
+    match_cost[rows[is_matched]] = cost[is_matched]
+    d_start, d_slot = np.zeros(n), np.zeros(n)
+    for _ in range(_RELAXATIONS):
+        new_start = np.minimum(d_start, d_slot[perm] - match_cost)
+        new_slot = d_slot.copy()
+        np.minimum.at(new_slot, c, new_start[r] + w)
+        if np.array_equal(new_start, d_start) and np.array_equal(new_slot, d_slot):
+            return d_slot
+        d_start, d_slot = new_start, new_slot
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import bellman_ford
+
+    # nodes: starts 0..n-1, slots n..2n-1, the source 2n
+    src = np.concatenate([r, n + perm, np.full(2 * n, 2 * n)])
+    dst = np.concatenate([n + c, np.arange(n), np.arange(2 * n)])
+    wt = np.concatenate([w, -match_cost, np.zeros(2 * n)])
+    graph = csr_matrix((np.where(wt == 0.0, np.finfo(float).tiny, wt), (src, dst)), shape=(2 * n + 1, 2 * n + 1))
+    return np.asarray(bellman_ford(graph, directed=True, indices=2 * n)[n : 2 * n])
+
+
+def _price(start: Array, goal: Array, v: Array) -> tuple[Array, NDArray[np.intp]]:
+    """The least values of |s_i - g_j|^2 - v_j over j, ascending, and their j (N, 4): one k-d tree in R^(D+1)."""
+    from scipy.spatial import cKDTree
+
+    big = float(np.max(v)) + 1.0
+    lifted = np.concatenate([goal, np.sqrt(big - v)[:, None]], axis=1)
+    query = np.concatenate([start, np.zeros((len(start), 1))], axis=1)
+    _, j = cKDTree(lifted).query(query, k=_PRICED)
+    j = np.asarray(j, dtype=np.intp).reshape(len(start), -1)
+    d = start[:, None, :] - goal[j]
+    return np.einsum("ikj,ikj->ik", d, d) - v[j], j
+
+
+def optimal_assignment(start: Array, goal: Array) -> Assignment:
+    """The assignment of goals to starts of least sum of squared distances, with a bound on its gap.
+
+    Parameters
+    ----------
+    start, goal : ndarray, shape (N, D)
+
+    Returns
+    -------
+    Assignment
+        Dense (N <= :data:`DENSE_MAX`): exact. Sparse: exact when ``gap`` is 0 (no pair of
+        negative reduced cost is left, which is how it stops unless the rounds run out: 3 up to
+        :data:`DENSE_FALLBACK` vehicles, which are then solved densely, exact; 8 beyond, which
+        keep the sparse answer), and within ``gap`` of the optimum in any case.
+    """
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    n = len(start)
+    if n <= DENSE_MAX:
+        return _dense(start, goal)
+    rows, cols = _unique_pairs(*_candidates(start, goal), n)
+    lower, total, perm = -np.inf, np.inf, np.arange(n)
+    rounds = _ROUNDS if n > DENSE_FALLBACK else min(_ROUNDS, _ROUNDS_BEFORE_DENSE)
+    for k in range(1, rounds + 1):
+        cost = _costs(start, goal, rows, cols)
+        perm = _match(n, rows, cols, cost)
+        total = float(np.sum((start - goal[perm]) ** 2))
+        v = _slot_potentials(n, perm, rows, cols, cost)
+        u = np.full(n, np.inf)
+        np.minimum.at(u, rows, cost - v[cols])
+        priced, best = _price(start, goal, v)
+        lower = max(lower, float(np.sum(np.minimum(u, priced[:, 0])) + np.sum(v)))
+        # reduced costs below rounding: the dual is feasible, the matching optimal
+        violated = priced < (u - 1e-12 * (1.0 + np.abs(u)))[:, None]
+        if not np.any(violated):
+            return Assignment(perm, total, max(lower, total * (1.0 - 1e-12)), "sparse", k, int(rows.size))
+        new_rows = np.broadcast_to(np.arange(n)[:, None], violated.shape)[violated]
+        rows, cols = _unique_pairs(np.concatenate([rows, new_rows]), np.concatenate([cols, best[violated]]), n)
+    if n <= DENSE_FALLBACK:
+        return _dense(start, goal)
+    return Assignment(perm, total, min(lower, total), "sparse", rounds, int(rows.size))
+
+
+def _dense(start: Array, goal: Array) -> Assignment:
+    n = len(start)
+    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
+    _, perm = linear_sum_assignment(cost)
+    total = float(cost[np.arange(n), perm].sum())
+    return Assignment(np.asarray(perm, dtype=np.intp), total, total, "dense", 1, n * n)
 
 
 def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
-    """Reassign final slots to minimise the sum of squared start-goal distances.
+    """Reassign final slots to minimise the sum of squared start-goal distances (:func:`optimal_assignment`).
 
     Returns
     -------
@@ -22,9 +237,7 @@ def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
     permutation : ndarray of int, shape (N,)
         Vehicle i goes to slot ``permutation[i]`` of the original final configuration.
     """
-    start, goal = problem.initial.p, problem.final.p
-    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
-    _, perm = linear_sum_assignment(cost)
+    perm = optimal_assignment(problem.initial.p, problem.final.p).permutation
     fin = problem.final
     final = Configuration(fin.p[perm], fin.v[perm], fin.a[perm])
     return replace(problem, final=final), perm

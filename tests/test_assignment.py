@@ -1,0 +1,93 @@
+"""Goal assignment beyond the dense sizes: sparse candidates, column generation, a dual bound.
+
+Every sparse answer is compared with scipy's dense ``linear_sum_assignment`` on the same
+points, and its lower bound is checked to be below the dense optimum (a feasible dual).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+import frpqp
+from frpqp.instances import random_transition
+from frpqp.instances.shapes import SHAPES, show_shape
+from frpqp.plan import assignment as asg
+from frpqp.plan.assignment import optimal_assignment
+
+
+def dense_optimum(start, goal):
+    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
+    r, c = linear_sum_assignment(cost)
+    return float(cost[r, c].sum())
+
+
+@pytest.mark.parametrize("n, density, seed", [(600, 5.0, 0), (900, 2.0, 1), (1200, 5.0, 2)])
+def test_sparse_assignment_is_proven_optimal_on_the_protocol(n, density, seed, monkeypatch):
+    monkeypatch.setattr(asg, "DENSE_MAX", 256)  # the sparse path at sizes the dense check takes quickly
+    start, goal = random_transition(n, density=density, seed=seed)
+    a = optimal_assignment(start, goal)
+    assert a.method == "sparse" and a.gap <= 1e-12 and a.candidates < n * n / 10
+    assert sorted(a.permutation) == list(range(n))
+    assert a.cost == pytest.approx(float(np.sum((start - goal[a.permutation]) ** 2)), rel=1e-14)
+    best = dense_optimum(start, goal)
+    assert a.cost == pytest.approx(best, rel=1e-12)
+    assert a.lower_bound <= best * (1 + 1e-12)
+
+
+def test_the_bound_holds_when_the_rounds_run_out(monkeypatch):
+    """One round only: the answer may be suboptimal, but the bound is below the optimum and the gap says so."""
+    start = show_shape("sphere", 700, spacing=1.0, center=(0.0, 0.0, 30.0))
+    goal = show_shape("logo", 700, spacing=1.0, center=(0.0, 30.0, 30.0))
+    monkeypatch.setattr(asg, "_ROUNDS", 1)
+    monkeypatch.setattr(asg, "DENSE_FALLBACK", 0)
+    monkeypatch.setattr(asg, "DENSE_MAX", 256)
+    a = optimal_assignment(start, goal)
+    best = dense_optimum(start, goal)
+    assert a.method == "sparse" and a.rounds == 1
+    assert a.lower_bound <= best * (1 + 1e-12) <= a.cost * (1 + 1e-12)
+    assert a.cost <= best * (1 + a.gap) * (1 + 1e-12) + 1e-9
+    monkeypatch.undo()
+    monkeypatch.setattr(asg, "DENSE_MAX", 256)
+    exact = optimal_assignment(start, goal)  # shapes far apart: three rounds do not close it, the dense solver does
+    assert exact.cost == pytest.approx(best, rel=1e-12) and exact.gap == 0
+
+
+def test_small_n_is_dense_and_solve_uses_it():
+    start, goal = random_transition(40, density=5.0, seed=4)
+    a = optimal_assignment(start, goal)
+    assert a.method == "dense" and a.cost == pytest.approx(dense_optimum(start, goal))
+    sol = frpqp.solve(start, goal, T=10, eps=0.35, K=6, assign=True)
+    np.testing.assert_array_equal(sol.permutation, a.permutation)
+
+
+def test_coincident_points_cost_zero(monkeypatch):
+    monkeypatch.setattr(asg, "DENSE_MAX", 256)
+    start, goal = random_transition(700, density=5.0, seed=5)
+    a = optimal_assignment(start, start[::-1].copy())
+    assert a.cost == 0.0 and a.gap == 0
+    np.testing.assert_array_equal(a.permutation, np.arange(700)[::-1])
+
+
+@pytest.mark.parametrize("name", SHAPES)
+def test_show_shapes_keep_their_spacing(name):
+    from scipy.spatial import cKDTree
+
+    p = show_shape(name, 777, spacing=1.5, center=(1.0, 2.0, 30.0))
+    assert p.shape == (777, 3) and np.all(np.isfinite(p))
+    d, _ = cKDTree(p).query(p, k=2)
+    assert d[:, 1].min() >= 1.5 * (1 - 1e-9)
+    assert d[:, 1].min() <= 1.5 * 1.3  # packed, not spread out
+    if name != "sphere":
+        assert np.ptp(p[:, 1]) == 0  # planar shapes: the vertical x-z plane
+    assert np.allclose(p.mean(axis=0)[[1]], 2.0, atol=1.5 * 2)
+
+
+def test_show_shape_bad_arguments():
+    with pytest.raises(frpqp.InputError, match="name"):
+        show_shape("cube", 10)
+    with pytest.raises(frpqp.InputError, match="spacing"):
+        show_shape("grid", 10, spacing=0)
+    with pytest.raises(frpqp.InputError, match="n:"):
+        show_shape("grid", 0)
