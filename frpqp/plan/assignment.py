@@ -38,6 +38,7 @@ from ..problem import Configuration, Problem
 __all__ = ["Assignment", "assign_goals", "optimal_assignment", "DENSE_MAX", "DENSE_FALLBACK"]
 
 Array = NDArray[np.float64]
+Index = NDArray[np.intp]
 
 DENSE_MAX = 1024
 """Largest N solved with the dense ``linear_sum_assignment`` straight away."""
@@ -92,7 +93,7 @@ def _normalised(p: Array) -> Array:
     return c / rms if rms > 0 else c
 
 
-def _candidates(start: Array, goal: Array) -> tuple[Array, Array]:
+def _candidates(start: Array, goal: Array) -> tuple[Index, Index]:
     from scipy.spatial import cKDTree
 
     n = len(start)
@@ -110,17 +111,17 @@ def _candidates(start: Array, goal: Array) -> tuple[Array, Array]:
     return np.concatenate(rows), np.concatenate(cols)
 
 
-def _unique_pairs(rows: Array, cols: Array, n: int) -> tuple[Array, Array]:
+def _unique_pairs(rows: Index, cols: Index, n: int) -> tuple[Index, Index]:
     key = np.unique(rows.astype(np.int64) * n + cols)
     return key // n, key % n
 
 
-def _costs(start: Array, goal: Array, rows: Array, cols: Array) -> Array:
+def _costs(start: Array, goal: Array, rows: Index, cols: Index) -> Array:
     d = start[rows] - goal[cols]
     return np.asarray(np.einsum("ij,ij->i", d, d))
 
 
-def _match(n: int, rows: Array, cols: Array, cost: Array) -> NDArray[np.intp]:
+def _match(n: int, rows: Index, cols: Index, cost: Array) -> Index:
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
@@ -132,7 +133,7 @@ def _match(n: int, rows: Array, cols: Array, cost: Array) -> NDArray[np.intp]:
     return perm
 
 
-def _slot_potentials(n: int, perm: NDArray[np.intp], rows: Array, cols: Array, cost: Array) -> Array:
+def _slot_potentials(n: int, perm: Index, rows: Index, cols: Index, cost: Array) -> Array:
     """Potentials v (n,) of the slots: shortest paths in the residual graph of the matching.
 
     Residual edges: start i -> slot j (cost c_ij) for each unmatched candidate, slot perm[i] ->
