@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from harness import RESULTS_DIR, git_commit, machine, versions
+from harness import RESULTS_DIR, git_commit, loadavg, machine, versions
 
 import frpqp
 from frpqp.instances.shapes import show_shape
@@ -81,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--solution", default=None, help="a solution document to play instead")
     ap.add_argument("--repeat", type=int, default=3, help="measurements per N (the median is reported)")
+    ap.add_argument("--before", default=None, help="a bench_viewer.json of the viewer before a change, kept beside")
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
@@ -124,8 +125,11 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
         "versions": versions(["numpy", "playwright"]),
         "commit": git_commit(),
+        "loadavg": loadavg(),
         "rows": rows,
     }
+    if args.before:
+        out["before"] = json.loads(Path(args.before).read_text())["rows"]
     (RESULTS_DIR / "bench_viewer.json").write_text(json.dumps(out, indent=1) + "\n")
     return 0
 

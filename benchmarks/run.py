@@ -851,6 +851,106 @@ def section_corpus() -> list[str]:
     return corpus_markdown(data).splitlines() + [""]
 
 
+def section_shows() -> list[str]:
+    """Drone shows at record scale (issue 18): bench_show.py (solves, assignment) and bench_viewer.py (frame rate)."""
+    show, view = _load("bench_show.json"), _load("bench_viewer.json")
+    if not show and not view:
+        return []
+    out = ["## Drone shows at record scale: assigned transitions, the goal assignment, the viewer", ""]
+    if show:
+        recs = {r["key"]: r for r in show.get("records", [])}
+        meta = recs.get("meta", {})
+        out += [
+            f"`.venv/bin/python benchmarks/{meta.get('command', 'bench_show.py')}` (commit {meta.get('commit', '?')}; "
+            f"load average at the end {recs.get('end', {}).get('loadavg', 'not recorded')}). Protocol rho = 5, seed 0, "
+            "`assign=True`, frpqp's defaults; time = the solve (assignment included, instance generation "
+            "not), peak RSS of the forked child. Targets: N = 4,096 certified in <= 3 s with J / LB <= 1.01; "
+            "N = 10,000 in <= 10 s, <= 4 GB, J / LB <= 1.01. The machine was saturated by other jobs during "
+            "these runs (2 cores, load average 6-14): compare rows measured together (the sparse against "
+            "the dense assignment, the viewer before and after), not against figures from a quiet machine.",
+            "",
+        ]
+        rows = []
+        for key, r in recs.items():
+            if not key.startswith("rho5 optimal"):
+                continue
+            n = r["spec"]["n"]
+            goal_t, goal_m = (3.0, None) if n == 4096 else (10.0, 4096.0)
+            ok = bool(r.get("certified")) and r.get("time") is not None and r["time"] <= goal_t
+            ok = ok and (r.get("j_lb") or 9) <= 1.01 and (goal_m is None or r.get("peak_rss_mb", 1e9) <= goal_m)
+            rows.append(
+                [
+                    f"N = {n:,}" + (" (under cProfile)" if r.get("profile_top") else ""),
+                    "yes" if r.get("certified") else "no",
+                    fmt_time(r.get("time")),
+                    f"{r.get('peak_rss_mb', float('nan')):.0f} MB",
+                    _jlb(r),
+                    str(r.get("iterations")),
+                    met(ok),
+                ]
+            )
+        if rows:
+            out += [table(["case", "certified", "time", "peak RSS", "J / LB", "iterations", "target met"], rows), ""]
+        arows = []
+        for key, r in recs.items():
+            if key.startswith("assignment"):
+                dense = fmt_time(r.get("dense_time")) if "dense_time" in r else "not run"
+                arows.append(
+                    [
+                        f"N = {r['n']:,}",
+                        r["method"],
+                        fmt_time(r["time"]),
+                        str(r["rounds"]),
+                        f"{r['candidates']:,}",
+                        f"{r['gap']:.1e}",
+                        dense,
+                    ]
+                )
+        if arows:
+            out += [
+                "The goal assignment alone (`frpqp.plan.assignment.optimal_assignment`: a sparse candidate graph, "
+                "the matching, its dual, pricing of all N^2 pairs with one k-d tree; gap = proven bound on the "
+                "distance to the optimum, 0: optimal):",
+                "",
+            ]
+            out += [table(["N", "method", "time", "rounds", "candidate pairs", "proven gap", "dense LSAP"], arows), ""]
+        for key, r in recs.items():
+            if key.startswith("rho5 optimal") and r.get("profile_top"):
+                out += profile_section({**r, "n": r["spec"]["n"]})
+    if view:
+        out += [
+            f"The browser viewer: `.venv/bin/python benchmarks/{view.get('command', 'bench_viewer.py')}` "
+            f"(commit {view.get('commit', '?')}, load average {view.get('loadavg', 'not recorded')}): "
+            "N drones from a sphere to a star (the minimum-energy paths), "
+            "played in Debian's headless Chromium (software rendering, 1280 x 800); frames drawn per second of "
+            "wall time while playing, median of the runs. Target: >= 30 fps at N = 10,000.",
+            "",
+        ]
+        vrows = [
+            [
+                f"N = {r['n']:,}",
+                f"{r['page_bytes'] / 1e6:.2f} MB",
+                fmt_time(r["load_s"]),
+                f"{r['fps']:.1f}",
+                ", ".join(f"{x:.1f}" for x in r["fps_runs"]),
+            ]
+            for r in view.get("rows", [])
+        ]
+        out += [table(["drones", "page", "load", "fps (median)", "runs"], vrows), ""]
+        if view.get("before"):
+            brows = [
+                [f"N = {r['n']:,}", f"{r['fps']:.1f}", ", ".join(f"{x:.1f}" for x in r["fps_runs"])]
+                for r in view["before"]
+            ]
+            out += [
+                "Before (viewer.js and html.py of the parent of the viewer's commit, the same script run just "
+                "before on the same machine):",
+                "",
+            ]
+            out += [table(["drones", "fps (median)", "runs"], brows), ""]
+    return out
+
+
 def render(quick: bool | None = None) -> str:
     runs = _load("runs.json") or {}
     if quick is None:  # any script's last run was a --quick one
@@ -879,7 +979,9 @@ def render(quick: bool | None = None) -> str:
             + f"; {sum(v['seconds'] for v in runs['runs'].values()) / 60:.0f} min in all.",
             "",
         ]
-    body = section_paper() + section_swarm() + section_hybrid() + section_textbook() + section_corpus()
+    body = (
+        section_paper() + section_swarm() + section_shows() + section_hybrid() + section_textbook() + section_corpus()
+    )
     return "\n".join(head + body).rstrip() + "\n"
 
 

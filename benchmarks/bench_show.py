@@ -1,0 +1,101 @@
+"""Drone shows at record scale: assigned rho = 5 transitions of N = 4,096 and 10,000, and the goal assignment alone.
+
+Each case is the protocol of frpqp.swarm (rho = 5, eps = 0.35 m, T = 10 s, K = 6, seed 0) with
+``assign=True`` and frpqp's defaults, in a forked child (harness.run_case): the solve time
+(assignment included, instance generation not), the child's peak RSS, J / LB, certified.
+Then the assignment alone (frpqp.plan.assignment.optimal_assignment: time, rounds, candidate
+pairs, the proven gap), and with ``--dense`` scipy's dense linear_sum_assignment beside it.
+``--profile`` adds the top functions of the N = 4,096 solve.
+
+    .venv/bin/python benchmarks/bench_show.py [--n 4096 10000] [--dense] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+from typing import Any
+
+import numpy as np
+from harness import Recorder, git_commit, loadavg, machine, run_case, versions
+
+from frpqp.plan.assignment import optimal_assignment
+from frpqp.swarm import random_transition
+
+
+def assignment_case(n: int, dense: bool) -> dict[str, Any]:
+    start, goal = random_transition(n, density=5.0, seed=0)
+    t0 = time.perf_counter()
+    a = optimal_assignment(start, goal)
+    out: dict[str, Any] = {
+        "n": n,
+        "time": time.perf_counter() - t0,
+        "method": a.method,
+        "rounds": a.rounds,
+        "candidates": a.candidates,
+        "cost": a.cost,
+        "lower_bound": a.lower_bound,
+        "gap": a.gap,
+    }
+    if dense:
+        from scipy.optimize import linear_sum_assignment
+
+        t0 = time.perf_counter()
+        cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
+        r, c = linear_sum_assignment(cost)
+        out["dense_time"] = time.perf_counter() - t0
+        out["dense_cost"] = float(cost[r, c].sum())
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[4096, 10000])
+    ap.add_argument("--budget", type=float, default=1200.0)
+    ap.add_argument("--dense", action="store_true", help="also time scipy's dense assignment (N <= 4096)")
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--skip-solve", action="store_true", help="the assignment only")
+    args = ap.parse_args(argv)
+    rec = Recorder("bench_show")
+    rec.add(
+        "meta",
+        {"machine": machine(), "versions": versions(["numpy", "scipy", "clarabel", "daqp"])},
+        commit=git_commit(),
+        command=" ".join(["bench_show.py", *(argv if argv is not None else sys.argv[1:])]),
+    )
+    for n in args.n:
+        a = assignment_case(n, args.dense and n <= 4096)
+        rec.add(f"assignment N{n}", a)
+        dense = f", dense {a['dense_time']:.2f} s (cost {a['dense_cost']:.6f})" if "dense_time" in a else ""
+        print(
+            f"assignment N={n}: {a['time']:.2f} s, {a['method']}, {a['rounds']} rounds, {a['candidates']} pairs, "
+            f"cost {a['cost']:.6f}, proven gap {a['gap']:.1e}{dense}",
+            flush=True,
+        )
+    if args.skip_solve:
+        rec.add("end", {"loadavg": loadavg()})
+        return 0
+    for n in args.n:
+        spec = dict(instance="protocol", n=n, rho=5.0, seed=0, assign=True, solver="auto")
+        if args.profile and n == 4096:
+            spec["profile"] = True
+            spec["profile_top"] = 30
+        r = run_case(spec, args.budget)
+        rec.add(f"rho5 optimal N{n}", r)
+        print(
+            f"rho5 assigned N={n}: certified {r.get('certified')}, {r.get('time')} s, peak RSS "
+            f"{r.get('peak_rss_mb', float('nan')):.0f} MB, J/LB {r.get('j_lb')}, iterations {r.get('iterations')}, "
+            f"{r.get('error', '')}",
+            flush=True,
+        )
+        if "profile" in r:
+            print(r["profile"], flush=True)
+    rec.add("end", {"loadavg": loadavg()})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
