@@ -26,7 +26,8 @@ from typing import Any, TypeVar
 
 from tqdm import tqdm
 
-from .errors import ClusterError, DaskNotInstalledError, InputError
+from .errors import ClusterError, DaskNotInstalledError
+from .numbers import count
 
 __all__ = ["DaskNotInstalledError", "ClusterError", "dask_executor", "executor_for", "map_tasks", "run_as_completed"]
 
@@ -80,8 +81,7 @@ def dask_executor(
     client_cls = _client_class()
     cluster = None
     if address is None or address == "local":
-        if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
-            raise InputError(f"workers: expected a positive integer, got {n_workers!r}")
+        count(n_workers, "workers", 1)
         from distributed import LocalCluster
 
         cluster = LocalCluster(
@@ -130,8 +130,8 @@ def executor_for(
     timeout : float
         Seconds to wait for the scheduler.
     """
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"workers: expected a positive integer, got {workers!r}")
+    if workers is not None:
+        workers = count(workers, "workers", 1)
     if scheduler is not None:
         with dask_executor(scheduler, n_workers=workers or 2, timeout=timeout) as ex:
             yield ex

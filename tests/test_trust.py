@@ -203,3 +203,18 @@ def test_cases_are_documented():
     ]
     missing = [n for n in names if f"`{n}`" not in doc]
     assert not missing, f"docs/bad-inputs.md lacks {missing}"
+
+
+def test_skybrush_export_certifies_what_it_flies(solved, tmp_path):
+    from dataclasses import replace
+
+    from frpqp.io.skybrush import export_skybrush
+
+    sol, _ = solved
+    fake = replace(sol, certificate=replace(sol.certificate, min_separation=99.0))
+    res = export_skybrush(fake, tmp_path / "show.skyc", scale=0.5)
+    sep = res.show["meta"]["frpqp"]["separation"]
+    assert float(sep["certified_min_separation"]) == pytest.approx(0.5 * sol.certificate.min_separation, rel=1e-12)
+    with pytest.raises(InputError, match="does not hold its bounds when certified anew"):
+        export_skybrush(replace(sol, problem=replace(sol.problem, eps=10.5)), tmp_path / "bad.skyc")
+    assert not (tmp_path / "bad.skyc").exists()

@@ -32,8 +32,9 @@ from numpy.typing import ArrayLike, NDArray
 from ..arrays import Array
 from ..basis import from_paper
 from ..errors import InputError
+from ..numbers import positive_scalar
 from ..poly import affine_composition, derivative, poly_norm_max, polyval
-from ..problem import Configuration, Region, positive_scalar
+from ..problem import Configuration, Region
 from ..trajectory import Trajectory, TrajectoryLike
 
 __all__ = [

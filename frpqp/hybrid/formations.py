@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from ..arrays import Array
 from ..errors import InputError, ShapeError
+from ..numbers import count
 from ..problem import pairwise_min_distance
 
 __all__ = [
@@ -102,8 +103,7 @@ class Formation:
 
 
 def _check(n: Any, spacing: Any, dimension: Any, planar: bool = True) -> tuple[int, float, int]:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise InputError(f"n: expected an integer number of vehicles >= 1, got {n!r}")
+    n = count(n, "n", 1)
     try:
         s = float(spacing)
     except (TypeError, ValueError) as exc:
@@ -246,8 +246,7 @@ def grid(n: int, spacing: float, *, columns: int | None = None, dimension: int =
     """
     n, s, d = _check(n, spacing, dimension)
     cols = int(np.ceil(np.sqrt(n))) if columns is None else columns
-    if isinstance(cols, bool) or not isinstance(cols, (int, np.integer)) or cols < 1:
-        raise InputError(f"columns: expected an integer >= 1, got {columns!r}")
+    cols = count(cols, "columns", 1)
     k = np.arange(n)
     xy = np.stack([(k % cols) * s, -(k // cols) * s], axis=1).astype(float)
     return _finish(name, xy, d, s)

@@ -41,9 +41,10 @@ from ..arrays import Array
 from ..basis import from_paper
 from ..errors import InfeasibleError, InputError, LibraryError
 from ..executors import run_as_completed
+from ..numbers import positive_scalar
 from ..obstacles import Obstacle, coerce_obstacles, obstacle_to_dict
 from ..plan.certificate import certify
-from ..problem import Problem, Region, positive_scalar
+from ..problem import Problem, Region
 from ..solution import Solution
 from ..trajectory import Trajectory
 from .formations import Formation

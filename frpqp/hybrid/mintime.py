@@ -26,8 +26,9 @@ from numpy.typing import ArrayLike
 
 from ..api import solve
 from ..errors import InfeasibleError, InputError
+from ..numbers import positive_scalar
 from ..plan.certificate import certify
-from ..problem import Configuration, positive_scalar
+from ..problem import Configuration
 from ..solution import Solution
 from .controller import time_scale
 

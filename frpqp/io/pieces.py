@@ -15,8 +15,8 @@ from numpy.typing import ArrayLike
 
 from ..arrays import Array
 from ..errors import ExportError, InputError
+from ..numbers import count, positive_scalar
 from ..poly import horner
-from ..problem import positive_scalar
 from ..trajectory import TrajectoryLike
 
 __all__ = [
@@ -404,8 +404,7 @@ def flown_tau(tau: Any, T: float, what: str = "the solution") -> float:
 def _check_pieces_args(tau: Any, tol: Any, max_pieces: Any) -> tuple[float, float]:
     tau = positive_scalar(tau, "tau")
     tol = positive_scalar(tol, "tol")
-    if isinstance(max_pieces, bool) or not isinstance(max_pieces, int) or not MIN_PIECES <= max_pieces <= MAX_PIECES:
-        raise InputError(f"max_pieces: expected an integer in [{MIN_PIECES}, {MAX_PIECES}], got {max_pieces!r}")
+    count(max_pieces, "max_pieces", MIN_PIECES, MAX_PIECES)
     return tau, tol
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..problem import positive_scalar
+from ..numbers import positive_scalar
 from ..trajectory import TrajectoryLike
 from .document import write_text_atomic
 from .pieces import PathLike, _frame, _scaled_states, flown_tau

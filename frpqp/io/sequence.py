@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..hybrid.graph import FormationGraph, UnreachableError
-from ..problem import positive_scalar
+from ..numbers import positive_scalar
 from .pieces import (
     _MAX_FLIGHT,
     _REST_TOL,

@@ -40,9 +40,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..problem import positive_scalar
+from ..numbers import positive_scalar
 from ..trajectory import TrajectoryLike
-from .crazyswarm import _separation
+from .crazyswarm import _flown, _separation
 from .document import VERSION, encode_number, write_bytes_atomic
 from .pieces import (
     _ERROR_GRID,
@@ -376,7 +376,7 @@ def export_skybrush(
         parts = [(ctrl, b)]
         segments = [SkybrushSegment("solution", "solution", 0.0, b[-1] / 1000.0, tau_flown, len(b) - 1, float(e.max()))]
         err = e
-        certs, eps, ellipsoid = [source.certificate], source.problem.eps, source.problem.ellipsoid
+        certs, eps, ellipsoid = [_flown(source, "the solution")], source.problem.eps, source.problem.ellipsoid
         kind = {"library": False}
     n = err.size
     drone_names = _names(names, n)
@@ -487,5 +487,5 @@ def _library_parts(
             parts.append((held, [start + x for x in hb]))
             segments.append(SkybrushSegment("hold", b, start / 1000.0, hold_ms / 1000.0, 0.0, pieces, 0.0))
             start += hold_ms
-    certs = [library.entries[e].certificate for e in edges]
+    certs = [_flown(library.entries[e], f"edge {e[0]} -> {e[1]}") for e in edges]
     return parts, segments, errs, certs, float(library.params["eps"]), library.params.get("ellipsoid")

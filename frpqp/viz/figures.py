@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, PlotDependencyError
-from ..problem import positive_scalar
+from ..numbers import positive_scalar
 from ..solution import Solution
 from ._common import (
     _DASHES,

@@ -44,6 +44,7 @@ from numpy.polynomial import legendre as L
 from ..arrays import Array
 from ..errors import InputError, ShapeError
 from ..io.document import write_text_atomic
+from ..numbers import count
 
 __all__ = ["to_html"]
 
@@ -102,10 +103,8 @@ def to_html(
     """
     if samples is None:
         n_samples = _DEFAULT_SAMPLES
-    elif isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 2 <= samples <= 100_000:
-        raise InputError(f"samples: expected an integer in [2, 100000], got {samples!r}")
     else:
-        n_samples = int(samples)
+        n_samples = count(samples, "samples", 2, 100_000)
     clips, default_title = _clips(trajectory_or_library, sequence)
     if not clips:
         raise InputError("trajectory_or_library: nothing to show (no trajectory, or a library without edges)")
