@@ -1,7 +1,7 @@
-"""Bad input that used to escape (issue 10, item 4): magnitudes, complex numbers, bools and strings.
+"""Bad input: every row of the table (``tests/_bad_inputs.py``), and what lies between the rows.
 
-Every row of CASES is a row of docs/bad-inputs.md ("Magnitudes" and "Types"; a test holds the
-two together). One rule for numbers everywhere (``frpqp.problem._number`` / ``_integer``):
+Every row of TABLE is a row of docs/bad-inputs.md (a test holds the two together). One rule
+for numbers everywhere (``frpqp.problem._number`` / ``_integer``):
 Python and numpy ints and floats, and 0-d numpy arrays of them, are numbers; bools, strings
 and complex numbers are not.
 """
@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _bad_inputs import TABLE
 
 import frpqp
 from frpqp import paper
@@ -24,7 +25,6 @@ from frpqp.problem import (
     MAX_MEAN_SPEED,
     MIN_EPS,
     MIN_EPS_RATIO,
-    Configuration,
     Problem,
     Region,
     check_magnitudes,
@@ -57,190 +57,22 @@ def circle(scale=1.0, **kw):
     return frpqp.solve(**args)
 
 
-# id, call, error class, message (regex)
-CASES = [
-    # magnitudes
-    (
-        "position-1e200",
-        lambda: swap(1e200),
-        InputError,
-        r"initial: p: a coordinate of 2e\+201 m \(at index \(1, 0\)\) is beyond what frpqp accepts "
-        r"\(\|coordinate\| <= 1e\+12 m\); give positions in metres",
-    ),
-    (
-        "position-1e-300",
-        lambda: swap(1e-300),
-        InputError,
-        r"eps: 1e-299 m is below the smallest separation frpqp certifies here, 1e-06 m "
-        r"\(eps >= 1e-06 m, and >= 1e-09 of the largest \|coordinate\|, 2e-299 m\)",
-    ),
-    (
-        "eps-1e-300",
-        lambda: swap(eps=1e-300),
-        InputError,
-        r"eps: 1e-300 m is below the smallest separation frpqp certifies here, 1e-06 m",
-    ),
-    (
-        "eps-below-precision",
-        lambda: swap(initial=SWAP + 1e11, final=SWAP[::-1] + 1e11, eps=1.0),
-        InputError,
-        r"eps: 1 m is below the smallest separation frpqp certifies here, 100 m "
-        r"\(eps >= 1e-06 m, and >= 1e-09 of the largest \|coordinate\|, 1e\+11 m\)",
-    ),
-    (
-        "motion-too-fast",
-        lambda: swap(1e10),
-        InputError,
-        r"T: vehicle 0 covers 2e\+11 m in T = 30 s \(the largest of its move, \|v\| T and \|a\| T\^2\), "
-        r"a mean speed d / T of 6.67e\+09 m/s and a mean acceleration d / T\^2 of 2.22e\+08 m/s\^2; "
-        r"frpqp certifies up to 100000 m/s and 100000 m/s\^2",
-    ),
-    (
-        "T-milliseconds",
-        lambda: swap(T=1e-3),
-        InputError,
-        r"T: vehicle 0 covers 20 m in T = 0.001 s .* mean acceleration d / T\^2 of 2e\+07 m/s\^2",
-    ),
-    (
-        "boundary-speed-too-fast",
-        lambda: swap(initial=Configuration(SWAP, v=[[1e6, 0.0], [0.0, 0.0]]), T=1.0),
-        InputError,
-        r"T: vehicle 0 covers 1e\+06 m in T = 1 s",
-    ),
-    # regions
-    (
-        "regions-int",
-        lambda: solve(regions=5),
-        InputError,
-        r"regions: expected a sequence of regions \(each a Region, a dict with 'vehicle', 'lower' and "
-        r"'upper', or a \(vehicle, lower, upper\) tuple\), got 5",
-    ),
-    (
-        "regions-string",
-        lambda: solve(regions="abc"),
-        InputError,
-        r"regions: expected a sequence of regions .*, got 'abc' \(a string\)",
-    ),
-    (
-        "region-int",
-        lambda: solve(regions=[5]),
-        InputError,
-        r"regions: each region is a Region, a dict or a \(vehicle, lower, upper\) tuple, got 5",
-    ),
-    (
-        "region-vehicle-half",
-        lambda: solve(regions=[(0.5, *BOX)]),
-        InputError,
-        r"regions.vehicle: expected an integer index, got 0.5",
-    ),
-    (
-        "region-vehicle-bool",
-        lambda: solve(regions=[(True, *BOX)]),
-        InputError,
-        r"regions.vehicle: expected an integer index, got True \(a bool\)",
-    ),
-    (
-        "region-vehicle-string",
-        lambda: solve(regions=[{"vehicle": "0", "lower": BOX[0], "upper": BOX[1]}]),
-        InputError,
-        r"regions.vehicle: expected an integer index, got '0' \(a string\)",
-    ),
-    # complex numbers
-    (
-        "complex-position",
-        lambda: solve(initial=S + 0j),
-        InputError,
-        r"initial: p: expected real numbers, got complex",
-    ),
-    (
-        "complex-position-list",
-        lambda: solve(initial=[[0.0, 0.0], [20.0, 1j], [40.0, 0.0], [60.0, 0.0]]),
-        InputError,
-        r"initial: p: expected real numbers, got complex \(at index \(1, 1\)\)",
-    ),
-    (
-        "complex-velocity",
-        lambda: solve(initial=Configuration(S, v=np.zeros((4, 2), complex))),
-        InputError,
-        r"v: expected real numbers, got complex",
-    ),
-    (
-        "complex-acceleration",
-        lambda: solve(final=Configuration(G, a=np.zeros((4, 2), complex))),
-        InputError,
-        r"a: expected real numbers, got complex",
-    ),
-    ("complex-weights", lambda: solve(W=[1.0, 1.0, 1.0, 1j]), InputError, r"W: expected real numbers, got complex"),
-    (
-        "complex-region-bound",
-        lambda: solve(regions=[(0, np.array(BOX[0]) + 0j, BOX[1])]),
-        InputError,
-        r"regions.lower: expected real numbers, got complex",
-    ),
-    ("complex-T", lambda: solve(T=30 + 0j), InputError, r"T: expected a real number, got complex \(30\+0j\)"),
-    # bools and strings, one rule for every number
-    ("string-T", lambda: solve(T="30"), InputError, r"T: expected a number, got '30' \(a string\)"),
-    ("bool-eps", lambda: solve(eps=True), InputError, r"eps: expected a number, got True \(a bool\)"),
-    ("bool-K", lambda: solve(K=True), InputError, r"K: expected an integer, got True \(a bool\)"),
-    ("string-K", lambda: solve(K="4"), InputError, r"K: expected an integer, got '4' \(a string\)"),
-    ("string-a_max", lambda: solve(a_max="1"), InputError, r"a_max: expected a number, got '1' \(a string\)"),
-    ("bool-v_max", lambda: solve(v_max=True), InputError, r"v_max: expected a number, got True \(a bool\)"),
-    (
-        "bool-samples",
-        lambda: solve(samples=True),
-        InputError,
-        r"samples: expected an integer >= 2, got True \(a bool\)",
-    ),
-    ("float-samples", lambda: solve(samples=20.0), InputError, r"samples: expected an integer >= 2, got 20.0"),
-    ("bool-weights", lambda: solve(W=True), InputError, r"W: expected an array of numbers, got bools"),
-    (
-        "bool-in-weights",
-        lambda: solve(W=[1.0, True, 1.0, 1.0]),
-        InputError,
-        r"W: expected an array of numbers, got True \(a bool\) at index \(1,\)",
-    ),
-    (
-        "string-positions",
-        lambda: solve(initial=[["0", "0"], ["20", "0"], ["40", "0"], ["60", "0"]]),
-        InputError,
-        r"initial: p: expected an array of numbers, got strings",
-    ),
-    (
-        "string-region-bound",
-        lambda: solve(regions=[(0, ["-100", "-100"], BOX[1])]),
-        InputError,
-        r"regions.lower: expected an array of numbers, got strings",
-    ),
-    ("string-tol", lambda: solve(tol="1e-4"), InputError, r"tol: expected a number, got '1e-4' \(a string\)"),
-    ("bool-tol", lambda: solve(tol=True), InputError, r"tol: expected a number, got True \(a bool\)"),
-    (
-        "bool-max_iter",
-        lambda: solve(max_iter=True),
-        InputError,
-        r"max_iter: expected a positive integer, got True \(a bool\)",
-    ),
-    (
-        "float-max_iter",
-        lambda: solve(max_iter=10.0),
-        InputError,
-        r"max_iter: expected a positive integer, got 10.0",
-    ),
-    ("int-assign", lambda: solve(assign=1), InputError, r"assign: expected True or False, got 1"),
-]
-
-
-@pytest.mark.parametrize("name, call, error, match", CASES, ids=[c[0] for c in CASES])
-def test_bad_input(name, call, error, match):
+@pytest.mark.parametrize("name, call, error, match", TABLE, ids=[c[0] for c in TABLE])
+def test_bad_input(tmp_path, name, call, error, match):
     with pytest.raises(error, match=match) as info:
-        call()
+        call(tmp_path)
     assert isinstance(info.value, FrpqpError)
-    assert str(info.value).split(":")[0].replace("_", "").replace(".", "").isalpha()  # names the argument
 
 
-def test_cases_are_documented():
+def test_every_row_is_documented():
     doc = (ROOT / "docs" / "bad-inputs.md").read_text()
-    missing = [name for name, *_ in CASES if f"`{name}`" not in doc]
+    missing = [name for name, *_ in TABLE if f"`{name}`" not in doc]
     assert not missing, f"docs/bad-inputs.md lacks {missing}"
+
+
+def test_ids_are_unique():
+    ids = [name for name, *_ in TABLE]
+    assert len(ids) == len(set(ids))
 
 
 def test_complex_time_is_refused():

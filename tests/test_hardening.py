@@ -1,7 +1,4 @@
-"""Hardening: the bad-input catalogue, fuzzing, backend faults, no unpickling, determinism.
-
-Every row of CATALOGUE is a row of docs/bad-inputs.md (a test holds the two together).
-"""
+"""Hardening: fuzzing, backend faults, no unpickling, determinism (the bad-input table is tests/_bad_inputs.py)."""
 
 import copy
 import functools
@@ -24,17 +21,12 @@ from frpqp import paper
 from frpqp.errors import (
     BackendError,
     FrpqpError,
-    InfeasibleError,
     InputError,
-    SeparationError,
     ShapeError,
     SolverError,
 )
-from frpqp.hybrid.batch import fly
 from frpqp.hybrid.library import LibraryError, build_library
 from frpqp.io import (
-    DocumentError,
-    DocumentNotFoundError,
     dump_formations,
     dump_library,
     dump_problem,
@@ -52,7 +44,7 @@ from frpqp.io import (
 )
 from frpqp.qp import QPBackend, QPResult, make_backend
 from frpqp.qp.select import BackendFallbackWarning
-from frpqp.units import UnitsError, check_units
+from frpqp.units import check_units
 
 ROOT = Path(__file__).resolve().parents[1]
 S = paper.center + paper.formations["line"]
@@ -102,269 +94,6 @@ def library_text(**changes):
     doc = copy.deepcopy(library_doc())
     doc.update(changes)
     return json.dumps(doc)
-
-
-# id, call (given a temporary directory), error class, message (regex)
-CATALOGUE = [
-    # shapes
-    (
-        "positions-1d",
-        lambda t: solve(initial=[0.0, 1.0, 2.0]),
-        ShapeError,
-        r"initial: p: expected shape \(N, D\)",
-    ),
-    ("positions-3d", lambda t: solve(initial=np.zeros((2, 2, 2))), ShapeError, r"got \(2, 2, 2\)"),
-    (
-        "no-vehicles",
-        lambda t: solve(initial=np.zeros((0, 2)), final=np.zeros((0, 2))),
-        ShapeError,
-        r"initial: p: expected shape \(N, D\), got \(0, 2\)",
-    ),
-    (
-        "final-shape",
-        lambda t: solve(final=G[:3]),
-        ShapeError,
-        r"final: expected shape \(4, 2\) \(as initial\)",
-    ),
-    (
-        "velocity-shape",
-        lambda t: solve(initial=frpqp.Configuration(S, v=np.zeros(3))),
-        ShapeError,
-        r"v: expected shape \(4, 2\) \(as p\), got \(3,\)",
-    ),
-    (
-        "weights-shape",
-        lambda t: solve(W=np.ones(3)),
-        ShapeError,
-        r"W: expected a scalar, shape \(4,\) or \(4, 2\)",
-    ),
-    (
-        "region-shape",
-        lambda t: solve(regions=[(0, [0, 0, 0], [1, 1, 1])]),
-        ShapeError,
-        r"regions: expected lower/upper of shape \(2,\)",
-    ),
-    # NaN / inf / not numbers
-    (
-        "nan-position",
-        lambda t: solve(initial=np.where(np.eye(4, 2) > 0, np.nan, S)),
-        InputError,
-        r"initial: p: contains NaN or inf \(first at index \(0, 0\)\)",
-    ),
-    (
-        "inf-position",
-        lambda t: solve(final=np.where(np.eye(4, 2) > 0, np.inf, G)),
-        InputError,
-        r"final: p: contains NaN or inf",
-    ),
-    (
-        "text-position",
-        lambda t: solve(initial="abc"),
-        InputError,
-        r"initial: p: expected an array of numbers",
-    ),
-    ("nan-T", lambda t: solve(T=float("nan")), InputError, r"T: must be finite, got nan"),
-    ("inf-eps", lambda t: solve(eps=float("inf")), InputError, r"eps: must be finite"),
-    (
-        "nan-in-file",
-        lambda t: load_problem(write(t, problem_text().replace('"T": 30.0', '"T": NaN'))),
-        DocumentError,
-        r"NaN is not valid JSON",
-    ),
-    # values
-    ("T-zero", lambda t: solve(T=0), InputError, r"T: the duration must be positive, got 0"),
-    (
-        "T-not-seconds",
-        lambda t: solve(T=1e-200),
-        InputError,
-        r"T: 1e-200 s cannot be right \(a reconfiguration lasts between 1e-6 s and 1e9 s\)",
-    ),
-    ("eps-negative", lambda t: solve(eps=-1), InputError, r"eps: the minimum separation must be positive"),
-    ("K-below-4", lambda t: solve(K=3), InputError, r"K: must be >= 4, got 3: each axis has 4 boundary"),
-    ("K-not-integer", lambda t: solve(K=4.5), InputError, r"K: expected an integer, got 4.5"),
-    ("K-above-16", lambda t: solve(K=17), InputError, r"K: must be <= 16"),
-    ("weights-negative", lambda t: solve(W=-1), InputError, r"W: weights must be positive"),
-    ("a_max-zero", lambda t: solve(a_max=0), InputError, r"a_max: must be positive"),
-    ("samples-1", lambda t: solve(samples=1), InputError, r"samples: expected an integer >= 2"),
-    (
-        "region-vehicle",
-        lambda t: solve(regions=[(7, [0, 0], [1, 1])]),
-        InputError,
-        r"regions: vehicle 7 out of range for 4 vehicles",
-    ),
-    (
-        "region-inverted",
-        lambda t: solve(regions=[(0, [1, 1], [0, 0])]),
-        InputError,
-        r"regions: every lower bound must be below its upper bound",
-    ),
-    (
-        "region-excludes-start",
-        lambda t: solve(regions=[(0, [0, 0], [1, 1])]),
-        InputError,
-        r"regions: vehicle 0 starts or ends outside its region",
-    ),
-    ("max_iter-zero", lambda t: solve(max_iter=0), InputError, r"max_iter: expected a positive integer"),
-    ("tol-above-1", lambda t: solve(tol=2), InputError, r"tol: expected a relative tolerance in \(0, 1\)"),
-    (
-        "backend-unknown",
-        lambda t: solve(backend="nosuch"),
-        BackendError,
-        r"backend: unknown QP solver 'nosuch'",
-    ),
-    (
-        "backend-wrong-type",
-        lambda t: solve(backend=3),
-        BackendError,
-        r"backend: expected a solver name, a QPBackend or a sequence of them, got 3",
-    ),
-    # vehicles and eps
-    (
-        "duplicate-vehicles",
-        lambda t: solve(initial=np.array([S[0], S[0], S[2], S[3]])),
-        SeparationError,
-        r"initial: vehicles 0 and 1 are 0 apart, less than eps = 10",
-    ),
-    (
-        "violates-eps",
-        lambda t: solve(final=np.array([G[0], G[0] + [3.0, 4.0], G[2], G[3]])),
-        SeparationError,
-        r"final: vehicles 0 and 1 are 5 apart, less than eps = 10",
-    ),
-    (
-        "eps-larger-than-group",
-        lambda t: solve(eps=1000),
-        SeparationError,
-        r"initial: vehicles 0 and 1 are 15 apart, less than eps = 1000",
-    ),
-    # units that cannot be right (frpqp.units.check_units; the CLI runs it before solving)
-    ("T-absurdly-small", lambda t: units(T=1e-6), UnitsError, r"T: vehicle 0 moves 27.04.* \(over 1000 g\)"),
-    (
-        "T-too-short-for-v_max",
-        lambda t: units(v_max=0.1),
-        InfeasibleError,
-        r"v_max: vehicle 0 moves .* mean speed .* use T >= 270.4",
-    ),
-    (
-        "T-too-short-for-a_max",
-        lambda t: units(T=5, a_max=0.5),
-        InfeasibleError,
-        r"a_max: vehicle 0 moves .* 4 d / T\^2 = 4.32.* use T >= 14.7",
-    ),
-    # unknown formation names
-    (
-        "unknown-formation-paper",
-        lambda t: paper.problem("line", "hexagon"),
-        InputError,
-        r"unknown formation 'hexagon'; the paper has",
-    ),
-    (
-        "unknown-formation-library",
-        lambda t: build_library(paper.formation_set(), [("line", "hexagon")]),
-        InputError,
-        r"pairs: unknown formation 'hexagon'",
-    ),
-    (
-        "unknown-formation-sequence",
-        lambda t: fly(library_from_dict(library_doc()), ["line", "hexagon"]),
-        InputError,
-        r"sequence: unknown formation 'hexagon'",
-    ),
-    # malformed, truncated, wrong kind, wrong version
-    (
-        "missing-file",
-        lambda t: load_problem(Path(t) / "nope.json"),
-        DocumentNotFoundError,
-        r"\$: no such file",
-    ),
-    (
-        "truncated-file",
-        lambda t: load_problem(write(t, problem_text()[:80])),
-        DocumentError,
-        r"\$: truncated JSON \(the document ends early\)",
-    ),
-    (
-        "malformed-file",
-        lambda t: load_formations(write(t, "{'line': [[0, 0]]}")),
-        DocumentError,
-        r"\$: malformed JSON",
-    ),
-    ("not-utf8", lambda t: load_solution(write(t, b"\xff\xfe{}")), DocumentError, r"\$: not UTF-8 text"),
-    (
-        "not-an-object",
-        lambda t: load_problem(write(t, "[1, 2, 3]")),
-        DocumentError,
-        r"\$: expected a JSON object, got an array",
-    ),
-    (
-        "wrong-kind",
-        lambda t: load_solution(write(t, problem_text())),
-        DocumentError,
-        r"\$\.format: expected 'frpqp.solution', got 'frpqp.problem'",
-    ),
-    (
-        "wrong-version",
-        lambda t: load_problem(write(t, problem_text(version=2))),
-        DocumentError,
-        r"\$\.version: unsupported version 2; this frpqp reads version 1",
-    ),
-    (
-        "field-path",
-        lambda t: load_problem(write(t, problem_text(T="30"))),
-        DocumentError,
-        r"\$\.T: expected a number, got a string",
-    ),
-    (
-        "unknown-field",
-        lambda t: load_problem(write(t, problem_text(colour="red"))),
-        DocumentError,
-        r"\$\.colour: unknown field",
-    ),
-    (
-        "library-truncated",
-        lambda t: load_library(write(t, library_text()[:200])),
-        LibraryError,
-        r"\$: .* is not valid JSON",
-    ),
-    (
-        "library-wrong-version",
-        lambda t: load_library(write(t, library_text(version=7))),
-        LibraryError,
-        r"\$\.version: unsupported version 7; this frpqp reads version 1, got 7",
-    ),
-    (
-        "formations-ragged",
-        lambda t: load_formations(
-            {
-                "format": "frpqp.formations",
-                "version": 1,
-                "dimension": 2,
-                "formations": {"a": [[0, 0], [20, 0]], "b": [[0, 0]]},
-            }
-        ),
-        DocumentError,
-        r"\$\.formations\.b: expected 2 entries, got 1",
-    ),
-    (
-        "library-edge-name-type",
-        lambda t: library_from_dict({**library_doc(), "edges": [{**library_doc()["edges"][0], "from": []}]}),
-        LibraryError,
-        r"\$\.edges\[0\]\.from: expected one of \['line', 'diamond', 'wedge', 'rectangle'\], got \[\]",
-    ),
-]
-
-
-@pytest.mark.parametrize("name, call, error, match", CATALOGUE, ids=[c[0] for c in CATALOGUE])
-def test_bad_input_catalogue(tmp_path, name, call, error, match):
-    with pytest.raises(error, match=match) as info:
-        call(tmp_path)
-    assert isinstance(info.value, FrpqpError)
-
-
-def test_catalogue_is_documented():
-    doc = (ROOT / "docs" / "bad-inputs.md").read_text()
-    missing = [name for name, *_ in CATALOGUE if f"`{name}`" not in doc]
-    assert not missing, f"docs/bad-inputs.md lacks {missing}"
 
 
 def test_backend_of_a_wrong_type_is_a_backend_error():
