@@ -218,3 +218,11 @@ def test_skybrush_export_certifies_what_it_flies(solved, tmp_path):
     with pytest.raises(InputError, match="does not hold its bounds when certified anew"):
         export_skybrush(replace(sol, problem=replace(sol.problem, eps=10.5)), tmp_path / "bad.skyc")
     assert not (tmp_path / "bad.skyc").exists()
+
+
+def test_cli_export_says_what_was_verified(solved, tmp_path, capsys):
+    _, d = solved
+    assert main(["export", "crazyswarm", str(d / "sol.json"), "-o", str(tmp_path / "f"), "--scale", "0.05"]) == 0
+    import re
+
+    assert re.search(r"flown separation >= 0\.5\d* m \(certified anew\)", capsys.readouterr().err)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
@@ -48,6 +49,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
             f"{' -> '.join(res.formations)} ({plural(len(res.formations) - 1, 'reconfiguration')}, "
             f"{plural(holds, 'hold')}), {plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 "
             f"bytes a Crazyflie, {res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m"
+            f"{_verified(res.summary)}"
         )
         return EXIT_OK
     if is_library:
@@ -75,6 +77,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
             f"wrote {plural(len(res.paths), 'Crazyswarm CSV file')} and {res.summary.name} to {args.output}: "
             f"{plural(res.pieces.n_pieces, 'piece')} = {res.memory_bytes} of 4096 bytes a Crazyflie, "
             f"{res.pieces.duration:.4g} s in total, max position error {res.max_error:.3g} m"
+            f"{_verified(res.summary)}"
         )
     else:
         path = export_samples(
@@ -82,6 +85,14 @@ def _cmd_export(args: argparse.Namespace) -> int:
         )
         _note(f"wrote {path}")
     return EXIT_OK
+
+
+def _verified(summary: Any) -> str:
+    """What summary.json claims of the flight, certified anew when exporting (not read from the document)."""
+    import json
+
+    sep = json.loads(Path(summary).read_text(encoding="utf-8"))["separation"]
+    return f"; flown separation >= {float(sep['flown_min_separation_at_least']):.4g} m (certified anew)"
 
 
 def _export_skybrush(args: argparse.Namespace, is_library: bool) -> int:
