@@ -188,3 +188,13 @@ def test_every_frpqp_name_in_docstrings_and_docs_exists():
                     continue
                 stale.append(f"{path.relative_to(PACKAGE.parent)}:{number}: {name}")
     assert not stale, "names of modules or functions that do not exist:\n" + "\n".join(stale)
+
+
+def test_array_is_defined_once():
+    """``Array``, the numpy alias of the type hints, lives in frpqp/arrays.py; every module imports it from there."""
+    again = [
+        str(path.relative_to(PACKAGE.parent))
+        for path in sorted(PACKAGE.rglob("*.py"))
+        if path.name != "arrays.py" and re.search(r"^Array\s*[:=]", path.read_text(encoding="utf-8"), re.M)
+    ]
+    assert not again, f"Array defined again in {again}; import it from frpqp.arrays"

@@ -10,13 +10,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..errors import InputError
 
 __all__ = ["SHAPES", "show_shape"]
 
-Array = NDArray[np.float64]
 
 SHAPES = ("sphere", "grid", "ring", "logo")
 

@@ -33,11 +33,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
+from ..arrays import Array
 from ..problem import Configuration, Problem
 
 __all__ = ["Assignment", "assign_goals", "optimal_assignment", "DENSE_MAX", "DENSE_FALLBACK"]
 
-Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
 DENSE_MAX = 1024

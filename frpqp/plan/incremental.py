@@ -26,11 +26,9 @@ Groups small enough to check every pair (:data:`~frpqp.plan.culling.ALL_PAIRS`) 
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from numpy.typing import NDArray
 
+from ..arrays import Array
 from ..problem import Problem
 from ..solution import Certificate
 from ..trajectory import Trajectory
@@ -41,7 +39,6 @@ from .screening import Grid, Screen
 
 __all__ = ["Incremental", "moved"]
 
-Array = NDArray[Any]  # float arrays, and int index arrays alike
 
 _SCREEN_PAD = 0.1  # the screen's pairs are culled this many eps beyond the loop's near radius
 _CERT_RADIUS = 1.5  # the certificate's pairs are culled at this many eps

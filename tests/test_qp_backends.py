@@ -1,0 +1,100 @@
+"""The QP backends (frpqp/qp/osqp_.py, clarabel_.py, daqp_.py, generic.py) behind frpqp/qp/base.py.
+
+Each backend's answer is checked against the optimality (KKT) conditions of the QP, computed
+here with numpy alone: feasibility, a multiplier for the rows at their bounds that cancels the
+gradient, with the sign each bound allows. Then the same after :meth:`QPBackend.update` (new
+values in the fixed pattern), and a QP that cannot be feasible is never reported solved.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from frpqp.qp import available_backends, make_backend
+
+BACKENDS = [b for b in ("osqp", "clarabel", "daqp", "qpsolvers:clarabel") if b in available_backends()]
+#: OSQP's operator splitting is accurate to its tolerances, not to rounding.
+TOL = {"osqp": 1e-3}
+
+
+def _qp(seed: int, n: int = 6, m: int = 9):
+    rng = np.random.default_rng(seed)
+    M = rng.normal(size=(n, n))
+    P = M @ M.T + np.eye(n)
+    q = rng.normal(size=n) * 5
+    A = rng.normal(size=(m, n))
+    A[np.abs(A) < 0.3] = 0.0  # some sparsity, the same pattern for the update
+    x_in = rng.normal(size=n)
+    Ax = A @ x_in
+    l, u = Ax - rng.uniform(0.1, 1.0, m), Ax + rng.uniform(0.1, 1.0, m)
+    l[0] = u[0] = Ax[0]  # an equality row
+    l[1] = -np.inf  # one-sided rows
+    u[2] = np.inf
+    return P, q, A, l, u
+
+
+def _kkt_error(P, q, A, l, u, x, scale):
+    """Largest violation of the KKT conditions at x (relative to the data's scale)."""
+    Ax = A @ x
+    feas = max(np.max(l - Ax, initial=0.0), np.max(Ax - u, initial=0.0))
+    at_l = np.isfinite(l) & (np.abs(Ax - l) <= 1e-6 * scale)
+    at_u = np.isfinite(u) & (np.abs(Ax - u) <= 1e-6 * scale)
+    active = at_l | at_u
+    g = P @ x + q
+    if active.any():
+        y, *_ = np.linalg.lstsq(A[active].T, -g, rcond=None)  # P x + q + A_act^T y = 0
+        resid = np.linalg.norm(g + A[active].T @ y)
+        # y >= 0 pushes up against an upper bound, y <= 0 against a lower one; equalities either way.
+        eq = at_l[active] & at_u[active]
+        sign = np.where(eq, 0.0, np.where(at_u[active], -np.minimum(y, 0.0), np.maximum(y, 0.0)))
+        sign_err = float(np.max(sign, initial=0.0))
+    else:
+        resid, sign_err = np.linalg.norm(g), 0.0
+    return max(feas, resid / scale, sign_err / scale)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("seed", range(4))
+def test_the_answer_meets_the_kkt_conditions_before_and_after_an_update(backend, seed):
+    P, q, A, l, u = _qp(seed)
+    qp = make_backend(backend)
+    Pc, Ac = sp.csc_matrix(P), sp.csc_matrix(A)
+    qp.setup(Pc, q, Ac, l, u)
+    res = qp.solve()
+    assert res.ok and res.x is not None, res.status
+    scale = 1.0 + np.abs(q).max()
+    assert _kkt_error(P, q, A, l, u, res.x, scale) < TOL.get(backend, 1e-6)
+    # New values in the same pattern (what the SCP loop does every iteration).
+    rng = np.random.default_rng(100 + seed)
+    A2 = A.copy()
+    A2[A2 != 0] *= rng.uniform(0.5, 1.5, np.count_nonzero(A2))
+    q2 = rng.normal(size=q.size) * 5
+    x_in = np.linalg.lstsq(A2[:1], [0.0], rcond=None)[0]
+    l2, u2 = l.copy(), u.copy()
+    l2[0] = u2[0] = float(A2[0] @ x_in)
+    fin = np.isfinite(l2) & np.isfinite(u2) & (l2 < u2)
+    mid = (A2 @ x_in)[fin]
+    l2[fin], u2[fin] = mid - 1.0, mid + 1.0
+    l2[2] = min(l2[2], float(A2[2] @ x_in) - 1.0)
+    u2[1] = max(u2[1], float(A2[1] @ x_in) + 1.0)
+    qp.update(q=q2, Ax=sp.csc_matrix(A2).data, l=l2, u=u2)
+    res2 = qp.solve(res.x)
+    assert res2.ok and res2.x is not None, res2.status
+    assert _kkt_error(P, q2, A2, l2, u2, res2.x, 1.0 + np.abs(q2).max()) < TOL.get(backend, 1e-6)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_infeasible_qp_is_never_reported_solved(backend):
+    P = sp.csc_matrix(np.eye(2))
+    A = sp.csc_matrix(np.array([[1.0, 0.0], [1.0, 0.0]]))
+    qp = make_backend(backend)
+    qp.setup(P, np.zeros(2), A, np.array([1.0, -np.inf]), np.array([np.inf, 0.0]))  # x0 >= 1 and x0 <= 0
+    res = qp.solve()
+    assert not res.ok
+
+
+def test_update_before_setup_is_refused():
+    with pytest.raises(RuntimeError, match="update before setup"):
+        make_backend("daqp").update(q=np.zeros(2))
