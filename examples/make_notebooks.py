@@ -328,6 +328,94 @@ plt.close(fig)
 display(Image(filename=str(OUT / "backends.png")))""",
         ),
     ],
+    "online_replanning": [
+        (
+            "md",
+            """\
+# Replanning in flight
+
+The paper's first reconfiguration (line → diamond, time-scaled to its limits), UAV1 in wind with
+its slow position loop, and a keep-out zone that appears on a vehicle's path while the group flies.
+`frpqp.replan` plans again from the state the vehicles are in, at 10 Hz and at once after an event;
+every plan it returns is certified over continuous time, and when there is no time (or no plan)
+it returns a certified brake and hold.""",
+        ),
+        ("code", SETUP),
+        (
+            "code",
+            """\
+from frpqp.hybrid.events import FormationCommanded, VehicleLeaves, ZoneAppears
+from frpqp.hybrid.inflight import simulate_inflight
+from frpqp.hybrid.legs import library_legs
+from frpqp.hybrid.tracking import Wind
+from frpqp.paper.run import REAL_OMEGA_N, paper_library
+
+library = paper_library()
+(leg,), _ = library_legs(
+    library, ["line", "diamond"], center=frpqp.paper.center, v_max=frpqp.paper.v_max, a_max=frpqp.paper.a_max
+)
+zone = frpqp.Cylinder(leg.position(0.5 * leg.T)[3], 2.0)  # on vehicle 3's path, at mid-leg
+t_zone = 0.3 * leg.T  # known from 30 % of the leg on
+print(f"leg of {leg.T:.1f} s, certified min separation {leg.certificate.min_separation:.4f} m (eps {leg.problem.eps:g})")
+print(f"zone {zone.describe()} appears at {t_zone:.1f} s")""",
+        ),
+        (
+            "md",
+            "## One replan\n\nFrom the plan's own state the rest of the plan is kept; with the zone it is replanned; "
+            "with no time at all, the certified brake and hold.",
+        ),
+        (
+            "code",
+            """\
+for kwargs in ({}, {"obstacles": [zone]}, {"obstacles": [zone], "deadline": 0.0}):
+    r = frpqp.replan(leg, t_zone, **kwargs)
+    c = r.solution.certificate
+    print(f"{r.status:>9}: {1e3 * r.solve_time:6.1f} ms, certified min separation {c.min_separation:.4f} m, "
+          f"clearance {c.obstacle_clearance:.3g} m, T = {r.solution.T:.1f} s  ({r.reason})")""",
+        ),
+        ("md", "## The flight, with and without replanning"),
+        (
+            "code",
+            """\
+wind = [Wind((0,), np.array([0.15, -0.1]), gust=0.2, gust_time=3.0)]
+omega = np.full(4, frpqp.paper.omega_n)
+omega[0] = REAL_OMEGA_N
+common = dict(wind=wind, omega_n=omega, eta=frpqp.paper.eta, replan_hz=10)
+flown = simulate_inflight(leg, [ZoneAppears(t_zone, zone)], replan_from="reference", **common)
+blind = simulate_inflight(leg, [ZoneAppears(t_zone, zone)], replan=False, **common)
+lat = 1e3 * flown.latencies()
+print(f"{len(flown.replans)} replans {flown.statuses()}, latency median {np.median(lat):.1f} ms, "
+      f"p99 {np.percentile(lat, 99):.1f} ms (this machine, now)")
+for name, run in (("with replanning", flown), ("without", blind)):
+    print(f"{name:>16}: flown min separation {run.min_separation:.3f} m (eps - tracking bound "
+          f"{run.eps - run.tracking_bound:.3f}), min clearance {run.min_clearance:.3f} m, {run.incursions} incursions")""",
+        ),
+        (
+            "code",
+            """\
+from frpqp.viz.inflight import plot_inflight
+
+plot_inflight(flown, OUT / "online_replanning.png", compare=blind)
+display(Image(filename=str(OUT / "online_replanning.png")))""",
+        ),
+        (
+            "md",
+            "## A vehicle leaves, another formation is commanded\n\nVehicle 2 leaves at 10 s; at 20 s the "
+            "operator commands the wedge, to be reached within 25 s: the others replan without it.",
+        ),
+        (
+            "code",
+            """\
+wedge = library.formations["wedge"].offsets + np.asarray(frpqp.paper.center)
+events = [VehicleLeaves(10.0, 2), FormationCommanded(20.0, wedge, T=25.0, name="wedge")]
+run = simulate_inflight(leg, events, replan_hz=5, dt=0.05)
+for e in run.log:
+    if e.kind in ("event", "switch") or (e.kind == "replan" and "kept" not in e.message):
+        print(f"{e.time:6.2f} s  {e.kind:7} {e.message[:110]}")
+end = run.actual[-1]
+print("distance to the wedge at the end (m):", np.round(np.linalg.norm(end - wedge, axis=1), 3))""",
+        ),
+    ],
 }
 
 

@@ -115,3 +115,41 @@ def test_bad_input(plan, zone):
     with pytest.raises(InputError, match="tolerance"):
         OffPlan(0.0)
     assert [e.time for e in check_events([ZoneAppears(5.0, zone), VehicleLeaves(1.0, 0)], 4, 2)] == [1.0, 5.0]
+
+
+def test_the_figure_is_written(plan, zone, tmp_path):
+    pytest.importorskip("matplotlib")
+    from frpqp.viz.inflight import plot_inflight
+
+    events = [ZoneAppears(8.0, zone)]
+    flown = simulate_inflight(plan, events, deadline=NO_DEADLINE, dt=0.1, replan_hz=2)
+    blind = simulate_inflight(plan, events, replan=False, dt=0.1)
+    out = plot_inflight(flown, tmp_path / "flight.png", compare=blind)
+    assert out.stat().st_size > 10_000
+    with pytest.raises(InputError, match="run: expected an InflightRun"):
+        plot_inflight(plan, tmp_path / "x.png")
+
+
+def test_no_time_to_replan_brakes_and_holds_short_of_the_zone(plan, zone):
+    # no time at all: the zone's replan is a brake and hold (certified), and so is every later one
+    run = simulate_inflight(plan, [ZoneAppears(8.0, zone)], deadline=0.0, dt=0.05, replan_hz=5)
+    statuses = run.statuses()
+    assert statuses.get("fallback", 0) >= 1 and set(statuses) <= {"kept", "fallback"}
+    assert run.incursions == 0 and run.min_clearance > 0
+    assert run.min_separation >= run.eps - run.tracking_bound
+    late = run.actual[run.t > 25.0]
+    assert np.max(np.ptp(late, axis=0)) < 1e-2  # at rest: holding
+
+
+def test_a_held_group_replans_to_its_goal(plan, zone):
+    # the zone's replan finds no time (deadline 0 while flying the plan); once braking, a replan
+    # gets ten periods of a generous deadline and the group goes on to its goal
+    from frpqp.hybrid import inflight
+
+    flight = inflight._Flight([plan], (), True, 0.0, 0.0, None, ["leg 0"], {}, "measured")
+    flight.braking = True
+    assert flight._deadline() == 0.0
+    flight.deadline = 0.1
+    assert flight._deadline() == pytest.approx(1.0)
+    flight.braking = False
+    assert flight._deadline() == pytest.approx(0.1)

@@ -18,7 +18,7 @@ import make_notebooks  # noqa: E402
 pytestmark = pytest.mark.slow  # seconds each; make test-fast skips them
 
 
-def test_the_four_notebooks_are_there():
+def test_every_generated_notebook_is_there():
     assert sorted(p.stem for p in NOTEBOOKS) == sorted(make_notebooks.NOTEBOOKS)
 
 

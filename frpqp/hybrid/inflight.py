@@ -172,7 +172,8 @@ def simulate_inflight(
         the tracking loops absorb small errors, and the rest of the plan is kept. The replans then
         keep out of the zones grown by the tolerance.
     deadline : float, optional
-        Seconds per replan (default: one period, ``1 / replan_hz``; ``inf``: none).
+        Seconds per replan (default: one period, ``1 / replan_hz``; ``inf``: none); ten times as
+        much while the group flies a fallback (certified at rest for good, so nothing is urgent).
     dt : float
         Simulation step (s).
     hold : float
@@ -292,6 +293,7 @@ class _Flight:
         self.end = first.T  # flight time by which the goal is due
         self.on_mission = True  # the reference goes to the goal by the due time
         self.flying = True  # in a leg (else holding a formation between legs)
+        self.braking = False  # the reference is a fallback's brake and hold
         self.next_leg_at = np.inf
         self.done = False
         self.log.append(Event(0.0, 0, "switch", f"-> {modes[0]}", to_mode=modes[0]))
@@ -362,6 +364,12 @@ class _Flight:
             self.log.append(Event(t, 0, "switch", f"-> reconf to {e.name or 'new formation'}"))
         return True
 
+    def _deadline(self) -> float | None:
+        """A group in a certified brake and hold is safe for good: its replans get ten periods."""
+        if self.deadline is None or not self.braking:
+            return self.deadline
+        return 10.0 * self.deadline
+
     def _min_time(self) -> float:
         return self.min_time if self.min_time is not None else 0.5 * self.legs[self.leg].T
 
@@ -376,7 +384,7 @@ class _Flight:
     def _start_leg(self, t: float) -> None:
         self.leg += 1
         leg = self.legs[self.leg]
-        self.ref, self.rows, self.t0 = leg, np.arange(leg.n_vehicles), t
+        self.ref, self.rows, self.t0, self.braking = leg, np.arange(leg.n_vehicles), t, False
         self.goal, self.end, self.on_mission, self.flying = leg.problem.final, t + leg.T, True, True
         self.log.append(Event(t, 0, "switch", f"-> {self.modes[self.leg]}", to_mode=self.modes[self.leg]))
 
@@ -402,7 +410,14 @@ class _Flight:
             try:
                 state = Configuration(p[ids], v[ids], a[ids])
                 r = _replan(
-                    self.ref, tau, state, obstacles=new, deadline=self.deadline, vehicles=keep, **extra, **self.keywords
+                    self.ref,
+                    tau,
+                    state,
+                    obstacles=new,
+                    deadline=self._deadline(),
+                    vehicles=keep,
+                    **extra,
+                    **self.keywords,
                 )
                 break
             except FrpqpError as exc:
@@ -413,6 +428,22 @@ class _Flight:
             return
         if why:
             r = replace(r, reason=f"{r.reason} (from the reference; the flown state: {why})")
+        if r.status == "fallback" and self.braking and not new and keep.size == self.rows.size:
+            # Already braking, certified for good with every zone known: a new brake would only move the stop.
+            r = replace(r, status="kept", solution=self.ref, reason="braking already: " + r.reason)
+            self.replans.append(
+                ReplanRecord(
+                    t,
+                    r.solve_time,
+                    "kept",
+                    trigger,
+                    r.min_separation,
+                    self.ref.certificate.obstacle_clearance,
+                    r.cost,
+                    r.reason,
+                )
+            )
+            return
         cert = r.solution.certificate
         rec = ReplanRecord(
             t, r.solve_time, r.status, trigger, cert.min_separation, cert.obstacle_clearance, r.cost, r.reason
@@ -421,6 +452,7 @@ class _Flight:
         if r.status != "kept" or trigger != "rate":
             self.log.append(Event(t, 0, "replan", f"{r.status} ({trigger}, {1e3 * r.solve_time:.1f} ms): {r.reason}"))
         self.ref, self.rows, self.t0 = r.solution, ids, t
+        self.braking = r.status == "fallback"
         if r.status == "fallback":
             self.on_mission = False
         else:

@@ -213,7 +213,7 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
     """A certified brake and hold from ``problem.initial``, or None when none certifies.
 
     Every vehicle comes to rest at the point where stopping costs the least energy, within a
-    braking time of ``1, 0.5, 2, 0.25, 4, 0.125, 8`` times ``max(0.5 s, 3 v / a_ref)`` (v the largest speed,
+    braking time of ``1, 0.5, 2, 0.25, 4, 0.125, 8`` times ``max(0.5 s, 2 v / a_ref)`` (v the largest speed,
     ``a_ref`` the problem's ``a_max`` or the given scale); the first whose minimum-energy stop
     certifies (separation, obstacles, regions, limits) is it. With ``solve``, a solve of the
     shortest admissible stop follows when none of them does.
@@ -221,7 +221,7 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
     init = problem.initial
     a_ref = problem.a_max or a_ref or 1.0
     speed = float(np.max(np.linalg.norm(init.v, axis=-1)))
-    t_ref = max(0.5, 3.0 * speed / a_ref)
+    t_ref = max(0.5, 2.0 * speed / a_ref)  # twice the time a constant a_ref takes to stop
     candidates: list[Problem] = []
     for f in _BRAKE_FACTORS:
         T_b = f * t_ref
