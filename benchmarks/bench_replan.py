@@ -89,8 +89,9 @@ def _cold_vs_warm(plan: Any, run: Any, t_zone: float) -> dict[str, Any]:
 
 
 def paper_case() -> list[dict[str, Any]]:
+    paper = frpqp.paper
     legs, modes = library_legs(
-        paper_library(), ["line", "diamond"], center=frpqp.paper.center, v_max=frpqp.paper.v_max, a_max=frpqp.paper.a_max
+        paper_library(), ["line", "diamond"], center=paper.center, v_max=paper.v_max, a_max=paper.a_max
     )
     leg = legs[0]
     t_zone = 0.3 * leg.T

@@ -356,7 +356,8 @@ library = paper_library()
 )
 zone = frpqp.Cylinder(leg.position(0.5 * leg.T)[3], 2.0)  # on vehicle 3's path, at mid-leg
 t_zone = 0.3 * leg.T  # known from 30 % of the leg on
-print(f"leg of {leg.T:.1f} s, certified min separation {leg.certificate.min_separation:.4f} m (eps {leg.problem.eps:g})")
+c = leg.certificate
+print(f"leg of {leg.T:.1f} s, certified min separation {c.min_separation:.4f} m (eps {leg.problem.eps:g})")
 print(f"zone {zone.describe()} appears at {t_zone:.1f} s")""",
         ),
         (
@@ -388,7 +389,8 @@ print(f"{len(flown.replans)} replans {flown.statuses()}, latency median {np.medi
       f"p99 {np.percentile(lat, 99):.1f} ms (this machine, now)")
 for name, run in (("with replanning", flown), ("without", blind)):
     print(f"{name:>16}: flown min separation {run.min_separation:.3f} m (eps - tracking bound "
-          f"{run.eps - run.tracking_bound:.3f}), min clearance {run.min_clearance:.3f} m, {run.incursions} incursions")""",
+          f"{run.eps - run.tracking_bound:.3f}), min clearance {run.min_clearance:.3f} m, "
+          f"{run.incursions} incursions")""",
         ),
         (
             "code",
