@@ -27,12 +27,14 @@ from numpy.typing import ArrayLike
 from ..arrays import Array
 from ..errors import FrpqpError, InputError
 from ..obstacles import Obstacle
+from ..plan.certificate import certify
 from ..problem import Configuration
+from ..solution import Solution
 from ..trajectory import Trajectory
 from .events import FlightEvent, FormationCommanded, OffPlan, VehicleLeaves, ZoneAppears, check_events
 from .replan import replan as _replan
 from .simulator import Event
-from .tracking import Tracker, Wind, WindField, per_vehicle, sensor_noise
+from .tracking import Tracker, Wind, WindField, flown_separation, per_vehicle, sensor_noise
 
 __all__ = ["ReplanRecord", "InflightRun", "simulate_inflight"]
 
@@ -239,7 +241,7 @@ def simulate_inflight(
         p, v = tracker.step(p, v, (rp[None], rv[None], ra[None]), winds(t), sensor_noise(std, p.shape, rng))
     actual = np.array(rec_act)
     desired = np.array(rec_des)
-    sep, clear, inc = _flown(actual, flight.zones, rec_t, flight.ellipsoid)
+    sep, clear, inc = flown_separation(actual, flight.zones, rec_t, flight.ellipsoid)
     for time_in, who, k_zone in inc:
         flight.log.append(Event(time_in, 0, "incursion", f"vehicle {who} entered zone {k_zone}", vehicle=who))
     err = np.linalg.norm(actual - desired, axis=-1)
@@ -430,17 +432,17 @@ class _Flight:
             r = replace(r, reason=f"{r.reason} (from the reference; the flown state: {why})")
         if r.status == "fallback" and self.braking and not new and keep.size == self.rows.size:
             # Already braking, certified for good with every zone known: a new brake would only move the stop.
-            r = replace(r, status="kept", solution=self.ref, reason="braking already: " + r.reason)
+            held = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)
             self.replans.append(
                 ReplanRecord(
                     t,
                     r.solve_time,
                     "kept",
                     trigger,
-                    r.min_separation,
-                    self.ref.certificate.obstacle_clearance,
-                    r.cost,
-                    r.reason,
+                    held.min_separation,
+                    held.obstacle_clearance,
+                    float(self.ref.cost),
+                    "braking already: " + r.reason,
                 )
             )
             return
@@ -472,30 +474,3 @@ def _full(x: Array, ids: Array, n: int) -> Array:
     out = np.zeros((n,) + np.shape(x)[1:])
     out[ids] = x
     return out
-
-
-def _flown(
-    actual: Array, zones: list[tuple[float, Obstacle]], t: list[float], ellipsoid: tuple[float, ...] | None
-) -> tuple[Array, Array, list[tuple[float, int, int]]]:
-    """Flown minimum separation and clearance per step, and the incursions (time, vehicle, zone)."""
-    m, n, _ = actual.shape
-    x = actual if ellipsoid is None else actual / np.asarray(ellipsoid)
-    iu, ju = np.triu_indices(n, 1)
-    sep = np.full(m, np.inf)
-    if iu.size:
-        dist = np.linalg.norm(x[:, iu] - x[:, ju], axis=-1)
-        sep = np.nanmin(np.where(np.isnan(dist), np.inf, dist), axis=1)
-    clear = np.full(m, np.inf)
-    inc: list[tuple[float, int, int]] = []
-    times = np.asarray(t)
-    for k, (t_zone, zone) in enumerate(zones):
-        c = zone.distance(actual.reshape(-1, actual.shape[-1])).reshape(m, n) - zone.radius
-        c = np.where(np.isnan(c) | (times[:, None] < t_zone), np.inf, c)
-        clear = np.minimum(clear, c.min(axis=1))
-        inside = c < 0
-        entered = inside[1:] & ~inside[:-1]
-        for step, who in zip(*np.nonzero(entered), strict=True):
-            inc.append((float(times[step + 1]), int(who), k))
-        for who in np.flatnonzero(inside[0]):
-            inc.append((float(times[0]), int(who), k))
-    return sep, clear, inc

@@ -30,8 +30,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..arrays import Array
 from ..errors import InputError
+from ..obstacles import Obstacle
 
-__all__ = ["Wind", "WindField", "Tracker", "closed_loop_step", "track", "Track", "per_vehicle", "sensor_noise"]
+__all__ = [
+    "Wind",
+    "WindField",
+    "Tracker",
+    "closed_loop_step",
+    "track",
+    "Track",
+    "per_vehicle",
+    "sensor_noise",
+    "flown_separation",
+]
 
 
 def closed_loop_step(omega_n: float, eta: float, dt: float) -> Array:
@@ -308,3 +319,35 @@ def track(
             break
         p, v = tracker.step(p, v, ref, winds(float(t[k])), sensor_noise(std, p.shape, rng))
     return Track(t.astype(float), desired, actual, p, v)
+
+
+def flown_separation(
+    actual: Array, zones: list[tuple[float, Obstacle]], t: list[float], ellipsoid: tuple[float, ...] | None
+) -> tuple[Array, Array, list[tuple[float, int, int]]]:
+    """Flown minimum separation and clearance per step of positions (M, N, D), and the incursions.
+
+    Vehicles with nan positions (gone) count for nothing; a zone counts from the time it appeared.
+    Returns the separation (M,) (in the ellipsoid's norm), the clearance (M,) (inf before any zone)
+    and the incursions, each (time, vehicle, zone index) of a vehicle entering a zone.
+    """
+    m, n, _ = actual.shape
+    x = actual if ellipsoid is None else actual / np.asarray(ellipsoid)
+    iu, ju = np.triu_indices(n, 1)
+    sep = np.full(m, np.inf)
+    if iu.size:
+        dist = np.linalg.norm(x[:, iu] - x[:, ju], axis=-1)
+        sep = np.nanmin(np.where(np.isnan(dist), np.inf, dist), axis=1)
+    clear = np.full(m, np.inf)
+    inc: list[tuple[float, int, int]] = []
+    times = np.asarray(t)
+    for k, (t_zone, zone) in enumerate(zones):
+        c = zone.distance(actual.reshape(-1, actual.shape[-1])).reshape(m, n) - zone.radius
+        c = np.where(np.isnan(c) | (times[:, None] < t_zone), np.inf, c)
+        clear = np.minimum(clear, c.min(axis=1))
+        inside = c < 0
+        entered = inside[1:] & ~inside[:-1]
+        for step, who in zip(*np.nonzero(entered), strict=True):
+            inc.append((float(times[step + 1]), int(who), k))
+        for who in np.flatnonzero(inside[0]):
+            inc.append((float(times[0]), int(who), k))
+    return sep, clear, inc
