@@ -88,6 +88,22 @@ def test_kept_when_nothing_changed(plan):
     t = np.linspace(0.0, r.solution.T, 101)
     assert np.max(np.abs(r.solution.position(t) - plan.position(t + T_REPLAN))) <= 1e-9 * _scale(plan.problem)
     assert r.solve_time > 0 and r.t == T_REPLAN
+    # on plan, nothing new: the plan's own certificate carries over (its bounds hold on [t, T] of [0, T])
+    assert r.reason.startswith("on plan") and r.solution.certificate.min_separation == plan.certificate.min_separation
+    # the exact certificate of the rest agrees: it holds and its minimum is no lower
+    exact = frpqp.certify(r.solution)
+    assert exact.holds and exact.min_separation >= plan.certificate.min_separation - 1e-9
+
+
+def test_kept_from_a_measured_state_is_certified_anew(plan):
+    own = frpqp.Configuration(plan.position(T_REPLAN), plan.velocity(T_REPLAN), plan.acceleration(T_REPLAN))
+    nudged = frpqp.Configuration(own.p + np.array([[0.0, 1e-4], [0, 0], [0, 0], [0, 0]]), own.v, own.a)
+    r = frpqp.replan(plan, T_REPLAN, nudged)
+    assert r.status in ("kept", "replanned")
+    if r.status == "kept":
+        assert r.reason == "the rest of the plan still certifies"
+        assert r.solution.certificate.min_separation == frpqp.certify(r.solution).min_separation
+    _check_certified(r.solution, nudged, plan.problem.final)
 
 
 def test_replanned_when_a_zone_appears_on_a_path_from_an_off_plan_state(plan):

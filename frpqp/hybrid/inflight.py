@@ -453,6 +453,8 @@ class _Flight:
         self.replans.append(rec)
         if r.status != "kept" or trigger != "rate":
             self.log.append(Event(t, 0, "replan", f"{r.status} ({trigger}, {1e3 * r.solve_time:.1f} ms): {r.reason}"))
+        if r.status == "kept" and p is ref[0] and keep.size == self.rows.size:
+            return  # the rest of the plan from its own state: the plan itself flies on (no shifts pile up)
         self.ref, self.rows, self.t0 = r.solution, ids, t
         self.braking = r.status == "fallback"
         if r.status == "fallback":

@@ -37,7 +37,7 @@ from ..obstacles import coerce_obstacles
 from ..plan.certificate import certify
 from ..poly import legendre_affine
 from ..problem import Configuration, Problem, Region, _number
-from ..solution import Solution
+from ..solution import Certificate, Solution
 from ..trajectory import Trajectory
 
 __all__ = ["Replan", "replan", "brake"]
@@ -155,7 +155,11 @@ def replan(
     if not 0.0 <= t <= plan.T:
         raise InputError(f"t: expected a time of the plan, in [0, {plan.T:g}], got {t:g}")
     rows = _rows(vehicles, plan.n_vehicles)
-    problem, warm, same = _problem(plan, t, rows, state, final, T, obstacles)
+    problem, warm, same, on_plan = _problem(plan, t, rows, state, final, T, obstacles)
+    if same and on_plan:
+        kept = _kept_on_plan(plan, warm, t, rows, t_start)
+        if kept is not None:
+            return kept
 
     # 1. The rest of the plan, corrected to the state: does it still certify?
     t_cert = time.perf_counter()
@@ -167,37 +171,9 @@ def replan(
     why = "a new goal" if not same else _broken(cert)
 
     # 2. A solve warm-started from it, stopped in time for the fallback.
-    reserve = 3.0 * t_cert  # the brake's certificates
-    last: list[Any] = [None, time.perf_counter()]
-
-    def watch(iteration: int, traj: Trajectory) -> None:
-        now = time.perf_counter()
-        step, last[0], last[1] = now - last[1], traj, now
-        if t_end is not None and now + step + reserve > t_end:
-            raise _OutOfTime
-
-    if t_end is None or time.perf_counter() + reserve < t_end:
-        try:
-            # A warm start deep in a new zone (a path through its center) makes its rows degenerate;
-            # the cold solve's first point bends such paths around it. Either way the other follows.
-            deep = bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index))
-            starts = (None, warm) if deep else (warm, None)
-            try:
-                sol = solve_problem(problem, warm_start=starts[0], callback=watch, **solve_keywords)
-            except (InfeasibleError, SolverError):
-                sol = solve_problem(problem, warm_start=starts[1], callback=watch, **solve_keywords)
-            return Replan("replanned", sol, time.perf_counter() - t_start, t, why, rows)
-        except _OutOfTime:
-            best = _certified(last[0], t_cert, t_end, reserve)
-            if best is not None:
-                return Replan(
-                    "replanned", best, time.perf_counter() - t_start, t, f"{why}; deadline: last iterate", rows
-                )
-            why += "; the deadline came before a certified plan"
-        except (InfeasibleError, SolverError) as exc:
-            why += f"; no plan certifies ({exc})"
-    else:
-        why += "; no time to solve before the deadline"
+    new, why = _solve(problem, warm, cert, t_cert, t_end, why, solve_keywords)
+    if new is not None:
+        return Replan("replanned", new, time.perf_counter() - t_start, t, why, rows)
 
     # 3. Brake and hold.
     stop = brake(problem, a_ref=_accel_scale(plan), solve=t_end is None)
@@ -207,6 +183,45 @@ def replan(
             kind="fallback",
         )
     return Replan("fallback", stop, time.perf_counter() - t_start, t, why + ": brake and hold", rows)
+
+
+def _solve(
+    problem: Problem,
+    warm: Trajectory,
+    cert: Certificate,
+    t_cert: float,
+    t_end: float | None,
+    why: str,
+    solve_keywords: dict[str, Any],
+) -> tuple[Solution | None, str]:
+    """The solve of a replan, warm-started, stopped in time for the fallback; (solution or None, why)."""
+    reserve = 3.0 * t_cert  # the brake's certificates
+    last: list[Any] = [None, time.perf_counter()]
+
+    def watch(iteration: int, traj: Trajectory) -> None:
+        now = time.perf_counter()
+        step, last[0], last[1] = now - last[1], traj, now
+        if t_end is not None and now + step + reserve > t_end:
+            raise _OutOfTime
+
+    if t_end is not None and time.perf_counter() + reserve >= t_end:
+        return None, why + "; no time to solve before the deadline"
+    # A warm start deep in a new zone (a path through its center) makes its rows degenerate; the cold
+    # solve's first point bends such paths around it. Either way the other follows.
+    deep = bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index))
+    starts = (None, warm) if deep else (warm, None)
+    try:
+        try:
+            return solve_problem(problem, warm_start=starts[0], callback=watch, **solve_keywords), why
+        except (InfeasibleError, SolverError):
+            return solve_problem(problem, warm_start=starts[1], callback=watch, **solve_keywords), why
+    except _OutOfTime:
+        best = _certified(last[0], t_cert, t_end, reserve)
+        if best is not None:
+            return best, f"{why}; deadline: last iterate"
+        return None, why + "; the deadline came before a certified plan"
+    except (InfeasibleError, SolverError) as exc:
+        return None, why + f"; no plan certifies ({exc})"
 
 
 def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> Solution | None:
@@ -273,8 +288,11 @@ def _problem(
     final: Configuration | ArrayLike | None,
     T: float | None,
     obstacles: Any,
-) -> tuple[Problem, Trajectory, bool]:
-    """The replan's problem, the rest of the plan corrected to it, and whether the goal and time are the plan's."""
+) -> tuple[Problem, Trajectory, bool, bool]:
+    """The replan's problem, the rest of the plan corrected to it, and two flags.
+
+    Whether the goal and the time are the plan's; whether the state is the plan's own, with no new zone.
+    """
     pr = plan.problem
     rest = pr.T - t
     ended = rest <= 1e-9 * pr.T
@@ -312,7 +330,43 @@ def _problem(
     if not ended and T_new != rest:
         coef = coef * (rest / T_new) ** 2  # the same path in normalised time, over the new duration
     same = (final is None or final_cfg == goal) and (T is None or T_new == rest)
-    return problem, Trajectory(problem, _corrected(problem, coef)), same
+    on_plan = state_cfg == own and len(problem.obstacles) == len(pr.obstacles)
+    return problem, Trajectory(problem, _corrected(problem, coef)), same, on_plan
+
+
+def _kept_on_plan(plan: Trajectory, warm: Trajectory, t: float, rows: Array, t_start: float) -> Replan | None:
+    """A "kept" replan with the plan's own certificate, when it carries over (see :func:`_inherited`)."""
+    inherited = _inherited(plan, warm)
+    if inherited is None:
+        return None
+    sol = Solution(problem=warm.problem, coef=warm.coef, certificate=inherited, status="converged", backend="none")
+    return Replan("kept", sol, time.perf_counter() - t_start, t, "on plan, nothing new: the rest of the plan", rows)
+
+
+def _inherited(plan: Trajectory, warm: Trajectory) -> Certificate | None:
+    """The plan's own certificate for the rest of it, when the rest is the plan itself from its own state.
+
+    The rest of a certified plan, from its own state, with no new zone, is the same polynomials over
+    [t, T] of [0, T] (the shift is exact to rounding): every bound the plan's certificate states holds
+    there too (its minimum separation and clearance are lower bounds of the rest's, its maxima upper
+    bounds), for any subset of its vehicles. Only the boundary error is the rest's own.
+    """
+    cert = getattr(plan, "certificate", None)
+    if not isinstance(cert, Certificate) or not cert.holds:
+        return None
+    pr = warm.problem
+    scale = 1.0 + float(np.max(np.abs(pr.initial.p)))
+    worst = 0.0
+    for f, (a, b) in zip(
+        (warm.position, warm.velocity, warm.acceleration),
+        ((pr.initial.p, pr.final.p), (pr.initial.v, pr.final.v), (pr.initial.a, pr.final.a)),
+        strict=True,
+    ):
+        ends = f(np.array([0.0, pr.T]))
+        worst = max(worst, float(np.max(np.abs(ends[0] - a))), float(np.max(np.abs(ends[1] - b))))
+    if worst / scale > 1e-9:
+        return None
+    return replace(cert, boundary_error=worst / scale)
 
 
 def _radius(problem: Problem, index: int) -> float:
