@@ -80,9 +80,10 @@ def _zone_on_the_first_leg(sols):
     """A vehicle's path at mid-leg, known from 30 % of the leg, clear of every formation's positions."""
     leg = sols[0]
     ends = np.concatenate([s.problem.final.p for s in sols] + [leg.problem.initial.p])
-    for center in leg.position(0.5 * leg.T):
-        if np.min(np.linalg.norm(ends - center, axis=1)) > 5.0:
-            return center, 0.3 * leg.T
+    for f in (0.6, 0.4, 0.5):
+        for center in leg.position(f * leg.T)[::-1]:  # the virtual vehicles first
+            if np.min(np.linalg.norm(ends - center, axis=1)) > 5.0:
+                return center, 0.3 * leg.T
     raise AssertionError("no vehicle's mid-leg point is clear of the formations")
 
 
