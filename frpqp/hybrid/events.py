@@ -10,8 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from numpy.typing import NDArray
-
+from ..arrays import Array
 from ..errors import InputError
 from ..obstacles import Obstacle
 from ..problem import _finite_array, _integer, _number
@@ -71,7 +70,7 @@ class FormationCommanded:
     """
 
     time: float
-    final: NDArray[Any]
+    final: Array
     T: float | None = None
     name: str = ""
 
