@@ -33,6 +33,7 @@ from frpqp.hybrid.inflight import simulate_inflight
 from frpqp.hybrid.legs import library_legs
 from frpqp.hybrid.tracking import Wind
 from frpqp.paper.run import REAL_OMEGA_N, paper_library
+from frpqp.problem import pairwise_min_distance
 from frpqp.swarm import random_transition
 
 HERE = Path(__file__).resolve().parent
@@ -69,6 +70,9 @@ def _cold_vs_warm(plan: Any, run: Any, t_zone: float) -> dict[str, Any]:
     p = run.actual[k]
     v = (run.actual[k + 1] - run.actual[k - 1]) / (run.t[k + 1] - run.t[k - 1])
     state = frpqp.Configuration(p, v, plan.acceleration(t_zone))
+    dmin, _, _ = pairwise_min_distance(p)
+    if dmin < plan.problem.eps:  # flown closer than eps (tracking): from the plan's own state, as the simulator does
+        state = frpqp.Configuration(plan.position(t_zone), plan.velocity(t_zone), plan.acceleration(t_zone))
     zone = run.zones[0][1]
     t0 = time.perf_counter()
     try:

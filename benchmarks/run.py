@@ -57,11 +57,13 @@ SCRIPTS = [
     "bench_scaling",
     "bench_backends",
     "bench_corpus",
+    "bench_replan",
 ]
 #: scripts with their own command line (the others run under pytest); output JSON under results/
 OWN_RUNNER = {
     "bench_textbook": (["bench_textbook.py"], ["--quick"], "textbook.json"),
     "bench_corpus": (["bench_corpus.py", "--no-progress"], ["--quick"], "corpus.json"),
+    "bench_replan": (["bench_replan.py"], ["--quick"], "bench_replan.json"),
 }
 #: hard wall-clock limit per script (s); the process group is killed after it
 SCRIPT_LIMIT = {
@@ -72,6 +74,7 @@ SCRIPT_LIMIT = {
     "bench_scaling": 900.0,
     "bench_backends": 1200.0,
     "bench_corpus": 2400.0,
+    "bench_replan": 2400.0,
 }
 SHIFT = 10.0  # qpbenchmark's shift for run times (s)
 PACKAGES = [
@@ -951,6 +954,14 @@ def section_shows() -> list[str]:
     return out
 
 
+def section_replan() -> list[str]:
+    """Replanning in flight (issue 17), as ``benchmarks/bench_replan.py`` wrote it (results/bench_replan.md)."""
+    path = RESULTS / "bench_replan.md"
+    if not path.exists():
+        return ["## Issue 17: replanning in flight at 10 Hz", "", "bench_replan.py did not produce results.", ""]
+    return path.read_text().rstrip().splitlines() + [""]
+
+
 def render(quick: bool | None = None) -> str:
     runs = _load("runs.json") or {}
     if quick is None:  # any script's last run was a --quick one
@@ -982,6 +993,7 @@ def render(quick: bool | None = None) -> str:
     body = (
         section_paper() + section_swarm() + section_shows() + section_hybrid() + section_textbook() + section_corpus()
     )
+    body += section_replan()
     return "\n".join(head + body).rstrip() + "\n"
 
 

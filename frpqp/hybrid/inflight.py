@@ -283,6 +283,7 @@ class _Flight:
         self.ellipsoid = first.problem.ellipsoid
         self.alive = np.ones(n, dtype=bool)
         self.zones: list[tuple[float, Obstacle]] = []
+        self.padded: dict[int, Obstacle] = {}  # zone index: the zone the replans keep out of
         self.from_reference = replan_from == "reference"
         self.tolerance = 0.1 * first.problem.eps if self.from_reference else np.inf
         self.replans: list[ReplanRecord] = []
@@ -366,6 +367,20 @@ class _Flight:
             self.log.append(Event(t, 0, "switch", f"-> reconf to {e.name or 'new formation'}"))
         return True
 
+    def _padded(self, k: int, p: Array) -> Obstacle:
+        """Zone k as the replans keep out of it (fixed when first used, so that plans recognise it).
+
+        From the reference, grown by the tolerance a vehicle may be off it, as far as no vehicle is inside.
+        """
+        if k not in self.padded:
+            zone = self.zones[k][1]
+            pad = 0.0
+            if self.from_reference and np.isfinite(self.tolerance):
+                room = float(np.min(zone.distance(p))) - zone.radius
+                pad = float(np.clip(0.9 * room, 0.0, self.tolerance))
+            self.padded[k] = replace(zone, radius=zone.radius + pad)
+        return self.padded[k]
+
     def _deadline(self) -> float | None:
         """A group in a certified brake and hold is safe for good: its replans get ten periods."""
         if self.deadline is None or not self.braking:
@@ -396,9 +411,7 @@ class _Flight:
         ids = self.rows[keep]
         tau = min(t - self.t0, self.ref.T)
         known = self.ref.problem.obstacles
-        # From the reference, a vehicle may be up to the tolerance off it: the zones grow by that much.
-        pad = self.tolerance if self.from_reference else 0.0
-        zones = [replace(z, radius=z.radius + pad) for _, z in self.zones]
+        zones = [self._padded(k, flown[0][ids]) for k in range(len(self.zones))]
         new = [z for z in zones if not any(z == o for o in known)]
         extra: dict[str, Any] = {}
         if not self.on_mission:
