@@ -507,6 +507,27 @@ def corpus_markdown(results: dict[str, Any]) -> str:
                 met(not lost),
             ],
         ]
+        # Issue 19: within 2x of the fastest other backend that certifies (wall time; CPU time beside it,
+        # the machine being shared).
+        quick: list[bool] = []
+        quick_cpu: list[bool] = []
+        for n in names:
+            others = [by[(n, b)] for b in backends if b != dflt and by.get((n, b), {}).get("status") == "certified"]
+            r = by.get((n, dflt), {})
+            if not others or not r:
+                continue
+            ok = r.get("status") == "certified"
+            quick.append(ok and _t(r, limit) <= 2.0 * min(_t(o, limit) for o in others))
+            quick_cpu.append(ok and r.get("cpu", math.inf) <= 2.0 * min(o.get("cpu", math.inf) for o in others))
+        if quick:
+            share2, share2_cpu = sum(quick) / len(quick), sum(quick_cpu) / len(quick_cpu)
+            tg.append(
+                [
+                    "within 2x of the fastest other certifying backend's time on >= 95 %",
+                    f"{100 * share2:.1f} % of {len(quick)} (CPU time: {100 * share2_cpu:.1f} %)",
+                    met(share2 >= 0.95),
+                ]
+            )
         for b in backends:
             rb = [by[(n, b)]["ratio_best"] for n in names if by.get((n, b), {}).get("ratio_best") is not None]
             if not rb:
