@@ -53,6 +53,7 @@ _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 _MAX_REJECT = 20  # rejected steps per solve at most (each one adds rows)
 _START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
 _ROUNDABOUT = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # perturbed-start amplitudes: the first (eps), and how many are tried
+_RISE = 0.01  # a certified rise up to this (relative), every row held, ends the iteration
 _STUCK = 5  # iterations at the largest penalty with slacks left before a step that cannot raise it gives up
 
 register_step("central", CentralStep)
@@ -270,15 +271,19 @@ class _Loop:
             self.iterations = it
             z, slack = step.solve(rows, z_lin, moving, self.rho)
             cost = var.cost(z)
-            # Settled: the cost changed by less than tol. A rise beyond it (the linearisation point was
-            # infeasible, or rows were added) is examined like a settled iterate (certified, rows where
-            # it still breaks a bound) but never ends the iteration: from a feasible point the cost
-            # goes down again (measured on the corpus: returning a certified rise gave answers 900 to
-            # 20,000 times the optimum on collinear reversals).
+            # Converged: the cost changed by less than tol, or it rose by at most _RISE with every
+            # row held (the linearisation point was infeasible: the answer is the first feasible one,
+            # reached from just outside; the paper's reconfigurations end so). A larger rise, or one
+            # with slacks left, is examined like a settled iterate (certified, rows where it still
+            # breaks a bound) but never ends the iteration: such an iterate can certify far from any
+            # optimum (measured on the corpus: returning it gave answers 2 to 20,000 times the
+            # optimum on collinear reversals).
             change = prev_cost - cost
             tol = options.tol * max(abs(cost), 1e-300)
-            converged = abs(change) <= tol
-            settled = converged or change < -tol
+            held = slack <= _SAMPLE_TOL * eps
+            rise = tol > 0 and -change > tol  # (a negative tol, as tests use, never settles)
+            converged = abs(change) <= tol or (rise and held and -change <= _RISE * abs(cost))
+            settled = converged or rise
             traj = Trajectory(problem, var.coef(z))
             ex = self._examine(z, it, cost, settled, traj, rows, moving, cand, screen)
             cand, screen, moving = ex.pairs, ex.screen, ex.moving
