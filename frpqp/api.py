@@ -10,8 +10,7 @@ from numpy.typing import ArrayLike
 
 from .errors import InputError
 from .numbers import flag as _flag
-from .numbers import integer as _integer
-from .numbers import number as _number
+from .options import SolverOptions
 from .plan.assignment import assign_goals
 from .plan.certificate import certify as _certify
 from .plan.scp import SCPOptions, run_scp
@@ -69,12 +68,7 @@ def solve_problem(
     """
     if not isinstance(problem, Problem):
         raise InputError(f"problem: expected a frpqp.Problem, got {type(problem).__name__}")
-    max_iter = _integer(max_iter, "max_iter", "a positive integer")
-    if max_iter < 1:
-        raise InputError(f"max_iter: expected a positive integer, got {max_iter!r}")
-    tol = _number(tol, "tol")
-    if not 0 < tol < 1:
-        raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
+    solver = SolverOptions(backend=backend, tol=tol, max_iter=max_iter, method=method)
     assign = _flag(assign, "assign")
     check_magnitudes(problem)
     start = None
@@ -88,7 +82,14 @@ def solve_problem(
                 f"got {warm_start.coef.shape}"
             )
         start = warm_start.coef
-    options = SCPOptions(backend=backend, tol=tol, max_iter=max_iter, callback=callback, method=method, start=start)
+    options = SCPOptions(
+        backend=solver.backend,
+        tol=solver.tol,
+        max_iter=solver.max_iter,
+        method=solver.method,
+        callback=callback,
+        start=start,
+    )
     if not assign:
         return run_scp(problem, options)
     assigned, perm = assign_goals(problem)

@@ -28,6 +28,7 @@ LAYERS = [
     "solution",
     "executors",
     "units",
+    "options",
     "qp",
     "plan",
     "api",

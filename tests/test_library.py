@@ -279,3 +279,20 @@ def test_reverse_edge_whose_reversal_fails_is_solved(monkeypatch):
     lib = build_library(paper.formation_set(), [("line", "wedge"), ("wedge", "line")], workers=1, **KW)
     rev = lib[("wedge", "line")]
     assert "time reversal" not in rev.solver_status and rev.certificate.holds
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(tol=2.0), r"tol: expected a relative tolerance in \(0, 1\), got 2.0"),
+        (dict(max_iter=0), r"max_iter: expected a positive integer, got 0"),
+        (dict(max_iter=10.5), r"max_iter: expected a positive integer, got 10.5"),
+    ],
+)
+def test_solver_options_are_refused_as_solve_refuses_them(kw, match):
+    # One SolverOptions checks them for solve and build_library alike (max_iter=10.5 used to become 10).
+    with pytest.raises(frpqp.InputError, match=match):
+        build_library(paper.formation_set(), [("line", "wedge")], workers=1, T=paper.T, eps=paper.eps, **kw)
+    start, goal = paper.formation_set()["line"].offsets, paper.formation_set()["wedge"].offsets
+    with pytest.raises(frpqp.InputError, match=match):
+        frpqp.solve(start, goal, T=paper.T, eps=paper.eps, **kw)

@@ -43,6 +43,7 @@ from ..errors import InfeasibleError, InputError, LibraryError
 from ..executors import run_as_completed
 from ..numbers import positive_scalar
 from ..obstacles import Obstacle, coerce_obstacles, obstacle_to_dict
+from ..options import SolverOptions
 from ..plan.certificate import certify
 from ..problem import Problem, Region
 from ..solution import Solution
@@ -195,6 +196,7 @@ def _params(
     obstacles: Iterable[Obstacle | Mapping[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Normalised, JSON-ready build parameters (the same whether given or loaded)."""
+    solver = SolverOptions(backend=str(backend), tol=tol, max_iter=max_iter)
     out: dict[str, Any] = {
         "T": positive_scalar(T, "T"),
         "eps": positive_scalar(eps, "eps"),
@@ -204,9 +206,9 @@ def _params(
         "v_max": None if v_max is None else positive_scalar(v_max, "v_max"),
         "center": None if center is None else _center(center, dim),
         "regions": [],
-        "backend": str(backend),
-        "tol": positive_scalar(tol, "tol"),
-        "max_iter": int(max_iter),
+        "backend": solver.backend,
+        "tol": solver.tol,
+        "max_iter": solver.max_iter,
         "ellipsoid": None if ellipsoid is None else [positive_scalar(x, "ellipsoid") for x in _scales(ellipsoid, dim)],
         "obstacles": [obstacle_to_dict(o) for o in coerce_obstacles(obstacles, dim)],
     }
