@@ -9,11 +9,10 @@ and complex numbers are not.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
-from _bad_inputs import TABLE
+from _bad_inputs import BOX, ROOT, SWAP, TABLE, G, S, circle, solve, swap
 
 import frpqp
 from frpqp import paper
@@ -29,32 +28,6 @@ from frpqp.problem import (
     Region,
     check_magnitudes,
 )
-
-ROOT = Path(__file__).resolve().parents[1]
-S = paper.center + paper.formations["line"]
-G = paper.center + paper.formations["diamond"]
-SWAP = np.array([[0.0, 0.0], [20.0, 0.0]])  # two vehicles swap along a line, eps = 10
-BOX = ([-100.0, -100.0], [200.0, 200.0])  # a region that holds every position of S and G
-
-
-def solve(**kw):
-    args = {"initial": S, "final": G, "T": 30.0, "eps": 10.0}
-    args.update(kw)
-    return frpqp.solve(**args)
-
-
-def swap(scale=1.0, **kw):
-    args = {"initial": SWAP * scale, "final": SWAP[::-1] * scale, "T": 30.0, "eps": 10.0 * scale}
-    args.update(kw)
-    return frpqp.solve(**args)
-
-
-def circle(scale=1.0, **kw):
-    ang = np.pi / 2 * np.arange(4)
-    p = 20.0 * scale * np.c_[np.cos(ang), np.sin(ang)]
-    args = {"initial": p, "final": -p, "T": 30.0, "eps": 10.0 * scale}
-    args.update(kw)
-    return frpqp.solve(**args)
 
 
 @pytest.mark.parametrize("name, call, error, match", TABLE, ids=[c[0] for c in TABLE])

@@ -1,17 +1,16 @@
 """Hardening: fuzzing, backend faults, no unpickling, determinism (the bad-input table is tests/_bad_inputs.py)."""
 
 import copy
-import functools
 import json
 import os
 import pickle
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _bad_inputs import G, S, library_doc, solve
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -25,7 +24,7 @@ from frpqp.errors import (
     ShapeError,
     SolverError,
 )
-from frpqp.hybrid.library import LibraryError, build_library
+from frpqp.hybrid.library import LibraryError
 from frpqp.io import (
     dump_formations,
     dump_library,
@@ -34,7 +33,6 @@ from frpqp.io import (
     export_crazyswarm,
     formations_to_dict,
     library_from_dict,
-    library_to_dict,
     load_formations,
     load_library,
     load_problem,
@@ -44,11 +42,7 @@ from frpqp.io import (
 )
 from frpqp.qp import QPBackend, QPResult, make_backend
 from frpqp.qp.select import BackendFallbackWarning
-from frpqp.units import check_units
 
-ROOT = Path(__file__).resolve().parents[1]
-S = paper.center + paper.formations["line"]
-G = paper.center + paper.formations["diamond"]
 # Derandomised: the same examples every run, so a red suite means a change, not luck. Raise
 # max_examples (or drop derandomize) locally to hunt for new escapes.
 FUZZ = settings(
@@ -58,42 +52,6 @@ FUZZ = settings(
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
-
-
-def solve(**kw):
-    args = {"initial": S, "final": G, "T": 30.0, "eps": 10.0}
-    args.update(kw)
-    return frpqp.solve(**args)
-
-
-def units(**kw):
-    args = {"initial": S, "final": G, "T": 30.0, "eps": 10.0}
-    args.update(kw)
-    check_units(frpqp.Problem(**args))
-
-
-def write(tmp, text, name="doc.json"):
-    path = Path(tmp) / name
-    path.write_bytes(text if isinstance(text, bytes) else text.encode())
-    return path
-
-
-def problem_text(**changes):
-    doc = problem_to_dict(paper.problem("line", "diamond"))
-    doc.update(changes)
-    return json.dumps(doc)
-
-
-@functools.cache
-def library_doc():
-    lib = build_library(paper.formation_set(), [("line", "diamond")], T=paper.T, eps=paper.eps, workers=1)
-    return library_to_dict(lib)
-
-
-def library_text(**changes):
-    doc = copy.deepcopy(library_doc())
-    doc.update(changes)
-    return json.dumps(doc)
 
 
 def test_backend_of_a_wrong_type_is_a_backend_error():
