@@ -17,6 +17,7 @@ are flown as planned, whatever happens (the comparison the benchmark makes).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -332,7 +333,9 @@ class _Flight:
             if not trigger and off:
                 trigger = "off-plan"
             running = t - self.t0 < self.ref.T * (1.0 - 1e-6)  # (its very end is its goal: nothing to replan)
-            if not trigger and tick and (running or not self.on_mission):
+            # A brake and hold is certified for good: its rate replans wait until it has come to rest
+            # (from a state still braking, a pair closing at eps often admits no plan but the brake).
+            if not trigger and tick and (running or not self.on_mission) and not (self.braking and running):
                 trigger = "rate"
             if trigger:
                 measured = off or not self.from_reference
@@ -419,6 +422,7 @@ class _Flight:
             extra["T"] = max(self.end - t, self._min_time())
         r = None
         why = ""
+        t_try = time.perf_counter()
         # From the flown state; should that admit no plan (vehicles a hair closer than eps, inside a
         # zone), from the reference's, which the tracking loops are bringing the vehicles back to.
         for p, v in (flown, ref) if flown[0] is not ref[0] else (ref,):
@@ -438,11 +442,16 @@ class _Flight:
             except FrpqpError as exc:
                 why += ("; from the reference: " if why else "") + str(exc)
         if r is None:
-            self.replans.append(ReplanRecord(t, 0.0, "failed", trigger, np.nan, np.nan, np.nan, why))
+            failed = time.perf_counter() - t_try
+            self.replans.append(ReplanRecord(t, failed, "failed", trigger, np.nan, np.nan, np.nan, why))
             self.log.append(Event(t, 0, "replan", f"replan failed ({trigger}): {why}"))
             return
-        if why:
-            r = replace(r, reason=f"{r.reason} (from the reference; the flown state: {why})")
+        if why:  # the latency counts the attempt from the flown state too
+            r = replace(
+                r,
+                reason=f"{r.reason} (from the reference; the flown state: {why})",
+                solve_time=time.perf_counter() - t_try,
+            )
         if r.status == "fallback" and self.braking and not new and keep.size == self.rows.size:
             # Already braking, certified for good with every zone known: a new brake would only move the stop.
             held = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)

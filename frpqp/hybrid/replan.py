@@ -39,6 +39,7 @@ from ..poly import legendre_affine
 from ..problem import Configuration, Problem, Region, _number
 from ..solution import Certificate, Solution
 from ..trajectory import Trajectory
+from .sampled import sampled_breach as _sampled_breach
 
 __all__ = ["Replan", "replan", "brake"]
 
@@ -47,8 +48,16 @@ _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
 _BRAKE_FACTORS = (1.0, 0.5, 2.0, 0.25, 4.0, 0.125, 8.0)  # braking times tried, in units of the reference time
 
 
+_STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is stuck (see _solve)
+_CERT_TIME: dict[tuple[int, int, int, bool], float] = {}  # the last certificate's time by problem size
+
+
 class _OutOfTime(Exception):
     """Raised from the solve's callback when the deadline does not leave time for another QP."""
+
+
+class _Stalled(Exception):
+    """Raised from the solve's callback when the iterate has stopped moving without certifying."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,17 +170,24 @@ def replan(
         if kept is not None:
             return kept
 
-    # 1. The rest of the plan, corrected to the state: does it still certify?
-    t_cert = time.perf_counter()
-    cert = certify(warm)
-    t_cert = time.perf_counter() - t_cert
-    if same and cert.holds:
-        sol = Solution(problem=problem, coef=warm.coef, certificate=cert, status="converged", backend="none")
-        return Replan("kept", sol, time.perf_counter() - t_start, t, "the rest of the plan still certifies", rows)
-    why = "a new goal" if not same else _broken(cert)
+    # 1. The rest of the plan, corrected to the state: does it still certify? Samples that break a
+    # bound answer "no" at once (a sampled breach is a breach); only a rest they keep is certified.
+    breach = _sampled_breach(warm)
+    if same and breach is None:
+        t_cert = time.perf_counter()
+        cert = certify(warm)
+        _CERT_TIME[_size(problem)] = t_cert = time.perf_counter() - t_cert
+        if cert.holds:
+            sol = Solution(problem=problem, coef=warm.coef, certificate=cert, status="converged", backend="none")
+            return Replan("kept", sol, time.perf_counter() - t_start, t, "the rest of the plan still certifies", rows)
+        breach = (_broken(cert), bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index)))
+    elif breach is None:
+        breach = ("", False)
+    why = "a new goal" if not same else breach[0]
 
     # 2. A solve warm-started from it, stopped in time for the fallback.
-    new, why = _solve(problem, warm, cert, t_cert, t_end, why, solve_keywords)
+    t_cert = _CERT_TIME.get(_size(problem), 0.0)
+    new, why = _solve(problem, warm, breach[1], t_cert, t_end, why, solve_keywords)
     if new is not None:
         return Replan("replanned", new, time.perf_counter() - t_start, t, why, rows)
 
@@ -188,19 +204,29 @@ def replan(
 def _solve(
     problem: Problem,
     warm: Trajectory,
-    cert: Certificate,
+    deep: bool,
     t_cert: float,
     t_end: float | None,
     why: str,
     solve_keywords: dict[str, Any],
 ) -> tuple[Solution | None, str]:
-    """The solve of a replan, warm-started, stopped in time for the fallback; (solution or None, why)."""
+    """The solve of a replan, warm-started, stopped in time for the fallback; (solution or None, why).
+
+    ``deep``: the warm start runs deep into a zone (the cold start goes first). A solve whose
+    iterate stops moving for :data:`_STALLED` QPs in a row (its slacks left as the penalty rises:
+    no plan from this state, as a pair closing too fast to turn apart in time) is stopped too: the
+    brake is the answer, at once rather than at the deadline.
+    """
     reserve = 3.0 * t_cert  # the brake's certificates
-    last: list[Any] = [None, time.perf_counter()]
+    last: list[Any] = [None, time.perf_counter(), 0]
 
     def watch(iteration: int, traj: Trajectory) -> None:
         now = time.perf_counter()
-        step, last[0], last[1] = now - last[1], traj, now
+        prev, step, last[0], last[1] = last[0], now - last[1], traj, now
+        same_point = prev is not None and np.allclose(prev.coef, traj.coef, rtol=1e-9, atol=1e-12)
+        last[2] = last[2] + 1 if same_point else 0
+        if last[2] >= _STALLED:
+            raise _Stalled
         if t_end is not None and now + step + reserve > t_end:
             raise _OutOfTime
 
@@ -208,7 +234,6 @@ def _solve(
         return None, why + "; no time to solve before the deadline"
     # A warm start deep in a new zone (a path through its center) makes its rows degenerate; the cold
     # solve's first point bends such paths around it. Either way the other follows.
-    deep = bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index))
     starts = (None, warm) if deep else (warm, None)
     try:
         try:
@@ -220,6 +245,8 @@ def _solve(
         if best is not None:
             return best, f"{why}; deadline: last iterate"
         return None, why + "; the deadline came before a certified plan"
+    except _Stalled:
+        return None, why + f"; the solve stalled ({_STALLED} QPs without a move) with no certified plan"
     except (InfeasibleError, SolverError) as exc:
         return None, why + f"; no plan certifies ({exc})"
 
@@ -247,7 +274,9 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
         b = basis(pb.K, pb.T)
         r = b.boundary_data(init.p, init.v, init.a, pb.final.p, pb.final.v, pb.final.a)
         traj = Trajectory(pb, r @ b.particular.T)
+        t_cert = time.perf_counter()
         cert = certify(traj)
+        _CERT_TIME[_size(problem)] = time.perf_counter() - t_cert
         if cert.holds:
             return Solution(problem=pb, coef=traj.coef, certificate=cert, status="converged", backend="none")
         candidates.append(pb)
@@ -367,6 +396,10 @@ def _inherited(plan: Trajectory, warm: Trajectory) -> Certificate | None:
     if worst / scale > 1e-9:
         return None
     return replace(cert, boundary_error=worst / scale)
+
+
+def _size(problem: Problem) -> tuple[int, int, int, bool]:
+    return (problem.n_vehicles, problem.dim, problem.K, bool(problem.obstacles))
 
 
 def _radius(problem: Problem, index: int) -> float:

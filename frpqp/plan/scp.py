@@ -264,6 +264,11 @@ class _Loop:
         rows, moving = self._start_rows(cand, screen)
         step = self.step
         prev_cost = np.inf
+        # A warm start (the rest of a plan being replanned, corrected to the state it is replanned
+        # from) is near an optimum with the topology it keeps: the first QP from it repairs it (a
+        # real-time iteration). That first iterate, every row held and feasible on the grid, is
+        # certified and, if it holds, is the answer; otherwise the iteration goes on unchanged.
+        warm = options.start is not None
         it = 0
         lin_feasible = screen.feasible  # the linearisation point keeps every bound on the grid
         rejected = 0
@@ -301,6 +306,12 @@ class _Loop:
             )
             if options.callback is not None:
                 options.callback(it, traj)
+            if warm and it == 1 and held and ex.holds is None and ex.screen.feasible:
+                first = self.incremental.certify(traj)
+                if first.holds:
+                    violation = max(eps - first.min_separation, -first.obstacle_clearance)
+                    self.history[-1] = replace(self.history[-1], certified=True, violation=float(violation))
+                    return self.solution(z, first, it, "converged")
             if ex.holds:
                 assert ex.certificate is not None
                 if converged or it == options.max_iter:

@@ -1,0 +1,63 @@
+"""Sampled screens of trajectories: a bound broken at a sample is broken, before any exact certificate.
+
+Used by :func:`frpqp.replan` to answer "the rest of the plan does not certify" without the exact
+certificate when samples already show a breach (most replans from a measured state), and to find
+the vehicles a local replan re-solves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..arrays import Array
+from ..trajectory import Trajectory
+
+__all__ = ["SAMPLES", "sampled_breach", "closest"]
+
+
+SAMPLES = 64  # times at which the rest of a plan is screened before it is certified
+
+
+def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
+    """A separation or zone bound the trajectory breaks at one of :data:`SAMPLES` times, or None.
+
+    (why, deep): ``deep`` when a vehicle runs more than half a zone's radius into it there. A breach
+    at a sample is a breach: the trajectory cannot certify. None says nothing: certify it.
+    """
+    pr = traj.problem
+    ts = np.linspace(0.0, pr.T, SAMPLES + 1)[1:]
+    pos = traj.position(ts)  # (M, N, D)
+    worst: tuple[float, str] | None = None
+    deep = False
+    for k, ob in enumerate(pr.obstacles):
+        gap = ob.distance(pos) - ob.radius  # (M, N)
+        m, i = (int(x) for x in np.unravel_index(int(np.argmin(gap)), gap.shape))
+        if gap[m, i] < 0:
+            deep = deep or bool(gap[m, i] < -0.5 * ob.radius)
+            worst = worst or (float(gap[m, i]), f"vehicle {i} would enter zone {k} at +{ts[m]:.3g} s")
+    if pr.n_vehicles > 1:
+        q = pos if pr.ellipsoid is None else pos / np.asarray(pr.ellipsoid)
+        d, i, j, m = closest(q)
+        if d < pr.eps and worst is None:
+            worst = (d, f"vehicles {i} and {j} would come {d:.3g} apart at +{ts[m]:.3g} s")
+    return None if worst is None else (worst[1], deep)
+
+
+def closest(q: Array) -> tuple[float, int, int, int]:
+    """The closest pair over samples q (M, N, D): (distance, i, j, sample)."""
+    m_count, n, _ = q.shape
+    if n <= 64:
+        d2 = np.sum((q[:, :, None, :] - q[:, None, :, :]) ** 2, axis=-1)
+        iu = np.triu_indices(n, 1)
+        flat = d2[:, iu[0], iu[1]]
+        m, k = (int(x) for x in np.unravel_index(int(np.argmin(flat)), flat.shape))
+        return float(np.sqrt(flat[m, k])), int(iu[0][k]), int(iu[1][k]), m
+    best: tuple[float, int, int, int] = (np.inf, -1, -1, -1)
+    for m in range(m_count):
+        dist, idx = cKDTree(q[m]).query(q[m], k=2)
+        i = int(np.argmin(dist[:, 1]))
+        if dist[i, 1] < best[0]:
+            j = int(idx[i, 1])
+            best = (float(dist[i, 1]), min(i, j), max(i, j), m)
+    return best

@@ -1,0 +1,98 @@
+"""Fast replans (issue 17's latency): sampled screens, the warm start's one-QP repair, stalled solves, brakes."""
+
+import numpy as np
+import pytest
+
+import frpqp
+from frpqp.errors import InfeasibleError
+from frpqp.hybrid.sampled import closest, sampled_breach
+from tests.test_replan import _check_certified
+
+T_REPLAN = 10.0
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return frpqp.solve_problem(frpqp.paper.problem("line", "diamond"))
+
+
+def _measured(plan, t, shift):
+    return frpqp.Configuration(plan.position(t) + shift, plan.velocity(t), plan.acceleration(t))
+
+
+def test_closest_pair_matches_brute_force():
+    rng = np.random.default_rng(0)
+    for n in (5, 80):  # dense and k-d tree
+        q = rng.uniform(0, 10, size=(7, n, 3))
+        d, i, j, m = closest(q)
+        dist = np.linalg.norm(q[:, :, None] - q[:, None], axis=-1)
+        dist[:, np.arange(n), np.arange(n)] = np.inf
+        assert d == pytest.approx(dist.min(), rel=1e-12)
+        assert i < j and dist[m, i, j] == pytest.approx(d, rel=1e-12)
+
+
+def test_sampled_breach_finds_a_zone_on_the_path_and_nothing_on_a_certified_plan(plan):
+    assert sampled_breach(plan) is None  # certified: no sample can break a bound
+    zone = frpqp.Cylinder(plan.position(0.5 * plan.T)[3], 2.0)
+    problem = frpqp.Problem(**{**plan.problem.__dict__, "obstacles": (zone,)})
+    hit = sampled_breach(frpqp.trajectory.Trajectory(problem, plan.coef))
+    assert hit is not None and "vehicle 3 would enter zone 0" in hit[0] and hit[1]  # through its center: deep
+    # and the exact certificate agrees that it breaks
+    assert not frpqp.certify(frpqp.trajectory.Trajectory(problem, plan.coef)).holds
+
+
+def test_a_measured_state_off_plan_is_repaired_by_one_qp(plan):
+    # UAV1 pushed 0.1 m towards vehicle 1: the rest of the plan (which keeps eps with no margin) breaks
+    shift = np.zeros((4, 2))
+    d = plan.position(T_REPLAN)[1] - plan.position(T_REPLAN)[0]
+    shift[0] = 0.1 * d / np.linalg.norm(d)
+    state = _measured(plan, T_REPLAN, shift)
+    r = frpqp.replan(plan, T_REPLAN, state)
+    assert r.status == "replanned"
+    assert r.solution.iterations == 1  # the warm start's first QP, certified, is the answer
+    assert r.solution.history[-1].certified
+    _check_certified(r.solution, state, plan.problem.final)
+    # within the solve's tolerance of the fully converged answer from the same start
+    full = frpqp.solve_problem(r.solution.problem, warm_start=r.solution, tol=1e-9)
+    assert r.cost <= full.cost * (1 + 1e-2)
+
+
+def test_a_solve_that_stops_moving_is_given_up(plan):
+    # vehicles 0 and 1 a hair over eps apart and closing: with K = 4 over the time left no plan turns
+    # them apart in time, and the QPs return the same iterate as the penalty rises; the replan gives
+    # the solve up there (not at the deadline, not after max_iter QPs) and says so. Here not even a
+    # brake certifies, so it raises.
+    t = T_REPLAN
+    p, v, a = plan.position(t), plan.velocity(t), plan.acceleration(t)
+    u = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
+    p, v = p.copy(), v.copy()
+    p[0] = p[1] - (plan.problem.eps + 0.05) * u
+    v[0] = v[1] + 0.1 * u
+    state = frpqp.Configuration(p, v, np.zeros_like(a))
+    seen = []
+    with pytest.raises(InfeasibleError, match="stalled") as err:
+        frpqp.replan(plan, t, state, deadline=60.0)
+    assert err.value.kind == "fallback"
+    # the same problem without the replan's watch: max_iter QPs, no certified plan either
+    problem = frpqp.Problem(**{**plan.problem.__dict__, "initial": state, "T": plan.T - t})
+    with pytest.raises(InfeasibleError):
+        frpqp.solve_problem(problem, max_iter=12, callback=lambda i, traj: seen.append(i))
+    assert len(seen) >= 12
+
+
+def test_a_braking_group_waits_for_rest_before_its_rate_replans(plan):
+    # a brake and hold is certified for good: the rate replans wait until it has ended (from a state
+    # still braking, a pair closing at eps often admits no plan but the brake itself)
+    from frpqp.hybrid import inflight
+    from frpqp.hybrid.replan import brake
+
+    stop = brake(plan.tail(T_REPLAN).problem, a_ref=0.5)
+    assert stop is not None and stop.T > 0.2
+    flight = inflight._Flight([plan], (), True, None, 2.0, None, ["leg 0"], {}, "measured")
+    flight.ref, flight.t0, flight.braking, flight.on_mission = stop, 0.0, True, False
+    p, v, _ = flight.reference(0.1 * stop.T, 4, plan.position(0.0))
+    flight.step(0, 0.1 * stop.T, p, v, True)
+    assert flight.replans == []
+    p, v, _ = flight.reference(stop.T + 0.1, 4, p)
+    flight.step(1, stop.T + 0.1, p, v, True)
+    assert [r.trigger for r in flight.replans] == ["rate"]
