@@ -24,11 +24,11 @@ __all__ = ["solve", "solve_problem", "certify"]
 def solve_problem(
     problem: Problem,
     *,
-    backend: str | tuple[str, ...] = "auto",
-    tol: float = 1e-4,
-    max_iter: int = 100,
+    backend: str | tuple[str, ...] = SolverOptions.backend,
+    tol: float = SolverOptions.tol,
+    max_iter: int = SolverOptions.max_iter,
     assign: bool = False,
-    method: str = "auto",
+    method: str = SolverOptions.method,
     callback: Callable[[int, Any], object] | None = None,
     warm_start: Trajectory | None = None,
 ) -> Solution:
@@ -82,14 +82,7 @@ def solve_problem(
                 f"got {warm_start.coef.shape}"
             )
         start = warm_start.coef
-    options = SCPOptions(
-        backend=solver.backend,
-        tol=solver.tol,
-        max_iter=solver.max_iter,
-        method=solver.method,
-        callback=callback,
-        start=start,
-    )
+    options = SCPOptions(solver, callback=callback, start=start)
     if not assign:
         return run_scp(problem, options)
     assigned, perm = assign_goals(problem)
@@ -111,11 +104,11 @@ def solve(
     samples: int | None = None,
     ellipsoid: Any = None,
     obstacles: Any = None,
-    backend: str | tuple[str, ...] = "auto",
-    tol: float = 1e-4,
-    max_iter: int = 100,
+    backend: str | tuple[str, ...] = SolverOptions.backend,
+    tol: float = SolverOptions.tol,
+    max_iter: int = SolverOptions.max_iter,
     assign: bool = False,
-    method: str = "auto",
+    method: str = SolverOptions.method,
     callback: Callable[[int, Any], object] | None = None,
 ) -> Solution:
     """Plan certified minimum-energy trajectories from one group configuration to another.

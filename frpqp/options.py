@@ -16,6 +16,9 @@ from .numbers import integer, number
 
 __all__ = ["SolverOptions"]
 
+#: The keywords a :class:`SolverOptions` is made of, as :func:`frpqp.solve` takes them.
+FIELDS = ("backend", "tol", "max_iter", "method")
+
 
 @dataclass(frozen=True)
 class SolverOptions:
@@ -53,3 +56,19 @@ class SolverOptions:
             raise InputError(f"tol: expected a relative tolerance in (0, 1), got {tol}")
         object.__setattr__(self, "max_iter", max_iter)
         object.__setattr__(self, "tol", tol)
+
+    @classmethod
+    def take(cls, keywords: dict[str, Any]) -> SolverOptions:
+        """The options among ``keywords`` (a dict of :func:`frpqp.solve`'s keywords), removed from it.
+
+        Parameters
+        ----------
+        keywords : dict
+            Keywords of a solve; ``backend``, ``tol``, ``max_iter`` and ``method`` are popped
+            from it (the others stay), the missing ones take their defaults.
+        """
+        return cls(**{name: keywords.pop(name) for name in FIELDS if name in keywords})
+
+    def keywords(self) -> dict[str, Any]:
+        """The four options as keywords of :func:`frpqp.solve` and :func:`frpqp.solve_problem`."""
+        return {name: getattr(self, name) for name in FIELDS}

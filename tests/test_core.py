@@ -65,14 +65,19 @@ def test_cost_is_eq7_by_quadrature(paper_solutions):
     assert sol.cost == pytest.approx(total, rel=1e-9)
 
 
-def test_cost_never_rises_once_feasible():
+def test_cost_never_rises_once_feasible(monkeypatch):
     """Once an iterate is feasible for the QP's rows, the next QP does not raise the cost.
 
     The rows ask eps (1 + margin) and regions shrunk by the same margin, so "feasible"
     here means the certified minimum separation and region excess clear that margin.
     """
+    from frpqp.options import SolverOptions
     from frpqp.plan.rows import MARGIN as _MARGIN
 
+    # A negative tol never counts an iterate settled: all max_iter QPs run, so that many
+    # feasible iterates are followed by another QP. SolverOptions refuses tol outside (0, 1):
+    # the test runs past that check, on purpose.
+    monkeypatch.setattr(SolverOptions, "__post_init__", lambda self: None)
     compared = 0
     for a, b in paper.reconfigurations():
         seen: list[tuple[float, bool]] = []
@@ -83,8 +88,6 @@ def test_cost_never_rises_once_feasible():
             inside = cert.region_violation <= -_MARGIN * float(np.min(box.upper - box.lower))
             seen.append((traj.cost, cert.min_separation >= paper.eps * (1 + _MARGIN) and inside))
 
-        # A negative tol never counts an iterate settled: all max_iter QPs run, so that many
-        # feasible iterates are followed by another QP (the public API takes tol in (0, 1)).
         run_scp(paper.problem(a, b), SCPOptions(tol=-1.0, max_iter=8, callback=record))
         for (before, feasible), (after, _) in zip(seen, seen[1:], strict=False):
             if feasible:  # the previous iterate lies in the next QP's feasible set

@@ -10,6 +10,7 @@ from contextlib import contextmanager
 from typing import Any, NoReturn
 
 from ..errors import InfeasibleError, InputError
+from ..options import SolverOptions
 
 EXIT_OK = 0
 EXIT_INFEASIBLE = 1
@@ -168,14 +169,22 @@ def option_blocks() -> dict[str, argparse.ArgumentParser]:
     solver = argparse.ArgumentParser(add_help=False)
     solver.add_argument(
         "--backend",
-        default="auto",
+        default=SolverOptions.backend,
         help="QP backend, or a comma-separated list tried in order (default auto; "
         "auto: daqp for formation-size problems, clarabel beyond)",
     )
     solver.add_argument(
-        "--tol", type=_num("positive"), default=1e-4, help="relative cost decrease that stops (default 1e-4)"
+        "--tol",
+        type=_num("positive"),
+        default=SolverOptions.tol,
+        help=f"relative cost decrease that stops (default {SolverOptions.tol:g})",
     )
-    solver.add_argument("--max-iter", type=_num("count", 1), default=100, help="QPs at most (default 100)")
+    solver.add_argument(
+        "--max-iter",
+        type=_num("count", 1),
+        default=SolverOptions.max_iter,
+        help=f"QPs at most (default {SolverOptions.max_iter})",
+    )
     cluster = argparse.ArgumentParser(add_help=False)
     cluster.add_argument(
         "--scheduler",

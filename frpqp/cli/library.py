@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from ..errors import InputError
+from ..options import SolverOptions
 from ._common import EXIT_OK, _backend, _fmt, _note, _num, _number_list, _one_line, _pairs, _progress, _stdout_to_stderr
 
 
@@ -26,9 +27,7 @@ def _cmd_library_build(args: argparse.Namespace) -> int:
             a_max=args.a_max,
             v_max=args.v_max,
             center=args.center,
-            backend=_one_backend(args.backend),
-            tol=args.tol,
-            max_iter=args.max_iter,
+            **_solver(args),
             executor=ex,
             workers=1 if ex is None else None,
             progress=_progress(args),
@@ -39,6 +38,12 @@ def _cmd_library_build(args: argparse.Namespace) -> int:
     for (a, b), why in lib.failures.items():
         _note(f"  infeasible {a} -> {b}: {_one_line(why)}")
     return EXIT_OK
+
+
+def _solver(args: argparse.Namespace) -> dict[str, Any]:
+    """``--backend`` (one name), ``--tol`` and ``--max-iter`` as a library build's keywords, checked here."""
+    solver = SolverOptions(backend=_one_backend(args.backend), tol=args.tol, max_iter=args.max_iter)
+    return {"backend": solver.backend, "tol": solver.tol, "max_iter": solver.max_iter}
 
 
 def _one_backend(value: str) -> str:

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from ..errors import InputError
+from ..options import SolverOptions
 from ._common import EXIT_OK, _backend, _fmt, _note, _num, _stdout_to_stderr
 
 
@@ -25,13 +26,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     # No total: a solve stops after a few QPs, far below max_iter.
     with _stdout_to_stderr(), tqdm(desc="SCP iterations", unit="QP", disable=True if args.no_progress else None) as bar:
         sol = solve_problem(
-            problem,
-            backend=_backend(args.backend),
-            tol=args.tol,
-            max_iter=args.max_iter,
-            assign=args.assign,
-            method=args.method,
-            callback=lambda it, traj: bar.update(),
+            problem, **_solver(args).keywords(), assign=args.assign, callback=lambda it, traj: bar.update()
         )
     return _write_solution(args, sol)
 
@@ -51,6 +46,7 @@ def _solve_min_time(args: argparse.Namespace, problem: Any) -> int:
         for f in dataclasses.fields(problem)
         if f.name not in ("initial", "final", "T", "eps", "v_max", "a_max")
     }
+    solver = _solver(args).keywords()
     with _stdout_to_stderr():
         sol = solve_min_time(
             problem.initial,
@@ -59,15 +55,17 @@ def _solve_min_time(args: argparse.Namespace, problem: Any) -> int:
             v_max=problem.v_max,
             a_max=problem.a_max,
             rtol=args.rtol,
-            backend=_backend(args.backend),
-            tol=args.tol,
-            max_iter=args.max_iter,
-            method=args.method,
+            **solver,
             **rest,
         )
     if not args.quiet:
         _note(f"minimum time T = {sol.T:.6g} s (within {args.rtol:g} relative)")
     return _write_solution(args, sol)
+
+
+def _solver(args: argparse.Namespace) -> SolverOptions:
+    """The solver options of ``--backend``, ``--tol``, ``--max-iter`` and ``--method``, checked here."""
+    return SolverOptions(backend=_backend(args.backend), tol=args.tol, max_iter=args.max_iter, method=args.method)
 
 
 def _write_solution(args: argparse.Namespace, sol: Any) -> int:
@@ -124,7 +122,7 @@ def add_parser(verbs: Any, parents: dict[str, argparse.ArgumentParser]) -> None:
     s.add_argument(
         "--method",
         choices=("auto", "central", "split", "consensus"),
-        default="auto",
+        default=SolverOptions.method,
         help="one central QP, one QP per vehicle, the central QP by consensus ADMM, or auto "
         "(central for formations, consensus beyond)",
     )

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 from ..api import solve
 from ..errors import InfeasibleError, InputError
 from ..numbers import positive_scalar
+from ..options import SolverOptions
 from ..plan.certificate import certify
 from ..problem import Configuration
 from ..solution import Solution
@@ -84,20 +85,21 @@ def solve_min_time(
     rtol = positive_scalar(rtol, "rtol")
     if not rtol < 1:
         raise InputError(f"rtol: expected a relative tolerance in (0, 1), got {rtol}")
+    solver = SolverOptions.take(solve_keywords).keywords()  # refused once, before any solve
     start = Configuration.coerce(initial, "initial")
     goal = Configuration.coerce(final, "final")
     _check_ends(start, goal, v_max, a_max)
 
     def attempt(T: float) -> Solution | None:
         try:
-            return solve(start, goal, T=T, eps=eps, v_max=v_max, a_max=a_max, **solve_keywords)
+            return solve(start, goal, T=T, eps=eps, v_max=v_max, a_max=a_max, **solver, **solve_keywords)
         except InfeasibleError:
             return None
 
     lo = _lower_bound(start, goal, v_max, a_max)
     T0 = _first_guess(start, goal, v_max, a_max)
     if _at_rest(start, goal):
-        free = solve(start, goal, T=T0, eps=eps, **solve_keywords)  # the limits left out
+        free = solve(start, goal, T=T0, eps=eps, **solver, **solve_keywords)  # the limits left out
         tau = time_scale(free, v_max, a_max)
         best = attempt(T0 / tau) or _scaled(free, tau, v_max, a_max)
     else:
