@@ -1,4 +1,4 @@
-"""frpqp/options.py: backend, tol, max_iter and method defined and checked once, in SolverOptions.
+"""frpqp/options.py and frpqp/plan/options.py: backend, tol, max_iter and method defined and checked once.
 
 Every entry that takes them (``solve``, ``solve_problem``, ``solve_min_time``, ``build_library``,
 :class:`~frpqp.plan.scp.SCPOptions`, the command line) has SolverOptions' defaults and refuses a
@@ -20,7 +20,8 @@ from frpqp.hybrid import mintime
 from frpqp.hybrid.library import build_library
 from frpqp.io import dump_problem
 from frpqp.options import FIELDS, SolverOptions
-from frpqp.plan.scp import SCPOptions
+from frpqp.plan.options import SCPOptions
+from frpqp.plan.scp import SCPOptions as ReadByTheLoop
 
 BAD = [
     (dict(tol=2.0), r"tol: expected a relative tolerance in \(0, 1\), got 2.0"),
@@ -58,6 +59,7 @@ def test_scp_options_hold_one_solver_options():
     assert mixed.solver == SolverOptions(backend="osqp", tol=1e-6, max_iter=3, method="split")
     assert SCPOptions(method="central").solver == SolverOptions(method="central")
     assert SCPOptions().solver == SolverOptions()
+    assert ReadByTheLoop is SCPOptions  # where run_scp's callers import it from
     with pytest.raises(TypeError, match="solver: expected a frpqp.options.SolverOptions, got dict"):
         SCPOptions({"tol": 1e-3})  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="unexpected keyword"):

@@ -1,52 +1,13 @@
-"""Swarm scale: culling never hides a pair, lazy rows, split QPs, goal assignment, the protocol generator."""
+"""Swarm scale: lazy rows, split QPs, goal assignment, the protocol generator (culling: tests/test_culling.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 import frpqp
 from frpqp.instances import protocol_problem, random_transition
-from frpqp.plan.certificate import certify as certify_every_pair
-from frpqp.plan.certificate import pair_minima
-from frpqp.plan.culling import all_pairs, near_pairs, swept_boxes
 from frpqp.plan.scp import SCPOptions, run_scp
-from frpqp.trajectory import Trajectory
-
-
-@settings(max_examples=25, deadline=None)
-@given(
-    seed=st.integers(0, 2**31 - 1),
-    n=st.integers(2, 40),
-    K=st.integers(4, 8),
-    radius=st.floats(0.05, 3.0),
-    windows=st.integers(1, 24),
-)
-def test_culling_is_conservative(seed, n, K, radius, windows):
-    """Every pair that comes within the radius (exact minimum) is among the near pairs."""
-    rng = np.random.default_rng(seed)
-    p0, pT = rng.uniform(0, 6, size=(2, n, 3))
-    traj = Trajectory(frpqp.Problem(p0, pT, T=10.0, eps=1e-9, K=K), rng.normal(scale=0.1, size=(n, 3, K + 1)))
-    lo, hi = swept_boxes(traj.series[0], windows)
-    t = np.linspace(0, 10, 401)
-    w = np.minimum((t / 10 * windows).astype(int), windows - 1)
-    p = traj.position(t)
-    assert np.all(p >= lo[:, w].transpose(1, 0, 2) - 1e-9) and np.all(p <= hi[:, w].transpose(1, 0, 2) + 1e-9)
-    near = {tuple(x) for x in near_pairs(lo, hi, radius)}
-    iu, ju = np.triu_indices(n, 1)
-    dist, _, _ = pair_minima(traj.series[0], np.stack([iu, ju], 1))
-    assert {(int(i), int(j)) for i, j, d in zip(iu, ju, dist, strict=True) if d < radius} <= near
-
-
-def test_certificate_over_culled_pairs_equals_all_pairs():
-    sol = frpqp.solve(*random_transition(80, 5.0, seed=3), T=10, eps=0.35, K=6, assign=True)
-    cert = frpqp.certify(sol)  # culled pairs proven by their boxes
-    full = certify_every_pair(sol, all_pairs(sol.n_vehicles))  # every one of the 3160 pairs, exactly
-    assert cert.holds and full.holds
-    assert cert.min_separation == pytest.approx(full.min_separation, rel=1e-12)
-    assert cert.pair == full.pair
 
 
 def test_only_near_pairs_get_rows():
