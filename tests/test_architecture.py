@@ -199,3 +199,52 @@ def test_array_is_defined_once():
         if path.name != "arrays.py" and re.search(r"^Array\s*[:=]", path.read_text(encoding="utf-8"), re.M)
     ]
     assert not again, f"Array defined again in {again}; import it from frpqp.arrays"
+
+
+TESTS = PACKAGE.parent / "tests"
+_TESTED = re.compile(r"(frpqp/(?:\w+/)*)?(\w+\.py)")
+
+
+def _tested_modules() -> dict[str, str]:
+    """Module paths (frpqp/plan/x.py) named in the docstrings of tests/test_*.py, and the file that names each.
+
+    A bare file name counts in the folder of the last path before it ("frpqp/qp/osqp_.py, daqp_.py").
+    """
+    out: dict[str, str] = {}
+    for path in sorted(TESTS.glob("test_*.py")):
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+        folder = ""
+        for match in _TESTED.finditer(doc):
+            folder = match.group(1) or folder
+            if folder:
+                out.setdefault(folder + match.group(2), path.name)
+    return out
+
+
+def _needs_tests(path: Path) -> bool:
+    """Every module of plan/ and qp/, but a package's __init__.py that defines nothing."""
+    if path.name != "__init__.py":
+        return True
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return any(isinstance(n, (ast.FunctionDef, ast.ClassDef)) for n in tree.body)
+
+
+@pytest.mark.parametrize(
+    "module",
+    sorted(
+        str(p.relative_to(PACKAGE.parent))
+        for layer in ("plan", "qp")
+        for p in (PACKAGE / layer).rglob("*.py")
+        if _needs_tests(p)
+    ),
+)
+def test_every_module_of_plan_and_qp_has_its_test_file(module):
+    """A reader of frpqp/plan/x.py finds its tests by the path: the docstring of a tests/test_*.py names it."""
+    assert module in _tested_modules(), (
+        f"{module}: no test file; write tests/test_<name>.py whose docstring starts with '{module}: ...'"
+    )
+
+
+def test_the_test_files_name_modules_that_exist():
+    missing = [f"{name} ({where})" for name, where in _tested_modules().items() if not (PACKAGE.parent / name).exists()]
+    assert not missing, "test docstrings name modules that do not exist: " + ", ".join(missing)

@@ -1,4 +1,4 @@
-"""Goal assignment beyond the dense sizes: sparse candidates, column generation, a dual bound.
+"""frpqp/plan/assignment.py: goal assignment, dense and sparse (candidates, column generation, a dual bound).
 
 Every sparse answer is compared with scipy's dense ``linear_sum_assignment`` on the same
 points, and its lower bound is checked to be below the dense optimum (a feasible dual).
@@ -91,3 +91,22 @@ def test_show_shape_bad_arguments():
         show_shape("grid", 10, spacing=0)
     with pytest.raises(frpqp.InputError, match="n:"):
         show_shape("grid", 0)
+
+
+def test_assign_goals_permutes_the_final_configuration_to_the_best_permutation():
+    """Five vehicles: every one of the 120 permutations tried, the problem's final slots permuted with v and a."""
+    import itertools
+
+    from frpqp.plan.assignment import assign_goals
+
+    rng = np.random.default_rng(9)
+    start, goal = rng.uniform(0, 10, (5, 2)), rng.uniform(0, 10, (5, 2))
+    vel, acc = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
+    problem = frpqp.Problem(start, frpqp.Configuration(goal, vel, acc), T=10.0, eps=0.1)
+    assigned, perm = assign_goals(problem)
+    costs = {p: float(np.sum((start - goal[list(p)]) ** 2)) for p in itertools.permutations(range(5))}
+    assert float(np.sum((start - goal[perm]) ** 2)) == pytest.approx(min(costs.values()), rel=1e-12)
+    np.testing.assert_array_equal(assigned.final.p, goal[perm])
+    np.testing.assert_array_equal(assigned.final.v, vel[perm])
+    np.testing.assert_array_equal(assigned.final.a, acc[perm])
+    np.testing.assert_array_equal(assigned.initial.p, start)

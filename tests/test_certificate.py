@@ -1,4 +1,4 @@
-"""The continuous-time certificate against dense sampling (hypothesis)."""
+"""frpqp/plan/certificate.py: the continuous-time certificate against dense sampling (hypothesis)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The consensus step: its fixed point is the central QP's optimum, and its sweep keeps every row."""
+"""frpqp/plan/consensus.py: its fixed point is the central QP's optimum, and its sweep keeps every row."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,7 @@
-"""Ellipsoidal separation and keep-out obstacles: certified in continuous time, solved, refused, stored.
+"""frpqp/plan/geometry.py and what it serves: ellipsoidal separation and keep-out obstacles, certified, solved, stored.
 
-The certificates are checked against an independent dense check: ``position(t)`` on a fine grid,
+The geometry's arrays are checked against positions evaluated by frpqp.Trajectory (the end of
+the file); the certificates against an independent dense check: ``position(t)`` on a fine grid,
 then ``scipy.optimize.minimize_scalar`` from every grid minimum. The certificate's minimum must
 agree within 1e-7 relative and never exceed the true one.
 """
@@ -640,3 +641,90 @@ def test_culling_works_in_the_ellipsoid_norm() -> None:
     cert = certify(scaled)
     assert cert.min_separation == pytest.approx(float(dist.min()), rel=1e-12)
     assert cert.pair == (int(iu[dist.argmin()]), int(ju[dist.argmin()]))
+
+
+# ---- frpqp/plan/geometry.py itself ----------------------------------------------------------------
+
+
+def _geo_problem(ellipsoid=None, obstacles=()):
+    rng = np.random.default_rng(5)
+    start, goal = rng.uniform(-6, 6, size=(2, 4, 3))
+    return Problem(start, goal, T=8.0, eps=0.5, K=6, ellipsoid=ellipsoid, obstacles=list(obstacles))
+
+
+def _random_traj(problem, seed=0):
+    rng = np.random.default_rng(seed)
+    return Trajectory(problem, rng.normal(scale=0.2, size=(problem.n_vehicles, problem.dim, problem.K + 1)))
+
+
+def test_geometry_is_computed_once_per_problem() -> None:
+    from frpqp.plan.geometry import geometry
+
+    plain_a, plain_b = _geo_problem(), Problem(np.eye(2, 3) * 5, -np.eye(2, 3) * 5, T=1.0, eps=1.0)
+    assert geometry(plain_a) is geometry(plain_b)  # one shared geometry for the sphere without obstacles
+    assert geometry(plain_a).inv_scale is None and geometry(plain_a).n_obstacles == 0
+    pr = _geo_problem(ellipsoid=(1.0, 2.0, 4.0), obstacles=[Sphere([21.0, 2.0, 3.0], 1.5), Cylinder([24.0, 5.0], 2.0)])
+    g = geometry(pr)
+    assert geometry(pr) is g
+    assert np.array_equal(g.inv_scale, [1.0, 0.5, 0.25]) and not g.inv_scale.flags.writeable
+    assert np.array_equal(g.mask, [[1, 1, 1], [1, 1, 0]]) and np.array_equal(g.center, [[21, 2, 3], [24, 5, 0]])
+    assert np.array_equal(g.radius, [1.5, 2.0]) and g.n_obstacles == 2
+
+
+def test_scaled_series_is_the_position_over_the_ellipsoid() -> None:
+    from numpy.polynomial import legendre
+
+    from frpqp.plan.geometry import scaled_series
+
+    scales = np.array([1.0, 2.0, 0.5])
+    pr = _geo_problem(ellipsoid=tuple(scales))
+    traj = _random_traj(pr)
+    t = np.linspace(0, pr.T, 97)
+    got = legendre.legval(2 * t / pr.T - 1, np.moveaxis(scaled_series(pr, traj.series[0]), -1, 0))  # (N, D, M)
+    assert np.allclose(np.moveaxis(got, -1, 0), traj.position(t) / scales, rtol=1e-12, atol=1e-12)
+    plain = _geo_problem()
+    assert scaled_series(plain, traj.series[0]) is traj.series[0]
+
+
+def test_obstacle_differences_are_the_masked_offsets() -> None:
+    from numpy.polynomial import legendre
+
+    from frpqp.plan.geometry import obstacle_differences
+
+    obstacles = [Sphere([21.0, 2.0, 3.0], 1.5), Cylinder([24.0, 5.0], 2.0), Sphere([-21.0, 0.0, 2.0], 0.5)]
+    pr = _geo_problem(obstacles=obstacles)
+    traj = _random_traj(pr, seed=1)
+    pos = traj.series[0]
+    mono = np.apply_along_axis(legendre.leg2poly, -1, pos)
+    t = np.linspace(0, pr.T, 41)
+    x = 2 * t / pr.T - 1
+    p = traj.position(t)  # (T, N, D)
+    mask = np.array([[1, 1, 1], [1, 1, 0], [1, 1, 1]], dtype=float)
+    center = np.array([[21.0, 2.0, 3.0], [24.0, 5.0, 0.0], [-21.0, 0.0, 2.0]])
+    for vehicles in (None, np.array([3, 1])):
+        diff = obstacle_differences(pr, mono, vehicles)
+        who = np.arange(4) if vehicles is None else vehicles
+        assert diff.shape == (len(who) * 3, 3, pos.shape[-1])
+        values = np.polynomial.polynomial.polyval(x, np.moveaxis(diff, -1, 0))  # (Q, D, T)
+        for r, i in enumerate(who):
+            for k in range(3):
+                want = mask[k] * (p[:, i] - center[k])
+                assert np.allclose(values[r * 3 + k].T, want, atol=1e-9)
+
+
+def test_obstacle_normals() -> None:
+    from frpqp.plan.geometry import obstacle_normals
+
+    mask = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]])
+    d = np.array([[3.0, 0.0, 4.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    radius = np.array([1.0, 2.0, 1.0, 1.0])
+    chord = np.array([[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    right = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0], [1.0, 0.0, 0.0]])
+    n = obstacle_normals(d, radius, chord, right, mask, 1e-12)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+    assert np.allclose(n[0], [0.6, 0.0, 0.8])  # outside: radial
+    # Inside: the offset across the chord (unit, orthogonal to the chord, on the offset's side).
+    u = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
+    assert abs(n[1] @ u) < 1e-12 and n[1] @ d[1] > 0 and np.allclose(n[1], [0.5**0.5, -(0.5**0.5), 0.0])
+    assert np.allclose(n[2], [0.0, 0.0, 1.0])  # through the center: the vehicle's right
+    assert np.allclose(n[3], [0.0, 1.0, 0.0])  # no right in the obstacle's axes: its first axis

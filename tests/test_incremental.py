@@ -1,4 +1,4 @@
-"""Incremental screens and certificates: the same answers as culling every pair anew, with fewer cullings."""
+"""frpqp/plan/incremental.py: screens and certificates as culling every pair anew gives, with fewer cullings."""
 
 import dataclasses
 

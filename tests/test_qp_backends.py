@@ -1,4 +1,4 @@
-"""The QP backends (frpqp/qp/osqp_.py, clarabel_.py, daqp_.py, generic.py) behind frpqp/qp/base.py.
+"""The QP backends (frpqp/qp/osqp_.py, clarabel_.py, daqp_.py, generic.py) behind frpqp/qp/base.py, made by __init__.py.
 
 Each backend's answer is checked against the optimality (KKT) conditions of the QP, computed
 here with numpy alone: feasibility, a multiplier for the rows at their bounds that cancels the

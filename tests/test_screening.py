@@ -1,4 +1,4 @@
-"""The grid screen's dips, and the QP backends' cheap CSC copies."""
+"""frpqp/plan/screening.py: the grid screen's dips, and the QP backends' cheap CSC copies."""
 
 from __future__ import annotations
 
