@@ -4,7 +4,7 @@ For each N: a page of N drones flying from a sphere to a star-shaped "logo"
 (:func:`frpqp.instances.shapes.show_shape`, 1 m apart), the unconstrained minimum-energy
 trajectories of that transition (the frame cost does not depend on the certificate;
 ``--solution DOC`` plays a solution document instead). The page is opened in Debian's
-Chromium (headless, software rendering, 1280 x 800, the flags of tests/test_viewer.py),
+Chromium (headless, software rendering, 1280 x 800, the flags of scripts/browser.py, as tests/test_viewer.py),
 played, and the frames it draws in ``--seconds`` of wall time are counted with the
 page's own hook (``window.frpqpViewer.state().frames``). Prints one row per N and
 writes ``benchmarks/results/bench_viewer.json``.
@@ -15,10 +15,12 @@ writes ``benchmarks/results/bench_viewer.json``.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 from typing import Any
 
@@ -29,16 +31,19 @@ import frpqp
 from frpqp.instances.shapes import show_shape
 from frpqp.viz.html import to_html
 
-ARGS = [
-    "--no-sandbox",
-    "--headless=new",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-]
+
+def _browser() -> types.ModuleType:
+    """scripts/browser.py, loaded by its path: the one home of the browser's path and flags."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / "browser.py"
+    spec = importlib.util.spec_from_file_location("frpqp_scripts_browser", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_BROWSER = _browser()
+CHROMIUM, INSTALL, ARGS = _BROWSER.CHROMIUM, _BROWSER.INSTALL, _BROWSER.ARGS
 
 
 def transition(n: int) -> Any:
@@ -87,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
         try:
             cases: list[tuple[int, Any]] = []
             if args.solution:

@@ -15,7 +15,10 @@ command lines (``benchmarks/bench_textbook.py``, ``benchmarks/bench_corpus.py --
 and write benchmarks/results/textbook.json and benchmarks/results/corpus.json. Every script
 runs under a hard wall-clock limit (SCRIPT_LIMIT: its whole process group is killed, recorded
 as exit "timeout"). RESULTS.md is rendered from those files; a subset run (``--only``) keeps
-the other scripts' results.
+the other scripts' results. What a person writes about a section (a quiet re-run, a side-by-side
+timing) goes in benchmarks/notes/<section>.md (``head``, ``paper``, ``swarm``, ``shows``,
+``hybrid``, ``textbook``, ``corpus``, ``replan``): every render puts it, verbatim, at the end of
+its section (``head``: a ``- Label: ...`` line replaces the rendered line of that label).
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results"
 OUT = HERE / "RESULTS.md"
+NOTES = HERE / "notes"  # hand-written notes per section, kept verbatim by every render
 SCRIPTS = [
     "bench_core",
     "bench_hybrid",
@@ -970,7 +974,8 @@ def render(quick: bool | None = None) -> str:
     head = [
         "# Benchmark results",
         "",
-        "Rewritten by `benchmarks/run.py` (`make bench`); do not edit by hand."
+        "Rewritten by `benchmarks/run.py` (`make bench`); do not edit by hand (hand-written notes: "
+        "benchmarks/notes/<section>.md, kept by every render)."
         + (" **This is a --quick run: small sizes only, not the targets' sizes.**" if quick else ""),
         "",
         f"- Command: `{cmd}`",
@@ -990,11 +995,48 @@ def render(quick: bool | None = None) -> str:
             + f"; {sum(v['seconds'] for v in runs['runs'].values()) / 60:.0f} min in all.",
             "",
         ]
-    body = (
-        section_paper() + section_swarm() + section_shows() + section_hybrid() + section_textbook() + section_corpus()
-    )
-    body += section_replan()
+    head = _head_notes(head)
+    sections = {
+        "paper": section_paper,
+        "swarm": section_swarm,
+        "shows": section_shows,
+        "hybrid": section_hybrid,
+        "textbook": section_textbook,
+        "corpus": section_corpus,
+        "replan": section_replan,
+    }
+    body = [line for key, section in sections.items() for line in with_notes(key, section())]
     return "\n".join(head + body).rstrip() + "\n"
+
+
+def _head_notes(head: list[str]) -> list[str]:
+    """The head with benchmarks/notes/head.md: its ``- Label: ...`` lines replace the rendered ones."""
+    path = NOTES / "head.md"
+    if not path.exists():
+        return head
+    out = list(head)
+    for line in path.read_text(encoding="utf-8").strip("\n").splitlines():
+        label = line.split(":", 1)[0] + ":" if line.startswith("- ") and ":" in line else None
+        at = next((k for k, old in enumerate(out) if label and old.startswith(label)), None)
+        if at is None:
+            out.insert(len(out) - 1, line)  # before the head's closing blank line
+        else:
+            out[at] = line
+    return out
+
+
+def with_notes(key: str, lines: list[str]) -> list[str]:
+    """A section's rendered lines, then its hand-written notes (benchmarks/notes/<key>.md), verbatim.
+
+    RESULTS.md is rewritten at every render; what a person adds to a section (how a figure was
+    measured by hand, a side-by-side comparison, a quiet re-run) goes in that section's notes file.
+    """
+    path = NOTES / f"{key}.md"
+    if not path.exists():
+        return lines
+    note = path.read_text(encoding="utf-8").strip("\n").splitlines()
+    body = lines[:-1] if lines and lines[-1] == "" else lines
+    return body + ([""] if body else []) + note + [""]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import html
 import importlib
+import importlib.util
 import json
 import re
 import types
@@ -22,21 +23,19 @@ import pytest
 import frpqp
 from frpqp.viz.html import _legendre_from_monomial, to_html
 
-CHROMIUM = Path("/usr/bin/chromium")
-INSTALL = (
-    "run scripts/install-browser.sh (Debian's chromium at /usr/bin/chromium) and "
-    "`pip install 'playwright>=1.40,<2'` (never `playwright install`)"
-)
-ARGS = [
-    "--no-sandbox",
-    "--headless=new",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-]
+
+def _browser() -> types.ModuleType:
+    """scripts/browser.py, loaded by its path: the one home of the browser's path and flags."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / "browser.py"
+    spec = importlib.util.spec_from_file_location("frpqp_scripts_browser", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_BROWSER = _browser()
+CHROMIUM, INSTALL, ARGS = _BROWSER.CHROMIUM, _BROWSER.INSTALL, _BROWSER.ARGS
 NETWORK = re.compile(r"^(https?|wss?|ftp)://", re.IGNORECASE)
 
 
