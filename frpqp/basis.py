@@ -183,6 +183,13 @@ class Basis:
         return L.legvander(x, self.K + 2)
 
     @cached_property
+    def position_nullspace(self) -> Array:
+        """(K+3, K-3): ``position_coeffs @ nullspace``, the position features of the free coefficients; read-only."""
+        out = self.position_coeffs @ self.nullspace
+        out.setflags(write=False)
+        return out
+
+    @cached_property
     def position_coeffs(self) -> Array:
         """(K+3, K+1): Phi_p in the features of :meth:`position_features`."""
         scaled = self.T**2 * self._int2

@@ -406,15 +406,9 @@ def check_magnitudes(problem: Problem) -> None:
             )
     T = problem.T
     with np.errstate(over="ignore", invalid="ignore"):
-        reach = np.stack(
-            [
-                np.linalg.norm(fin.p - init.p, axis=1),
-                np.linalg.norm(init.v, axis=1) * T,
-                np.linalg.norm(fin.v, axis=1) * T,
-                np.linalg.norm(init.a, axis=1) * T**2,
-                np.linalg.norm(fin.a, axis=1) * T**2,
-            ]
-        ).max(axis=0)
+        # Per vehicle: the largest of ||p(T) - p(0)||, ||v|| T and ||a|| T^2 at either end (one pass).
+        moves = np.stack([fin.p - init.p, init.v * T, fin.v * T, init.a * T**2, fin.a * T**2])  # (5, N, D)
+        reach = np.sqrt(np.einsum("knd,knd->kn", moves, moves)).max(axis=0)
     i = int(np.argmax(reach))
     d = float(reach[i])
     speed, accel = d / T, d / T**2

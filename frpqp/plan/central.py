@@ -81,7 +81,9 @@ class CentralStep:
         self._cost_unit = var.z_scale**2
         cols = np.repeat(np.arange(n_var), np.diff(rows.indptr))
         self._row_scale = rows.row_scale
+        self._u = rows.u / rows.row_scale
         self._factor = sigma[cols] / rows.row_scale[rows.indices]
+        self._rho: float | None = None  # the penalty P and q were last made for
         self._soc = None
         if rows.soc is not None:
             soc = rows.soc
@@ -96,21 +98,27 @@ class CentralStep:
         if self._need_setup:
             self._scale(rows)
         sigma, unit = self._sigma, self._cost_unit
-        P = diagonal_csc(
-            np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free), np.full(n_pairs, rho / pr.eps)])
-            * sigma**2
-            / unit
-        )
-        q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)]) * sigma / unit
+        new_rho = rho != self._rho
+        if new_rho:  # P and q change with the penalty only
+            self._P = diagonal_csc(
+                np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free), np.full(n_pairs, rho / pr.eps)])
+                * sigma**2
+                / unit
+            )
+            self._q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)]) * sigma / unit
+            self._rho = rho
         Ax, l = rows.linearise(z_lin, moving)
-        Ax = Ax * self._factor
-        l, u = l / self._row_scale, rows.u / self._row_scale
+        Ax *= self._factor
+        l /= self._row_scale
         if self._need_setup:
-            self.chain.setup(P, q, rows.matrix(Ax), l, u, self._soc)
+            self.chain.setup(self._P, self._q, rows.matrix(Ax), l, self._u, self._soc)
             self._need_setup = False
             x0 = None
         else:
-            self.chain.update(Ax=Ax, l=l, q=q, Px=P.data)
+            if new_rho:
+                self.chain.update(Ax=Ax, l=l, q=self._q, Px=self._P.data)
+            else:
+                self.chain.update(Ax=Ax, l=l)
             x0 = self._x
         res = self.chain.solve(x0)
         if res.infeasible:

@@ -427,7 +427,7 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     series = traj.series
     mono = tuple(to_monomial(s) for s in series)
     scaled = scaled_series(problem, series[0])
-    mono_s = to_monomial(scaled)
+    mono_s = mono[0] if scaled is series[0] else to_monomial(scaled)
     few = len(pairs) <= _CHUNK
     rows = _rows(traj, mono, mono_s, pairs, few)  # type: ignore[arg-type]
     f = rows.f
@@ -558,15 +558,25 @@ def _obstacle(
 
 def _worst(e: Extrema, lowest: bool, none: Extremum) -> Extremum:
     """The row of ``e`` that attains the quantity's extremum; its bound makes ``value -+ bound`` the guaranteed one."""
-    if not e.value.size or not np.isfinite(e.value).any():
-        return none if not e.value.size else Extremum(float(e.value[0]), none.index, 0.0)
+    if not e.value.size:
+        return none
     k = int(np.argmin(e.value)) if lowest else int(np.argmax(e.value))
     value = float(e.value[k])
-    ok = np.isfinite(e.value)
-    if lowest:
-        bound = value - float(np.min(e.value[ok] - e.bound[ok]))
+    if np.isfinite(value):
+        # No NaN (it would be the arg-extremum) and no row beyond the value: the rows pruned to
+        # +-inf (bound 0) cannot give the guaranteed extremum, so no mask is needed.
+        if lowest:
+            bound = value - float(np.min(e.value - e.bound))
+        else:
+            bound = float(np.max(e.value + e.bound)) - value
     else:
-        bound = float(np.max(e.value[ok] + e.bound[ok])) - value
+        ok = np.isfinite(e.value)
+        if not ok.any():
+            return Extremum(float(e.value[0]), none.index, 0.0)
+        if lowest:
+            bound = value - float(np.min(e.value[ok] - e.bound[ok]))
+        else:
+            bound = float(np.max(e.value[ok] + e.bound[ok])) - value
     idx = e.index[k]
     index = (int(idx[0]), int(idx[1])) if np.ndim(idx) else int(idx)
     return Extremum(value, index, float(e.time[k]), max(bound, float(e.bound[k])))

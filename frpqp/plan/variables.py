@@ -54,7 +54,7 @@ class Variables:
         self.col = np.arange(self.n_z).reshape(N, D, nz)
         self.length_scale = 1.0 + max(float(np.abs(init.p).max()), float(np.abs(fin.p).max()))
         # Positions in the basis's position features: p(s) = X(s) @ (base_feat + psi_feat z).
-        self.psi_feat = b.position_coeffs @ b.nullspace  # (K+3, nz)
+        self.psi_feat = b.position_nullspace  # (K+3, nz)
         feat = np.einsum("jk,ndk->njd", b.position_coeffs, self.c_part)  # (N, K+3, D)
         feat[:, 0] += init.p + 0.5 * problem.T * init.v
         feat[:, 1] += 0.5 * problem.T * init.v

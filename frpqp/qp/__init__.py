@@ -58,6 +58,7 @@ def _installed(module: str) -> bool:
 
 
 _FOUND: set[str] = set()
+_CLASSES: dict[str, type[QPBackend]] = {}  # persistent backend classes, by name, once imported
 
 
 def available_backends() -> list[str]:
@@ -92,8 +93,10 @@ def make_backend(name: str, **settings: object) -> QPBackend:
         module, file, cls = _PERSISTENT[key]
         if not _installed(module):
             raise BackendNotInstalledError(f"backend {name!r} needs the {module} package: pip install {module}")
-        mod = importlib.import_module(f".{file}", __name__)
-        return getattr(mod, cls)(**settings)  # type: ignore[no-any-return]
+        kind = _CLASSES.get(key)
+        if kind is None:  # imported once (an import lookup costs about as much as a small QP)
+            kind = _CLASSES[key] = getattr(importlib.import_module(f".{file}", __name__), cls)
+        return kind(**settings)  # type: ignore[no-any-return]
     if key not in QPSOLVERS_PACKAGES:
         known = ", ".join(sorted(set(_PERSISTENT) | set(QPSOLVERS_PACKAGES)))
         raise BackendError(f"backend: unknown QP solver {name!r}; known: {known}")

@@ -15,8 +15,10 @@ Clarabel certifies in 0.2-0.4 s).
 
 from __future__ import annotations
 
+import scipy.sparse as sp
+
 from ..arrays import Array
-from .base import QPBackend, QPResult
+from .base import QPBackend, QPResult, SOCBlocks
 
 __all__ = ["AutoBackend"]
 
@@ -38,20 +40,46 @@ class AutoBackend(QPBackend):
         """``"auto"`` before the first setup, then the name of the backend it chose."""
         return "auto" if self._inner is None else self._inner.name
 
-    def _setup(self) -> None:
+    def setup(
+        self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array, soc: SOCBlocks | None = None
+    ) -> None:
+        """Choose the backend for this pattern and set it up; its copy of the problem is this one's (no second copy)."""
         from . import make_backend
         from .select import auto_backend
 
-        m, n = self.A.shape
+        if soc is not None:
+            raise ValueError(f"backend {self.name!r} takes no second-order cones")
+        m, n = A.shape
         name = "clarabel" if self.left is not None else auto_backend(n, (m, n))
         self._inner = make_backend(name, **self._settings)
-        self._inner.setup(self.P, self.q, self.A, self.l, self.u)
+        self._inner.setup(P, q, A, l, u)
+        self._share()
+        self._ready = True
         self._checked = None
 
-    def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
-        assert self._inner is not None
+    def _setup(self) -> None:  # setup() is overridden: the inner backend keeps the problem
+        raise NotImplementedError
+
+    def update(
+        self,
+        *,
+        q: Array | None = None,
+        Ax: Array | None = None,
+        l: Array | None = None,
+        u: Array | None = None,
+        Px: Array | None = None,
+    ) -> None:
+        """Replace values in the chosen backend (the one copy of the problem)."""
+        if not self._ready or self._inner is None:
+            raise RuntimeError("QPBackend.update before setup")
         self._inner.update(q=q, Ax=Ax, l=l, u=u, Px=Px)
+        self._share()
         self._checked = None
+
+    def _share(self) -> None:
+        inner = self._inner
+        assert inner is not None
+        self.P, self.q, self.A, self.l, self.u, self.soc = inner.P, inner.q, inner.A, inner.l, inner.u, None
 
     def solve(self, x0: Array | None = None) -> QPResult:
         """Solve with the chosen backend; a failure or an infeasibility is checked by Clarabel first."""
@@ -69,5 +97,6 @@ class AutoBackend(QPBackend):
         second = self._checked.solve()
         if second.ok and second.x is not None:
             self.left, self._inner, self._checked = self._inner.name, self._checked, None  # leave it
+            self._share()
             return second
         return second if second.infeasible else res

@@ -39,14 +39,34 @@ class DAQPBackend(QPBackend):
         m, n = self.A.shape
         if m * n > self.max_dense:  # not a FrpqpError: the SCP's backend chain falls back to the next one
             raise MemoryError(f"the daqp backend is dense and this QP has {m} x {n} constraints; use 'osqp'")
-        self._H = self.P.toarray()
-        self._A = self.A.toarray()
-        self._rows = self.A.indices.copy()
-        self._cols = np.repeat(np.arange(n), np.diff(self.A.indptr))
-        self._prows = self.P.indices.copy()
-        self._pcols = np.repeat(np.arange(n), np.diff(self.P.indptr))
+        # Dense copies filled through flat indices of the stored entries (duplicates summed, as
+        # toarray does), so that an update is one scatter of the new values.
+        self._aflat = self.A.indices.astype(np.int64) * n + np.repeat(np.arange(n), np.diff(self.A.indptr))
+        self._pflat = self.P.indices.astype(np.int64) * n + np.repeat(np.arange(n), np.diff(self.P.indptr))
+        self._adup = np.unique(self._aflat).size < self._aflat.size
+        self._pdup = np.unique(self._pflat).size < self._pflat.size
+        self._A = self._dense(m, n, self._aflat, self._adup, self.A.data)
+        self._H = self._dense(n, n, self._pflat, self._pdup, self.P.data)
         self._sense = np.zeros(m, dtype=np.int32)
         self._bounds()
+
+    @staticmethod
+    def _dense(m: int, n: int, flat: Array, dup: bool, data: Array) -> Array:
+        out = np.zeros(m * n)
+        if dup:
+            np.add.at(out, flat, data)  # repeated entries add up
+        else:
+            out[flat] = data
+        return out.reshape(m, n)
+
+    @classmethod
+    def _refill(cls, dense: Array, flat: Array, dup: bool, data: Array) -> Array:
+        """``dense`` with the pattern's entries replaced by ``data`` (in place when no entry repeats)."""
+        if dup:
+            m, n = dense.shape
+            return cls._dense(m, n, flat, dup, data)
+        dense.reshape(-1)[flat] = data
+        return dense
 
     def _bounds(self) -> None:
         self._lo = np.where(np.isfinite(self.l), self.l, -NO_BOUND)
@@ -54,9 +74,9 @@ class DAQPBackend(QPBackend):
 
     def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         if Ax is not None:
-            self._A[self._rows, self._cols] = self.A.data
+            self._A = self._refill(self._A, self._aflat, self._adup, self.A.data)
         if Px is not None:
-            self._H[self._prows, self._pcols] = self.P.data
+            self._H = self._refill(self._H, self._pflat, self._pdup, self.P.data)
         if l is not None or u is not None:
             self._bounds()
 

@@ -10,7 +10,7 @@ import scipy.sparse as sp
 
 from ..arrays import Array
 from ..errors import BackendError, BackendFallbackWarning, FrpqpError, SolverError
-from . import available_backends, make_backend
+from . import _installed, available_backends, make_backend
 from .base import QPBackend, SOCBlocks
 
 __all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names", "AUTO_MAX_FREE"]
@@ -73,7 +73,7 @@ class BackendChain:
         """Set a new problem up in the current backend (falling back should it fail)."""
         self._setup_current((P, q, A, l, u, soc))
 
-    def update(self, *, q: Array, Ax: Array, l: Array, Px: Array) -> None:
+    def update(self, *, Ax: Array, l: Array, q: Array | None = None, Px: Array | None = None) -> None:
         """Update values in the current backend (falling back should it fail)."""
         try:
             self.backend.update(q=q, Ax=Ax, l=l, Px=Px)
@@ -113,10 +113,9 @@ def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
     from .daqp_ import DAQPBackend
 
     m, n = shape
-    installed = available_backends()
-    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and "daqp" in installed:
+    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and _installed("daqp"):
         return "daqp"
-    return "clarabel" if "clarabel" in installed else "osqp"
+    return "clarabel" if _installed("clarabel") else "osqp"
 
 
 def backend_names(backend: Any) -> tuple[str | QPBackend, ...]:

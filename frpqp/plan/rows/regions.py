@@ -30,9 +30,19 @@ class RegionRows(RowKind):
         self.owner = np.arange(n_reg).repeat(self.samples.size)
         self.s = np.concatenate([self.samples] * n_reg) if n_reg else np.empty(0)
         self._rows: tuple[Array, Array, Array, Array] | None = None
+        self._block: tuple[Array, Array, Block, tuple[Array, Array, Array, Array] | None] | None = None
 
     def block(self, slack0: int = 0) -> Block:
         """One row per (region row, axis): ``psi z`` within the box less the base position."""
+        got = self._block
+        if got is not None and got[0] is self.owner and got[1] is self.s:  # constant rows, none added since
+            self._rows = got[3]
+            return got[2]
+        blk = self._make_block()
+        self._block = (self.owner, self.s, blk, self._rows)
+        return blk
+
+    def _make_block(self) -> Block:
         self._rows = None
         if not self.owner.size:
             return Block.empty()
