@@ -23,6 +23,33 @@ def test_auto_small_groups_are_central_then_clarabel_before_a_verdict(pieces):
     assert not plans[1].runs_after("limits") and plans[1].runs_after("max_iter")
 
 
+@pytest.mark.parametrize("seed", range(20))
+def test_a_swap_on_a_line_is_found_and_gets_no_second_opinion(seed):
+    """On a line, a pair whose order differs at the ends must meet: no backend can certify, none is asked twice."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 12))
+    start = np.sort(rng.choice(200, size=n, replace=False)).astype(float)[:, None] * 1.5
+    perm = np.arange(n) if seed % 4 == 0 else rng.permutation(n)
+    goal = start[perm] + 100.0
+    problem = frpqp.Problem(initial=start, final=goal, T=10.0, eps=1.0, K=5)
+    pair = policy.swap_on_a_line(problem)
+    # Brute force over every pair: which pairs change order between t = 0 and t = T.
+    d0 = start[:, 0][:, None] - start[:, 0][None, :]
+    dT = goal[:, 0][:, None] - goal[:, 0][None, :]
+    swapped = np.sign(d0) != np.sign(dT)
+    assert (pair is None) == (not swapped.any())
+    if pair is not None:
+        i, j = pair
+        assert i < j and swapped[i, j]
+    second = [p for p in policy.attempts(problem, "auto", "auto") if p.backend == "clarabel"]
+    assert bool(second) == (pair is None)
+
+
+def test_no_swap_on_a_line_in_the_plane():
+    start = np.array([[0.0, 0.0], [10.0, 0.0]])
+    assert policy.swap_on_a_line(frpqp.Problem(initial=start, final=start[::-1], T=10.0, eps=1.0)) is None
+
+
 def test_auto_large_groups_consensus_then_central():
     problem = _swarm(60)  # 60 x 2 x 3 = 360 free coefficients > CENTRAL_MAX
     assert problem.n_vehicles * problem.dim * (problem.K - 3) > policy.CENTRAL_MAX

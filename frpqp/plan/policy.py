@@ -17,7 +17,9 @@ For ``method="auto"``, ``backend="auto"``:
    limits, regions or obstacles; the central QP after them should they not certify.
 3. Before calling a formation-size problem infeasible (separation or iterations), one more
    central solve with Clarabel: an active set's iterates can settle in a corner an interior
-   point avoids.
+   point avoids. Not where the problem is proved to have no solution: on a line (D = 1), two
+   vehicles whose order differs at t = 0 and t = T must meet (:func:`swap_on_a_line`); there
+   the second opinion took 3 to 5 s to agree (the corpus's ``oned`` category).
 
 An explicit method or backend is tried as asked (a split solve falls back on the central one
 only for ``method="auto"``).
@@ -28,11 +30,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ..problem import Problem
 from ..qp import QPBackend
 from ..qp.select import AUTO_MAX_FREE
 
-__all__ = ["Plan", "attempts", "CENTRAL_MAX", "CENTRAL_SYMMETRIC_MAX", "is_auto", "backend_label"]
+__all__ = ["Plan", "attempts", "CENTRAL_MAX", "CENTRAL_SYMMETRIC_MAX", "is_auto", "backend_label", "swap_on_a_line"]
 
 CENTRAL_MAX = AUTO_MAX_FREE  # free coefficients up to which method="auto" solves one central QP
 CENTRAL_SYMMETRIC_MAX = 1200  # the same, when the first point is the roundabout (symmetric swaps)
@@ -92,6 +96,23 @@ def backend_label(backend: Any) -> str:
     return str(backend)
 
 
+def swap_on_a_line(problem: Problem) -> tuple[int, int] | None:
+    """A pair of vehicles on a line (D = 1) whose order at t = T is not their order at t = 0, or None.
+
+    Their difference is continuous and changes sign, so it is zero at some time: no trajectory keeps
+    them eps apart, whatever the backend. Any such pair has one that is adjacent in the start order.
+    """
+    if problem.dim != 1 or problem.n_vehicles < 2:
+        return None
+    order = np.argsort(problem.initial.p[:, 0], kind="stable")
+    end = problem.final.p[order, 0]
+    k = np.flatnonzero(end[1:] < end[:-1])  # end points at distance >= eps > 0: no ties
+    if not k.size:
+        return None
+    i, j = int(order[k[0]]), int(order[k[0] + 1])
+    return (min(i, j), max(i, j))
+
+
 def _n_free(problem: Problem) -> int:
     return problem.n_vehicles * problem.dim * (problem.K - 3)
 
@@ -138,7 +159,7 @@ def attempts(problem: Problem, method: str, backend: Any) -> tuple[Plan, ...]:
         plans += rest[1:]
         return tuple(plans)
     plans += _group(problem, method, backend, "")
-    if auto and _n_free(problem) <= CENTRAL_SYMMETRIC_MAX:
+    if auto and _n_free(problem) <= CENTRAL_SYMMETRIC_MAX and swap_on_a_line(problem) is None:
         # "auto" never gives up where another backend certifies (the corpus: 10 instances DAQP
         # calls infeasible and OSQP and Clarabel certify).
         plans.append(
