@@ -10,7 +10,7 @@ import scipy.sparse as sp
 
 from ..arrays import Array
 from ..errors import BackendError, BackendFallbackWarning, FrpqpError, SolverError
-from . import _installed, available_backends, make_backend
+from . import available_backends, make_backend
 from .base import QPBackend, SOCBlocks
 
 __all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names", "AUTO_MAX_FREE"]
@@ -113,9 +113,10 @@ def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
     from .daqp_ import DAQPBackend
 
     m, n = shape
-    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and _installed("daqp"):
+    installed = available_backends()
+    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and "daqp" in installed:
         return "daqp"
-    return "clarabel" if _installed("clarabel") else "osqp"
+    return "clarabel" if "clarabel" in installed else "osqp"
 
 
 def backend_names(backend: Any) -> tuple[str | QPBackend, ...]:
