@@ -25,16 +25,35 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
-import frpqp
-from frpqp.hybrid.events import FormationCommanded, ZoneAppears
-from frpqp.hybrid.inflight import simulate_inflight
-from frpqp.hybrid.legs import library_legs
-from frpqp.hybrid.tracking import Wind
-from frpqp.paper.run import REAL_OMEGA_N, paper_library
-from frpqp.problem import pairwise_min_distance
-from frpqp.swarm import random_transition
+def _blas_threads(argv: list[str]) -> str:
+    """BLAS threads for the run (``--blas-threads N``, default 1; 0: the library's default), set before numpy loads.
+
+    A replan is a real-time loop of many small matrix products: on a shared 2-core machine OpenBLAS's
+    threads made a 20-vehicle certificate 5x slower in CPU time (23 ms against 4.5 ms), so the
+    benchmark pins BLAS to one thread as a flight computer's loop would, and says so.
+    """
+    n = "1"
+    if "--blas-threads" in argv:
+        n = argv[argv.index("--blas-threads") + 1]
+    if n != "0":
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ[var] = n
+    return n if n != "0" else "library default"
+
+
+BLAS_THREADS = _blas_threads(sys.argv)
+
+import numpy as np  # noqa: E402
+
+import frpqp  # noqa: E402
+from frpqp.hybrid.events import FormationCommanded, ZoneAppears  # noqa: E402
+from frpqp.hybrid.inflight import simulate_inflight  # noqa: E402
+from frpqp.hybrid.legs import library_legs  # noqa: E402
+from frpqp.hybrid.tracking import Wind  # noqa: E402
+from frpqp.paper.run import REAL_OMEGA_N, paper_library  # noqa: E402
+from frpqp.problem import pairwise_min_distance  # noqa: E402
+from frpqp.swarm import random_transition  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -155,6 +174,8 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "",
         f"- Command: `{meta['command']}`; commit {meta['commit']}; {meta['date']}",
         f"- Machine: {meta['machine']}; load average before/after {meta['load_before']} / {meta['load_after']}",
+        f"- BLAS threads: {meta['blas_threads']} (a replan is a loop of small matrix products; `--blas-threads 0` "
+        "leaves the library's default)",
         "- The machine was shared with other teams' test runs while this ran: latencies are wall-clock, "
         "and a loaded 2-core machine stretches them (compare the rows side by side, not with a quiet machine's).",
         "",
@@ -187,9 +208,14 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the paper and N = 20 only")
+    ap.add_argument("--out", default=str(HERE / "results"), help="folder of bench_replan.json and .md")
+    ap.add_argument("--blas-threads", default="1", help="BLAS threads (default 1; 0: the library's default)")
     args = ap.parse_args()
     meta = {
-        "command": "python benchmarks/bench_replan.py" + (" --quick" if args.quick else ""),
+        "command": "python benchmarks/bench_replan.py"
+        + (" --quick" if args.quick else "")
+        + (f" --blas-threads {args.blas_threads}" if args.blas_threads != "1" else ""),
+        "blas_threads": BLAS_THREADS,
         "commit": git_commit(),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "machine": "; ".join(f"{k} {v}" for k, v in machine().items()),
@@ -200,11 +226,11 @@ def main() -> int:
     if not args.quick:
         records += swarm_case(100)
     meta["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    out = HERE / "results" / "bench_replan.json"
-    out.parent.mkdir(exist_ok=True)
+    out = Path(args.out) / "bench_replan.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"meta": meta, "records": records}, indent=1, default=str))
     md = markdown(records, meta)
-    (HERE / "results" / "bench_replan.md").write_text(md)
+    (out.parent / "bench_replan.md").write_text(md)
     print(md)
     return 0
 

@@ -96,3 +96,29 @@ def test_a_braking_group_waits_for_rest_before_its_rate_replans(plan):
     p, v, _ = flight.reference(stop.T + 0.1, 4, p)
     flight.step(1, stop.T + 0.1, p, v, True)
     assert [r.trigger for r in flight.replans] == ["rate"]
+
+
+def test_a_held_group_resumes_from_the_plan_its_brake_interrupted(plan, monkeypatch):
+    # after a brake, the replan to the goal is warm-started from the plan the brake interrupted (at the
+    # time it did), not from the brake's end at rest, which knows nothing of who passes whom
+    from frpqp.hybrid import inflight
+    from frpqp.hybrid.replan import brake
+
+    stop = brake(plan.tail(T_REPLAN).problem, a_ref=0.5)
+    flight = inflight._Flight([plan], (), True, None, 2.0, None, ["leg 0"], {}, "measured")
+    flight.ref, flight.t0, flight.braking, flight.on_mission = stop, 0.0, True, False
+    flight.resume = (plan, T_REPLAN, flight.rows)
+    seen = []
+    real = inflight._replan
+
+    def spy(base, at, state, **kw):
+        seen.append((base, at))
+        return real(base, at, state, **kw)
+
+    monkeypatch.setattr(inflight, "_replan", spy)
+    t = stop.T + 0.1
+    p, v, a = flight.reference(t, 4, plan.position(0.0))
+    flight.step(1, t, p, v, True)
+    assert seen == [(plan, T_REPLAN)]
+    assert flight.replans[-1].status == "replanned" and flight.resume is None and not flight.braking
+    _check_certified(flight.ref, frpqp.Configuration(p, v, a), plan.problem.final)

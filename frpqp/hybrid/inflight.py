@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -33,106 +33,12 @@ from ..problem import Configuration
 from ..solution import Solution
 from ..trajectory import Trajectory
 from .events import FlightEvent, FormationCommanded, OffPlan, VehicleLeaves, ZoneAppears, check_events
+from .flightlog import InflightRun, ReplanRecord
 from .replan import replan as _replan
 from .simulator import Event
 from .tracking import Tracker, Wind, WindField, flown_separation, per_vehicle, sensor_noise
 
 __all__ = ["ReplanRecord", "InflightRun", "simulate_inflight"]
-
-
-@dataclass(frozen=True)
-class ReplanRecord:
-    """One replan of a flight.
-
-    Attributes
-    ----------
-    time : float
-        Flight time (s).
-    latency : float
-        Wall time of the replan (s).
-    status : str
-        ``"kept"``, ``"replanned"``, ``"fallback"``, or ``"failed"`` (not even a brake and hold
-        certified, or the state admits no plan; the reference stays).
-    trigger : str
-        ``"rate"``, ``"event"``, ``"off-plan"`` or ``"leg"`` (the start of a leg).
-    min_separation, clearance, cost : float
-        Of the certified solution (nan when failed; clearance inf without zones).
-    reason : str
-        For people.
-    """
-
-    time: float
-    latency: float
-    status: str
-    trigger: str
-    min_separation: float
-    clearance: float
-    cost: float
-    reason: str
-
-
-@dataclass(frozen=True, eq=False)
-class InflightRun:
-    """Result of :func:`simulate_inflight`.
-
-    Attributes
-    ----------
-    t : ndarray, shape (M,)
-    desired, actual : ndarray, shape (M, N, D)
-        Reference and true positions (nan once a vehicle has left).
-    separation : ndarray, shape (M,)
-        Flown minimum separation over the vehicles still there (in the ellipsoid's norm).
-    clearance : ndarray, shape (M,)
-        Flown minimum over vehicles and appeared zones of distance - radius (inf before any zone).
-    replans : list of ReplanRecord
-    log : list of Event
-        Events, switches, replans and incursions, for people.
-    zones : list of (float, Obstacle)
-        The zones that appeared, and when.
-    eps : float
-    incursions : int
-        How many times a vehicle entered a zone that had appeared.
-    tracking_error : float
-        Largest distance of a vehicle from its reference (m).
-    """
-
-    t: Array
-    desired: Array
-    actual: Array
-    separation: Array
-    clearance: Array
-    replans: list[ReplanRecord]
-    log: list[Event]
-    zones: list[tuple[float, Obstacle]]
-    eps: float
-    incursions: int
-    tracking_error: float
-
-    @property
-    def min_separation(self) -> float:
-        """Flown minimum separation over the whole flight."""
-        return float(np.min(self.separation))
-
-    @property
-    def min_clearance(self) -> float:
-        """Flown minimum clearance to the appeared zones (inf without zones)."""
-        return float(np.min(self.clearance))
-
-    @property
-    def tracking_bound(self) -> float:
-        """Twice the largest tracking error: how far below the planned separation two vehicles can fly."""
-        return 2.0 * self.tracking_error
-
-    def latencies(self) -> Array:
-        """Replan latencies (s)."""
-        return np.array([r.latency for r in self.replans])
-
-    def statuses(self) -> dict[str, int]:
-        """How many replans had each status."""
-        out: dict[str, int] = {}
-        for r in self.replans:
-            out[r.status] = out.get(r.status, 0) + 1
-        return out
 
 
 def simulate_inflight(
@@ -298,6 +204,7 @@ class _Flight:
         self.on_mission = True  # the reference goes to the goal by the due time
         self.flying = True  # in a leg (else holding a formation between legs)
         self.braking = False  # the reference is a fallback's brake and hold
+        self.resume: tuple[Trajectory, float, Array] | None = None  # the plan a brake interrupted, its time, rows
         self.next_leg_at = np.inf
         self.done = False
         self.log.append(Event(0.0, 0, "switch", f"-> {modes[0]}", to_mode=modes[0]))
@@ -413,7 +320,14 @@ class _Flight:
         keep = np.flatnonzero(self.alive[self.rows])
         ids = self.rows[keep]
         tau = min(t - self.t0, self.ref.T)
-        known = self.ref.problem.obstacles
+        base, at = self.ref, tau
+        if self.braking and self.resume is not None and tau >= self.ref.T * (1.0 - 1e-9):
+            # Held after a brake: the plan the brake interrupted, from where it was, is the warm start
+            # (its topology), not the brake's end (a rest that knows nothing of who passes whom).
+            plan, tau_r, rows_r = self.resume
+            if np.array_equal(rows_r, self.rows):
+                base, at = plan, tau_r
+        known = base.problem.obstacles
         zones = [self._padded(k, flown[0][ids]) for k in range(len(self.zones))]
         new = [z for z in zones if not any(z == o for o in known)]
         extra: dict[str, Any] = {}
@@ -429,8 +343,8 @@ class _Flight:
             try:
                 state = Configuration(p[ids], v[ids], a[ids])
                 r = _replan(
-                    self.ref,
-                    tau,
+                    base,
+                    at,
                     state,
                     obstacles=new,
                     deadline=self._deadline(),
@@ -477,6 +391,10 @@ class _Flight:
             self.log.append(Event(t, 0, "replan", f"{r.status} ({trigger}, {1e3 * r.solve_time:.1f} ms): {r.reason}"))
         if r.status == "kept" and p is ref[0] and keep.size == self.rows.size:
             return  # the rest of the plan from its own state: the plan itself flies on (no shifts pile up)
+        if r.status == "fallback" and not self.braking:
+            self.resume = (self.ref, tau, self.rows)
+        elif r.status != "fallback":
+            self.resume = None
         self.ref, self.rows, self.t0 = r.solution, ids, t
         self.braking = r.status == "fallback"
         if r.status == "fallback":
