@@ -121,10 +121,23 @@ def _costs(start: Array, goal: Array, rows: Index, cols: Index) -> Array:
     return np.asarray(np.einsum("ij,ij->i", d, d))
 
 
-def _match(n: int, rows: Index, cols: Index, cost: Array) -> Index:
+def _match(n: int, rows: Index, cols: Index, cost: Array, v: Array | None = None) -> Index:
+    """The minimum-cost perfect matching of the candidate graph (vehicle i to slot perm[i]).
+
+    With slot potentials ``v`` (of an earlier round), the costs are reduced first,
+    ``c_ij - v_j - u_i`` with ``u_i`` the least ``c_ij - v_j`` of row i: every perfect matching's
+    cost changes by the same constant, so the optimal matchings are the same, and a matcher that
+    starts from the zeros of the reduced costs has little left to do (measured at N = 10,000 on
+    the swarm protocol: 0.1 s instead of 3 s).
+    """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import min_weight_full_bipartite_matching
 
+    if v is not None:
+        cost = cost - v[cols]
+        u = np.full(n, np.inf)
+        np.minimum.at(u, rows, cost)
+        cost = cost - u[rows]
     # explicit zeros would vanish from the sparse matrix: a cost of 0 is stored as the tiniest float
     graph = csr_matrix((np.maximum(cost, np.finfo(float).tiny), (rows, cols)), shape=(n, n))
     r, c = min_weight_full_bipartite_matching(graph)
@@ -146,10 +159,15 @@ def _slot_potentials(n: int, perm: Index, rows: Index, cols: Index, cost: Array)
     match_cost = np.zeros(n)
     match_cost[rows[is_matched]] = cost[is_matched]
     d_start, d_slot = np.zeros(n), np.zeros(n)
+    order = np.argsort(c, kind="stable")  # edges by slot: one segment minimum per slot (reduceat, not minimum.at)
+    r, c, w = r[order], c[order], w[order]
+    heads = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if c.size else np.empty(0, dtype=np.intp)
+    slots = c[heads]
     for _ in range(_RELAXATIONS):
         new_start = np.minimum(d_start, d_slot[perm] - match_cost)
         new_slot = d_slot.copy()
-        np.minimum.at(new_slot, c, new_start[r] + w)
+        if heads.size:
+            new_slot[slots] = np.minimum(new_slot[slots], np.minimum.reduceat(new_start[r] + w, heads))
         if np.array_equal(new_start, d_start) and np.array_equal(new_slot, d_slot):
             return d_slot
         d_start, d_slot = new_start, new_slot
@@ -200,9 +218,10 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
     rows, cols = _unique_pairs(*_candidates(start, goal), n)
     lower, total, perm = -np.inf, np.inf, np.arange(n)
     rounds = _ROUNDS if n > DENSE_FALLBACK else min(_ROUNDS, _ROUNDS_BEFORE_DENSE)
+    v: Array | None = None
     for k in range(1, rounds + 1):
         cost = _costs(start, goal, rows, cols)
-        perm = _match(n, rows, cols, cost)
+        perm = _match(n, rows, cols, cost, v)  # from the last round's potentials
         total = float(np.sum((start - goal[perm]) ** 2))
         v = _slot_potentials(n, perm, rows, cols, cost)
         u = np.full(n, np.inf)

@@ -69,6 +69,7 @@ __all__ = [
 ]
 
 _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
+_FIRST_RADIUS = 1.01  # the certificate's first culling radius, in eps
 UNIT_ROUNDOFF = float(np.finfo(float).eps) / 2.0
 """u = 2**-53, the relative rounding error of one float64 operation."""
 
@@ -688,7 +689,7 @@ def check_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
 def _over_all_pairs(traj: Trajectory, run: Callable[[Array], tuple[Any, Certificate]]) -> tuple[Any, Certificate]:
     """``run`` on the pairs within the culling radius, widened until the minimum found lies within it."""
     problem = traj.problem
-    radius = problem.eps
+    radius = problem.eps * _FIRST_RADIUS  # certified answers keep a little over eps: one culling, not two
     n = problem.n_vehicles
     sep = separation_series(traj)
     while True:

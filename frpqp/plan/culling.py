@@ -45,9 +45,11 @@ def swept_boxes(pos_series: Array, windows: int = 16) -> tuple[Array, Array]:
     -------
     lower, upper : ndarray, shape (N, W, D)
     """
-    B = _bernstein_matrices(pos_series.shape[-1], windows)
-    ctrl = np.einsum("wjk,ndk->nwdj", B, pos_series)
-    return ctrl.min(axis=-1), ctrl.max(axis=-1)
+    n_veh, dim, n = pos_series.shape
+    B = _bernstein_matrices(n, windows)
+    # one matrix product (N D, n) x (n, W n): the control points of every path on every window
+    ctrl = (pos_series.reshape(n_veh * dim, n) @ B.reshape(windows * n, n).T).reshape(n_veh, dim, windows, n)
+    return np.swapaxes(ctrl.min(axis=-1), 1, 2), np.swapaxes(ctrl.max(axis=-1), 1, 2)
 
 
 def near_pairs(lower: Array, upper: Array, radius: float) -> Array:

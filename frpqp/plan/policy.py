@@ -15,6 +15,9 @@ For ``method="auto"``, ``backend="auto"``:
    DAQP failure: :class:`frpqp.qp.auto.AutoBackend`); beyond, the consensus step (the central QP
    by consensus ADMM, :mod:`frpqp.plan.consensus`), or per-vehicle split QPs where vehicles have
    limits, regions or obstacles; the central QP after them should they not certify.
+   From :data:`~frpqp.plan.clusters.CLUSTER_MIN` vehicles without limits, regions or obstacles,
+   before all that: the loop on the sub-problem of the vehicles whose straight paths conflict,
+   the others kept on them (:mod:`frpqp.plan.clusters`; skipped when half the group conflicts).
 3. Before calling a formation-size problem infeasible (separation or iterations), one more
    central solve with Clarabel: an active set's iterates can settle in a corner an interior
    point avoids. Not where the problem is proved to have no solution: on a line (D = 1), two
@@ -27,7 +30,7 @@ only for ``method="auto"``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -35,11 +38,22 @@ import numpy as np
 from ..problem import Problem
 from ..qp import QPBackend
 from ..qp.select import AUTO_MAX_FREE
+from .clusters import CLUSTER_MIN
 
-__all__ = ["Plan", "attempts", "CENTRAL_MAX", "CENTRAL_SYMMETRIC_MAX", "is_auto", "backend_label", "swap_on_a_line"]
+__all__ = [
+    "Plan",
+    "attempts",
+    "CENTRAL_MAX",
+    "CENTRAL_SYMMETRIC_MAX",
+    "CLUSTERS",
+    "is_auto",
+    "backend_label",
+    "swap_on_a_line",
+]
 
 CENTRAL_MAX = AUTO_MAX_FREE  # free coefficients up to which method="auto" solves one central QP
 CENTRAL_SYMMETRIC_MAX = 1200  # the same, when the first point is the roundabout (symmetric swaps)
+CLUSTERS = "clusters"  # the plan that solves the conflicting vehicles only (:mod:`frpqp.plan.clusters`)
 _SECOND_OPINION = ("separation", "max_iter")  # the verdicts Clarabel's central solve checks first
 
 
@@ -50,7 +64,7 @@ class Plan:
     Attributes
     ----------
     method : str
-        A step of :data:`frpqp.plan.step.STEPS`.
+        A step of :data:`frpqp.plan.step.STEPS`, or :data:`CLUSTERS`.
     backend : str, QPBackend or tuple of them
         As :class:`~frpqp.plan.scp.SCPOptions` takes it.
     reason : str
@@ -145,11 +159,20 @@ def _group(problem: Problem, method: str, backend: Any, why: str) -> list[Plan]:
     return [split, Plan("central", backend, "the split iteration did not certify")]
 
 
-def attempts(problem: Problem, method: str, backend: Any) -> tuple[Plan, ...]:
-    """The ordered attempts for ``problem`` with the requested ``method`` and ``backend``."""
+def attempts(problem: Problem, method: str, backend: Any, clusters: bool = True) -> tuple[Plan, ...]:
+    """The ordered attempts for ``problem`` with the requested ``method`` and ``backend``.
+
+    ``clusters=False`` leaves out the clustered attempt (for the sub-problems it solves).
+    """
     auto = is_auto(backend)
     limits = problem.v_max is not None or problem.a_max is not None
     plans: list[Plan] = []
+    if clusters and method == "auto" and _n_free(problem) > CENTRAL_MAX and problem.n_vehicles >= CLUSTER_MIN:
+        if not (limits or problem.regions or problem.obstacles):
+            n = problem.n_vehicles
+            plans.append(Plan(CLUSTERS, backend, f"{n} vehicles >= {CLUSTER_MIN}: the conflicting ones first"))
+            rest = _group(problem, method, backend, "")
+            return (*plans, replace(rest[0], after=("*",)), *rest[1:])  # the whole group, however that failed
     if auto and limits:
         # Speed and acceleration limits: Clarabel's exact cones (the corpus's limits category:
         # Clarabel certifies 25 of 25 at a median of 66 ms, auto's polytopes 20 with 5 timeouts).

@@ -32,13 +32,14 @@ from ..solution import Attempt, Certificate, Iteration, Solution
 from ..trajectory import Trajectory
 from .central import CentralStep
 from .certificate import Checks, certify, check_all, obstacle_dips, pair_dips, separation_series
+from .clusters import clustered
 from .consensus import ConsensusStep
 from .culling import near_pairs_of
 from .diagnosis import diagnose
 from .geometry import scaled_series
 from .incremental import Incremental
 from .options import SCPOptions
-from .policy import CENTRAL_MAX, Plan, attempts, backend_label
+from .policy import CENTRAL_MAX, CLUSTERS, Plan, attempts, backend_label
 from .rows import DIPS, Rows
 from .screening import Grid, Screen
 from .split import SplitStep
@@ -60,12 +61,15 @@ register_step("split", lambda var, backend: SplitStep(var))
 register_step("consensus", lambda var, backend: ConsensusStep(var))
 
 
-def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
+def run_scp(problem: Problem, options: SCPOptions | None = None, *, clusters: bool = True) -> Solution:
     """Solve ``problem`` by sequential convexification and certify the answer.
 
     The attempts of :func:`frpqp.plan.policy.attempts` run in order until one certifies; each
     is recorded on the solution (:attr:`~frpqp.solution.Solution.attempts`), and ``solve_time``
     counts them all.
+
+    ``clusters=False`` leaves out the attempt that solves only the conflicting vehicles
+    (:mod:`frpqp.plan.clusters`; its sub-problems are solved so).
 
     Returns
     -------
@@ -87,10 +91,23 @@ def run_scp(problem: Problem, options: SCPOptions | None = None) -> Solution:
     done: list[Attempt] = []
     verdict: FrpqpError | None = None
     failed = ""
-    for plan in attempts(problem, options.method, options.backend):
+    for plan in attempts(problem, options.method, options.backend, clusters):
         if done and not plan.runs_after(failed):
             continue
         ta = time.perf_counter()
+        if plan.method == CLUSTERS:  # the conflicting vehicles only (None: not for this group)
+            sol, exc = clustered(
+                problem,
+                replace(options, solver=replace(options.solver, backend=plan.backend)),
+                plan.reason,
+                done,
+                run_scp,
+            )
+            if sol is not None:
+                return replace(sol, solve_time=time.perf_counter() - t0, attempts=tuple(done))
+            if exc is not None:
+                failed, verdict = exc.kind if isinstance(exc, InfeasibleError) else "solver", verdict or exc
+            continue
         loop = _Loop(problem, replace(options, solver=replace(options.solver, backend=plan.backend)), plan)
         try:
             sol = loop.run()
