@@ -1,4 +1,4 @@
-"""frpqp/plan/clusters.py: only the vehicles whose straight paths conflict are solved, the answer certified over all pairs."""
+"""frpqp/plan/clusters.py: only the vehicles whose straight paths conflict are solved; the answer certified."""
 
 import numpy as np
 import pytest

@@ -96,13 +96,8 @@ def run_scp(problem: Problem, options: SCPOptions | None = None, *, clusters: bo
             continue
         ta = time.perf_counter()
         if plan.method == CLUSTERS:  # the conflicting vehicles only (None: not for this group)
-            sol, exc = clustered(
-                problem,
-                replace(options, solver=replace(options.solver, backend=plan.backend)),
-                plan.reason,
-                done,
-                run_scp,
-            )
+            asked = replace(options, solver=replace(options.solver, backend=plan.backend))
+            sol, exc = clustered(problem, asked, plan.reason, done, run_scp)
             if sol is not None:
                 return replace(sol, solve_time=time.perf_counter() - t0, attempts=tuple(done))
             if exc is not None:
