@@ -5,9 +5,11 @@ Each case is the protocol of frpqp.swarm (rho = 5, eps = 0.35 m, T = 10 s, K = 6
 (assignment included, instance generation not), the child's peak RSS, J / LB, certified.
 Then the assignment alone (frpqp.plan.assignment.optimal_assignment: time, rounds, candidate
 pairs, the proven gap), and with ``--dense`` scipy's dense linear_sum_assignment beside it.
-``--profile`` adds the top functions of the N = 4,096 solve.
+``--profile`` adds the top functions of the N = 4,096 solve. ``--shapes`` adds assigned
+shape-to-shape transitions of a show at each N (sphere -> grid -> ring -> logo -> sphere,
+:func:`frpqp.instances.shapes.show_shape`, points ``--spacing`` apart, eps ``--eps``, T = 20 s).
 
-    .venv/bin/python benchmarks/bench_show.py [--n 4096 10000] [--dense] [--profile]
+    .venv/bin/python benchmarks/bench_show.py [--n 4096 10000] [--dense] [--profile] [--shapes]
 """
 
 from __future__ import annotations
@@ -57,7 +59,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=float, default=1200.0)
     ap.add_argument("--dense", action="store_true", help="also time scipy's dense assignment (N <= 4096)")
     ap.add_argument("--profile", action="store_true")
-    ap.add_argument("--skip-solve", action="store_true", help="the assignment only")
+    ap.add_argument("--skip-solve", action="store_true", help="no protocol solves (the assignment, and --shapes)")
+    ap.add_argument("--shapes", action="store_true", help="also shape-to-shape transitions at each N")
+    ap.add_argument("--spacing", type=float, default=1.0, help="the shapes' smallest spacing (m)")
+    ap.add_argument("--eps", type=float, default=0.5, help="the shapes' separation (m)")
     args = ap.parse_args(argv)
     rec = Recorder("bench_show")
     rec.add(
@@ -75,10 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             f"cost {a['cost']:.6f}, proven gap {a['gap']:.1e}{dense}",
             flush=True,
         )
-    if args.skip_solve:
-        rec.add("end", {"loadavg": loadavg()})
-        return 0
-    for n in args.n:
+    for n in [] if args.skip_solve else args.n:
         spec = dict(instance="protocol", n=n, rho=5.0, seed=0, assign=True, solver="auto")
         if args.profile and n == 4096:
             spec["profile"] = True
@@ -93,6 +95,19 @@ def main(argv: list[str] | None = None) -> int:
         )
         if "profile" in r:
             print(r["profile"], flush=True)
+    if args.shapes:
+        shapes = ["sphere", "grid", "ring", "logo", "sphere"]
+        for n in args.n:
+            for a, b in zip(shapes, shapes[1:], strict=False):
+                spec = {"instance": "shapes", "from": a, "to": b, "n": n, "spacing": args.spacing, "eps": args.eps}
+                r = run_case({**spec, "T": 20.0, "assign": True, "solver": "auto"}, args.budget)
+                rec.add(f"shapes {a}-{b} N{n}", r)
+                print(
+                    f"shapes {a} -> {b} N={n} (spacing {args.spacing} m, eps {args.eps} m): certified "
+                    f"{r.get('certified')}, {r.get('time')} s, peak RSS {r.get('peak_rss_mb', float('nan')):.0f} MB, "
+                    f"J/LB {r.get('j_lb')}, iterations {r.get('iterations')} {r.get('error', '')}",
+                    flush=True,
+                )
     rec.add("end", {"loadavg": loadavg()})
     return 0
 

@@ -74,11 +74,23 @@ def _solve_problem() -> Any:
 
 
 def make_problems(spec: dict[str, Any]) -> list[Any]:
-    """The problems of a case: the paper's four reconfigurations, or one protocol instance."""
+    """The problems of a case: the paper's four reconfigurations, one protocol instance, or a show transition.
+
+    ``"shapes"``: from the point cloud ``spec["from"]`` to ``spec["to"]``
+    (:func:`frpqp.instances.shapes.show_shape`, ``spacing`` apart, both centred 20 m up), ``T``,
+    ``eps``, K = 6.
+    """
     if spec["instance"] == "paper":
         from frpqp import paper
 
         return [paper.problem(a, b) for a, b in paper.reconfigurations()]
+    if spec["instance"] == "shapes":
+        import frpqp
+        from frpqp.instances.shapes import show_shape
+
+        n, spacing = int(spec["n"]), float(spec.get("spacing", 1.0))
+        start, goal = (show_shape(spec[k], n, spacing=spacing, center=(0.0, 0.0, 20.0)) for k in ("from", "to"))
+        return [frpqp.Problem(initial=start, final=goal, T=float(spec.get("T", 20.0)), eps=float(spec["eps"]), K=6)]
     from frpqp.instances import protocol_problem
 
     return [protocol_problem(int(spec["n"]), float(spec["rho"]), int(spec.get("seed", 0)))]
