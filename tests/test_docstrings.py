@@ -1,10 +1,14 @@
 """Every public function of frpqp documents each of its parameters (numpydoc).
 
 After python-control's ``control/tests/docstrings_test.py``: the public API is every name in
-the ``__all__`` of :data:`PUBLIC` (what users import), each function, each class (its
-constructor's parameters, under "Parameters" or "Attributes") and each public method of a
-class; a parameter counts as documented when a ``name : type`` line (or ``a, b : type``)
-under "Parameters", "Other Parameters" or "Attributes" names it.
+the ``__all__`` of every module of frpqp (:data:`PUBLIC`: the package walked), each function,
+each class (its constructor's parameters, under "Parameters" or "Attributes") and each public
+method of a class; a parameter counts as documented when a ``name : type`` line (or
+``a, b : type``) under "Parameters", "Other Parameters" or "Attributes" names it.
+
+:data:`UNDOCUMENTED` lists the callables that do not yet: each is an expected failure that
+must fail (strict), so documenting one fails the test until it leaves the list, and the list
+only shrinks.
 """
 
 from __future__ import annotations
@@ -15,7 +19,17 @@ import re
 
 import pytest
 
-PUBLIC = ["frpqp", "frpqp.io", "frpqp.instances"]
+
+def _walk() -> list[str]:
+    import pkgutil
+
+    import frpqp
+
+    names = [m.name for m in pkgutil.walk_packages(frpqp.__path__, "frpqp.") if not m.name.endswith("__main__")]
+    return ["frpqp", *sorted(names)]
+
+
+PUBLIC = _walk()
 
 _SECTION = re.compile(
     r"^(Parameters|Other Parameters|Attributes)\n-{3,}\n(.*?)(?=^\S[^\n]*\n-{3,}\n|\Z)",
@@ -38,14 +52,14 @@ def _parameters(fn) -> list[str]:
         sig = inspect.signature(fn)
     except (TypeError, ValueError):  # builtins without a signature
         return []
-    return [p.name for p in sig.parameters.values() if p.name not in ("self", "cls")]
+    return [p.name for p in sig.parameters.values() if p.name not in ("self", "cls") and not p.name.startswith("_")]
 
 
 def _public():
     seen = set()
     for modname in PUBLIC:
         module = importlib.import_module(modname)
-        for name in module.__all__:
+        for name in getattr(module, "__all__", ()):
             obj = getattr(module, name)
             if not (inspect.isfunction(obj) or inspect.isclass(obj)) or id(obj) in seen:
                 continue
@@ -54,6 +68,11 @@ def _public():
             if inspect.isclass(obj):
                 if issubclass(obj, BaseException) and "__init__" not in vars(obj):
                     continue  # the built-in's message argument
+                if getattr(obj, "_is_protocol", False):
+                    for mname, method in vars(obj).items():
+                        if inspect.isfunction(method) and not mname.startswith("_"):
+                            yield f"{qual}.{mname}", method, method.__doc__
+                    continue  # a Protocol has no constructor of its own
                 yield qual, obj, obj.__doc__
                 for mname, method in vars(obj).items():
                     if inspect.isfunction(method) and not mname.startswith("_"):
@@ -65,13 +84,211 @@ def _public():
 CASES = sorted(_public(), key=lambda c: c[0])
 
 
+#: Not documented yet (each one an expected failure, strict): this list only shrinks.
+UNDOCUMENTED: set[str] = {
+    "frpqp.basis.Basis.boundary_data",
+    "frpqp.basis.Basis.grid",
+    "frpqp.basis.Basis.position_features",
+    "frpqp.basis.Basis.position_matrix",
+    "frpqp.cli.main",
+    "frpqp.executors.run_as_completed",
+    "frpqp.hybrid.automaton.Channel.receive",
+    "frpqp.hybrid.automaton.Channel.send",
+    "frpqp.hybrid.automaton.HybridAutomaton.formation_index",
+    "frpqp.hybrid.automaton.HybridAutomaton.mode_index",
+    "frpqp.hybrid.automaton.keep_mode",
+    "frpqp.hybrid.automaton.reconf_mode",
+    "frpqp.hybrid.batch.summarise",
+    "frpqp.hybrid.controller.ReferenceTable.finished",
+    "frpqp.hybrid.controller.ScaledTrajectory.acceleration",
+    "frpqp.hybrid.controller.ScaledTrajectory.position",
+    "frpqp.hybrid.controller.ScaledTrajectory.velocity",
+    "frpqp.hybrid.controller.compose_affine",
+    "frpqp.hybrid.controller.scale_coeffs",
+    "frpqp.hybrid.controller.setpoint_time",
+    "frpqp.hybrid.events.FormationCommanded",
+    "frpqp.hybrid.events.OffPlan",
+    "frpqp.hybrid.events.VehicleLeaves",
+    "frpqp.hybrid.events.ZoneAppears",
+    "frpqp.hybrid.events.check_events",
+    "frpqp.hybrid.formations.Formation.positions",
+    "frpqp.hybrid.formations.diamond",
+    "frpqp.hybrid.formations.rectangle",
+    "frpqp.hybrid.graph.FormationGraph.neighbours",
+    "frpqp.hybrid.graph.FormationGraph.shortest_path",
+    "frpqp.hybrid.library.LibraryStore.save",
+    "frpqp.hybrid.library.Reconfiguration",
+    "frpqp.hybrid.library.edge_problem",
+    "frpqp.hybrid.replan.brake",
+    "frpqp.hybrid.simulator.HybridRun.modes",
+    "frpqp.hybrid.simulator.HybridRun.switches",
+    "frpqp.hybrid.tracking.WindField",
+    "frpqp.hybrid.tracking.closed_loop_step",
+    "frpqp.hybrid.tracking.flown_separation",
+    "frpqp.hybrid.tracking.per_vehicle",
+    "frpqp.hybrid.tracking.sensor_noise",
+    "frpqp.io.document.Doc.array",
+    "frpqp.io.document.Doc.boolean",
+    "frpqp.io.document.Doc.fail",
+    "frpqp.io.document.Doc.fields",
+    "frpqp.io.document.Doc.header",
+    "frpqp.io.document.Doc.index",
+    "frpqp.io.document.Doc.integer",
+    "frpqp.io.document.Doc.number",
+    "frpqp.io.document.Doc.obj",
+    "frpqp.io.document.Doc.optional_number",
+    "frpqp.io.document.Doc.string",
+    "frpqp.io.document.Doc.vehicle",
+    "frpqp.io.document.history_value",
+    "frpqp.io.document.json_type",
+    "frpqp.io.document.remove_stale_temporaries",
+    "frpqp.io.document.tolist",
+    "frpqp.io.problems.geometry_body",
+    "frpqp.io.problems.problem_body",
+    "frpqp.io.sequence.flown_center",
+    "frpqp.io.sequence.sequence_edges",
+    "frpqp.io.solution.certificate_body",
+    "frpqp.io.solution.certificate_to_dict",
+    "frpqp.io.solution.check_consistent",
+    "frpqp.io.solution.coefficients_body",
+    "frpqp.io.solution.verified_certificate",
+    "frpqp.numbers.count",
+    "frpqp.numbers.describe",
+    "frpqp.numbers.finite_array",
+    "frpqp.numbers.first_index",
+    "frpqp.numbers.flag",
+    "frpqp.numbers.from_text",
+    "frpqp.numbers.integer",
+    "frpqp.numbers.nonnegative",
+    "frpqp.numbers.number",
+    "frpqp.numbers.positive_scalar",
+    "frpqp.numbers.probability",
+    "frpqp.numbers.real",
+    "frpqp.obstacles.check_outside",
+    "frpqp.obstacles.obstacle_arrays",
+    "frpqp.obstacles.obstacle_from_dict",
+    "frpqp.obstacles.obstacle_to_dict",
+    "frpqp.paper.figures.all_figures",
+    "frpqp.paper.figures.figure6",
+    "frpqp.paper.figures.state_diagram",
+    "frpqp.plan.assignment.assign_goals",
+    "frpqp.plan.central.CentralStep.observe",
+    "frpqp.plan.central.CentralStep.reset",
+    "frpqp.plan.central.CentralStep.solve",
+    "frpqp.plan.certificate.Extremum",
+    "frpqp.plan.certificate.check_all",
+    "frpqp.plan.certificate.obstacle_dips",
+    "frpqp.plan.certificate.pair_dips",
+    "frpqp.plan.certificate.separation_series",
+    "frpqp.plan.certificate.summarise",
+    "frpqp.plan.consensus.ConsensusStep",
+    "frpqp.plan.consensus.ConsensusStep.observe",
+    "frpqp.plan.consensus.ConsensusStep.reset",
+    "frpqp.plan.consensus.ConsensusStep.solve",
+    "frpqp.plan.consensus.slack_prox",
+    "frpqp.plan.diagnosis.diagnose",
+    "frpqp.plan.geometry.geometry",
+    "frpqp.plan.geometry.obstacle_normals",
+    "frpqp.plan.geometry.scaled_series",
+    "frpqp.plan.incremental.Incremental.certify",
+    "frpqp.plan.incremental.Incremental.screen_near",
+    "frpqp.plan.incremental.moved",
+    "frpqp.plan.policy.Plan.runs_after",
+    "frpqp.plan.policy.attempts",
+    "frpqp.plan.policy.backend_label",
+    "frpqp.plan.policy.is_auto",
+    "frpqp.plan.rows.Rows.add",
+    "frpqp.plan.rows.Rows.add_obstacle_pairs",
+    "frpqp.plan.rows.Rows.add_pairs",
+    "frpqp.plan.rows.Rows.follow_obstacles",
+    "frpqp.plan.rows.Rows.index_of",
+    "frpqp.plan.rows.Rows.matrix",
+    "frpqp.plan.rows.Rows.normals",
+    "frpqp.plan.rows.Rows.obstacle_rows",
+    "frpqp.plan.rows.Rows.pair_sum_base",
+    "frpqp.plan.rows.Rows.separation",
+    "frpqp.plan.rows.base.Block",
+    "frpqp.plan.rows.base.RowKind",
+    "frpqp.plan.rows.base.RowKind.add",
+    "frpqp.plan.rows.base.RowKind.block",
+    "frpqp.plan.rows.base.RowKind.values",
+    "frpqp.plan.rows.base.sample_times",
+    "frpqp.plan.rows.limits.LimitRows",
+    "frpqp.plan.rows.limits.LimitRows.block",
+    "frpqp.plan.rows.limits.LimitRows.cones",
+    "frpqp.plan.rows.obstacles.ObstacleRows",
+    "frpqp.plan.rows.obstacles.ObstacleRows.add",
+    "frpqp.plan.rows.obstacles.ObstacleRows.add_pairs",
+    "frpqp.plan.rows.obstacles.ObstacleRows.block",
+    "frpqp.plan.rows.obstacles.ObstacleRows.follow",
+    "frpqp.plan.rows.obstacles.ObstacleRows.rows_at",
+    "frpqp.plan.rows.obstacles.ObstacleRows.values",
+    "frpqp.plan.rows.regions.RegionRows",
+    "frpqp.plan.rows.regions.RegionRows.block",
+    "frpqp.plan.rows.separation.SeparationRows",
+    "frpqp.plan.rows.separation.SeparationRows.add_pairs",
+    "frpqp.plan.rows.separation.SeparationRows.block",
+    "frpqp.plan.rows.separation.SeparationRows.index_of",
+    "frpqp.plan.rows.separation.SeparationRows.normals",
+    "frpqp.plan.rows.separation.SeparationRows.pair_sum_base",
+    "frpqp.plan.rows.separation.SeparationRows.separation",
+    "frpqp.plan.rows.separation.SeparationRows.values",
+    "frpqp.plan.scp.run_scp",
+    "frpqp.plan.screening.Grid.positions",
+    "frpqp.plan.screening.Grid.screen",
+    "frpqp.plan.split.SplitStep",
+    "frpqp.plan.split.SplitStep.observe",
+    "frpqp.plan.split.SplitStep.reset",
+    "frpqp.plan.split.SplitStep.solve",
+    "frpqp.plan.step.Step.observe",
+    "frpqp.plan.step.Step.reset",
+    "frpqp.plan.step.Step.solve",
+    "frpqp.plan.step.register_step",
+    "frpqp.plan.variables.Variables",
+    "frpqp.plan.variables.Variables.base_accel",
+    "frpqp.plan.variables.Variables.base_velocity",
+    "frpqp.plan.variables.Variables.coef",
+    "frpqp.plan.variables.Variables.cost",
+    "frpqp.plan.variables.Variables.perturbed_start",
+    "frpqp.plan.variables.Variables.project",
+    "frpqp.plan.variables.Variables.series",
+    "frpqp.plan.variables.Variables.tie_direction",
+    "frpqp.poly.affine_composition",
+    "frpqp.poly.bounds",
+    "frpqp.poly.derivative",
+    "frpqp.poly.extrema",
+    "frpqp.poly.horner",
+    "frpqp.poly.legendre_affine",
+    "frpqp.poly.legendre_to_monomial",
+    "frpqp.poly.poly_norm_min",
+    "frpqp.poly.real_roots",
+    "frpqp.poly.squared_norm",
+    "frpqp.poly.stacked_squares",
+    "frpqp.poly.to_monomial",
+    "frpqp.trajectory.Trajectory.acceleration",
+    "frpqp.trajectory.Trajectory.position",
+    "frpqp.trajectory.Trajectory.tail",
+    "frpqp.trajectory.Trajectory.velocity",
+    "frpqp.trajectory.TrajectoryLike.acceleration",
+    "frpqp.trajectory.TrajectoryLike.position",
+    "frpqp.trajectory.TrajectoryLike.velocity",
+}
+
+
 def test_the_walk_finds_the_api():
     names = {q for q, _, _ in CASES}
     assert {"frpqp.api.solve", "frpqp.api.solve_problem", "frpqp.io.library.load_library"} <= names
-    assert len(CASES) > 60
+    assert {"frpqp.plan.scp.run_scp", "frpqp.qp.select.auto_backend", "frpqp.poly.horner"} <= names
+    assert len(CASES) > 350
+    assert UNDOCUMENTED <= names, f"UNDOCUMENTED names callables that are gone: {sorted(UNDOCUMENTED - names)}"
 
 
-@pytest.mark.parametrize("qual, obj, doc", CASES, ids=[c[0] for c in CASES])
+def _case(qual, obj, doc):
+    marks = [pytest.mark.xfail(strict=True, reason="not documented yet")] if qual in UNDOCUMENTED else []
+    return pytest.param(qual, obj, doc, id=qual, marks=marks)
+
+
+@pytest.mark.parametrize("qual, obj, doc", [_case(*c) for c in CASES])
 def test_every_parameter_is_documented(qual, obj, doc):
     assert doc, f"{qual} has no docstring"
     missing = [p for p in _parameters(obj) if p not in documented(doc)]

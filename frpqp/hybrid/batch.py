@@ -13,6 +13,7 @@ The library travels to the workers as the object it is (its arrays pickled by th
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -243,6 +244,10 @@ def simulate_batch(
         raise InputError("seeds: expected at least one seed")
     if "seed" in options or "runs" in options:
         raise InputError("seeds: give the seeds as `seeds`, one run each (not seed= or runs=)")
+    takes = [name for name in inspect.signature(fly).parameters if name not in ("library", "sequence", "wind")]
+    unknown = sorted(set(options) - set(takes))
+    if unknown:  # refused here, not in a worker process
+        raise TypeError(f"simulate_batch() got unexpected keyword argument(s) {unknown}; the others go to fly: {takes}")
     plain = dict(options)
     plain["wind"] = [
         {

@@ -24,6 +24,11 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
 
     (why, deep): ``deep`` when a vehicle runs more than half a zone's radius into it there. A breach
     at a sample is a breach: the trajectory cannot certify. None says nothing: certify it.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectories to screen (the rest of a plan), against its problem's eps and obstacles.
     """
     pr = traj.problem
     ts = np.linspace(0.0, pr.T, SAMPLES + 1)[1:]
@@ -45,7 +50,13 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
 
 
 def closest(q: Array) -> tuple[float, int, int, int]:
-    """The closest pair over samples q (M, N, D): (distance, i, j, sample)."""
+    """The closest pair over samples q (M, N, D): (distance, i, j, sample).
+
+    Parameters
+    ----------
+    q : ndarray, shape (M, N, D)
+        Positions of N vehicles at M sample times.
+    """
     m_count, n, _ = q.shape
     if n <= 64:
         d2 = np.sum((q[:, :, None, :] - q[:, None, :, :]) ** 2, axis=-1)

@@ -60,6 +60,11 @@ def experiment(*args: Any, **kwargs: Any) -> Any:
     ``frpqp.paper.experiment(seed=0, wind=True, communication="sync")`` returns a record with
     ``t``, ``desired``, ``actual``, ``switches`` and ``modes``. The experiment sits on the
     simulator, a layer above the solver, so it is imported on first use.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Passed to :func:`frpqp.paper.run.experiment` (``seed``, ``wind``, ``communication``, ...).
     """
     from .run import experiment as run
 

@@ -81,7 +81,9 @@ def make_backend(name: str, **settings: object) -> QPBackend:
         solver name qpsolvers knows, optionally written ``"qpsolvers:<name>"`` (also for
         osqp/clarabel through the generic path).
     **settings
-        Passed to the solver.
+        The solver's own settings, given to the backend's constructor (:class:`~frpqp.qp.osqp_.OSQPBackend`:
+        OSQP's, :class:`~frpqp.qp.clarabel_.ClarabelBackend`: Clarabel's, DAQP and ``"auto"``: none);
+        a setting the solver does not take is a TypeError.
     """
     if not isinstance(name, str):
         raise BackendError(f"backend: expected a solver name, got {name!r}")

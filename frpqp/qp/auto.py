@@ -18,18 +18,26 @@ from __future__ import annotations
 import scipy.sparse as sp
 
 from ..arrays import Array
-from .base import QPBackend, QPResult, SOCBlocks
+from .base import QPBackend, QPResult, SOCBlocks, refuse_unknown_settings
 
 __all__ = ["AutoBackend"]
 
 
 class AutoBackend(QPBackend):
-    """DAQP or Clarabel, chosen per pattern; Clarabel as the second opinion of a DAQP failure."""
+    """DAQP or Clarabel, chosen per pattern; Clarabel as the second opinion of a DAQP failure.
+
+    Parameters
+    ----------
+    **settings
+        None are taken: the backends it picks take different settings (DAQP none), so any one is a
+        TypeError; name the backend (``make_backend("clarabel", ...)``) to pass settings.
+    """
 
     persistent = True
 
     def __init__(self, **settings: object) -> None:
         super().__init__()
+        refuse_unknown_settings("auto", settings, set())
         self._settings = settings
         self._inner: QPBackend | None = None
         self._checked: QPBackend | None = None  # Clarabel, set up on demand for the current data
@@ -82,7 +90,13 @@ class AutoBackend(QPBackend):
         self.P, self.q, self.A, self.l, self.u, self.soc = inner.P, inner.q, inner.A, inner.l, inner.u, None
 
     def solve(self, x0: Array | None = None) -> QPResult:
-        """Solve with the chosen backend; a failure or an infeasibility is checked by Clarabel first."""
+        """Solve with the chosen backend; a failure or an infeasibility is checked by Clarabel first.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,), optional
+            A warm start, passed to the chosen backend (not to Clarabel's second opinion).
+        """
         assert self._inner is not None
         res = self._inner.solve(x0)
         if res.ok and res.x is not None:

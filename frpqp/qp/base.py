@@ -21,6 +21,24 @@ from ..arrays import Array
 __all__ = ["QPBackend", "QPResult", "SOCBlocks"]
 
 
+def refuse_unknown_settings(backend: str, settings: dict[str, object], known: set[str]) -> None:
+    """Raise TypeError for solver settings that ``backend``'s solver does not take (before any setup).
+
+    Parameters
+    ----------
+    backend : str
+        The backend's name, for the message.
+    settings : dict
+        The settings given.
+    known : set of str
+        The settings the solver takes.
+    """
+    unknown = sorted(set(settings) - known)
+    if unknown:
+        took = ", ".join(sorted(known)) or "none"
+        raise TypeError(f"backend {backend!r}: unknown solver setting(s) {unknown}; it takes: {took}")
+
+
 @dataclass(frozen=True)
 class SOCBlocks:
     """Second-order cone constraints ``b - G x`` in SOC(d) for consecutive blocks of rows.
@@ -82,7 +100,21 @@ class QPBackend(ABC):
     def setup(
         self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array, soc: SOCBlocks | None = None
     ) -> None:
-        """Take a new problem (and its sparsity pattern); ``soc`` only where :attr:`supports_soc`."""
+        """Take a new problem (and its sparsity pattern); ``soc`` only where :attr:`supports_soc`.
+
+        Parameters
+        ----------
+        P : scipy.sparse.csc_matrix, shape (n, n)
+            The positive semidefinite Hessian (both triangles stored).
+        q : ndarray, shape (n,)
+            The linear cost.
+        A : scipy.sparse.csc_matrix, shape (m, n)
+            The rows; their pattern is fixed until the next setup.
+        l, u : ndarray, shape (m,)
+            Bounds ``l <= A x <= u`` (``-inf`` / ``inf`` where a side is absent).
+        soc : SOCBlocks, optional
+            Second-order cone rows, for a backend that :attr:`supports_soc`.
+        """
         if soc is not None and not self.supports_soc:
             raise ValueError(f"backend {self.name!r} takes no second-order cones")
         self.P, self.q, self.A, self.l, self.u = _copy_csc(P), q.copy(), _copy_csc(A), l.copy(), u.copy()
@@ -99,7 +131,19 @@ class QPBackend(ABC):
         u: Array | None = None,
         Px: Array | None = None,
     ) -> None:
-        """Replace values; the sparsity patterns of P and A stay."""
+        """Replace values; the sparsity patterns of P and A stay.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,), optional
+            A new linear cost.
+        Ax : ndarray, shape (nnz(A),), optional
+            New values of A, in the order of ``A.data`` of the matrix given to :meth:`setup`.
+        l, u : ndarray, shape (m,), optional
+            New bounds.
+        Px : ndarray, shape (nnz(P),), optional
+            New values of P, in the order of ``P.data``.
+        """
         if not self._ready:
             raise RuntimeError("QPBackend.update before setup")
         if Px is not None:
@@ -123,7 +167,13 @@ class QPBackend(ABC):
 
     @abstractmethod
     def solve(self, x0: Array | None = None) -> QPResult:
-        """Solve the current problem, warm-started at x0 where the solver can."""
+        """Solve the current problem, warm-started at x0 where the solver can.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,), optional
+            A warm start (primal point); None: a cold start.
+        """
 
 
 def _copy_csc(M: sp.csc_matrix) -> sp.csc_matrix:

@@ -8,13 +8,29 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..arrays import Array
-from .base import QPBackend, QPResult, bound_masks, split_bounds, stacked_rhs, take_values, upper_triangle
+from .base import (
+    QPBackend,
+    QPResult,
+    bound_masks,
+    refuse_unknown_settings,
+    split_bounds,
+    stacked_rhs,
+    take_values,
+    upper_triangle,
+)
 
 __all__ = ["ClarabelBackend"]
 
 
 class ClarabelBackend(QPBackend):
-    """Clarabel; ``l <= A x <= u`` becomes zero- and nonnegative-cone rows once, then values update."""
+    """Clarabel; ``l <= A x <= u`` becomes zero- and nonnegative-cone rows once, then values update.
+
+    Parameters
+    ----------
+    **settings
+        Attributes of ``clarabel.DefaultSettings`` (e.g. ``tol_gap_abs=1e-12``), set over this
+        backend's defaults; a name Clarabel does not have is a TypeError here.
+    """
 
     name = "clarabel"
     persistent = True
@@ -25,6 +41,9 @@ class ClarabelBackend(QPBackend):
         import clarabel
 
         self._clarabel = clarabel
+        refuse_unknown_settings(
+            "clarabel", settings, {k for k in dir(clarabel.DefaultSettings()) if not k.startswith("_")}
+        )
         self._settings = settings
         self._solver: Any = None
 
@@ -85,7 +104,13 @@ class ClarabelBackend(QPBackend):
             self._solver.update(**kwargs)
 
     def solve(self, x0: Array | None = None) -> QPResult:
-        """Solve (interior point: no warm start)."""
+        """Solve (interior point: no warm start).
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,), optional
+            Ignored (Clarabel starts from its own central point).
+        """
         sol = self._solver.solve()
         st = self._clarabel.SolverStatus
         ok = sol.status in (st.Solved, st.AlmostSolved)

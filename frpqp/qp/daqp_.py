@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arrays import Array
-from .base import QPBackend, QPResult
+from .base import QPBackend, QPResult, refuse_unknown_settings
 
 __all__ = ["DAQPBackend"]
 
@@ -22,7 +22,13 @@ _ACTIVE = 1  # DAQP sense flag: start with this row in the working set
 
 
 class DAQPBackend(QPBackend):
-    """DAQP on dense copies of P and A, updated in place from the CSC values."""
+    """DAQP on dense copies of P and A, updated in place from the CSC values.
+
+    Parameters
+    ----------
+    **settings
+        None are taken (``daqp.solve`` has none): any one is a TypeError.
+    """
 
     name = "daqp"
     persistent = True
@@ -33,7 +39,7 @@ class DAQPBackend(QPBackend):
         import daqp
 
         self._daqp = daqp
-        self._settings = settings
+        refuse_unknown_settings("daqp", settings, set())
 
     def _setup(self) -> None:
         m, n = self.A.shape
@@ -81,7 +87,13 @@ class DAQPBackend(QPBackend):
             self._bounds()
 
     def solve(self, x0: Array | None = None) -> QPResult:
-        """Solve, starting from the previous active set."""
+        """Solve, starting from the previous active set.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,), optional
+            Not used as a point: given, the previous solve's active set is the start; None, a cold start.
+        """
         sense = self._sense if x0 is not None else np.zeros(self._sense.size, dtype=np.int32)
         x, _, flag, info = self._daqp.solve(self._H, self.q, self._A, self._up, self._lo, sense)
         ok = flag in (1, 2)  # optimal, or optimal with a soft-constraint violation

@@ -14,7 +14,16 @@ __all__ = ["QpsolversBackend"]
 
 
 class QpsolversBackend(QPBackend):
-    """``qpsolvers.solve_problem`` with the named solver; sparse where the solver takes sparse input."""
+    """``qpsolvers.solve_problem`` with the named solver; sparse where the solver takes sparse input.
+
+    Parameters
+    ----------
+    solver : str
+        A solver name qpsolvers knows (``qpsolvers.available_solvers``).
+    **settings
+        Passed to ``qpsolvers.solve_problem`` at every solve, which passes them on to that
+        solver (qpsolvers documents each solver's own).
+    """
 
     persistent = False
 
@@ -32,7 +41,13 @@ class QpsolversBackend(QPBackend):
         self._masks = bound_masks(self.l, self.u)
 
     def solve(self, x0: Array | None = None) -> QPResult:
-        """Build the qpsolvers problem from the stored data and solve it."""
+        """Build the qpsolvers problem from the stored data and solve it.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,), optional
+            Passed to qpsolvers as ``initvals`` (solvers that take no warm start ignore it).
+        """
         G_tag, E_tag = self._split
         G = sp.csc_matrix((take_values(G_tag.data, self.A.data), G_tag.indices, G_tag.indptr), shape=G_tag.shape)
         E = sp.csc_matrix((take_values(E_tag.data, self.A.data), E_tag.indices, E_tag.indptr), shape=E_tag.shape)

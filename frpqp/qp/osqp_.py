@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..arrays import Array
-from .base import QPBackend, QPResult, upper_triangle
+from .base import QPBackend, QPResult, refuse_unknown_settings, upper_triangle
 
 __all__ = ["OSQPBackend"]
 
@@ -41,8 +41,27 @@ def _default_algebra(osqp: Any) -> str | None:
     return str(default_algebra())
 
 
+@lru_cache(maxsize=1)
+def _osqp_settings() -> set[str]:
+    """The settings OSQP's setup takes (read from a 1 x 1 problem's settings, once)."""
+    import osqp
+    import scipy.sparse as sp
+
+    probe = osqp.OSQP()
+    one = sp.csc_matrix(np.ones((1, 1)))
+    probe.setup(P=one, q=np.zeros(1), A=one, l=np.zeros(1), u=np.ones(1), verbose=False)
+    return {k for k in dir(probe.settings) if not k.startswith("_")}
+
+
 class OSQPBackend(QPBackend):
-    """OSQP 1.x, kept alive across SCP iterations (numeric refactorisation only)."""
+    """OSQP 1.x, kept alive across SCP iterations (numeric refactorisation only).
+
+    Parameters
+    ----------
+    **settings
+        OSQP settings (``eps_abs=1e-8``, ``max_iter=10000``, ...), passed to ``OSQP.setup`` over this
+        backend's defaults; a name OSQP does not take is a TypeError here.
+    """
 
     name = "osqp"
     persistent = True
@@ -52,6 +71,7 @@ class OSQPBackend(QPBackend):
         import osqp
 
         self._osqp = osqp
+        refuse_unknown_settings("osqp", settings, _osqp_settings())
         self._settings = {**_SETTINGS, **settings}
         self._solver: Any = None
         self._y: Array | None = None
@@ -69,7 +89,13 @@ class OSQPBackend(QPBackend):
             self._solver.update(**kwargs)
 
     def solve(self, x0: Array | None = None) -> QPResult:
-        """Solve, warm-started at x0."""
+        """Solve, warm-started at x0.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,), optional
+            A warm start: the primal point, with the previous solve's duals; None: OSQP's own start.
+        """
         if x0 is not None:
             # Duals too: between SCP iterations the active set barely moves.
             self._solver.warm_start(x=x0, y=self._y) if self._y is not None else self._solver.warm_start(x=x0)

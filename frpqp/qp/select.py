@@ -24,6 +24,12 @@ class BackendChain:
 
     The problem lives in the current backend (:class:`~frpqp.qp.QPBackend` keeps its own
     copy, updated in place); a fallback is set up from the failed backend's copy.
+
+    Parameters
+    ----------
+    names : tuple of str or QPBackend
+        The backend first, then its fallbacks in order (names are made with
+        :func:`frpqp.qp.make_backend` when their turn comes).
     """
 
     def __init__(self, names: tuple[str | QPBackend, ...]) -> None:
@@ -70,11 +76,37 @@ class BackendChain:
     def setup(
         self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array, soc: SOCBlocks | None = None
     ) -> None:
-        """Set a new problem up in the current backend (falling back should it fail)."""
+        """Set a new problem up in the current backend (falling back should it fail).
+
+        Parameters
+        ----------
+        P : scipy.sparse.csc_matrix, shape (n, n)
+            The positive semidefinite Hessian (both triangles stored).
+        q : ndarray, shape (n,)
+            The linear cost.
+        A : scipy.sparse.csc_matrix, shape (m, n)
+            The rows; their pattern is fixed until the next setup.
+        l, u : ndarray, shape (m,)
+            Bounds ``l <= A x <= u`` (``-inf`` / ``inf`` where a side is absent).
+        soc : SOCBlocks, optional
+            Second-order cone rows, for a backend that :attr:`supports_soc`.
+        """
         self._setup_current((P, q, A, l, u, soc))
 
     def update(self, *, Ax: Array, l: Array, q: Array | None = None, Px: Array | None = None) -> None:
-        """Update values in the current backend (falling back should it fail)."""
+        """Update values in the current backend (falling back should it fail).
+
+        Parameters
+        ----------
+        Ax : ndarray, shape (nnz(A),)
+            New values of A, in the order of ``A.data``.
+        l : ndarray, shape (m,)
+            New lower bounds.
+        q : ndarray, shape (n,), optional
+            A new linear cost.
+        Px : ndarray, shape (nnz(P),), optional
+            New values of P.
+        """
         try:
             self.backend.update(q=q, Ax=Ax, l=l, Px=Px)
         except FrpqpError:
@@ -83,7 +115,13 @@ class BackendChain:
             self._switch(f"failed in update ({type(exc).__name__}: {exc})")
 
     def solve(self, x0: Array | None) -> Any:
-        """Solve, warm-started at x0; a backend that fails or gives no usable point hands over."""
+        """Solve, warm-started at x0; a backend that fails or gives no usable point hands over.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,), optional
+            A warm start for the current backend (a fallback starts cold).
+        """
         while True:
             try:
                 res = self.backend.solve(x0)
@@ -109,6 +147,13 @@ def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
     No room to grow is kept: the ``"auto"`` backend chooses again at every new pattern. The
     measurements behind the rule are in benchmarks/RESULTS.md (the corpus per backend: OSQP
     times out on mid-size antipodal swaps and grid transposes that Clarabel certifies).
+
+    Parameters
+    ----------
+    n_z : int
+        Free coefficients of the QP (its variables without slacks).
+    shape : tuple of int
+        ``(m, n)``, the shape of the QP's A.
     """
     from .daqp_ import DAQPBackend
 
@@ -126,6 +171,11 @@ def backend_names(backend: Any) -> tuple[str | QPBackend, ...]:
     is taken as it is. A :class:`~frpqp.qp.QPBackend` instance is used as it is (no
     fallbacks): the way to plug in a solver of one's own. ``"auto"`` is a backend like
     the others (:class:`~frpqp.qp.auto.AutoBackend`).
+
+    Parameters
+    ----------
+    backend : str, QPBackend or sequence of them
+        What the user asked for (``backend=`` of :func:`frpqp.solve`).
     """
     if isinstance(backend, QPBackend):
         return (backend,)
