@@ -102,7 +102,15 @@ class Basis:
         return self._elimination[1]
 
     def boundary_data(self, p0: Array, v0: Array, a0: Array, pT: Array, vT: Array, aT: Array) -> Array:
-        """Right-hand sides r, shape (..., 4), of ``E c = r`` for boundary states of shape (...)."""
+        """Right-hand sides r, shape (..., 4), of ``E c = r`` for boundary states of shape (...).
+
+        Parameters
+        ----------
+        p0, v0, a0 : ndarray, shape (...)
+            Position, velocity and acceleration at t = 0.
+        pT, vT, aT : ndarray, shape (...)
+            Position, velocity and acceleration at t = T.
+        """
         T = self.T
         r = np.empty(np.shape(a0) + (4,))
         r[..., 0], r[..., 1], r[..., 2], r[..., 3] = a0, aT, (vT - v0) / T, (pT - p0 - v0 * T) / T**2
@@ -153,6 +161,11 @@ class Basis:
         """Uniform grid of n normalised times (ends included) and Psi_p, Psi_v, Psi_a there.
 
         Psi = Phi @ Z maps the free coefficients to p, v, a on the grid; cached per n, read-only.
+
+        Parameters
+        ----------
+        n : int
+            Number of grid times (>= 2).
         """
         hit = self._grids.get(n)
         if hit is None:
@@ -165,7 +178,13 @@ class Basis:
         return hit
 
     def position_matrix(self, s: Array) -> Array:
-        """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows."""
+        """Phi_p alone (see :meth:`input_matrices`), shape (M, K+1): the hot path of moving rows.
+
+        Parameters
+        ----------
+        s : ndarray, shape (M,)
+            Normalised times t / T in [0, 1].
+        """
         return self.position_features(s) @ self.position_coeffs
 
     def position_features(self, s: Array) -> Array:
@@ -176,6 +195,11 @@ class Basis:
         recurrence's there), beyond, the Legendre polynomials P_j(x). Either
         way x^0 = P_0 = 1 and x^1 = P_1 = x, so ``p0 + v0 T s`` is ``(p0 + v0 T / 2, v0 T / 2)``
         in the first two features.
+
+        Parameters
+        ----------
+        s : ndarray, shape (M,)
+            Normalised times t / T in [0, 1].
         """
         x = 2.0 * np.asarray(s, dtype=float) - 1.0
         if self.K <= _MONO_MAX_K:

@@ -205,6 +205,21 @@ def run_as_completed(
 
     On an executor, the first failure cancels what has not started; every task that did
     finish is recorded before the failure is raised.
+
+    Parameters
+    ----------
+    fn : callable
+        Called on each task, ``fn(task)`` (picklable, for a process pool).
+    tasks : list of dict
+        The tasks.
+    record : callable
+        Called with each result, in the order they finish.
+    done : callable
+        Called after each task recorded (a progress bar's step).
+    executor : concurrent.futures.Executor or None
+        Where the tasks run; None: a process pool of ``workers`` made here (inline if 1).
+    workers : int or None
+        Processes of the pool made here (None: the CPU count).
     """
     if executor is None and workers == 1:
         for task in tasks:

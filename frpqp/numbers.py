@@ -46,7 +46,13 @@ __all__ = [
 
 
 def describe(value: Any) -> str:
-    """``value`` for a message: its repr, and what it is when that is the problem."""
+    """``value`` for a message: its repr, and what it is when that is the problem.
+
+    Parameters
+    ----------
+    value : object
+        The value a message is about.
+    """
     if isinstance(value, np.generic):
         value = value.item()
     text = reprlib.repr(value)
@@ -67,7 +73,15 @@ def scalar(value: Any) -> Any:
 
 
 def real(value: Any, name: str) -> float:
-    """``value`` as a float (maybe NaN or inf) under the rule of :func:`number`, finiteness unchecked."""
+    """``value`` as a float (maybe NaN or inf) under the rule of :func:`number`, finiteness unchecked.
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    """
     x: Any = scalar(value)
     if isinstance(x, (complex, np.complexfloating)):
         raise InputError(f"{name}: expected a real number, got complex {describe(x)}")
@@ -85,6 +99,13 @@ def number(value: Any, name: str) -> float:
 
     Bools, strings (numeric ones too), complex numbers and other types raise an :class:`InputError`
     whose message starts with ``name``: "expected a number", "expected a real number" or "must be finite".
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
     """
     x = real(value, name)
     if not math.isfinite(x):
@@ -97,6 +118,15 @@ def integer(value: Any, name: str, expected: str = "an integer") -> int:
 
     Floats (``4.0`` too), bools, strings and complex numbers are refused with
     ``"{name}: expected {expected}, got ..."``; the caller checks the range.
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    expected : str, default "an integer"
+        What the message says was expected.
     """
     x = scalar(value)
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Integral):
@@ -105,7 +135,15 @@ def integer(value: Any, name: str, expected: str = "an integer") -> int:
 
 
 def flag(value: Any, name: str) -> bool:
-    """``value`` as a bool: True, False or a numpy bool; ``"{name}: expected True or False"`` otherwise."""
+    """``value`` as a bool: True, False or a numpy bool; ``"{name}: expected True or False"`` otherwise.
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    """
     x = scalar(value)
     if not isinstance(x, (bool, np.bool_)):
         raise InputError(f"{name}: expected True or False, got {describe(x)}")
@@ -113,12 +151,26 @@ def flag(value: Any, name: str) -> bool:
 
 
 def first_index(mask: Array) -> tuple[int, ...]:
-    """The index of the first True of ``mask``, for messages."""
+    """The index of the first True of ``mask``, for messages.
+
+    Parameters
+    ----------
+    mask : ndarray of bool
+        At least one True.
+    """
     return tuple(int(b) for b in np.argwhere(mask)[0])
 
 
 def finite_array(value: ArrayLike, name: str) -> Array:
-    """``value`` as a read-only float array of finite real numbers (the rule of :func:`number`)."""
+    """``value`` as a read-only float array of finite real numbers (the rule of :func:`number`).
+
+    Parameters
+    ----------
+    value : array_like
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    """
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
@@ -160,6 +212,13 @@ def positive_scalar(value: Any, name: str) -> float:
     """``value`` as a float that is positive and finite; an :class:`InputError` naming ``name`` otherwise.
 
     Numbers follow the rule of :func:`number` (no bools, strings or complex numbers).
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
     """
     x = real(value, name)
     if not (math.isfinite(x) and x > 0):
@@ -168,7 +227,15 @@ def positive_scalar(value: Any, name: str) -> float:
 
 
 def nonnegative(value: Any, name: str) -> float:
-    """``value`` as a finite float >= 0 (the rule of :func:`number`)."""
+    """``value`` as a finite float >= 0 (the rule of :func:`number`).
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    """
     x = real(value, name)
     if not (math.isfinite(x) and x >= 0):
         raise InputError(f"{name}: must be finite and >= 0, got {describe(value)}")
@@ -176,7 +243,15 @@ def nonnegative(value: Any, name: str) -> float:
 
 
 def probability(value: Any, name: str) -> float:
-    """``value`` as a float in [0, 1] (the rule of :func:`number`)."""
+    """``value`` as a float in [0, 1] (the rule of :func:`number`).
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    """
     x = real(value, name)
     if not (0.0 <= x <= 1.0):
         raise InputError(f"{name}: must be a probability in [0, 1], got {describe(value)}")
@@ -184,7 +259,19 @@ def probability(value: Any, name: str) -> float:
 
 
 def count(value: Any, name: str, minimum: int = 0, maximum: int | None = None) -> int:
-    """``value`` as an int in [minimum, maximum] (the rule of :func:`integer`)."""
+    """``value`` as an int in [minimum, maximum] (the rule of :func:`integer`).
+
+    Parameters
+    ----------
+    value : object
+        What was given.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    minimum : int, default 0
+        The smallest value taken.
+    maximum : int, optional
+        The largest value taken (default: no bound).
+    """
     what = f"an integer >= {minimum}" if maximum is None else f"an integer in [{minimum}, {maximum}]"
     k = integer(value, name, what)
     if k < minimum or (maximum is not None and k > maximum):
@@ -198,6 +285,15 @@ def from_text(text: str, name: str, kind: str = "number") -> Any:
     ``kind`` is ``"real"``, ``"number"``, ``"positive"``, ``"nonnegative"``, ``"probability"``,
     ``"integer"`` or ``"count"`` (an integer >= 0). Text that is no number is refused with the
     same message as a string would be.
+
+    Parameters
+    ----------
+    text : str
+        The command line's text.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    kind : str, default "number"
+        The rule the number follows (listed above).
     """
     if kind in ("integer", "count"):
         try:

@@ -176,12 +176,24 @@ OBSTACLE_KINDS: dict[str, type[Obstacle]] = {"sphere": Sphere, "cylinder": Cylin
 
 
 def obstacle_to_dict(obstacle: Obstacle) -> dict[str, Any]:
-    """The JSON object of an obstacle: ``{"kind": "sphere", "center": [...], "radius": r}``."""
+    """The JSON object of an obstacle: ``{"kind": "sphere", "center": [...], "radius": r}``.
+
+    Parameters
+    ----------
+    obstacle : Obstacle
+        A :class:`Sphere` or :class:`Cylinder`.
+    """
     return {"kind": obstacle.kind, "center": obstacle.center.tolist(), "radius": float(obstacle.radius)}
 
 
 def obstacle_from_dict(d: Mapping[str, Any]) -> Obstacle:
-    """The obstacle of a JSON object as :func:`obstacle_to_dict` writes it (:class:`InputError` if malformed)."""
+    """The obstacle of a JSON object as :func:`obstacle_to_dict` writes it (:class:`InputError` if malformed).
+
+    Parameters
+    ----------
+    d : mapping
+        The JSON object.
+    """
     for key in ("kind", "center", "radius"):
         if key not in d:
             raise InputError(f"an obstacle needs 'kind', 'center' and 'radius', missing {key!r}")
@@ -240,7 +252,17 @@ def coerce_obstacles(obstacles: Any, dim: int, max_coordinate: float = math.inf)
 
 
 def check_outside(obstacles: Sequence[Obstacle], p: Array, name: str) -> None:
-    """Refuse positions ``p`` (N, D) inside an obstacle: ``"{name}: vehicle i is d m from obstacle k (...)"``."""
+    """Refuse positions ``p`` (N, D) inside an obstacle: ``"{name}: vehicle i is d m from obstacle k (...)"``.
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+        The keep-out zones.
+    p : ndarray, shape (N, D)
+        Positions (a configuration's).
+    name : str
+        The argument's name (``"initial"``, ``"final"``), which starts the message.
+    """
     for k, o in enumerate(obstacles):
         dist = o.distance(p)
         inside = np.flatnonzero(dist < o.radius)
@@ -256,6 +278,13 @@ def obstacle_arrays(obstacles: Sequence[Obstacle], dim: int) -> tuple[Array, Arr
     """The obstacles as arrays for vectorised work: mask (M, D) of the axes that count, centers (M, D), radii (M,).
 
     A center's coordinates outside its axes are 0 (the mask zeroes them anyway).
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+        The keep-out zones (M of them).
+    dim : int
+        The dimension D.
     """
     m = len(obstacles)
     mask, center = np.zeros((m, dim)), np.zeros((m, dim))

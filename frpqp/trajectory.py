@@ -57,13 +57,31 @@ class TrajectoryLike(Protocol):
         """ndarray, shape (N, D, n + 2): ``p_i(t) = sum_k pos_coeffs[i, :, k] t**k``."""
 
     def position(self, t: ArrayLike) -> Array:
-        """Positions at time(s) t."""
+        """Positions at time(s) t.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Time(s) in seconds, in [0, T].
+        """
 
     def velocity(self, t: ArrayLike) -> Array:
-        """Velocities at time(s) t."""
+        """Velocities at time(s) t.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Time(s) in seconds, in [0, T].
+        """
 
     def acceleration(self, t: ArrayLike) -> Array:
-        """Accelerations at time(s) t."""
+        """Accelerations at time(s) t.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Time(s) in seconds, in [0, T].
+        """
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,15 +163,33 @@ class Trajectory:
         return out[0] if t_arr.ndim == 0 else out
 
     def position(self, t: ArrayLike) -> Array:
-        """Positions at time(s) t (s): a scalar gives (N, D), an array of M times (M, N, D)."""
+        """Positions at time(s) t (s): a scalar gives (N, D), an array of M times (M, N, D).
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Time(s) in seconds, in [0, T].
+        """
         return self._evaluate(0, t)
 
     def velocity(self, t: ArrayLike) -> Array:
-        """Velocities at time(s) t: a scalar gives (N, D), an array of M times (M, N, D)."""
+        """Velocities at time(s) t: a scalar gives (N, D), an array of M times (M, N, D).
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Time(s) in seconds, in [0, T].
+        """
         return self._evaluate(1, t)
 
     def acceleration(self, t: ArrayLike) -> Array:
-        """Accelerations at time(s) t: a scalar gives (N, D), an array of M times (M, N, D)."""
+        """Accelerations at time(s) t: a scalar gives (N, D), an array of M times (M, N, D).
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Time(s) in seconds, in [0, T].
+        """
         return self._evaluate(2, t)
 
     def tail(self, t: float) -> Trajectory:
@@ -162,6 +198,11 @@ class Trajectory:
         The same polynomials shifted exactly in time (:func:`frpqp.poly.legendre_affine`): the
         tail's time 0 is t, its initial configuration the state (p, v, a) at t, its final the
         problem's, every other field of the problem unchanged.
+
+        Parameters
+        ----------
+        t : float
+            The time (s) the tail starts at, in [0, T).
         """
         T = self.T
         t = float(t)

@@ -78,7 +78,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return the exit code (see the module docstring)."""
+    """Run the command line; return the exit code (see the module docstring).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``frpqp`` (default ``sys.argv[1:]``).
+    """
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:

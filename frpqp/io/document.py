@@ -239,6 +239,11 @@ def remove_stale_temporaries(path: PathLike) -> list[Path]:
     A write killed between :func:`tempfile.mkstemp` and :func:`os.replace` (SIGKILL, a
     power cut) leaves ``.<name>.<random>.tmp``; the owner of ``path`` calls this before
     writing it again. Returns the files removed.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file whose temporaries go.
     """
     target = Path(path)
     removed = []
@@ -278,7 +283,13 @@ class _suppress_os_error:
 
 
 def json_type(value: Any) -> str:
-    """The JSON kind of a decoded value, for messages ("a number", "an array", ...)."""
+    """The JSON kind of a decoded value, for messages ("a number", "an array", ...).
+
+    Parameters
+    ----------
+    value : object
+        A decoded JSON value.
+    """
     if value is None:
         return "null"
     if isinstance(value, bool):
@@ -311,11 +322,27 @@ class Doc:
         self.error = error
 
     def fail(self, path: str, message: str) -> DocumentError:
-        """The :class:`DocumentError` for ``path`` (raise it)."""
+        """The :class:`DocumentError` for ``path`` (raise it).
+
+        Parameters
+        ----------
+        path : str
+            Where in the document.
+        message : str
+            What is wrong there.
+        """
         return self.error(path, message, self.source)
 
     def obj(self, value: Any, path: str) -> dict[str, Any]:
-        """An object with string keys."""
+        """An object with string keys.
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        """
         if not isinstance(value, dict):
             raise self.fail(path, f"expected an object, got {json_type(value)}")
         for key in value:
@@ -324,7 +351,19 @@ class Doc:
         return value
 
     def fields(self, value: Any, path: str, required: Sequence[str], optional: Sequence[str] = ()) -> dict[str, Any]:
-        """An object with every ``required`` field and no field outside ``required`` and ``optional``."""
+        """An object with every ``required`` field and no field outside ``required`` and ``optional``.
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value (an object, else refused).
+        path : str
+            Where it is in the document.
+        required : sequence of str
+            Fields it must have.
+        optional : sequence of str, default ()
+            Fields it may have besides.
+        """
         obj = self.obj(value, path)
         for key in required:
             if key not in obj:
@@ -336,7 +375,17 @@ class Doc:
         return obj
 
     def header(self, doc: dict[str, Any], fmt: str, root: str = "$") -> None:
-        """The ``format`` and ``version`` header fields of a document of format ``fmt``."""
+        """The ``format`` and ``version`` header fields of a document of format ``fmt``.
+
+        Parameters
+        ----------
+        doc : dict
+            The decoded document (or the object at ``root``).
+        fmt : str
+            The format it must name (``"frpqp.problem"``, ...).
+        root : str, default "$"
+            Where the object is in the document.
+        """
         if "format" not in doc:
             raise self.fail(f"{root}.format", f"missing required field (expected {fmt!r})")
         if doc["format"] != fmt:
@@ -352,7 +401,19 @@ class Doc:
             )
 
     def number(self, value: Any, path: str, *, positive: bool = False, extended: bool = False) -> float:
-        """A finite number (``extended``: also ``"inf"``, ``"-inf"``, ``"nan"``, see :func:`encode_number`)."""
+        """A finite number (``extended``: also ``"inf"``, ``"-inf"``, ``"nan"``, see :func:`encode_number`).
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        positive : bool, default False
+            Refuse values <= 0.
+        extended : bool, default False
+            Also take the strings ``"inf"``, ``"-inf"`` and ``"nan"``.
+        """
         if extended and value in ("inf", "-inf", "nan"):
             return float(value)
         try:  # the rule of frpqp.numbers, in JSON's words
@@ -368,11 +429,31 @@ class Doc:
         return x
 
     def optional_number(self, value: Any, path: str, *, positive: bool = False) -> float | None:
-        """A number, or None for null."""
+        """A number, or None for null.
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        positive : bool, default False
+            Refuse values <= 0.
+        """
         return None if value is None else self.number(value, path, positive=positive)
 
     def integer(self, value: Any, path: str, *, minimum: int | None = None) -> int:
-        """An integer (a float with an integral value passes), at least ``minimum``."""
+        """An integer (a float with an integral value passes), at least ``minimum``.
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        minimum : int, optional
+            The smallest value taken.
+        """
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
@@ -383,14 +464,34 @@ class Doc:
         return int(value)
 
     def vehicle(self, value: Any, path: str, n: int) -> int:
-        """A vehicle index in [0, n)."""
+        """A vehicle index in [0, n).
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        n : int
+            Number of vehicles.
+        """
         i = self.integer(value, path, minimum=0)
         if i >= n:
             raise self.fail(path, f"vehicle {i} out of range for {n} vehicles")
         return i
 
     def index(self, value: Any, path: str, n: int) -> int:
-        """A vehicle index in [-1, n): certificates use -1 for "no such vehicle"."""
+        """A vehicle index in [-1, n): certificates use -1 for "no such vehicle".
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        n : int
+            Number of vehicles.
+        """
         # Certificates use -1 for "no such vehicle" (one vehicle, no regions).
         i = self.integer(value, path, minimum=-1)
         if i >= n:
@@ -398,19 +499,45 @@ class Doc:
         return i
 
     def string(self, value: Any, path: str) -> str:
-        """A string."""
+        """A string.
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        """
         if not isinstance(value, str):
             raise self.fail(path, f"expected a string, got {json_type(value)}")
         return value
 
     def boolean(self, value: Any, path: str) -> bool:
-        """A boolean (JSON true or false)."""
+        """A boolean (JSON true or false).
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        """
         if not isinstance(value, bool):
             raise self.fail(path, f"expected true or false, got {json_type(value)}")
         return value
 
     def array(self, value: Any, path: str, shape: tuple[int | None, ...]) -> Array:
-        """Check a nested list of finite numbers of the given shape (``None``: any length >= 1)."""
+        """Check a nested list of finite numbers of the given shape (``None``: any length >= 1).
+
+        Parameters
+        ----------
+        value : object
+            The decoded JSON value.
+        path : str
+            Where it is in the document (``$.initial.p[2]``), which starts the message of a refusal.
+        shape : tuple of int or None
+            The shape wanted; ``None`` for an axis of any length >= 1.
+        """
         dims = list(shape)
         self._walk(value, path, dims, 0)
         return np.array(value, dtype=float)
@@ -436,7 +563,13 @@ class Doc:
 
 
 def tolist(arr: ArrayLike) -> Any:
-    """Nested lists of floats (repr precision survives the JSON round trip)."""
+    """Nested lists of floats (repr precision survives the JSON round trip).
+
+    Parameters
+    ----------
+    arr : array_like
+        Numbers of any shape.
+    """
     return np.asarray(arr, dtype=float).tolist()
 
 
@@ -444,7 +577,13 @@ HistoryValue = float | int | bool | str | None
 
 
 def history_value(value: Any) -> HistoryValue:
-    """A history entry for JSON: the scalars of the solve's log, non-finite numbers as null."""
+    """A history entry for JSON: the scalars of the solve's log, non-finite numbers as null.
+
+    Parameters
+    ----------
+    value : object
+        One value of a solve's history entry.
+    """
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, np.bool_):

@@ -84,7 +84,17 @@ _PROBLEM_OPTIONAL = ("K", "W", "a_max", "v_max", "regions", "samples", "ellipsoi
 
 
 def problem_body(doc: Any, ctx: Doc, root: str) -> Problem:
-    """Validate the problem document at ``root`` (a whole document, or one nested in another)."""
+    """Validate the problem document at ``root`` (a whole document, or one nested in another).
+
+    Parameters
+    ----------
+    doc : object
+        The decoded problem object.
+    ctx : Doc
+        The document being read (its source name, for messages).
+    root : str
+        Where it is in the document (``$``, or e.g. ``$.problem``).
+    """
     d = ctx.obj(doc, root)
     ctx.header(d, PROBLEM_FORMAT, root)
     ctx.fields(d, root, _PROBLEM_REQUIRED, _PROBLEM_OPTIONAL)
@@ -162,6 +172,17 @@ def geometry_body(d: Mapping[str, Any], ctx: Doc, root: str, dim: int) -> tuple[
     """The optional ``ellipsoid`` (null or D positive scales) and ``obstacles`` fields at ``root``, checked.
 
     Returns the ellipsoid (a list or None) and the obstacles (their classes' instances).
+
+    Parameters
+    ----------
+    d : mapping
+        The object that holds the fields.
+    ctx : Doc
+        The document being read (its source name, for messages).
+    root : str
+        Where ``d`` is in the document.
+    dim : int
+        The problem's dimension D.
     """
     ellipsoid = d.get("ellipsoid")
     if ellipsoid is not None:

@@ -37,6 +37,13 @@ def sequence_edges(library: Any, sequence: Sequence[str]) -> list[tuple[str, str
     """The edges to fly for ``sequence``: direct certified edges, else the graph's cheapest path.
 
     The one reading of a sequence of formation names (the exports and the viewer share it).
+
+    Parameters
+    ----------
+    library : Library
+        The library flown.
+    sequence : sequence of str
+        Formation names, in flight order.
     """
     if isinstance(sequence, str) or not isinstance(sequence, Sequence):
         raise InputError(f"sequence: expected a list of formation names, got {sequence!r}")
@@ -76,6 +83,15 @@ def flown_center(library: Any, center: ArrayLike | None, dim: int) -> Array:
     another center would move the vehicles relative to them while the exports still claimed the
     certified clearance, so that is refused. (Regions are not claimed by the exports: a lab flight
     around another center, e.g. the origin at a smaller scale, stays possible.)
+
+    Parameters
+    ----------
+    library : Library
+        The library flown.
+    center : array_like, shape (D,), optional
+        The center asked for (None: the library's).
+    dim : int
+        The library's dimension D.
     """
     own = library.params.get("center")
     c = _vector(own if center is None else center, dim, "center")

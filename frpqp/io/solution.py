@@ -154,7 +154,13 @@ _SOLUTION_OPTIONAL = ("iterations", "solve_time", "history", "backend", "permuta
 
 
 def certificate_to_dict(cert: Any) -> dict[str, Any]:
-    """The JSON object of a certificate, field by field as :data:`CERTIFICATE_SCHEMA` says."""
+    """The JSON object of a certificate, field by field as :data:`CERTIFICATE_SCHEMA` says.
+
+    Parameters
+    ----------
+    cert : Certificate
+        The certificate to write.
+    """
     out: dict[str, Any] = {}
     for name, kind in CERTIFICATE_SCHEMA.items():
         value = getattr(cert, name)
@@ -174,7 +180,21 @@ def certificate_to_dict(cert: Any) -> dict[str, Any]:
 
 
 def certificate_body(value: Any, ctx: Doc, root: str, n: int, n_obstacles: int | None = None) -> Certificate:
-    """Validate the certificate object at ``root`` (of an n-vehicle problem with ``n_obstacles``) and build it."""
+    """Validate the certificate object at ``root`` (of an n-vehicle problem with ``n_obstacles``) and build it.
+
+    Parameters
+    ----------
+    value : object
+        The decoded certificate object.
+    ctx : Doc
+        The document being read (its source name, for messages).
+    root : str
+        Where it is in the document.
+    n : int
+        Number of vehicles of the problem.
+    n_obstacles : int, optional
+        Number of obstacles of the problem (checks the obstacle index).
+    """
     c = ctx.fields(
         value, root, tuple(k for k in CERTIFICATE_SCHEMA if k not in CERTIFICATE_DEFAULTS), tuple(CERTIFICATE_DEFAULTS)
     )
@@ -214,6 +234,17 @@ def verified_certificate(traj: Trajectory, stored: Certificate, ctx: Doc, root: 
     not have. Agreement means: the bounds it states (eps, v_max, a_max) are the problem's, ``holds``
     is the same, and each extremum (separation, speed, acceleration, region excess, obstacle
     clearance) equals the fresh one to 1e-6 relative (plus the fresh rounding bound).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The stored trajectories.
+    stored : Certificate
+        The certificate the document states.
+    ctx : Doc
+        The document being read (its source name, for messages).
+    root : str
+        Where the certificate is in the document.
     """
     fresh = certify(traj)
     problem = traj.problem
@@ -315,6 +346,21 @@ def coefficients_body(
     coefficients do not belong to its problem is refused. With ``legendre_coeffs`` the
     coefficients are bit for bit the saved ones, without them they are recomputed from
     ``accel_coeffs``. ``shape_first``: a mis-shaped array is named by its whole shape.
+
+    Parameters
+    ----------
+    d : mapping
+        The object that holds the trajectory fields.
+    ctx : Doc
+        The document being read (its source name, for messages).
+    root : str
+        Where ``d`` is in the document.
+    problem : Problem
+        The problem the coefficients must solve.
+    shape_first : bool, default False
+        Check the shapes of every field before any value (a library entry's order of messages).
+    problem_path : str, default "$.problem"
+        Where the problem is, for messages.
     """
     n, dim, K = problem.n_vehicles, problem.dim, problem.K
 
@@ -383,7 +429,21 @@ def _permutation(value: Any, ctx: Doc, n: int) -> tuple[int, ...] | None:
 def check_consistent(
     problem: Problem, accel: Array, pos: Array, ctx: Doc, root: str = "$", problem_path: str = "$.problem"
 ) -> None:
-    """Refuse ``pos_coeffs`` that do not integrate ``accel_coeffs`` or miss the problem's boundary states."""
+    """Refuse ``pos_coeffs`` that do not integrate ``accel_coeffs`` or miss the problem's boundary states.
+
+    Parameters
+    ----------
+    problem : Problem
+        The document's problem.
+    accel, pos : ndarray, shape (N, D, K+1) and (N, D, K+3)
+        The stored ``accel_coeffs`` and ``pos_coeffs`` (monomial, t in seconds).
+    ctx : Doc
+        The document being read (its source name, for messages).
+    root : str, default "$"
+        Where the coefficients are in the document.
+    problem_path : str, default "$.problem"
+        Where the problem is, for messages.
+    """
     scale = 1.0 + float(np.max(np.abs(pos)))
     k = np.arange(accel.shape[2])
     expected = accel / ((k + 1) * (k + 2))
