@@ -10,6 +10,9 @@ unknown solve time) are written as the strings ``"inf"``, ``"-inf"`` and ``"nan"
 (:func:`encode_number`, read back by :meth:`Doc.number` with ``extended=True``).
 Writes are atomic (a temporary file in the target directory, then :func:`os.replace`)
 and the file gets the mode the umask gives new files.
+
+Longer than 500 lines: the validator's dozen checks, each with its numpydoc Parameters, stay
+beside the reading and writing they serve (457 lines before those sections).
 """
 
 from __future__ import annotations

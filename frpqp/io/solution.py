@@ -187,7 +187,6 @@ def certificate_body(value: Any, ctx: Doc, root: str, n: int, n_obstacles: int |
     value : object
         The decoded certificate object.
     ctx : Doc
-        The document being read (its source name, for messages).
     root : str
         Where it is in the document.
     n : int
@@ -242,7 +241,6 @@ def verified_certificate(traj: Trajectory, stored: Certificate, ctx: Doc, root: 
     stored : Certificate
         The certificate the document states.
     ctx : Doc
-        The document being read (its source name, for messages).
     root : str
         Where the certificate is in the document.
     """
@@ -352,7 +350,6 @@ def coefficients_body(
     d : mapping
         The object that holds the trajectory fields.
     ctx : Doc
-        The document being read (its source name, for messages).
     root : str
         Where ``d`` is in the document.
     problem : Problem
@@ -438,7 +435,6 @@ def check_consistent(
     accel, pos : ndarray, shape (N, D, K+1) and (N, D, K+3)
         The stored ``accel_coeffs`` and ``pos_coeffs`` (monomial, t in seconds).
     ctx : Doc
-        The document being read (its source name, for messages).
     root : str, default "$"
         Where the coefficients are in the document.
     problem_path : str, default "$.problem"
