@@ -38,12 +38,24 @@ IntArray = NDArray[np.int64]
 
 
 def keep_mode(formation: str) -> str:
-    """Name of the keeping mode of ``formation``."""
+    """Name of the keeping mode of ``formation``.
+
+    Parameters
+    ----------
+    formation : str
+        A formation's name.
+    """
     return f"keep:{formation}"
 
 
 def reconf_mode(start: str, goal: str) -> str:
-    """Name of the reconfiguration mode of edge ``start -> goal``."""
+    """Name of the reconfiguration mode of edge ``start -> goal``.
+
+    Parameters
+    ----------
+    start, goal : str
+        The formations of the edge.
+    """
     return f"reconf:{start}->{goal}"
 
 
@@ -138,14 +150,26 @@ class HybridAutomaton:
         return len(self.formations)
 
     def mode_index(self, name: str) -> int:
-        """Index of a mode given its name."""
+        """Index of a mode given its name.
+
+        Parameters
+        ----------
+        name : str
+            A mode's name (:func:`keep_mode`, :func:`reconf_mode`).
+        """
         try:
             return self.modes.index(name)
         except ValueError:
             raise InputError(f"mode: unknown mode {name!r}; known {list(self.modes)}") from None
 
     def formation_index(self, name: str) -> int:
-        """Index of a formation (= of its keeping mode)."""
+        """Index of a formation (= of its keeping mode).
+
+        Parameters
+        ----------
+        name : str
+            A formation's name.
+        """
         try:
             return self.formations.index(name)
         except ValueError:
@@ -272,7 +296,15 @@ class Channel:
         self._grid = np.indices(shape)
 
     def send(self, step: int, payload: IntArray) -> None:
-        """Broadcast ``payload`` (R, S) from every sender to every receiver at ``step``."""
+        """Broadcast ``payload`` (R, S) from every sender to every receiver at ``step``.
+
+        Parameters
+        ----------
+        step : int
+            The simulation step.
+        payload : ndarray of int, shape (R, S)
+            Each run's message of each sender.
+        """
         shape = self.payload.shape
         delay = self.rng.integers(self.lo, self.hi + 1, size=shape)
         kept = self.rng.random(shape) >= self.loss
@@ -282,7 +314,13 @@ class Channel:
         self._slot_stamp[slot[kept], r, s, c] = step
 
     def receive(self, step: int) -> None:
-        """Deliver the messages due at ``step`` (a newer message replaces an older one)."""
+        """Deliver the messages due at ``step`` (a newer message replaces an older one).
+
+        Parameters
+        ----------
+        step : int
+            The simulation step.
+        """
         k = step % self.depth
         stamp = self._slot_stamp[k]
         newer = stamp > self.stamp

@@ -176,7 +176,15 @@ def fly(
 
 
 def summarise(run: HybridRun, seeds: Sequence[int] | None = None) -> list[RunSummary]:
-    """One :class:`RunSummary` per run of ``run`` (``seeds`` labels them; default 0, 1, ...)."""
+    """One :class:`RunSummary` per run of ``run`` (``seeds`` labels them; default 0, 1, ...).
+
+    Parameters
+    ----------
+    run : HybridRun
+        A simulation of one or more runs.
+    seeds : sequence of int, optional
+        The label of each run (default 0, 1, ...).
+    """
     runs = run.actual.shape[1]
     labels = list(range(runs)) if seeds is None else list(seeds)
     err = np.linalg.norm(run.actual - run.desired, axis=-1)  # (M, R, N)

@@ -95,13 +95,29 @@ def time_scale(sol: TrajectoryLike, v_max: float | None, a_max: float | None, ru
 
 
 def compose_affine(coeffs: Array, a: float, b: float) -> Array:
-    """Coefficients of ``g(t) = f(a t + b)`` for ascending-power ``f`` (..., n), shape (..., n)."""
+    """Coefficients of ``g(t) = f(a t + b)`` for ascending-power ``f`` (..., n), shape (..., n).
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (..., n)
+        Ascending-power coefficients of f.
+    a, b : float
+        The affine map of time.
+    """
     c = np.asarray(coeffs, dtype=float)
     return c @ affine_composition(c.shape[-1], a, b)
 
 
 def scale_coeffs(coeffs: Array, tau: float) -> Array:
-    """Coefficients of ``q(t) = p(tau t)`` from those of ``p`` (..., n), ascending powers."""
+    """Coefficients of ``q(t) = p(tau t)`` from those of ``p`` (..., n), ascending powers.
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (..., n)
+        Ascending-power coefficients of p.
+    tau : float
+        The time scale.
+    """
     c = np.asarray(coeffs, dtype=float)
     return c * float(tau) ** np.arange(c.shape[-1])
 
@@ -163,6 +179,19 @@ def setpoint_time(t: ArrayLike, t0: ArrayLike, tau: ArrayLike, T: ArrayLike, dt:
 
     ``t_e = (t - t0 + dt) tau``, clamped to ``[0, T]`` (held at T once reached).
     Every argument broadcasts.
+
+    Parameters
+    ----------
+    t : array_like
+        Current time (s).
+    t0 : array_like
+        When the mode was entered (s).
+    tau : array_like
+        Time scale of the mode's trajectory.
+    T : array_like
+        Duration of the stored trajectory (s).
+    dt : float, default 0.0
+        Set-point delivery period (s).
     """
     start = np.asarray(t0, dtype=float)
     return np.clip((np.asarray(t, dtype=float) - start + dt) * np.asarray(tau, dtype=float), 0.0, T)
@@ -246,15 +275,33 @@ class ScaledTrajectory:
         return rel + polyval(c, s_arr)[..., None, :]
 
     def position(self, t: ArrayLike) -> Array:
-        """Positions at local time(s) t: (N, D) for scalar t, (M, N, D) for M times."""
+        """Positions at local time(s) t: (N, D) for scalar t, (M, N, D) for M times.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Local time(s) in seconds, in [0, T / tau].
+        """
         return self._eval(t, 0)
 
     def velocity(self, t: ArrayLike) -> Array:
-        """Velocities ``c'(t) + tau p'(tau t)``."""
+        """Velocities ``c'(t) + tau p'(tau t)``.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Local time(s) in seconds, in [0, T / tau].
+        """
         return self._eval(t, 1)
 
     def acceleration(self, t: ArrayLike) -> Array:
-        """Accelerations ``c''(t) + tau^2 p''(tau t)``."""
+        """Accelerations ``c''(t) + tau^2 p''(tau t)``.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Local time(s) in seconds, in [0, T / tau].
+        """
         return self._eval(t, 2)
 
     def limits(self) -> tuple[float, float]:
@@ -363,7 +410,19 @@ class ReferenceTable:
         return int(self.coeffs.shape[0])
 
     def finished(self, modes: NDArray[np.int64], t: float, t0: Array, dt: float = 0.0) -> NDArray[np.bool_]:
-        """Whether the set point of each (run, vehicle) has reached its mode's T, shape of ``modes``."""
+        """Whether the set point of each (run, vehicle) has reached its mode's T, shape of ``modes``.
+
+        Parameters
+        ----------
+        modes : ndarray of int, shape (R, N)
+            Mode of each vehicle of each run.
+        t : float
+            Current time (s).
+        t0 : ndarray, shape (R, N)
+            When each vehicle entered its mode.
+        dt : float, default 0.0
+            Set-point delivery period.
+        """
         return (t - t0 + dt) * self.tau[modes] >= self.T[modes]
 
     def __call__(self, modes: NDArray[np.int64], t: float, t0: Array, dt: float = 0.0) -> tuple[Array, Array, Array]:

@@ -27,7 +27,15 @@ def _time(value: Any) -> float:
 
 @dataclass(frozen=True, eq=False)
 class ZoneAppears:
-    """A keep-out zone (a :class:`frpqp.Sphere` or :class:`frpqp.Cylinder`) is known from ``time`` on."""
+    """A keep-out zone (a :class:`frpqp.Sphere` or :class:`frpqp.Cylinder`) is known from ``time`` on.
+
+    Parameters
+    ----------
+    time : float
+        When it becomes known (s).
+    obstacle : Sphere or Cylinder
+        The zone.
+    """
 
     time: float
     obstacle: Obstacle
@@ -44,7 +52,15 @@ class ZoneAppears:
 
 @dataclass(frozen=True, eq=False)
 class VehicleLeaves:
-    """Vehicle ``vehicle`` leaves the group at ``time``; the others go on to the formation without it."""
+    """Vehicle ``vehicle`` leaves the group at ``time``; the others go on to the formation without it.
+
+    Parameters
+    ----------
+    time : float
+        When it leaves (s).
+    vehicle : int
+        Its index in the flight.
+    """
 
     time: float
     vehicle: int
@@ -67,6 +83,17 @@ class FormationCommanded:
 
     ``final`` gives every vehicle of the flight (those that left are ignored); ``T`` defaults
     to the time the current reconfiguration has left. ``name`` is for the log.
+
+    Parameters
+    ----------
+    time : float
+        When the formation is commanded (s, flight time).
+    final : ndarray, shape (N, D)
+        The new goal of every vehicle of the flight.
+    T : float, optional
+        Seconds to reach it (default: what the current reconfiguration has left).
+    name : str, default ""
+        A name for the log.
     """
 
     time: float
@@ -93,7 +120,15 @@ class FormationCommanded:
 
 @dataclass(frozen=True, eq=False)
 class OffPlan:
-    """From ``time`` on, a vehicle farther than ``tolerance`` (m) from its reference triggers a replan at once."""
+    """From ``time`` on, a vehicle farther than ``tolerance`` (m) from its reference triggers a replan at once.
+
+    Parameters
+    ----------
+    tolerance : float
+        Distance (m) from the reference beyond which a vehicle is off plan.
+    time : float, default 0.0
+        From when (s) it is watched.
+    """
 
     tolerance: float
     time: float = 0.0
@@ -115,7 +150,17 @@ FlightEvent = ZoneAppears | VehicleLeaves | FormationCommanded | OffPlan
 
 
 def check_events(events: Any, n_vehicles: int, dim: int) -> tuple[FlightEvent, ...]:
-    """The events sorted by time, each checked against a flight of ``n_vehicles`` in ``dim`` axes."""
+    """The events sorted by time, each checked against a flight of ``n_vehicles`` in ``dim`` axes.
+
+    Parameters
+    ----------
+    events : sequence of FlightEvent
+        The events, in any order.
+    n_vehicles : int
+        Vehicles of the flight.
+    dim : int
+        Its dimension D.
+    """
     out = []
     for k, e in enumerate(events or ()):
         if not isinstance(e, (ZoneAppears, VehicleLeaves, FormationCommanded, OffPlan)):

@@ -86,7 +86,13 @@ class Formation:
         return pairwise_min_distance(self.offsets)[0]
 
     def positions(self, center: ArrayLike | None = None) -> Array:
-        """Absolute positions, shape (N, D), around ``center`` (D,) (default the origin)."""
+        """Absolute positions, shape (N, D), around ``center`` (D,) (default the origin).
+
+        Parameters
+        ----------
+        center : array_like, shape (D,), optional
+            Where the group's center is (default the origin).
+        """
         if center is None:
             return np.array(self.offsets)
         c = np.asarray(center, dtype=float)
@@ -220,6 +226,17 @@ def diamond(n: int, spacing: float, *, dimension: int = 2, name: str = "diamond"
     """Place a circle that starts at the top: for ``n = 4``, top, left, bottom and right vertices.
 
     See :func:`circle` for the parameters.
+
+    Parameters
+    ----------
+    n : int
+        Number of vehicles.
+    spacing : float
+        Distance between neighbours (m).
+    dimension : int, default 2
+        D (the circle lies in the first two axes).
+    name : str, default "diamond"
+        The formation's name.
     """
     return circle(n, spacing, phase=np.pi / 2, dimension=dimension, name=name)
 
@@ -255,7 +272,21 @@ def grid(n: int, spacing: float, *, columns: int | None = None, dimension: int =
 def rectangle(
     n: int, spacing: float, *, columns: int | None = None, dimension: int = 2, name: str = "rectangle"
 ) -> Formation:
-    """Place a :func:`grid` named ``"rectangle"`` (for ``n = 4``: a 2 x 2 square)."""
+    """Place a :func:`grid` named ``"rectangle"`` (for ``n = 4``: a 2 x 2 square).
+
+    Parameters
+    ----------
+    n : int
+        Number of vehicles.
+    spacing : float
+        Distance between neighbours (m).
+    columns : int, optional
+        Vehicles per row (as :func:`grid`).
+    dimension : int, default 2
+        D (the grid lies in the first two axes).
+    name : str, default "rectangle"
+        The formation's name.
+    """
     return grid(n, spacing, columns=columns, dimension=dimension, name=name)
 
 

@@ -55,7 +55,13 @@ class FormationGraph:
             self._out[a].append((b, w))
 
     def neighbours(self, node: str) -> list[str]:
-        """List the formations reachable from ``node`` in one reconfiguration."""
+        """List the formations reachable from ``node`` in one reconfiguration.
+
+        Parameters
+        ----------
+        node : str
+            A formation's name.
+        """
         self._check(node, "node")
         return [b for b, _ in self._out[node]]
 
@@ -65,6 +71,11 @@ class FormationGraph:
 
     def shortest_path(self, start: str, goal: str) -> tuple[list[str], float]:
         """Cheapest sequence of formations from ``start`` to ``goal`` and its total weight.
+
+        Parameters
+        ----------
+        start, goal : str
+            Formation names.
 
         Returns
         -------

@@ -57,6 +57,13 @@ __all__ = ["LibraryError", "LibraryStore", "Reconfiguration", "Library", "build_
 class Reconfiguration(Solution):
     """One stored reconfiguration: the solution of edge ``start -> goal``, relative to the group center.
 
+    Parameters
+    ----------
+    problem, coef, certificate, iterations, history, status, solve_time, backend, permutation, attempts
+        The fields of :class:`~frpqp.Solution` (see there).
+    start, goal : str
+        Formation names of the edge.
+
     Attributes
     ----------
     start, goal : str
@@ -108,7 +115,13 @@ class LibraryStore(Protocol):
         """The library stored so far, or None when there is none."""
 
     def save(self, library: Library) -> object:
-        """Keep ``library`` (every completed edge so far)."""
+        """Keep ``library`` (every completed edge so far).
+
+        Parameters
+        ----------
+        library : Library
+            The library as built so far.
+        """
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,6 +236,15 @@ def edge_problem(params: Mapping[str, Any], initial: Array, final: Array, T: flo
     """The FRP of one edge from the library parameters: offsets to offsets, regions and obstacles in the center's frame.
 
     The ellipsoid and the obstacles are optional parameters (older libraries have neither).
+
+    Parameters
+    ----------
+    params : mapping
+        The library's build parameters (:attr:`Library.params`).
+    initial, final : ndarray, shape (N, D)
+        The two formations' offsets from the center.
+    T : float, optional
+        The duration (default the parameters').
     """
     center = np.zeros(initial.shape[1]) if params["center"] is None else np.asarray(params["center"])
     regions = [

@@ -259,6 +259,15 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
     ``a_ref`` the problem's ``a_max`` or the given scale); the first whose minimum-energy stop
     certifies (separation, obstacles, regions, limits) is it. With ``solve``, a solve of the
     shortest admissible stop follows when none of them does.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its initial configuration is the state braked from; its bounds are kept.
+    a_ref : float, optional
+        The acceleration scale of the braking times (default the problem's ``a_max``).
+    solve : bool, default False
+        Solve for the shortest admissible stop when no tried braking time certifies.
     """
     init = problem.initial
     a_ref = problem.a_max or a_ref or 1.0

@@ -94,11 +94,23 @@ class HybridRun:
     status: list[str] = field(default_factory=list)
 
     def switches(self, run: int = 0) -> list[tuple[float, str, str]]:
-        """Group mode switches of a run, as (time, from_mode, to_mode)."""
+        """Group mode switches of a run, as (time, from_mode, to_mode).
+
+        Parameters
+        ----------
+        run : int, default 0
+            Which run.
+        """
         return [(e.time, e.from_mode, e.to_mode) for e in self.log if e.run == run and e.kind == "switch"]
 
     def modes(self, run: int = 0) -> list[str]:
-        """Group modes visited by a run, in order."""
+        """Group modes visited by a run, in order.
+
+        Parameters
+        ----------
+        run : int, default 0
+            Which run.
+        """
         sw = self.switches(run)
         first = self.automaton.modes[int(self.vehicle_modes[0, run, 0])]
         return [first] + [s[2] for s in sw]

@@ -53,6 +53,15 @@ def closed_loop_step(omega_n: float, eta: float, dt: float) -> Array:
     ``p_d + v_d s + a_d s^2 / 2``, and the wind acceleration w and the sensor
     errors n_p, n_v (seen by the controller: it feeds back p + n_p, v + n_v) are
     held over the step.
+
+    Parameters
+    ----------
+    omega_n : float
+        Natural frequency of the loop (rad/s).
+    eta : float
+        Damping ratio.
+    dt : float
+        Step (s).
     """
     k_p, k_d = omega_n**2, 2.0 * eta * omega_n
     a = np.zeros((8, 8))
@@ -99,7 +108,17 @@ class Wind:
 
 
 def per_vehicle(value: ArrayLike, n: int, name: str) -> Array:
-    """A scalar or an (n,) array as an (n,) array; an :class:`InputError` naming ``name`` otherwise."""
+    """A scalar or an (n,) array as an (n,) array; an :class:`InputError` naming ``name`` otherwise.
+
+    Parameters
+    ----------
+    value : float or array_like, shape (n,)
+        What was given.
+    n : int
+        Number of vehicles.
+    name : str
+        The argument's name, which starts the message of a refusal.
+    """
     arr = np.asarray(value, dtype=float)
     try:
         out = np.broadcast_to(arr, (n,)).copy()
@@ -196,7 +215,19 @@ class Tracker:
 
 
 class WindField:
-    """Mean plus Gauss-Markov gusts of a set of winds, (R, N, D) per step."""
+    """Mean plus Gauss-Markov gusts of a set of winds, (R, N, D) per step.
+
+    Parameters
+    ----------
+    winds : sequence of Wind
+        The winds.
+    runs, n, d : int
+        Runs, vehicles and axes of the simulation.
+    dt : float
+        Step (s).
+    rng : numpy.random.Generator
+        The gusts' random numbers.
+    """
 
     def __init__(self, winds: Sequence[Wind], runs: int, n: int, d: int, dt: float, rng: np.random.Generator):
         self.winds = tuple(winds)
@@ -246,7 +277,17 @@ class Track:
 
 
 def sensor_noise(std: Array, shape: tuple[int, ...], rng: np.random.Generator) -> tuple[Array, Array] | None:
-    """Position and velocity errors the controllers see this step (None without noise)."""
+    """Position and velocity errors the controllers see this step (None without noise).
+
+    Parameters
+    ----------
+    std : ndarray, shape (N,)
+        Standard deviation of each vehicle's errors.
+    shape : tuple of int
+        ``(R, N, D)``: runs, vehicles, axes.
+    rng : numpy.random.Generator
+        The random numbers.
+    """
     if not np.any(std > 0):
         return None
     draw = std[:, None] * rng.standard_normal((2,) + shape)
@@ -329,6 +370,17 @@ def flown_separation(
     Vehicles with nan positions (gone) count for nothing; a zone counts from the time it appeared.
     Returns the separation (M,) (in the ellipsoid's norm), the clearance (M,) (inf before any zone)
     and the incursions, each (time, vehicle, zone index) of a vehicle entering a zone.
+
+    Parameters
+    ----------
+    actual : ndarray, shape (M, N, D)
+        Flown positions (nan for a vehicle gone).
+    zones : list of (float, Obstacle)
+        Each zone with the time it appeared.
+    t : list of float
+        The M times (s).
+    ellipsoid : tuple of float or None
+        Axis scales of the separation norm.
     """
     m, n, _ = actual.shape
     x = actual if ellipsoid is None else actual / np.asarray(ellipsoid)

@@ -83,7 +83,15 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
 
 
 def figure6(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
-    """Desired and actual xy paths during each reconfiguration, with UAV1's safety rectangle."""
+    """Desired and actual xy paths during each reconfiguration, with UAV1's safety rectangle.
+
+    Parameters
+    ----------
+    rec : ExperimentRecord
+        The experiment (:func:`frpqp.paper.experiment`).
+    path : str or os.PathLike
+        The image file written.
+    """
     return _save(_figure6(rec), path)
 
 
@@ -123,7 +131,15 @@ def _figure6(rec: ExperimentRecord) -> Any:
 
 
 def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
-    """Draw keeping modes on a circle, reconfiguration modes between them; visited transitions bold."""
+    """Draw keeping modes on a circle, reconfiguration modes between them; visited transitions bold.
+
+    Parameters
+    ----------
+    rec : ExperimentRecord
+        The experiment (:func:`frpqp.paper.experiment`).
+    path : str or os.PathLike
+        The image file written.
+    """
     plt = _pyplot()
     aut = rec.automaton
     forms = aut.formations
@@ -179,7 +195,15 @@ def state_diagram(rec: ExperimentRecord, path: str | os.PathLike[str]) -> Path:
 
 
 def all_figures(rec: ExperimentRecord, directory: str | os.PathLike[str] = "out") -> list[Path]:
-    """Write Figures 5, 6 and the state diagram into ``directory``; return their paths."""
+    """Write Figures 5, 6 and the state diagram into ``directory``; return their paths.
+
+    Parameters
+    ----------
+    rec : ExperimentRecord
+        The experiment (:func:`frpqp.paper.experiment`).
+    directory : str or os.PathLike, default "out"
+        Where the files go.
+    """
     d = Path(directory)
     tag = rec.communication
     return [
