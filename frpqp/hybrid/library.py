@@ -60,19 +60,10 @@ class Reconfiguration(Solution):
     Parameters
     ----------
     problem, coef, certificate, iterations, history, status, solve_time, backend, permutation, attempts
-        The fields of :class:`~frpqp.Solution` (see there).
+        A :class:`~frpqp.Solution`'s: ``problem`` holds the offsets of the two formations and the
+        library's parameters; ``status`` is the solver's, or ``"time reversal of a->b"``.
     start, goal : str
         Formation names of the edge.
-
-    Attributes
-    ----------
-    start, goal : str
-        Formation names.
-
-    Everything else is a :class:`~frpqp.Solution`'s: ``problem`` (the offsets of the two
-    formations, the library's parameters), ``coef``, ``position(t)``, ``pos_coeffs``,
-    ``cost``, ``certificate``, ``iterations``, ``status`` (the solver's, or ``"time
-    reversal of a->b"``), ``solve_time``, ``backend``.
     """
 
     start: str = ""
@@ -235,12 +226,10 @@ def _params(
 def edge_problem(params: Mapping[str, Any], initial: Array, final: Array, T: float | None = None) -> Problem:
     """The FRP of one edge from the library parameters: offsets to offsets, regions and obstacles in the center's frame.
 
-    The ellipsoid and the obstacles are optional parameters (older libraries have neither).
-
     Parameters
     ----------
     params : mapping
-        The library's build parameters (:attr:`Library.params`).
+        The library's build parameters (:attr:`Library.params`; older ones lack ellipsoid and obstacles).
     initial, final : ndarray, shape (N, D)
         The two formations' offsets from the center.
     T : float, optional
