@@ -54,6 +54,11 @@ def legendre_to_monomial(n: int) -> Array:
     """Matrix M, shape (n+1, n+1), with monomial coefficients in s of the shifted Legendre basis.
 
     ``P_k(2 s - 1) = sum_j M[j, k] s**j`` (exact integers, stored as floats).
+
+    Parameters
+    ----------
+    n : int
+        The highest degree.
     """
     m = np.zeros((n + 1, n + 1))
     for k in range(n + 1):
@@ -78,6 +83,13 @@ def affine_composition(n: int, a: float, b: float) -> Array:
     """M (n, n) with ``f(a t + b) = sum_j (c @ M)[j] t**j`` for the ascending coefficients c of f.
 
     ``M[k, j] = C(k, j) a**j b**(k - j)``: the binomial expansion of (a t + b)**k.
+
+    Parameters
+    ----------
+    n : int
+        Number of coefficients.
+    a, b : float
+        The affine map ``t -> a t + b``.
     """
     m = np.zeros((n, n))
     for k in range(n):
@@ -94,6 +106,13 @@ def legendre_affine(series: Array, a: float, b: float) -> Array:
     degree 2n - 2 exactly, so the result is the same polynomial up to rounding, without the
     monomial form's loss of accuracy. A time shift of a series in x = 2 t / T - 1 to the interval
     [t0, T] (its own x' = 2 (t - t0) / (T - t0) - 1) is ``a = (T - t0) / T``, ``b = t0 / T``.
+
+    Parameters
+    ----------
+    series : ndarray, shape (..., n)
+        Legendre coefficients of f in x.
+    a, b : float
+        The affine map ``x -> a x + b``.
     """
     c = np.asarray(series, dtype=float)
     n = c.shape[-1]
@@ -133,7 +152,13 @@ def bernstein_on_parts(n: int, parts: int) -> Array:
 
 
 def to_monomial(series: Array) -> Array:
-    """Legendre series (..., n) in x to monomial coefficients in x (..., n)."""
+    """Legendre series (..., n) in x to monomial coefficients in x (..., n).
+
+    Parameters
+    ----------
+    series : ndarray, shape (..., n)
+        Legendre coefficients in x.
+    """
     return series @ legendre_x_to_monomial(series.shape[-1]).T
 
 
@@ -146,6 +171,13 @@ def horner(c: Array, x: ArrayLike) -> Array:
     The one polynomial evaluator of frpqp (:func:`polyval` and every batched evaluation
     call it). The arithmetic is done in the dtype of ``c`` and ``x`` (float32 in, float32
     out: the Crazyflie firmware's precision).
+
+    Parameters
+    ----------
+    c : ndarray, shape (..., n)
+        Ascending coefficients.
+    x : array_like
+        Where to evaluate.
     """
     xs = np.asarray(x)
     out = np.broadcast_to(c[..., -1], np.broadcast_shapes(c.shape[:-1], xs.shape)).copy()
@@ -177,7 +209,13 @@ def polyval(coeffs: Array, t: ArrayLike) -> Array:
 
 
 def derivative(coeffs: Array) -> Array:
-    """Ascending coefficients (..., n) of the derivative, shape (..., n - 1) (a constant gives zero, (..., 1))."""
+    """Ascending coefficients (..., n) of the derivative, shape (..., n - 1) (a constant gives zero, (..., 1)).
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (..., n)
+        Ascending coefficients.
+    """
     n = coeffs.shape[-1]
     if n == 1:
         return np.zeros_like(coeffs)
@@ -198,7 +236,13 @@ def _product_scatter(n: int) -> Array:
 
 
 def squared_norm(c: Array) -> Array:
-    """Monomial coefficients of ``sum_d c[:, d](x)^2``; c shape (B, D, n) gives (B, 2n-1)."""
+    """Monomial coefficients of ``sum_d c[:, d](x)^2``; c shape (B, D, n) gives (B, 2n-1).
+
+    Parameters
+    ----------
+    c : ndarray, shape (B, D, n)
+        Ascending coefficients of B vector polynomials.
+    """
     b, _, n = c.shape
     return np.einsum("bdi,bdk->bik", c, c).reshape(b, n * n) @ _product_scatter(n)
 
@@ -207,6 +251,11 @@ def stacked_squares(vectors: list[Array]) -> Array:
     """:func:`squared_norm` of several batches (B_k, D, n_k) in one pass, stacked: (sum B_k, 2 max n_k - 1).
 
     The shorter ones are padded with zero coefficients, which leaves their top ones zero.
+
+    Parameters
+    ----------
+    vectors : list of ndarray, shapes (B_k, D, n_k)
+        The batches.
     """
     n = max(v.shape[2] for v in vectors)
     stacked = np.zeros((sum(v.shape[0] for v in vectors), vectors[0].shape[1], n))
@@ -227,6 +276,11 @@ def real_roots(g: Array) -> Array:
     degree d are multiplied by x^(m-1-d), whose extra roots at x = 0 are points of the
     interval and only add candidates. A companion entry that overflows (a leading
     coefficient lost to rounding) is dropped rather than passed to LAPACK as inf.
+
+    Parameters
+    ----------
+    g : ndarray, shape (B, m)
+        Ascending coefficients in x.
     """
     b, m = g.shape
     if m < 2:
@@ -262,6 +316,15 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, .
     The candidates are the real roots of the derivative (:func:`real_roots`) and a fixed
     grid of 2 m + 1 Chebyshev points: a root lost to rounding could only make the reported
     extremum that of the nearest grid point.
+
+    Parameters
+    ----------
+    f : ndarray, shape (B, m)
+        Ascending coefficients in x.
+    grid : int, default 0
+        Chebyshev points among the candidates at least (at least 2 m + 1 are used).
+    keep_roots : bool, default False
+        Also return the stationary points and the values there.
 
     Returns
     -------
@@ -305,6 +368,11 @@ def bounds(f: Array) -> tuple[Array, Array, Array, Array]:
     The bounds are the extreme Bernstein coefficients over the :data:`PARTS` parts, widened
     by 1e-10 sum |f_k| (|f| <= that on [-1, 1]) for rounding; the end values are values
     that f attains (at the parts' ends).
+
+    Parameters
+    ----------
+    f : ndarray, shape (B, m)
+        Ascending coefficients in x.
     """
     b = (f @ _bernstein_pieces(f.shape[1])).reshape(f.shape[0], -1)
     ends = b.reshape(f.shape[0], PARTS, f.shape[1])[:, :, [0, -1]]
@@ -345,6 +413,14 @@ def poly_norm_max(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
 
 
 def poly_norm_min(coeffs: Array, t0: float, t1: float) -> tuple[Array, Array]:
-    """Exact minimum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||`` (see :func:`poly_norm_max`)."""
+    """Exact minimum over [t0, t1] of ``||sum_k coeffs[b, :, k] t**k||`` (see :func:`poly_norm_max`).
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (B, D, n)
+        Ascending coefficients in t of B vector polynomials.
+    t0, t1 : float
+        The interval.
+    """
     fmin, xmin, _, _ = extrema(_norm_on(coeffs, t0, t1))
     return np.sqrt(np.maximum(fmin, 0.0)), 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * xmin

@@ -250,6 +250,11 @@ def _dense(start: Array, goal: Array) -> Assignment:
 def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
     """Reassign final slots to minimise the sum of squared start-goal distances (:func:`optimal_assignment`).
 
+    Parameters
+    ----------
+    problem : Problem
+        Its final configuration's slots are reassigned (velocities and accelerations with them).
+
     Returns
     -------
     problem : Problem

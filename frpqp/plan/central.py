@@ -66,10 +66,22 @@ class CentralStep:
         return self.chain.backend.supports_soc
 
     def observe(self, screen: Screen) -> None:
-        """Nothing to adapt: every central QP is the same kind of problem."""
+        """Nothing to adapt: every central QP is the same kind of problem.
+
+        Parameters
+        ----------
+        screen : Screen
+            The grid's view of the last iterate (:meth:`frpqp.plan.screening.Grid.screen`).
+        """
 
     def reset(self, rows: Rows) -> None:
-        """The rows' pattern changed: the next solve sets the backend up anew."""
+        """The rows' pattern changed: the next solve sets the backend up anew.
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows, after the change.
+        """
         self._need_setup = True
         self._x = None
 
@@ -91,7 +103,19 @@ class CentralStep:
             self._soc = SOCBlocks(G=sp.csc_matrix(G), b=soc.b / rows.soc_scale, dims=soc.dims)
 
     def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
-        """Free coefficients (N, D, nz) of the QP linearised at ``z_lin``, and the largest slack."""
+        """Free coefficients (N, D, nz) of the QP linearised at ``z_lin``, and the largest slack.
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows.
+        z_lin : ndarray, shape (N, D, nz)
+            The iterate the rows are linearised at.
+        moving : ndarray, shape (P_rows, n_moving)
+            The moving rows' normalised times.
+        rho : float
+            The penalty on the slacks.
+        """
         var = self.var
         pr = var.problem
         n_pairs = rows.n_slacks  # one slack per constrained pair and obstacle pair

@@ -163,7 +163,19 @@ class Checks:
 
 @dataclass(frozen=True)
 class Extremum:
-    """The worst row of one quantity: its value, whose it is, when, and the value's rounding bound."""
+    """The worst row of one quantity: its value, whose it is, when, and the value's rounding bound.
+
+    Parameters
+    ----------
+    value : float
+        The quantity's worst value.
+    index : int or (int, int)
+        Whose: a vehicle, or a pair (i, j); -1 (or (-1, -1)) when there is none.
+    time : float
+        When (s).
+    bound : float, default 0.0
+        Absolute bound on the rounding error of ``value``.
+    """
 
     value: float
     index: Any  # int, or (i, j) for a pair; -1 (or (-1, -1)) when there is none
@@ -228,12 +240,27 @@ def _lowest(roots: Array, values: Array, fallback: Array, n_local: int) -> Array
 
 
 def separation_series(traj: Trajectory) -> Array:
-    """Legendre series in x (N, D, K+3) of the positions in the separation norm's coordinates (scaled)."""
+    """Legendre series in x (N, D, K+3) of the positions in the separation norm's coordinates (scaled).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectories.
+    """
     return scaled_series(traj.problem, traj.series[0])
 
 
 def obstacle_dips(traj: Trajectory, index: Array, threshold: float | Array) -> tuple[Array, Array]:
     """Every stationary point of the distance of obstacle pairs ``index`` (q = i M + k) below ``threshold``.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectories.
+    index : ndarray of int, shape (Q,)
+        Obstacle pairs q = i M + k.
+    threshold : float or ndarray, shape (Q,)
+        Distances below which a stationary point counts.
 
     Returns
     -------
@@ -256,6 +283,15 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
     """Every stationary point of ``||p_i - p_j||`` below ``threshold``, for the given pairs.
 
     Used for lazy refinement: one new row per dip, not only at each pair's global minimum.
+
+    Parameters
+    ----------
+    pos_series : ndarray, shape (N, D, n)
+        Legendre series in x of the positions (in the separation norm's coordinates).
+    pairs : ndarray of int, shape (P, 2)
+        Pairs (i, j), i < j.
+    threshold : float
+        Distance below which a stationary point counts.
 
     Returns
     -------
@@ -589,7 +625,15 @@ _NO_OBSTACLE = Extremum(float("inf"), -1, 0.0)
 
 
 def summarise(problem: Problem, ch: Checks) -> Certificate:
-    """The :class:`Certificate` of :class:`Checks`: each quantity's worst row, and whether ``problem``'s bounds hold."""
+    """The :class:`Certificate` of :class:`Checks`: each quantity's worst row, and whether ``problem``'s bounds hold.
+
+    Parameters
+    ----------
+    problem : Problem
+        Whose bounds hold or not.
+    ch : Checks
+        The per-row checks.
+    """
     sep = _worst(ch.separation, True, _NO_PAIR)
     speed = _worst(ch.speed, False, Extremum(float("nan"), 0, 0.0))
     accel = _worst(ch.accel, False, Extremum(float("nan"), 0, 0.0))
@@ -677,7 +721,15 @@ def certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
 
 
 def check_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
-    """:func:`certify` over every pair, exhaustively, with the per-row :class:`Checks` it is summarised from."""
+    """:func:`certify` over every pair, exhaustively, with the per-row :class:`Checks` it is summarised from.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectories to certify.
+    n_local : int, default 0
+        Interior dips kept per pair and obstacle pair (see :func:`pair_minima`).
+    """
 
     def run(pairs: Array) -> tuple[Checks, Certificate]:
         ch = check(traj, pairs, n_local=n_local)

@@ -68,6 +68,21 @@ def slack_prox(e: Array, owner: Array, n_owners: int, price: float, quad: float,
     and increasing in s: with the rows of an owner sorted by e descending, the slack lies on
     the segment where the k largest are active. Only owners whose rows ask more than the price
     (most have s = 0) are sorted.
+
+    Parameters
+    ----------
+    e : ndarray, shape (R,)
+        How far each row's two copies fall short of its bound.
+    owner : ndarray of int, shape (R,)
+        The owner (pair) of each row.
+    n_owners : int
+        Number of owners.
+    price : float
+        The slack's linear price.
+    quad : float
+        The slack's quadratic weight.
+    beta : float
+        The ADMM penalty.
     """
     s = np.zeros(n_owners)
     short = np.bincount(owner, weights=np.maximum(e, 0.0), minlength=n_owners)
@@ -103,6 +118,8 @@ class ConsensusStep:
         ADMM iterations per QP at most.
     tol : float
         Relative primal and dual residual at which the ADMM stops.
+    margin : float
+        Relative margin of the rows: they ask eps (1 + margin).
     """
 
     name = "consensus"
@@ -138,10 +155,22 @@ class ConsensusStep:
         self.residuals: list[float] = []  # relative primal residual at the end of every solve
 
     def reset(self, rows: Rows) -> None:
-        """The rows' pattern changed: nothing to set up again (rows keep their identity)."""
+        """The rows' pattern changed: nothing to set up again (rows keep their identity).
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows, after the change.
+        """
 
     def observe(self, screen: Screen) -> None:
-        """Nothing to adapt to the grid's view of the iterate."""
+        """Nothing to adapt to the grid's view of the iterate.
+
+        Parameters
+        ----------
+        screen : Screen
+            The grid's view of the last iterate (:meth:`frpqp.plan.screening.Grid.screen`).
+        """
 
     # ---- row identity -----------------------------------------------------------------
     def _warm_duals(self, rows: Rows) -> Array:
@@ -163,7 +192,19 @@ class ConsensusStep:
 
     # ---- the step -----------------------------------------------------------------------
     def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
-        """Free coefficients (N, D, nz) after ADMM and the sweep, and the largest row violation (the slack)."""
+        """Free coefficients (N, D, nz) after ADMM and the sweep, and the largest row violation (the slack).
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows.
+        z_lin : ndarray, shape (N, D, nz)
+            The iterate the rows are linearised at.
+        moving : ndarray, shape (P_rows, n_moving)
+            The moving rows' normalised times.
+        rho : float
+            The penalty on the slacks.
+        """
         var = self.var
         pr = var.problem
         N, D, nz = z_lin.shape

@@ -19,7 +19,19 @@ _TOUCH = 1e-2  # a vehicle within this many eps of its region's bound is held th
 
 
 def diagnose(problem: Problem, var: Variables, closest: tuple[float, Array] | None, iterations: int) -> InfeasibleError:
-    """The :class:`~frpqp.errors.InfeasibleError` to raise: the closest iterate's worst violation, named."""
+    """The :class:`~frpqp.errors.InfeasibleError` to raise: the closest iterate's worst violation, named.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem solved.
+    var : Variables
+        Its free coefficients.
+    closest : (float, ndarray) or None
+        The closest iterate's (measure, z), or None when no QP gave a solution.
+    iterations : int
+        QPs run.
+    """
     if closest is None:
         return InfeasibleError(f"no QP solution in {iterations} iterations", kind="separation")
     _, z = closest

@@ -61,7 +61,13 @@ def _plain(dim: int) -> Geometry:
 
 
 def geometry(problem: Problem) -> Geometry:
-    """The :class:`Geometry` of ``problem`` (cached per problem; one shared instance for the sphere, no obstacles)."""
+    """The :class:`Geometry` of ``problem`` (cached per problem; one shared instance for the sphere, no obstacles).
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem.
+    """
     if problem.ellipsoid is None and not problem.obstacles:
         return _plain(problem.dim)
     got = _GEOMETRY.get(problem)
@@ -76,7 +82,15 @@ def geometry(problem: Problem) -> Geometry:
 
 
 def scaled_series(problem: Problem, pos: Array) -> Array:
-    """Position coefficients (N, D, n) (any basis, linear per axis) in the separation norm's coordinates."""
+    """Position coefficients (N, D, n) (any basis, linear per axis) in the separation norm's coordinates.
+
+    Parameters
+    ----------
+    problem : Problem
+        Its ellipsoid scales the positions (none: unchanged).
+    pos : ndarray, shape (N, D, n)
+        Position coefficients.
+    """
     if problem.ellipsoid is None:
         return pos
     inv = geometry(problem).inv_scale
@@ -110,6 +124,21 @@ def obstacle_normals(d: Array, radius: Array, chord: Array, right: Array, mask: 
     radial normal ahead of or behind the center would ask the vehicle to wait, then jump; any unit
     normal keeps the row inside the obstacle's complement. Where the offset vanishes (a path through
     the center), the vehicle's ``right`` (R, D) in the obstacle's axes, else its first axis.
+
+    Parameters
+    ----------
+    d : ndarray, shape (R, D)
+        The iterate's offsets ``mask (p - c)`` from each row's obstacle center.
+    radius : ndarray, shape (R,)
+        The rows' obstacle radii.
+    chord : ndarray, shape (R, D)
+        Each row's vehicle's chord (final minus initial position).
+    right : ndarray, shape (R, D)
+        Each row's vehicle's right-hand direction (the tie break).
+    mask : ndarray, shape (R, D)
+        The axes that count for each row's obstacle (0/1).
+    tiny : float
+        Offsets at most this long count as zero.
     """
     d = np.array(d, dtype=float)
     norm = np.sqrt((d * d).sum(axis=1))

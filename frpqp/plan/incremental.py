@@ -47,7 +47,13 @@ _ROUND = 1e-9  # relative pad on the movement bounds (their own rounding)
 
 
 def moved(series: Array, ref: Array) -> Array:
-    """For all t, how far each vehicle moved between two Legendre position series (N, D, n): (N,) bounds."""
+    """For all t, how far each vehicle moved between two Legendre position series (N, D, n): (N,) bounds.
+
+    Parameters
+    ----------
+    series, ref : ndarray, shape (N, D, n)
+        The two Legendre position series.
+    """
     per_axis = np.abs(series - ref).sum(axis=2)  # |P_k| <= 1 on [-1, 1]
     return np.sqrt(np.einsum("nd,nd->n", per_axis, per_axis)) * (1.0 + _ROUND)
 
@@ -105,6 +111,13 @@ class Incremental:
         """The pairs that may come near at iterate z (scaled series ``series``), and the grid's screen of them.
 
         The pairs are a superset of those the boxes cannot prove ``near`` apart.
+
+        Parameters
+        ----------
+        series : ndarray, shape (N, D, n)
+            Legendre series in x of the iterate's positions (in the separation norm's coordinates).
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
         """
         if not self.active:
             cand = near_pairs_of(series, self.near)
@@ -113,7 +126,13 @@ class Incremental:
         return cand, self.grid.screen(z, cand, DIPS)
 
     def certify(self, traj: Trajectory) -> Certificate:
-        """The certificate of ``traj``: the one :func:`~frpqp.plan.certificate.certify` gives, for every pair."""
+        """The certificate of ``traj``: the one :func:`~frpqp.plan.certificate.certify` gives, for every pair.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            The trajectories to certify (of this solve's problem).
+        """
         if not self.active:
             return certify(traj)
         series = separation_series(traj)

@@ -90,19 +90,37 @@ class Plan:
     centralise: bool = False
 
     def runs_after(self, kind: str) -> bool:
-        """Whether this plan runs after an attempt that failed with ``kind``."""
+        """Whether this plan runs after an attempt that failed with ``kind``.
+
+        Parameters
+        ----------
+        kind : str
+            The kind of the failure (an :class:`~frpqp.errors.InfeasibleError`'s ``kind``, or ``"solver"``).
+        """
         if self.after is None:
             return kind != "solver"
         return "*" in self.after or kind in self.after
 
 
 def is_auto(backend: Any) -> bool:
-    """Whether ``backend`` is the plain ``"auto"``."""
+    """Whether ``backend`` is the plain ``"auto"``.
+
+    Parameters
+    ----------
+    backend : object
+        The backend asked for.
+    """
     return isinstance(backend, str) and backend.strip().lower() == "auto"
 
 
 def backend_label(backend: Any) -> str:
-    """A backend request as text: a name, an instance's name, or names joined by commas."""
+    """A backend request as text: a name, an instance's name, or names joined by commas.
+
+    Parameters
+    ----------
+    backend : str, QPBackend or sequence of them
+        The backend asked for.
+    """
     if isinstance(backend, QPBackend):
         return backend.name or type(backend).__name__
     if isinstance(backend, (tuple, list)):
@@ -162,7 +180,16 @@ def _group(problem: Problem, method: str, backend: Any, why: str) -> list[Plan]:
 def attempts(problem: Problem, method: str, backend: Any, clusters: bool = True) -> tuple[Plan, ...]:
     """The ordered attempts for ``problem`` with the requested ``method`` and ``backend``.
 
-    ``clusters=False`` leaves out the clustered attempt (for the sub-problems it solves).
+    Parameters
+    ----------
+    problem : Problem
+        The problem to solve.
+    method : str
+        ``"auto"`` or a registered step.
+    backend : str, QPBackend or sequence of them
+        The backend asked for.
+    clusters : bool, default True
+        ``False`` leaves out the clustered attempt (for the sub-problems it solves).
     """
     auto = is_auto(backend)
     limits = problem.v_max is not None or problem.a_max is not None

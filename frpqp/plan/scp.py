@@ -68,8 +68,15 @@ def run_scp(problem: Problem, options: SCPOptions | None = None, *, clusters: bo
     is recorded on the solution (:attr:`~frpqp.solution.Solution.attempts`), and ``solve_time``
     counts them all.
 
-    ``clusters=False`` leaves out the attempt that solves only the conflicting vehicles
-    (:mod:`frpqp.plan.clusters`; its sub-problems are solved so).
+    Parameters
+    ----------
+    problem : Problem
+        The instance.
+    options : SCPOptions, optional
+        The solver options and hooks (default ``SCPOptions()``).
+    clusters : bool, default True
+        ``False`` leaves out the attempt that solves only the conflicting vehicles
+        (:mod:`frpqp.plan.clusters`; its sub-problems are solved so).
 
     Returns
     -------

@@ -106,7 +106,13 @@ class Grid:
         self._oradius = np.tile(geo.radius, problem.n_vehicles)  # (N * M,)
 
     def positions(self, z: Array) -> Array:
-        """Positions (N, G, D) on the grid for free coefficients z (N, D, nz)."""
+        """Positions (N, G, D) on the grid for free coefficients z (N, D, nz).
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        """
         return np.swapaxes(self._base + z @ self._psi_t, 1, 2)
 
     def screen(self, z: Array, pairs: Array, n_dips: int) -> Screen:
@@ -114,6 +120,15 @@ class Grid:
 
         Pairs not given must be known apart by other means (culling); regions and limits
         are screened for every vehicle.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        pairs : ndarray of int, shape (P, 2)
+            Pairs (i, j), i < j.
+        n_dips : int
+            Dips kept per pair.
         """
         pr = self.problem
         pos = self._base + z @ self._psi_t  # (N, D, G)

@@ -34,6 +34,13 @@ class SplitStep:
     several times the central QP's (benchmarks/RESULTS.md gives J / LB for both). The
     loop over vehicles dispatches one compiled solve per vehicle; the row geometry is
     computed vectorised before it.
+
+    Parameters
+    ----------
+    scp : Variables
+        The solve's free coefficients.
+    sequential : bool, default True
+        Start with Gauss-Seidel sweeps (see :attr:`sequential`).
     """
 
     name = "split+daqp"
@@ -56,14 +63,37 @@ class SplitStep:
         """Gauss-Seidel sweeps until the group is feasible on the grid, midpoint (Jacobi) splits after.
 
         The first untangles crossings, the second then lowers the cost without raising it.
+
+        Parameters
+        ----------
+        screen : Screen
+            The grid's view of the last iterate (:meth:`frpqp.plan.screening.Grid.screen`).
         """
         self.sequential = not screen.feasible
 
     def reset(self, rows: Rows) -> None:
-        """The rows' pattern changed: nothing to do (every split QP is built anew)."""
+        """The rows' pattern changed: nothing to do (every split QP is built anew).
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows, after the change.
+        """
 
     def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
-        """Free coefficients (N, D, nz) after one sweep of per-vehicle QPs, and the largest slack."""
+        """Free coefficients (N, D, nz) after one sweep of per-vehicle QPs, and the largest slack.
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows.
+        z_lin : ndarray, shape (N, D, nz)
+            The iterate the rows are linearised at.
+        moving : ndarray, shape (P_rows, n_moving)
+            The moving rows' normalised times.
+        rho : float
+            The penalty on the slacks.
+        """
         scp = self.scp
         pr = scp.problem
         N, D, nz = pr.n_vehicles, pr.dim, scp.basis.n_free

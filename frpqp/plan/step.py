@@ -71,13 +71,37 @@ class Step(Protocol):
         """Whether the iteration goes on at the largest penalty."""
 
     def reset(self, rows: Rows) -> None:
-        """The rows' pattern changed (rows or pairs were added)."""
+        """The rows' pattern changed (rows or pairs were added).
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows, after the change.
+        """
 
     def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
-        """The next iterate (N, D, nz) from the rows linearised at ``z_lin``, and its largest slack."""
+        """The next iterate (N, D, nz) from the rows linearised at ``z_lin``, and its largest slack.
+
+        Parameters
+        ----------
+        rows : Rows
+            The QP's rows.
+        z_lin : ndarray, shape (N, D, nz)
+            The iterate the rows are linearised at.
+        moving : ndarray, shape (P_rows, n_moving)
+            The moving rows' normalised times.
+        rho : float
+            The penalty on the slacks.
+        """
 
     def observe(self, screen: Screen) -> None:
-        """What the grid saw of the step's last iterate (an iterate that goes on)."""
+        """What the grid saw of the step's last iterate (an iterate that goes on).
+
+        Parameters
+        ----------
+        screen : Screen
+            The grid's view of the last iterate (:meth:`frpqp.plan.screening.Grid.screen`).
+        """
 
 
 #: How a step is made: ``factory(variables, backend)``.
@@ -88,7 +112,15 @@ STEPS: dict[str, StepFactory] = {}
 
 
 def register_step(name: str, factory: StepFactory) -> None:
-    """Make ``method=name`` solve with the steps ``factory(variables, backend)`` makes."""
+    """Make ``method=name`` solve with the steps ``factory(variables, backend)`` makes.
+
+    Parameters
+    ----------
+    name : str
+        The method's name (``method=name``).
+    factory : callable
+        ``factory(variables, backend)`` makes the step of a solve.
+    """
     STEPS[name] = factory
 
 

@@ -39,7 +39,13 @@ def _lateral(chord: Array) -> Array:
 
 
 class Variables:
-    """The free coefficients of one sequential-convexification solve, and the constants they need."""
+    """The free coefficients of one sequential-convexification solve, and the constants they need.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem solved.
+    """
 
     def __init__(self, problem: Problem) -> None:
         self.problem = problem
@@ -77,15 +83,37 @@ class Variables:
 
     # ---- iterate geometry --------------------------------------------------------------
     def base_velocity(self, veh: Array, phi_v: Array) -> Array:
-        """Velocity of the particular solution at the rows: (R, D)."""
+        """Velocity of the particular solution at the rows: (R, D).
+
+        Parameters
+        ----------
+        veh : ndarray of int, shape (R,)
+            Each row's vehicle.
+        phi_v : ndarray, shape (R, K+1)
+            The velocity basis at the rows' times.
+        """
         return self.problem.initial.v[veh] + np.einsum("rk,rdk->rd", phi_v, self.c_part[veh])
 
     def base_accel(self, veh: Array, phi_a: Array) -> Array:
-        """Acceleration of the particular solution at the rows: (R, D)."""
+        """Acceleration of the particular solution at the rows: (R, D).
+
+        Parameters
+        ----------
+        veh : ndarray of int, shape (R,)
+            Each row's vehicle.
+        phi_a : ndarray, shape (R, K+1)
+            The acceleration basis at the rows' times.
+        """
         return np.einsum("rk,rdk->rd", phi_a, self.c_part[veh])
 
     def tie_direction(self, I: Array, J: Array) -> Array:
-        """Deterministic normal where p_i = p_j exactly: their right-hand directions' difference."""
+        """Deterministic normal where p_i = p_j exactly: their right-hand directions' difference.
+
+        Parameters
+        ----------
+        I, J : ndarray of int, shape (R,)
+            The rows' two vehicles.
+        """
         d = self.right[I] - self.right[J]
         norm = np.linalg.norm(d, axis=1, keepdims=True)
         e0 = np.zeros_like(d)
@@ -100,6 +128,14 @@ class Variables:
         unconstrained optimum. ``bend`` (N,): vehicles whose paths nearly cross an obstacle's center
         are bent ``fraction`` times the larger of eps and that obstacle's radius. With an ellipsoid the
         bend is scaled axis by axis, so that it is ``fraction`` eps in the separation norm.
+
+        Parameters
+        ----------
+        fraction : float, default 0.25
+            How far (in eps) each vehicle passes to its right.
+        bend : ndarray, shape (N,), optional
+            Per vehicle, the radius of the obstacle it is bent around: the bend is ``fraction`` times
+            the larger of eps and it.
         """
         b = self.basis
         phi_p, _, _ = b.input_matrices(np.array([0.5]))
@@ -118,12 +154,24 @@ class Variables:
         return (pr.n_vehicles, pr.dim, self.basis.n_free)
 
     def series(self, z: Array) -> Array:
-        """Legendre series in x (N, D, K+3) of the positions for free coefficients z."""
+        """Legendre series in x (N, D, K+3) of the positions for free coefficients z.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        """
         init = self.problem.initial
         return self.basis.series(self.coef(z), init.p, init.v)[0]
 
     def coef(self, z: Array) -> Array:
-        """Input coefficients (N, D, K+1) for free coefficients z."""
+        """Input coefficients (N, D, K+1) for free coefficients z.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        """
         return self.c_part + z @ self.basis.nullspace.T
 
     def project(self, coef: Array) -> Array:
@@ -132,9 +180,20 @@ class Variables:
         ``coef(project(c))`` is c corrected to this problem's boundary conditions by the
         minimum-energy correction (the null space is energy-orthonormal, the particular
         solution energy-orthogonal to it): a warm start from another plan.
+
+        Parameters
+        ----------
+        coef : ndarray, shape (N, D, K+1)
+            Input coefficients (normalised time) of another plan.
         """
         return (np.asarray(coef, dtype=float) * self.basis.energy_diag) @ self.basis.nullspace
 
     def cost(self, z: Array) -> float:
-        """J for free coefficients z."""
+        """J for free coefficients z.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        """
         return self.cost_const + float(np.vdot(z, self._w * z))

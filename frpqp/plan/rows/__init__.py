@@ -100,26 +100,59 @@ class Rows:
         return self.sep.pairs
 
     def index_of(self, pairs: Array) -> Array:
-        """Position in :attr:`pairs` of each given pair (i < j), -1 where it is not constrained."""
+        """Position in :attr:`pairs` of each given pair (i < j), -1 where it is not constrained.
+
+        Parameters
+        ----------
+        pairs : ndarray of int, shape (P, 2)
+            Pairs (i, j), i < j.
+        """
         return self.sep.index_of(pairs)
 
     def add_pairs(self, pairs: Array) -> int:
         """Constrain new pairs (ignoring known ones); they start with moving rows only.
 
         Static rows come later, where a settled iterate still breaks the pair's bound.
+
+        Parameters
+        ----------
+        pairs : ndarray of int, shape (P, 2)
+            Pairs (i, j), i < j.
         """
         return self.sep.add_pairs(pairs)
 
     def add_obstacle_pairs(self, screen: Screen | Array) -> int:
-        """Constrain the obstacle pairs (q = i M + k) that come near at a screened iterate, or those given."""
+        """Constrain the obstacle pairs (q = i M + k) that come near at a screened iterate, or those given.
+
+        Parameters
+        ----------
+        screen : Screen or ndarray of int
+            A screened iterate (its obstacle pairs that come near), or the obstacle pairs q = i M + k.
+        """
         return self.obstacles.add_pairs(screen)
 
     def follow_obstacles(self, dips: Array) -> None:
-        """Moving obstacle rows to the dips (N * M, DIPS) (normalised times) of every obstacle pair."""
+        """Moving obstacle rows to the dips (N * M, DIPS) (normalised times) of every obstacle pair.
+
+        Parameters
+        ----------
+        dips : ndarray, shape (N M, DIPS)
+            Normalised times of each obstacle pair's lowest dips.
+        """
         self.obstacles.follow(dips)
 
     def add(self, kind: str, index: Array, s: Array) -> int:
-        """Add static rows of ``kind`` ("sep", "obs", "lim", "reg"); how many were added."""
+        """Add static rows of ``kind`` ("sep", "obs", "lim", "reg"); how many were added.
+
+        Parameters
+        ----------
+        kind : str
+            ``"sep"``, ``"obs"``, ``"lim"`` or ``"reg"``.
+        index : ndarray of int, shape (R,)
+            The owner of each row (a pair's row in :attr:`pairs`, a vehicle, an obstacle pair q = i M + k).
+        s : ndarray, shape (R,)
+            Normalised times in [0, 1].
+        """
         return self.kinds[kind].add(index, s)
 
     @property
@@ -187,7 +220,13 @@ class Rows:
         return np.concatenate([vals, ovals, self.const_vals])[self.perm], l
 
     def matrix(self, Ax: Array) -> sp.csc_matrix:
-        """A as CSC with the fixed pattern (explicit zeros kept)."""
+        """A as CSC with the fixed pattern (explicit zeros kept).
+
+        Parameters
+        ----------
+        Ax : ndarray, shape (nnz,)
+            A's values in the fixed pattern's entry order.
+        """
         if self._pattern is None:
             self._pattern = sp.csc_matrix((np.zeros(len(self.indices)), self.indices, self.indptr), shape=self.shape)
             self._pattern.indices.setflags(write=False)  # shared by every matrix made from it
@@ -205,18 +244,44 @@ class Rows:
         return v.vehicle, v.coef, v.lo, v.hi
 
     def obstacle_rows(self, z: Array) -> tuple[Array, Array, Array]:
-        """Obstacle rows linearised at iterate z: vehicle (Q,), coefficients (Q, D nz), lower bounds (Q,)."""
+        """Obstacle rows linearised at iterate z: vehicle (Q,), coefficients (Q, D nz), lower bounds (Q,).
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        """
         r = self.obstacles.rows_at(z)
         return r.vehicle, r.coef, r.lo
 
     def separation(self, z: Array, moving_s: Array) -> tuple[Array, Array, Array, Array]:
-        """Geometry of every separation row at iterate z: psi (R, nz), base difference (R, D), d (R, D), times."""
+        """Geometry of every separation row at iterate z: psi (R, nz), base difference (R, D), d (R, D), times.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        moving_s : ndarray
+            The moving rows' normalised times.
+        """
         return self.sep.separation(z, moving_s)
 
     def normals(self, d: Array) -> Array:
-        """Normals of the separation rows for separation vectors d (R, D) (see :meth:`SeparationRows.normals`)."""
+        """Normals of the separation rows for separation vectors d (R, D) (see :meth:`SeparationRows.normals`).
+
+        Parameters
+        ----------
+        d : ndarray, shape (R, D)
+            Separation vectors p_i - p_j of the iterate.
+        """
         return self.sep.normals(d)
 
     def pair_sum_base(self, s: Array) -> Array:
-        """Boundary-condition part of p_i(s) + p_j(s) at every separation row: (R, D)."""
+        """Boundary-condition part of p_i(s) + p_j(s) at every separation row: (R, D).
+
+        Parameters
+        ----------
+        s : ndarray, shape (R,)
+            Normalised times of the rows.
+        """
         return self.sep.pair_sum_base(s)

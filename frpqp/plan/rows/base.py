@@ -29,7 +29,13 @@ SPLIT_SPREAD = (-0.5, 0.0, 0.5)  # wider for split QPs: their iterates move more
 
 
 def sample_times(n_samples: int) -> Array:
-    """The uniform sample times (normalised), off the fixed end points."""
+    """The uniform sample times (normalised), off the fixed end points.
+
+    Parameters
+    ----------
+    n_samples : int
+        Number of uniform samples.
+    """
     return (np.arange(n_samples) + 1.0) / (n_samples + 1.0)
 
 
@@ -41,6 +47,17 @@ class Block:
     here; :meth:`RowKind.values` gives them, in the same entry order. ``scale`` is each row's
     natural size (None: a length, eps), by which a step may divide the row to solve a QP of
     unit-sized numbers.
+
+    Parameters
+    ----------
+    rows, cols : ndarray of int, shape (E,)
+        Each stored entry's local row and QP column.
+    vals : ndarray, shape (E,)
+        Each entry's value (placeholders for a varying kind).
+    lo, hi : ndarray, shape (R,)
+        The rows' bounds.
+    scale : ndarray, shape (R,), optional
+        Each row's natural size (None: eps).
     """
 
     rows: Array
@@ -97,6 +114,13 @@ class VehicleRows:
 class RowKind(ABC):
     """One kind of row: its static rows (owner, normalised time), its pattern, its values, its per-vehicle rows.
 
+    Parameters
+    ----------
+    var : Variables
+        The solve's free coefficients.
+    grid : Grid
+        The screening grid (its spacing sets the moving rows' spread).
+
     Attributes
     ----------
     name : str
@@ -118,7 +142,15 @@ class RowKind(ABC):
         self.s = np.empty(0)
 
     def add(self, index: Array, s: Array) -> int:
-        """Add static rows (skipping times within 1e-9 of a row of the same owner); how many were added."""
+        """Add static rows (skipping times within 1e-9 of a row of the same owner); how many were added.
+
+        Parameters
+        ----------
+        index : ndarray of int, shape (R,)
+            The owner of each row (a pair's row in :attr:`pairs`, a vehicle, an obstacle pair q = i M + k).
+        s : ndarray, shape (R,)
+            Normalised times in [0, 1].
+        """
         owner, times = self.owner, self.s
         new_o = np.asarray(np.atleast_1d(index), dtype=owner.dtype)
         new_s = np.clip(np.asarray(np.atleast_1d(s), dtype=float), *self.s_range)
@@ -145,10 +177,23 @@ class RowKind(ABC):
         """The rows' pattern (local rows from 0), their constant values and bounds.
 
         ``slack0`` is the column of this kind's first slack (kinds with slacks only).
+
+        Parameters
+        ----------
+        slack0 : int
+            The QP column of this kind's first slack.
         """
 
     def values(self, z: Array, moving: Array | None = None) -> tuple[Array, Array]:
-        """Values (entry order of :meth:`block`) and lower bounds at iterate z (varying kinds only)."""
+        """Values (entry order of :meth:`block`) and lower bounds at iterate z (varying kinds only).
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        moving : ndarray, optional
+            The moving rows' normalised times (default the last ones followed).
+        """
         raise NotImplementedError(f"{self.name} rows are constant")
 
     def vehicle_rows(self) -> VehicleRows | None:

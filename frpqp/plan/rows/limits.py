@@ -53,7 +53,17 @@ def norm_directions(dim: int) -> tuple[Array, float]:
 
 
 class LimitRows(RowKind):
-    """Speed and acceleration bounds at the vehicles' sample times; owners are vehicles."""
+    """Speed and acceleration bounds at the vehicles' sample times; owners are vehicles.
+
+    Parameters
+    ----------
+    var : Variables
+        The solve's free coefficients.
+    grid : Grid
+        The screening grid (its spacing sets the moving rows' spread).
+    use_soc : bool, default False
+        Exact second-order cones (for a backend that takes them) instead of polytope rows.
+    """
 
     name = "lim"
 
@@ -80,7 +90,13 @@ class LimitRows(RowKind):
         return out
 
     def block(self, slack0: int = 0) -> Block:
-        """The polytope rows (none when the cones take the bounds, or without limits)."""
+        """The polytope rows (none when the cones take the bounds, or without limits).
+
+        Parameters
+        ----------
+        slack0 : int, default 0
+            The QP column of this kind's first slack (unused: this kind has none).
+        """
         self._vehicle = []
         if not self.owner.size or self.use_soc:
             return Block.empty()
@@ -118,7 +134,13 @@ class LimitRows(RowKind):
         return VehicleRows.concat(self._vehicle, self.var.problem.dim * self.var.basis.n_free)
 
     def cones(self, n_var: int) -> SOCBlocks | None:
-        """``(limit, y(t))`` in SOC(D+1) for every row: ``b - G z`` with b = (limit, base); None without limits."""
+        """``(limit, y(t))`` in SOC(D+1) for every row: ``b - G z`` with b = (limit, base); None without limits.
+
+        Parameters
+        ----------
+        n_var : int
+            Columns of the QP (the cones' G has that many).
+        """
         if not self.owner.size or not self.use_soc:
             return None
         var = self.var

@@ -26,7 +26,19 @@ _OBSTACLE_NEAR = 1.0  # obstacle pairs closer than this many max(radius, eps) to
 
 
 class ObstacleRows(RowKind):
-    """The rows of the constrained obstacle pairs; slack of pair ``pairs[k]`` at column ``slack0 + k``."""
+    """The rows of the constrained obstacle pairs; slack of pair ``pairs[k]`` at column ``slack0 + k``.
+
+    Parameters
+    ----------
+    var : Variables
+        The solve's free coefficients.
+    grid : Grid
+        The screening grid (its spacing sets the moving rows' spread).
+    n_moving : int
+        Moving rows per obstacle pair.
+    spread : ndarray
+        Offsets (normalised time) of the moving rows around each dip.
+    """
 
     name = "obs"
     varying = True
@@ -53,6 +65,11 @@ class ObstacleRows(RowKind):
         A new obstacle pair gets its slack, moving rows and static rows at the uniform samples (as
         regions do): relinearised every iteration, they keep an iterate that swung around the
         obstacle from swinging back through it.
+
+        Parameters
+        ----------
+        screen : Screen or ndarray of int
+            A screened iterate (its obstacle pairs that come near), or the obstacle pairs q = i M + k.
         """
         if not self.n_obstacles:
             return 0
@@ -70,17 +87,37 @@ class ObstacleRows(RowKind):
         return int(q.size)
 
     def add(self, index: Array, s: Array) -> int:
-        """Static rows, their pairs constrained first (a static obstacle row needs its slack)."""
+        """Static rows, their pairs constrained first (a static obstacle row needs its slack).
+
+        Parameters
+        ----------
+        index : ndarray of int, shape (R,)
+            The owner of each row (a pair's row in :attr:`pairs`, a vehicle, an obstacle pair q = i M + k).
+        s : ndarray, shape (R,)
+            Normalised times in [0, 1].
+        """
         grown = self.add_pairs(index)
         return super().add(index, s) + grown
 
     def follow(self, dips: Array) -> None:
-        """Moving rows to the dips (N * M, DIPS) (normalised times) of every obstacle pair."""
+        """Moving rows to the dips (N * M, DIPS) (normalised times) of every obstacle pair.
+
+        Parameters
+        ----------
+        dips : ndarray, shape (N M, DIPS)
+            Normalised times of each obstacle pair's lowest dips.
+        """
         if self.n_obstacles:
             self._moving = (np.asarray(dips)[:, :, None] + self.spread).reshape(-1, self.n_moving)
 
     def block(self, slack0: int) -> Block:
-        """Static rows, then the moving ones; each row's entries: the vehicle's columns, the pair's slack."""
+        """Static rows, then the moving ones; each row's entries: the vehicle's columns, the pair's slack.
+
+        Parameters
+        ----------
+        slack0 : int
+            The QP column of this kind's first slack.
+        """
         if not self.n_obstacles or not (self.owner.size or self.pairs.size):
             self.n_rows = 0
             return Block.empty()
@@ -110,6 +147,11 @@ class ObstacleRows(RowKind):
         Row: ``n̄ᵀ (p_i(s) - c_k) >= r_k (1 + MARGIN)``, n̄ the unit vector from the center to the
         iterate's position in the obstacle's axes (across the chord while inside: see
         :func:`~frpqp.plan.geometry.obstacle_normals`).
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
         """
         var = self.var
         n_static, moving = self._built
@@ -128,6 +170,14 @@ class ObstacleRows(RowKind):
         return VehicleRows(veh, coef, lo, np.full(len(lo), np.inf), soft=True)
 
     def values(self, z: Array, moving: Array | None = None) -> tuple[Array, Array]:
-        """Entries (the vehicle's columns, the slack) and lower bounds at iterate z."""
+        """Entries (the vehicle's columns, the slack) and lower bounds at iterate z.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        moving : ndarray, optional
+            The moving rows' normalised times (default the last ones followed).
+        """
         r = self.rows_at(z)
         return np.concatenate([r.coef.ravel(), self._ones]), r.lo

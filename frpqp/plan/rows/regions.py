@@ -20,7 +20,15 @@ __all__ = ["RegionRows"]
 
 
 class RegionRows(RowKind):
-    """The box rows of the problem's regions at their sample times."""
+    """The box rows of the problem's regions at their sample times.
+
+    Parameters
+    ----------
+    var : Variables
+        The solve's free coefficients.
+    grid : Grid
+        The screening grid (its spacing sets the moving rows' spread).
+    """
 
     name = "reg"
 
@@ -33,7 +41,13 @@ class RegionRows(RowKind):
         self._block: tuple[Array, Array, Block, tuple[Array, Array, Array, Array] | None] | None = None
 
     def block(self, slack0: int = 0) -> Block:
-        """One row per (region row, axis): ``psi z`` within the box less the base position."""
+        """One row per (region row, axis): ``psi z`` within the box less the base position.
+
+        Parameters
+        ----------
+        slack0 : int, default 0
+            The QP column of this kind's first slack (unused: this kind has none).
+        """
         got = self._block
         if got is not None and got[0] is self.owner and got[1] is self.s:  # constant rows, none added since
             self._rows = got[3]

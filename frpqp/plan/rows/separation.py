@@ -27,7 +27,17 @@ _TABLE_MAX = 512  # up to this many vehicles, constrained pairs are found in an 
 
 
 class SeparationRows(RowKind):
-    """The separation rows of the constrained pairs, each pair with its slack (column ``slack0 + pair``)."""
+    """The separation rows of the constrained pairs, each pair with its slack (column ``slack0 + pair``).
+
+    Parameters
+    ----------
+    var : Variables
+        The solve's free coefficients.
+    grid : Grid
+        The screening grid (its spacing sets the moving rows' spread).
+    spread : tuple of float, default (-0.25, 0.0, 0.25)
+        Offsets of the moving rows around each dip, in grid spacings.
+    """
 
     name = "sep"
     varying = True
@@ -44,7 +54,13 @@ class SeparationRows(RowKind):
         self.metric = np.ones(var.problem.dim) if self.inv_scale is None else self.inv_scale  # S's diagonal
 
     def index_of(self, pairs: Array) -> Array:
-        """Position in :attr:`pairs` of each given pair (i < j), -1 where it is not constrained."""
+        """Position in :attr:`pairs` of each given pair (i < j), -1 where it is not constrained.
+
+        Parameters
+        ----------
+        pairs : ndarray of int, shape (P, 2)
+            Pairs (i, j), i < j.
+        """
         if not self._keys.size:
             return np.full(len(pairs), -1, dtype=np.int64)
         if self._table is not None:
@@ -54,7 +70,13 @@ class SeparationRows(RowKind):
         return np.where(self._keys[pos] == keys, self._order[pos], -1)
 
     def add_pairs(self, pairs: Array) -> int:
-        """Constrain new pairs (ignoring known ones); they start with moving rows only."""
+        """Constrain new pairs (ignoring known ones); they start with moving rows only.
+
+        Parameters
+        ----------
+        pairs : ndarray of int, shape (P, 2)
+            Pairs (i, j), i < j.
+        """
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         if len(self.pairs):
             pairs = pairs[self.index_of(pairs) < 0]
@@ -78,7 +100,13 @@ class SeparationRows(RowKind):
         return X @ self.var.psi_feat, (X[:, None, :] @ dfeat)[:, 0, :]
 
     def block(self, slack0: int) -> Block:
-        """Static rows, then the moving ones; each row's entries: p_i's columns, p_j's, the pair's slack."""
+        """Static rows, then the moving ones; each row's entries: p_i's columns, p_j's, the pair's slack.
+
+        Parameters
+        ----------
+        slack0 : int
+            The QP column of this kind's first slack.
+        """
         var = self.var
         D, nz = var.problem.dim, var.basis.n_free
         P = len(self.pairs)
@@ -112,6 +140,13 @@ class SeparationRows(RowKind):
         """Geometry of every row at iterate z: psi (R, nz), base difference (R, D), d (R, D), times.
 
         ``base`` is the boundary-condition part of p_i(s) - p_j(s); ``d`` the iterate's p_i - p_j.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        moving_s : ndarray
+            The moving rows' normalised times.
         """
         s_dyn = np.minimum(np.maximum(moving_s.ravel(), self.s_range[0]), self.s_range[1])
         psi, dbase = self._geometry(s_dyn, self._dyn_dfeat)
@@ -128,6 +163,11 @@ class SeparationRows(RowKind):
 
         Unit normals of d for the sphere; with an ellipsoid, ``S n̄`` with n̄ the unit normal of ``S d``
         (S = diag(1 / ellipsoid)), so that ``(S n̄)ᵀ (p_i - p_j) >= eps`` lies inside ``||S (p_i - p_j)|| >= eps``.
+
+        Parameters
+        ----------
+        d : ndarray, shape (R, D)
+            Separation vectors p_i - p_j of the iterate.
         """
         var = self.var
         inv = self.inv_scale
@@ -143,11 +183,25 @@ class SeparationRows(RowKind):
         return n if inv is None else n * inv
 
     def pair_sum_base(self, s: Array) -> Array:
-        """Boundary-condition part of p_i(s) + p_j(s) at every row: (R, D)."""
+        """Boundary-condition part of p_i(s) + p_j(s) at every row: (R, D).
+
+        Parameters
+        ----------
+        s : ndarray, shape (R,)
+            Normalised times of the rows.
+        """
         return np.einsum("rj,rjd->rd", self.var.basis.position_features(s), self._pair_sfeat[self.row_pair])
 
     def values(self, z: Array, moving: Array | None = None) -> tuple[Array, Array]:
-        """Entries (p_i's, p_j's, slacks) and lower bounds ``eps (1 + MARGIN) - n̄ᵀ base`` at iterate z."""
+        """Entries (p_i's, p_j's, slacks) and lower bounds ``eps (1 + MARGIN) - n̄ᵀ base`` at iterate z.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        moving : ndarray, optional
+            The moving rows' normalised times (default the last ones followed).
+        """
         assert moving is not None
         eps_qp = self.var.problem.eps * (1.0 + MARGIN)
         psi, dbase, d, _ = self.separation(z, moving)
