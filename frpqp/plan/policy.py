@@ -133,6 +133,11 @@ def swap_on_a_line(problem: Problem) -> tuple[int, int] | None:
 
     Their difference is continuous and changes sign, so it is zero at some time: no trajectory keeps
     them eps apart, whatever the backend. Any such pair has one that is adjacent in the start order.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem (only D = 1 can have such a pair).
     """
     if problem.dim != 1 or problem.n_vehicles < 2:
         return None

@@ -51,7 +51,21 @@ class AutoBackend(QPBackend):
     def setup(
         self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array, soc: SOCBlocks | None = None
     ) -> None:
-        """Choose the backend for this pattern and set it up; its copy of the problem is this one's (no second copy)."""
+        """Choose the backend for this pattern and set it up; its copy of the problem is this one's (no second copy).
+
+        Parameters
+        ----------
+        P : scipy.sparse.csc_matrix, shape (n, n)
+            The positive semidefinite Hessian (both triangles stored).
+        q : ndarray, shape (n,)
+            The linear cost.
+        A : scipy.sparse.csc_matrix, shape (m, n)
+            The rows; their pattern is fixed until the next setup.
+        l, u : ndarray, shape (m,)
+            Bounds ``l <= A x <= u``.
+        soc : SOCBlocks, optional
+            Refused (the backends it picks take no cones here).
+        """
         from . import make_backend
         from .select import auto_backend
 
@@ -77,7 +91,19 @@ class AutoBackend(QPBackend):
         u: Array | None = None,
         Px: Array | None = None,
     ) -> None:
-        """Replace values in the chosen backend (the one copy of the problem)."""
+        """Replace values in the chosen backend (the one copy of the problem).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,), optional
+            A new linear cost.
+        Ax : ndarray, shape (nnz(A),), optional
+            New values of A, in the order of ``A.data``.
+        l, u : ndarray, shape (m,), optional
+            New bounds.
+        Px : ndarray, shape (nnz(P),), optional
+            New values of P.
+        """
         if not self._ready or self._inner is None:
             raise RuntimeError("QPBackend.update before setup")
         self._inner.update(q=q, Ax=Ax, l=l, u=u, Px=Px)
