@@ -165,7 +165,7 @@ class Basis:
         Parameters
         ----------
         n : int
-            Number of grid times (>= 2).
+            Number of grid times, the ends included.
         """
         hit = self._grids.get(n)
         if hit is None:
