@@ -193,6 +193,19 @@ def clustered(
     """The clustered attempt of :func:`frpqp.plan.scp.run_scp` (``run``), recorded in ``done`` when it is made.
 
     Returns the certified answer, or None and the error it failed with (None: it does not apply).
+
+    Parameters
+    ----------
+    problem : Problem
+        The whole problem.
+    options : SCPOptions
+        The solve's options (the sub-problems' solves take them).
+    reason : str
+        Why the attempt runs, for its record.
+    done : list of Attempt
+        The solve's attempts so far; this one is appended.
+    run : callable
+        :func:`frpqp.plan.scp.run_scp`, which solves the sub-problems.
     """
     t0 = time.perf_counter()
 
