@@ -151,5 +151,10 @@ def test_a_held_group_replans_to_its_goal(plan, zone):
     assert flight._deadline() == 0.0
     flight.deadline = 0.1
     assert flight._deadline() == pytest.approx(1.0)
+    flight.held_tries = 2  # two held replans in a row found no plan: the next gets four times as long
+    assert flight._deadline() == pytest.approx(4.0)
+    flight.held_tries = 60
+    assert flight._deadline() == pytest.approx(64.0)
+    flight.held_tries = 0
     flight.braking = False
     assert flight._deadline() == pytest.approx(0.1)

@@ -82,7 +82,8 @@ def simulate_inflight(
         keep out of the zones grown by the tolerance.
     deadline : float, optional
         Seconds per replan (default: one period, ``1 / replan_hz``; ``inf``: none); ten times as
-        much while the group flies a fallback (certified at rest for good, so nothing is urgent).
+        much while the group flies a fallback (certified at rest for good, so nothing is urgent),
+        and twice that after each such replan that found no plan (up to 64 times).
     dt : float
         Simulation step (s).
     hold : float
@@ -205,6 +206,7 @@ class _Flight:
         self.flying = True  # in a leg (else holding a formation between legs)
         self.braking = False  # the reference is a fallback's brake and hold
         self.resume: tuple[Trajectory, float, Array] | None = None  # the plan a brake interrupted, its time, rows
+        self.held_tries = 0  # replans in a row that found no plan while held (each doubles the next deadline)
         self.next_leg_at = np.inf
         self.done = False
         self.log.append(Event(0.0, 0, "switch", f"-> {modes[0]}", to_mode=modes[0]))
@@ -292,10 +294,14 @@ class _Flight:
         return self.padded[k]
 
     def _deadline(self) -> float | None:
-        """A group in a certified brake and hold is safe for good: its replans get ten periods."""
+        """A group in a certified brake and hold is safe for good: its replans get ten periods.
+
+        Twice as long after each of them that found no plan (up to 64 times), so that a group whose
+        replan to its goal needs longer than that gets there rather than holding for good.
+        """
         if self.deadline is None or not self.braking:
             return self.deadline
-        return 10.0 * self.deadline
+        return 10.0 * self.deadline * 2.0 ** min(self.held_tries, 6)
 
     def _min_time(self) -> float:
         return self.min_time if self.min_time is not None else 0.5 * self.legs[self.leg].T
@@ -368,6 +374,7 @@ class _Flight:
             )
         if r.status == "fallback" and self.braking and not new and keep.size == self.rows.size:
             # Already braking, certified for good with every zone known: a new brake would only move the stop.
+            self.held_tries += 1
             held = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)
             self.replans.append(
                 ReplanRecord(
@@ -394,7 +401,7 @@ class _Flight:
         if r.status == "fallback" and not self.braking:
             self.resume = (self.ref, tau, self.rows)
         elif r.status != "fallback":
-            self.resume = None
+            self.resume, self.held_tries = None, 0
         self.ref, self.rows, self.t0 = r.solution, ids, t
         self.braking = r.status == "fallback"
         if r.status == "fallback":
