@@ -10,7 +10,7 @@ from frpqp.plan.rows import DIPS, MARGIN, Rows
 from frpqp.plan.scp import SCPOptions, run_scp
 from frpqp.plan.screening import Grid
 from frpqp.plan.variables import Variables
-from frpqp.qp.batched import solve_each
+from frpqp.qp.batched import solve_each, solve_rows
 from frpqp.swarm import protocol_problem
 
 
@@ -121,6 +121,43 @@ def test_batched_qps_match_another_solver():
         )
         ref = np.array(sol.solve().x)
         assert np.abs(x[k] - ref).max() <= 1e-6 * (1.0 + np.abs(ref).max())
+
+
+def test_stacked_rows_match_another_solver():
+    """solve_rows on problems of very different row counts (none at all too) against Clarabel."""
+    import clarabel  # another solver, through its own interface
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(2)
+    nb, n = 9, 5
+    counts = np.array([0, 1, 3, 40, 7, 2, 60, 5, 11])
+    start = np.concatenate([[0], np.cumsum(counts)])
+    L = rng.normal(size=(nb, n, n))
+    H = L @ np.swapaxes(L, 1, 2) + np.eye(n)
+    f = rng.normal(size=(nb, n))
+    A = rng.normal(size=(start[-1], n))
+    inside = np.repeat(rng.normal(size=(nb, n)), counts, axis=0)  # a point each problem's rows keep
+    c = np.einsum("mn,mn->m", A, inside) - rng.uniform(0.0, 1.0, start[-1])
+    x, ok = solve_rows(H, f, A, c, start)
+    assert ok.all()
+    for k in range(nb):
+        Ak, ck = A[start[k] : start[k + 1]], c[start[k] : start[k + 1]]
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-11
+        cones = [clarabel.NonnegativeConeT(len(ck))] if len(ck) else []
+        sol = clarabel.DefaultSolver(
+            sp.csc_matrix(np.triu(H[k])), f[k], sp.csc_matrix(-Ak.reshape(-1, n)), -ck, cones, settings
+        )
+        ref = np.array(sol.solve().x)
+        assert np.abs(x[k] - ref).max() <= 1e-6 * (1.0 + np.abs(ref).max())
+        assert (Ak @ x[k] >= ck - 1e-8).all()
+    padded = np.zeros((nb, counts.max(), n))
+    cp = np.full((nb, counts.max()), -1.0)
+    for k in range(nb):  # the same batch padded: solve_each agrees
+        padded[k, : counts[k]], cp[k, : counts[k]] = A[start[k] : start[k + 1]], c[start[k] : start[k + 1]]
+    xe, oke = solve_each(H, f, padded, cp)
+    assert oke.all() and np.abs(xe - x).max() <= 1e-8 * (1.0 + np.abs(x).max())
 
 
 def test_consensus_solve_is_certified_and_near_central():

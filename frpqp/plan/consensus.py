@@ -36,7 +36,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..arrays import Array
-from ..qp.batched import solve_each
+from ..qp.batched import solve_each, solve_rows
 from .rows import MARGIN, SPREAD, Rows
 from .screening import Screen
 from .variables import Variables
@@ -426,22 +426,23 @@ class ConsensusStep:
             cveh = ov = np.empty(0, dtype=np.int64)
             ccoef = oc = np.empty((0, m))
             clo = chi = ol = np.empty(0)
-        # One-sided rows A x >= c per vehicle: the halves and obstacle rows (soft), limits and regions (hard).
-        rv = np.concatenate([veh[keep], ov])
-        vehs, A, c, soft = _stack_own(
-            np.concatenate([cveh, rv]),
-            np.concatenate([ccoef, G[keep], oc]),
-            np.concatenate([clo, half[keep], ol]),
-            np.concatenate([chi, np.full(len(rv), np.inf)]),
-            np.empty(0, dtype=np.int64),
-            np.empty((0, m)),
-            np.empty(0),
-            soft_two=np.concatenate([np.zeros(len(cveh)), np.ones(len(rv))]),
-        )
+        # One-sided rows A x >= c per vehicle, stacked by vehicle: limits and regions (hard, both sides), the
+        # halves and obstacle rows (soft: the vehicle's slack, the last column, takes them), the slack >= 0.
+        lo_ok, hi_ok = np.isfinite(clo), np.isfinite(chi)
+        hard = int(lo_ok.sum() + hi_ok.sum())
+        rv = np.concatenate([cveh[lo_ok], cveh[hi_ok], veh[keep], ov])
+        vehs = np.unique(rv)
         sigma = np.zeros(N)
         if not vehs.size:
             return sigma
         n_b = len(vehs)
+        rv = np.concatenate([rv, vehs])
+        A = np.zeros((len(rv), m + 1))
+        A[:, :m] = np.concatenate([ccoef[lo_ok], -ccoef[hi_ok], G[keep], oc, np.zeros((n_b, m))])
+        A[hard:, m] = 1.0
+        c = np.concatenate([clo[lo_ok], -chi[hi_ok], half[keep], ol, np.zeros(n_b)])
+        order = np.argsort(rv, kind="stable")
+        start = np.searchsorted(rv[order], np.append(vehs, N))
         # Each vehicle's slack priced well above the sum of its rows' ADMM multipliers, what a converged
         # ADMM point's halves need (see above): the slack stays zero there, and numbers stay moderate.
         price = _SWEEP_PRICE * (self._lam_vehicle[vehs] + 1e-3 * rho)
@@ -449,11 +450,7 @@ class ConsensusStep:
         Hb[:, np.arange(m), np.arange(m)] = self._h[vehs]
         Hb[:, m, m] = price / eps
         f = np.concatenate([np.zeros((n_b, m)), price[:, None]], axis=1)
-        Ab = np.concatenate([A, soft[:, :, None]], axis=2)
-        Ab = np.concatenate([Ab, np.zeros((n_b, 1, m + 1))], axis=1)
-        Ab[:, -1, m] = 1.0
-        cb = np.concatenate([c, np.zeros((n_b, 1))], axis=1)
-        x, ok = solve_each(Hb, f, Ab, cb)
+        x, ok = solve_rows(Hb, f, A[order], c[order], start)
         z[vehs[ok]] = x[ok, :m]  # a vehicle DAQP fails on keeps its point
         sigma[vehs[ok]] = x[ok, m]
         return sigma
