@@ -54,6 +54,23 @@ def test_fixed_point_is_the_central_optimum():
     assert slack == 0.0 and _row_short(rows, z, moving, z_lin).max() <= 0.5 * MARGIN * problem.eps
     # The ADMM point itself was already there: the sweep did not have to move it.
     assert np.abs(step.admm_point - z_c).max() <= 1e-5 * max(np.abs(z_c).max(), 1.0)
+    assert step.admm_rows[-1][-1] < rows.n_sep  # with rows left out of the ADMM (far from their bound)
+
+
+def test_rows_the_admm_point_breaks_join(monkeypatch):
+    """No row in the first ADMM run: the rows its point breaks join, and the fixed point is still central."""
+    import frpqp.plan.consensus as consensus
+
+    monkeypatch.setattr(consensus, "_NEAR", -np.inf)
+    problem, var, rows, z_lin, moving, rho = _first_qp()
+    z_c, _ = CentralStep(var, "daqp").solve(rows, z_lin, moving, rho)
+    step = ConsensusStep(var, max_iter=20000, tol=1e-11, margin=MARGIN)
+    z, slack = step.solve(rows, z_lin, moving, rho)
+    runs = step.admm_rows[-1]
+    assert runs[0] == 0 and len(runs) >= 2 and runs[-1] < rows.n_sep, runs
+    assert abs(var.cost(z) - var.cost(z_c)) <= 1e-6 * var.cost(z_c)
+    assert np.abs(step.admm_point - z_c).max() <= 1e-5 * max(np.abs(z_c).max(), 1.0)
+    assert slack == 0.0 and _row_short(rows, z, moving, z_lin).max() <= 0.5 * MARGIN * problem.eps
 
 
 def test_unconverged_admm_still_keeps_every_row():

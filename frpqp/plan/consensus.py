@@ -17,7 +17,11 @@ al. 2013). One iteration is
 - the duals: ``u += g^T z - y``.
 
 At a fixed point the copies agree, the two duals of a row are equal, and z is the central QP's
-optimum. Duals carry over between SCP iterations keyed by row identity (static row index, or
+optimum. The ADMM carries only the rows that may bind (within a fraction of eps at the
+linearisation point, or with a multiplier kept): a row's copies pull its vehicles back like a
+proximal term whether the row binds or not, so far rows only slow it. Rows its point breaks join
+and it goes on; at a fixed point that keeps every row left out, those rows' multipliers are zero
+and z is still the central optimum. Duals carry over between SCP iterations keyed by row identity (static row index, or
 constrained pair and moving slot), and beta by residual balancing.
 
 Then one sweep of per-vehicle QPs restores every row whatever the ADMM residual: each row is
@@ -53,6 +57,10 @@ _MARGIN = 1e-3  # rows ask eps (1 + margin): an ADMM iterate moves a little betw
 # dips between its rows with it (measured: certificates then fail by 1e-7 to 3e-5 m at eps 0.35 m)
 _RELAX = 1.6  # over-relaxation factor
 _CHECK = 10  # ADMM iterations between residual checks
+_NEAR = 0.25  # the ADMM's rows: those within this many eps of their bound at the linearisation point (and any
+# with a multiplier); measured on the swarm protocol, the rows that bind at the QP's optimum lie within 0.1 eps
+# (99 %) there once the iterates settle, about half of all rows
+_JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
 
 
 def _norm(x: Array) -> float:
@@ -153,6 +161,7 @@ class ConsensusStep:
         self.tols: list[float] = []  # the ADMM tolerance of every solve
         self.iterations: list[int] = []  # ADMM iterations of every solve
         self.residuals: list[float] = []  # relative primal residual at the end of every solve
+        self.admm_rows: list[list[int]] = []  # rows in each ADMM run of every solve (rows broken join)
 
     def reset(self, rows: Rows) -> None:
         """The rows' pattern changed: nothing to set up again (rows keep their identity).
@@ -218,18 +227,51 @@ class ConsensusStep:
         n_pairs = len(rows.pairs)
         veh = np.concatenate([rows.sep_I, rows.sep_J])  # copy k < R: vehicle i of row k; k >= R: vehicle j
         G = np.concatenate([g, -g])  # (2R, m): each copy's row of its own vehicle's coefficients
-        # B (N m, 2R), one vehicle block per column: B^T z gives every copy's value, B w sums per vehicle.
-        Bt = sp.csr_matrix(
-            (G.ravel(), (veh[:, None] * m + np.arange(m)).ravel(), np.arange(0, 2 * R * m + 1, m)),
-            shape=(2 * R, N * m),
-        )
-        B = Bt.T.tocsr()
-        incidence = sp.csr_matrix((np.ones(2 * R), (veh, np.arange(2 * R))), shape=(N, 2 * R))
-        gram = np.asarray(incidence @ (G[:, :, None] * G[:, None, :]).reshape(2 * R, m * m)).reshape(N, m, m)
+        Bt = _copy_matrix(G, veh, N)
         own = self._own_rows(rows, z_lin)
         tol = self.tol
         self.tols.append(tol)
-        z = self._admm(rows, z_lin, G, B, Bt, gram, b, owner, n_pairs, rho, own, tol)
+        lam = self._warm_duals(rows)
+        # The ADMM works on the rows that may bind: those within a fraction of eps at z_lin or with a kept
+        # multiplier. A row left out costs nothing at a point that keeps it, while in the ADMM each of its
+        # copies pulls its vehicle back like a proximal term; those the ADMM point breaks join, and the
+        # ADMM goes on from there (its iterations in all at most max_iter). The sweep then has every row.
+        a0 = Bt @ z_lin.ravel()
+        use = (a0[:R] + a0[R:] - b < _NEAR * pr.eps) | (np.abs(lam).sum(axis=1) > 0)
+        z = z_lin.reshape(N, m)
+        budget, used = self.max_iter, 0
+        y = a0
+        s_pair = np.zeros(n_pairs)
+        r_rel = 0.0
+        runs: list[int] = []
+        for _ in range(_JOIN):
+            k = np.flatnonzero(use)
+            runs.append(len(k))
+            kk = np.concatenate([k, R + k])
+            Gk = G[kk]
+            Btk = _copy_matrix(Gk, veh[kk], N)
+            incidence = sp.csr_matrix((np.ones(2 * len(k)), (veh[kk], np.arange(2 * len(k)))), shape=(N, 2 * len(k)))
+            gram = np.asarray(incidence @ (Gk[:, :, None] * Gk[:, None, :]).reshape(-1, m * m)).reshape(N, m, m)
+            z, lam_k, y_k, s_pair, it, r_rel = self._admm(
+                z, Gk, Btk.T.tocsr(), Btk, gram, b[k], owner[k], n_pairs, veh[kk], lam[k], rho, own, tol, budget - used
+            )
+            used += it
+            lam[k] = lam_k
+            a = Bt @ z.ravel()
+            y = a.copy()
+            y[kk] = y_k
+            broken = ~use & (a[:R] + a[R:] < b)
+            if not broken.any() or used >= budget:
+                break
+            use |= broken
+        self.iterations.append(used)
+        self.admm_rows.append(runs)
+        self.residuals.append(r_rel)
+        self._pair_slack = s_pair if self.max_iter else np.zeros(n_pairs)
+        self._copies = y
+        self._keep_duals(rows, lam)
+        self._lam_vehicle = np.bincount(veh, weights=np.abs(np.concatenate([lam[:, 0], lam[:, 1]])), minlength=N)
+        z = z.reshape(z_lin.shape)
         self.admm_point = z
         # The sweep keeps the rows less the pairs' slacks the ADMM settled on: where the linearisation is
         # inconsistent (the first one of a dense swarm), the penalty, not the sweep, decides what gives.
@@ -257,7 +299,6 @@ class ConsensusStep:
 
     def _admm(
         self,
-        rows: Rows,
         z0: Array,
         G: Array,
         B: sp.csr_matrix,
@@ -266,23 +307,27 @@ class ConsensusStep:
         b: Array,
         owner: Array,
         n_pairs: int,
+        veh: Array,
+        lam: Array,
         rho: float,
         own: tuple[Any, ...] | None,
         tol: float,
-    ) -> Array:
-        """Consensus ADMM from z0 and the kept duals; the ADMM point z (N, D, nz)."""
-        N, D, nz = z0.shape
-        m = D * nz
+        budget: int,
+    ) -> tuple[Array, Array, Array, Array, int, float]:
+        """Consensus ADMM from z0 (N, m) and the multipliers lam (R, 2) of its rows, ``budget`` iterations at most.
+
+        Returns the ADMM point z (N, m), the rows' multipliers (R, 2), the copies (2R,), the pairs'
+        slacks, the iterations run and the relative primal residual at the end.
+        """
+        N, m = z0.shape
         R = len(b)
         eps = self.var.problem.eps
-        if self.beta is None:  # the cost's curvature over the rows' curvature
-            per = float(np.mean(np.einsum("rk,rk->r", G, G))) if len(G) else 1.0
+        if self.beta is None and len(G):  # the cost's curvature over the rows' curvature
+            per = float(np.mean(np.einsum("rk,rk->r", G, G)))
             self.beta = self.beta_factor * float(np.mean(self._h)) / max(per, 1e-300)
-        beta = self.beta
-        lam = self._warm_duals(rows)
-        veh_of = np.concatenate([rows.sep_I, rows.sep_J])
+        beta = self.beta if self.beta is not None else 1.0  # no rows: beta is moot
         u = np.concatenate([lam[:, 0], lam[:, 1]]) / beta
-        z = z0.reshape(N, m).copy()
+        z = z0.copy()
         a = Bt @ z.ravel()
         y = a.copy()
         H = np.zeros((N, m, m))
@@ -298,7 +343,7 @@ class ConsensusStep:
         r_rel = 0.0
         s = np.zeros(n_pairs)
         relax = self.relax
-        for it in range(1, self.max_iter + 1):
+        for it in range(1, budget + 1):
             a_r = relax * a + (1.0 - relax) * y  # over-relaxation (Boyd et al. 2011, 3.4.3)
             v = a_r + u
             e = b - v[:R] - v[R:]
@@ -310,7 +355,7 @@ class ConsensusStep:
             rhs = (B @ (beta * (y - u))).reshape(N, m)
             z = self._vehicle_update(rhs, Minv, H, own) if own is not None else np.einsum("nij,nj->ni", Minv, rhs)
             a = Bt @ z.ravel()
-            if it % _CHECK == 0 or it == self.max_iter:
+            if it % _CHECK == 0 or it == budget:
                 r_pri = _norm(a - y)
                 r_dual = beta * _norm(B @ (y - y_old))
                 scale_p = max(_norm(a), _norm(y), 1e-300)
@@ -324,14 +369,9 @@ class ConsensusStep:
                 elif r_dual / scale_d > _BALANCE * r_pri / scale_p:
                     beta, u = beta / 2.0, u * 2.0
                     Minv = factor(beta)
-        self.beta = beta
-        self._pair_slack = s if self.max_iter else np.zeros(n_pairs)
-        self._copies = y
-        self.iterations.append(it)
-        self.residuals.append(r_rel)
-        self._keep_duals(rows, np.stack([u[:R], u[R:]], axis=1) * beta)
-        self._lam_vehicle = np.bincount(veh_of, weights=np.abs(u) * beta, minlength=N)
-        return z.reshape(z0.shape)
+        if len(G):
+            self.beta = beta
+        return z, np.stack([u[:R], u[R:]], axis=1) * beta, y, s, it, r_rel
 
     def _vehicle_update(self, rhs: Array, Minv: Array, H: Array, own: tuple[Any, ...]) -> Array:
         """The vehicle update with own rows: the batched small QPs of the vehicles that have some."""
@@ -454,6 +494,15 @@ class ConsensusStep:
         z[vehs[ok]] = x[ok, :m]  # a vehicle DAQP fails on keeps its point
         sigma[vehs[ok]] = x[ok, m]
         return sigma
+
+
+def _copy_matrix(G: Array, veh: Array, n_vehicles: int) -> sp.csr_matrix:
+    """B^T (2R, N m), one copy per row: B^T z gives every copy's value g^T z_veh, B w sums copies per vehicle."""
+    n_copies, m = G.shape
+    return sp.csr_matrix(
+        (G.ravel(), (veh[:, None] * m + np.arange(m)).ravel(), np.arange(0, n_copies * m + 1, m)),
+        shape=(n_copies, n_vehicles * m),
+    )
 
 
 def _stack_own(
