@@ -57,9 +57,8 @@ _MARGIN = 1e-3  # rows ask eps (1 + margin): an ADMM iterate moves a little betw
 # dips between its rows with it (measured: certificates then fail by 1e-7 to 3e-5 m at eps 0.35 m)
 _RELAX = 1.6  # over-relaxation factor
 _CHECK = 10  # ADMM iterations between residual checks
-_NEAR = 0.25  # the ADMM's rows: those within this many eps of their bound at the linearisation point (and any
-# with a multiplier); measured on the swarm protocol, the rows that bind at the QP's optimum lie within 0.1 eps
-# (99 %) there once the iterates settle, about half of all rows
+_NEAR = 0.25  # the ADMM's rows: within this many eps of their bound at z_lin, or with a multiplier (measured on
+# the swarm protocol once iterates settle: 99 % of the binding rows lie within 0.1 eps there, half of all rows)
 _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
 
 
@@ -181,7 +180,6 @@ class ConsensusStep:
             The grid's view of the last iterate (:meth:`frpqp.plan.screening.Grid.screen`).
         """
 
-    # ---- row identity -----------------------------------------------------------------
     def _warm_duals(self, rows: Rows) -> Array:
         """Multipliers (R, 2) of the current rows from the last solve; zero for new rows."""
         n_static, n_pairs, n_mov = rows.sep.owner.size, len(rows.pairs), rows.n_moving
@@ -199,7 +197,6 @@ class ConsensusStep:
         self._lam_static = lam[:n_static].copy()
         self._lam_moving = lam[n_static:].reshape(len(rows.pairs), rows.n_moving, 2).copy()
 
-    # ---- the step -----------------------------------------------------------------------
     def solve(self, rows: Rows, z_lin: Array, moving: Array, rho: float) -> tuple[Array, float]:
         """Free coefficients (N, D, nz) after ADMM and the sweep, and the largest row violation (the slack).
 
