@@ -235,7 +235,7 @@ class ConsensusStep:
         # ADMM goes on from there (its iterations in all at most max_iter). The sweep then has every row.
         a0 = Bt @ z_lin.ravel()
         use = (a0[:R] + a0[R:] - b < _NEAR * pr.eps) | (np.abs(lam).sum(axis=1) > 0)
-        z = z_lin.reshape(N, m)
+        z: Array = z_lin.reshape(N, m)
         budget, used = self.max_iter, 0
         y = a0
         s_pair = np.zeros(n_pairs)
