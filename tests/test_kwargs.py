@@ -99,3 +99,13 @@ def test_kwargs_are_documented_with_where_they_go(qual, obj, doc, name):
 def test_an_unknown_keyword_is_a_type_error_that_names_it(qual):
     with pytest.raises(TypeError, match=BAD):
         CALLS[qual](**{BAD: 1})
+
+
+@pytest.mark.parametrize(
+    "name, settings",
+    [("osqp", {"eps_abs": 1e-8, "max_iter": 50}), ("clarabel", {"tol_gap_abs": 1e-12}), ("daqp", {}), ("auto", {})],
+)
+def test_the_solvers_own_settings_are_taken(name, settings):
+    from frpqp.qp import make_backend
+
+    assert make_backend(name, **settings).name == name

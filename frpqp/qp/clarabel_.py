@@ -41,9 +41,10 @@ class ClarabelBackend(QPBackend):
         import clarabel
 
         self._clarabel = clarabel
-        refuse_unknown_settings(
-            "clarabel", settings, {k for k in dir(clarabel.DefaultSettings()) if not k.startswith("_")}
-        )
+        if settings:
+            refuse_unknown_settings(
+                "clarabel", settings, {k for k in dir(clarabel.DefaultSettings()) if not k.startswith("_")}
+            )
         self._settings = settings
         self._solver: Any = None
 

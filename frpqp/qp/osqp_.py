@@ -71,7 +71,8 @@ class OSQPBackend(QPBackend):
         import osqp
 
         self._osqp = osqp
-        refuse_unknown_settings("osqp", settings, _osqp_settings())
+        if settings:  # the probe of OSQP's names runs only when there is something to check
+            refuse_unknown_settings("osqp", settings, _osqp_settings())
         self._settings = {**_SETTINGS, **settings}
         self._solver: Any = None
         self._y: Array | None = None
