@@ -30,6 +30,9 @@ the ADMM point's values and theta the row's residual there, so the two halves su
 converged ADMM point satisfies its halves with the central multipliers and is the sweep's own
 optimum (the sweep then changes nothing); an unconverged one is moved until its rows hold. The
 certificate keeps the last word.
+
+Longer than 500 lines: the ADMM, its choice of rows and the sweep share the copies' arrays and
+the kept multipliers; split apart, each would take all of them as arguments.
 """
 
 from __future__ import annotations
