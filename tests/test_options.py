@@ -97,3 +97,13 @@ def test_the_command_line_refuses_a_bad_tol_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "tol: expected a relative tolerance in (0, 1), got 2.0" in err[0]
     assert json.loads(path.read_text())  # the document is untouched
+
+
+def test_the_command_line_offers_the_registered_steps(capsys):
+    from frpqp.plan.step import STEPS
+
+    assert {"central", "split", "consensus"} <= set(STEPS)
+    for method in ("auto", *STEPS):
+        assert build_parser().parse_args(["solve", "p.json", "--method", method]).method == method
+    assert main(["solve", "p.json", "--method", "fastest"]) == 2  # a usage error: one line, exit 2
+    assert "invalid choice: 'fastest'" in capsys.readouterr().err

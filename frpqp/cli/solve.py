@@ -8,6 +8,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..options import SolverOptions
+from ..plan.scp import STEPS  # the loop's module: every built-in step is registered there
 from ._common import EXIT_OK, _backend, _fmt, _note, _num, _stdout_to_stderr
 
 
@@ -121,7 +122,7 @@ def add_parser(verbs: Any, parents: dict[str, argparse.ArgumentParser]) -> None:
     s.add_argument("--rtol", type=_num("positive"), default=0.01, help="relative accuracy of --min-time (default 0.01)")
     s.add_argument(
         "--method",
-        choices=("auto", "central", "split", "consensus"),
+        choices=("auto", *STEPS),  # the registered steps (frpqp.plan.step.STEPS), as solve takes them
         default=SolverOptions.method,
         help="one central QP, one QP per vehicle, the central QP by consensus ADMM, or auto "
         "(central for formations, consensus beyond)",
