@@ -35,6 +35,8 @@ __all__ = [
     "squared_norm",
     "stacked_squares",
     "real_roots",
+    "sign_changes",
+    "eigen_roots",
     "extrema",
     "bounds",
     "poly_norm_max",
@@ -269,8 +271,111 @@ def stacked_squares(vectors: list[Array]) -> Array:
 # --------------------------------------------------------------------------- roots and extrema
 
 
+_ISOLATE_MIN = 1  # rows from which real_roots isolates sign changes first (measured: as fast at 8 rows, 2x at 90)
+_ISOLATE_SURE = 1e-11  # a Bernstein coefficient within this of its rounding scale has no sure sign
+_END_ORDER = 3  # roots of g at -1 and 1 of up to this order are set aside (see sign_changes)
+_NEWTON_STEPS = 12  # safeguarded Newton steps at most; a root not settled by then goes to the eigenvalues
+
+
 def real_roots(g: Array) -> Array:
     """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1).
+
+    The sign changes are isolated first (:func:`sign_changes`: Bernstein coefficients, safeguarded
+    Newton steps, a few numpy operations for the whole batch); the rows it cannot settle take the
+    companion matrices' eigenvalues (:func:`eigen_roots`, one LAPACK call per row, as every row did
+    before). Roots of even multiplicity and roots at -1 and 1 of a settled row are not returned:
+    they are no interior extrema (the end points are candidates of :func:`extrema` anyway).
+    """
+    b, m = g.shape
+    if b < _ISOLATE_MIN or m < 3:
+        return eigen_roots(g)
+    out, unsettled = sign_changes(g)
+    if unsettled.any():
+        rows = np.flatnonzero(unsettled)
+        out[rows] = eigen_roots(g[rows])
+    return out
+
+
+def sign_changes(g: Array) -> tuple[Array, Array]:
+    """The points in [-1, 1] where polynomials g (B, m) change sign, and the rows this could not settle.
+
+    On each of the :data:`PARTS` equal parts the Bernstein coefficients of a row are computed
+    with a bound on their rounding error. When every coefficient's sign is sure (it exceeds the
+    bound), the number of sign changes of the coefficients bounds the number of roots in the part
+    and has their parity (Descartes' rule for the Bernstein basis): none, no root; one, exactly one
+    simple root, bracketed by the part's ends, which safeguarded Newton steps (bisection when a
+    step leaves the bracket) find to rounding. A row with a coefficient of unsure sign, a part with
+    two or more sign changes or a root that does not settle is unsettled (its output row NaN).
+    Roots of even multiplicity are not sign changes and are not returned: they are not extrema.
+
+    Returns
+    -------
+    roots : ndarray, shape (B, m-1)
+        NaN-padded, in increasing order.
+    unsettled : ndarray of bool, shape (B,)
+    """
+    b, m = g.shape
+    parts = PARTS
+    M, M_abs = _bernstein_pieces(m), _abs_bernstein_pieces(m)
+    coef = (g @ M).reshape(b, parts, m)
+    scale = (np.abs(g) @ M_abs).reshape(b, parts, m)  # the coefficients' rounding scale
+    sure = np.abs(coef) > _ISOLATE_SURE * scale.max(axis=(1, 2), keepdims=True) + 1e-300
+    # g may vanish at -1 and 1, to several orders: the derivative of a squared distance does where the
+    # vehicles start and end at rest (twice: v = a = 0). A root at an end is no interior extremum, and
+    # with g = (x + 1)^k h the part's coefficients from the k-th on have the signs of h's: the unsure
+    # leading ones (at most _END_ORDER) take the sign of the first sure one, and the trailing ones of the
+    # last part likewise, so that the changes count the roots inside.
+    for end, first in ((0, True), (-1, False)):
+        s_part, c_part = sure[:, end, :], coef[:, end, :]
+        if not first:
+            s_part, c_part = s_part[:, ::-1], c_part[:, ::-1]
+        j = np.argmax(s_part, axis=1)  # the first sure coefficient from the end
+        lead = (np.arange(m)[None, :] < j[:, None]) & (j <= _END_ORDER)[:, None]
+        c_part[...] = np.where(lead, c_part[np.arange(b), j][:, None], c_part)
+        s_part |= lead
+    positive = coef > 0
+    changes = (positive[:, :, 1:] != positive[:, :, :-1]).sum(axis=2)  # (B, parts)
+    unsettled = ~sure.all(axis=(1, 2)) | (changes > 1).any(axis=1) | (changes.sum(axis=1) > m - 1)
+    out = np.full((b, m - 1), np.nan)
+    row, part = np.nonzero((changes == 1) & ~unsettled[:, None])
+    if row.size:
+        h = 2.0 / parts
+        lo, hi = -1.0 + part * h, -1.0 + (part + 1) * h
+        g_lo, g_hi = coef[row, part, 0], coef[row, part, -1]  # the values at the part's ends (signs at +-1)
+        c = g[row]
+        dc = c[:, 1:] * np.arange(1, m)
+        powers = np.arange(m)
+        x = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)  # the secant through the ends, inside the bracket
+        lo_positive = g_lo > 0
+        done = np.zeros(row.size, dtype=bool)
+        for _ in range(_NEWTON_STEPS):
+            xp = x[:, None] ** powers
+            gx = (c * xp).sum(axis=1)
+            dgx = (dc * xp[:, :-1]).sum(axis=1)
+            same = (gx > 0) == lo_positive  # the root lies above x
+            lo, hi = np.where(same, x, lo), np.where(same, hi, x)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = gx / dgx
+            new = x - step
+            inside = (new >= lo) & (new <= hi)
+            # Settled: a Newton step this small, inside the bracket, leaves an error of its square.
+            settled = (inside & (np.abs(step) <= 1e-12)) | (gx == 0.0) | (hi - lo <= 1e-15)
+            new = np.where(inside, new, 0.5 * (lo + hi))
+            x = np.where(done | (gx == 0.0), x, new)
+            done |= settled
+            if done.all():
+                break
+        unsettled[row[~done]] = True
+        keep = done & ~unsettled[row]
+        row, part, x = row[keep], part[keep], x[keep]
+        rank = np.arange(row.size) - np.searchsorted(row, row)  # sorted by row, then part: the rank in its row
+        out[row, rank] = x
+    out[unsettled] = np.nan
+    return out, unsettled
+
+
+def eigen_roots(g: Array) -> Array:
+    """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1): companion eigenvalues.
 
     One batched companion-matrix eigenvalue call serves every row: rows of lower effective
     degree d are multiplied by x^(m-1-d), whose extra roots at x = 0 are points of the
@@ -358,6 +463,14 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, .
 def _bernstein_pieces(m: int) -> Array:
     """(m, PARTS * m): ``f @ it`` gives the Bernstein coefficients of f (B, m) on every part, part by part."""
     out = np.concatenate(list(np.swapaxes(bernstein_on_parts(m, PARTS), 1, 2)), axis=1)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _abs_bernstein_pieces(m: int) -> Array:
+    """``|_bernstein_pieces(m)|``: ``|f| @ it`` bounds the rounding of the Bernstein coefficients' sums."""
+    out = np.abs(_bernstein_pieces(m))
     out.setflags(write=False)
     return out
 

@@ -336,3 +336,94 @@ def test_certify_a_scaled_trajectory_with_a_moving_center_and_a_region_is_refuse
     with pytest.raises(frpqp.InputError, match="center: a moving center with regions or obstacles"):
         frpqp.certify(ScaledTrajectory(sol, 1.0, center=[[0.0, 0.1], [0.0, 0.0]]))
     assert frpqp.certify(ScaledTrajectory(sol, 1.0, center=[1.0, 1.0])).holds  # a shift moves the region along
+
+
+def _polynomials(kind: str, rng: np.random.Generator, b: int, m: int) -> np.ndarray:
+    """Batches like the certificate's: random, derivatives of squared norms, given roots in [-1, 1], low degree."""
+    from frpqp.poly import squared_norm
+
+    if kind == "random":
+        return rng.standard_normal((b, m))
+    if kind == "squares":
+        f = squared_norm(rng.standard_normal((b, 3, (m + 2) // 2)))
+        g = np.zeros((b, m))
+        g[:, : f.shape[1] - 1] = (f[:, 1:] * np.arange(1, f.shape[1]))[:, :m]
+        return g
+    out = np.zeros((b, m))
+    for r in range(b):
+        k = int(rng.integers(1, m))
+        if kind == "roots":  # inside [-1, 1], in one row of five also at a part's end (0) or at +-1
+            roots = rng.uniform(-1.0, 1.0, size=k)
+            if r % 5 == 0:
+                roots[0] = rng.choice([-1.0, 0.0, 1.0])
+        else:  # "low": the top coefficients (near) zero, as rows of lower degree in a padded batch
+            roots = rng.uniform(-1.5, 1.5, size=max(1, k // 2))
+        c = np.polynomial.polynomial.polyfromroots(roots) * rng.lognormal(0.0, 2.0)
+        out[r, : c.size] = c
+        if kind == "low":
+            out[r, c.size :] = rng.normal(scale=1e-15, size=m - c.size) * np.abs(c).max()
+    return out
+
+
+@pytest.mark.parametrize("kind", ["random", "squares", "roots", "low"])
+@pytest.mark.parametrize("m", [4, 9, 13, 17, 25])
+def test_isolated_roots_are_the_eigenvalue_roots_and_the_sign_changes(kind, m):
+    """real_roots on a batch (sign changes isolated by Bernstein coefficients, Newton) against the companion
+    eigenvalues and against dense sampling: every sign change is found, and every root found is one."""
+    from frpqp.poly import _ISOLATE_MIN, eigen_roots, real_roots, sign_changes
+
+    rng = np.random.default_rng([m, len(kind)])
+    g = _polynomials(kind, rng, 3 * _ISOLATE_MIN, m)
+    got, ref = real_roots(g), eigen_roots(g)
+    _, unsettled = sign_changes(g)
+    if kind in ("random", "squares"):  # most rows are settled by isolation (else the test tests the fallback)
+        assert unsettled.mean() < 0.5
+    xs = np.linspace(-1.0, 1.0, 40001)
+    vals = g @ (xs[None, :] ** np.arange(m)[:, None])
+    scale = np.abs(g).sum(axis=1)
+    for r in range(len(g)):
+        found = got[r][~np.isnan(got[r])]
+        if unsettled[r]:  # the rows isolation cannot settle are the eigenvalues' (as every row was before)
+            np.testing.assert_array_equal(got[r], ref[r])
+            continue
+        # Every root found is inside [-1, 1] and a root (to rounding).
+        assert np.all(np.abs(found) <= 1.0)
+        assert np.all(np.abs(np.polynomial.polynomial.polyval(found, g[r])) <= 1e-9 * scale[r])
+        # Every sign change on the dense grid has a root found next to it.
+        for j in np.flatnonzero(np.signbit(vals[r, 1:]) != np.signbit(vals[r, :-1])):
+            if vals[r, j] == 0.0 or vals[r, j + 1] == 0.0:
+                continue
+            assert np.any(np.abs(found - xs[j]) <= 1e-4), (r, xs[j], found)
+        # Every eigenvalue root where g changes sign is found too.
+        for x in ref[r][~np.isnan(ref[r])]:
+            left, right = np.polynomial.polynomial.polyval([max(x - 1e-6, -1.0), min(x + 1e-6, 1.0)], g[r])
+            if np.signbit(left) != np.signbit(right) and min(abs(left), abs(right)) > 1e-9 * scale[r]:
+                assert np.any(np.abs(found - x) <= 1e-8), (r, x, found)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(9, 24), d=st.sampled_from([1, 2, 3]), K=st.integers(4, 10))
+def test_certificate_the_same_with_eigenvalue_roots_only(seed, n, d, K):
+    """Many pairs (batches that isolate sign changes): the certificate equals the one of eigenvalue roots alone."""
+    import frpqp.poly as poly_module
+
+    traj = random_trajectory(seed, n, d, K, 20.0, 30.0)
+    got = certify(traj)
+    full = _full_certificate(traj)
+    saved = poly_module._ISOLATE_MIN
+    poly_module._ISOLATE_MIN = 1 << 60
+    try:
+        want, want_full = certify(traj), _full_certificate(traj)
+    finally:
+        poly_module._ISOLATE_MIN = saved
+    for a, b in ((got, want), (full, want_full), (got, full)):
+        # The same extrema (to rounding; Newton's roots are the more accurate, so where two pairs touch
+        # (D = 1 crossings) the pair and time of the minimum may be the other one's), the same verdict.
+        assert a.min_separation == pytest.approx(b.min_separation, rel=1e-12, abs=1e-12 * 30.0)
+        for name in ("max_speed", "max_accel", "region_violation"):
+            assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-12, abs=1e-12), name
+        assert a.holds == b.holds
+        # Whatever pair and time are named, that pair is that far apart then.
+        i, j = a.pair
+        p = traj.position(np.array([a.time]))[0]
+        assert np.linalg.norm(p[i] - p[j]) == pytest.approx(a.min_separation, abs=1e-9 * 30.0)
