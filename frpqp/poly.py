@@ -285,6 +285,11 @@ def real_roots(g: Array) -> Array:
     companion matrices' eigenvalues (:func:`eigen_roots`, one LAPACK call per row, as every row did
     before). Roots of even multiplicity and roots at -1 and 1 of a settled row are not returned:
     they are no interior extrema (the end points are candidates of :func:`extrema` anyway).
+
+    Parameters
+    ----------
+    g : ndarray, shape (B, m)
+        Ascending coefficients in x.
     """
     b, m = g.shape
     if b < _ISOLATE_MIN or m < 3:
@@ -307,6 +312,11 @@ def sign_changes(g: Array) -> tuple[Array, Array]:
     step leaves the bracket) find to rounding. A row with a coefficient of unsure sign, a part with
     two or more sign changes or a root that does not settle is unsettled (its output row NaN).
     Roots of even multiplicity are not sign changes and are not returned: they are not extrema.
+
+    Parameters
+    ----------
+    g : ndarray, shape (B, m)
+        Ascending coefficients in x.
 
     Returns
     -------
