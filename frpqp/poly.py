@@ -8,6 +8,8 @@ numpy.polynomial's order), with leading axes for batches and vector values. The
 variable is the physical time t where a function says so, else x in [-1, 1], the
 normalised time of the certificate (x = 2 t / T - 1), where monomials are
 well-scaled. Legendre series (``numpy.polynomial.legendre``) are in x.
+
+Longer than 500 lines: one toolkit every layer shares (bases, evaluation, bounds, two root finders, extrema).
 """
 
 from __future__ import annotations
