@@ -9,6 +9,8 @@ the previous active set is passed back as DAQP's ``sense`` flags.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..arrays import Array
@@ -19,6 +21,16 @@ __all__ = ["DAQPBackend"]
 NO_BOUND = 1e30
 """DAQP's "no bound": bounds at or beyond it are infinite (every caller of DAQP passes it)."""
 _ACTIVE = 1  # DAQP sense flag: start with this row in the working set
+
+
+def _repeats(M: Any) -> bool:
+    """Whether a CSC matrix stores an entry twice (rows strictly increasing within every column says no, in O(nnz))."""
+    rows = M.indices.astype(np.int64)
+    cols = np.repeat(np.arange(M.shape[1], dtype=np.int64), np.diff(M.indptr))
+    key = cols * M.shape[0] + rows  # column-major position of each stored entry
+    if key.size < 2 or bool(np.all(key[1:] > key[:-1])):
+        return False
+    return bool(np.unique(key).size < key.size)  # unsorted rows: count the distinct entries
 
 
 class DAQPBackend(QPBackend):
@@ -49,8 +61,7 @@ class DAQPBackend(QPBackend):
         # toarray does), so that an update is one scatter of the new values.
         self._aflat = self.A.indices.astype(np.int64) * n + np.repeat(np.arange(n), np.diff(self.A.indptr))
         self._pflat = self.P.indices.astype(np.int64) * n + np.repeat(np.arange(n), np.diff(self.P.indptr))
-        self._adup = np.unique(self._aflat).size < self._aflat.size
-        self._pdup = np.unique(self._pflat).size < self._pflat.size
+        self._adup, self._pdup = _repeats(self.A), _repeats(self.P)
         self._A = self._dense(m, n, self._aflat, self._adup, self.A.data)
         self._H = self._dense(n, n, self._pflat, self._pdup, self.P.data)
         self._sense = np.zeros(m, dtype=np.int32)
