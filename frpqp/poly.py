@@ -273,18 +273,21 @@ def stacked_squares(vectors: list[Array]) -> Array:
 # --------------------------------------------------------------------------- roots and extrema
 
 
-_ISOLATE_MIN = 1  # rows from which real_roots isolates sign changes first (measured: as fast at 8 rows, 2x at 90)
+_ISOLATE_MIN = (
+    32  # rows from which real_roots isolates sign changes first (measured: 10 % slower at 8 rows, 2x faster at 90)
+)
 _ISOLATE_SURE = 1e-11  # a Bernstein coefficient within this of its rounding scale has no sure sign
 _END_ORDER = 3  # roots of g at -1 and 1 of up to this order are set aside (see sign_changes)
 _NEWTON_STEPS = 12  # safeguarded Newton steps at most; a root not settled by then goes to the eigenvalues
 
 
-def real_roots(g: Array) -> Array:
+def real_roots(g: Array, isolate: bool | None = None) -> Array:
     """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1).
 
-    The sign changes are isolated first (:func:`sign_changes`: Bernstein coefficients, safeguarded
-    Newton steps, a few numpy operations for the whole batch); the rows it cannot settle take the
-    companion matrices' eigenvalues (:func:`eigen_roots`, one LAPACK call per row, as every row did
+    For batches of :data:`_ISOLATE_MIN` rows or more, the sign changes are isolated first
+    (:func:`sign_changes`: Bernstein coefficients, safeguarded Newton steps, a few numpy operations
+    for the whole batch); the rows it cannot settle, and smaller batches, take the companion
+    matrices' eigenvalues (:func:`eigen_roots`, one LAPACK call per row, as every row did
     before). Roots of even multiplicity and roots at -1 and 1 of a settled row are not returned:
     they are no interior extrema (the end points are candidates of :func:`extrema` anyway).
 
@@ -292,9 +295,13 @@ def real_roots(g: Array) -> Array:
     ----------
     g : ndarray, shape (B, m)
         Ascending coefficients in x.
+    isolate : bool, optional
+        Isolate first (default: for batches of :data:`_ISOLATE_MIN` rows or more).
     """
     b, m = g.shape
-    if b < _ISOLATE_MIN or m < 3:
+    if isolate is None:
+        isolate = b >= _ISOLATE_MIN
+    if not isolate or m < 3:
         return eigen_roots(g)
     out, unsettled = sign_changes(g)
     if unsettled.any():
@@ -427,7 +434,7 @@ def _candidates(m: int, grid: int) -> tuple[Array, Array]:
     return x, np.vander(x, m, increasing=True).T
 
 
-def extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, ...]:
+def extrema(f: Array, grid: int = 0, keep_roots: bool = False, isolate: bool | None = None) -> tuple[Array, ...]:
     """Minimum and maximum over [-1, 1] of polynomials f (B, m), ascending in x.
 
     The candidates are the real roots of the derivative (:func:`real_roots`) and a fixed
@@ -442,6 +449,8 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, .
         Chebyshev points among the candidates at least (at least 2 m + 1 are used).
     keep_roots : bool, default False
         Also return the stationary points and the values there.
+    isolate : bool, optional
+        Passed to :func:`real_roots` (default: by the batch's size).
 
     Returns
     -------
@@ -456,7 +465,7 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False) -> tuple[Array, .
         out = (f[:, 0].copy(), x, f[:, 0].copy(), x.copy())
         return out + (none, none) if keep_roots else out
     g = f[:, 1:] * np.arange(1, m)
-    roots = real_roots(g)
+    roots = real_roots(g, isolate)
     fixed, vander = _candidates(m, grid)
     # Missing roots stand in as x = 1, an end point and a candidate anyway: min and max stay.
     filled = np.where(np.isnan(roots), 1.0, roots)

@@ -389,9 +389,10 @@ def test_isolated_roots_are_the_eigenvalue_roots_and_the_sign_changes(kind, m):
         # Every root found is inside [-1, 1] and a root (to rounding).
         assert np.all(np.abs(found) <= 1.0)
         assert np.all(np.abs(np.polynomial.polynomial.polyval(found, g[r])) <= 1e-9 * scale[r])
-        # Every sign change on the dense grid has a root found next to it.
+        # Every sign change on the dense grid has a root found next to it (but at -1 and 1: roots there
+        # are set aside by design, the end points being candidates of every extremum anyway).
         for j in np.flatnonzero(np.signbit(vals[r, 1:]) != np.signbit(vals[r, :-1])):
-            if vals[r, j] == 0.0 or vals[r, j + 1] == 0.0:
+            if vals[r, j] == 0.0 or vals[r, j + 1] == 0.0 or j in (0, xs.size - 2):
                 continue
             assert np.any(np.abs(found - xs[j]) <= 1e-4), (r, xs[j], found)
         # Every eigenvalue root where g changes sign is found too.
