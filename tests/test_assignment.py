@@ -110,3 +110,26 @@ def test_assign_goals_permutes_the_final_configuration_to_the_best_permutation()
     np.testing.assert_array_equal(assigned.final.v, vel[perm])
     np.testing.assert_array_equal(assigned.final.a, acc[perm])
     np.testing.assert_array_equal(assigned.initial.p, start)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_reduced_costs_give_the_same_optimal_matching(seed):
+    # a matching of costs reduced by any potentials is a matching of least cost of the costs themselves
+    start, goal = random_transition(400, density=5.0, seed=seed)
+    rows, cols = asg._unique_pairs(*asg._candidates(start, goal), 400)
+    cost = asg._costs(start, goal, rows, cols)
+    plain = asg._match(400, rows, cols, cost)
+    v = asg._slot_potentials(400, plain, rows, cols, cost)
+    rng = np.random.default_rng(seed)
+    for potentials in (v, v + rng.normal(0.0, 0.05, 400)):  # the last round's, and off by a little
+        reduced = asg._match(400, rows, cols, cost, potentials)
+        matched = np.sum((start - goal[reduced]) ** 2)
+        assert matched == pytest.approx(np.sum((start - goal[plain]) ** 2), rel=1e-12)
+
+
+def test_far_apart_shapes_are_assigned_optimally(monkeypatch):
+    # every vehicle prices a pair below its matched one after a round: the next starts afresh
+    monkeypatch.setattr(asg, "DENSE_MAX", 100)
+    start, goal = show_shape("sphere", 300, spacing=1.0), show_shape("grid", 300, spacing=1.0)
+    a = optimal_assignment(start, goal)
+    assert a.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)

@@ -51,6 +51,9 @@ _ROUNDS = 8
 _ROUNDS_BEFORE_DENSE = 3  # N <= DENSE_FALLBACK: what the rounds do not close fast (shapes far apart) goes dense
 _RELAXATIONS = 400
 _PRICED = 4  # pairs of least reduced cost added per vehicle that has a negative one
+_NEAR_DUAL = (
+    0.1  # the next matching reduces the costs by the potentials when at most this share of vehicles priced below
+)
 
 
 @dataclass(frozen=True)
@@ -124,7 +127,7 @@ def _costs(start: Array, goal: Array, rows: Index, cols: Index) -> Array:
 def _match(n: int, rows: Index, cols: Index, cost: Array, v: Array | None = None) -> Index:
     """The minimum-cost perfect matching of the candidate graph (vehicle i to slot perm[i]).
 
-    With slot potentials ``v`` (of an earlier round), the costs are reduced first,
+    With slot potentials ``v`` (of an earlier round, nearly a dual), the costs are reduced first,
     ``c_ij - v_j - u_i`` with ``u_i`` the least ``c_ij - v_j`` of row i: every perfect matching's
     cost changes by the same constant, so the optimal matchings are the same, and a matcher that
     starts from the zeros of the reduced costs has little left to do (measured at N = 10,000 on
@@ -219,9 +222,10 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
     lower, total, perm = -np.inf, np.inf, np.arange(n)
     rounds = _ROUNDS if n > DENSE_FALLBACK else min(_ROUNDS, _ROUNDS_BEFORE_DENSE)
     v: Array | None = None
+    near = False  # the last round's potentials are nearly a dual of the dense problem
     for k in range(1, rounds + 1):
         cost = _costs(start, goal, rows, cols)
-        perm = _match(n, rows, cols, cost, v)  # from the last round's potentials
+        perm = _match(n, rows, cols, cost, v if near else None)
         total = float(np.sum((start - goal[perm]) ** 2))
         v = _slot_potentials(n, perm, rows, cols, cost)
         u = np.full(n, np.inf)
@@ -232,6 +236,10 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
         violated = priced < (u - 1e-12 * (1.0 + np.abs(u)))[:, None]
         if not np.any(violated):
             return Assignment(perm, total, max(lower, total * (1.0 - 1e-12)), "sparse", k, int(rows.size))
+        # Potentials that most pairs keep start the next matching; far from a dual they slow the
+        # matcher down by orders of magnitude (measured: sphere to grid, N = 2048, every vehicle
+        # with a pair of negative reduced cost: > 40 s instead of 1.3 s), and it starts afresh.
+        near = int(np.count_nonzero(violated.any(axis=1))) <= _NEAR_DUAL * n
         new_rows = np.broadcast_to(np.arange(n)[:, None], violated.shape)[violated]
         rows, cols = _unique_pairs(np.concatenate([rows, new_rows]), np.concatenate([cols, best[violated]]), n)
     if n <= DENSE_FALLBACK:
