@@ -79,3 +79,35 @@ def test_screen_pairs_cover_the_near_pairs():
         full = grid.screen(z, fresh, 2)
         assert screen.min_dist == full.min_dist and screen.feasible == full.feasible
     assert inc._screen.culls < 6
+
+
+def test_vehicles_that_moved_far_are_culled_again_alone():
+    """A few vehicles move far, the rest a little: only those are culled again, and nothing near is lost."""
+    problem, var, grid = _setting()
+    near = 1.5 * problem.eps
+    inc = Incremental(problem, grid, near)
+    rng = np.random.default_rng(3)
+    z = var.perturbed_start(0.25)
+    n = problem.n_vehicles
+    for _ in range(8):
+        step = rng.normal(0.0, 1e-5, var.shape)
+        step[rng.choice(n, 4, replace=False)] += rng.normal(0.0, 0.05, (4,) + var.shape[1:])  # four move far
+        z = z + step
+        traj = Trajectory(problem, var.coef(z))
+        series = separation_series(traj)
+        cand, _ = inc.screen_near(series, z)
+        for pairs, radius in ((cand, near), (inc._cert.pairs_for(series, 1.05 * problem.eps), 1.05 * problem.eps)):
+            fresh = near_pairs_of(series, radius)  # what culling every pair anew keeps
+            key = pairs[:, 0] * n + pairs[:, 1]
+            assert np.isin(fresh[:, 0] * n + fresh[:, 1], key).all()
+        assert dataclasses.asdict(inc.certify(traj)) == dataclasses.asdict(certify(traj))
+    assert inc._screen.partial >= 3 and inc._screen.partial == inc._screen.culls - 1  # the first cull is whole
+    # Every pair left out is proved apart: the bound the kept pairs rely on holds at dense times.
+    t = np.linspace(0, problem.T, 801)
+    p = traj.position(t)
+    left = np.ones((n, n), dtype=bool)
+    left[inc._screen.pairs[:, 0], inc._screen.pairs[:, 1]] = False
+    iu, ju = np.triu_indices(n, 1)
+    out = left[iu, ju]
+    gap = np.linalg.norm(p[:, iu[out]] - p[:, ju[out]], axis=-1).min()
+    assert gap >= inc._screen.reach(series) - 1e-12

@@ -11,7 +11,8 @@ how far it moved since a reference iterate::
 
 A pair culled at radius r at the reference is then at least ``r - delta_i - delta_j`` apart now.
 :class:`Incremental` keeps the pairs culled at a padded radius and the reference they were culled
-at, and culls again only once the vehicles moved so far that the pad no longer covers them:
+at, and culls again only once the vehicles moved so far that the pad no longer covers them (only
+the vehicles that moved far, see :class:`_Culled`):
 
 - the screen (:meth:`screen_near`) grids only the kept pairs, a superset of the pairs within the
   loop's near radius;
@@ -27,13 +28,14 @@ Groups small enough to check every pair (:data:`~frpqp.plan.culling.ALL_PAIRS`) 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..arrays import Array
 from ..problem import Problem
 from ..solution import Certificate
 from ..trajectory import Trajectory
 from .certificate import certify, separation_series
-from .culling import ALL_PAIRS, near_pairs_of
+from .culling import ALL_PAIRS, near_pairs_of, swept_boxes
 from .rows import DIPS
 from .screening import Grid, Screen
 
@@ -59,13 +61,22 @@ def moved(series: Array, ref: Array) -> Array:
 
 
 class _Culled:
-    """Pairs culled at ``radius`` at a reference series, and whether they still cover ``need``."""
+    """Pairs culled at ``radius``, each vehicle's reference series, and whether they still cover ``need``.
+
+    Every pair left out is at least ``radius - delta_i - delta_j`` apart, delta the vehicles'
+    movement bounds since their own references. When that no longer proves ``need``, only the
+    vehicles that moved more than half the pad ``radius - need`` are culled again, against every
+    vehicle at ``radius`` plus half the pad (the partners' own movement since their references),
+    and take their current series as reference; the others keep theirs. The whole group is
+    culled again once more than half of it moved.
+    """
 
     def __init__(self, radius: float) -> None:
         self.radius = radius
         self.pairs: Array | None = None
         self.ref: Array | None = None
-        self.culls = 0  # how many times the pairs were culled anew
+        self.culls = 0  # how many times the pairs were culled anew (in part or whole)
+        self.partial = 0  # ... of which in part
 
     def reach(self, series: Array) -> float:
         """How far apart every pair outside :attr:`pairs` is proved to be for ``series`` (-inf: none kept)."""
@@ -76,12 +87,45 @@ class _Culled:
         return self.radius - float(top.sum())
 
     def pairs_for(self, series: Array, need: float) -> Array:
-        """The kept pairs, culled anew first when the others are no longer proved ``need`` apart."""
-        if self.pairs is None or self.reach(series) < need:
-            self.pairs = near_pairs_of(series, self.radius)
-            self.ref = series.copy()
-            self.culls += 1
+        """The kept pairs, culled anew first (in part) when the others are no longer proved ``need`` apart."""
+        if self.pairs is not None and self.reach(series) >= need:
+            return self.pairs
+        self.culls += 1
+        n = series.shape[0]
+        half = 0.5 * (self.radius - need)
+        if self.pairs is not None and self.ref is not None and self.ref.shape == series.shape and half > 0:
+            d = moved(series, self.ref)
+            far = d > half
+            if 0 < far.sum() <= n // 2:
+                self.partial += 1
+                some = np.flatnonzero(far)
+                fresh = _near_pairs_with(series, some, self.radius + half)
+                keep = self.pairs[~(far[self.pairs[:, 0]] | far[self.pairs[:, 1]])]
+                key = np.unique(np.concatenate([keep[:, 0] * n + keep[:, 1], fresh[:, 0] * n + fresh[:, 1]]))
+                self.pairs = np.stack([key // n, key % n], axis=1)
+                self.ref[some] = series[some]
+                return self.pairs
+        self.pairs = near_pairs_of(series, self.radius)
+        self.ref = series.copy()
         return self.pairs
+
+
+def _near_pairs_with(series: Array, some: Array, radius: float) -> Array:
+    """Pairs (i < j, sorted) with i or j in ``some`` whose swept boxes come closer than ``radius`` in a window."""
+    n = series.shape[0]
+    lower, upper = swept_boxes(series)
+    center, halfw = 0.5 * (lower + upper), 0.5 * (upper - lower)
+    keys: list[Array] = []
+    for w in range(center.shape[1]):  # one vectorised tree query per window, as culling.near_pairs
+        c, hw = center[:, w], halfw[:, w]
+        reach = radius + 2.0 * float(np.max(np.linalg.norm(hw, axis=1)))
+        found = cKDTree(c[some]).sparse_distance_matrix(cKDTree(c), reach, output_type="ndarray")
+        i, j = some[found["i"]], found["j"].astype(np.int64)
+        gap = np.maximum(np.abs(c[i] - c[j]) - hw[i] - hw[j], 0.0)
+        close = (np.einsum("pd,pd->p", gap, gap) < radius**2) & (i != j)
+        keys.append(np.minimum(i, j)[close] * n + np.maximum(i, j)[close])
+    key = np.unique(np.concatenate(keys)) if keys else np.empty(0, dtype=np.int64)
+    return np.stack([key // n, key % n], axis=1)
 
 
 class Incremental:
