@@ -404,27 +404,16 @@ def test_isolated_roots_are_the_eigenvalue_roots_and_the_sign_changes(kind, m):
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(9, 24), d=st.sampled_from([1, 2, 3]), K=st.integers(4, 10))
-def test_certificate_the_same_with_eigenvalue_roots_only(seed, n, d, K):
-    """Many pairs (batches that isolate sign changes): the certificate equals the one of eigenvalue roots alone."""
-    import frpqp.poly as poly_module
+def test_extrema_the_same_with_isolated_and_eigenvalue_roots(seed, n, d, K):
+    """The squared distances of every pair of random trajectories: the same minima and maxima either way."""
+    from frpqp.plan.culling import all_pairs
+    from frpqp.poly import extrema, squared_norm, to_monomial
 
     traj = random_trajectory(seed, n, d, K, 20.0, 30.0)
-    got = certify(traj)
-    full = _full_certificate(traj)
-    saved = poly_module._ISOLATE_MIN
-    poly_module._ISOLATE_MIN = 1 << 60
-    try:
-        want, want_full = certify(traj), _full_certificate(traj)
-    finally:
-        poly_module._ISOLATE_MIN = saved
-    for a, b in ((got, want), (full, want_full), (got, full)):
-        # The same extrema (to rounding; Newton's roots are the more accurate, so where two pairs touch
-        # (D = 1 crossings) the pair and time of the minimum may be the other one's), the same verdict.
-        assert a.min_separation == pytest.approx(b.min_separation, rel=1e-12, abs=1e-12 * 30.0)
-        for name in ("max_speed", "max_accel", "region_violation"):
-            assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-12, abs=1e-12), name
-        assert a.holds == b.holds
-        # Whatever pair and time are named, that pair is that far apart then.
-        i, j = a.pair
-        p = traj.position(np.array([a.time]))[0]
-        assert np.linalg.norm(p[i] - p[j]) == pytest.approx(a.min_separation, abs=1e-9 * 30.0)
+    mono = to_monomial(traj.series[0])
+    pairs = all_pairs(n)
+    f = squared_norm(mono[pairs[:, 0]] - mono[pairs[:, 1]])
+    got, want = extrema(f, isolate=True), extrema(f, isolate=False)
+    scale = np.abs(f).sum(axis=1)
+    for k in (0, 2):  # fmin, fmax, to rounding (relative to the coefficients: minima at crossings are ~0)
+        assert np.all(np.abs(got[k] - want[k]) <= 1e-12 * scale)

@@ -38,7 +38,6 @@ import numpy as np
 
 from ..arrays import Array
 from ..poly import (
-    _ISOLATE_MIN,
     bounds,
     extrema,
     horner,
@@ -476,9 +475,9 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     roots = np.full((len(f) if n_local else 0, max(f.shape[1] - 2, 1)), np.nan)
     rvals = np.zeros_like(roots)
     if kept.size:
-        # The root finder follows the whole check's size, so that a pruned check and the exhaustive
-        # one of the same trajectory find the same roots (ties at a crossing stay the same ties).
-        out = extrema(f[kept], keep_roots=n_local > 0, isolate=len(f) >= _ISOLATE_MIN)
+        # The companion eigenvalues, whatever the batch: a pruned check and the exhaustive one of the
+        # same trajectory then name the same pair and time where minima tie (crossings in D = 1).
+        out = extrema(f[kept], keep_roots=n_local > 0, isolate=False)
         fmin[kept], xmin[kept], fmax[kept], xmax[kept] = out[:4]
         if n_local:
             roots[kept], rvals[kept] = out[4], out[5]
