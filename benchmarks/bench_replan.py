@@ -176,8 +176,8 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         f"- Machine: {meta['machine']}; load average before/after {meta['load_before']} / {meta['load_after']}",
         f"- BLAS threads: {meta['blas_threads']} (a replan is a loop of small matrix products; `--blas-threads 0` "
         "leaves the library's default)",
-        "- The machine was shared with other teams' test runs while this ran: latencies are wall-clock, "
-        "and a loaded 2-core machine stretches them (compare the rows side by side, not with a quiet machine's).",
+        "- Latencies are wall-clock: a loaded 2-core machine stretches them (the load averages above say how "
+        "loaded this one was; compare rows measured together).",
         "",
         "| case | replans | median / p99 / max (ms) | kept / replanned / fallback / failed | certified | "
         "flown min sep (eps - bound) | min clearance | incursions |",

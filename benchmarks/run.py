@@ -872,9 +872,8 @@ def section_shows() -> list[str]:
             f"load average at the end {recs.get('end', {}).get('loadavg', 'not recorded')}). Protocol rho = 5, seed 0, "
             "`assign=True`, frpqp's defaults; time = the solve (assignment included, instance generation "
             "not), peak RSS of the forked child. Targets: N = 4,096 certified in <= 3 s with J / LB <= 1.01; "
-            "N = 10,000 in <= 10 s, <= 4 GB, J / LB <= 1.01. The machine was saturated by other jobs during "
-            "these runs (2 cores, load average 6-14): compare rows measured together (the sparse against "
-            "the dense assignment, the viewer before and after), not against figures from a quiet machine.",
+            "N = 10,000 in <= 10 s, <= 4 GB, J / LB <= 1.01. Times are wall-clock on a 2-core machine that "
+            "may be shared: the load averages given say how loaded it was; compare rows measured together.",
             "",
         ]
         rows = []
