@@ -60,8 +60,9 @@ def test_a_measured_state_off_plan_is_repaired_by_one_qp(plan):
 def test_a_solve_that_stops_moving_is_given_up(plan):
     # vehicles 0 and 1 a hair over eps apart and closing: with K = 4 over the time left no plan turns
     # them apart in time, and the QPs return the same iterate as the penalty rises; the replan gives
-    # the solve up there (not at the deadline, not after max_iter QPs) and says so. Here not even a
-    # brake certifies, so it raises.
+    # the solve up there (not at the deadline, not after max_iter QPs) and says so. The gentler
+    # brakes' rest points are closer than eps; the hard stop (1/16 of the reference braking time)
+    # certifies, and it is the answer.
     t = T_REPLAN
     p, v, a = plan.position(t), plan.velocity(t), plan.acceleration(t)
     u = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
@@ -70,9 +71,15 @@ def test_a_solve_that_stops_moving_is_given_up(plan):
     v[0] = v[1] + 0.1 * u
     state = frpqp.Configuration(p, v, np.zeros_like(a))
     seen = []
-    with pytest.raises(InfeasibleError, match="stalled") as err:
-        frpqp.replan(plan, t, state, deadline=60.0)
-    assert err.value.kind == "fallback"
+    r = frpqp.replan(plan, t, state, deadline=60.0)
+    assert r.status == "fallback" and "stalled" in r.reason
+    assert r.solve_time < 30.0  # given up when it stalled, long before the deadline
+    stop = r.solution
+    assert stop.certificate.holds and stop.certificate.min_separation >= plan.problem.eps
+    scale = float(np.max(np.abs(p)))
+    for f, want in ((stop.position, p), (stop.velocity, v)):
+        assert np.max(np.abs(f(0.0) - want)) <= 1e-9 * scale
+    assert np.max(np.abs(stop.velocity(stop.T))) <= 1e-9 * scale  # at rest at the end
     # the same problem without the replan's watch: max_iter QPs, no certified plan either
     problem = frpqp.Problem(**{**plan.problem.__dict__, "initial": state, "T": plan.T - t})
     with pytest.raises(InfeasibleError):
@@ -122,3 +129,28 @@ def test_a_held_group_resumes_from_the_plan_its_brake_interrupted(plan, monkeypa
     assert seen == [(plan, T_REPLAN)]
     assert flight.replans[-1].status == "replanned" and flight.resume is None and not flight.braking
     _check_certified(flight.ref, frpqp.Configuration(p, v, a), plan.problem.final)
+
+
+def test_dense_traffic_brakes_hard_when_gentler_rest_points_collide():
+    # rho = 5, N = 100 (the replanning benchmark's swarm): a zone appears on the longest path at 3 s
+    # and the deadline leaves no time to solve. Every brake of 1/8 to 8 reference times brings two
+    # vehicles to rest closer than eps; the replan used to raise there. A hard stop certifies.
+    from frpqp.swarm import random_transition
+
+    start, goal = random_transition(100, density=5.0, seed=0)
+    plan = frpqp.solve(start, goal, T=10.0, eps=0.35, K=6)
+    who = int(np.argmax(np.linalg.norm(goal - start, axis=1)))
+    center = plan.position(5.0)[who]
+    others = np.delete(np.concatenate([start, goal]), [who, 100 + who], axis=0)
+    zone = frpqp.Sphere(center, float(min(0.3, 0.5 * np.min(np.linalg.norm(others - center, axis=1)))))
+    r = frpqp.replan(plan, 3.0, obstacles=[zone], deadline=0.0)
+    assert r.status == "fallback"
+    stop = r.solution
+    assert stop.certificate.holds and stop.certificate.obstacle_clearance >= 0
+    sep = min(
+        float(np.min(np.linalg.norm(x[:, None] - x[None], axis=-1)[np.triu_indices(100, 1)]))
+        for x in stop.position(np.linspace(0.0, stop.T, 201))
+    )
+    assert sep >= stop.certificate.min_separation - 1e-9 and sep >= 0.35 * (1 - 1e-9)
+    assert np.max(np.abs(stop.position(0.0) - plan.position(3.0))) <= 1e-9 * 10
+    assert np.max(np.abs(stop.velocity(stop.T))) <= 1e-9

@@ -45,7 +45,9 @@ __all__ = ["Replan", "replan", "brake"]
 
 
 _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
-_BRAKE_FACTORS = (1.0, 0.5, 2.0, 0.25, 4.0, 0.125, 8.0)  # braking times tried, in units of the reference time
+# braking times tried, in units of the reference time; the hard stops last, for dense traffic whose
+# gentler stops' rest points come closer than eps
+_BRAKE_FACTORS = (1.0, 0.5, 2.0, 0.25, 4.0, 0.125, 8.0, 0.0625, 0.03125)
 
 
 _STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is stuck (see _solve)
@@ -255,7 +257,7 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
     """A certified brake and hold from ``problem.initial``, or None when none certifies.
 
     Every vehicle comes to rest at the point where stopping costs the least energy, within a
-    braking time of ``1, 0.5, 2, 0.25, 4, 0.125, 8`` times ``max(0.5 s, 2 v / a_ref)`` (v the largest speed,
+    braking time of ``1, 0.5, 2, 0.25, 4, 0.125, 8, 1/16, 1/32`` times ``max(0.5 s, 2 v / a_ref)`` (v the largest speed,
     ``a_ref`` the problem's ``a_max`` or the given scale); the first whose minimum-energy stop
     certifies (separation, obstacles, regions, limits) is it. With ``solve``, a solve of the
     shortest admissible stop follows when none of them does.
