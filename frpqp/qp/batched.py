@@ -32,17 +32,8 @@ def solve_each(H: Array, f: Array, A: Array, c: Array) -> tuple[Array, Array]:
     c : ndarray, shape (B, m)
         Rows ``A x >= c``.
     """
-    import daqp
-
     nb, m, n = A.shape
-    x = np.full((nb, n), np.nan)
-    ok = np.zeros(nb, dtype=bool)
-    upper = np.full(m, NO_BOUND)
-    for k in range(nb):  # compiled solves; the batch is built vectorised by the caller
-        xk, _, flag, _ = daqp.solve(H[k], f[k], A[k], upper, np.maximum(c[k], -NO_BOUND))
-        if flag in (1, 2):
-            x[k], ok[k] = xk, True
-    return x, ok
+    return solve_rows(H, f, A.reshape(nb * m, n), c.reshape(nb * m), np.arange(nb + 1) * m)
 
 
 def solve_rows(H: Array, f: Array, A: Array, c: Array, start: Array) -> tuple[Array, Array]:
