@@ -273,9 +273,7 @@ def stacked_squares(vectors: list[Array]) -> Array:
 # --------------------------------------------------------------------------- roots and extrema
 
 
-_ISOLATE_MIN = (
-    32  # rows from which real_roots isolates sign changes first (measured: 10 % slower at 8 rows, 2x faster at 90)
-)
+_ISOLATE_MIN = 32  # rows from which real_roots isolates sign changes first (below, the eigenvalues are faster)
 _ISOLATE_SURE = 1e-11  # a Bernstein coefficient within this of its rounding scale has no sure sign
 _END_ORDER = 3  # roots of g at -1 and 1 of up to this order are set aside (see sign_changes)
 _NEWTON_STEPS = 12  # safeguarded Newton steps at most; a root not settled by then goes to the eigenvalues
