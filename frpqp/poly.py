@@ -72,13 +72,28 @@ def legendre_to_monomial(n: int) -> Array:
 
 
 @lru_cache(maxsize=64)
+def _binomials(n: int) -> Array:
+    """Pascal's triangle (n, n): ``C(k, j)`` at [k, j] for j <= k, else 0 (exact up to n = 57); read-only."""
+    out = np.zeros((n, n))
+    for k in range(n):
+        out[k, : k + 1] = [comb(k, j) for j in range(k + 1)]
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=64)
 def legendre_x_to_monomial(n: int) -> Array:
-    """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k); read-only."""
+    """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k); read-only.
+
+    ``P_k(x) = 2**-k sum_i (-1)**i C(k, i) C(2k - 2i, k) x**(k - 2i)``: integers over a power
+    of two, each entry the float nearest the exact coefficient (the three-term recurrence of
+    ``numpy.polynomial.legendre.leg2poly`` rounds from n = 7 on, and costs n Python-level
+    series operations per column).
+    """
     m = np.zeros((n, n))
     for k in range(n):
-        e = np.zeros(n)
-        e[k] = 1.0
-        m[: k + 1, k] = L.leg2poly(e)
+        for i in range(k // 2 + 1):
+            m[k - 2 * i, k] = (-1) ** i * comb(k, i) * comb(2 * k - 2 * i, k) / 2**k
     m.setflags(write=False)
     return m
 
@@ -95,11 +110,16 @@ def affine_composition(n: int, a: float, b: float) -> Array:
     a, b : float
         The affine map ``t -> a t + b``.
     """
-    m = np.zeros((n, n))
-    for k in range(n):
-        for j in range(k + 1):
-            m[k, j] = comb(k, j) * a**j * b ** (k - j)
-    return m
+    return _affine_stack(n, np.array([a], dtype=float), np.array([b], dtype=float))[0]
+
+
+def _affine_stack(n: int, a: Array, b: Array) -> Array:
+    """:func:`affine_composition` for each of the maps ``t -> a[w] t + b[w]``: shape (W, n, n)."""
+    j = np.arange(n)
+    pa, pb = a[:, None] ** j, b[:, None] ** j  # (W, n) each
+    lower = np.tril(np.ones((n, n), dtype=bool))
+    diff = np.where(lower, j[:, None] - j, 0)  # k - j where j <= k
+    return np.where(lower, _binomials(n) * pa[:, None, :] * pb[:, diff], 0.0)
 
 
 def legendre_affine(series: Array, a: float, b: float) -> Array:
@@ -144,13 +164,12 @@ def bernstein_on_parts(n: int, parts: int) -> Array:
     least and greatest Bernstein coefficient, and the first and last are its values at the
     part's ends.
     """
-    to_bernstein = np.zeros((n, n))  # monomials in u on [0, 1]: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k
-    for j in range(n):
-        for k in range(j + 1):
-            to_bernstein[j, k] = comb(j, k) / comb(n - 1, k)
+    binom = _binomials(n)
+    to_bernstein = binom / binom[n - 1]  # monomials in u on [0, 1]: b_j = sum_{k <= j} C(j, k) / C(n-1, k) m_k
     h = 2.0 / parts
     # x = -1 + w h + h u: monomials in x to monomials in u, then to Bernstein.
-    out = np.stack([to_bernstein @ affine_composition(n, h, -1.0 + w * h).T for w in range(parts)])
+    shift = _affine_stack(n, np.full(parts, h), -1.0 + np.arange(parts) * h)
+    out = to_bernstein @ np.swapaxes(shift, 1, 2)
     out.setflags(write=False)
     return out
 

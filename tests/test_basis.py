@@ -133,3 +133,40 @@ def test_bernstein_on_parts_bounds_the_polynomial_and_ends_are_its_values(n, par
         v = np.polynomial.polynomial.polyval(x, c)
         assert B[w].min() <= v.min() + 1e-12 and B[w].max() >= v.max() - 1e-12
         np.testing.assert_allclose(B[w, [0, -1]], v[[0, -1]], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 15, 24])
+def test_legendre_to_monomial_in_x_is_the_nearest_float_to_the_exact_coefficients(n):
+    from fractions import Fraction
+
+    from frpqp.poly import legendre_x_to_monomial
+
+    # Exact P_k by the three-term recurrence in rationals: (k+1) P_{k+1} = (2k+1) x P_k - k P_{k-1}.
+    exact = [[Fraction(1)], [Fraction(0), Fraction(1)]]
+    for k in range(1, n):
+        nxt = [Fraction(0)] * (k + 2)
+        for j, c in enumerate(exact[k]):
+            nxt[j + 1] += Fraction(2 * k + 1, k + 1) * c
+        for j, c in enumerate(exact[k - 1]):
+            nxt[j] -= Fraction(k, k + 1) * c
+        exact.append(nxt)
+    m = legendre_x_to_monomial(n)
+    for k in range(n):
+        want = np.zeros(n)
+        want[: k + 1] = [float(c) for c in exact[k]]
+        np.testing.assert_array_equal(m[:, k], want)
+    assert not m.flags.writeable
+
+
+@pytest.mark.parametrize("n, a, b", [(1, 0.5, 2.0), (6, 0.125, -0.875), (12, -1.7, 0.3)])
+def test_affine_composition_is_the_binomial_expansion(n, a, b):
+    from math import comb
+
+    from frpqp.poly import affine_composition
+
+    want = np.array([[comb(k, j) * a**j * b ** (k - j) if j <= k else 0.0 for j in range(n)] for k in range(n)])
+    np.testing.assert_array_equal(affine_composition(n, a, b), want)
+    c = np.random.default_rng(n).normal(size=n)
+    t = np.linspace(-1.0, 1.0, 7)
+    P = np.polynomial.polynomial.polyval
+    np.testing.assert_allclose(P(t, c @ affine_composition(n, a, b)), P(a * t + b, c), rtol=1e-11, atol=1e-11)
