@@ -28,7 +28,7 @@ def test_dips_refine_a_parabola_exactly_and_count_end_points():
             5.0 - s,  # falling: the end point is its minimum
         ]
     )
-    dips = g._dips(dist, 2)
+    dips = g._dips(np.pad(dist, ((0, 0), (1, 1)), mode="edge"), 2)  # rows edge-padded, as the screen keeps them
     np.testing.assert_allclose(dips[0], 0.30371, atol=1e-12)  # the parabola through 3 points is exact
     assert np.all(np.abs(np.sort(dips[1]) - [0.2, 0.8]) < 0.25 * g.h)
     np.testing.assert_allclose(dips[2], 1.0)  # repeated: only one minimum
@@ -93,3 +93,25 @@ def test_osqp_algebra_is_osqps_own_default():
     from frpqp.qp.osqp_ import _default_algebra
 
     assert _default_algebra(osqp) == default_algebra()
+
+
+def test_screen_distances_and_dips_match_a_plain_computation_across_chunks(monkeypatch):
+    import frpqp.plan.screening as screening
+
+    monkeypatch.setattr(screening, "_CHUNK", 4)  # several chunks of pairs, the last one short
+    g = _grid()
+    problem = g.problem
+    z = np.random.default_rng(3).normal(size=(problem.n_vehicles, problem.dim, problem.K - 3))
+    pairs = np.array([[i, j] for i in range(4) for j in range(i + 1, 4)])  # 6 pairs: chunks of 4 and 2
+    screen = g.screen(z, pairs, 2)
+    pos = g.positions(z)
+    dist = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=-1)  # (P, G)
+    np.testing.assert_allclose(screen.pair_min, dist.min(axis=1), rtol=1e-13)
+    for p in range(len(pairs)):  # each dip is a local minimum of its row, the lowest one among them
+        d = dist[p]
+        is_min = np.r_[d[0] <= d[1], (d[1:-1] <= d[:-2]) & (d[1:-1] <= d[2:]), d[-1] <= d[-2]]
+        at = np.flatnonzero(is_min)
+        lowest = at[np.argsort(d[at], kind="stable")][:2]
+        assert np.all(np.abs(screen.dips[p, : len(lowest)] - g.s[lowest]) <= 0.5 * g.h + 1e-12)
+    again = g.screen(z, pairs[:3], 2)  # the reused buffers give the same answer for fewer pairs
+    np.testing.assert_array_equal(again.pair_min, screen.pair_min[:3])

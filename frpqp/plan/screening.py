@@ -20,6 +20,7 @@ from .geometry import geometry
 
 __all__ = ["Grid", "Screen"]
 
+_CHUNK = 2048  # pairs per chunk of the grid distances (bounds the reused buffers: 2 x chunk x D x G floats)
 _TRIPLE = np.arange(3)  # a grid point's left neighbour, itself and its right neighbour (in the padded row)
 _OBSTACLE_TIE = 0.25  # a path this many radii from an obstacle's center (or closer) asks for the tie-breaking start
 
@@ -104,6 +105,7 @@ class Grid:
         self.n_obstacles = geo.n_obstacles
         self._omask, self._ocenter = geo.mask[:, :, None], geo.center[:, :, None]  # (M, D, 1)
         self._oradius = np.tile(geo.radius, problem.n_vehicles)  # (N * M,)
+        self._padded, self._pair_work = np.empty((0, n_grid + 2)), np.empty((2, 0, problem.dim, n_grid))  # _distances
 
     def positions(self, z: Array) -> Array:
         """Positions (N, G, D) on the grid for free coefficients z (N, D, nz).
@@ -132,11 +134,8 @@ class Grid:
         """
         pr = self.problem
         pos = self._base + z @ self._psi_t  # (N, D, G)
-        diff = pos[pairs[:, 0]] - pos[pairs[:, 1]]
-        if self._inv is not None:
-            diff *= self._inv
-        dist = np.sqrt(np.einsum("pdg,pdg->pg", diff, diff))  # (P, G)
-        pair_min = dist.min(axis=1) if dist.size else np.full(len(pairs), np.inf)
+        padded = self._distances(pos, pairs)  # (P, G + 2)
+        pair_min = padded[:, 1:-1].min(axis=1) if len(pairs) else np.full(len(pairs), np.inf)
         min_dist = float(pair_min.min()) if pair_min.size else np.inf
         # Worst grid times of every region and limit that is broken: where refinement rows go.
         over: list[tuple[str, Array, Array]] = []
@@ -156,8 +155,35 @@ class Grid:
         extra = self._obstacles(pos, n_dips, over) if self.n_obstacles else {}
         feasible = min_dist >= pr.eps and not over
         return Screen(
-            min_dist=min_dist, pair_min=pair_min, dips=self._dips(dist, n_dips), feasible=feasible, over=over, **extra
+            min_dist=min_dist, pair_min=pair_min, dips=self._dips(padded, n_dips), feasible=feasible, over=over, **extra
         )
+
+    def _distances(self, pos: Array, pairs: Array) -> Array:
+        """Pair distances on the grid (the separation norm), edge-padded: (P, G + 2), a view of a reused buffer.
+
+        Computed in chunks of pairs in buffers kept from one screen to the next: a screen's
+        temporaries are large (P x D x G floats), and allocated anew at every call they were
+        mapped and faulted in anew, which cost more than the arithmetic on them.
+        """
+        n_pairs, (_, dim, G) = len(pairs), pos.shape
+        if len(self._padded) < n_pairs:
+            self._padded = np.empty((n_pairs, G + 2))
+        chunk = min(n_pairs, _CHUNK)
+        if len(self._pair_work[0]) < chunk:
+            self._pair_work = np.empty((2, chunk, dim, G))
+        padded = self._padded[:n_pairs]
+        for start in range(0, n_pairs, _CHUNK):
+            i, j = pairs[start : start + _CHUNK, 0], pairs[start : start + _CHUNK, 1]
+            a, b = self._pair_work[0, : len(i)], self._pair_work[1, : len(i)]
+            np.take(pos, i, axis=0, out=a, mode="clip")  # (valid indices: "clip" writes out unbuffered)
+            np.take(pos, j, axis=0, out=b, mode="clip")
+            np.subtract(a, b, out=a)
+            if self._inv is not None:
+                a *= self._inv
+            np.einsum("pdg,pdg->pg", a, a, out=padded[start : start + len(i), 1:-1])
+        np.sqrt(padded[:, 1:-1], out=padded[:, 1:-1])
+        padded[:, 0], padded[:, -1] = padded[:, 1], padded[:, -2]
+        return padded
 
     def _obstacles(self, pos: Array, n_dips: int, over: list[tuple[str, Array, Array]]) -> dict[str, Any]:
         """Obstacle pairs on the grid: clearances, dips, the broken ones (into ``over``) and the tie-break bends."""
@@ -174,36 +200,33 @@ class Grid:
             bend = np.where(tie, self._oradius, 0.0).reshape(pos.shape[0], -1).max(axis=1)
         return dict(
             obstacle_clear=clear,
-            obstacle_dips=self._dips(dist, n_dips),
+            obstacle_dips=self._dips(np.pad(dist, ((0, 0), (1, 1)), mode="edge"), n_dips),
             obstacle_excess=float(-clear.min()),
             obstacle_bend=bend,
         )
 
-    def _dips(self, dist: Array, n_dips: int) -> Array:
-        """Lowest local minima of each row of dist (P, G), refined by a parabola.
+    def _dips(self, padded: Array, n_dips: int) -> Array:
+        """Lowest local minima of each row of edge-padded distances (P, G + 2), refined by a parabola.
 
-        End points count when they are below their neighbour, so every row has one; rows
-        with fewer than ``n_dips`` repeat their lowest.
+        End points count when they are below their neighbour, so every row has one (its least
+        value); rows with fewer than ``n_dips`` repeat their lowest. Only the minima are sorted,
+        not every grid point; ties go to the earlier time.
         """
-        n_pairs, G = dist.shape
+        n_pairs = padded.shape[0]
         if n_pairs == 0:
             return np.empty((0, n_dips))
-        # Edge-padded rows: an end point is a dip when it is below its one neighbour, and its
-        # parabola offset points out of [0, 1], where the final clip puts it back on the end.
-        pad = np.empty((n_pairs, G + 2))
-        pad[:, 1:-1] = dist
-        pad[:, 0], pad[:, -1] = dist[:, 0], dist[:, -1]
-        masked = np.where((dist <= pad[:, :-2]) & (dist <= pad[:, 2:]), dist, np.inf)
-        if n_pairs * G > 50_000:  # the n_dips smallest, in order, without a full sort of long rows
-            part = np.argpartition(masked, n_dips - 1, axis=1)[:, :n_dips]
-            g = np.take_along_axis(part, np.argsort(np.take_along_axis(masked, part, axis=1), axis=1), axis=1)
-        else:
-            g = np.argsort(masked, axis=1)[:, :n_dips]
-        row = np.arange(n_pairs)[:, None]
-        g = np.where(masked[row, g] < np.inf, g, g[:, :1])  # fewer dips: repeat the lowest
+        mid = padded[:, 1:-1]
+        r, c = np.nonzero((mid <= padded[:, :-2]) & (mid <= padded[:, 2:]))
+        order = np.lexsort((mid[r, c], r))
+        r, c = r[order], c[order]
+        rows = np.arange(n_pairs)
+        first, last = np.searchsorted(r, rows), np.searchsorted(r, rows, side="right") - 1
+        k = first[:, None] + np.arange(n_dips)
+        g = c[np.where(k <= last[:, None], k, first[:, None])]  # fewer dips: repeat the lowest
         # Parabola through the dip and its neighbours: d0 <= dl, dr, so |dl - dr| <= curv and the
-        # vertex lies within half a step (to rounding); a flat triple gives 0.
-        near = pad[row[:, :, None], g[:, :, None] + _TRIPLE]  # (P, n_dips, 3): dl, d0, dr
+        # vertex lies within half a step (to rounding); a flat triple gives 0. An end point's offset
+        # points out of [0, 1], where the final clip puts it back on the end.
+        near = padded[rows[:, None, None], g[:, :, None] + _TRIPLE]  # (P, n_dips, 3): dl, d0, dr
         dl, d0, dr = near[..., 0], near[..., 1], near[..., 2]
         offset = (dl - dr) / np.maximum(2.0 * (dl + dr - 2.0 * d0), 1e-300)
         return np.minimum(np.maximum((g + offset) * self.h, 0.0), 1.0)
