@@ -417,3 +417,25 @@ def test_extrema_the_same_with_isolated_and_eigenvalue_roots(seed, n, d, K):
     scale = np.abs(f).sum(axis=1)
     for k in (0, 2):  # fmin, fmax, to rounding (relative to the coefficients: minima at crossings are ~0)
         assert np.all(np.abs(got[k] - want[k]) <= 1e-12 * scale)
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_repeated_rows_are_rooted_once_and_the_certificate_is_unchanged(d, monkeypatch):
+    """Shifted goals (every vehicle the same displacement): every speed row repeats; rooted once, same answer."""
+    import frpqp.plan.certificate as C
+
+    p0 = 10.0 * np.arange(6)[:, None] * np.ones(d) + np.arange(d)  # exact displacements: equal rows, bit for bit
+    problem = frpqp.Problem(p0, p0 + np.array([3.5, -2.25, 1.0])[:d], T=4.0, eps=0.5, K=6)
+    traj = Trajectory(problem, frpqp.solve_problem(problem).coef)
+    rooted = []
+    extrema = C.extrema
+    monkeypatch.setattr(C, "extrema", lambda f, **kw: rooted.append(len(f)) or extrema(f, **kw))
+    deduplicated = C.check(traj)
+    assert rooted[-1] < 2 * problem.n_vehicles  # the six speed rows are one, as are the six acceleration rows
+    monkeypatch.setattr(C, "_DISTINCT", 0.0)  # every row rooted as it is
+    plain = C.check(traj)
+    for name in ("separation", "speed", "accel", "region"):
+        a, b = getattr(deduplicated, name), getattr(plain, name)
+        for field in ("value", "time", "bound"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    _assert_same(certify(traj), C.summarise(problem, plain))

@@ -69,6 +69,7 @@ __all__ = [
 ]
 
 _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
+_DISTINCT = 0.875  # rows to root: below this fraction of them distinct, each distinct one is rooted once
 _FIRST_RADIUS = 1.01  # the certificate's first culling radius, in eps
 UNIT_ROUNDOFF = float(np.finfo(float).eps) / 2.0
 """u = 2**-53, the relative rounding error of one float64 operation."""
@@ -439,6 +440,28 @@ def _keep(problem: Problem, rows: _Rows) -> Array:
     return keep
 
 
+def _distinct_extrema(f: Array, keep_roots: bool) -> tuple[Array, ...]:
+    """:func:`~frpqp.poly.extrema` of rows f (B, m) by companion eigenvalues, each distinct row once.
+
+    Identical rows are common where vehicles share a displacement (shifted goals: every speed and
+    acceleration row the same), and the eigenvalues are most of a certificate's time; the distinct
+    rows keep the order of their first occurrence; a batch with few repeats is solved as it is.
+    """
+    b = len(f)
+    order = np.argsort(f @ np.cos(np.arange(f.shape[1])), kind="stable")  # equal rows: equal keys, side by side
+    same = np.all(f[order[1:]] == f[order[:-1]], axis=1)
+    if same.sum() < (1.0 - _DISTINCT) * b:  # few repeats: not worth the bookkeeping
+        return extrema(f, keep_roots=keep_roots, isolate=False)
+    group = np.empty(b, dtype=np.int64)
+    group[order] = np.cumsum(np.concatenate([[0], ~same]))
+    first = np.full(group[order[-1]] + 1, b)
+    np.minimum.at(first, group, np.arange(b))  # each group's first row
+    rank = np.empty_like(first)
+    rank[np.argsort(first)] = np.arange(first.size)
+    out = extrema(f[np.sort(first)], keep_roots=keep_roots, isolate=False)
+    return tuple(o[rank[group]] for o in out)
+
+
 def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, n_local: int = 0) -> Checks:
     """Extrema over [0, T] of every row: the given pairs (default all), every vehicle, region and obstacle pair.
 
@@ -477,7 +500,7 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     if kept.size:
         # The companion eigenvalues, whatever the batch: a pruned check and the exhaustive one of the
         # same trajectory then name the same pair and time where minima tie (crossings in D = 1).
-        out = extrema(f[kept], keep_roots=n_local > 0, isolate=False)
+        out = _distinct_extrema(f[kept], n_local > 0)
         fmin[kept], xmin[kept], fmax[kept], xmax[kept] = out[:4]
         if n_local:
             roots[kept], rvals[kept] = out[4], out[5]
