@@ -103,14 +103,15 @@ def test_update_before_setup_is_refused():
 @pytest.mark.skipif("daqp" not in available_backends(), reason="needs daqp")
 def test_daqp_adds_up_entries_stored_twice_and_rows_out_of_order():
     """DAQP's dense copy of a CSC matrix is scipy's: repeated entries add up, unsorted rows stay where they are."""
-    from frpqp.qp.daqp_ import _repeats
+    from frpqp.qp.daqp_ import _entries
 
     P = sp.csc_matrix(np.eye(2))
     q = np.array([-1.0, -2.0])
     # Column 0 stores row 0 twice (0.5 + 0.5) and lists row 1 first: A = [[1, 1], [1, 0]].
     A = sp.csc_matrix((np.array([1.0, 0.5, 0.5, 1.0]), np.array([1, 0, 0, 0]), np.array([0, 3, 4])), shape=(2, 2))
     canonical = sp.csc_matrix(A.toarray())
-    assert _repeats(A) and not _repeats(canonical)
+    assert _entries(A)[1] and not _entries(canonical)[1]
+    np.testing.assert_array_equal(_entries(A)[0], [2, 0, 0, 1])  # row-major flat positions of the stored entries
     l, u = np.array([4.0, -np.inf]), np.array([np.inf, 1.0])
     got, want = make_backend("daqp"), make_backend("daqp")
     got.setup(P, q, A, l, u)

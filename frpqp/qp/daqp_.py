@@ -23,14 +23,17 @@ NO_BOUND = 1e30
 _ACTIVE = 1  # DAQP sense flag: start with this row in the working set
 
 
-def _repeats(M: Any) -> bool:
-    """Whether a CSC matrix stores an entry twice (rows strictly increasing within every column says no, in O(nnz))."""
+def _entries(M: Any) -> tuple[Array, bool]:
+    """Row-major flat index (row * n + column) of each stored entry of a CSC matrix (m, n), and whether one repeats.
+
+    Rows strictly increasing within every column say no repeat in O(nnz); unsorted ones count the distinct entries.
+    """
+    m, n = M.shape
     rows = M.indices.astype(np.int64)
-    cols = np.repeat(np.arange(M.shape[1], dtype=np.int64), np.diff(M.indptr))
-    key = cols * M.shape[0] + rows  # column-major position of each stored entry
-    if key.size < 2 or bool(np.all(key[1:] > key[:-1])):
-        return False
-    return bool(np.unique(key).size < key.size)  # unsorted rows: count the distinct entries
+    cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(M.indptr))
+    key = cols * m + rows  # column-major position of each stored entry
+    dup = key.size >= 2 and not bool(np.all(key[1:] > key[:-1])) and bool(np.unique(key).size < key.size)
+    return rows * n + cols, dup
 
 
 class DAQPBackend(QPBackend):
@@ -59,9 +62,7 @@ class DAQPBackend(QPBackend):
             raise MemoryError(f"the daqp backend is dense and this QP has {m} x {n} constraints; use 'osqp'")
         # Dense copies filled through flat indices of the stored entries (duplicates summed, as
         # toarray does), so that an update is one scatter of the new values.
-        self._aflat = self.A.indices.astype(np.int64) * n + np.repeat(np.arange(n), np.diff(self.A.indptr))
-        self._pflat = self.P.indices.astype(np.int64) * n + np.repeat(np.arange(n), np.diff(self.P.indptr))
-        self._adup, self._pdup = _repeats(self.A), _repeats(self.P)
+        (self._aflat, self._adup), (self._pflat, self._pdup) = _entries(self.A), _entries(self.P)
         self._A = self._dense(m, n, self._aflat, self._adup, self.A.data)
         self._H = self._dense(n, n, self._pflat, self._pdup, self.P.data)
         self._sense = np.zeros(m, dtype=np.int32)
