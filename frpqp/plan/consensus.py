@@ -37,6 +37,7 @@ the kept multipliers; split apart, each would take all of them as arguments.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -436,6 +437,7 @@ class ConsensusStep:
         bad = short > 0.25 * MARGIN * self.var.problem.eps
         todo = np.unique(np.concatenate([veh[:R][bad], veh[R:][bad]]))
         weight = np.full(2 * R, 0.5)  # each copy's share of its row's residual
+        table = self._vehicle_table(G, veh, own, N)
         for k in range(_PASSES):
             if not todo.size:
                 break
@@ -443,7 +445,7 @@ class ConsensusStep:
             half = a + weight * np.concatenate([theta, theta])  # the two shares sum to b
             if k == 0 and self.split_at_copies and self._copies is not None and len(self._copies) == 2 * R:
                 half = self._copies
-            sigma = self._solve_vehicles(z, todo, half, G, veh, rho, own)
+            sigma = self._solve_vehicles(z, todo, half, table, rho)
             a = Bt @ z.ravel()
             short = b - a[:R] - a[R:]
             bad = short > 0.25 * MARGIN * self.var.problem.eps  # within the margin's rounding (see solve)
@@ -459,20 +461,11 @@ class ConsensusStep:
             todo = np.unique(np.concatenate([veh[:R][bad], veh[R:][bad]]))
         return z.reshape(z_a.shape)
 
-    def _solve_vehicles(
-        self, z: Array, todo: Array, half: Array, G: Array, veh: Array, rho: float, own: tuple[Any, ...] | None
-    ) -> Array:
-        """Per-vehicle QPs of the vehicles ``todo`` (in place in z (N, m)); every vehicle's sweep slack (N,)."""
-        N, m = z.shape
-        eps = self.var.problem.eps
-        sel = np.zeros(N, dtype=bool)
-        sel[todo] = True
-        keep = sel[veh]
+    def _vehicle_table(self, G: Array, veh: Array, own: tuple[Any, ...] | None, n_vehicles: int) -> _Table:
+        """Every vehicle's sweep rows, built once per sweep (a pass fills in the halves and takes its vehicles')."""
+        m = G.shape[1]
         if own is not None:
             cveh, ccoef, (clo, chi), ov, oc, ol = own
-            ck, ok_ = sel[cveh], sel[ov]
-            cveh, ccoef, clo, chi = cveh[ck], ccoef[ck], clo[ck], chi[ck]
-            ov, oc, ol = ov[ok_], oc[ok_], ol[ok_]
         else:
             cveh = ov = np.empty(0, dtype=np.int64)
             ccoef = oc = np.empty((0, m))
@@ -481,30 +474,61 @@ class ConsensusStep:
         # halves and obstacle rows (soft: the vehicle's slack, the last column, takes them), the slack >= 0.
         lo_ok, hi_ok = np.isfinite(clo), np.isfinite(chi)
         hard = int(lo_ok.sum() + hi_ok.sum())
-        rv = np.concatenate([cveh[lo_ok], cveh[hi_ok], veh[keep], ov])
-        vehs = np.unique(rv)
-        sigma = np.zeros(N)
-        if not vehs.size:
-            return sigma
-        n_b = len(vehs)
-        rv = np.concatenate([rv, vehs])
+        rv = np.concatenate([cveh[lo_ok], cveh[hi_ok], veh, ov, np.arange(n_vehicles)])
         A = np.zeros((len(rv), m + 1))
-        A[:, :m] = np.concatenate([ccoef[lo_ok], -ccoef[hi_ok], G[keep], oc, np.zeros((n_b, m))])
+        A[:, :m] = np.concatenate([ccoef[lo_ok], -ccoef[hi_ok], G, oc, np.zeros((n_vehicles, m))])
         A[hard:, m] = 1.0
-        c = np.concatenate([clo[lo_ok], -chi[hi_ok], half[keep], ol, np.zeros(n_b)])
+        c = np.concatenate([clo[lo_ok], -chi[hi_ok], np.zeros(len(veh)), ol, np.zeros(n_vehicles)])
         order = np.argsort(rv, kind="stable")
-        start = np.searchsorted(rv[order], np.append(vehs, N))
+        at = np.empty(len(rv), dtype=np.int64)
+        at[order] = np.arange(len(rv))
+        start = np.searchsorted(rv[order], np.arange(n_vehicles + 1))
+        return _Table(A[order], c[order], at[hard : hard + len(veh)], start)
+
+    def _solve_vehicles(self, z: Array, todo: Array, half: Array, table: _Table, rho: float) -> Array:
+        """Per-vehicle QPs of the vehicles ``todo`` (sorted, in place in z (N, m)); every vehicle's sweep slack (N,)."""
+        N, m = z.shape
+        eps = self.var.problem.eps
+        sigma = np.zeros(N)
+        if not todo.size:
+            return sigma
+        table.c[table.copy_at] = half
+        lo, count = table.start[todo], np.diff(table.start)[todo]
+        begin = np.concatenate([[0], np.cumsum(count)])
+        rows = np.repeat(lo - begin[:-1], count) + np.arange(begin[-1])  # each todo vehicle's rows, in turn
+        n_b = len(todo)
         # Each vehicle's slack priced well above the sum of its rows' ADMM multipliers, what a converged
         # ADMM point's halves need (see above): the slack stays zero there, and numbers stay moderate.
-        price = _SWEEP_PRICE * (self._lam_vehicle[vehs] + 1e-3 * rho)
+        price = _SWEEP_PRICE * (self._lam_vehicle[todo] + 1e-3 * rho)
         Hb = np.zeros((n_b, m + 1, m + 1))
-        Hb[:, np.arange(m), np.arange(m)] = self._h[vehs]
+        Hb[:, np.arange(m), np.arange(m)] = self._h[todo]
         Hb[:, m, m] = price / eps
         f = np.concatenate([np.zeros((n_b, m)), price[:, None]], axis=1)
-        x, ok = solve_rows(Hb, f, A[order], c[order], start)
-        z[vehs[ok]] = x[ok, :m]  # a vehicle DAQP fails on keeps its point
-        sigma[vehs[ok]] = x[ok, m]
+        x, ok = solve_rows(Hb, f, table.A[rows], table.c[rows], begin)
+        z[todo[ok]] = x[ok, :m]  # a vehicle DAQP fails on keeps its point
+        sigma[todo[ok]] = x[ok, m]
         return sigma
+
+
+@dataclass
+class _Table:
+    """A sweep's rows ``A x >= c`` (x: a vehicle's coefficients and its slack), stacked by vehicle.
+
+    Attributes
+    ----------
+    A : ndarray, shape (M, m + 1)
+    c : ndarray, shape (M,)
+        The halves' entries are a pass's (:meth:`ConsensusStep._solve_vehicles` fills them in).
+    copy_at : ndarray of int, shape (2R,)
+        Where each copy's half lies in A and c.
+    start : ndarray of int, shape (N + 1,)
+        Vehicle v's rows are ``start[v]:start[v + 1]``.
+    """
+
+    A: Array
+    c: Array
+    copy_at: Array
+    start: Array
 
 
 def _copy_matrix(G: Array, veh: Array, n_vehicles: int) -> sp.csr_matrix:
