@@ -6,7 +6,7 @@ from numpy.polynomial import legendre as L
 
 import frpqp
 from frpqp.errors import InfeasibleError, InputError
-from frpqp.hybrid.replan import brake
+from frpqp.hybrid.brake import brake
 from frpqp.poly import legendre_affine
 
 T_REPLAN = 10.0

@@ -5,6 +5,7 @@ import pytest
 
 import frpqp
 from frpqp.errors import InfeasibleError
+from frpqp.hybrid.margin import MARGIN, loosened, tightened
 from frpqp.hybrid.sampled import closest, sampled_breach
 from tests.test_replan import _check_certified
 
@@ -50,11 +51,15 @@ def test_a_measured_state_off_plan_is_repaired_by_one_qp(plan):
     r = frpqp.replan(plan, T_REPLAN, state)
     assert r.status == "replanned"
     assert r.solution.iterations == 1  # the warm start's first QP, certified, is the answer
-    assert r.solution.history[-1].certified
+    assert r.solution.certificate.holds and r.solution.certificate.eps == plan.problem.eps
     _check_certified(r.solution, state, plan.problem.final)
-    # within the solve's tolerance of the fully converged answer from the same start
-    full = frpqp.solve_problem(r.solution.problem, warm_start=r.solution, tol=1e-9)
+    # solved with the margin (eps and the zones grown, the ends' room allowing): within the solve's
+    # tolerance of the fully converged answer of that problem from the same start, and clear of eps
+    tight = tightened(r.solution.problem)
+    assert tight.eps == pytest.approx(plan.problem.eps * (1 + MARGIN))
+    full = frpqp.solve_problem(tight, warm_start=r.solution, tol=1e-9)
     assert r.cost <= full.cost * (1 + 1e-2)
+    assert r.min_separation > plan.problem.eps + 0.5 * MARGIN * plan.problem.eps
 
 
 def test_a_solve_that_stops_moving_is_given_up(plan):
@@ -91,7 +96,7 @@ def test_a_braking_group_waits_for_rest_before_its_rate_replans(plan):
     # a brake and hold is certified for good: the rate replans wait until it has ended (from a state
     # still braking, a pair closing at eps often admits no plan but the brake itself)
     from frpqp.hybrid import inflight
-    from frpqp.hybrid.replan import brake
+    from frpqp.hybrid.brake import brake
 
     stop = brake(plan.tail(T_REPLAN).problem, a_ref=0.5)
     assert stop is not None and stop.T > 0.2
@@ -109,7 +114,7 @@ def test_a_held_group_resumes_from_the_plan_its_brake_interrupted(plan, monkeypa
     # after a brake, the replan to the goal is warm-started from the plan the brake interrupted (at the
     # time it did), not from the brake's end at rest, which knows nothing of who passes whom
     from frpqp.hybrid import inflight
-    from frpqp.hybrid.replan import brake
+    from frpqp.hybrid.brake import brake
 
     stop = brake(plan.tail(T_REPLAN).problem, a_ref=0.5)
     flight = inflight._Flight([plan], (), True, None, 2.0, None, ["leg 0"], {}, "measured")
@@ -154,3 +159,27 @@ def test_dense_traffic_brakes_hard_when_gentler_rest_points_collide():
     assert sep >= stop.certificate.min_separation - 1e-9 and sep >= 0.35 * (1 - 1e-9)
     assert np.max(np.abs(stop.position(0.0) - plan.position(3.0))) <= 1e-9 * 10
     assert np.max(np.abs(stop.velocity(stop.T))) <= 1e-9
+
+
+def test_the_margin_s_certificate_is_that_of_the_problem_itself(plan):
+    # solved with eps and the zones grown by the margin, the answer's certificate is restated for the
+    # problem's own eps and zones: the same minimum separation, the clearance to the zones themselves
+    zone = frpqp.Cylinder(plan.position(T_REPLAN + 6.0)[3] + np.array([5.0, 0.0]), 2.0)
+    problem = frpqp.Problem(
+        **{
+            **plan.problem.__dict__,
+            "initial": plan.tail(T_REPLAN).problem.initial,
+            "T": plan.T - T_REPLAN,
+            "obstacles": (zone,),
+        }
+    )
+    tight = tightened(problem)
+    room = tight.eps - problem.eps
+    assert room > 0 and tight.obstacles[0].radius == pytest.approx(zone.radius + room)
+    sol = loosened(frpqp.solve_problem(tight), problem)
+    own = frpqp.certify(frpqp.trajectory.Trajectory(problem, sol.coef))
+    assert sol.problem is problem and sol.certificate.holds and own.holds
+    assert sol.certificate.eps == problem.eps
+    assert sol.certificate.min_separation == pytest.approx(own.min_separation, rel=1e-9)
+    assert sol.certificate.obstacle_clearance == pytest.approx(own.obstacle_clearance, rel=1e-9, abs=1e-9)
+    assert own.min_separation >= problem.eps + room * (1 - 1e-6)

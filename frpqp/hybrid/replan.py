@@ -8,7 +8,9 @@ state, with its time 0 at t:
    :meth:`~frpqp.trajectory.Trajectory.tail`), corrected to the measured state by the
    minimum-energy correction, still certifies with the obstacles known now;
 2. **replanned**: otherwise a new solve, warm-started from that corrected rest of the plan
-   (``warm_start`` of :func:`frpqp.solve_problem`), to the plan's goal or a new one;
+   (``warm_start`` of :func:`frpqp.solve_problem`), to the plan's goal or a new one; when it
+   corrects the plan to a measured state, with a margin (:data:`MARGIN`, :func:`_tightened`) so
+   that the next small deviations keep it certifying;
 3. **fallback**: when the solve fails or the deadline comes first, a brake and hold: every vehicle
    comes to rest (the minimum-energy stop from its state, at the point that minimises the energy)
    within a braking time, certified like any solution. Its end configuration is at rest, so
@@ -39,23 +41,29 @@ from ..poly import legendre_affine
 from ..problem import Configuration, Problem, Region, _number
 from ..solution import Certificate, Solution
 from ..trajectory import Trajectory
+from .brake import brake, certify_time, timed_certify
+from .margin import loosened, tightened
 from .sampled import sampled_breach as _sampled_breach
 
-__all__ = ["Replan", "replan", "brake"]
+__all__ = ["Replan", "replan"]
 
 
 _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
-# braking times tried, in units of the reference time; the hard stops last, for dense traffic whose
-# gentler stops' rest points come closer than eps
-_BRAKE_FACTORS = (1.0, 0.5, 2.0, 0.25, 4.0, 0.125, 8.0, 0.0625, 0.03125)
 
 
 _STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is stuck (see _solve)
-_CERT_TIME: dict[tuple[int, int, int, bool], float] = {}  # the last certificate's time by problem size
 
 
 class _OutOfTime(Exception):
     """Raised from the solve's callback when the deadline does not leave time for another QP."""
+
+
+class _Accepted(Exception):
+    """Raised from the solve's callback when its first iterate certifies with the problem's own bounds."""
+
+    def __init__(self, solution: Solution) -> None:
+        super().__init__("accepted")
+        self.solution = solution
 
 
 class _Stalled(Exception):
@@ -174,22 +182,30 @@ def replan(
 
     # 1. The rest of the plan, corrected to the state: does it still certify? Samples that break a
     # bound answer "no" at once (a sampled breach is a breach); only a rest they keep is certified.
+    # The same goal in another time (after a brake and hold): the rest retimed, checked alike.
+    own_goal = plan.problem.final
+    same_goal = same or problem.final == Configuration(*(_take(x, rows) for x in (own_goal.p, own_goal.v, own_goal.a)))
     breach = _sampled_breach(warm)
-    if same and breach is None:
-        t_cert = time.perf_counter()
-        cert = certify(warm)
-        _CERT_TIME[_size(problem)] = t_cert = time.perf_counter() - t_cert
+    cert = None
+    if same_goal and breach is None:
+        cert = timed_certify(warm)
         if cert.holds:
             sol = Solution(problem=problem, coef=warm.coef, certificate=cert, status="converged", backend="none")
-            return Replan("kept", sol, time.perf_counter() - t_start, t, "the rest of the plan still certifies", rows)
+            if same:
+                return Replan(
+                    "kept", sol, time.perf_counter() - t_start, t, "the rest of the plan still certifies", rows
+                )
+            return Replan("replanned", sol, time.perf_counter() - t_start, t, "the rest of the plan, retimed", rows)
         breach = (_broken(cert), bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index)))
     elif breach is None:
         breach = ("", False)
-    why = "a new goal" if not same else breach[0]
+    why = "a new goal" if not same_goal else breach[0]
 
-    # 2. A solve warm-started from it, stopped in time for the fallback.
-    t_cert = _CERT_TIME.get(_size(problem), 0.0)
-    new, why = _solve(problem, warm, breach[1], t_cert, t_end, why, solve_keywords)
+    # 2. A solve warm-started from it, stopped in time
+    # for the fallback; with a margin when it corrects the plan to a measured state (no new zone, goal).
+    t_cert = certify_time(problem)
+    margin = same and len(problem.obstacles) == len(plan.problem.obstacles)
+    new, why = _solve(problem, warm, breach[1], t_cert, t_end, why, solve_keywords, margin)
     if new is not None:
         return Replan("replanned", new, time.perf_counter() - t_start, t, why, rows)
 
@@ -211,6 +227,7 @@ def _solve(
     t_end: float | None,
     why: str,
     solve_keywords: dict[str, Any],
+    margin: bool = False,
 ) -> tuple[Solution | None, str]:
     """The solve of a replan, warm-started, stopped in time for the fallback; (solution or None, why).
 
@@ -219,7 +236,9 @@ def _solve(
     no plan from this state, as a pair closing too fast to turn apart in time) is stopped too: the
     brake is the answer, at once rather than at the deadline.
     """
-    reserve = 3.0 * t_cert  # the brake's certificates
+    init = problem.initial
+    at_rest = not (np.any(init.v) or np.any(init.a))  # (held: the first brake, the rest itself, certifies)
+    reserve = (1.0 if at_rest else 3.0) * t_cert  # the brake's certificates
     last: list[Any] = [None, time.perf_counter(), 0]
 
     def watch(iteration: int, traj: Trajectory) -> None:
@@ -234,16 +253,34 @@ def _solve(
 
     if t_end is not None and time.perf_counter() + reserve >= t_end:
         return None, why + "; no time to solve before the deadline"
+    # With the margin (tightened), the first QP's iterate is the answer when it certifies with the
+    # problem's own bounds (a real-time iteration, as the loop's own first one from a warm start).
+    tight = tightened(problem) if margin else problem
+
+    def accept(iteration: int, traj: Trajectory) -> None:
+        watch(iteration, traj)
+        if iteration == 1 and tight is not problem:
+            cert = certify(Trajectory(problem, traj.coef))
+            if cert.holds:
+                raise _Accepted(
+                    Solution(problem=problem, coef=traj.coef, certificate=cert, iterations=1, status="converged")
+                )
+
     # A warm start deep in a new zone (a path through its center) makes its rows degenerate; the cold
     # solve's first point bends such paths around it. Either way the other follows.
     starts = (None, warm) if deep else (warm, None)
     try:
         try:
-            return solve_problem(problem, warm_start=starts[0], callback=watch, **solve_keywords), why
-        except (InfeasibleError, SolverError):
-            return solve_problem(problem, warm_start=starts[1], callback=watch, **solve_keywords), why
+            try:
+                sol = solve_problem(tight, warm_start=starts[0], callback=accept, **solve_keywords)
+            except (InfeasibleError, SolverError):
+                sol = solve_problem(tight, warm_start=starts[1], callback=watch, **solve_keywords)
+        except _Accepted as done:
+            sol = done.solution
+        return loosened(sol, problem), why
     except _OutOfTime:
-        best = _certified(last[0], t_cert, t_end, reserve)
+        iterate = None if last[0] is None else Trajectory(problem, last[0].coef)
+        best = _certified(iterate, t_cert, t_end, reserve)
         if best is not None:
             return best, f"{why}; deadline: last iterate"
         return None, why + "; the deadline came before a certified plan"
@@ -251,62 +288,6 @@ def _solve(
         return None, why + f"; the solve stalled ({_STALLED} QPs without a move) with no certified plan"
     except (InfeasibleError, SolverError) as exc:
         return None, why + f"; no plan certifies ({exc})"
-
-
-def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> Solution | None:
-    """A certified brake and hold from ``problem.initial``, or None when none certifies.
-
-    Every vehicle comes to rest at the point where stopping costs the least energy, within a
-    braking time of ``1, 0.5, 2, 0.25, 4, 0.125, 8, 1/16, 1/32`` times ``max(0.5 s, 2 v / a_ref)`` (v the largest speed,
-    ``a_ref`` the problem's ``a_max`` or the given scale); the first whose minimum-energy stop
-    certifies (separation, obstacles, regions, limits) is it. With ``solve``, a solve of the
-    shortest admissible stop follows when none of them does.
-
-    Parameters
-    ----------
-    problem : Problem
-        Its initial configuration is the state braked from; its bounds are kept.
-    a_ref : float, optional
-        The acceleration scale of the braking times (default the problem's ``a_max``).
-    solve : bool, default False
-        Solve for the shortest admissible stop when no tried braking time certifies.
-    """
-    init = problem.initial
-    a_ref = problem.a_max or a_ref or 1.0
-    speed = float(np.max(np.linalg.norm(init.v, axis=-1)))
-    t_ref = max(0.5, 2.0 * speed / a_ref)  # twice the time a constant a_ref takes to stop
-    candidates: list[Problem] = []
-    for f in _BRAKE_FACTORS:
-        T_b = f * t_ref
-        try:
-            pb = replace(problem, final=Configuration(_stop_point(init, problem.K, T_b)), T=T_b)
-        except InputError:  # stop points too close, in a zone or out of a region
-            continue
-        b = basis(pb.K, pb.T)
-        r = b.boundary_data(init.p, init.v, init.a, pb.final.p, pb.final.v, pb.final.a)
-        traj = Trajectory(pb, r @ b.particular.T)
-        t_cert = time.perf_counter()
-        cert = certify(traj)
-        _CERT_TIME[_size(problem)] = time.perf_counter() - t_cert
-        if cert.holds:
-            return Solution(problem=pb, coef=traj.coef, certificate=cert, status="converged", backend="none")
-        candidates.append(pb)
-    if solve and candidates:
-        try:
-            return solve_problem(candidates[0])
-        except (InfeasibleError, SolverError):
-            return None
-    return None
-
-
-def _stop_point(init: Configuration, K: int, T_b: float) -> Array:
-    """Where each vehicle comes to rest after T_b when the end position is free: the energy's minimum."""
-    b = basis(K, T_b)
-    gram = b.particular.T @ (b.energy_diag[:, None] * b.particular)  # (4, 4): energy of boundary data r
-    zero = np.zeros_like(init.p)
-    r = b.boundary_data(init.p, init.v, init.a, init.p, zero, zero)
-    r3 = -(r[..., :3] @ gram[3, :3]) / gram[3, 3]
-    return init.p + init.v * T_b + r3 * T_b**2
 
 
 def _rows(vehicles: Sequence[int] | ArrayLike | None, n: int) -> Array:
@@ -407,10 +388,6 @@ def _inherited(plan: Trajectory, warm: Trajectory) -> Certificate | None:
     if worst / scale > 1e-9:
         return None
     return replace(cert, boundary_error=worst / scale)
-
-
-def _size(problem: Problem) -> tuple[int, int, int, bool]:
-    return (problem.n_vehicles, problem.dim, problem.K, bool(problem.obstacles))
 
 
 def _radius(problem: Problem, index: int) -> float:
