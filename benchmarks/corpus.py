@@ -41,6 +41,13 @@ Categories
 ``reproducers``
     The two instances of the issue, verbatim.
 
+Held out (:func:`held_out`, not in :func:`corpus`, so that its instances stay comparable):
+
+``tilted``
+    Antipodal swaps of 20 to 30 vehicles with K 10 to 12 in a random tilted plane (some with the
+    1e-6 jitter), the kind of ``antipodal3d-04`` and ``-13``: to hold a fix made on those two
+    against instances it was not tuned on.
+
 Usage
 -----
 >>> from corpus import corpus, get
@@ -61,7 +68,7 @@ import numpy as np
 import frpqp
 from frpqp.instances import random_points
 
-__all__ = ["Instance", "CATEGORIES", "corpus", "get", "quick_subset", "unconstrained", "lower_bound"]
+__all__ = ["Instance", "CATEGORIES", "corpus", "held_out", "get", "quick_subset", "unconstrained", "lower_bound"]
 
 Array = np.ndarray
 Rng = np.random.Generator
@@ -660,9 +667,46 @@ def corpus(seed: int = 0) -> list[Instance]:
     return list(_cached(seed))
 
 
+def _tilted(rng: Rng, k: int) -> tuple[dict[str, Any], str]:
+    n = int(rng.integers(20, 31))
+    K = int(rng.integers(10, 13))
+    f = float(rng.uniform(0.3, 0.95))
+    eps = log_uniform(rng, 0.01, 10.0)
+    R = eps / f / (2 * math.sin(math.pi / n))
+    T = log_uniform(rng, 1.0, 100.0)
+    p = np.c_[circle(n, R, phase=float(rng.uniform(0, 2 * np.pi))), np.zeros(n)] @ random_orthonormal(rng, 3).T
+    goal = -p
+    how = "tilted"
+    if k % 3 == 2:
+        goal = goal + rng.normal(scale=1e-6 * R, size=goal.shape)
+        how += "+jitter"
+    return dict(initial=p, final=goal, T=T, eps=eps, K=K), f"N={n} K={K} eps/spacing={f:.3g} {how}"
+
+
+@lru_cache(maxsize=4)
+def held_out(seed: int = 0, count: int = 12) -> tuple[Instance, ...]:
+    """The held-out ``tilted`` instances (not in :func:`corpus`): tilted K = 10-12 antipodal swaps.
+
+    Drawn from ``np.random.default_rng([seed, 1000])``, apart from every category's stream.
+
+    Parameters
+    ----------
+    seed : int, default 0
+        The seed.
+    count : int, default 12
+        How many.
+    """
+    rng = np.random.default_rng([seed, 1000])
+    out = []
+    for k in range(count):
+        kw, note = _tilted(rng, k)
+        out.append(Instance(f"tilted-{k:02d}", "tilted", kw, note, "", ("antipodal",)))
+    return tuple(out)
+
+
 def get(name: str, seed: int = 0) -> Instance:
-    """The instance called ``name``."""
-    for inst in _cached(seed):
+    """The instance called ``name`` (of the corpus, or held out)."""
+    for inst in (*_cached(seed), *held_out(seed)):
         if inst.name == name:
             return inst
     raise KeyError(f"no instance {name!r} in the corpus (seed {seed})")
