@@ -728,3 +728,39 @@ def test_obstacle_normals() -> None:
     assert abs(n[1] @ u) < 1e-12 and n[1] @ d[1] > 0 and np.allclose(n[1], [0.5**0.5, -(0.5**0.5), 0.0])
     assert np.allclose(n[2], [0.0, 0.0, 1.0])  # through the center: the vehicle's right
     assert np.allclose(n[3], [0.0, 1.0, 0.0])  # no right in the obstacle's axes: its first axis
+
+
+def test_a_tilted_swap_turns_about_its_own_plane() -> None:
+    from frpqp.plan.geometry import lateral, plane_normal
+
+    n = 12
+    a = 2 * np.pi * np.arange(n) / n
+    flat = np.c_[np.cos(a), np.sin(a), np.zeros(n)] * 5.0
+    chord = -2 * flat  # an antipodal swap in z = 0: its normal is z, the default axis
+    assert plane_normal(chord) is None
+    right = lateral(chord)
+    assert np.allclose(right, np.cross(chord, [0.0, 0.0, 1.0]) / 10.0)  # every vehicle the same way round
+    q, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))
+    normal = plane_normal(chord @ q.T)
+    assert normal is not None and np.isclose(np.linalg.norm(normal), 1.0) and normal[2] >= 0
+    assert np.allclose(normal @ (chord @ q.T).T, 0.0)
+    tilted = lateral(chord @ q.T, normal)  # the same swap in a tilted plane: the same rights, rotated
+    assert np.allclose(tilted, right @ q.T) or np.allclose(tilted, -right @ q.T)
+    # Chords that span space evenly (a cube's diagonals) or lie on a line have no plane.
+    cube = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0], [-1.0, 1.0, 1.0], [-1.0, -1.0, 1.0]])
+    assert plane_normal(np.r_[cube, -cube]) is None
+    assert plane_normal(np.array([[1.0, 2.0, 3.0], [-1.0, -2.0, -3.0]])) is None
+
+
+def test_a_tilted_swap_is_solved_as_the_flat_one_rotated() -> None:
+    n, eps = 10, 1.0
+    a = 2 * np.pi * np.arange(n) / n
+    radius = eps / 0.6 / (2 * np.sin(np.pi / n))
+    flat = np.c_[np.cos(a), np.sin(a), np.zeros(n)] * radius
+    q, _ = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))
+    sol_flat = frpqp.solve(flat, -flat, T=10.0, eps=eps, K=6)
+    sol_tilted = frpqp.solve(flat @ q.T, -flat @ q.T, T=10.0, eps=eps, K=6)
+    assert sol_flat.certificate.holds and sol_tilted.certificate.holds
+    assert sol_tilted.cost == pytest.approx(sol_flat.cost, rel=1e-6)
+    mid = sol_flat.position(5.0)
+    assert np.allclose(sol_tilted.position(5.0), mid @ q.T, atol=1e-6 * radius)

@@ -9,6 +9,10 @@ An obstacle ``k`` keeps every vehicle ``radius_k`` from its center in its axes: 
 0/1 mask of those axes, ``||mask_k * (p_i(t) - c_k)||`` is again the norm of a vector
 polynomial. Obstacle pairs are (vehicle, obstacle) pairs numbered ``q = i * M + k``.
 Nothing here is computed for a problem without an ellipsoid or obstacles.
+
+The tie break of a 3-D group, every vehicle's "right" (:func:`lateral`), turns about z, or
+about the normal of the plane its chords lie in (:func:`plane_normal`) for the roundabout of a
+swap in a tilted plane.
 """
 
 from __future__ import annotations
@@ -23,7 +27,17 @@ from ..arrays import Array
 from ..obstacles import obstacle_arrays
 from ..problem import Problem
 
-__all__ = ["Geometry", "geometry", "scaled_series", "obstacle_differences", "obstacle_normals"]
+__all__ = [
+    "Geometry",
+    "geometry",
+    "scaled_series",
+    "obstacle_differences",
+    "obstacle_normals",
+    "plane_normal",
+    "lateral",
+]
+
+_PLANAR = 0.01  # chords this near a plane (least over middle eigenvalue of sum c c^T) have its normal
 
 
 @dataclass(frozen=True)
@@ -156,3 +170,53 @@ def obstacle_normals(d: Array, radius: Array, chord: Array, right: Array, mask: 
         first = mask[small] * (np.cumsum(mask[small], axis=1) == 1)
         n[small] = np.where(tn > 1e-12, t / np.where(tn > 0, tn, 1.0), first)
     return n
+
+
+def plane_normal(chord: Array) -> Array | None:
+    """The unit normal (3,) of the plane a 3-D group's chords lie near, or None (no such plane, or z = const).
+
+    The eigenvector of ``sum_i c_i c_i^T`` (first three axes) of the least eigenvalue, where that
+    eigenvalue is below ``_PLANAR`` times the middle one; oriented with a non-negative z component.
+    None where the chords span space evenly (a cube's diagonals) or lie on a line, and for a plane
+    z = const, whose normal is z, the axis the tie break turns about anyway (:func:`lateral`).
+
+    Parameters
+    ----------
+    chord : ndarray, shape (N, D), D >= 3
+        Final minus initial positions.
+    """
+    c = np.asarray(chord, dtype=float)[:, :3]
+    w, v = np.linalg.eigh(c.T @ c)
+    if not (w[0] < _PLANAR * w[1] and w[1] > 1e-9 * w[2]):  # (the second: chords on a line, up to rounding)
+        return None
+    axis = v[:, 0]
+    if abs(axis[2]) > 1.0 - 1e-12:
+        return None
+    flip = axis[2] < 0 or (axis[2] == 0 and axis[np.flatnonzero(axis)[0]] < 0)
+    return -axis if flip else axis
+
+
+def lateral(chord: Array, axis: Array | None = None) -> Array:
+    """Deterministic unit vector to the right of each chord (N, D): the tie break; zero where undefined.
+
+    In 2-D the chord turned clockwise; in 3-D (the first three axes) the chord crossed with ``axis``
+    (default z; x for a chord along it). With a group's :func:`plane_normal` as the axis, a swap in
+    a tilted plane bends every vehicle within that plane, the same way round, as z does in z = 0.
+
+    Parameters
+    ----------
+    chord : ndarray, shape (N, D)
+        Final minus initial positions.
+    axis : ndarray, shape (3,), optional
+        The unit axis the vehicles turn about in 3-D (default z).
+    """
+    chord = np.asarray(chord, dtype=float)
+    out = np.zeros_like(chord)
+    if chord.shape[1] == 2:
+        out = np.stack([chord[:, 1], -chord[:, 0]], axis=1)
+    elif chord.shape[1] >= 3:
+        out[:, :3] = np.cross(chord[:, :3], np.array([0.0, 0.0, 1.0]) if axis is None else axis)
+        flat = np.linalg.norm(out, axis=1) < 1e-12 * (1 + np.linalg.norm(chord, axis=1))
+        out[flat, :3] = np.cross(chord[flat, :3], np.array([1.0, 0.0, 0.0]))
+    norm = np.sqrt(np.einsum("nd,nd->n", out, out))[:, None]
+    return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)

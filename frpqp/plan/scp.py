@@ -36,7 +36,7 @@ from .clusters import clustered
 from .consensus import ConsensusStep
 from .culling import near_pairs_of
 from .diagnosis import diagnose
-from .geometry import scaled_series
+from .geometry import plane_normal, scaled_series
 from .incremental import Incremental
 from .options import SCPOptions
 from .policy import CENTRAL_MAX, CLUSTERS, Plan, attempts, backend_label
@@ -217,19 +217,30 @@ class _Loop:
             # Symmetric swaps then start near their optimum's topology, with few near pairs.
             # The amplitude grows by the ratio still missing (1.25x to 4x a step, secant-like), so
             # that it stops near the smallest one that holds; the start's nearest pairs get rows.
+            # A symmetric swap in a tilted plane turns about that plane's normal first: about z, its
+            # bends bunch where the plane is steep, and the first QP from them brought pairs without
+            # rows together (tilted 24-30 vehicle swaps at K 10-12: no answer in 10 s). Where that
+            # roundabout clears no amplitude, the one about z is tried as before (a random formation
+            # turned 180 degrees: the normal's widest bend left 7 pairs with rows, 65 QPs).
+            chord = self.problem.final.p - self.problem.initial.p
+            normal = plane_normal(chord) if symmetric and self.problem.dim == 3 else None
             best: tuple[float, Array, Array, Screen] | None = None
-            fraction = _ROUNDABOUT[0]
-            # A chance encounter in a swarm keeps the plain eps/4 bend: growing every vehicle's bend
-            # for one pair's sake costs the whole group (measured: N = 100 protocol, > 60 s).
-            for _ in _ROUNDABOUT if symmetric or bend is not None else _ROUNDABOUT[:1]:
-                zf = var.perturbed_start(fraction, bend)
-                cf, sf = self.screen_near(zf)
-                score = min(sf.min_dist - eps, -sf.obstacle_excess)  # >= 0: clear of each other and obstacles
-                if best is None or score > best[0]:
-                    best = (score, zf, cf, sf)
-                if score >= 0:
+            for axis in (normal, None) if normal is not None else (None,):
+                best = None
+                fraction = _ROUNDABOUT[0]
+                # A chance encounter in a swarm keeps the plain eps/4 bend: growing every vehicle's bend
+                # for one pair's sake costs the whole group (measured: N = 100 protocol, > 60 s).
+                for _ in _ROUNDABOUT if symmetric or bend is not None else _ROUNDABOUT[:1]:
+                    zf = var.perturbed_start(fraction, bend, axis)
+                    cf, sf = self.screen_near(zf)
+                    score = min(sf.min_dist - eps, -sf.obstacle_excess)  # >= 0: clear of each other and obstacles
+                    if best is None or score > best[0]:
+                        best = (score, zf, cf, sf)
+                    if score >= 0:
+                        break
+                    fraction *= min(4.0, max(1.25, 1.1 * eps / max(sf.min_dist, 1e-3 * eps)))
+                if best is not None and best[0] >= 0:
                     break
-                fraction *= min(4.0, max(1.25, 1.1 * eps / max(sf.min_dist, 1e-3 * eps)))
             assert best is not None
             _, z, cand, screen = best
             self.start_near = max(self.near, (1.0 + _NEAR) * screen.min_dist)

@@ -16,26 +16,12 @@ import numpy as np
 from ..arrays import Array
 from ..basis import basis
 from ..problem import Problem
+from .geometry import lateral
 
 __all__ = ["Variables"]
 
 
 _PERTURB = 0.25  # the perturbed start passes every vehicle eps/4 to its right
-
-
-def _lateral(chord: Array) -> Array:
-    """Deterministic unit vector to the right of each chord (N, D); zero where undefined."""
-    n, d = chord.shape
-    out = np.zeros_like(chord)
-    if d == 2:
-        out = np.stack([chord[:, 1], -chord[:, 0]], axis=1)
-    elif d >= 3:  # to the right in the (x, y, z) subspace
-        out = np.zeros_like(chord)
-        out[:, :3] = np.cross(chord[:, :3], np.array([0.0, 0.0, 1.0]))
-        flat = np.linalg.norm(out, axis=1) < 1e-12 * (1 + np.linalg.norm(chord, axis=1))
-        out[flat, :3] = np.cross(chord[flat, :3], np.array([1.0, 0.0, 0.0]))
-    norm = np.sqrt(np.einsum("nd,nd->n", out, out))[:, None]
-    return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)
 
 
 class Variables:
@@ -79,7 +65,7 @@ class Variables:
     @cached_property
     def right(self) -> Array:
         """Deterministic unit vector to the right of each vehicle's chord (N, D): the tie break."""
-        return _lateral(self.problem.final.p - self.problem.initial.p)
+        return lateral(self.problem.final.p - self.problem.initial.p)
 
     # ---- iterate geometry --------------------------------------------------------------
     def base_velocity(self, veh: Array, phi_v: Array) -> Array:
@@ -120,7 +106,9 @@ class Variables:
         e0[:, 0] = 1.0
         return np.where(norm > 1e-12, d / np.where(norm > 0, norm, 1.0), e0)
 
-    def perturbed_start(self, fraction: float = _PERTURB, bend: Array | None = None) -> Array:
+    def perturbed_start(
+        self, fraction: float = _PERTURB, bend: Array | None = None, axis: Array | None = None
+    ) -> Array:
         """The tie-breaking first linearisation point: the unconstrained optimum bent to each vehicle's right.
 
         Every vehicle passes ``fraction`` eps to the right of its chord at mid-time (a deterministic
@@ -136,6 +124,9 @@ class Variables:
         bend : ndarray, shape (N,), optional
             Per vehicle, the radius of the obstacle it is bent around: the bend is ``fraction`` times
             the larger of eps and it.
+        axis : ndarray, shape (3,), optional
+            In 3-D, the axis each vehicle's right turns about (:func:`~frpqp.plan.geometry.lateral`;
+            default z, as :attr:`right`).
         """
         b = self.basis
         phi_p, _, _ = b.input_matrices(np.array([0.5]))
@@ -144,7 +135,8 @@ class Variables:
         amp: Any = fraction * pr.eps
         if bend is not None:
             amp = fraction * np.maximum(pr.eps, bend)[:, None, None]
-        right = self.right if pr.ellipsoid is None else self.right * np.asarray(pr.ellipsoid)
+        right = self.right if axis is None else lateral(pr.final.p - pr.initial.p, axis)
+        right = right if pr.ellipsoid is None else right * np.asarray(pr.ellipsoid)
         return amp * right[:, :, None] * (psi / (psi @ psi))[None, None, :]
 
     @property
