@@ -139,6 +139,10 @@ def test_no_time_to_replan_brakes_and_holds_short_of_the_zone(plan, zone):
     assert run.min_separation >= run.eps - run.tracking_bound
     late = run.actual[run.t > 25.0]
     assert np.max(np.ptp(late, axis=0)) < 1e-2  # at rest: holding
+    # One brake: a held replan that finds no plan keeps the brake it flies (the zone is known to
+    # it, though not to the plan it interrupted) and doubles the next deadline.
+    assert statuses["fallback"] == 1
+    assert any(r.reason.startswith("braking already") for r in run.replans)
 
 
 def test_a_held_group_replans_to_its_goal(plan, zone):

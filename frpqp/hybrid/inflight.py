@@ -333,9 +333,11 @@ class _Flight:
             plan, tau_r, rows_r = self.resume
             if np.array_equal(rows_r, self.rows):
                 base, at = plan, tau_r
-        known = base.problem.obstacles
         zones = [self._padded(k, flown[0][ids]) for k in range(len(self.zones))]
-        new = [z for z in zones if not any(z == o for o in known)]
+        new = [z for z in zones if not any(z == o for o in base.problem.obstacles)]
+        # Unknown to the plan flown now (a brake knows the zone that made it; the plan it
+        # interrupted, the warm start above, does not).
+        unknown = [z for z in zones if not any(z == o for o in self.ref.problem.obstacles)]
         extra: dict[str, Any] = {}
         if not self.on_mission:
             extra = {"final": Configuration(*(np.asarray(x)[ids] for x in (self.goal.p, self.goal.v, self.goal.a)))}
@@ -372,7 +374,7 @@ class _Flight:
                 reason=f"{r.reason} (from the reference; the flown state: {why})",
                 solve_time=time.perf_counter() - t_try,
             )
-        if r.status == "fallback" and self.braking and not new and keep.size == self.rows.size:
+        if r.status == "fallback" and self.braking and not unknown and keep.size == self.rows.size:
             # Already braking, certified for good with every zone known: a new brake would only move the stop.
             self.held_tries += 1
             held = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)
