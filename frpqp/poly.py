@@ -85,15 +85,30 @@ def _binomials(n: int) -> Array:
 def legendre_x_to_monomial(n: int) -> Array:
     """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k); read-only.
 
-    ``P_k(x) = 2**-k sum_i (-1)**i C(k, i) C(2k - 2i, k) x**(k - 2i)``: integers over a power
-    of two, each entry the float nearest the exact coefficient (the three-term recurrence of
-    ``numpy.polynomial.legendre.leg2poly`` rounds from n = 7 on, and costs n Python-level
-    series operations per column).
+    The values of :func:`numpy.polynomial.legendre.leg2poly` of each unit series, bit for bit
+    (its Clenshaw recurrence, run for every column at once: column k takes part from step i = k
+    down), without its n Python-level series operations per column.
     """
     m = np.zeros((n, n))
-    for k in range(n):
-        for i in range(k // 2 + 1):
-            m[k - 2 * i, k] = (-1) ** i * comb(k, i) * comb(2 * k - 2 * i, k) / 2**k
+    m[0, 0] = 1.0
+    if n > 1:
+        m[1, 1] = 1.0
+    if n < 3:
+        m.setflags(write=False)
+        return m
+    c0 = np.zeros((n, n))  # column k: leg2poly's c0 and c1 for the unit series e_k
+    c1 = np.zeros((n, n))
+    c1[0] = 1.0
+    for i in range(n - 1, 1, -1):
+        k = slice(i, n)  # the columns whose recurrence has reached step i
+        tmp = c0[:, k].copy()
+        c0[:, k] = 0.0 - (c1[:, k] * (i - 1)) / i
+        shifted = np.zeros_like(tmp)
+        shifted[1:] = c1[:-1, k]
+        c1[:, k] = tmp + (shifted * (2 * i - 1)) / i
+    shifted = np.zeros_like(c1)
+    shifted[1:] = c1[:-1]
+    m[:, 2:] = (c0 + shifted)[:, 2:]
     m.setflags(write=False)
     return m
 

@@ -135,12 +135,19 @@ def test_bernstein_on_parts_bounds_the_polynomial_and_ends_are_its_values(n, par
         np.testing.assert_allclose(B[w, [0, -1]], v[[0, -1]], rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("n", [1, 2, 7, 15, 24])
-def test_legendre_to_monomial_in_x_is_the_nearest_float_to_the_exact_coefficients(n):
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 15, 24])
+def test_legendre_to_monomial_in_x_is_leg2poly_bit_for_bit_and_near_the_exact_coefficients(n):
     from fractions import Fraction
 
     from frpqp.poly import legendre_x_to_monomial
 
+    m = legendre_x_to_monomial(n)
+    for k in range(n):
+        e = np.zeros(k + 1)
+        e[k] = 1.0
+        want = np.zeros(n)
+        want[: k + 1] = L.leg2poly(e)
+        np.testing.assert_array_equal(m[:, k].view(np.int64), want.view(np.int64))  # signed zeros too
     # Exact P_k by the three-term recurrence in rationals: (k+1) P_{k+1} = (2k+1) x P_k - k P_{k-1}.
     exact = [[Fraction(1)], [Fraction(0), Fraction(1)]]
     for k in range(1, n):
@@ -150,11 +157,8 @@ def test_legendre_to_monomial_in_x_is_the_nearest_float_to_the_exact_coefficient
         for j, c in enumerate(exact[k - 1]):
             nxt[j] -= Fraction(k, k + 1) * c
         exact.append(nxt)
-    m = legendre_x_to_monomial(n)
     for k in range(n):
-        want = np.zeros(n)
-        want[: k + 1] = [float(c) for c in exact[k]]
-        np.testing.assert_array_equal(m[:, k], want)
+        np.testing.assert_allclose(m[: k + 1, k], [float(c) for c in exact[k]], rtol=1e-15, atol=0.0)
     assert not m.flags.writeable
 
 
