@@ -135,3 +135,27 @@ def test_auto_asks_clarabel_before_calling_a_problem_infeasible(pieces, monkeypa
     first, second = sol.attempts
     assert first.outcome.startswith("separation: stuck") and second.certified and sol.backend == "clarabel"
     assert second.reason.startswith("Clarabel's second opinion")
+
+
+def test_no_second_opinion_from_the_backend_that_gave_the_verdict(pieces, monkeypatch):
+    from frpqp.plan import step as step_module
+    from frpqp.plan.central import CentralStep
+
+    class StuckOnClarabel(CentralStep):  # its chain had handed the QPs to Clarabel, and Clarabel got stuck
+        @property
+        def name(self):
+            return "clarabel"
+
+        def solve(self, *args):
+            raise frpqp.InfeasibleError("stuck in a corner", kind="separation")
+
+    second = policy.attempts(pieces.problem, "auto", "auto")[1]
+    assert second.repeats("clarabel") and not second.repeats("daqp")
+    assert not policy.Plan("central", "clarabel", "the verdict").repeats("clarabel")
+    monkeypatch.setitem(
+        step_module.STEPS, "central", lambda var, b: CentralStep(var, b) if b == "clarabel" else StuckOnClarabel(var, b)
+    )
+    with pytest.raises(frpqp.InfeasibleError) as info:
+        run_scp(pieces.problem)
+    (only,) = info.value.attempts
+    assert only.outcome.startswith("separation: stuck") and only.backend == "auto -> clarabel"

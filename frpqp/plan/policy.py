@@ -101,6 +101,21 @@ class Plan:
             return kind != "solver"
         return "*" in self.after or kind in self.after
 
+    def repeats(self, used: str) -> bool:
+        """Whether this plan is a second opinion from the backend whose QPs already gave the verdict.
+
+        Its QP backend chain had moved on to that backend during the attempt that failed (a DAQP
+        failure hands the QP to Clarabel): a second opinion from it repeats the verdict (the corpus's
+        ``oned-03``: 100 more QPs, as long again, the same answer).
+
+        Parameters
+        ----------
+        used : str
+            The backend that solved the failed attempt's last QPs (:attr:`Step.name
+            <frpqp.plan.step.Step.name>`).
+        """
+        return not self.verdict and isinstance(self.backend, str) and self.backend == used
+
 
 def is_auto(backend: Any) -> bool:
     """Whether ``backend`` is the plain ``"auto"``.

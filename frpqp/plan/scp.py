@@ -97,9 +97,9 @@ def run_scp(problem: Problem, options: SCPOptions | None = None, *, clusters: bo
     t0 = time.perf_counter()
     done: list[Attempt] = []
     verdict: FrpqpError | None = None
-    failed = ""
+    failed = used = ""  # the last failure's kind, and the backend of its last QPs
     for plan in attempts(problem, options.method, options.backend, clusters):
-        if done and not plan.runs_after(failed):
+        if done and (not plan.runs_after(failed) or plan.repeats(used)):
             continue
         ta = time.perf_counter()
         if plan.method == CLUSTERS:  # the conflicting vehicles only (None: not for this group)
@@ -115,6 +115,7 @@ def run_scp(problem: Problem, options: SCPOptions | None = None, *, clusters: bo
             sol = loop.run()
         except (InfeasibleError, SolverError) as exc:
             failed = exc.kind if isinstance(exc, InfeasibleError) else "solver"
+            used = loop.step.name
             done.append(loop.attempt(ta, f"{failed}: {exc}"))
             if plan.verdict or verdict is None:
                 verdict = exc
