@@ -22,7 +22,8 @@ For ``method="auto"``, ``backend="auto"``:
    central solve with Clarabel: an active set's iterates can settle in a corner an interior
    point avoids. Not where the problem is proved to have no solution: on a line (D = 1), two
    vehicles whose order differs at t = 0 and t = T must meet (:func:`swap_on_a_line`); there
-   the second opinion took 3 to 5 s to agree (the corpus's ``oned`` category).
+   the second opinion took 3 to 5 s to agree (the corpus's ``oned`` category). Nor after an
+   attempt whose QP chain had already handed its QPs to Clarabel (:meth:`Plan.repeats`).
 
 An explicit method or backend is tried as asked (a split solve falls back on the central one
 only for ``method="auto"``).
