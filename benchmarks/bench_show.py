@@ -7,7 +7,9 @@ Then the assignment alone (frpqp.plan.assignment.optimal_assignment: time, round
 pairs, the proven gap), and with ``--dense`` scipy's dense linear_sum_assignment beside it.
 ``--profile`` adds the top functions of the N = 4,096 solve. ``--shapes`` adds assigned
 shape-to-shape transitions of a show at each N (sphere -> grid -> ring -> logo -> sphere,
-:func:`frpqp.instances.shapes.show_shape`, points ``--spacing`` apart, eps ``--eps``, T = 20 s).
+:func:`frpqp.instances.shapes.show_shape`, points ``--spacing`` apart, eps ``--eps``, T = 20 s),
+each row with the assignment the solve made (recorded in the child as it is returned: its time,
+method, rounds, candidate pairs and proven gap); ``--profile`` profiles them too.
 
     .venv/bin/python benchmarks/bench_show.py [--n 4096 10000] [--dense] [--profile] [--shapes]
 """
@@ -21,8 +23,9 @@ import time
 from typing import Any
 
 import numpy as np
-from harness import Recorder, git_commit, loadavg, machine, run_case, versions
+from harness import Recorder, execute, fork, git_commit, loadavg, machine, run_case, versions, warm
 
+from frpqp.plan import assignment as assignment_module
 from frpqp.plan.assignment import optimal_assignment
 from frpqp.swarm import random_transition
 
@@ -51,6 +54,63 @@ def assignment_case(n: int, dense: bool) -> dict[str, Any]:
         out["dense_cost"] = float(cost[r, c].sum())
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return out
+
+
+def _recording_child(spec: dict[str, Any], conn: Any) -> None:
+    """``execute(spec)``, with the goal assignment the solve makes recorded (time and what it proved)."""
+    made: list[dict[str, Any]] = []
+    inner = assignment_module.optimal_assignment
+
+    def recorded(start: Any, goal: Any) -> Any:
+        t0 = time.perf_counter()
+        a = inner(start, goal)
+        made.append(
+            {
+                "time": time.perf_counter() - t0,
+                "method": a.method,
+                "rounds": a.rounds,
+                "candidates": a.candidates,
+                "gap": a.gap,
+            }
+        )
+        return a
+
+    assignment_module.optimal_assignment = recorded  # this forked child's module only
+    try:
+        out = execute(spec)
+    except BaseException as exc:  # noqa: BLE001 - report, never hang the parent
+        out = {"certified": False, "error": f"{type(exc).__name__}: {str(exc)[:300]}"}
+    if made:
+        out["assignment"] = made[-1]
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    conn.send(out)
+    conn.close()
+
+
+def shape_case(spec: dict[str, Any], budget: float) -> dict[str, Any]:
+    """One shape-to-shape transition in a forked child, killed after ``budget`` s; its assignment recorded."""
+    warm(str(spec["solver"]), True)
+    child = fork(_recording_child, spec)
+    if child.conn.poll(budget):
+        try:
+            out: dict[str, Any] = child.conn.recv()
+        except EOFError:
+            out = {"certified": False, "error": "child died without an answer"}
+    else:
+        out = {"certified": False, "timeout": True, "time": None, "error": f"timeout: no answer within {budget:g} s"}
+    child.kill()
+    out["wall"] = time.perf_counter() - child.t0
+    out["spec"] = {k: v for k, v in spec.items() if k != "profile"}
+    return out
+
+
+def _assignment_text(a: dict[str, Any] | None) -> str:
+    if not a:
+        return "assignment not reached"
+    return (
+        f"assignment {a['time']:.2f} s ({a['method']}, {a['rounds']} rounds, {a['candidates']} pairs, "
+        f"proven gap {a['gap']:.1e})"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -99,15 +159,31 @@ def main(argv: list[str] | None = None) -> int:
         shapes = ["sphere", "grid", "ring", "logo", "sphere"]
         for n in args.n:
             for a, b in zip(shapes, shapes[1:], strict=False):
-                spec = {"instance": "shapes", "from": a, "to": b, "n": n, "spacing": args.spacing, "eps": args.eps}
-                r = run_case({**spec, "T": 20.0, "assign": True, "solver": "auto"}, args.budget)
+                spec: dict[str, Any] = {
+                    "instance": "shapes",
+                    "from": a,
+                    "to": b,
+                    "n": n,
+                    "spacing": args.spacing,
+                    "eps": args.eps,
+                    "T": 20.0,
+                    "assign": True,
+                    "solver": "auto",
+                }
+                if args.profile:
+                    spec.update(profile=True, profile_top=30)
+                r = shape_case(spec, args.budget)
                 rec.add(f"shapes {a}-{b} N{n}", r)
+                t = r.get("time")
                 print(
                     f"shapes {a} -> {b} N={n} (spacing {args.spacing} m, eps {args.eps} m): certified "
-                    f"{r.get('certified')}, {r.get('time')} s, peak RSS {r.get('peak_rss_mb', float('nan')):.0f} MB, "
-                    f"J/LB {r.get('j_lb')}, iterations {r.get('iterations')} {r.get('error', '')}",
+                    f"{r.get('certified')}, {'-' if t is None else f'{t:.2f}'} s, peak RSS "
+                    f"{r.get('peak_rss_mb', float('nan')):.0f} MB, J/LB {r.get('j_lb')}, iterations "
+                    f"{r.get('iterations')}; {_assignment_text(r.get('assignment'))} {r.get('error', '')}",
                     flush=True,
                 )
+                if "profile" in r:
+                    print(r["profile"], flush=True)
     rec.add("end", {"loadavg": loadavg()})
     return 0
 

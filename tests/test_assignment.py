@@ -133,3 +133,31 @@ def test_far_apart_shapes_are_assigned_optimally(monkeypatch):
     start, goal = show_shape("sphere", 300, spacing=1.0), show_shape("grid", 300, spacing=1.0)
     a = optimal_assignment(start, goal)
     assert a.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)
+
+
+def test_dense_duals_are_an_optimal_dual(monkeypatch):
+    """u_i + v_j <= c_ij for every pair, equality on the matching, sum u + sum v = the optimum (coarse levels too)."""
+    monkeypatch.setattr(asg, "_COARSE_MIN", 64)  # 300 points: coarse potentials from 75 centroids start it
+    start = show_shape("sphere", 300, spacing=1.0, center=(0.0, 0.0, 20.0))
+    goal = show_shape("grid", 300, spacing=1.0, center=(0.0, 0.0, 20.0))
+    u, v = asg._dense_duals(start, goal)
+    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
+    slack = cost - u[:, None] - v[None, :]
+    assert slack.min() >= -1e-9 * cost.max()
+    assert u.sum() + v.sum() == pytest.approx(dense_optimum(start, goal), rel=1e-12)
+
+
+@pytest.mark.parametrize("a, b", [("sphere", "grid"), ("grid", "ring"), ("ring", "logo"), ("logo", "sphere")])
+def test_shapes_apart_go_dense_from_coarse_potentials_and_stay_optimal(a, b, monkeypatch):
+    """More than half the vehicles below their match after one round: dense at once, costs reduced, the optimum."""
+    monkeypatch.setattr(asg, "DENSE_MAX", 128)
+    monkeypatch.setattr(asg, "_COARSE_MIN", 32)  # 520 points: two coarse levels (130, then 33 centroids)
+    calls = []
+    coarse = asg._coarse_potentials
+    monkeypatch.setattr(asg, "_coarse_potentials", lambda s, g: calls.append(len(s)) or coarse(s, g))
+    start = show_shape(a, 520, spacing=1.0, center=(0.0, 0.0, 20.0))
+    goal = show_shape(b, 520, spacing=1.0, center=(0.0, 0.0, 20.0))
+    got = optimal_assignment(start, goal)
+    assert got.method == "dense" and got.gap == 0 and calls[0] == 520 and 130 in calls
+    assert sorted(got.permutation) == list(range(520))
+    assert got.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)

@@ -23,6 +23,16 @@ sparse candidate graph and *proven* optimal for the dense problem, or its gap bo
 
 Whatever round it stops at, ``sum_i min(u_i, min_j (c_ij - v_j)) + sum_j v_j`` is a feasible dual
 of the dense problem, a lower bound on its optimum: :class:`Assignment` carries it.
+
+Clouds of different shapes (a sphere to a grid) leave most vehicles with a pair of negative
+reduced cost after the first round: the rounds would not close, and up to :data:`DENSE_FALLBACK`
+vehicles the dense problem is solved at once, its costs first reduced by *coarse potentials*
+(:func:`_coarse_potentials`): both clouds are cut into groups of 4 neighbours (median splits),
+the problem of their centroids is solved (the same way, down to 256), and its vehicle
+potentials give the slot potentials ``v_j = min_i |s_i - g_j|^2 - u_i`` of the whole problem.
+``c_ij - v_j - min_k (c_ik - v_k)`` has the same optimal assignments as ``c_ij`` (terms of one
+slot or one vehicle), and ``linear_sum_assignment`` starts from its zeros (sphere to grid,
+N = 4,096: 5 s instead of 29 s, the same optimum).
 """
 
 from __future__ import annotations
@@ -54,6 +64,9 @@ _PRICED = 4  # pairs of least reduced cost added per vehicle that has a negative
 _NEAR_DUAL = (
     0.1  # the next matching reduces the costs by the potentials when at most this share of vehicles priced below
 )
+_FAR = 0.5  # more vehicles than this share priced below after the first round: the rounds will not close
+_GROUP = 4  # points per group of the coarse problem
+_COARSE_MIN = 256  # coarse problems up to this size are solved densely from plain costs
 
 
 @dataclass(frozen=True)
@@ -239,7 +252,10 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
         # Potentials that most pairs keep start the next matching; far from a dual they slow the
         # matcher down by orders of magnitude (measured: sphere to grid, N = 2048, every vehicle
         # with a pair of negative reduced cost: > 40 s instead of 1.3 s), and it starts afresh.
-        near = int(np.count_nonzero(violated.any(axis=1))) <= _NEAR_DUAL * n
+        below = int(np.count_nonzero(violated.any(axis=1)))
+        if n <= DENSE_FALLBACK and below > _FAR * n:
+            break  # shapes apart: the dense problem from coarse potentials, now
+        near = below <= _NEAR_DUAL * n
         new_rows = np.broadcast_to(np.arange(n)[:, None], violated.shape)[violated]
         rows, cols = _unique_pairs(np.concatenate([rows, new_rows]), np.concatenate([cols, best[violated]]), n)
     if n <= DENSE_FALLBACK:
@@ -250,9 +266,65 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
 def _dense(start: Array, goal: Array) -> Assignment:
     n = len(start)
     cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
-    _, perm = linear_sum_assignment(cost)
+    if n > DENSE_MAX:  # reached only when the sparse rounds did not close: costs reduced by coarse potentials
+        reduced = cost - _coarse_potentials(start, goal)[None, :]
+        reduced -= reduced.min(axis=1)[:, None]
+        _, perm = linear_sum_assignment(reduced)
+    else:
+        _, perm = linear_sum_assignment(cost)
     total = float(cost[np.arange(n), perm].sum())
     return Assignment(np.asarray(perm, dtype=np.intp), total, total, "dense", 1, n * n)
+
+
+def _groups(p: Array, size: int) -> list[Index]:
+    """``p`` cut into groups of ``size`` neighbours (one smaller with the rest): median splits, longest axis first."""
+    todo, out = [np.arange(len(p))], []
+    while todo:
+        g = todo.pop()
+        if len(g) <= size:
+            out.append(g)
+            continue
+        q = p[g]
+        order = g[np.argsort(q[:, np.argmax(q.max(axis=0) - q.min(axis=0))], kind="stable")]
+        half = max((len(order) // size // 2) * size, size)
+        todo += [order[:half], order[half:]]
+    return out
+
+
+def _coarse_potentials(start: Array, goal: Array) -> Array:
+    """Slot potentials (N,) near a dual of the assignment: the c-transform of the coarse problem's vehicle ones."""
+    cs = np.array([start[g].mean(axis=0) for g in _groups(start, _GROUP)])
+    cg = np.array([goal[g].mean(axis=0) for g in _groups(goal, _GROUP)])
+    u, _ = _dense_duals(cs, cg)
+    cost = np.sum((cs[:, None, :] - goal[None, :, :]) ** 2, axis=-1) - u[:, None]
+    return np.asarray(cost.min(axis=0))
+
+
+def _dense_duals(start: Array, goal: Array) -> tuple[Array, Array]:
+    """An optimal dual (u, v) of a small dense assignment: shortest paths in the residual graph of its optimum.
+
+    Above :data:`_COARSE_MIN` points the matching starts from coarse potentials, as :func:`_dense` does,
+    and so do the labels of the relaxations (they settle in fewer sweeps from near a dual).
+    """
+    n = len(start)
+    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
+    d_slot = np.zeros(n)
+    if n > _COARSE_MIN:
+        d_slot = _coarse_potentials(start, goal)
+        reduced = cost - d_slot[None, :]
+        _, perm = linear_sum_assignment(reduced - reduced.min(axis=1)[:, None])
+    else:
+        _, perm = linear_sum_assignment(cost)
+    matched = cost[np.arange(n), perm]
+    d_start = d_slot[perm] - matched
+    # labels: d_slot_j <= d_start_i + c_ij, d_start_i <= d_slot_perm(i) - c_i,perm(i) (no negative cycle: optimal)
+    for _ in range(10 * n):
+        new_slot = np.minimum(d_slot, (d_start[:, None] + cost).min(axis=0))
+        new_start = np.minimum(d_start, new_slot[perm] - matched)
+        if np.array_equal(new_slot, d_slot) and np.array_equal(new_start, d_start):
+            break
+        d_slot, d_start = new_slot, new_start
+    return matched - d_slot[perm], d_slot
 
 
 def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
