@@ -920,6 +920,31 @@ def section_shows() -> list[str]:
                 "",
             ]
             out += [table(["N", "method", "time", "rounds", "candidate pairs", "proven gap", "dense LSAP"], arows), ""]
+        srows = []
+        for key, r in recs.items():
+            if key.startswith("shapes "):
+                sp, a = r["spec"], r.get("assignment")
+                srows.append(
+                    [
+                        f"{sp['from']} -> {sp['to']}, N = {sp['n']:,}",
+                        "yes" if r.get("certified") else ("timeout" if r.get("timeout") else "no"),
+                        fmt_time(r.get("time")) if r.get("time") is not None else f"> {fmt_time(r.get('wall'))}",
+                        f"{r['peak_rss_mb']:.0f} MB" if "peak_rss_mb" in r else "-",
+                        _jlb(r) if r.get("certified") else "-",
+                        str(r.get("iterations", "-")),
+                        "-" if not a else f"{fmt_time(a['time'])}, {a['method']}, gap {a['gap']:.1e}",
+                    ]
+                )
+        if srows:
+            first = next(r["spec"] for k, r in recs.items() if k.startswith("shapes "))
+            out += [
+                "Shape-to-shape transitions (`--shapes`: `frpqp.instances.show_shape` clouds, spacing "
+                f"{first['spacing']:g} m, eps {first['eps']:g} m, T = {first['T']:g} s, `assign=True`, defaults; "
+                "each in a forked child killed at the budget; the assignment column is the one the solve made):",
+                "",
+                table(["transition", "certified", "time", "peak RSS", "J / LB", "iterations", "assignment"], srows),
+                "",
+            ]
         for key, r in recs.items():
             if key.startswith("rho5 optimal") and r.get("profile_top"):
                 out += profile_section({**r, "n": r["spec"]["n"]})
