@@ -149,7 +149,7 @@ def test_dense_duals_are_an_optimal_dual(monkeypatch):
 
 @pytest.mark.parametrize("a, b", [("sphere", "grid"), ("grid", "ring"), ("ring", "logo"), ("logo", "sphere")])
 def test_shapes_apart_go_dense_from_coarse_potentials_and_stay_optimal(a, b, monkeypatch):
-    """More than half the vehicles below their match after one round: dense at once, costs reduced, the optimum."""
+    """Shapes apart (candidate coverage, or most vehicles below their match after a round): dense, reduced, optimal."""
     monkeypatch.setattr(asg, "DENSE_MAX", 128)
     monkeypatch.setattr(asg, "_COARSE_MIN", 32)  # 520 points: two coarse levels (130, then 33 centroids)
     calls = []
@@ -160,4 +160,23 @@ def test_shapes_apart_go_dense_from_coarse_potentials_and_stay_optimal(a, b, mon
     got = optimal_assignment(start, goal)
     assert got.method == "dense" and got.gap == 0 and calls[0] == 520 and 130 in calls
     assert sorted(got.permutation) == list(range(520))
+    assert got.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)
+
+
+def test_candidate_coverage_tells_shapes_apart_from_the_protocol(monkeypatch):
+    """Shapes whose candidate graph leaves part of a cloud unnamed go dense before any sparse matching."""
+    monkeypatch.setattr(asg, "DENSE_MAX", 128)
+    for seed in range(3):
+        start, goal = random_transition(520, density=5.0, seed=seed)
+        assert asg._candidate_graph(start, goal)[2] >= asg._COVERED
+    start = show_shape("grid", 520, spacing=1.0, center=(0.0, 0.0, 20.0))
+    goal = show_shape("ring", 520, spacing=1.0, center=(0.0, 0.0, 20.0))
+    assert asg._candidate_graph(start, goal)[2] < asg._COVERED
+
+    def no_sparse(*args):
+        raise AssertionError("the sparse matching ran")
+
+    monkeypatch.setattr(asg, "_match", no_sparse)
+    got = optimal_assignment(start, goal)
+    assert got.method == "dense" and got.gap == 0
     assert got.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)

@@ -24,9 +24,10 @@ sparse candidate graph and *proven* optimal for the dense problem, or its gap bo
 Whatever round it stops at, ``sum_i min(u_i, min_j (c_ij - v_j)) + sum_j v_j`` is a feasible dual
 of the dense problem, a lower bound on its optimum: :class:`Assignment` carries it.
 
-Clouds of different shapes (a sphere to a grid) leave most vehicles with a pair of negative
-reduced cost after the first round: the rounds would not close, and up to :data:`DENSE_FALLBACK`
-vehicles the dense problem is solved at once, its costs first reduced by *coarse potentials*
+Clouds of different shapes (a sphere to a grid) leave part of one cloud no one's near neighbour
+in the other (the candidate graph's coverage, :data:`_COVERED`), or most vehicles with a pair of
+negative reduced cost after the first round: the rounds would not close, and up to
+:data:`DENSE_FALLBACK` vehicles the dense problem is solved at once, its costs first reduced by *coarse potentials*
 (:func:`_coarse_potentials`): both clouds are cut into groups of 4 neighbours (median splits),
 the problem of their centroids is solved (the same way, down to 256), and its vehicle
 potentials give the slot potentials ``v_j = min_i |s_i - g_j|^2 - u_i`` of the whole problem.
@@ -65,6 +66,11 @@ _NEAR_DUAL = (
     0.1  # the next matching reduces the costs by the potentials when at most this share of vehicles priced below
 )
 _FAR = 0.5  # more vehicles than this share priced below after the first round: the rounds will not close
+# Candidate graphs that leave more than this share of one cloud's points no one's near neighbour in
+# the other (normalised clouds of different shapes: measured at N = 4,096, 0.08-0.67 for sphere, grid,
+# ring and logo in turn, >= 0.999 for the rho = 5 protocol) go dense at once, up to DENSE_FALLBACK:
+# their sparse rounds do not close, and on grid -> ring the first matching alone ran over 300 s.
+_COVERED = 0.9
 _GROUP = 4  # points per group of the coarse problem
 _COARSE_MIN = 256  # coarse problems up to this size are solved densely from plain costs
 
@@ -110,6 +116,11 @@ def _normalised(p: Array) -> Array:
 
 
 def _candidates(start: Array, goal: Array) -> tuple[Index, Index]:
+    return _candidate_graph(start, goal)[:2]
+
+
+def _candidate_graph(start: Array, goal: Array) -> tuple[Index, Index, float]:
+    """Candidate pairs (rows, cols) and their coverage: the least share of goals, or of starts, a point names."""
     from scipy.spatial import cKDTree
 
     n = len(start)
@@ -117,6 +128,7 @@ def _candidates(start: Array, goal: Array) -> tuple[Index, Index]:
     ns, ng = _normalised(start), _normalised(goal)
     _, near_goal = cKDTree(ng).query(ns, k=k)
     _, near_start = cKDTree(ns).query(ng, k=k)
+    cover = min(np.unique(near_goal).size, np.unique(near_start).size) / n
     rows = [np.repeat(np.arange(n), k), near_start.reshape(-1)]
     cols = [near_goal.reshape(-1), np.repeat(np.arange(n), k)]
     # the two clouds sorted along their principal axis: a perfect matching of the candidates
@@ -124,7 +136,7 @@ def _candidates(start: Array, goal: Array) -> tuple[Index, Index]:
     axis = np.linalg.svd(both - both.mean(axis=0), full_matrices=False)[2][0]
     rows.append(np.argsort(ns @ axis, kind="stable"))
     cols.append(np.argsort(ng @ axis, kind="stable"))
-    return np.concatenate(rows), np.concatenate(cols)
+    return np.concatenate(rows), np.concatenate(cols), cover
 
 
 def _unique_pairs(rows: Index, cols: Index, n: int) -> tuple[Index, Index]:
@@ -231,7 +243,10 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
     n = len(start)
     if n <= DENSE_MAX:
         return _dense(start, goal)
-    rows, cols = _unique_pairs(*_candidates(start, goal), n)
+    rows, cols, cover = _candidate_graph(start, goal)
+    if n <= DENSE_FALLBACK and cover < _COVERED:
+        return _dense(start, goal)  # shapes apart: the rounds would not close (or match slowly)
+    rows, cols = _unique_pairs(rows, cols, n)
     lower, total, perm = -np.inf, np.inf, np.arange(n)
     rounds = _ROUNDS if n > DENSE_FALLBACK else min(_ROUNDS, _ROUNDS_BEFORE_DENSE)
     v: Array | None = None
