@@ -32,8 +32,8 @@ negative reduced cost after the first round: the rounds would not close, and up 
 the problem of their centroids is solved (the same way, down to 256), and its vehicle
 potentials give the slot potentials ``v_j = min_i |s_i - g_j|^2 - u_i`` of the whole problem.
 ``c_ij - v_j - min_k (c_ik - v_k)`` has the same optimal assignments as ``c_ij`` (terms of one
-slot or one vehicle), and ``linear_sum_assignment`` starts from its zeros (sphere to grid,
-N = 4,096: 5 s instead of 29 s, the same optimum).
+slot or one vehicle), and ``linear_sum_assignment`` starts from its zeros, several times
+faster on show shapes (benchmarks/RESULTS.md), with the same optimum.
 """
 
 from __future__ import annotations
@@ -66,10 +66,10 @@ _NEAR_DUAL = (
     0.1  # the next matching reduces the costs by the potentials when at most this share of vehicles priced below
 )
 _FAR = 0.5  # more vehicles than this share priced below after the first round: the rounds will not close
-# Candidate graphs that leave more than this share of one cloud's points no one's near neighbour in
-# the other (normalised clouds of different shapes: measured at N = 4,096, 0.08-0.67 for sphere, grid,
-# ring and logo in turn, >= 0.999 for the rho = 5 protocol) go dense at once, up to DENSE_FALLBACK:
-# their sparse rounds do not close, and on grid -> ring the first matching alone ran over 300 s.
+# Candidate graphs whose coverage (the least share of one cloud's points that are some point's near
+# neighbour in the other) is below this go dense at once, up to DENSE_FALLBACK: normalised clouds of
+# different shapes (the show shapes in turn: well below it; the rho = 5 protocol: near 1), whose
+# sparse rounds do not close, or whose first sparse matching alone runs for minutes.
 _COVERED = 0.9
 _GROUP = 4  # points per group of the coarse problem
 _COARSE_MIN = 256  # coarse problems up to this size are solved densely from plain costs
@@ -113,10 +113,6 @@ def _normalised(p: Array) -> Array:
     c = p - p.mean(axis=0)
     rms = float(np.sqrt(np.mean(np.sum(c * c, axis=1))))
     return c / rms if rms > 0 else c
-
-
-def _candidates(start: Array, goal: Array) -> tuple[Index, Index]:
-    return _candidate_graph(start, goal)[:2]
 
 
 def _candidate_graph(start: Array, goal: Array) -> tuple[Index, Index, float]:

@@ -171,9 +171,8 @@ class ConsensusStep:
         """10 while the ADMM left a pair's exact-penalty slack positive; 1 (rho kept) otherwise.
 
         A shortfall the sweep's passes left is no pair's slack: raising rho then only raised the
-        sweep's prices. Measured on the swarm protocol at N = 1024 (seed 0), where the first sweeps
-        leave rows up to 0.1 m short with no pair slack: x10 per iteration took J / LB from 12 to
-        1e10 in 17 iterations; with rho kept the iteration settles (J / LB 1.84 at iteration 26).
+        sweep's prices, and on the swarm protocol at N = 1024, where the first sweeps leave rows
+        short with no pair slack, the iteration diverged (the CHANGELOG has the figures).
         """
         return 10.0 if float(np.max(self._pair_slack, initial=0.0)) > 0.0 else 1.0
 

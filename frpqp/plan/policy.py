@@ -107,7 +107,7 @@ class Plan:
 
         Its QP backend chain had moved on to that backend during the attempt that failed (a DAQP
         failure hands the QP to Clarabel): a second opinion from it repeats the verdict (the corpus's
-        ``oned-03``: 100 more QPs, as long again, the same answer).
+        ``oned-03``: as many QPs again, the same answer).
 
         Parameters
         ----------

@@ -220,9 +220,9 @@ class _Loop:
             # that it stops near the smallest one that holds; the start's nearest pairs get rows.
             # A symmetric swap in a tilted plane turns about that plane's normal first: about z, its
             # bends bunch where the plane is steep, and the first QP from them brought pairs without
-            # rows together (tilted 24-30 vehicle swaps at K 10-12: no answer in 10 s). Where that
+            # rows together (tilted K 10-12 swaps of 24-30 vehicles did not settle). Where that
             # roundabout clears no amplitude, the one about z is tried as before (a random formation
-            # turned 180 degrees: the normal's widest bend left 7 pairs with rows, 65 QPs).
+            # turned 180 degrees: the normal's widest bend left few pairs with rows, and many QPs).
             chord = self.problem.final.p - self.problem.initial.p
             normal = plane_normal(chord) if symmetric and self.problem.dim == 3 else None
             best: tuple[float, Array, Array, Screen] | None = None
