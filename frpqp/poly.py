@@ -218,7 +218,8 @@ def horner(c: Array, x: ArrayLike) -> Array:
         Where to evaluate.
     """
     xs = np.asarray(x)
-    out = np.broadcast_to(c[..., -1], np.broadcast_shapes(c.shape[:-1], xs.shape)).copy()
+    out = np.empty(np.broadcast(c[..., -1], xs).shape, dtype=c.dtype)
+    out[...] = c[..., -1]
     for k in range(c.shape[-1] - 2, -1, -1):
         out *= xs
         out += c[..., k]
@@ -425,6 +426,14 @@ def sign_changes(g: Array) -> tuple[Array, Array]:
     return out, unsettled
 
 
+@lru_cache(maxsize=64)
+def _shift_matrix(n: int) -> Array:
+    """(n, n): ones just below the diagonal, the fixed part of every companion matrix of degree n."""
+    out = np.eye(n, k=-1)
+    out.setflags(write=False)
+    return out
+
+
 def eigen_roots(g: Array) -> Array:
     """Real roots in [-1, 1] of polynomials g (B, m), ascending; NaN-padded (B, m-1): companion eigenvalues.
 
@@ -444,13 +453,15 @@ def eigen_roots(g: Array) -> Array:
     mag = np.abs(g)
     top = mag.max(axis=1, keepdims=True)
     significant = mag > 1e-13 * top
-    deg = np.where(significant.any(axis=1), m - 1 - np.argmax(significant[:, ::-1], axis=1), 0)
-    idx = np.arange(m) - (m - 1 - deg)[:, None]
-    shifted = np.where(idx >= 0, g[np.arange(b)[:, None], np.maximum(idx, 0)], 0.0)
+    deg = np.where(significant.any(axis=1), m - 1 - significant[:, ::-1].argmax(axis=1), 0)
+    if (deg == m - 1).all():
+        shifted = g
+    else:
+        idx = np.arange(m) - (m - 1 - deg)[:, None]
+        shifted = np.where(idx >= 0, g[np.arange(b)[:, None], np.maximum(idx, 0)], 0.0)
     lead = shifted[:, -1:]
     n = m - 1
-    comp = np.zeros((b, n, n))
-    comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+    comp = _shift_matrix(n)[None].repeat(b, axis=0)  # ones below the diagonal; the last column follows
     with np.errstate(over="ignore", invalid="ignore"):
         ratio = -np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
     comp[:, :, -1] = np.where(np.isfinite(ratio), ratio, 0.0)
@@ -505,8 +516,8 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False, isolate: bool | N
     cand[:, : filled.shape[1]], cand[:, filled.shape[1] :] = filled, fixed
     root_vals = horner(f[:, None, :], filled)
     vals = np.concatenate([root_vals, f @ vander], axis=1)
-    imin = np.argmin(vals, axis=1)
-    imax = np.argmax(vals, axis=1)
+    imin = vals.argmin(axis=1)
+    imax = vals.argmax(axis=1)
     rows = np.arange(b)
     out = (vals[rows, imin], cand[rows, imin], vals[rows, imax], cand[rows, imax])
     return out + (roots, root_vals) if keep_roots else out

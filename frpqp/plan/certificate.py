@@ -28,6 +28,7 @@ Longer than 500 lines: one exact certificate (pairs, limits, regions, obstacles)
 
 from __future__ import annotations
 
+import math
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -91,6 +92,17 @@ def _gamma(n: int) -> float:
     """
     g = 4.0 * n * UNIT_ROUNDOFF
     return g / (1.0 - g)
+
+
+_NO_ROOTS = np.empty((0, 1))  # no stationary points kept (an exhaustive check's n_local = 0)
+_NO_ROOTS.setflags(write=False)
+
+
+def _filled(shape: int | tuple[int, ...], value: float) -> Array:
+    """A new array of ``shape`` filled with ``value`` (``np.full`` without its Python-level layer)."""
+    out = np.empty(shape)
+    out.fill(value)
+    return out
 
 
 def _norm_bound(magnitude: Array, value: Array) -> Array:
@@ -362,7 +374,7 @@ def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> flo
     """Largest relative mismatch of p, v, a at t = 0 and T with the problem's."""
     c = _constants(problem)
     got = np.concatenate(series, axis=-1) @ c.ends  # (N, D, 6)
-    return float(np.max(np.abs(got - c.target) / c.scale))
+    return float((np.abs(got - c.target) / c.scale).max())
 
 
 def _pair_array(pairs: Array | None, n: int) -> Array:
@@ -432,7 +444,7 @@ def _keep(problem: Problem, rows: _Rows) -> Array:
     obs = rows.obstacle
     if obs.stop > obs.start:  # a clearance bound above a clearance that another obstacle pair attains
         radius = np.tile(geometry(problem).radius, problem.n_vehicles)
-        attained = np.min(np.sqrt(np.maximum(end_min[obs], 0.0)) - radius)
+        attained = (np.sqrt(np.maximum(end_min[obs], 0.0)) - radius).min()
         keep[obs] = np.sqrt(np.maximum(lower[obs], 0.0)) - radius <= attained
     if rows.pairs is not None:
         pr = rows.pairs
@@ -449,7 +461,7 @@ def _distinct_extrema(f: Array, keep_roots: bool) -> tuple[Array, ...]:
     """
     b = len(f)
     order = np.argsort(f @ np.cos(np.arange(f.shape[1])), kind="stable")  # equal rows: equal keys, side by side
-    same = np.all(f[order[1:]] == f[order[:-1]], axis=1)
+    same = (f[order[1:]] == f[order[:-1]]).all(axis=1)
     if same.sum() < (1.0 - _DISTINCT) * b:  # few repeats: not worth the bookkeeping
         return extrema(f, keep_roots=keep_roots, isolate=False)
     group = np.empty(b, dtype=np.int64)
@@ -494,9 +506,11 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     keep = _keep(problem, rows) if prune else np.ones(len(f), dtype=bool)
     kept = np.flatnonzero(keep)
     # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
-    fmin, xmin, fmax, xmax = np.full(len(f), np.inf), np.zeros(len(f)), np.full(len(f), -np.inf), np.zeros(len(f))
-    roots = np.full((len(f) if n_local else 0, max(f.shape[1] - 2, 1)), np.nan)
-    rvals = np.zeros_like(roots)
+    fmin, xmin, fmax, xmax = _filled(len(f), np.inf), np.zeros(len(f)), _filled(len(f), -np.inf), np.zeros(len(f))
+    roots = rvals = _NO_ROOTS
+    if n_local:
+        roots = _filled((len(f), max(f.shape[1] - 2, 1)), np.nan)
+        rvals = np.zeros_like(roots)
     if kept.size:
         # The companion eigenvalues, whatever the batch: a pruned check and the exhaustive one of the
         # same trajectory then name the same pair and time where minima tie (crossings in D = 1).
@@ -508,7 +522,7 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     vehicles = np.arange(n)
 
     def norm_max(part: slice, k: int) -> Extrema:
-        value = np.full(n, -np.inf)
+        value = _filled(n, -np.inf)
         ok = keep[part]
         value[ok] = _distance_at(mono[k][ok], xmax[part][ok])
         bound = np.zeros(n)
@@ -522,7 +536,7 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
         pr = rows.pairs
         ok = keep[pr]
         xs = xmin[pr]
-        dist = np.full(len(pairs), np.inf)
+        dist = _filled(len(pairs), np.inf)
         dist[ok] = _distance_at(mono_s[pairs[ok, 0]] - mono_s[pairs[ok, 1]], xs[ok])
         local = _lowest(roots[pr], rvals[pr], xs, n_local) if n_local else np.empty((len(pairs), 0))
     else:
@@ -575,7 +589,7 @@ def _region(
     below, above = c.region_lower - fmin[part], fmax[part] - c.region_upper
     exc = np.maximum(below, above).reshape(-1, d)
     xs = np.where(below >= above, xmin[part], xmax[part]).reshape(-1, d)
-    k = np.argmax(exc, axis=1)
+    k = exc.argmax(axis=1)
     r = np.arange(exc.shape[0])
     value = exc[r, k]
     n = pos.shape[-1]
@@ -606,7 +620,7 @@ def _obstacle(
     ok = keep[part]
     xo = xmin[part]
     odiff = obstacle_differences(problem, mono_p)
-    clear = np.full(n * m, np.inf)
+    clear = _filled(n * m, np.inf)
     dist = _distance_at(odiff[ok], xo[ok])
     clear[ok] = dist - radius[ok]
     # mask |A_i| with |c_k| added to the constant coefficient (P_0 = 1): the operands' magnitudes
@@ -622,23 +636,23 @@ def _worst(e: Extrema, lowest: bool, none: Extremum) -> Extremum:
     """The row of ``e`` that attains the quantity's extremum; its bound makes ``value -+ bound`` the guaranteed one."""
     if not e.value.size:
         return none
-    k = int(np.argmin(e.value)) if lowest else int(np.argmax(e.value))
+    k = int(e.value.argmin()) if lowest else int(e.value.argmax())
     value = float(e.value[k])
-    if np.isfinite(value):
+    if math.isfinite(value):
         # No NaN (it would be the arg-extremum) and no row beyond the value: the rows pruned to
         # +-inf (bound 0) cannot give the guaranteed extremum, so no mask is needed.
         if lowest:
-            bound = value - float(np.min(e.value - e.bound))
+            bound = value - float((e.value - e.bound).min())
         else:
-            bound = float(np.max(e.value + e.bound)) - value
+            bound = float((e.value + e.bound).max()) - value
     else:
         ok = np.isfinite(e.value)
         if not ok.any():
             return Extremum(float(e.value[0]), none.index, 0.0)
         if lowest:
-            bound = value - float(np.min(e.value[ok] - e.bound[ok]))
+            bound = value - float((e.value[ok] - e.bound[ok]).min())
         else:
-            bound = float(np.max(e.value[ok] + e.bound[ok])) - value
+            bound = float((e.value[ok] + e.bound[ok]).max()) - value
     idx = e.index[k]
     index = (int(idx[0]), int(idx[1])) if np.ndim(idx) else int(idx)
     return Extremum(value, index, float(e.time[k]), max(bound, float(e.bound[k])))

@@ -143,7 +143,7 @@ class Grid:
             p = pos[self.region_vehicle]  # (R, D, G)
             excess = np.maximum(self._lower_t - p, p - self._upper_t).max(axis=1)  # (R, G)
             if excess.max() > 0:
-                worst = np.argmax(excess, axis=1)
+                worst = excess.argmax(axis=1)
                 bad = np.flatnonzero(excess[np.arange(len(worst)), worst] > 0)
                 over.append(("reg", bad, self.s[worst[bad]]))
         for limit, psi_t, base in self.limits:
@@ -151,7 +151,7 @@ class Grid:
             norm = np.sqrt(np.einsum("ndg,ndg->ng", y, y))  # (N, G)
             bad = np.flatnonzero(norm.max(axis=1) > limit)
             if bad.size:
-                over.append(("lim", bad, self.s[np.argmax(norm[bad], axis=1)]))
+                over.append(("lim", bad, self.s[norm[bad].argmax(axis=1)]))
         extra = self._obstacles(pos, n_dips, over) if self.n_obstacles else {}
         feasible = min_dist >= pr.eps and not over
         return Screen(
@@ -193,7 +193,7 @@ class Grid:
         clear = near - self._oradius
         bad = np.flatnonzero(clear < 0)
         if bad.size:
-            over.append(("obs", bad, self.s[np.argmin(dist[bad], axis=1)]))
+            over.append(("obs", bad, self.s[dist[bad].argmin(axis=1)]))
         tie = near < _OBSTACLE_TIE * self._oradius
         bend = None
         if tie.any():
@@ -216,11 +216,11 @@ class Grid:
         if n_pairs == 0:
             return np.empty((0, n_dips))
         mid = padded[:, 1:-1]
-        r, c = np.nonzero((mid <= padded[:, :-2]) & (mid <= padded[:, 2:]))
+        r, c = ((mid <= padded[:, :-2]) & (mid <= padded[:, 2:])).nonzero()
         order = np.lexsort((mid[r, c], r))
         r, c = r[order], c[order]
         rows = np.arange(n_pairs)
-        first, last = np.searchsorted(r, rows), np.searchsorted(r, rows, side="right") - 1
+        first, last = r.searchsorted(rows), r.searchsorted(rows, side="right") - 1
         k = first[:, None] + np.arange(n_dips)
         g = c[np.where(k <= last[:, None], k, first[:, None])]  # fewer dips: repeat the lowest
         # Parabola through the dip and its neighbours: d0 <= dl, dr, so |dl - dr| <= curv and the
