@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
+from frpqp.plan import consensus
 from frpqp.plan.central import CentralStep
 from frpqp.plan.consensus import ConsensusStep, slack_prox
 from frpqp.plan.rows import DIPS, MARGIN, Rows
@@ -78,13 +79,26 @@ def test_unconverged_admm_still_keeps_every_row():
     step = ConsensusStep(var, max_iter=3, tol=1e-12, margin=MARGIN)
     z, slack = step.solve(rows, z_lin, moving, rho)
     assert step.iterations == [3]
-    # The ADMM point breaks rows (the test could fail) ...
-    assert _row_short(rows, step.admm_point, moving, z_lin).max() > 1e-3 * problem.eps
+    # The ADMM point breaks rows (the test could fail), within the reach of the sweep ...
+    short = _row_short(rows, step.admm_point, moving, z_lin).max()
+    assert 1e-3 * problem.eps < short <= consensus._SWEEP_FROM * problem.eps
     # ... the sweep restores every one of them.
     assert slack == 0.0
     assert _row_short(rows, z, moving, z_lin).max() <= 0.5 * MARGIN * problem.eps
     z_c, _ = CentralStep(var, "daqp").solve(rows, z_lin, moving, rho)
     assert var.cost(z) >= var.cost(z_c) * (1.0 - 1e-9)  # feasible for the central QP: not below its optimum
+
+
+def test_an_admm_point_far_from_its_rows_is_the_iterate(monkeypatch):
+    """Beyond the sweep's reach the ADMM point itself is returned, its shortfall the slack."""
+    monkeypatch.setattr(consensus, "_SWEEP_FROM", 1e-4)
+    problem, var, rows, z_lin, moving, rho = _first_qp()
+    step = ConsensusStep(var, max_iter=3, tol=1e-12, margin=MARGIN)
+    z, slack = step.solve(rows, z_lin, moving, rho)
+    short = _row_short(rows, step.admm_point, moving, z_lin).max()
+    assert short > 1e-3 * problem.eps  # farther than the (patched) reach
+    assert np.array_equal(z, step.admm_point)
+    assert slack == pytest.approx(short - 0.5 * MARGIN * problem.eps, rel=1e-9)
 
 
 def test_duals_carry_over_by_row_identity():

@@ -24,7 +24,9 @@ and it goes on; at a fixed point that keeps every row left out, those rows' mult
 and z is still the central optimum. Duals carry over between SCP iterations keyed by row identity (static row index, or
 constrained pair and moving slot), and beta by residual balancing.
 
-Then one sweep of per-vehicle QPs restores every row whatever the ADMM residual: each row is
+Then, from an ADMM point within :data:`_SWEEP_FROM` eps of every row, one sweep of per-vehicle QPs
+restores every row whatever the ADMM residual (a farther point is the iterate itself, rows short,
+to be linearised at again): each row is
 split between its two vehicles at the ADMM point, ``+-g_r^T z_i >= a_r^i + theta_r / 2`` with a
 the ADMM point's values and theta the row's residual there, so the two halves sum to the row. A
 converged ADMM point satisfies its halves with the central multipliers and is the sweep's own
@@ -64,6 +66,10 @@ _CHECK = 10  # ADMM iterations between residual checks
 _NEAR = 0.25  # the ADMM's rows: within this many eps of their bound at z_lin, or with a multiplier (measured on
 # the swarm protocol once iterates settle: 99 % of the binding rows lie within 0.1 eps there, half of all rows)
 _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
+_SWEEP_FROM = 0.1  # the sweep runs from ADMM points within this many eps of every row; a farther one is the iterate
+# itself (measured at N = 1024 on the swarm protocol: sweeps from points 0.4 to 1.5 m short took J from 116 to 324
+# at the first QP and from 82 to 998 at the second, and the swept iterates needed 100 QPs to come where the ADMM
+# points came in 20; at N <= 256 every ADMM point was within it, so nothing changed there)
 
 
 def _norm(x: Array) -> float:
@@ -285,9 +291,14 @@ class ConsensusStep:
         z = z.reshape(z_lin.shape)
         self.admm_point = z
         # The sweep keeps the rows less the pairs' slacks the ADMM settled on: where the linearisation is
-        # inconsistent (the first one of a dense swarm), the penalty, not the sweep, decides what gives.
-        z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)
+        # inconsistent (the first one of a dense swarm), the penalty, not the sweep, decides what gives. An ADMM
+        # point farther than _SWEEP_FROM from its rows is returned as it is: the sweep would move its vehicles
+        # far (each against its partners' old values), and the loop linearises again at a point nearer the
+        # central QP's optimum. Its shortfall is the slack.
         a = Bt @ z.ravel()
+        if float(np.max(b - self._pair_slack[owner] - a[:R] - a[R:], initial=0.0)) <= _SWEEP_FROM * pr.eps:
+            z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)
+            a = Bt @ z.ravel()
         short = b - a[:R] - a[R:]
         slack = float(np.max(short, initial=0.0))
         if own is not None and own[4].size:
