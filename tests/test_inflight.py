@@ -146,8 +146,8 @@ def test_no_time_to_replan_brakes_and_holds_short_of_the_zone(plan, zone):
 
 
 def test_a_held_group_replans_to_its_goal(plan, zone):
-    # the zone's replan finds no time (deadline 0 while flying the plan); once braking, a replan
-    # gets ten periods of a generous deadline and the group goes on to its goal
+    # an event's replan while braking gets ten periods; held at rest, one period each, a longer solve
+    # going on over the next replans
     from frpqp.hybrid import inflight
 
     flight = inflight._Flight([plan], (), True, 0.0, 0.0, None, ["leg 0"], {}, "measured")
@@ -155,10 +155,45 @@ def test_a_held_group_replans_to_its_goal(plan, zone):
     assert flight._deadline() == 0.0
     flight.deadline = 0.1
     assert flight._deadline() == pytest.approx(1.0)
-    flight.held_tries = 2  # two held replans in a row found no plan: the next gets four times as long
-    assert flight._deadline() == pytest.approx(4.0)
-    flight.held_tries = 60
-    assert flight._deadline() == pytest.approx(64.0)
-    flight.held_tries = 0
+    assert flight._deadline(held=True) == pytest.approx(0.1)
     flight.braking = False
     assert flight._deadline() == pytest.approx(0.1)
+
+
+def test_a_held_group_s_solve_goes_on_over_its_replans(plan, zone, monkeypatch):
+    # held at rest after a brake, with a zone on the way to the goal: the solve, paused after every QP,
+    # goes on one QP per rate replan (each "kept": the brake holds) until its plan is flown
+    import math
+    from dataclasses import replace
+
+    from frpqp.hybrid import inflight
+    from frpqp.hybrid import replan as replan_module
+    from frpqp.hybrid.brake import brake
+    from frpqp.hybrid.sliced import Sliced
+
+    monkeypatch.setattr(
+        replan_module, "Sliced", lambda solve: Sliced(lambda pause: solve(lambda step: pause(math.inf)))
+    )
+    t_brake = 10.0
+    stop = brake(replace(plan.tail(t_brake).problem, obstacles=(zone,)), a_ref=0.5)
+    assert stop is not None
+    flight = inflight._Flight([plan], (), True, 60.0, 2.0, None, ["leg 0"], {}, "measured")
+    flight.ref, flight.t0, flight.braking, flight.on_mission = stop, 0.0, True, False
+    flight.resume = (plan, t_brake, flight.rows)
+    flight.zones = [(0.0, zone)]
+    t = stop.T + 0.1
+    for k in range(40):
+        p, v, a = flight.reference(t, 4, plan.position(0.0))
+        flight.step(k, t, p, v, True)
+        if not flight.braking:
+            break
+        t += 0.2
+    statuses = [r.status for r in flight.replans]
+    assert statuses[-1] == "replanned" and set(statuses[:-1]) == {"kept"} and len(statuses) > 2
+    assert all(r.reason.startswith("braking already") for r in flight.replans[:-1])
+    assert flight.pending is None
+    sol = flight.ref
+    assert sol.certificate.holds and sol.certificate.obstacle_clearance >= 0
+    assert (
+        np.abs(sol.position(0.0) - p).max() < 1e-9 and np.abs(sol.position(sol.T) - plan.problem.final.p).max() < 1e-9
+    )

@@ -183,3 +183,39 @@ def test_the_margin_s_certificate_is_that_of_the_problem_itself(plan):
     assert sol.certificate.min_separation == pytest.approx(own.min_separation, rel=1e-9)
     assert sol.certificate.obstacle_clearance == pytest.approx(own.obstacle_clearance, rel=1e-9, abs=1e-9)
     assert own.min_separation >= problem.eps + room * (1 - 1e-6)
+
+
+def test_a_resumable_solve_goes_on_over_slices_to_the_same_answer(plan, monkeypatch):
+    # a zone on vehicle 1's path: the solve, paused after every QP (each said to need forever), goes on
+    # one QP per resume and ends with the answer the replan without a deadline gives, bit for bit
+    import math
+
+    from frpqp.hybrid import replan as replan_module
+    from frpqp.hybrid.sliced import Sliced
+
+    zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
+    whole = frpqp.replan(plan, 8.0, obstacles=[zone])
+    assert whole.status == "replanned" and whole.solution.iterations > 2
+    slices = []
+    monkeypatch.setattr(
+        replan_module, "Sliced", lambda solve: Sliced(lambda pause: solve(lambda step: pause(math.inf)))
+    )
+    r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=60.0, resumable=True)
+    assert r.status == "fallback" and r.pending is not None and not r.pending.done
+    assert r.solution.certificate.holds  # the brake flown meanwhile
+    while (done := r.pending.resume(60.0)) is None:
+        slices.append(1)
+    assert r.pending.done and done.status == "replanned" and done.t == 8.0
+    assert len(slices) == whole.solution.iterations  # one QP per slice (the first one's with the setup)
+    np.testing.assert_array_equal(done.solution.coef, whole.solution.coef)
+    _check_certified(
+        done.solution,
+        frpqp.Configuration(plan.position(8.0), plan.velocity(8.0), plan.acceleration(8.0)),
+        plan.problem.final,
+    )
+
+
+def test_a_resumable_replan_without_time_starts_no_solve(plan):
+    zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
+    r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=0.0, resumable=True)
+    assert r.status == "fallback" and r.pending is None

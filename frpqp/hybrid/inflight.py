@@ -34,6 +34,7 @@ from ..solution import Solution
 from ..trajectory import Trajectory
 from .events import FlightEvent, FormationCommanded, OffPlan, VehicleLeaves, ZoneAppears, check_events
 from .flightlog import InflightRun, ReplanRecord
+from .replan import Pending, Replan
 from .replan import replan as _replan
 from .simulator import Event
 from .tracking import Tracker, Wind, WindField, flown_separation, per_vehicle, sensor_noise
@@ -82,8 +83,10 @@ def simulate_inflight(
         keep out of the zones grown by the tolerance.
     deadline : float, optional
         Seconds per replan (default: one period, ``1 / replan_hz``; ``inf``: none); ten times as
-        much while the group flies a fallback (certified at rest for good, so nothing is urgent),
-        and twice that after each such replan that found no plan (up to 64 times).
+        much for an event while the group brakes. Once a fallback has brought the group to rest
+        (certified at rest for good), a solve that needs more than one deadline goes on over the
+        next replans, one deadline each (``resumable`` of :func:`frpqp.replan`), until it finds a
+        plan or ends without one, or an event or a deviation calls for a new replan.
     dt : float
         Simulation step (s).
     hold : float
@@ -138,15 +141,18 @@ def simulate_inflight(
     p = legs[0].position(0.0)[None].copy()
     v = legs[0].velocity(0.0)[None].copy()
     rec_t, rec_des, rec_act = [], [], []
-    for k in range(steps + 1):
-        t = k * dt
-        rp, rv, ra = flight.step(k, t, p[0], v[0], k % every == 0)
-        rec_t.append(t)
-        rec_des.append(np.where(flight.alive[:, None], rp, np.nan))
-        rec_act.append(np.where(flight.alive[:, None], p[0], np.nan))
-        if flight.done:
-            break
-        p, v = tracker.step(p, v, (rp[None], rv[None], ra[None]), winds(t), sensor_noise(std, p.shape, rng))
+    try:
+        for k in range(steps + 1):
+            t = k * dt
+            rp, rv, ra = flight.step(k, t, p[0], v[0], k % every == 0)
+            rec_t.append(t)
+            rec_des.append(np.where(flight.alive[:, None], rp, np.nan))
+            rec_act.append(np.where(flight.alive[:, None], p[0], np.nan))
+            if flight.done:
+                break
+            p, v = tracker.step(p, v, (rp[None], rv[None], ra[None]), winds(t), sensor_noise(std, p.shape, rng))
+    finally:
+        flight.close()
     actual = np.array(rec_act)
     desired = np.array(rec_des)
     sep, clear, inc = flown_separation(actual, flight.zones, rec_t, flight.ellipsoid)
@@ -206,7 +212,8 @@ class _Flight:
         self.flying = True  # in a leg (else holding a formation between legs)
         self.braking = False  # the reference is a fallback's brake and hold
         self.resume: tuple[Trajectory, float, Array] | None = None  # the plan a brake interrupted, its time, rows
-        self.held_tries = 0  # replans in a row that found no plan while held (each doubles the next deadline)
+        self.pending: Pending | None = None  # a held group's solve that goes on over its replans
+        self.pending_zones = 0  # the zones known when it started
         self.next_leg_at = np.inf
         self.done = False
         self.log.append(Event(0.0, 0, "switch", f"-> {modes[0]}", to_mode=modes[0]))
@@ -293,15 +300,37 @@ class _Flight:
             self.padded[k] = replace(zone, radius=zone.radius + pad)
         return self.padded[k]
 
-    def _deadline(self) -> float | None:
-        """A group in a certified brake and hold is safe for good: its replans get ten periods.
+    def _deadline(self, held: bool = False) -> float | None:
+        """A group braking (certified at rest for good, so nothing is urgent): ten periods for an event's replan.
 
-        Twice as long after each of them that found no plan (up to 64 times), so that a group whose
-        replan to its goal needs longer than that gets there rather than holding for good.
+        Held at rest, one period: a longer solve goes on over the next replans (:meth:`_go_on`).
         """
-        if self.deadline is None or not self.braking:
+        if self.deadline is None or not self.braking or held:
             return self.deadline
-        return 10.0 * self.deadline * 2.0 ** min(self.held_tries, 6)
+        return 10.0 * self.deadline
+
+    def close(self) -> None:
+        """Give up a solve still going on (the flight has ended)."""
+        if self.pending is not None:
+            self.pending.cancel()
+            self.pending = None
+
+    def _go_on(self, t: float, trigger: str, held: bool, keep: Array) -> Replan | None | bool:
+        """The held group's solve that goes on, for one more period: its outcome, None while it goes on.
+
+        False when there is none, or when it no longer applies (an event, a deviation, a vehicle
+        gone, a new zone: it is given up and a new replan is made).
+        """
+        if self.pending is None:
+            return False
+        if not (held and trigger == "rate" and keep.size == self.rows.size and len(self.zones) == self.pending_zones):
+            self.close()
+            return False
+        assert self.deadline is not None
+        r = self.pending.resume(self.deadline)
+        if r is not None:
+            self.pending = None
+        return r
 
     def _min_time(self) -> float:
         return self.min_time if self.min_time is not None else 0.5 * self.legs[self.leg].T
@@ -322,12 +351,58 @@ class _Flight:
         self.log.append(Event(t, 0, "switch", f"-> {self.modes[self.leg]}", to_mode=self.modes[self.leg]))
 
     # ---- replans -----------------------------------------------------------------------------
+    def _record_held(self, t: float, latency: float, trigger: str, reason: str) -> None:
+        """A held group's replan that keeps its brake and hold (certified for good)."""
+        held = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)
+        self.replans.append(
+            ReplanRecord(
+                t,
+                latency,
+                "kept",
+                trigger,
+                held.min_separation,
+                held.obstacle_clearance,
+                float(self.ref.cost),
+                "braking already: " + reason,
+            )
+        )
+
     def _replan(self, t: float, flown: tuple[Array, Array], ref: tuple[Array, Array], a: Array, trigger: str) -> None:
+        t_call = time.perf_counter()
         keep = np.flatnonzero(self.alive[self.rows])
-        ids = self.rows[keep]
         tau = min(t - self.t0, self.ref.T)
+        held = self.braking and tau >= self.ref.T * (1.0 - 1e-9)
+        went_on = self._go_on(t, trigger, held, keep)
+        if went_on is None:
+            self._record_held(t, time.perf_counter() - t_call, trigger, "the held group's solve goes on")
+            return
+        if isinstance(went_on, Replan):  # (it started with every zone known to the brake)
+            self._take(t, went_on, False, True, keep, trigger, tau)
+            return
+        got = self._attempt(t, flown, ref, a, trigger, keep, held, tau, t_call)
+        if got is not None:
+            r, on_reference, known = got
+            self._take(t, r, on_reference, known, keep, trigger, tau)
+
+    def _attempt(
+        self,
+        t: float,
+        flown: tuple[Array, Array],
+        ref: tuple[Array, Array],
+        a: Array,
+        trigger: str,
+        keep: Array,
+        held: bool,
+        tau: float,
+        t_call: float,
+    ) -> tuple[Replan, bool, bool] | None:
+        """A replan from the flown state, else the reference's, or None when both failed (logged).
+
+        Returned with whether it started from the reference, and whether the plan flown now knows every zone.
+        """
+        ids = self.rows[keep]
         base, at = self.ref, tau
-        if self.braking and self.resume is not None and tau >= self.ref.T * (1.0 - 1e-9):
+        if held and self.resume is not None:
             # Held after a brake: the plan the brake interrupted, from where it was, is the warm start
             # (its topology), not the brake's end (a rest that knows nothing of who passes whom).
             plan, tau_r, rows_r = self.resume
@@ -337,14 +412,12 @@ class _Flight:
         new = [z for z in zones if not any(z == o for o in base.problem.obstacles)]
         # Unknown to the plan flown now (a brake knows the zone that made it; the plan it
         # interrupted, the warm start above, does not).
-        unknown = [z for z in zones if not any(z == o for o in self.ref.problem.obstacles)]
+        known = all(any(z == o for o in self.ref.problem.obstacles) for z in zones)
         extra: dict[str, Any] = {}
         if not self.on_mission:
             extra = {"final": Configuration(*(np.asarray(x)[ids] for x in (self.goal.p, self.goal.v, self.goal.a)))}
             extra["T"] = max(self.end - t, self._min_time())
-        r = None
         why = ""
-        t_try = time.perf_counter()
         # From the flown state; should that admit no plan (vehicles a hair closer than eps, inside a
         # zone), from the reference's, which the tracking loops are bringing the vehicles back to.
         for p, v in (flown, ref) if flown[0] is not ref[0] else (ref,):
@@ -355,42 +428,38 @@ class _Flight:
                     at,
                     state,
                     obstacles=new,
-                    deadline=self._deadline(),
+                    deadline=self._deadline(held),
                     vehicles=keep,
+                    resumable=held and self.deadline is not None,
                     **extra,
                     **self.keywords,
                 )
-                break
             except FrpqpError as exc:
                 why += ("; from the reference: " if why else "") + str(exc)
-        if r is None:
-            failed = time.perf_counter() - t_try
-            self.replans.append(ReplanRecord(t, failed, "failed", trigger, np.nan, np.nan, np.nan, why))
-            self.log.append(Event(t, 0, "replan", f"replan failed ({trigger}): {why}"))
-            return
-        if why:  # the latency counts the attempt from the flown state too
-            r = replace(
-                r,
-                reason=f"{r.reason} (from the reference; the flown state: {why})",
-                solve_time=time.perf_counter() - t_try,
-            )
-        if r.status == "fallback" and self.braking and not unknown and keep.size == self.rows.size:
+                continue
+            if why:  # the latency counts the attempt from the flown state too
+                reason = f"{r.reason} (from the reference; the flown state: {why})"
+                r = replace(r, reason=reason, solve_time=time.perf_counter() - t_call)
+            return r, p is ref[0], known
+        failed = time.perf_counter() - t_call
+        self.replans.append(ReplanRecord(t, failed, "failed", trigger, np.nan, np.nan, np.nan, why))
+        self.log.append(Event(t, 0, "replan", f"replan failed ({trigger}): {why}"))
+        return None
+
+    def _take(
+        self, t: float, r: Replan, on_reference: bool, known: bool, keep: Array, trigger: str, tau: float
+    ) -> None:
+        """Log a replan and fly its solution from t (or keep the reference, when nothing changes)."""
+        ids = self.rows[keep]
+        if r.status == "fallback" and self.braking and known and keep.size == self.rows.size:
             # Already braking, certified for good with every zone known: a new brake would only move the stop.
-            self.held_tries += 1
-            held = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)
-            self.replans.append(
-                ReplanRecord(
-                    t,
-                    r.solve_time,
-                    "kept",
-                    trigger,
-                    held.min_separation,
-                    held.obstacle_clearance,
-                    float(self.ref.cost),
-                    "braking already: " + r.reason,
-                )
-            )
+            # A solve that goes on (held at rest) does so over the next replans.
+            if r.pending is not None:
+                self.pending, self.pending_zones = r.pending, len(self.zones)
+            self._record_held(t, r.solve_time, trigger, r.reason)
             return
+        if r.pending is not None:
+            r.pending.cancel()
         cert = r.solution.certificate
         rec = ReplanRecord(
             t, r.solve_time, r.status, trigger, cert.min_separation, cert.obstacle_clearance, r.cost, r.reason
@@ -398,12 +467,12 @@ class _Flight:
         self.replans.append(rec)
         if r.status != "kept" or trigger != "rate":
             self.log.append(Event(t, 0, "replan", f"{r.status} ({trigger}, {1e3 * r.solve_time:.1f} ms): {r.reason}"))
-        if r.status == "kept" and p is ref[0] and keep.size == self.rows.size:
+        if r.status == "kept" and on_reference and keep.size == self.rows.size:
             return  # the rest of the plan from its own state: the plan itself flies on (no shifts pile up)
         if r.status == "fallback" and not self.braking:
             self.resume = (self.ref, tau, self.rows)
         elif r.status != "fallback":
-            self.resume, self.held_tries = None, 0
+            self.resume = None
         self.ref, self.rows, self.t0 = r.solution, ids, t
         self.braking = r.status == "fallback"
         if r.status == "fallback":

@@ -4,7 +4,7 @@
 are measured in, and returns a certified :class:`~frpqp.solution.Solution` that starts at that
 state, with its time 0 at t:
 
-1. **kept**: the rest of the plan (its polynomials shifted exactly in time,
+1. **kept**: the rest of the plan (its polynomials shifted exactly in time, :mod:`~frpqp.hybrid.rest`;
    :meth:`~frpqp.trajectory.Trajectory.tail`), corrected to the measured state by the
    minimum-energy correction, still certifies with the obstacles known now;
 2. **replanned**: otherwise a new solve, warm-started from that corrected rest of the plan
@@ -19,6 +19,11 @@ state, with its time 0 at t:
 When even the brake cannot be certified (vehicles too close to stop apart, or heading into a
 zone too fast to stop outside it), :func:`replan` raises :class:`~frpqp.errors.InfeasibleError`
 (kind ``"fallback"``): it never returns an uncertified plan.
+
+With ``resumable``, a solve that the deadline stops is not given up: it pauses between two QPs
+(:class:`~frpqp.hybrid.sliced.Sliced`) and the fallback carries it as :attr:`Replan.pending`;
+:meth:`Pending.resume` goes on with it for another deadline (a group held at rest, whose state does
+not change, spreads a long solve over several periods instead of paying it in one replan).
 """
 
 from __future__ import annotations
@@ -33,25 +38,26 @@ from numpy.typing import ArrayLike
 
 from ..api import solve_problem
 from ..arrays import Array
-from ..basis import basis
 from ..errors import InfeasibleError, InputError, SolverError
-from ..obstacles import coerce_obstacles
 from ..plan.certificate import certify
-from ..poly import legendre_affine
-from ..problem import Configuration, Problem, Region, _number
-from ..solution import Certificate, Solution
+from ..problem import Configuration, Problem, _number
+from ..solution import Solution
 from ..trajectory import Trajectory
 from .brake import brake, certify_time, timed_certify
 from .margin import loosened, tightened
+from .rest import inherited, rest_problem, vehicle_rows
 from .sampled import sampled_breach as _sampled_breach
+from .sliced import Sliced
 
-__all__ = ["Replan", "replan"]
+__all__ = ["Replan", "Pending", "replan"]
 
 
 _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
 
 
 _STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is stuck (see _solve)
+
+_FIRST_QP: dict[tuple[int, int, int, bool], float] = {}  # the last solve's setup and first QP (s), by problem size
 
 
 class _OutOfTime(Exception):
@@ -90,6 +96,8 @@ class Replan:
         For people: why this status.
     vehicles : ndarray of int
         The plan's vehicles the solution flies (all, unless some left).
+    pending : Pending or None
+        A fallback's solve that goes on (``resumable``): :meth:`Pending.resume` continues it.
     """
 
     status: str
@@ -98,6 +106,7 @@ class Replan:
     t: float
     reason: str
     vehicles: Array
+    pending: Pending | None = None
 
     @property
     def min_separation(self) -> float:
@@ -110,6 +119,52 @@ class Replan:
         return float(self.solution.cost)
 
 
+class Pending:
+    """A replan's solve that the deadline paused (see ``resumable`` of :func:`replan`).
+
+    Parameters
+    ----------
+    sliced : Sliced
+        The paused solve; its outcome is ``(solution or None, why)``.
+    fallback : Replan
+        The replan's fallback (the brake and hold flown while the solve goes on).
+    """
+
+    def __init__(self, sliced: Sliced, fallback: Replan) -> None:
+        self._sliced, self._fallback = sliced, fallback
+
+    @property
+    def done(self) -> bool:
+        """The solve has ended (:meth:`resume` has given its outcome)."""
+        return self._sliced.done
+
+    def resume(self, deadline: float) -> Replan | None:
+        """Go on with the solve for at most ``deadline`` seconds (to the end of a QP that fits).
+
+        Returns None while it goes on; once it ends, a "replanned" :class:`Replan` with its certified
+        solution (which starts at the state the replan was given), or the replan's fallback when it
+        found no certified plan. ``solve_time`` is this call's time.
+
+        Parameters
+        ----------
+        deadline : float
+            Seconds for this part of the solve.
+        """
+        t0 = time.perf_counter()
+        if not self._sliced.run_until(t0 + deadline):
+            return None
+        fb = self._fallback
+        new, why = self._sliced.outcome()
+        took = time.perf_counter() - t0
+        if new is None:
+            return replace(fb, solve_time=took, reason=why + ": brake and hold", pending=None)
+        return Replan("replanned", new, took, fb.t, why + " (resumed)", fb.vehicles)
+
+    def cancel(self) -> None:
+        """Give the solve up (its worker thread ends)."""
+        self._sliced.cancel()
+
+
 def replan(
     plan: Trajectory,
     t: float,
@@ -120,6 +175,7 @@ def replan(
     obstacles: Any = (),
     deadline: float | None = None,
     vehicles: Sequence[int] | ArrayLike | None = None,
+    resumable: bool = False,
     **solve_keywords: Any,
 ) -> Replan:
     """Replan a plan in flight from the state at its time t.
@@ -145,6 +201,9 @@ def replan(
     vehicles : sequence of int, optional
         The plan's vehicles that go on (the others have left); ``state`` and ``final`` then give
         only their rows.
+    resumable : bool, default False
+        With a deadline: a solve that it stops pauses instead of ending, and the fallback carries
+        it (:attr:`Replan.pending`, to :meth:`Pending.resume`); the last iterate is then not tried.
     **solve_keywords
         ``backend``, ``tol``, ``max_iter``, ``method`` of :func:`frpqp.solve`.
 
@@ -173,8 +232,8 @@ def replan(
     t = _number(t, "t")
     if not 0.0 <= t <= plan.T:
         raise InputError(f"t: expected a time of the plan, in [0, {plan.T:g}], got {t:g}")
-    rows = _rows(vehicles, plan.n_vehicles)
-    problem, warm, same, on_plan = _problem(plan, t, rows, state, final, T, obstacles)
+    rows = vehicle_rows(vehicles, plan.n_vehicles)
+    problem, warm, same, on_plan = rest_problem(plan, t, rows, state, final, T, obstacles)
     if same and on_plan:
         kept = _kept_on_plan(plan, warm, t, rows, t_start)
         if kept is not None:
@@ -184,7 +243,9 @@ def replan(
     # bound answer "no" at once (a sampled breach is a breach); only a rest they keep is certified.
     # The same goal in another time (after a brake and hold): the rest retimed, checked alike.
     own_goal = plan.problem.final
-    same_goal = same or problem.final == Configuration(*(_take(x, rows) for x in (own_goal.p, own_goal.v, own_goal.a)))
+    same_goal = same or problem.final == Configuration(
+        *(np.asarray(x)[rows] for x in (own_goal.p, own_goal.v, own_goal.a))
+    )
     breach = _sampled_breach(warm)
     cert = None
     if same_goal and breach is None:
@@ -203,20 +264,66 @@ def replan(
 
     # 2. A solve warm-started from it, stopped in time
     # for the fallback; with a margin when it corrects the plan to a measured state (no new zone, goal).
-    t_cert = certify_time(problem)
     margin = same and len(problem.obstacles) == len(plan.problem.obstacles)
-    new, why = _solve(problem, warm, breach[1], t_cert, t_end, why, solve_keywords, margin)
+    new, why, sliced = _attempt(problem, warm, breach[1], t_end, why, solve_keywords, margin, resumable)
     if new is not None:
         return Replan("replanned", new, time.perf_counter() - t_start, t, why, rows)
 
     # 3. Brake and hold.
+    return _brake_and_hold(problem, plan, t_end, why, t, rows, t_start, sliced)
+
+
+def _brake_and_hold(
+    problem: Problem,
+    plan: Trajectory,
+    t_end: float | None,
+    why: str,
+    t: float,
+    rows: Array,
+    t_start: float,
+    sliced: Sliced | None,
+) -> Replan:
+    """The fallback replan (carrying the solve that goes on, if any); InfeasibleError when no brake certifies."""
     stop = brake(problem, a_ref=_accel_scale(plan), solve=t_end is None)
     if stop is None:
+        if sliced is not None:
+            sliced.cancel()
         raise InfeasibleError(
             f"replan at t = {t:g} s: {why}, and no brake and hold certifies from this state either",
             kind="fallback",
         )
-    return Replan("fallback", stop, time.perf_counter() - t_start, t, why + ": brake and hold", rows)
+    fallback = Replan("fallback", stop, time.perf_counter() - t_start, t, why + ": brake and hold", rows)
+    if sliced is not None:
+        fallback = replace(fallback, pending=Pending(sliced, fallback))
+    return fallback
+
+
+def _attempt(
+    problem: Problem,
+    warm: Trajectory,
+    deep: bool,
+    t_end: float | None,
+    why: str,
+    solve_keywords: dict[str, Any],
+    margin: bool,
+    resumable: bool,
+) -> tuple[Solution | None, str, Sliced | None]:
+    """The replan's solve (:func:`_solve`): (solution or None, why, the paused solve when it goes on).
+
+    Resumable with a deadline that leaves room for the fallback's certificates, it runs in slices
+    (:class:`~frpqp.hybrid.sliced.Sliced`), its first one until the deadline.
+    """
+    t_cert = certify_time(problem)
+    room = t_end is not None and time.perf_counter() + (1.0 if _at_rest(problem) else 3.0) * t_cert < t_end
+    if not (resumable and room):
+        new, why = _solve(problem, warm, deep, t_cert, t_end, why, solve_keywords, margin)
+        return new, why, None
+    assert t_end is not None
+    sliced = Sliced(lambda pause: _solve(problem, warm, deep, t_cert, None, why, solve_keywords, margin, pause))
+    if sliced.run_until(t_end):
+        new, why = sliced.outcome()
+        return new, why, None
+    return None, why + "; the deadline came before a certified plan (the solve goes on)", sliced
 
 
 def _solve(
@@ -228,30 +335,21 @@ def _solve(
     why: str,
     solve_keywords: dict[str, Any],
     margin: bool = False,
+    pause: Any = None,
 ) -> tuple[Solution | None, str]:
     """The solve of a replan, warm-started, stopped in time for the fallback; (solution or None, why).
+
+    ``pause`` (a :class:`~frpqp.hybrid.sliced.Sliced` solve's): called after every QP with the
+    time the next one needs, the brake's certificates included, instead of the deadline's check.
 
     ``deep``: the warm start runs deep into a zone (the cold start goes first). A solve whose
     iterate stops moving for :data:`_STALLED` QPs in a row (its slacks left as the penalty rises:
     no plan from this state, as a pair closing too fast to turn apart in time) is stopped too: the
     brake is the answer, at once rather than at the deadline.
     """
-    init = problem.initial
-    at_rest = not (np.any(init.v) or np.any(init.a))  # (held: the first brake, the rest itself, certifies)
-    reserve = (1.0 if at_rest else 3.0) * t_cert  # the brake's certificates
-    last: list[Any] = [None, time.perf_counter(), 0]
-
-    def watch(iteration: int, traj: Trajectory) -> None:
-        now = time.perf_counter()
-        prev, step, last[0], last[1] = last[0], now - last[1], traj, now
-        same_point = prev is not None and np.allclose(prev.coef, traj.coef, rtol=1e-9, atol=1e-12)
-        last[2] = last[2] + 1 if same_point else 0
-        if last[2] >= _STALLED:
-            raise _Stalled
-        if t_end is not None and now + step + reserve > t_end:
-            raise _OutOfTime
-
-    if t_end is not None and time.perf_counter() + reserve >= t_end:
+    reserve = (1.0 if _at_rest(problem) else 3.0) * t_cert  # the brake's certificates
+    watch = _Watch(problem, t_end, reserve, pause)
+    if not watch.start():
         return None, why + "; no time to solve before the deadline"
     # With the margin (tightened), the first QP's iterate is the answer when it certifies with the
     # problem's own bounds (a real-time iteration, as the loop's own first one from a warm start).
@@ -279,7 +377,7 @@ def _solve(
             sol = done.solution
         return loosened(sol, problem), why
     except _OutOfTime:
-        iterate = None if last[0] is None else Trajectory(problem, last[0].coef)
+        iterate = None if watch.iterate is None else Trajectory(problem, watch.iterate.coef)
         best = _certified(iterate, t_cert, t_end, reserve)
         if best is not None:
             return best, f"{why}; deadline: last iterate"
@@ -290,121 +388,64 @@ def _solve(
         return None, why + f"; no plan certifies ({exc})"
 
 
-def _rows(vehicles: Sequence[int] | ArrayLike | None, n: int) -> Array:
-    if vehicles is None:
-        return np.arange(n)
-    rows = np.asarray(vehicles)
-    if rows.ndim != 1 or rows.size == 0 or rows.dtype.kind not in "iu":
-        raise InputError(f"vehicles: expected a non-empty sequence of vehicle indices, got {vehicles!r}")
-    if np.unique(rows).size != rows.size or rows.min() < 0 or rows.max() >= n:
-        raise InputError(f"vehicles: expected distinct indices in 0..{n - 1}, got {rows.tolist()}")
-    return rows.astype(np.int64)
+class _Watch:
+    """The callback of a replan's solve: it ends a stalled solve, and stops one before a late QP.
 
-
-def _problem(
-    plan: Trajectory,
-    t: float,
-    rows: Array,
-    state: Configuration | ArrayLike | None,
-    final: Configuration | ArrayLike | None,
-    T: float | None,
-    obstacles: Any,
-) -> tuple[Problem, Trajectory, bool, bool]:
-    """The replan's problem, the rest of the plan corrected to it, and two flags.
-
-    Whether the goal and the time are the plan's; whether the state is the plan's own, with no new zone.
+    Late: the next QP would end past the deadline (``pause``: the solve pauses instead, see :func:`_solve`).
     """
-    pr = plan.problem
-    rest = pr.T - t
-    ended = rest <= 1e-9 * pr.T
-    if ended and T is None:
-        raise InputError(f"T: the plan has ended at t = {t:g} s; give the time to the goal")
-    if ended:
-        own = Configuration(*(_take(x, rows) for x in (pr.final.p, pr.final.v, pr.final.a)))
-        coef = np.zeros((rows.size, pr.dim, pr.K + 1))  # holding still
-    else:
-        # Trajectory.tail without its problem (one is built below): the state at t, the shifted input.
-        own = Configuration(*(_take(f(t), rows) for f in (plan.position, plan.velocity, plan.acceleration)))
-        coef = legendre_affine(plan.coef[rows], rest / pr.T, t / pr.T)
-    state_cfg = own if state is None else Configuration.coerce(state, "state")
-    goal = Configuration(*(_take(x, rows) for x in (pr.final.p, pr.final.v, pr.final.a)))
-    final_cfg = goal if final is None else Configuration.coerce(final, "final")
-    for name, cfg in (("state", state_cfg), ("final", final_cfg)):
-        if cfg.p.shape != (rows.size, pr.dim):
-            raise InputError(
-                f"{name}: expected shape ({rows.size}, {pr.dim}) (the vehicles that go on), got {cfg.p.shape}"
-            )
-    T_new = rest if T is None else _number(T, "T")
-    if not T_new > 0:
-        raise InputError(f"T: expected a positive time to the goal, got {T_new:g}")
-    index = {int(v): k for k, v in enumerate(rows)}
-    regions = tuple(Region(index[r.vehicle], r.lower, r.upper) for r in pr.regions if r.vehicle in index)
-    problem = replace(
-        pr,
-        initial=state_cfg,
-        final=final_cfg,
-        T=T_new,
-        W=pr.W[rows],
-        regions=regions,
-        obstacles=pr.obstacles + coerce_obstacles(obstacles, pr.dim),
-    )
-    if not ended and T_new != rest:
-        coef = coef * (rest / T_new) ** 2  # the same path in normalised time, over the new duration
-    same = (final is None or final_cfg == goal) and (T is None or T_new == rest)
-    on_plan = state_cfg == own and len(problem.obstacles) == len(pr.obstacles)
-    return problem, Trajectory(problem, _corrected(problem, coef)), same, on_plan
+
+    def __init__(self, problem: Problem, t_end: float | None, reserve: float, pause: Any) -> None:
+        self.key, self.t_end, self.reserve, self.pause = _size(problem), t_end, reserve, pause
+        self.iterate: Trajectory | None = None
+        self.time = time.perf_counter()  # of the last QP's end (or the solve's start)
+        self.unmoved = 0  # QPs in a row that returned the same iterate
+
+    def start(self) -> bool:
+        """Before the solve: False when there is no time for it (a paused solve waits for a slice instead)."""
+        if self.pause is not None:  # a first QP (with the loop's setup) that would not fit waits for the next slice
+            self.pause(_FIRST_QP.get(self.key, 0.0) + self.reserve)
+            self.time = time.perf_counter()
+            return True
+        return self.t_end is None or time.perf_counter() + self.reserve < self.t_end
+
+    def __call__(self, iteration: int, traj: Trajectory) -> None:
+        now = time.perf_counter()
+        prev, step, self.iterate, self.time = self.iterate, now - self.time, traj, now
+        if prev is None:
+            _FIRST_QP[self.key] = step
+        same_point = prev is not None and np.allclose(prev.coef, traj.coef, rtol=1e-9, atol=1e-12)
+        self.unmoved = self.unmoved + 1 if same_point else 0
+        if self.unmoved >= _STALLED:
+            raise _Stalled
+        if self.pause is not None:
+            self.pause(step + self.reserve)
+            self.time = time.perf_counter()  # (a pause is not the next QP's time)
+            self.reserve = 0.0  # resumed: the fallback is flying, its certificates are done
+        elif self.t_end is not None and now + step + self.reserve > self.t_end:
+            raise _OutOfTime
+
+
+def _size(problem: Problem) -> tuple[int, int, int, bool]:
+    return (problem.n_vehicles, problem.dim, problem.K, bool(problem.obstacles))
+
+
+def _at_rest(problem: Problem) -> bool:
+    """Every vehicle starts at rest (held: the first brake, the rest itself, certifies)."""
+    init = problem.initial
+    return not (np.any(init.v) or np.any(init.a))
 
 
 def _kept_on_plan(plan: Trajectory, warm: Trajectory, t: float, rows: Array, t_start: float) -> Replan | None:
-    """A "kept" replan with the plan's own certificate, when it carries over (see :func:`_inherited`)."""
-    inherited = _inherited(plan, warm)
-    if inherited is None:
+    """A "kept" replan with the plan's own certificate, when it carries over (see :func:`inherited`)."""
+    got = inherited(plan, warm)
+    if got is None:
         return None
-    sol = Solution(problem=warm.problem, coef=warm.coef, certificate=inherited, status="converged", backend="none")
+    sol = Solution(problem=warm.problem, coef=warm.coef, certificate=got, status="converged", backend="none")
     return Replan("kept", sol, time.perf_counter() - t_start, t, "on plan, nothing new: the rest of the plan", rows)
-
-
-def _inherited(plan: Trajectory, warm: Trajectory) -> Certificate | None:
-    """The plan's own certificate for the rest of it, when the rest is the plan itself from its own state.
-
-    The rest of a certified plan, from its own state, with no new zone, is the same polynomials over
-    [t, T] of [0, T] (the shift is exact to rounding): every bound the plan's certificate states holds
-    there too (its minimum separation and clearance are lower bounds of the rest's, its maxima upper
-    bounds), for any subset of its vehicles. Only the boundary error is the rest's own.
-    """
-    cert = getattr(plan, "certificate", None)
-    if not isinstance(cert, Certificate) or not cert.holds:
-        return None
-    pr = warm.problem
-    scale = 1.0 + float(np.max(np.abs(pr.initial.p)))
-    worst = 0.0
-    for f, (a, b) in zip(
-        (warm.position, warm.velocity, warm.acceleration),
-        ((pr.initial.p, pr.final.p), (pr.initial.v, pr.final.v), (pr.initial.a, pr.final.a)),
-        strict=True,
-    ):
-        ends = f(np.array([0.0, pr.T]))
-        worst = max(worst, float(np.max(np.abs(ends[0] - a))), float(np.max(np.abs(ends[1] - b))))
-    if worst / scale > 1e-9:
-        return None
-    return replace(cert, boundary_error=worst / scale)
 
 
 def _radius(problem: Problem, index: int) -> float:
     return float(problem.obstacles[index].radius) if index >= 0 else 0.0
-
-
-def _take(x: Array, rows: Array) -> Array:
-    return np.asarray(x)[rows]
-
-
-def _corrected(problem: Problem, coef: Array) -> Array:
-    """``coef`` corrected to the problem's boundary conditions by the minimum-energy correction."""
-    b = basis(problem.K, problem.T)
-    init, fin = problem.initial, problem.final
-    r = b.boundary_data(init.p, init.v, init.a, fin.p, fin.v, fin.a)
-    z = (coef * b.energy_diag) @ b.nullspace
-    return r @ b.particular.T + z @ b.nullspace.T
 
 
 def _broken(cert: Any) -> str:
