@@ -62,34 +62,16 @@ class Basis:
     @cached_property
     def energy_diag(self) -> Array:
         """Diagonal of the energy Hessian H in c, shape (K+1,): 1 / (2 n + 1)."""
-        return 1.0 / (2.0 * np.arange(self.K + 1) + 1.0)
+        return _energy_diag(self.K)
 
     @cached_property
     def boundary_matrix(self) -> Array:
         """E, shape (4, K+1): rows a(0), a(T), v(T) - v(0) over T, and p(T) - p(0) - v(0) T over T^2."""
-        n = np.arange(self.K + 1)
-        e = np.zeros((4, self.K + 1))
-        e[0] = (-1.0) ** n
-        e[1] = 1.0
-        e[2, 0] = 1.0
-        e[3, 0] = 0.5
-        e[3, 1] = -1.0 / 6.0
-        return e
+        return _boundary_matrix(self.K)
 
-    @cached_property
+    @property
     def _elimination(self) -> tuple[Array, Array]:
-        h = self.energy_diag
-        e = self.boundary_matrix
-        hinv = 1.0 / h
-        ehe = (e * hinv) @ e.T
-        g = (hinv[:, None] * e.T) @ np.linalg.inv(ehe)
-        # Energy-orthonormal null space: null(E H^-1/2) mapped back by H^-1/2.
-        _, _, vt = np.linalg.svd(e * np.sqrt(hinv))
-        y = vt[4:].T
-        z = np.sqrt(hinv)[:, None] * y
-        # A deterministic sign for each free direction (SVD signs are arbitrary).
-        sign = np.sign(z[np.argmax(np.abs(z), axis=0), np.arange(z.shape[1])])
-        return g, z * sign
+        return _elimination(self.K)
 
     @property
     def particular(self) -> Array:
@@ -117,14 +99,13 @@ class Basis:
         return r
 
     # ---- evaluation matrices at normalised times s ------------------------------------------
-    @cached_property
+    @property
     def _int1(self) -> Array:
-        # Legendre coefficients (in x) of the first integral of each basis function, from s = 0.
-        return L.legint(np.eye(self.K + 1), m=1, lbnd=-1, scl=0.5, axis=0)
+        return _integral(self.K, 1)
 
-    @cached_property
+    @property
     def _int2(self) -> Array:
-        return L.legint(np.eye(self.K + 1), m=2, lbnd=-1, scl=0.5, axis=0)
+        return _integral(self.K, 2)
 
     def input_matrices(self, s: Array) -> tuple[Array, Array, Array]:
         """Matrices mapping c to p, v, a at normalised times s.
@@ -144,12 +125,8 @@ class Basis:
         hit = self._memo.get(key)
         if hit is not None:  # grids and sample sets recur across iterations and solves
             return hit
-        x = 2.0 * s - 1.0
-        K = self.K
-        phi_a = L.legvander(x, K)
-        phi_v = self.T * (L.legvander(x, K + 1) @ self._int1)
-        phi_p = self.T**2 * (L.legvander(x, K + 2) @ self._int2)
-        out = (phi_p, phi_v, phi_a)
+        phi_a, v, p = _unscaled_inputs(self.K, key, s.shape)
+        out = (self.T**2 * p, self.T * v, phi_a)
         for m in out:
             m.setflags(write=False)
         if len(self._memo) >= 64:
@@ -244,6 +221,60 @@ class Basis:
         P[..., 0] += p0 + 0.5 * v0 * T
         P[..., 1] += 0.5 * v0 * T
         return P, V, A
+
+
+# ---- what depends on K alone: computed once per K, shared by every duration T ----------------
+def _energy_diag(K: int) -> Array:
+    return 1.0 / (2.0 * np.arange(K + 1) + 1.0)
+
+
+def _boundary_matrix(K: int) -> Array:
+    n = np.arange(K + 1)
+    e = np.zeros((4, K + 1))
+    e[0] = (-1.0) ** n
+    e[1] = 1.0
+    e[2, 0] = 1.0
+    e[3, 0] = 0.5
+    e[3, 1] = -1.0 / 6.0
+    return e
+
+
+@lru_cache(maxsize=64)
+def _elimination(K: int) -> tuple[Array, Array]:
+    """(G, Z) of :class:`Basis` (particular solution, energy-orthonormal free directions), read-only."""
+    h = _energy_diag(K)
+    e = _boundary_matrix(K)
+    hinv = 1.0 / h
+    ehe = (e * hinv) @ e.T
+    g = (hinv[:, None] * e.T) @ np.linalg.inv(ehe)
+    # Energy-orthonormal null space: null(E H^-1/2) mapped back by H^-1/2.
+    _, _, vt = np.linalg.svd(e * np.sqrt(hinv))
+    y = vt[4:].T
+    z = np.sqrt(hinv)[:, None] * y
+    # A deterministic sign for each free direction (SVD signs are arbitrary).
+    sign = np.sign(z[np.argmax(np.abs(z), axis=0), np.arange(z.shape[1])])
+    out = (g, z * sign)
+    for m in out:
+        m.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _integral(K: int, m: int) -> Array:
+    """Legendre coefficients (in x) of the m-th integral of each basis function, from s = 0; read-only."""
+    out = L.legint(np.eye(K + 1), m=m, lbnd=-1, scl=0.5, axis=0)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=128)
+def _unscaled_inputs(K: int, key: bytes, shape: tuple[int, ...]) -> tuple[Array, Array, Array]:
+    """Phi_a, Phi_v / T and Phi_p / T^2 (see :meth:`Basis.input_matrices`) at the times s (``key``: their bytes)."""
+    x = 2.0 * np.frombuffer(key).reshape(shape) - 1.0
+    out = (L.legvander(x, K), L.legvander(x, K + 1) @ _integral(K, 1), L.legvander(x, K + 2) @ _integral(K, 2))
+    for m in out:
+        m.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=128)
