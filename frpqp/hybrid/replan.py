@@ -57,7 +57,9 @@ _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
 
 _STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is stuck (see _solve)
 
-_FIRST_QP: dict[tuple[int, int, int, bool], float] = {}  # the last solve's setup and first QP (s), by problem size
+_STEPS = 3  # a paused solve expects its next QP to take as long as the longest of its last _STEPS
+
+_FIRST_QP: dict[tuple[int, int, int], float] = {}  # the last solve's setup and first QP (s), by N, D and K
 
 
 class _OutOfTime(Exception):
@@ -399,14 +401,20 @@ class _Watch:
         self.iterate: Trajectory | None = None
         self.time = time.perf_counter()  # of the last QP's end (or the solve's start)
         self.unmoved = 0  # QPs in a row that returned the same iterate
+        self.steps: list[float] = []  # the last QPs' times (s), after the first (which has the loop's setup)
 
     def start(self) -> bool:
-        """Before the solve: False when there is no time for it (a paused solve waits for a slice instead)."""
+        """Before the solve: False when its first QP would not end in time (a paused solve waits instead).
+
+        The first QP (with the loop's setup) is expected to take as long as the last solve's of a problem of
+        this size; the brake's certificates come on top.
+        """
         if self.pause is not None:  # a first QP (with the loop's setup) that would not fit waits for the next slice
             self.pause(_FIRST_QP.get(self.key, 0.0) + self.reserve)
             self.time = time.perf_counter()
             return True
-        return self.t_end is None or time.perf_counter() + self.reserve < self.t_end
+        first = _FIRST_QP.get(self.key, 0.0)
+        return self.t_end is None or time.perf_counter() + first + self.reserve < self.t_end
 
     def __call__(self, iteration: int, traj: Trajectory) -> None:
         now = time.perf_counter()
@@ -417,16 +425,19 @@ class _Watch:
         self.unmoved = self.unmoved + 1 if same_point else 0
         if self.unmoved >= _STALLED:
             raise _Stalled
+        if prev is not None:
+            self.steps = [*self.steps[1 - _STEPS :], step]
         if self.pause is not None:
-            self.pause(step + self.reserve)
+            # A slice's next QP: the longest of the last few (one that certifies costs a certificate more).
+            self.pause(max(self.steps, default=step) + self.reserve)
             self.time = time.perf_counter()  # (a pause is not the next QP's time)
             self.reserve = 0.0  # resumed: the fallback is flying, its certificates are done
         elif self.t_end is not None and now + step + self.reserve > self.t_end:
             raise _OutOfTime
 
 
-def _size(problem: Problem) -> tuple[int, int, int, bool]:
-    return (problem.n_vehicles, problem.dim, problem.K, bool(problem.obstacles))
+def _size(problem: Problem) -> tuple[int, int, int]:
+    return (problem.n_vehicles, problem.dim, problem.K)
 
 
 def _at_rest(problem: Problem) -> bool:
