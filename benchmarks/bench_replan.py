@@ -9,8 +9,9 @@ Cases:
   mid-flight: a zone appears on a vehicle's path at 3 s, a new goal (back to the start) at 6 s.
 
 For each: the latencies (median, p99, max) and statuses of every replan, the flown minimum
-separation and clearance, the incursions; the same flight without replanning; a cold solve from
-the state of the zone's replan beside the warm one. Run: ``python benchmarks/bench_replan.py``
+separation and clearance, the incursions, the flight's duration and how many replans found the
+group held at rest by a fallback (its solve going on over them); the same flight without
+replanning; a cold solve from the state of the zone's replan beside the warm one. Run: ``python benchmarks/bench_replan.py``
 (``--quick``: N = 20 only). Writes ``benchmarks/results/bench_replan.json`` and prints Markdown.
 The machine is shared: the times are wall-clock and depend on its load (printed).
 """
@@ -80,6 +81,8 @@ def _stats(run: Any) -> dict[str, Any]:
         "below_eps_steps": int(np.sum(run.separation < run.eps)),
         "min_clearance": run.min_clearance,
         "incursions": run.incursions,
+        "flight_s": float(run.t[-1]),
+        "held_replans": sum(1 for r in run.replans if r.reason.startswith("braking already")),
     }
 
 
@@ -180,8 +183,8 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "loaded this one was; compare rows measured together).",
         "",
         "| case | replans | median / p99 / max (ms) | kept / replanned / fallback / failed | certified | "
-        "flown min sep (eps - bound) | min clearance | incursions |",
-        "|---|---|---|---|---|---|---|---|",
+        "flown min sep (eps - bound) | min clearance | incursions | flight (s), held replans |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in records:
         st = r["statuses"]
@@ -190,8 +193,10 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         share = f"{100 * r['certified_share']:.0f} %" if r["replans"] else "-"
         sep = f"{r['min_separation']:.4g} ({r['eps'] - r['tracking_bound']:.4g})"
         clear = f"{r['min_clearance']:.3g}"
+        flight = f"{r['flight_s']:.1f}, {r['held_replans']}"
         lines.append(
-            f"| {r['case']} | {r['replans']} | {lat} | {counts} | {share} | {sep} | {clear} | {r['incursions']} |"
+            f"| {r['case']} | {r['replans']} | {lat} | {counts} | {share} | {sep} | {clear} | {r['incursions']} "
+            f"| {flight} |"
         )
     lines.append("")
     for r in records:
