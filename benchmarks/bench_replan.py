@@ -11,9 +11,10 @@ Cases:
 For each: the latencies (median, p99, max) and statuses of every replan, the flown minimum
 separation and clearance, the incursions, the flight's duration and how many replans found the
 group held at rest by a fallback (its solve going on over them); the same flight without
-replanning; a cold solve from the state of the zone's replan beside the warm one. Run: ``python benchmarks/bench_replan.py``
-(``--quick``: N = 20 only). Writes ``benchmarks/results/bench_replan.json`` and prints Markdown.
-The machine is shared: the times are wall-clock and depend on its load (printed).
+replanning; a cold solve from the state of the zone's replan beside the warm one. Run:
+``python benchmarks/bench_replan.py`` (``--quick``: N = 20 only). Writes
+``benchmarks/results/bench_replan.json`` and prints Markdown. The machine is shared: the times
+are wall-clock and depend on its load (printed).
 """
 
 from __future__ import annotations
