@@ -98,7 +98,29 @@ def test_an_admm_point_far_from_its_rows_is_the_iterate(monkeypatch):
     short = _row_short(rows, step.admm_point, moving, z_lin).max()
     assert short > 1e-3 * problem.eps  # farther than the (patched) reach
     assert np.array_equal(z, step.admm_point)
-    assert slack == pytest.approx(short - 0.5 * MARGIN * problem.eps, rel=1e-9)
+    assert slack == pytest.approx(short - MARGIN * problem.eps, rel=1e-9)
+    assert not step.sweeping and not step.polishing
+
+
+def test_polishing_after_the_admm_points_settle(monkeypatch):
+    """ADMM points as iterates until their cost settles; then one sweep, and split sweeps without ADMM after."""
+    problem, var, rows, z_lin, moving, rho = _first_qp()
+    step = ConsensusStep(var, max_iter=3, tol=1e-12, margin=MARGIN)
+    monkeypatch.setattr(consensus, "_SWEEP_FROM", 1e-4)
+    z1, _ = step.solve(rows, z_lin, moving, rho)  # far: the ADMM point, and no sweeps from now on
+    monkeypatch.setattr(consensus, "_SWEEP_FROM", 0.1)
+    monkeypatch.setattr(consensus, "_POLISH", 1e-12)  # the cost never settles so tightly in 3 iterations
+    z2, slack2 = step.solve(rows, z_lin, moving, rho)
+    assert np.array_equal(z2, step.admm_point) and slack2 > 0 and not step.polishing  # within reach, not swept
+    monkeypatch.setattr(consensus, "_POLISH", 1.0)
+    z3, slack3 = step.solve(rows, z_lin, moving, rho)
+    assert step.polishing and slack3 == 0.0 and not np.array_equal(z3, step.admm_point)  # swept
+    assert _row_short(rows, z3, moving, z_lin).max() <= MARGIN * problem.eps
+    its = len(step.iterations)
+    z4, slack4 = step.solve(rows, z3, moving, rho)  # polishing: a split sweep at the point, no ADMM
+    assert len(step.iterations) == its and slack4 == 0.0
+    assert _row_short(rows, z4, moving, z3).max() <= MARGIN * problem.eps
+    assert var.cost(z4) <= var.cost(z3) * (1.0 + 1e-9)  # a point that keeps its rows is kept (or improved)
 
 
 def test_duals_carry_over_by_row_identity():

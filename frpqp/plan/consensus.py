@@ -26,7 +26,8 @@ constrained pair and moving slot), and beta by residual balancing.
 
 Then, from an ADMM point within :data:`_SWEEP_FROM` eps of every row, one sweep of per-vehicle QPs
 restores every row whatever the ADMM residual (a farther point is the iterate itself, rows short,
-to be linearised at again): each row is
+to be linearised at again; see :meth:`ConsensusStep.solve` for when the iterates are ADMM points and
+when the step polishes, sweeps only): each row is
 split between its two vehicles at the ADMM point, ``+-g_r^T z_i >= a_r^i + theta_r / 2`` with a
 the ADMM point's values and theta the row's residual there, so the two halves sum to the row. A
 converged ADMM point satisfies its halves with the central multipliers and is the sweep's own
@@ -66,6 +67,7 @@ _CHECK = 10  # ADMM iterations between residual checks
 _NEAR = 0.25  # the ADMM's rows: within this many eps of their bound at z_lin, or with a multiplier (measured on
 # the swarm protocol once iterates settle: 99 % of the binding rows lie within 0.1 eps there, half of all rows)
 _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
+_POLISH = 3e-4  # the ADMM points' cost changed by less than this (relative) between QPs: polish (see solve)
 _SWEEP_FROM = 0.1  # the sweep runs from ADMM points within this many eps of every row; a farther one is the iterate
 # itself (measured at N = 1024 on the swarm protocol: sweeps from points 0.4 to 1.5 m short took J from 116 to 324
 # at the first QP and from 82 to 998 at the second, and the swept iterates needed 100 QPs to come where the ADMM
@@ -171,6 +173,9 @@ class ConsensusStep:
         self.residuals: list[float] = []  # relative primal residual at the end of every solve
         self.admm_rows: list[list[int]] = []  # rows in each ADMM run of every solve (rows broken join)
         self._pair_slack = np.zeros(0)  # the pairs' exact-penalty slacks at the last ADMM point
+        self._cost = np.inf  # the last ADMM point's cost
+        self.sweeping = True  # ADMM points within reach are swept (False: ADMM points are the iterates)
+        self.polishing = False  # split sweeps at the linearisation point, no ADMM (see solve)
 
     @property
     def penalty_factor(self) -> float:
@@ -246,6 +251,9 @@ class ConsensusStep:
         G = np.concatenate([g, -g])  # (2R, m): each copy's row of its own vehicle's coefficients
         Bt = _copy_matrix(G, veh, N)
         own = self._own_rows(rows, z_lin)
+        if self.polishing:
+            polished = self._sweep(z_lin, G, Bt, b, veh, owner, n_pairs, rho, own)
+            return polished, self._slack(polished, Bt, b, own)
         tol = self.tol
         self.tols.append(tol)
         lam = self._warm_duals(rows)
@@ -294,19 +302,36 @@ class ConsensusStep:
         # inconsistent (the first one of a dense swarm), the penalty, not the sweep, decides what gives. An ADMM
         # point farther than _SWEEP_FROM from its rows is returned as it is: the sweep would move its vehicles
         # far (each against its partners' old values), and the loop linearises again at a point nearer the
-        # central QP's optimum. Its shortfall is the slack.
+        # central QP's optimum. Its shortfall is the slack. From then on the ADMM points are the iterates until
+        # their cost settles (_POLISH); then the step polishes: the last ADMM point is swept, and every later
+        # QP is one split sweep at its linearisation point (no ADMM), which keeps a feasible point where it is
+        # and moves only the vehicles of rows it breaks, so the iterates settle and the certificate can accept
+        # one. (Sweeping ADMM points that keep moving left 8 to 16 pairs below eps on the grid at every one of
+        # 40 iterations at N = 1024: their dips move between the rows.)
         a = Bt @ z.ravel()
-        if float(np.max(b - self._pair_slack[owner] - a[:R] - a[R:], initial=0.0)) <= _SWEEP_FROM * pr.eps:
-            z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)
-            a = Bt @ z.ravel()
-        short = b - a[:R] - a[R:]
-        slack = float(np.max(short, initial=0.0))
+        cost, last = var.cost(z), self._cost
+        self._cost = cost
+        if float(np.max(b - self._pair_slack[owner] - a[:R] - a[R:], initial=0.0)) > _SWEEP_FROM * pr.eps:
+            self.sweeping = False
+        else:
+            if not self.sweeping and abs(last - cost) <= _POLISH * cost:
+                self.sweeping = self.polishing = True
+            if self.sweeping:
+                z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)
+        return z, self._slack(z, Bt, b, own)
+
+    def _slack(self, z: Array, Bt: sp.csr_matrix, b: Array, own: tuple[Any, ...] | None) -> float:
+        """The largest row violation at z (N, D, nz), less what the rows' margin covers."""
+        N = z.shape[0]
+        R = len(b)
+        a = Bt @ z.ravel()
+        slack = float(np.max(b - a[:R] - a[R:], initial=0.0))
         if own is not None and own[4].size:
             ov, oc, ol = own[3], own[4], own[5]
-            slack = max(slack, float(np.max(ol - np.einsum("rk,rk->r", oc, z.reshape(N, m)[ov]), initial=0.0)))
-        # Rows ask eps (1 + MARGIN): a shortfall within half that margin (a compiled solve's last digits,
-        # or what the sweep's passes left) still keeps eps (1 + MARGIN / 2) at the row, and counts as kept.
-        return z, max(slack - 0.5 * MARGIN * pr.eps, 0.0)
+            slack = max(slack, float(np.max(ol - np.einsum("rk,rk->r", oc, z.reshape(N, -1)[ov]), initial=0.0)))
+        # Rows ask eps (1 + margin): a shortfall within that margin (a compiled solve's last digits, or what the
+        # sweep's passes left, measured up to 6e-4 m at N = 1024) still keeps eps at the row, and counts as kept.
+        return max(slack - max(self.margin, 0.5 * MARGIN) * self.var.problem.eps, 0.0)
 
     def _own_rows(self, rows: Rows, z_lin: Array) -> tuple[Any, ...] | None:
         """A vehicle's own rows: limits and regions (two-sided, hard), obstacles (one-sided, soft); None without."""
