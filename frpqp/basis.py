@@ -35,6 +35,7 @@ __all__ = ["Basis", "basis", "to_paper", "from_paper"]
 
 
 _MONO_MAX_K = 12  # position features are monomials in x up to this K (see Basis.position_features)
+_SHARED_TIMES = 1024  # time sets up to this size (grids, sample sets) share their K-only matrices across T
 
 
 @dataclass(frozen=True)
@@ -125,7 +126,10 @@ class Basis:
         hit = self._memo.get(key)
         if hit is not None:  # grids and sample sets recur across iterations and solves
             return hit
-        phi_a, v, p = _unscaled_inputs(self.K, key, s.shape)
+        if s.size <= _SHARED_TIMES:
+            phi_a, v, p = _unscaled_inputs(self.K, key, s.shape)
+        else:
+            phi_a, v, p = _unscaled(self.K, s)
         out = (self.T**2 * p, self.T * v, phi_a)
         for m in out:
             m.setflags(write=False)
@@ -267,11 +271,16 @@ def _integral(K: int, m: int) -> Array:
     return out
 
 
+def _unscaled(K: int, s: Array) -> tuple[Array, Array, Array]:
+    """Phi_a, Phi_v / T and Phi_p / T^2 (see :meth:`Basis.input_matrices`) at normalised times s."""
+    x = 2.0 * s - 1.0
+    return L.legvander(x, K), L.legvander(x, K + 1) @ _integral(K, 1), L.legvander(x, K + 2) @ _integral(K, 2)
+
+
 @lru_cache(maxsize=128)
 def _unscaled_inputs(K: int, key: bytes, shape: tuple[int, ...]) -> tuple[Array, Array, Array]:
-    """Phi_a, Phi_v / T and Phi_p / T^2 (see :meth:`Basis.input_matrices`) at the times s (``key``: their bytes)."""
-    x = 2.0 * np.frombuffer(key).reshape(shape) - 1.0
-    out = (L.legvander(x, K), L.legvander(x, K + 1) @ _integral(K, 1), L.legvander(x, K + 2) @ _integral(K, 2))
+    """:func:`_unscaled` at the times s whose bytes are ``key``, shared by every T (grids, sample sets); read-only."""
+    out = _unscaled(K, np.frombuffer(key).reshape(shape))
     for m in out:
         m.setflags(write=False)
     return out
