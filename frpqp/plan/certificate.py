@@ -98,11 +98,16 @@ _NO_ROOTS = np.empty((0, 1))  # no stationary points kept (an exhaustive check's
 _NO_ROOTS.setflags(write=False)
 
 
-def _filled(shape: int | tuple[int, ...], value: float) -> Array:
+def _filled(shape: int | tuple[int, ...], value: float, dtype: type = float) -> Array:
     """A new array of ``shape`` filled with ``value`` (``np.full`` without its Python-level layer)."""
-    out = np.empty(shape)
+    out: Array = np.empty(shape, dtype=dtype)
     out.fill(value)
     return out
+
+
+def _per_vehicle(a: Array, n: int) -> Array:
+    """``a`` (M, ...) repeated for n vehicles, (n M, ...): row q = i M + k is ``a[k]`` (``np.tile`` on axis 0)."""
+    return a[np.arange(n * len(a)) % len(a)]
 
 
 def _norm_bound(magnitude: Array, value: Array) -> Array:
@@ -246,8 +251,8 @@ def _lowest(roots: Array, values: Array, fallback: Array, n_local: int) -> Array
         roots = np.pad(roots, ((0, 0), (0, pad)), constant_values=np.nan)
         values = np.pad(values, ((0, 0), (0, pad)))
     values = np.where(np.isnan(roots), np.inf, values)
-    order = np.argsort(values, axis=1)[:, :n_local]
-    picked = np.take_along_axis(roots, order, axis=1)
+    order = values.argsort(axis=1)[:, :n_local]
+    picked = roots[np.arange(len(roots))[:, None], order]
     first = np.where(np.isnan(picked[:, :1]), fallback[:, None], picked[:, :1])
     return np.where(np.isnan(picked), first, picked)
 
@@ -285,10 +290,10 @@ def obstacle_dips(traj: Trajectory, index: Array, threshold: float | Array) -> t
     m = geometry(traj.problem).n_obstacles
     f = squared_norm(obstacle_differences(traj.problem, to_monomial(traj.series[0]))[index])
     roots = real_roots(f[:, 1:] * np.arange(1, f.shape[1]))
-    vals = horner(f[:, None, :], np.nan_to_num(roots))
+    vals = horner(f[:, None, :], np.where(np.isnan(roots), 0.0, roots))
     radius = geometry(traj.problem).radius[np.asarray(index) % m]
     below = ~np.isnan(roots) & (vals < (np.asarray(threshold) * radius)[:, None] ** 2)
-    k, j = np.nonzero(below)
+    k, j = below.nonzero()
     return k, roots[k, j]
 
 
@@ -317,9 +322,9 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
     f = squared_norm(mono[pairs[:, 0]] - mono[pairs[:, 1]])
     g = f[:, 1:] * np.arange(1, f.shape[1])
     roots = real_roots(g)
-    vals = horner(f[:, None, :], np.nan_to_num(roots))
+    vals = horner(f[:, None, :], np.where(np.isnan(roots), 0.0, roots))
     below = ~np.isnan(roots) & (vals < threshold**2)
-    index, k = np.nonzero(below)
+    index, k = below.nonzero()
     return index, roots[index, k]
 
 
@@ -358,11 +363,11 @@ def _constants(problem: Problem) -> _Constants:
     out = _Constants(
         ends=ends,
         target=target,
-        scale=1.0 + np.max(np.abs(target), axis=(0, 1)),
+        scale=1.0 + np.abs(target).max(axis=(0, 1)),
         region_vehicle=np.array([r.vehicle for r in regions], dtype=np.int64),
         region_lower=lower,
         region_upper=upper,
-        position_scale=1.0 + max(float(np.max(np.abs(init.p))), float(np.max(np.abs(fin.p)))),
+        position_scale=1.0 + max(float(np.abs(init.p).max()), float(np.abs(fin.p).max())),
     )
     for a in (out.ends, out.target, out.scale, out.region_vehicle, out.region_lower, out.region_upper):
         a.setflags(write=False)
@@ -432,7 +437,7 @@ def _keep(problem: Problem, rows: _Rows) -> Array:
     """Rows whose Bernstein bounds allow them to attain their quantity's extremum (the others cannot)."""
     f = rows.f
     lower, upper, end_min, end_max = bounds(f)
-    keep = np.ones(len(f), dtype=bool)
+    keep = _filled(len(f), True, bool)
     for part in (rows.speed, rows.accel):  # may attain the maximum speed (acceleration)
         keep[part] = upper[part] >= end_max[part].max(initial=-np.inf)
     reg = rows.region
@@ -443,7 +448,7 @@ def _keep(problem: Problem, rows: _Rows) -> Array:
         keep[reg] = (bound >= attained.max(axis=1, keepdims=True)).ravel()
     obs = rows.obstacle
     if obs.stop > obs.start:  # a clearance bound above a clearance that another obstacle pair attains
-        radius = np.tile(geometry(problem).radius, problem.n_vehicles)
+        radius = _per_vehicle(geometry(problem).radius, problem.n_vehicles)
         attained = (np.sqrt(np.maximum(end_min[obs], 0.0)) - radius).min()
         keep[obs] = np.sqrt(np.maximum(lower[obs], 0.0)) - radius <= attained
     if rows.pairs is not None:
@@ -460,17 +465,18 @@ def _distinct_extrema(f: Array, keep_roots: bool) -> tuple[Array, ...]:
     rows keep the order of their first occurrence; a batch with few repeats is solved as it is.
     """
     b = len(f)
-    order = np.argsort(f @ np.cos(np.arange(f.shape[1])), kind="stable")  # equal rows: equal keys, side by side
+    order = (f @ np.cos(np.arange(f.shape[1]))).argsort(kind="stable")  # equal rows: equal keys, side by side
     same = (f[order[1:]] == f[order[:-1]]).all(axis=1)
     if same.sum() < (1.0 - _DISTINCT) * b:  # few repeats: not worth the bookkeeping
         return extrema(f, keep_roots=keep_roots, isolate=False)
     group = np.empty(b, dtype=np.int64)
-    group[order] = np.cumsum(np.concatenate([[0], ~same]))
+    group[order] = np.concatenate([[0], ~same]).cumsum()
     first = np.full(group[order[-1]] + 1, b)
     np.minimum.at(first, group, np.arange(b))  # each group's first row
-    rank = np.empty_like(first)
-    rank[np.argsort(first)] = np.arange(first.size)
-    out = extrema(f[np.sort(first)], keep_roots=keep_roots, isolate=False)
+    rank = np.empty(first.shape, dtype=np.int64)
+    by_row = first.argsort()
+    rank[by_row] = np.arange(first.size)
+    out = extrema(f[first[by_row]], keep_roots=keep_roots, isolate=False)
     return tuple(o[rank[group]] for o in out)
 
 
@@ -503,14 +509,14 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     few = len(pairs) <= _CHUNK
     rows = _rows(traj, mono, mono_s, pairs, few)  # type: ignore[arg-type]
     f = rows.f
-    keep = _keep(problem, rows) if prune else np.ones(len(f), dtype=bool)
-    kept = np.flatnonzero(keep)
+    keep = _keep(problem, rows) if prune else _filled(len(f), True, bool)
+    kept = keep.nonzero()[0]
     # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
     fmin, xmin, fmax, xmax = _filled(len(f), np.inf), np.zeros(len(f)), _filled(len(f), -np.inf), np.zeros(len(f))
     roots = rvals = _NO_ROOTS
     if n_local:
         roots = _filled((len(f), max(f.shape[1] - 2, 1)), np.nan)
-        rvals = np.zeros_like(roots)
+        rvals = np.zeros(roots.shape)
     if kept.size:
         # The companion eigenvalues, whatever the batch: a pruned check and the exhaustive one of the
         # same trajectory then name the same pair and time where minima tie (crossings in D = 1).
@@ -616,7 +622,7 @@ def _obstacle(
     if not geo.n_obstacles:
         return Extrema.empty(n_local=n_local)
     n, m = problem.n_vehicles, geo.n_obstacles
-    radius = np.tile(geo.radius, n)
+    radius = _per_vehicle(geo.radius, n)
     ok = keep[part]
     xo = xmin[part]
     odiff = obstacle_differences(problem, mono_p)
@@ -625,7 +631,7 @@ def _obstacle(
     clear[ok] = dist - radius[ok]
     # mask |A_i| with |c_k| added to the constant coefficient (P_0 = 1): the operands' magnitudes
     mag = obstacle_differences(problem, np.abs(pos))
-    mag[..., 0] += np.tile(geo.center + np.abs(geo.center), (n, 1))
+    mag[..., 0] += (geo.center + np.abs(geo.center))[np.arange(n * m) % m]
     bound = np.zeros(n * m)
     bound[ok] = _norm_bound(mag[ok], dist) + UNIT_ROUNDOFF * (dist + radius[ok])
     local = _lowest(roots[part], rvals[part], xo, n_local) if n_local else np.empty((n * m, 0))
@@ -654,7 +660,7 @@ def _worst(e: Extrema, lowest: bool, none: Extremum) -> Extremum:
         else:
             bound = float((e.value[ok] + e.bound[ok]).max()) - value
     idx = e.index[k]
-    index = (int(idx[0]), int(idx[1])) if np.ndim(idx) else int(idx)
+    index = (int(idx[0]), int(idx[1])) if idx.ndim else int(idx)
     return Extremum(value, index, float(e.time[k]), max(bound, float(e.bound[k])))
 
 

@@ -98,13 +98,14 @@ class Grid:
         self.region_vehicle = np.array([r.vehicle for r in regions], dtype=np.int64)
         self.region_lower = np.array([r.lower for r in regions]).reshape(len(regions), 1, problem.dim)
         self.region_upper = np.array([r.upper for r in regions]).reshape(len(regions), 1, problem.dim)
-        self._lower_t = np.swapaxes(self.region_lower, 1, 2)  # (R, D, 1): against positions (R, D, G)
-        self._upper_t = np.swapaxes(self.region_upper, 1, 2)
+        self._lower_t = self.region_lower.swapaxes(1, 2)  # (R, D, 1): against positions (R, D, G)
+        self._upper_t = self.region_upper.swapaxes(1, 2)
         geo = geometry(problem)
         self._inv = None if geo.inv_scale is None else geo.inv_scale[:, None]  # (D, 1): the separation norm
         self.n_obstacles = geo.n_obstacles
         self._omask, self._ocenter = geo.mask[:, :, None], geo.center[:, :, None]  # (M, D, 1)
-        self._oradius = np.tile(geo.radius, problem.n_vehicles)  # (N * M,)
+        m = geo.n_obstacles
+        self._oradius = geo.radius[np.arange(problem.n_vehicles * m) % m] if m else np.empty(0)  # (N * M,)
         self._padded, self._pair_work = np.empty((0, n_grid + 2)), np.empty((2, 0, problem.dim, n_grid))  # _distances
 
     def positions(self, z: Array) -> Array:
@@ -115,7 +116,7 @@ class Grid:
         z : ndarray, shape (N, D, nz)
             Free coefficients of the iterate.
         """
-        return np.swapaxes(self._base + z @ self._psi_t, 1, 2)
+        return (self._base + z @ self._psi_t).swapaxes(1, 2)
 
     def screen(self, z: Array, pairs: Array, n_dips: int) -> Screen:
         """Screen free coefficients z (N, D, nz) for ``pairs`` (P, 2); the lowest ``n_dips`` dips per pair.
@@ -144,12 +145,12 @@ class Grid:
             excess = np.maximum(self._lower_t - p, p - self._upper_t).max(axis=1)  # (R, G)
             if excess.max() > 0:
                 worst = excess.argmax(axis=1)
-                bad = np.flatnonzero(excess[np.arange(len(worst)), worst] > 0)
+                bad = (excess[np.arange(len(worst)), worst] > 0).nonzero()[0]
                 over.append(("reg", bad, self.s[worst[bad]]))
         for limit, psi_t, base in self.limits:
             y = base + z @ psi_t  # (N, D, G)
             norm = np.sqrt(np.einsum("ndg,ndg->ng", y, y))  # (N, G)
-            bad = np.flatnonzero(norm.max(axis=1) > limit)
+            bad = (norm.max(axis=1) > limit).nonzero()[0]
             if bad.size:
                 over.append(("lim", bad, self.s[norm[bad].argmax(axis=1)]))
         extra = self._obstacles(pos, n_dips, over) if self.n_obstacles else {}
@@ -175,8 +176,8 @@ class Grid:
         for start in range(0, n_pairs, _CHUNK):
             i, j = pairs[start : start + _CHUNK, 0], pairs[start : start + _CHUNK, 1]
             a, b = self._pair_work[0, : len(i)], self._pair_work[1, : len(i)]
-            np.take(pos, i, axis=0, out=a, mode="clip")  # (valid indices: "clip" writes out unbuffered)
-            np.take(pos, j, axis=0, out=b, mode="clip")
+            pos.take(i, axis=0, out=a, mode="clip")  # (valid indices: "clip" writes out unbuffered)
+            pos.take(j, axis=0, out=b, mode="clip")
             np.subtract(a, b, out=a)
             if self._inv is not None:
                 a *= self._inv
@@ -191,7 +192,7 @@ class Grid:
         dist = np.sqrt(np.einsum("nmdg,nmdg->nmg", rel, rel)).reshape(-1, pos.shape[2])  # (N * M, G)
         near = dist.min(axis=1)
         clear = near - self._oradius
-        bad = np.flatnonzero(clear < 0)
+        bad = (clear < 0).nonzero()[0]
         if bad.size:
             over.append(("obs", bad, self.s[dist[bad].argmin(axis=1)]))
         tie = near < _OBSTACLE_TIE * self._oradius

@@ -30,9 +30,9 @@ def _entries(M: Any) -> tuple[Array, bool]:
     """
     m, n = M.shape
     rows = M.indices.astype(np.int64)
-    cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(M.indptr))
+    cols = np.arange(n, dtype=np.int64).repeat(M.indptr[1:] - M.indptr[:-1])
     key = cols * m + rows  # column-major position of each stored entry
-    dup = key.size >= 2 and not bool(np.all(key[1:] > key[:-1])) and bool(np.unique(key).size < key.size)
+    dup = key.size >= 2 and not bool((key[1:] > key[:-1]).all()) and bool(np.unique(key).size < key.size)
     return rows * n + cols, dup
 
 

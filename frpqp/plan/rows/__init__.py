@@ -33,6 +33,8 @@ from .separation import SeparationRows
 if TYPE_CHECKING:
     from ..variables import Variables
 
+_INT32_MAX = 2**31 - 1  # the largest index int32 holds
+
 __all__ = [
     "Rows",
     "RowKind",
@@ -186,9 +188,9 @@ class Rows:
         self.const_vals = np.concatenate([blk.vals for blk in blocks[2:]])
         self.perm = np.lexsort((r, c))
         # int32 indices and pointers while they fit (scipy's own choice: a CSC made from them is not converted)
-        index = np.dtype(np.int32 if max(len(r), r0) < np.iinfo(np.int32).max else np.int64)
+        index = np.dtype(np.int32 if max(len(r), r0) < _INT32_MAX else np.int64)
         self.indptr: Array = np.zeros(n_var + 1, dtype=index)
-        np.cumsum(np.bincount(c, minlength=n_var), out=self.indptr[1:])
+        np.bincount(c, minlength=n_var).cumsum(out=self.indptr[1:])
         self.indices: Array = r[self.perm].astype(index)
         self.shape = (r0, n_var)
         self._pattern: sp.csc_matrix | None = None  # A's pattern, validated once, for matrix()

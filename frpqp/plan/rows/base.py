@@ -152,20 +152,22 @@ class RowKind(ABC):
             Normalised times in [0, 1].
         """
         owner, times = self.owner, self.s
-        new_o = np.asarray(np.atleast_1d(index), dtype=owner.dtype)
-        new_s = np.clip(np.asarray(np.atleast_1d(s), dtype=float), *self.s_range)
+        new_o = np.array(index, dtype=owner.dtype, ndmin=1)
+        new_s = np.array(s, dtype=float, ndmin=1).clip(*self.s_range)
         # One sorted key per row, owner * 4 + time (times lie in [0, 1]): a new row is a repeat
         # when an existing or earlier new key lies within 1e-9 of its own.
-        old = np.sort(owner * 4.0 + times)
+        old = owner * 4.0 + times
+        old.sort()
         key = new_o * 4.0 + new_s
-        pos = np.searchsorted(old, key)
+        pos = old.searchsorted(key)
         near_old = np.zeros(key.size, dtype=bool)
         if old.size:
             for nb in (np.minimum(pos, old.size - 1), np.maximum(pos - 1, 0)):
                 near_old |= np.abs(old[nb] - key) <= 1e-9
-        order = np.argsort(key, kind="stable")
+        order = key.argsort(kind="stable")
         near_new = np.zeros(key.size, dtype=bool)
-        near_new[order[1:]] = np.diff(key[order]) <= 1e-9
+        ranked = key[order]
+        near_new[order[1:]] = ranked[1:] - ranked[:-1] <= 1e-9
         keep = ~(near_old | near_new)
         if keep.any():
             self.owner = np.concatenate([owner, new_o[keep]])

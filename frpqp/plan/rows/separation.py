@@ -66,7 +66,7 @@ class SeparationRows(RowKind):
         if self._table is not None:
             return self._table[pairs[:, 0], pairs[:, 1]]
         keys = pairs[:, 0] * self.var.problem.n_vehicles + pairs[:, 1]
-        pos = np.minimum(np.searchsorted(self._keys, keys), self._keys.size - 1)
+        pos = np.minimum(self._keys.searchsorted(keys), self._keys.size - 1)
         return np.where(self._keys[pos] == keys, self._order[pos], -1)
 
     def add_pairs(self, pairs: Array) -> int:
@@ -86,7 +86,7 @@ class SeparationRows(RowKind):
         self.pairs = np.concatenate([self.pairs, pairs])
         n = self.var.problem.n_vehicles
         keys = self.pairs[:, 0] * n + self.pairs[:, 1]
-        self._order = np.argsort(keys)
+        self._order = keys.argsort()
         self._keys = keys[self._order]
         if n <= _TABLE_MAX:  # small groups: a dense (N, N) lookup table instead of a search
             if self._table is None:
@@ -113,7 +113,7 @@ class SeparationRows(RowKind):
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         self._pair_dfeat = var.base_feat[i] - var.base_feat[j]  # (P, K+3, D): base of p_i - p_j
         self._pair_sfeat = var.base_feat[i] + var.base_feat[j]
-        self.dyn_pair = np.repeat(np.arange(P), self.n_moving)
+        self.dyn_pair = np.arange(P).repeat(self.n_moving)
         self._dyn_dfeat = self._pair_dfeat[self.dyn_pair]
         if self.owner.size:
             self.static_psi, self.static_dbase = self._geometry(self.s, self._pair_dfeat[self.owner])
