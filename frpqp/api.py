@@ -148,8 +148,9 @@ def solve(
         QPs at most.
     assign : bool, default False
         Reassign the final slots first to minimise the sum of squared distances
-        (:func:`frpqp.plan.assignment.optimal_assignment`: dense up to 512 vehicles, a sparse
-        candidate graph proven optimal by its dual beyond); ``solution.permutation[i]`` is the
+        (:func:`frpqp.plan.assignment.optimal_assignment`: dense up to 1024 vehicles, a sparse
+        candidate graph proven optimal by its dual beyond, coarse to fine between clouds of
+        different shapes, within a stated gap); ``solution.permutation[i]`` is the
         slot of ``final`` that vehicle i goes to, and the solution's problem carries the
         permuted final configuration.
     method : {"auto", "central", "split", "consensus"}, default "auto"

@@ -1,4 +1,4 @@
-"""frpqp/plan/assignment.py: goal assignment, dense and sparse (candidates, column generation, a dual bound).
+"""frpqp/plan/assignment.py: goal assignment, dense, sparse (candidates, column generation, a dual bound), multiscale.
 
 Every sparse answer is compared with scipy's dense ``linear_sum_assignment`` on the same
 points, and its lower bound is checked to be below the dense optimum (a feasible dual).
@@ -36,22 +36,18 @@ def test_sparse_assignment_is_proven_optimal_on_the_protocol(n, density, seed, m
     assert a.lower_bound <= best * (1 + 1e-12)
 
 
-def test_the_bound_holds_when_the_rounds_run_out(monkeypatch):
-    """One round only: the answer may be suboptimal, but the bound is below the optimum and the gap says so."""
+def test_what_the_sparse_rounds_leave_open_is_solved_coarse_to_fine(monkeypatch):
+    """One sparse round only (shapes far apart do not close in one): the multiscale path finishes, optimal."""
     start = show_shape("sphere", 700, spacing=1.0, center=(0.0, 0.0, 30.0))
     goal = show_shape("logo", 700, spacing=1.0, center=(0.0, 30.0, 30.0))
     monkeypatch.setattr(asg, "_ROUNDS", 1)
-    monkeypatch.setattr(asg, "DENSE_FALLBACK", 0)
+    monkeypatch.setattr(asg, "_COVERED", 0.0)  # past the coverage rule: the sparse round runs
     monkeypatch.setattr(asg, "DENSE_MAX", 256)
     a = optimal_assignment(start, goal)
     best = dense_optimum(start, goal)
-    assert a.method == "sparse" and a.rounds == 1
-    assert a.lower_bound <= best * (1 + 1e-12) <= a.cost * (1 + 1e-12)
-    assert a.cost <= best * (1 + a.gap) * (1 + 1e-12) + 1e-9
-    monkeypatch.undo()
-    monkeypatch.setattr(asg, "DENSE_MAX", 256)
-    exact = optimal_assignment(start, goal)  # shapes far apart: three rounds do not close it, the dense solver does
-    assert exact.cost == pytest.approx(best, rel=1e-12) and exact.gap == 0
+    assert a.method == "multiscale" and sorted(a.permutation) == list(range(700))
+    assert a.lower_bound <= best * (1 + 1e-12) and best <= a.cost * (1 + 1e-12)
+    assert a.cost == pytest.approx(best, rel=1e-9) and a.gap <= 1e-9
 
 
 def test_small_n_is_dense_and_solve_uses_it():
@@ -135,36 +131,29 @@ def test_far_apart_shapes_are_assigned_optimally(monkeypatch):
     assert a.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)
 
 
-def test_dense_duals_are_an_optimal_dual(monkeypatch):
-    """u_i + v_j <= c_ij for every pair, equality on the matching, sum u + sum v = the optimum (coarse levels too)."""
-    monkeypatch.setattr(asg, "_COARSE_MIN", 64)  # 300 points: coarse potentials from 75 centroids start it
-    start = show_shape("sphere", 300, spacing=1.0, center=(0.0, 0.0, 20.0))
-    goal = show_shape("grid", 300, spacing=1.0, center=(0.0, 0.0, 20.0))
-    u, v = asg._dense_duals(start, goal)
-    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
-    slack = cost - u[:, None] - v[None, :]
-    assert slack.min() >= -1e-9 * cost.max()
-    assert u.sum() + v.sum() == pytest.approx(dense_optimum(start, goal), rel=1e-12)
-
-
 @pytest.mark.parametrize("a, b", [("sphere", "grid"), ("grid", "ring"), ("ring", "logo"), ("logo", "sphere")])
-def test_shapes_apart_go_dense_from_coarse_potentials_and_stay_optimal(a, b, monkeypatch):
-    """Shapes apart (candidate coverage, or most vehicles below their match after a round): dense, reduced, optimal."""
+def test_shapes_apart_go_coarse_to_fine_and_stay_optimal(a, b, monkeypatch):
+    """Shapes apart (candidate coverage): multiscale at once, no sparse matching, the dense optimum."""
+    from frpqp.plan import assignment_multiscale as ms
+
     monkeypatch.setattr(asg, "DENSE_MAX", 128)
-    monkeypatch.setattr(asg, "_COARSE_MIN", 32)  # 520 points: two coarse levels (130, then 33 centroids)
-    calls = []
-    coarse = asg._coarse_potentials
-    monkeypatch.setattr(asg, "_coarse_potentials", lambda s, g: calls.append(len(s)) or coarse(s, g))
+    monkeypatch.setattr(ms, "_COARSE_MIN", 32)  # 520 points: two coarse levels (130, then 33 centroids)
+
+    def no_sparse(*args):
+        raise AssertionError("the sparse matching ran")
+
+    monkeypatch.setattr(asg, "_match", no_sparse)
     start = show_shape(a, 520, spacing=1.0, center=(0.0, 0.0, 20.0))
     goal = show_shape(b, 520, spacing=1.0, center=(0.0, 0.0, 20.0))
     got = optimal_assignment(start, goal)
-    assert got.method == "dense" and got.gap == 0 and calls[0] == 520 and 130 in calls
-    assert sorted(got.permutation) == list(range(520))
-    assert got.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)
+    best = dense_optimum(start, goal)
+    assert got.method == "multiscale" and sorted(got.permutation) == list(range(520))
+    assert got.cost == pytest.approx(best, rel=1e-9) and got.lower_bound <= best * (1 + 1e-12)
+    assert got.gap <= 1e-9
 
 
 def test_candidate_coverage_tells_shapes_apart_from_the_protocol(monkeypatch):
-    """Shapes whose candidate graph leaves part of a cloud unnamed go dense before any sparse matching."""
+    """The rho = 5 protocol's candidate graphs cover both clouds; a grid and a ring's do not."""
     monkeypatch.setattr(asg, "DENSE_MAX", 128)
     for seed in range(3):
         start, goal = random_transition(520, density=5.0, seed=seed)
@@ -172,11 +161,3 @@ def test_candidate_coverage_tells_shapes_apart_from_the_protocol(monkeypatch):
     start = show_shape("grid", 520, spacing=1.0, center=(0.0, 0.0, 20.0))
     goal = show_shape("ring", 520, spacing=1.0, center=(0.0, 0.0, 20.0))
     assert asg._candidate_graph(start, goal)[2] < asg._COVERED
-
-    def no_sparse(*args):
-        raise AssertionError("the sparse matching ran")
-
-    monkeypatch.setattr(asg, "_match", no_sparse)
-    got = optimal_assignment(start, goal)
-    assert got.method == "dense" and got.gap == 0
-    assert got.cost == pytest.approx(dense_optimum(start, goal), rel=1e-12)

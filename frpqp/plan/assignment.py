@@ -26,14 +26,12 @@ of the dense problem, a lower bound on its optimum: :class:`Assignment` carries 
 
 Clouds of different shapes (a sphere to a grid) leave part of one cloud no one's near neighbour
 in the other (the candidate graph's coverage, :data:`_COVERED`), or most vehicles with a pair of
-negative reduced cost after the first round: the rounds would not close, and up to
-:data:`DENSE_FALLBACK` vehicles the dense problem is solved at once, its costs first reduced by *coarse potentials*
-(:func:`_coarse_potentials`): both clouds are cut into groups of 4 neighbours (median splits),
-the problem of their centroids is solved (the same way, down to 256), and its vehicle
-potentials give the slot potentials ``v_j = min_i |s_i - g_j|^2 - u_i`` of the whole problem.
-``c_ij - v_j - min_k (c_ik - v_k)`` has the same optimal assignments as ``c_ij`` (terms of one
-slot or one vehicle), and ``linear_sum_assignment`` starts from its zeros, several times
-faster on show shapes (benchmarks/RESULTS.md), with the same optimum.
+negative reduced cost after the first round (:data:`_FAR`): the rounds would not close (or the
+first sparse matching alone runs for minutes). Those, and whatever :data:`_ROUNDS` rounds leave
+open, are solved coarse to fine (:func:`frpqp.plan.assignment_multiscale.multiscale_assignment`:
+groups of neighbours, a primal-dual matching on sparse candidates at each scale, pricing over all
+pairs), which stops with no pair priced below its tolerance: a relative gap of order 1e-9 or less,
+bounded by its own dual in every case.
 """
 
 from __future__ import annotations
@@ -46,20 +44,17 @@ from scipy.optimize import linear_sum_assignment
 
 from ..arrays import Array
 from ..problem import Configuration, Problem
+from .assignment_multiscale import multiscale_assignment
 
-__all__ = ["Assignment", "assign_goals", "optimal_assignment", "DENSE_MAX", "DENSE_FALLBACK"]
+__all__ = ["Assignment", "assign_goals", "optimal_assignment", "DENSE_MAX"]
 
 Index = NDArray[np.intp]
 
 DENSE_MAX = 1024
 """Largest N solved with the dense ``linear_sum_assignment`` straight away."""
 
-DENSE_FALLBACK = 4096
-"""Largest N solved densely when the sparse rounds leave a gap."""
-
 _NEIGHBOURS = 6
-_ROUNDS = 8
-_ROUNDS_BEFORE_DENSE = 3  # N <= DENSE_FALLBACK: what the rounds do not close fast (shapes far apart) goes dense
+_ROUNDS = 4  # sparse rounds; what they leave open is solved coarse to fine (the rho = 5 protocol closes in 3-4)
 _RELAXATIONS = 400
 _PRICED = 4  # pairs of least reduced cost added per vehicle that has a negative one
 _NEAR_DUAL = (
@@ -67,12 +62,10 @@ _NEAR_DUAL = (
 )
 _FAR = 0.5  # more vehicles than this share priced below after the first round: the rounds will not close
 # Candidate graphs whose coverage (the least share of one cloud's points that are some point's near
-# neighbour in the other) is below this go dense at once, up to DENSE_FALLBACK: normalised clouds of
+# neighbour in the other) is below this are solved coarse to fine at once: normalised clouds of
 # different shapes (the show shapes in turn: well below it; the rho = 5 protocol: near 1), whose
 # sparse rounds do not close, or whose first sparse matching alone runs for minutes.
 _COVERED = 0.9
-_GROUP = 4  # points per group of the coarse problem
-_COARSE_MIN = 256  # coarse problems up to this size are solved densely from plain costs
 
 
 @dataclass(frozen=True)
@@ -89,9 +82,10 @@ class Assignment:
         A lower bound on the optimum (a feasible dual of the dense problem); ``cost`` for the
         dense solver.
     method : str
-        ``"dense"`` or ``"sparse"``.
+        ``"dense"``, ``"sparse"`` or ``"multiscale"``.
     rounds : int
-        Matchings solved (sparse only; each round adds the pairs of negative reduced cost).
+        Matchings solved (sparse and multiscale, at the finest scale; each round adds the pairs of
+        negative reduced cost).
     candidates : int
         Pairs in the final candidate graph (N^2 for dense).
     """
@@ -229,10 +223,10 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
     Returns
     -------
     Assignment
-        Dense (N <= :data:`DENSE_MAX`): exact. Sparse: exact when ``gap`` is 0 (no pair of
-        negative reduced cost is left, which is how it stops unless the rounds run out: 3 up to
-        :data:`DENSE_FALLBACK` vehicles, which are then solved densely, exact; 8 beyond, which
-        keep the sparse answer), and within ``gap`` of the optimum in any case.
+        Dense (N <= :data:`DENSE_MAX`): exact. Sparse: exact (no pair of negative reduced cost is
+        left). Multiscale (shapes apart, or what the sparse rounds leave open): within ``gap`` of
+        the optimum, a relative 1e-9 or less when it stops with nothing priced below its tolerance.
+        ``lower_bound`` is a feasible dual's value in every case.
     """
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
@@ -240,14 +234,12 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
     if n <= DENSE_MAX:
         return _dense(start, goal)
     rows, cols, cover = _candidate_graph(start, goal)
-    if n <= DENSE_FALLBACK and cover < _COVERED:
-        return _dense(start, goal)  # shapes apart: the rounds would not close (or match slowly)
+    if cover < _COVERED:
+        return _multiscale(start, goal)  # shapes apart: the rounds would not close (or match slowly)
     rows, cols = _unique_pairs(rows, cols, n)
-    lower, total, perm = -np.inf, np.inf, np.arange(n)
-    rounds = _ROUNDS if n > DENSE_FALLBACK else min(_ROUNDS, _ROUNDS_BEFORE_DENSE)
     v: Array | None = None
     near = False  # the last round's potentials are nearly a dual of the dense problem
-    for k in range(1, rounds + 1):
+    for k in range(1, _ROUNDS + 1):
         cost = _costs(start, goal, rows, cols)
         perm = _match(n, rows, cols, cost, v if near else None)
         total = float(np.sum((start - goal[perm]) ** 2))
@@ -255,87 +247,35 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
         u = np.full(n, np.inf)
         np.minimum.at(u, rows, cost - v[cols])
         priced, best = _price(start, goal, v)
-        lower = max(lower, float(np.sum(np.minimum(u, priced[:, 0])) + np.sum(v)))
         # reduced costs below rounding: the dual is feasible, the matching optimal
         violated = priced < (u - 1e-12 * (1.0 + np.abs(u)))[:, None]
         if not np.any(violated):
+            lower = float(np.sum(np.minimum(u, priced[:, 0])) + np.sum(v))
             return Assignment(perm, total, max(lower, total * (1.0 - 1e-12)), "sparse", k, int(rows.size))
         # Potentials that most pairs keep start the next matching; far from a dual they slow the
         # matcher down by orders of magnitude (measured: sphere to grid, N = 2048, every vehicle
         # with a pair of negative reduced cost: > 40 s instead of 1.3 s), and it starts afresh.
         below = int(np.count_nonzero(violated.any(axis=1)))
-        if n <= DENSE_FALLBACK and below > _FAR * n:
-            break  # shapes apart: the dense problem from coarse potentials, now
+        if below > _FAR * n:
+            break  # shapes apart: coarse to fine, now
         near = below <= _NEAR_DUAL * n
         new_rows = np.broadcast_to(np.arange(n)[:, None], violated.shape)[violated]
         rows, cols = _unique_pairs(np.concatenate([rows, new_rows]), np.concatenate([cols, best[violated]]), n)
-    if n <= DENSE_FALLBACK:
-        return _dense(start, goal)
-    return Assignment(perm, total, min(lower, total), "sparse", rounds, int(rows.size))
+    return _multiscale(start, goal)
+
+
+def _multiscale(start: Array, goal: Array) -> Assignment:
+    perm, lower, rounds, pairs = multiscale_assignment(start, goal)
+    total = float(np.sum((start - goal[perm]) ** 2))
+    return Assignment(perm, total, min(lower, total), "multiscale", rounds, pairs)
 
 
 def _dense(start: Array, goal: Array) -> Assignment:
     n = len(start)
     cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
-    if n > DENSE_MAX:  # reached only when the sparse rounds did not close: costs reduced by coarse potentials
-        reduced = cost - _coarse_potentials(start, goal)[None, :]
-        reduced -= reduced.min(axis=1)[:, None]
-        _, perm = linear_sum_assignment(reduced)
-    else:
-        _, perm = linear_sum_assignment(cost)
+    _, perm = linear_sum_assignment(cost)
     total = float(cost[np.arange(n), perm].sum())
     return Assignment(np.asarray(perm, dtype=np.intp), total, total, "dense", 1, n * n)
-
-
-def _groups(p: Array, size: int) -> list[Index]:
-    """``p`` cut into groups of ``size`` neighbours (one smaller with the rest): median splits, longest axis first."""
-    todo, out = [np.arange(len(p))], []
-    while todo:
-        g = todo.pop()
-        if len(g) <= size:
-            out.append(g)
-            continue
-        q = p[g]
-        order = g[np.argsort(q[:, np.argmax(q.max(axis=0) - q.min(axis=0))], kind="stable")]
-        half = max((len(order) // size // 2) * size, size)
-        todo += [order[:half], order[half:]]
-    return out
-
-
-def _coarse_potentials(start: Array, goal: Array) -> Array:
-    """Slot potentials (N,) near a dual of the assignment: the c-transform of the coarse problem's vehicle ones."""
-    cs = np.array([start[g].mean(axis=0) for g in _groups(start, _GROUP)])
-    cg = np.array([goal[g].mean(axis=0) for g in _groups(goal, _GROUP)])
-    u, _ = _dense_duals(cs, cg)
-    cost = np.sum((cs[:, None, :] - goal[None, :, :]) ** 2, axis=-1) - u[:, None]
-    return np.asarray(cost.min(axis=0))
-
-
-def _dense_duals(start: Array, goal: Array) -> tuple[Array, Array]:
-    """An optimal dual (u, v) of a small dense assignment: shortest paths in the residual graph of its optimum.
-
-    Above :data:`_COARSE_MIN` points the matching starts from coarse potentials, as :func:`_dense` does,
-    and so do the labels of the relaxations (they settle in fewer sweeps from near a dual).
-    """
-    n = len(start)
-    cost = np.sum((start[:, None, :] - goal[None, :, :]) ** 2, axis=-1)
-    d_slot = np.zeros(n)
-    if n > _COARSE_MIN:
-        d_slot = _coarse_potentials(start, goal)
-        reduced = cost - d_slot[None, :]
-        _, perm = linear_sum_assignment(reduced - reduced.min(axis=1)[:, None])
-    else:
-        _, perm = linear_sum_assignment(cost)
-    matched = cost[np.arange(n), perm]
-    d_start = d_slot[perm] - matched
-    # labels: d_slot_j <= d_start_i + c_ij, d_start_i <= d_slot_perm(i) - c_i,perm(i) (no negative cycle: optimal)
-    for _ in range(10 * n):
-        new_slot = np.minimum(d_slot, (d_start[:, None] + cost).min(axis=0))
-        new_start = np.minimum(d_start, new_slot[perm] - matched)
-        if np.array_equal(new_slot, d_slot) and np.array_equal(new_start, d_start):
-            break
-        d_slot, d_start = new_slot, new_start
-    return matched - d_slot[perm], d_slot
 
 
 def assign_goals(problem: Problem) -> tuple[Problem, np.ndarray]:
