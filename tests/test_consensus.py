@@ -113,7 +113,10 @@ def test_polishing_after_the_admm_points_settle(monkeypatch):
     z2, slack2 = step.solve(rows, z_lin, moving, rho)
     assert np.array_equal(z2, step.admm_point) and slack2 > 0 and not step.polishing  # within reach, not swept
     monkeypatch.setattr(consensus, "_POLISH", 1.0)
+    z3, _ = step.solve(rows, z_lin, moving, rho)  # settled: the next ADMM point is the one to polish from
+    assert np.array_equal(z3, step.admm_point) and not step.polishing
     z3, slack3 = step.solve(rows, z_lin, moving, rho)
+    assert step.iterations[-1] == 3 * consensus._FINAL  # given more iterations
     assert step.polishing and slack3 == 0.0 and not np.array_equal(z3, step.admm_point)  # swept
     assert _row_short(rows, z3, moving, z_lin).max() <= MARGIN * problem.eps
     its = len(step.iterations)

@@ -68,6 +68,7 @@ _NEAR = 0.25  # the ADMM's rows: within this many eps of their bound at z_lin, o
 # the swarm protocol once iterates settle: 99 % of the binding rows lie within 0.1 eps there, half of all rows)
 _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
 _POLISH = 3e-4  # the ADMM points' cost changed by less than this (relative) between QPs: polish (see solve)
+_FINAL = 5  # the ADMM point polished from: this many times the iterations, the tolerance over its square
 _SWEEP_FROM = 0.1  # the sweep runs from ADMM points within this many eps of every row; a farther one is the iterate
 # itself (measured at N = 1024 on the swarm protocol: sweeps from points 0.4 to 1.5 m short took J from 116 to 324
 # at the first QP and from 82 to 998 at the second, and the swept iterates needed 100 QPs to come where the ADMM
@@ -176,6 +177,7 @@ class ConsensusStep:
         self._cost = np.inf  # the last ADMM point's cost
         self.sweeping = True  # ADMM points within reach are swept (False: ADMM points are the iterates)
         self.polishing = False  # split sweeps at the linearisation point, no ADMM (see solve)
+        self._final = False  # the next QP's ADMM point is the one to polish from
 
     @property
     def penalty_factor(self) -> float:
@@ -264,7 +266,9 @@ class ConsensusStep:
         a0 = Bt @ z_lin.ravel()
         use = (a0[:R] + a0[R:] - b < _NEAR * pr.eps) | (np.abs(lam).sum(axis=1) > 0)
         z: Array = z_lin.reshape(N, m)
-        budget, used = self.max_iter, 0
+        budget, used = self.max_iter * (_FINAL if self._final else 1), 0
+        if self._final:
+            tol = tol / _FINAL**2
         y = a0
         s_pair = np.zeros(n_pairs)
         r_rel = 0.0
@@ -303,7 +307,8 @@ class ConsensusStep:
         # point farther than _SWEEP_FROM from its rows is returned as it is: the sweep would move its vehicles
         # far (each against its partners' old values), and the loop linearises again at a point nearer the
         # central QP's optimum. Its shortfall is the slack. From then on the ADMM points are the iterates until
-        # their cost settles (_POLISH); then the step polishes: the last ADMM point is swept, and every later
+        # their cost settles (_POLISH); then the step polishes: the next ADMM point, given _FINAL times the
+        # iterations (measured at N = 1024: J / LB 1.520 -> 1.506 on seed 0), is swept, and every later
         # QP is one split sweep at its linearisation point (no ADMM), which keeps a feasible point where it is
         # and moves only the vehicles of rows it breaks, so the iterates settle and the certificate can accept
         # one. (Sweeping ADMM points that keep moving left 8 to 16 pairs below eps on the grid at every one of
@@ -314,8 +319,10 @@ class ConsensusStep:
         if float(np.max(b - self._pair_slack[owner] - a[:R] - a[R:], initial=0.0)) > _SWEEP_FROM * pr.eps:
             self.sweeping = False
         else:
-            if not self.sweeping and abs(last - cost) <= _POLISH * cost:
+            if self._final:
                 self.sweeping = self.polishing = True
+            elif not self.sweeping and abs(last - cost) <= _POLISH * cost:
+                self._final = True  # the next QP's ADMM, given more iterations, is swept
             if self.sweeping:
                 z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)
         return z, self._slack(z, Bt, b, own)
