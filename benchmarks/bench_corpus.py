@@ -8,9 +8,12 @@ Usage
     .venv/bin/python benchmarks/bench_corpus.py --render            # markdown from corpus.json only
     .venv/bin/python -m pytest benchmarks/bench_corpus.py           # the small pytest-benchmark test
 
-Each solve runs in its own forked worker process (the parent has imported frpqp and solved a
-small instance with every backend, so imports and first-call set-up are not timed); at most
-``--workers`` (default 2) run at once. The worker times ``frpqp.solve`` with
+The solves run in ``--workers`` (default 2) forked worker processes (the parent has imported
+frpqp and solved a small instance with every backend, so imports and first-call set-up are not
+timed). By default a worker is long-lived: it solves one instance after another, as a user's
+process solving many problems does, and is replaced only when it is killed; with ``--fresh``
+every solve gets a new fork (its first touch of the parent's memory, copy-on-write page faults
+that no user's own process pays, is then timed too). The worker times ``frpqp.solve`` with
 ``time.perf_counter``, reports, then runs the independent dense check
 (benchmarks/dense_check.py) on a certified answer; the parent kills a worker that has not
 answered within ``--limit`` seconds (default 10: a timeout). Raw records go to
@@ -114,7 +117,19 @@ def solve_record(inst: Instance, backend: str) -> tuple[dict[str, Any], Any]:
     return rec, sol
 
 
-def _worker(inst: Instance, backend: str, conn: Any) -> None:
+def _serve(conn: Any) -> None:
+    """A long-lived worker: solve each ``(instance, backend)`` received until ``None`` or EOF."""
+    while True:
+        try:
+            job = conn.recv()
+        except (EOFError, OSError):
+            return
+        if job is None:
+            return
+        _worker(*job, conn, close=False)
+
+
+def _worker(inst: Instance, backend: str, conn: Any, *, close: bool = True) -> None:
     try:
         rec, sol = solve_record(inst, backend)
         rec["dense_follows"] = sol is not None
@@ -141,7 +156,8 @@ def _worker(inst: Instance, backend: str, conn: Any) -> None:
         except Exception:  # noqa: BLE001
             pass
     finally:
-        conn.close()
+        if close:
+            conn.close()
 
 
 # ---- the run -----------------------------------------------------------------------------------
@@ -173,8 +189,9 @@ def run_corpus(
     progress: bool = True,
     merge: bool = False,
     seed: int = 0,
+    fresh: bool = False,
 ) -> dict[str, Any]:
-    """Solve every instance with every backend, each in a forked worker with a hard time limit.
+    """Solve every instance with every backend in forked workers, each solve with a hard time limit.
 
     Parameters
     ----------
@@ -196,6 +213,9 @@ def run_corpus(
         Keep the records of ``path`` that this run does not redo.
     seed : int
         The corpus seed (recorded).
+    fresh : bool
+        A new forked worker for every solve, instead of long-lived workers that solve one
+        instance after another (a killed one is replaced).
 
     Returns
     -------
@@ -213,6 +233,7 @@ def run_corpus(
         limit=limit,
         over=OVER,
         workers=workers,
+        worker_mode="fresh" if fresh else "long-lived",
         n_instances=len(instances),
         frpqp=getattr(frpqp, "__version__", "?"),
         python=sys.version.split()[0],
@@ -241,15 +262,20 @@ def run_corpus(
     bar = tqdm(total=len(jobs), desc="corpus", disable=not progress, mininterval=0.2 if sys.stderr.isatty() else 30.0)
     counts: dict[str, int] = {}
     running: dict[Any, dict[str, Any]] = {}
+    idle: list[Any] = []  # long-lived workers waiting for a job
     nxt = 0
     started = time.perf_counter()
 
-    def finish(job: dict[str, Any]) -> None:
-        job["child"].kill()
-        job["child"].conn.close()
+    def finish(job: dict[str, Any], *, reuse: bool = False) -> None:
+        child = job["child"]
+        if reuse and not fresh and child.proc.is_alive():
+            idle.append(child)
+        else:
+            child.kill()
+            child.conn.close()
         rec = job["rec"]
         rec.setdefault("status", "error")
-        rec["exitcode"] = job["child"].proc.exitcode
+        rec["exitcode"] = child.proc.exitcode
         s = info.get(rec["name"], {})
         lb = s.get("LB")
         if rec.get("cost") is not None and lb:
@@ -267,11 +293,17 @@ def run_corpus(
         while nxt < len(jobs) and len(running) < workers:
             inst, b = jobs[nxt]
             nxt += 1
-            child = fork(_worker, inst, b)
+            if fresh:
+                child = fork(_worker, inst, b)
+                t0 = child.t0
+            else:
+                child = idle.pop() if idle else fork(_serve, duplex=True)
+                t0 = time.perf_counter()
+                child.conn.send((inst, b))
             running[child.conn] = dict(
                 child=child,
-                t0=child.t0,
-                deadline=child.t0 + limit,
+                t0=t0,
+                deadline=t0 + limit,
                 phase="solve",
                 rec={"name": inst.name, "category": inst.category, "backend": b},
             )
@@ -298,10 +330,10 @@ def run_corpus(
                     job["phase"] = "dense"
                     job["deadline"] = time.perf_counter() + dense_limit
                 else:
-                    finish(running.pop(conn))
+                    finish(running.pop(conn), reuse=True)
             else:
                 job["rec"]["dense"] = payload
-                finish(running.pop(conn))
+                finish(running.pop(conn), reuse=True)
         now = time.perf_counter()
         for conn in [c for c, j in running.items() if j["deadline"] <= now]:
             job = running.pop(conn)
@@ -313,6 +345,10 @@ def run_corpus(
                 job["rec"]["dense"] = {"check_error": f"dense check over {dense_limit:g} s"}
             finish(job)
     bar.close()
+    for child in idle:
+        child.conn.send(None)
+        child.kill()
+        child.conn.close()
     data["meta"]["elapsed"] = time.perf_counter() - started
     data["meta"]["load_at_end"] = loadavg()
     if path is not None:
@@ -395,8 +431,13 @@ def corpus_markdown(results: dict[str, Any]) -> str:
     out = [HEADING, ""]
     out += [
         f"`benchmarks/bench_corpus.py` ({meta.get('date', '?')}, {len(names)} instances of `benchmarks/corpus.py` "
-        f"seed {meta.get('seed', 0)}, backends {', '.join(backends)}; each solve in its own forked worker, "
-        f"{meta.get('workers', 2)} at once, killed after {limit:g} s; run took "
+        f"seed {meta.get('seed', 0)}, backends {', '.join(backends)}; "
+        + (
+            "each solve in its own forked worker, "
+            if meta.get("worker_mode", "fresh") == "fresh"
+            else "long-lived forked workers, each solving one instance after another (a killed one replaced), "
+        )
+        + f"{meta.get('workers', 2)} at once, a solve killed after {limit:g} s; run took "
         f"{meta.get('elapsed', math.nan) / 60:.1f} min). Times are `frpqp.solve` alone (timeouts count as "
         f"{limit:g} s); J / LB is the cost over the unconstrained minimum-energy cost (same boundary data); "
         "'best' is the lowest certified cost any backend found on the instance. Every certified answer is "
@@ -696,6 +737,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", default="", help="comma-separated categories, names or name prefixes")
     ap.add_argument("--limit-instances", type=int, default=0, help="the first n selected instances only")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--fresh", action="store_true", help="a new forked worker for every solve")
     ap.add_argument("--limit", type=float, default=LIMIT, help="seconds before a solve is killed")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=RESULTS)
@@ -717,6 +759,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.no_progress,
             merge=args.merge,
             seed=args.seed,
+            fresh=args.fresh,
         )
     print(corpus_markdown(results))
     return 0

@@ -347,14 +347,15 @@ class Child:
         self.proc.join(5)
 
 
-def fork(target: Any, *args: Any) -> Child:
+def fork(target: Any, *args: Any, duplex: bool = False) -> Child:
     """Run ``target(*args, conn)`` in a forked child (``multiprocessing`` "fork"); it sends on ``conn``.
 
     The child inherits what the parent imported and warmed, so its times are the solve's; the
     parent waits on ``Child.conn`` for as long as its limit allows, then :meth:`Child.kill`.
+    With ``duplex`` the parent can also send on ``Child.conn`` (jobs for a long-lived worker).
     """
     ctx = mp.get_context("fork")
-    parent, child = ctx.Pipe(duplex=False)
+    parent, child = ctx.Pipe(duplex=duplex)
     t0 = time.perf_counter()
     proc = ctx.Process(target=target, args=(*args, child), daemon=True)
     proc.start()
