@@ -177,9 +177,10 @@ def test_auto_backend_is_daqp_for_formations_and_clarabel_beyond():
 
     sol = frpqp.solve_problem(paper.problem("line", "wedge"), backend="auto")
     assert sol.backend == "daqp" and sol.certificate.holds
-    assert _auto_backend(300, (2000, 320)) == "daqp"
-    assert _auto_backend(301, (2000, 320)) == "clarabel"  # beyond the dense size: sparse interior point
-    assert _auto_backend(200, (20000, 250)) == "clarabel"  # A would not stay dense
+    assert _auto_backend((2000, 300), 2000 * 25) == "daqp"
+    assert _auto_backend((2000, 320), 2000 * 25) == "clarabel"  # beyond the dense size: sparse interior point
+    assert _auto_backend((900, 440), 900 * 43) == "daqp"  # rows of 3-D swaps at K = 10 couple 43 coefficients
+    assert _auto_backend((20000, 250), 20000 * 25) == "clarabel"  # A would not stay dense
 
 
 def test_daqp_too_large_to_stay_dense_falls_back(monkeypatch):

@@ -158,8 +158,8 @@ def test_auto_counts_limit_rows() -> None:
     """A small QP with many limit rows stays with DAQP (measured 0.23 s against OSQP's 3.1 s)."""
     if "daqp" not in available_backends():
         pytest.skip("needs daqp")
-    assert auto_backend(87, (18000, 87)) == "daqp"
-    assert auto_backend(2000, (4000, 2000)) == "clarabel"
+    assert auto_backend((18000, 87), 18000 * 6) == "daqp"
+    assert auto_backend((4000, 2000), 4000 * 40) == "clarabel"
 
 
 def test_tiny_problems_are_solved_in_natural_units():

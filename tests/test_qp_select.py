@@ -14,7 +14,14 @@ from frpqp.errors import BackendError, BackendFallbackWarning, SolverError
 from frpqp.qp import QPBackend, QPResult, available_backends, select
 from frpqp.qp.base import SOCBlocks
 from frpqp.qp.daqp_ import DAQPBackend
-from frpqp.qp.select import AUTO_MAX_FREE, BackendChain, auto_backend, backend_names
+from frpqp.qp.select import (
+    DAQP_MAX_VARIABLES,
+    DAQP_ROW_ENTRIES,
+    DAQP_VARIABLES,
+    BackendChain,
+    auto_backend,
+    backend_names,
+)
 
 
 class StandIn(QPBackend):
@@ -106,14 +113,18 @@ def test_cones_skip_the_backends_that_cannot_take_them():
 
 def test_auto_backend_by_size(monkeypatch):
     monkeypatch.setattr(select, "available_backends", lambda: ["daqp", "clarabel", "osqp"])
-    assert auto_backend(AUTO_MAX_FREE, (100, AUTO_MAX_FREE)) == "daqp"
-    assert auto_backend(AUTO_MAX_FREE + 1, (100, AUTO_MAX_FREE + 1)) == "clarabel"
+    small, mid, per_row = DAQP_VARIABLES, DAQP_MAX_VARIABLES, DAQP_ROW_ENTRIES
+    assert auto_backend((2000, small), 2000 * 5) == "daqp"  # small: whatever its rows
+    assert auto_backend((900, mid), 900 * per_row) == "daqp"  # mid-size, rows coupling many coefficients
+    assert auto_backend((900, mid), 900 * per_row - 1) == "clarabel"  # ... sparser rows
+    assert auto_backend((900, small + 1), 900 * (per_row - 1)) == "clarabel"
+    assert auto_backend((100, mid + 1), 100 * mid) == "clarabel"  # beyond: however dense its rows
     rows = DAQPBackend.max_dense // 50 + 1  # too many rows for dense storage
-    assert auto_backend(50, (rows, 50)) == "clarabel"
+    assert auto_backend((rows, 50), rows * 50) == "clarabel"
     monkeypatch.setattr(select, "available_backends", lambda: ["osqp", "clarabel"])
-    assert auto_backend(10, (10, 10)) == "clarabel"
+    assert auto_backend((10, 10), 100) == "clarabel"
     monkeypatch.setattr(select, "available_backends", lambda: ["osqp"])
-    assert auto_backend(10, (10, 10)) == "osqp"
+    assert auto_backend((10, 10), 100) == "osqp"
 
 
 def test_backend_names(monkeypatch):

@@ -38,7 +38,6 @@ import numpy as np
 
 from ..problem import Problem
 from ..qp import QPBackend
-from ..qp.select import AUTO_MAX_FREE
 from .clusters import CLUSTER_MIN
 
 __all__ = [
@@ -52,7 +51,7 @@ __all__ = [
     "swap_on_a_line",
 ]
 
-CENTRAL_MAX = AUTO_MAX_FREE  # free coefficients up to which method="auto" solves one central QP
+CENTRAL_MAX = 300  # free coefficients up to which method="auto" solves one central QP
 CENTRAL_SYMMETRIC_MAX = 1200  # the same, when the first point is the roundabout (symmetric swaps)
 CLUSTERS = "clusters"  # the plan that solves the conflicting vehicles only (:mod:`frpqp.plan.clusters`)
 _SECOND_OPINION = ("separation", "max_iter")  # the verdicts Clarabel's central solve checks first

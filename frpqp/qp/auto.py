@@ -72,7 +72,7 @@ class AutoBackend(QPBackend):
         if soc is not None:
             raise ValueError(f"backend {self.name!r} takes no second-order cones")
         m, n = A.shape
-        name = "clarabel" if self.left is not None else auto_backend(n, (m, n))
+        name = "clarabel" if self.left is not None else auto_backend((m, n), A.nnz)
         self._inner = make_backend(name, **self._settings)
         self._inner.setup(P, q, A, l, u)
         self._share()

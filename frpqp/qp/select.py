@@ -13,10 +13,15 @@ from ..errors import BackendError, BackendFallbackWarning, FrpqpError, SolverErr
 from . import available_backends, make_backend
 from .base import QPBackend, SOCBlocks
 
-__all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names", "AUTO_MAX_FREE"]
+__all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names"]
 
 
-AUTO_MAX_FREE = 300  # free coefficients up to which "auto" may pick DAQP
+# "auto" picks DAQP for QPs of up to DAQP_VARIABLES variables (slacks included), and of up to
+# DAQP_MAX_VARIABLES whose rows couple DAQP_ROW_ENTRIES coefficients or more on average (both while
+# A fits DAQP's dense storage).
+DAQP_VARIABLES = 300
+DAQP_MAX_VARIABLES = 500
+DAQP_ROW_ENTRIES = 30
 
 
 class BackendChain:
@@ -138,28 +143,37 @@ class BackendChain:
             x0 = None
 
 
-def auto_backend(n_z: int, shape: tuple[int, int]) -> str:
-    """The backend of ``backend="auto"``: DAQP, else Clarabel, else OSQP.
+def auto_backend(shape: tuple[int, int], nnz: int) -> str:
+    """The backend of ``backend="auto"`` for a QP whose A is ``shape`` with ``nnz`` entries: DAQP, Clarabel or OSQP.
 
-    DAQP up to ``AUTO_MAX_FREE`` variables while A (separation, limit and region rows alike)
-    fits dense storage; beyond, Clarabel's interior point (sparse, with no ADMM iterations to
-    run out on the near-parallel separation rows), and OSQP where Clarabel is not installed.
-    No room to grow is kept: the ``"auto"`` backend chooses again at every new pattern. The
-    measurements behind the rule are in benchmarks/RESULTS.md (the corpus per backend: OSQP
-    times out on mid-size antipodal swaps and grid transposes that Clarabel certifies).
+    DAQP up to :data:`DAQP_VARIABLES` QP variables (free coefficients and slacks), and up to
+    :data:`DAQP_MAX_VARIABLES` when A's rows hold :data:`DAQP_ROW_ENTRIES` entries or more on
+    average, while A (separation, limit and region rows alike) fits dense storage; beyond,
+    Clarabel's interior point (sparse, with no ADMM iterations to run out on the near-parallel
+    separation rows), and OSQP where Clarabel is not installed. No room to grow is kept: the
+    ``"auto"`` backend chooses again at every new pattern.
+
+    The bounds are measured per QP (every QP of a solve replayed on both backends): DAQP's dual
+    active set costs about (active rows) x m x n, while Clarabel's factorisations grow with how
+    many coefficients each row couples (a separation row: 2 D (K - 3) and its slack). Below the
+    first bound DAQP was the faster one on nearly every QP; between the bounds, on most QPs whose
+    rows couple 30 or more (3-D at K >= 9, 2-D at K >= 11), and not on the others (2-D swaps of
+    many vehicles at K <= 10, 3-D at K <= 7), whose solves DAQP also led to other local optima.
 
     Parameters
     ----------
-    n_z : int
-        Free coefficients of the QP (its variables without slacks).
     shape : tuple of int
-        ``(m, n)``, the shape of the QP's A.
+        ``(m, n)``, the shape of the QP's A (n: its variables, slacks included).
+    nnz : int
+        The entries stored in A.
     """
     from .daqp_ import DAQPBackend
 
     m, n = shape
     installed = available_backends()
-    if n_z <= AUTO_MAX_FREE and m * n <= DAQPBackend.max_dense and "daqp" in installed:
+    fits = n <= DAQP_VARIABLES or (n <= DAQP_MAX_VARIABLES and nnz >= DAQP_ROW_ENTRIES * m)
+    dense = fits and m * n <= DAQPBackend.max_dense
+    if dense and "daqp" in installed:
         return "daqp"
     return "clarabel" if "clarabel" in installed else "osqp"
 
