@@ -48,3 +48,35 @@ def test_history_entries_are_iterations_that_read_as_mappings(pieces):
 def test_a_solve_counts_the_time_of_every_attempt(pieces):
     sol = run_scp(pieces.problem)
     assert sol.solve_time >= sum(a.seconds for a in sol.attempts) > 0
+
+
+def _dense_min(sol, samples=20001):
+    """The smallest pair distance over a dense time grid, every pair (an independent check)."""
+    from scipy.spatial.distance import pdist
+
+    pos = sol.position(np.linspace(0.0, sol.problem.T, samples))
+    return min(float(pdist(p).min()) for p in pos)
+
+
+def test_a_converged_iterate_that_breaks_a_bound_ends_at_a_feasible_iterate_within_tol(monkeypatch):
+    """Three collinear vehicles reversing (K 11): an iterate converges in cost, every row held, yet
+    comes too near between rows; the answer is an earlier grid-feasible iterate within tol of its
+    cost, certified, its history entry marked so, instead of more QPs refining rows at that cost."""
+    from frpqp.plan import scp
+
+    q = np.c_[np.arange(3.0), np.zeros(3)]
+    problem = frpqp.Problem(initial=q, final=q[::-1], T=10.0, eps=0.8159, K=11)
+    tol = 1e-4
+    sol = run_scp(problem, SCPOptions(backend="daqp", tol=tol))
+    assert sol.certificate.holds and sol.status == "converged"
+    assert _dense_min(sol) >= problem.eps * (1.0 - 1e-9)
+    certified = [h for h in sol.history if h.certified]
+    assert certified and certified[-1].cost == pytest.approx(sol.cost, rel=1e-12)
+    assert certified[-1].iteration < sol.iterations  # an earlier iterate: the last one broke a bound
+    last = sol.history[-1]
+    assert not last.certified and abs(last.cost - sol.history[-2].cost) <= tol * last.cost  # it had converged
+    assert sol.cost <= last.cost * (1.0 + tol)
+    monkeypatch.setattr(scp._Loop, "_near_candidate", lambda self, *args: None)
+    refined = run_scp(problem, SCPOptions(backend="daqp", tol=tol))
+    assert refined.certificate.holds and refined.iterations > sol.iterations
+    assert sol.cost <= refined.cost * (1.0 + 2.0 * tol)

@@ -16,6 +16,9 @@ as the iteration finds them. Every candidate answer is certified in continuous t
 (:mod:`frpqp.plan.certificate`); where the certificate still finds a violation, its worst
 times become static rows (lazy constraint generation). Each QP is the central one
 (:mod:`frpqp.plan.central`) or one small QP per vehicle (:mod:`frpqp.plan.split`).
+
+Longer than 500 lines: the loop's acceptance rules (rejected steps, the warm start's first
+iterate, the endgame's feasible iterate) read and change its state together.
 """
 
 from __future__ import annotations
@@ -143,6 +146,7 @@ class _Loop:
         self.history: list[Iteration] = []
         self.candidates: list[tuple[float, int, Array]] = []  # grid-feasible iterates, to certify if none was
         self.closest: tuple[float, Array] | None = None
+        self.tried: set[int] = set()  # iterations of the candidates the endgame certified
         self.stuck = 0  # iterations with slacks left at the largest penalty
         self.start_near = self.near  # pairs this near the first linearisation point get rows
         self.perturbed = False  # the first linearisation point is the roundabout of a symmetric swap
@@ -300,12 +304,9 @@ class _Loop:
             )
             if options.callback is not None:
                 options.callback(it, traj)
-            if warm and it == 1 and held and ex.holds is None and ex.screen.feasible:
-                first = self.incremental.certify(traj)
-                if first.holds:
-                    violation = max(eps - first.min_separation, -first.obstacle_clearance)
-                    self.history[-1] = replace(self.history[-1], certified=True, violation=float(violation))
-                    return self.solution(z, first, it, "converged")
+            first = self._warm_answer(z, traj, it, held, ex) if warm else None
+            if first is not None:
+                return first
             if ex.holds:
                 assert ex.certificate is not None
                 if converged or it == options.max_iter:
@@ -313,6 +314,12 @@ class _Loop:
                 self.candidates.append((cost, it, z))  # a certified rise: the iteration goes on from it
                 z_lin, prev_cost, lin_feasible = z, cost, True
                 continue
+            # Converged in cost, every row held, yet a bound broken between them: a grid-feasible iterate
+            # within tol of its cost is as good an answer by the stopping rule, if it certifies (the
+            # rows' refinement otherwise took 5-8 more QPs at the same cost).
+            near = self._near_candidate(cost + tol, it, converged, held)
+            if near is not None:
+                return near
             if self.closest is None or ex.violation < self.closest[0]:
                 self.closest = (ex.violation, z)
             grow = rows.add_pairs(cand[screen.pair_min < self.near])  # pairs that came near
@@ -407,6 +414,35 @@ class _Loop:
         if cert is not None and (holds or ch is not None):
             violation = max(eps - cert.min_separation, -cert.obstacle_clearance)
         return Examined(holds, cert, ch, cand, screen, moving, float(violation))
+
+    def _warm_answer(self, z: Array, traj: Trajectory, it: int, held: bool, ex: Examined) -> Solution | None:
+        """A warm start's first iterate, every row held and feasible on the grid, if it certifies; else None."""
+        if it != 1 or not held or ex.holds is not None or not ex.screen.feasible:
+            return None
+        first = self.incremental.certify(traj)
+        if not first.holds:
+            return None
+        violation = max(self.problem.eps - first.min_separation, -first.obstacle_clearance)
+        self.history[-1] = replace(self.history[-1], certified=True, violation=float(violation))
+        return self.solution(z, first, it, "converged")
+
+    def _near_candidate(self, bound: float, it: int, converged: bool, held: bool) -> Solution | None:
+        """The cheapest grid-feasible iterate costing at most ``bound``, if it certifies; else None.
+
+        Only at a converged iterate with every row held; each iterate is tried once. Its history
+        entry is marked certified: the answer is that iterate.
+        """
+        fresh = [c for c in self.candidates if c[0] <= bound and c[1] not in self.tried]
+        if not (converged and held and fresh):
+            return None
+        _, at, z = min(fresh, key=lambda c: c[:2])
+        self.tried.add(at)
+        cert = self.incremental.certify(Trajectory(self.problem, self.var.coef(z)))
+        if not cert.holds:
+            return None
+        violation = max(self.problem.eps - cert.min_separation, -cert.obstacle_clearance)
+        self.history[at - 1] = replace(self.history[at - 1], certified=True, violation=float(violation))
+        return self.solution(z, cert, it, "converged")
 
     def _raise_penalty(self) -> bool:
         """Raise the slack penalty while slacks stay positive; True when the iteration should end."""
