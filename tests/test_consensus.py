@@ -126,6 +126,38 @@ def test_polishing_after_the_admm_points_settle(monkeypatch):
     assert var.cost(z4) <= var.cost(z3) * (1.0 + 1e-9)  # a point that keeps its rows is kept (or improved)
 
 
+@pytest.mark.parametrize("polish_by", [5, 1000])
+def test_polishing_by_a_number_of_qps(monkeypatch, polish_by):
+    """ADMM points whose cost never settles still polish by _POLISH_BY QPs, and the attempt certifies.
+
+    Without the guard (1000 QPs, beyond max_iter) the consensus attempt ends with nothing certified and
+    the policy fails over to the central step.
+    """
+    steps = []
+    init = ConsensusStep.__init__
+
+    def unswept(self, *args, **kwargs):  # as after an ADMM point beyond reach: ADMM points are the iterates
+        init(self, *args, **kwargs)
+        self.sweeping = False
+        steps.append(self)
+
+    monkeypatch.setattr(ConsensusStep, "__init__", unswept)
+    monkeypatch.setattr(consensus, "_POLISH", -1.0)  # the cost never settles
+    monkeypatch.setattr(consensus, "_POLISH_BY", polish_by)
+    problem = protocol_problem(14, 5.0, seed=3)
+    sol = run_scp(problem, SCPOptions(method="consensus", max_iter=15))
+    assert sol.certificate.holds
+    if polish_by == 5:
+        assert sol.backend == "consensus" and steps[0].polishing
+        assert len(steps[0].iterations) == polish_by + 1  # the guard's QP, then the final ADMM point
+        assert steps[0].iterations[-1] > steps[0].max_iter  # the final ADMM point: beyond one QP's budget
+        p = sol.position(np.linspace(0, problem.T, 2001))
+        iu, ju = np.triu_indices(14, 1)
+        assert np.linalg.norm(p[:, iu] - p[:, ju], axis=-1).min() >= problem.eps - 1e-12
+    else:
+        assert sol.backend != "consensus" and not steps[0].polishing
+
+
 def test_duals_carry_over_by_row_identity():
     problem, var, rows, z_lin, moving, rho = _first_qp()
     step = ConsensusStep(var, max_iter=5000, tol=1e-7, margin=MARGIN)

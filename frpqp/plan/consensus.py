@@ -68,6 +68,9 @@ _NEAR = 0.25  # the ADMM's rows: within this many eps of their bound at z_lin, o
 # the swarm protocol once iterates settle: 99 % of the binding rows lie within 0.1 eps there, half of all rows)
 _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
 _POLISH = 3e-4  # the ADMM points' cost changed by less than this (relative) between QPs: polish (see solve)
+_POLISH_BY = 60  # QPs: the step polishes by then whether or not the ADMM points settled (0.6 of the loop's default
+# max_iter, 100: the polish phase needs QPs of its own to reach a certified iterate; at N = 1024 the certified answers
+# came at QPs 30 to 55 on the protocol seeds, and points that never settle would leave the attempt nothing certified)
 _FINAL = 5  # the ADMM point polished from: this many times the iterations, the tolerance over its square
 _SWEEP_FROM = 0.1  # the sweep runs from ADMM points within this many eps of every row; a farther one is the iterate
 # itself (measured at N = 1024 on the swarm protocol: sweeps from points 0.4 to 1.5 m short took J from 116 to 324
@@ -307,9 +310,9 @@ class ConsensusStep:
         # point farther than _SWEEP_FROM from its rows is returned as it is: the sweep would move its vehicles
         # far (each against its partners' old values), and the loop linearises again at a point nearer the
         # central QP's optimum. Its shortfall is the slack. From then on the ADMM points are the iterates until
-        # their cost settles (_POLISH); then the step polishes: the next ADMM point, given _FINAL times the
-        # iterations (measured at N = 1024: J / LB 1.520 -> 1.506 on seed 0), is swept, and every later
-        # QP is one split sweep at its linearisation point (no ADMM), which keeps a feasible point where it is
+        # their cost settles (_POLISH; at the latest by _POLISH_BY QPs); then the step polishes: the next ADMM
+        # point, given _FINAL times the iterations (measured at N = 1024: J / LB 1.520 -> 1.506 on seed 0), is
+        # swept, and every later QP is one split sweep at its linearisation point (no ADMM), which keeps a feasible point where it is
         # and moves only the vehicles of rows it breaks, so the iterates settle and the certificate can accept
         # one. (Sweeping ADMM points that keep moving left 8 to 16 pairs below eps on the grid at every one of
         # 40 iterations at N = 1024: their dips move between the rows.)
@@ -321,7 +324,7 @@ class ConsensusStep:
         else:
             if self._final:
                 self.sweeping = self.polishing = True
-            elif not self.sweeping and abs(last - cost) <= _POLISH * cost:
+            elif not self.sweeping and (abs(last - cost) <= _POLISH * cost or len(self.iterations) >= _POLISH_BY):
                 self._final = True  # the next QP's ADMM, given more iterations, is swept
             if self.sweeping:
                 z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)
