@@ -312,10 +312,10 @@ class ConsensusStep:
         # central QP's optimum. Its shortfall is the slack. From then on the ADMM points are the iterates until
         # their cost settles (_POLISH; at the latest by _POLISH_BY QPs); then the step polishes: the next ADMM
         # point, given _FINAL times the iterations (measured at N = 1024: J / LB 1.520 -> 1.506 on seed 0), is
-        # swept, and every later QP is one split sweep at its linearisation point (no ADMM), which keeps a feasible point where it is
-        # and moves only the vehicles of rows it breaks, so the iterates settle and the certificate can accept
-        # one. (Sweeping ADMM points that keep moving left 8 to 16 pairs below eps on the grid at every one of
-        # 40 iterations at N = 1024: their dips move between the rows.)
+        # swept, and every later QP is one split sweep at its linearisation point (no ADMM), which keeps a
+        # feasible point where it is and moves only the vehicles of rows it breaks, so the iterates settle and
+        # the certificate can accept one. (Sweeping ADMM points that keep moving left 8 to 16 pairs below eps on
+        # the grid at every one of 40 iterations at N = 1024: their dips move between the rows.)
         a = Bt @ z.ravel()
         cost, last = var.cost(z), self._cost
         self._cost = cost
