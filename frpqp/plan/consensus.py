@@ -67,10 +67,13 @@ _CHECK = 10  # ADMM iterations between residual checks
 _NEAR = 0.25  # the ADMM's rows: within this many eps of their bound at z_lin, or with a multiplier (measured on
 # the swarm protocol once iterates settle: 99 % of the binding rows lie within 0.1 eps there, half of all rows)
 _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
-_POLISH = 3e-4  # the ADMM points' cost changed by less than this (relative) between QPs: polish (see solve)
+_POLISH = 1e-4  # the ADMM points' cost changed by less than this (relative) between QPs: polish (see solve)
+# (measured at N = 1024 on the swarm protocol, seeds 0 and 2: 3e-4 polished at QPs 46-47 and ended at J / LB
+# 1.506-1.507, the sweep from ADMM points still descending; 1e-4 polished at QPs 58-60, the guard's 60 on seed 0,
+# J / LB 1.489-1.497, CPU 47.7 -> 51.0 s and 59.0 -> 58.0 s)
 _POLISH_BY = 60  # QPs: the step polishes by then whether or not the ADMM points settled (0.6 of the loop's default
-# max_iter, 100: the polish phase needs QPs of its own to reach a certified iterate; at N = 1024 the certified answers
-# came at QPs 30 to 55 on the protocol seeds, and points that never settle would leave the attempt nothing certified)
+# max_iter, 100: the polish phase needs QPs of its own to reach a certified iterate, 5-8 at N = 1024; points that never
+# settle would leave the attempt nothing certified)
 _FINAL = 5  # the ADMM point polished from: this many times the iterations, the tolerance over its square
 _SWEEP_FROM = 0.1  # the sweep runs from ADMM points within this many eps of every row; a farther one is the iterate
 # itself (measured at N = 1024 on the swarm protocol: sweeps from points 0.4 to 1.5 m short took J from 116 to 324
