@@ -70,7 +70,7 @@ _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joine
 _POLISH = 1e-4  # the ADMM points' cost changed by less than this (relative) between QPs: polish (see solve)
 # (measured at N = 1024 on the swarm protocol, seeds 0 and 2: 3e-4 polished at QPs 46-47 and ended at J / LB
 # 1.506-1.507, the sweep from ADMM points still descending; 1e-4 polished at QPs 58-60, the guard's 60 on seed 0,
-# J / LB 1.489-1.497, CPU 47.7 -> 51.0 s and 59.0 -> 58.0 s)
+# J / LB 1.489-1.497, for about the same time)
 _POLISH_BY = 60  # QPs: the step polishes by then whether or not the ADMM points settled (0.6 of the loop's default
 # max_iter, 100: the polish phase needs QPs of its own to reach a certified iterate, 5-8 at N = 1024; points that never
 # settle would leave the attempt nothing certified)
