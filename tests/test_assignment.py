@@ -112,8 +112,8 @@ def test_assign_goals_permutes_the_final_configuration_to_the_best_permutation()
 def test_reduced_costs_give_the_same_optimal_matching(seed):
     # a matching of costs reduced by any potentials is a matching of least cost of the costs themselves
     start, goal = random_transition(400, density=5.0, seed=seed)
-    rows, cols = asg._unique_pairs(*asg._candidate_graph(start, goal)[:2], 400)
-    cost = asg._costs(start, goal, rows, cols)
+    rows, cols = asg.unique_pairs(*asg._candidate_graph(start, goal)[:2], 400)
+    cost = asg.pair_costs(start, goal, rows, cols)
     plain = asg._match(400, rows, cols, cost)
     v = asg._slot_potentials(400, plain, rows, cols, cost)
     rng = np.random.default_rng(seed)

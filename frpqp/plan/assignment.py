@@ -44,7 +44,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..arrays import Array
 from ..problem import Configuration, Problem
-from .assignment_multiscale import multiscale_assignment
+from .assignment_multiscale import multiscale_assignment, pair_costs, unique_pairs
 
 __all__ = ["Assignment", "assign_goals", "optimal_assignment", "DENSE_MAX"]
 
@@ -127,16 +127,6 @@ def _candidate_graph(start: Array, goal: Array) -> tuple[Index, Index, float]:
     rows.append(np.argsort(ns @ axis, kind="stable"))
     cols.append(np.argsort(ng @ axis, kind="stable"))
     return np.concatenate(rows), np.concatenate(cols), cover
-
-
-def _unique_pairs(rows: Index, cols: Index, n: int) -> tuple[Index, Index]:
-    key = np.unique(rows.astype(np.int64) * n + cols)
-    return key // n, key % n
-
-
-def _costs(start: Array, goal: Array, rows: Index, cols: Index) -> Array:
-    d = start[rows] - goal[cols]
-    return np.asarray(np.einsum("ij,ij->i", d, d))
 
 
 def _match(n: int, rows: Index, cols: Index, cost: Array, v: Array | None = None) -> Index:
@@ -236,11 +226,11 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
     rows, cols, cover = _candidate_graph(start, goal)
     if cover < _COVERED:
         return _multiscale(start, goal)  # shapes apart: the rounds would not close (or match slowly)
-    rows, cols = _unique_pairs(rows, cols, n)
+    rows, cols = unique_pairs(rows, cols, n)
     v: Array | None = None
     near = False  # the last round's potentials are nearly a dual of the dense problem
     for k in range(1, _ROUNDS + 1):
-        cost = _costs(start, goal, rows, cols)
+        cost = pair_costs(start, goal, rows, cols)
         perm = _match(n, rows, cols, cost, v if near else None)
         total = float(np.sum((start - goal[perm]) ** 2))
         v = _slot_potentials(n, perm, rows, cols, cost)
@@ -260,7 +250,7 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
             break  # shapes apart: coarse to fine, now
         near = below <= _NEAR_DUAL * n
         new_rows = np.broadcast_to(np.arange(n)[:, None], violated.shape)[violated]
-        rows, cols = _unique_pairs(np.concatenate([rows, new_rows]), np.concatenate([cols, best[violated]]), n)
+        rows, cols = unique_pairs(np.concatenate([rows, new_rows]), np.concatenate([cols, best[violated]]), n)
     return _multiscale(start, goal)
 
 

@@ -32,6 +32,8 @@ of tight and every vehicle within ``tau`` of its least reduced cost, so the gap 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
@@ -122,7 +124,7 @@ def _dense_level(start: Array, goal: Array, spacing2: float) -> _Level:
     kept = np.take_along_axis(slack, order, axis=1)
     keep = (np.arange(order.shape[1]) < _KEEP_MIN)[None, :] | (kept <= _WITHIN * spacing2)
     rows = np.broadcast_to(np.arange(n)[:, None], order.shape)[keep]
-    rows, cols = _unique(np.concatenate([rows, np.arange(n)]), np.concatenate([order[keep], perm]), n)
+    rows, cols = unique_pairs(np.concatenate([rows, np.arange(n)]), np.concatenate([order[keep], perm]), n)
     total = float(cost[np.arange(n), perm].sum())
     return _Level(perm, u, v, rows, cols, total, 1)
 
@@ -171,11 +173,17 @@ def _groups(p: Array, size: int) -> tuple[Index, Array]:
     return members, centroids
 
 
-def _unique(rows: Index, cols: Index, n: int) -> tuple[Index, Index]:
-    """The distinct pairs, sorted by row then column."""
+def unique_pairs(rows: Index, cols: Index, n: int) -> tuple[Index, Index]:
+    """The distinct pairs (i, j) of an n x n assignment, sorted by row then column."""
     key = np.sort(rows.astype(np.int64) * n + cols)
     key = key[np.concatenate([[True], key[1:] != key[:-1]])]
     return key // n, key % n
+
+
+def pair_costs(start: Array, goal: Array, rows: Index, cols: Index) -> Array:
+    """|s_i - g_j|^2 of the pairs (rows[k], cols[k])."""
+    d = start[rows] - goal[cols]
+    return np.asarray(np.einsum("ij,ij->i", d, d))
 
 
 def _c_transform(goal: Array, cs: Array, coarse: _Level, mg: Index) -> Array:
@@ -222,7 +230,7 @@ def _refined(
     both = (a >= 0) & (b >= 0)
     pr = np.concatenate([a[both], a[(a >= 0) & (b < 0)]])
     pc = np.concatenate([b[both], b[(b >= 0) & (a < 0)]])
-    return _unique(np.concatenate([rows, pr]), np.concatenate([cols, pc]), n)
+    return unique_pairs(np.concatenate([rows, pr]), np.concatenate([cols, pc]), n)
 
 
 def _priced(start: Array, goal: Array, rows: Index, cols: Index, v: Array) -> _Level:
@@ -233,8 +241,7 @@ def _priced(start: Array, goal: Array, rows: Index, cols: Index, v: Array) -> _L
     perm = np.arange(n)
     u = np.zeros(n)
     for rounds in range(1, _ROUNDS + 1):
-        d = start[rows] - goal[cols]
-        cost = np.einsum("ij,ij->i", d, d)
+        cost = pair_costs(start, goal, rows, cols)
         if rounds == 1:
             tau = _TIGHT * float(np.mean(cost))
         perm, u, v = _primal_dual(n, rows, cols, cost, v, tau)
@@ -244,7 +251,7 @@ def _priced(start: Array, goal: Array, rows: Index, cols: Index, v: Array) -> _L
         if below.size == 0:
             break
         extra = _best_columns(start[below], goal, v, min(_PRICED, n))
-        rows, cols = _unique(
+        rows, cols = unique_pairs(
             np.concatenate([rows, np.repeat(below, extra.shape[1]), below]),
             np.concatenate([cols, extra.reshape(-1), best[below]]),
             n,
@@ -293,18 +300,24 @@ def _pointers(sorted_rows: Index, n: int) -> Index:
     return np.concatenate([[0], np.cumsum(np.bincount(sorted_rows, minlength=n))])
 
 
-def _least_reduced(start: Array, goal: Array, v: Array) -> tuple[Array, Index]:
-    """min_j (|s_i - g_j|^2 - v_j) over all j and its j, in dense blocks of rows (one matrix product each)."""
+def _reduced_blocks(start: Array, goal: Array, v: Array) -> Iterator[tuple[slice, Array]]:
+    """(rows, |s_i - g_j|^2 - v_j - |s_i|^2 for those rows and all j), in dense blocks of rows: one product each."""
     w = np.einsum("ij,ij->i", goal, goal) - v
     gt = -2.0 * np.ascontiguousarray(goal.T)
-    ss = np.einsum("ij,ij->i", start, start)
-    least, best = np.empty(len(start)), np.empty(len(start), dtype=np.intp)
     for b in range(0, len(start), _BLOCK):
         m = start[b : b + _BLOCK] @ gt
         m += w[None, :]
+        yield slice(b, b + _BLOCK), m
+
+
+def _least_reduced(start: Array, goal: Array, v: Array) -> tuple[Array, Index]:
+    """min_j (|s_i - g_j|^2 - v_j) over all j and its j."""
+    ss = np.einsum("ij,ij->i", start, start)
+    least, best = np.empty(len(start)), np.empty(len(start), dtype=np.intp)
+    for rows, m in _reduced_blocks(start, goal, v):
         j = np.argmin(m, axis=1)
-        best[b : b + _BLOCK] = j
-        least[b : b + _BLOCK] = m[np.arange(len(j)), j] + ss[b : b + _BLOCK]
+        best[rows] = j
+        least[rows] = m[np.arange(len(j)), j] + ss[rows]
     return least, best
 
 
@@ -317,9 +330,7 @@ def _bound(start: Array, goal: Array, v: Array, least: Array) -> float:
 
 def _best_columns(start: Array, goal: Array, v: Array, k: int) -> Index:
     """The k columns of least |s_i - g_j|^2 - v_j for each row of ``start`` (a few rows: dense)."""
-    w = np.einsum("ij,ij->i", goal, goal) - v
     out = np.empty((len(start), k), dtype=np.intp)
-    for b in range(0, len(start), _BLOCK):
-        m = start[b : b + _BLOCK] @ (-2.0 * goal.T) + w[None, :]
-        out[b : b + _BLOCK] = np.argpartition(m, k - 1, axis=1)[:, :k] if k < m.shape[1] else np.argsort(m, axis=1)
+    for rows, m in _reduced_blocks(start, goal, v):  # |s_i|^2 is the same for a whole row
+        out[rows] = np.argpartition(m, k - 1, axis=1)[:, :k] if k < m.shape[1] else np.argsort(m, axis=1)
     return out
