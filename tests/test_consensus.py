@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from frpqp.plan import consensus
+from frpqp.plan import consensus, scp
 from frpqp.plan.central import CentralStep
 from frpqp.plan.consensus import ConsensusStep, slack_prox
 from frpqp.plan.rows import DIPS, MARGIN, Rows
@@ -126,11 +126,11 @@ def test_polishing_after_the_admm_points_settle(monkeypatch):
     assert var.cost(z4) <= var.cost(z3) * (1.0 + 1e-9)  # a point that keeps its rows is kept (or improved)
 
 
-@pytest.mark.parametrize("polish_by", [5, 1000])
-def test_polishing_by_a_number_of_qps(monkeypatch, polish_by):
-    """ADMM points whose cost never settles still polish by _POLISH_BY QPs, and the attempt certifies.
+@pytest.mark.parametrize("share", [None, 100.0])
+def test_polishing_by_a_share_of_max_iter(monkeypatch, share):
+    """ADMM points whose cost never settles still polish by a share of ``max_iter``, and the attempt certifies.
 
-    Without the guard (1000 QPs, beyond max_iter) the consensus attempt ends with nothing certified and
+    Without the guard (a share beyond max_iter) the consensus attempt ends with nothing certified and
     the policy fails over to the central step.
     """
     steps = []
@@ -143,18 +143,21 @@ def test_polishing_by_a_number_of_qps(monkeypatch, polish_by):
 
     monkeypatch.setattr(ConsensusStep, "__init__", unswept)
     monkeypatch.setattr(consensus, "_POLISH", -1.0)  # the cost never settles
-    monkeypatch.setattr(consensus, "_POLISH_BY", polish_by)
+    if share is not None:
+        monkeypatch.setattr(scp, "_POLISH_SHARE", share)
     problem = protocol_problem(14, 5.0, seed=3)
     sol = run_scp(problem, SCPOptions(method="consensus", max_iter=15))
     assert sol.certificate.holds
-    if polish_by == 5:
+    if share is None:
+        assert steps[0].polish_by == round(scp._POLISH_SHARE * 15) < 15
         assert sol.backend == "consensus" and steps[0].polishing
-        assert len(steps[0].iterations) == polish_by + 1  # the guard's QP, then the final ADMM point
+        assert len(steps[0].iterations) == steps[0].polish_by + 1  # the guard's QP, then the final ADMM point
         assert steps[0].iterations[-1] > steps[0].max_iter  # the final ADMM point: beyond one QP's budget
         p = sol.position(np.linspace(0, problem.T, 2001))
         iu, ju = np.triu_indices(14, 1)
         assert np.linalg.norm(p[:, iu] - p[:, ju], axis=-1).min() >= problem.eps - 1e-12
     else:
+        assert steps[0].polish_by > 15
         assert sol.backend != "consensus" and not steps[0].polishing
 
 

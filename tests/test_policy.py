@@ -98,7 +98,7 @@ def test_an_attempt_that_fails_is_recorded_with_why(pieces, monkeypatch):
         def solve(self, *args):
             raise frpqp.SolverError("no QP today")
 
-    monkeypatch.setitem(step_module.STEPS, "broken", Broken)
+    monkeypatch.setitem(step_module.STEPS, "broken", lambda var, options: Broken(var, options.backend))
     plans = (
         policy.Plan("broken", "osqp", "a step that fails"),
         policy.Plan("central", "clarabel", "after any failure", after=("*",)),
@@ -129,7 +129,9 @@ def test_auto_asks_clarabel_before_calling_a_problem_infeasible(pieces, monkeypa
             raise frpqp.InfeasibleError("stuck in a corner", kind="separation")
 
     monkeypatch.setitem(
-        step_module.STEPS, "central", lambda var, b: CentralStep(var, b) if b == "clarabel" else Stuck(var, b)
+        step_module.STEPS,
+        "central",
+        lambda var, o: CentralStep(var, o.backend) if o.backend == "clarabel" else Stuck(var, o.backend),
     )
     sol = run_scp(pieces.problem)
     first, second = sol.attempts
@@ -153,7 +155,9 @@ def test_no_second_opinion_from_the_backend_that_gave_the_verdict(pieces, monkey
     assert second.repeats("clarabel") and not second.repeats("daqp")
     assert not policy.Plan("central", "clarabel", "the verdict").repeats("clarabel")
     monkeypatch.setitem(
-        step_module.STEPS, "central", lambda var, b: CentralStep(var, b) if b == "clarabel" else StuckOnClarabel(var, b)
+        step_module.STEPS,
+        "central",
+        lambda var, o: CentralStep(var, o.backend) if o.backend == "clarabel" else StuckOnClarabel(var, o.backend),
     )
     with pytest.raises(frpqp.InfeasibleError) as info:
         run_scp(pieces.problem)

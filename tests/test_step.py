@@ -13,9 +13,9 @@ ATTRS = ("name", "spread", "supports_soc", "rejects_steps", "penalty_factor", "p
 
 
 def test_every_registered_step_offers_the_protocol(pieces):
-    assert {"central", "split"} <= set(STEPS)
+    assert {"central", "split", "consensus"} <= set(STEPS)
     for name, factory in STEPS.items():
-        step = factory(pieces.var, "auto")
+        step = factory(pieces.var, SCPOptions())
         for attr in ATTRS:
             assert hasattr(step, attr), (name, attr)
         for method in ("reset", "solve", "observe"):
@@ -27,13 +27,13 @@ def test_a_registered_step_is_a_method(pieces, monkeypatch):
 
     made = []
 
-    def factory(var, backend):
-        made.append(backend)
+    def factory(var, options):
+        made.append(options.max_iter)
         return CentralStep(var, "clarabel")
 
     monkeypatch.setitem(STEPS, "mine", factory)
-    sol = run_scp(pieces.problem, SCPOptions(method="mine"))
-    assert sol.certificate.holds and made and sol.attempts[-1].method == "mine"
+    sol = run_scp(pieces.problem, SCPOptions(method="mine", max_iter=37))
+    assert sol.certificate.holds and made == [37] and sol.attempts[-1].method == "mine"
     monkeypatch.delitem(STEPS, "mine")
     with pytest.raises(frpqp.InputError, match="'mine'"):
         run_scp(pieces.problem, SCPOptions(method="mine"))

@@ -69,11 +69,8 @@ _NEAR = 0.25  # the ADMM's rows: within this many eps of their bound at z_lin, o
 _JOIN = 4  # ADMM runs at most per QP, each after the rows its point broke joined
 _POLISH = 1e-4  # the ADMM points' cost changed by less than this (relative) between QPs: polish (see solve)
 # (measured at N = 1024 on the swarm protocol, seeds 0 and 2: 3e-4 polished at QPs 46-47 and ended at J / LB
-# 1.506-1.507, the sweep from ADMM points still descending; 1e-4 polished at QPs 58-60, the guard's 60 on seed 0,
+# 1.506-1.507, the sweep from ADMM points still descending; 1e-4 polished at QPs 58-60, the guard (polish_by) on seed 0,
 # J / LB 1.489-1.497, for about the same time)
-_POLISH_BY = 60  # QPs: the step polishes by then whether or not the ADMM points settled (0.6 of the loop's default
-# max_iter, 100: the polish phase needs QPs of its own to reach a certified iterate, 5-8 at N = 1024; points that never
-# settle would leave the attempt nothing certified)
 _FINAL = 5  # the ADMM point polished from: this many times the iterations, the tolerance over its square
 _SWEEP_FROM = 0.1  # the sweep runs from ADMM points within this many eps of every row; a farther one is the iterate
 # itself (measured at N = 1024 on the swarm protocol: sweeps from points 0.4 to 1.5 m short took J from 116 to 324
@@ -146,6 +143,11 @@ class ConsensusStep:
         Relative primal and dual residual at which the ADMM stops.
     margin : float
         Relative margin of the rows: they ask eps (1 + margin).
+    polish_by : int
+        QPs after which the step polishes whether or not the ADMM points settled. The polish needs
+        QPs of its own to reach a certified iterate (5-8 at N = 1024), and points that never settle
+        would otherwise leave the attempt nothing certified; the loop passes a share of its
+        ``max_iter``.
     """
 
     name = "consensus"
@@ -160,8 +162,11 @@ class ConsensusStep:
     # first iterate, measured).
     roundabout = False
 
-    def __init__(self, var: Variables, max_iter: int = 200, tol: float = 3e-3, margin: float = _MARGIN) -> None:
+    def __init__(
+        self, var: Variables, max_iter: int = 200, tol: float = 3e-3, margin: float = _MARGIN, polish_by: int = 60
+    ) -> None:
         self.var = var
+        self.polish_by = polish_by
         self.max_iter = max_iter
         self.tol = tol
         self.margin = margin
@@ -313,7 +318,7 @@ class ConsensusStep:
         # point farther than _SWEEP_FROM from its rows is returned as it is: the sweep would move its vehicles
         # far (each against its partners' old values), and the loop linearises again at a point nearer the
         # central QP's optimum. Its shortfall is the slack. From then on the ADMM points are the iterates until
-        # their cost settles (_POLISH; at the latest by _POLISH_BY QPs); then the step polishes: the next ADMM
+        # their cost settles (_POLISH; at the latest by polish_by QPs); then the step polishes: the next ADMM
         # point, given _FINAL times the iterations (measured at N = 1024: J / LB 1.520 -> 1.506 on seed 0), is
         # swept, and every later QP is one split sweep at its linearisation point (no ADMM), which keeps a
         # feasible point where it is and moves only the vehicles of rows it breaks, so the iterates settle and
@@ -327,7 +332,7 @@ class ConsensusStep:
         else:
             if self._final:
                 self.sweeping = self.polishing = True
-            elif not self.sweeping and (abs(last - cost) <= _POLISH * cost or len(self.iterations) >= _POLISH_BY):
+            elif not self.sweeping and (abs(last - cost) <= _POLISH * cost or len(self.iterations) >= self.polish_by):
                 self._final = True  # the next QP's ADMM, given more iterations, is swept
             if self.sweeping:
                 z = self._sweep(z, G, Bt, b - self._pair_slack[owner], veh, owner, n_pairs, rho, own)

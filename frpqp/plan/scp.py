@@ -57,11 +57,12 @@ _MAX_REJECT = 20  # rejected steps per solve at most (each one adds rows)
 _START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
 _ROUNDABOUT = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # perturbed-start amplitudes: the first (eps), and how many are tried
 _RISE = 0.01  # a certified rise up to this (relative), every row held, ends the iteration
+_POLISH_SHARE = 0.6  # consensus polishes by this share of max_iter at the latest (its polish needs QPs of its own)
 _STUCK = 5  # iterations at the largest penalty with slacks left before a step that cannot raise it gives up
 
-register_step("central", CentralStep)
-register_step("split", lambda var, backend: SplitStep(var))
-register_step("consensus", lambda var, backend: ConsensusStep(var))
+register_step("central", lambda var, options: CentralStep(var, options.backend))
+register_step("split", lambda var, options: SplitStep(var))
+register_step("consensus", lambda var, options: ConsensusStep(var, polish_by=round(_POLISH_SHARE * options.max_iter)))
 
 
 def run_scp(problem: Problem, options: SCPOptions | None = None, *, clusters: bool = True) -> Solution:
@@ -140,7 +141,7 @@ class _Loop:
         self.near = problem.eps * (1.0 + _NEAR)
         self.grid = Grid(problem, var.basis, var.c_part, 4 * (problem.n_samples + 1) + 1)
         self.incremental = Incremental(problem, self.grid, self.near)
-        self.step: Step = STEPS[plan.method](var, options.backend)
+        self.step: Step = STEPS[plan.method](var, options)
         self.rho = 10.0 * max(var.cost_const, 1e-12) / problem.eps * max(1.0, problem.n_samples / 4)
         self.rho_max = self.rho * 1e8
         self.history: list[Iteration] = []

@@ -12,13 +12,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from ..arrays import Array
 
 if TYPE_CHECKING:
     from ..solution import Certificate
     from .certificate import Checks
+    from .options import SCPOptions
     from .rows import Rows
     from .screening import Screen
     from .variables import Variables
@@ -104,22 +105,24 @@ class Step(Protocol):
         """
 
 
-#: How a step is made: ``factory(variables, backend)``.
-StepFactory = Callable[["Variables", Any], Step]
+#: How a step is made: ``factory(variables, options)``, the solve's
+#: :class:`~frpqp.plan.options.SCPOptions` (its ``backend``, ``max_iter``, ...).
+StepFactory = Callable[["Variables", "SCPOptions"], Step]
 
 #: The steps by method name.
 STEPS: dict[str, StepFactory] = {}
 
 
 def register_step(name: str, factory: StepFactory) -> None:
-    """Make ``method=name`` solve with the steps ``factory(variables, backend)`` makes.
+    """Make ``method=name`` solve with the steps ``factory(variables, options)`` makes.
 
     Parameters
     ----------
     name : str
         The method's name (``method=name``).
     factory : callable
-        ``factory(variables, backend)`` makes the step of a solve.
+        ``factory(variables, options)`` makes the step of a solve from its free coefficients and
+        its :class:`~frpqp.plan.options.SCPOptions`.
     """
     STEPS[name] = factory
 
