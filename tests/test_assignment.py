@@ -115,7 +115,7 @@ def test_reduced_costs_give_the_same_optimal_matching(seed):
     rows, cols = asg.unique_pairs(*asg._candidate_graph(start, goal)[:2], 400)
     cost = asg.pair_costs(start, goal, rows, cols)
     plain = asg._match(400, rows, cols, cost)
-    v = asg._slot_potentials(400, plain, rows, cols, cost)
+    v = asg.slot_potentials(400, plain, rows, cols, cost)
     rng = np.random.default_rng(seed)
     for potentials in (v, v + rng.normal(0.0, 0.05, 400)):  # the last round's, and off by a little
         reduced = asg._match(400, rows, cols, cost, potentials)

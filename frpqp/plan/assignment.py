@@ -44,7 +44,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..arrays import Array
 from ..problem import Configuration, Problem
-from .assignment_multiscale import multiscale_assignment, pair_costs, unique_pairs
+from .assignment_multiscale import multiscale_assignment, pair_costs, slot_potentials, unique_pairs
 
 __all__ = ["Assignment", "assign_goals", "optimal_assignment", "DENSE_MAX"]
 
@@ -55,7 +55,6 @@ DENSE_MAX = 1024
 
 _NEIGHBOURS = 6
 _ROUNDS = 4  # sparse rounds; what they leave open is solved coarse to fine (the rho = 5 protocol closes in 3-4)
-_RELAXATIONS = 400
 _PRICED = 4  # pairs of least reduced cost added per vehicle that has a negative one
 _NEAR_DUAL = (
     0.1  # the next matching reduces the costs by the potentials when at most this share of vehicles priced below
@@ -154,42 +153,6 @@ def _match(n: int, rows: Index, cols: Index, cost: Array, v: Array | None = None
     return perm
 
 
-def _slot_potentials(n: int, perm: Index, rows: Index, cols: Index, cost: Array) -> Array:
-    """Potentials v (n,) of the slots: shortest paths in the residual graph of the matching.
-
-    Residual edges: start i -> slot j (cost c_ij) for each unmatched candidate, slot perm[i] ->
-    start i (cost -c_i,perm[i]) for each matched one; every node starts at distance 0 (a virtual
-    source). Synchronous relaxations over all edges at once while they settle quickly (local
-    instances), else scipy's Bellman-Ford; an optimal matching leaves no negative cycle.
-    """
-    is_matched = perm[rows] == cols
-    r, c, w = rows[~is_matched], cols[~is_matched], cost[~is_matched]
-    match_cost = np.zeros(n)
-    match_cost[rows[is_matched]] = cost[is_matched]
-    d_start, d_slot = np.zeros(n), np.zeros(n)
-    order = np.argsort(c, kind="stable")  # edges by slot: one segment minimum per slot (reduceat, not minimum.at)
-    r, c, w = r[order], c[order], w[order]
-    heads = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if c.size else np.empty(0, dtype=np.intp)
-    slots = c[heads]
-    for _ in range(_RELAXATIONS):
-        new_start = np.minimum(d_start, d_slot[perm] - match_cost)
-        new_slot = d_slot.copy()
-        if heads.size:
-            new_slot[slots] = np.minimum(new_slot[slots], np.minimum.reduceat(new_start[r] + w, heads))
-        if np.array_equal(new_start, d_start) and np.array_equal(new_slot, d_slot):
-            return d_slot
-        d_start, d_slot = new_start, new_slot
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import bellman_ford
-
-    # nodes: starts 0..n-1, slots n..2n-1, the source 2n
-    src = np.concatenate([r, n + perm, np.full(2 * n, 2 * n)])
-    dst = np.concatenate([n + c, np.arange(n), np.arange(2 * n)])
-    wt = np.concatenate([w, -match_cost, np.zeros(2 * n)])
-    graph = csr_matrix((np.where(wt == 0.0, np.finfo(float).tiny, wt), (src, dst)), shape=(2 * n + 1, 2 * n + 1))
-    return np.asarray(bellman_ford(graph, directed=True, indices=2 * n)[n : 2 * n])
-
-
 def _price(start: Array, goal: Array, v: Array) -> tuple[Array, NDArray[np.intp]]:
     """The least values of |s_i - g_j|^2 - v_j over j, ascending, and their j (N, 4): one k-d tree in R^(D+1)."""
     from scipy.spatial import cKDTree
@@ -233,7 +196,7 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
         cost = pair_costs(start, goal, rows, cols)
         perm = _match(n, rows, cols, cost, v if near else None)
         total = float(np.sum((start - goal[perm]) ** 2))
-        v = _slot_potentials(n, perm, rows, cols, cost)
+        v = slot_potentials(n, perm, rows, cols, cost)
         u = np.full(n, np.inf)
         np.minimum.at(u, rows, cost - v[cols])
         priced, best = _price(start, goal, v)

@@ -55,6 +55,7 @@ _TIGHT = 1e-9  # a pair is tight when its reduced cost is at most this times the
 _PRICED = 4  # pairs added per vehicle that prices one below its potential
 _ROUNDS = 8  # matchings and pricings at one scale
 _BLOCK = 128  # rows per block of the dense pricing
+_RELAXATIONS = 400  # synchronous relaxations of the slot potentials before Bellman-Ford
 _TINY = np.finfo(float).tiny  # an edge of weight 0 is stored as this (explicit zeros vanish from sparse graphs)
 
 
@@ -130,20 +131,13 @@ def _dense_level(start: Array, goal: Array, spacing2: float) -> _Level:
 
 
 def _dense_duals(cost: Array) -> tuple[Array, Array, Index]:
-    """An optimal dual (u, v) and matching of a small dense assignment: shortest paths in a residual graph."""
+    """An optimal dual (u, v) and matching of a small dense assignment (:func:`slot_potentials` on every pair)."""
     n = len(cost)
     _, perm = linear_sum_assignment(cost)
     perm = np.asarray(perm, dtype=np.intp)
-    matched = cost[np.arange(n), perm]
-    d_slot, d_start = np.zeros(n), -matched
-    # labels: d_slot_j <= d_start_i + c_ij, d_start_i <= d_slot_perm(i) - c_i,perm(i) (no negative cycle: optimal)
-    for _ in range(10 * n):
-        new_slot = np.minimum(d_slot, (d_start[:, None] + cost).min(axis=0))
-        new_start = np.minimum(d_start, new_slot[perm] - matched)
-        if np.array_equal(new_slot, d_slot) and np.array_equal(new_start, d_start):
-            break
-        d_slot, d_start = new_slot, new_start
-    return matched - d_slot[perm], d_slot, perm
+    rows, cols = np.divmod(np.arange(n * n, dtype=np.intp), n)
+    v = slot_potentials(n, perm, rows, cols, cost.ravel())
+    return cost[np.arange(n), perm] - v[perm], v, perm
 
 
 def _groups(p: Array, size: int) -> tuple[Index, Array]:
@@ -184,6 +178,41 @@ def pair_costs(start: Array, goal: Array, rows: Index, cols: Index) -> Array:
     """|s_i - g_j|^2 of the pairs (rows[k], cols[k])."""
     d = start[rows] - goal[cols]
     return np.asarray(np.einsum("ij,ij->i", d, d))
+
+
+def slot_potentials(n: int, perm: Index, rows: Index, cols: Index, cost: Array) -> Array:
+    """Potentials v (n,) of the slots: shortest paths in the residual graph of the matching.
+
+    Residual edges: start i -> slot j (cost c_ij) for each unmatched candidate, slot perm[i] ->
+    start i (cost -c_i,perm[i]) for each matched one; every node starts at distance 0 (a virtual
+    source). Synchronous relaxations over all edges at once while they settle quickly (local
+    instances), else scipy's Bellman-Ford; an optimal matching leaves no negative cycle.
+    """
+    is_matched = perm[rows] == cols
+    r, c, w = rows[~is_matched], cols[~is_matched], cost[~is_matched]
+    match_cost = np.zeros(n)
+    match_cost[rows[is_matched]] = cost[is_matched]
+    d_start, d_slot = np.zeros(n), np.zeros(n)
+    order = np.argsort(c, kind="stable")  # edges by slot: one segment minimum per slot (reduceat, not minimum.at)
+    r, c, w = r[order], c[order], w[order]
+    heads = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if c.size else np.empty(0, dtype=np.intp)
+    slots = c[heads]
+    for _ in range(_RELAXATIONS):
+        new_start = np.minimum(d_start, d_slot[perm] - match_cost)
+        new_slot = d_slot.copy()
+        if heads.size:
+            new_slot[slots] = np.minimum(new_slot[slots], np.minimum.reduceat(new_start[r] + w, heads))
+        if np.array_equal(new_start, d_start) and np.array_equal(new_slot, d_slot):
+            return d_slot
+        d_start, d_slot = new_start, new_slot
+    from scipy.sparse.csgraph import bellman_ford
+
+    # nodes: starts 0..n-1, slots n..2n-1, the source 2n
+    src = np.concatenate([r, n + perm, np.full(2 * n, 2 * n)])
+    dst = np.concatenate([n + c, np.arange(n), np.arange(2 * n)])
+    wt = np.concatenate([w, -match_cost, np.zeros(2 * n)])
+    graph = csr_matrix((np.where(wt == 0.0, np.finfo(float).tiny, wt), (src, dst)), shape=(2 * n + 1, 2 * n + 1))
+    return np.asarray(bellman_ford(graph, directed=True, indices=2 * n)[n : 2 * n])
 
 
 def _c_transform(goal: Array, cs: Array, coarse: _Level, mg: Index) -> Array:
