@@ -80,3 +80,26 @@ def test_a_converged_iterate_that_breaks_a_bound_ends_at_a_feasible_iterate_with
     refined = run_scp(problem, SCPOptions(backend="daqp", tol=tol))
     assert refined.certificate.holds and refined.iterations > sol.iterations
     assert sol.cost <= refined.cost * (1.0 + 2.0 * tol)
+
+
+def test_a_candidate_the_grid_proves_broken_is_not_certified(monkeypatch):
+    """Four collinear vehicles reversing (K 5): settled iterates whose grid distances fall short of
+    eps by more than rounding are not certified exactly; the solve and its history are the same as
+    when every candidate is certified (so each one skipped did fail its certificate), with fewer
+    certificates."""
+    from frpqp.plan import scp
+    from frpqp.plan.incremental import Incremental
+
+    problem = _reversal(4, K=5)
+    calls: list[int] = []
+    real = Incremental.certify
+    monkeypatch.setattr(Incremental, "certify", lambda self, traj: calls.append(1) or real(self, traj))
+    sol = run_scp(problem, SCPOptions(backend="daqp"))
+    proved = len(calls)
+    monkeypatch.setattr(scp, "_PROOF", 1e300)  # no grid distance proves anything: every candidate certified
+    calls.clear()
+    every = run_scp(problem, SCPOptions(backend="daqp"))
+    assert sol.certificate.holds and sol.cost == every.cost and sol.iterations == every.iterations
+    assert list(sol.history) == list(every.history)
+    assert sum(h.certified is False for h in every.history) >= 2
+    assert proved < len(calls)

@@ -58,6 +58,7 @@ _START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation
 _ROUNDABOUT = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # perturbed-start amplitudes: the first (eps), and how many are tried
 _RISE = 0.01  # a certified rise up to this (relative), every row held, ends the iteration
 _POLISH_SHARE = 0.6  # consensus polishes by this share of max_iter at the latest (its polish needs QPs of its own)
+_PROOF = 1e-9  # relative (to eps, and to the coordinates' scale): the grid's rounding, with a wide margin
 _STUCK = 5  # iterations at the largest penalty with slacks left before a step that cannot raise it gives up
 
 register_step("central", lambda var, options: CentralStep(var, options.backend))
@@ -139,6 +140,8 @@ class _Loop:
         self.problem, self.options, self.plan = problem, options, plan
         self.var = var = Variables(problem)
         self.near = problem.eps * (1.0 + _NEAR)
+        # A grid distance below this proves the separation broken whatever the rounding of the grid's positions.
+        self.broken = problem.eps * (1.0 - _PROOF) - _PROOF * var.length_scale
         self.grid = Grid(problem, var.basis, var.c_part, 4 * (problem.n_samples + 1) + 1)
         self.incremental = Incremental(problem, self.grid, self.near)
         self.step: Step = STEPS[plan.method](var, options)
@@ -394,13 +397,24 @@ class _Loop:
         ch: Checks | None = None
         cert: Certificate | None = None
         violation = np.inf
+        screened: tuple[Array, Screen] | None = None
         if settled or it == self.options.max_iter:
-            # A candidate answer: certify it exactly, before the grid screen, which only an
-            # iterate that goes on needs (both cull pairs again only where vehicles moved far).
-            cert = self.incremental.certify(traj)
-            holds = cert.holds
+            # A candidate answer, screened on the grid first: a grid distance short of eps by more
+            # than its rounding proves that no certificate can hold (the exact minimum is no larger),
+            # and the exact certificate, the dearer check, is then not computed (on the corpus, most
+            # candidates that fail do so). Otherwise it is certified exactly; one that holds keeps the
+            # previous screen (its rows do not follow this one). Both cull pairs again only where
+            # vehicles moved far.
+            screened = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
+            if screened[1].min_dist < self.broken:
+                holds = False
+            else:
+                cert = self.incremental.certify(traj)
+                holds = cert.holds
         if not holds:
-            cand, screen = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
+            if screened is None:
+                screened = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
+            cand, screen = screened
             moving = _moving(rows, cand, screen.dips, moving)
             rows.follow_obstacles(screen.obstacle_dips)
             self.step.observe(screen)
