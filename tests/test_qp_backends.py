@@ -120,3 +120,30 @@ def test_daqp_adds_up_entries_stored_twice_and_rows_out_of_order():
     got.update(Ax=A.data * 2.0)  # [[2, 2], [2, 0]]: x_0 + x_1 >= 2, x_0 <= 0.5
     want.update(Ax=canonical.data * 2.0)
     np.testing.assert_allclose(got.solve().x, want.solve().x, atol=1e-12)
+
+
+def test_csc_from_a_pattern_its_maker_guarantees_is_the_validated_one():
+    from frpqp.qp.base import csc_pattern, csc_with_values
+
+    A = sp.random(30, 8, density=0.3, format="csc", random_state=3)
+    indices, indptr = A.indices.copy(), A.indptr.copy()
+    B = csc_pattern(indices, indptr, A.shape)
+    assert type(B) is type(A) and B.shape == A.shape and B.nnz == A.nnz and not B.data.any()
+    assert B.indices is indices and B.indptr is indptr  # shared, and read-only from now on
+    with pytest.raises(ValueError):
+        indices[0] = 1
+    B.check_format(full_check=True)  # what scipy would have checked holds
+    assert B.has_canonical_format
+    vals = np.arange(1.0, A.nnz + 1.0)
+    C = csc_with_values(B, vals)
+    valid = sp.csc_matrix((vals, A.indices, A.indptr), shape=A.shape)
+    np.testing.assert_array_equal(C.toarray(), valid.toarray())
+    np.testing.assert_array_equal(C @ np.arange(8.0), valid @ np.arange(8.0))
+
+
+def test_persistent_backends_lead_the_available_ones():
+    from frpqp.qp import persistent_backends
+
+    names = available_backends()
+    assert names[: len(persistent_backends())] == persistent_backends()
+    assert all(":" not in b for b in persistent_backends()) and "auto" in persistent_backends()

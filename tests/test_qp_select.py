@@ -112,7 +112,7 @@ def test_cones_skip_the_backends_that_cannot_take_them():
 
 
 def test_auto_backend_by_size(monkeypatch):
-    monkeypatch.setattr(select, "available_backends", lambda: ["daqp", "clarabel", "osqp"])
+    monkeypatch.setattr(select, "persistent_backends", lambda: ["daqp", "clarabel", "osqp"])
     small, mid, per_row = DAQP_VARIABLES, DAQP_MAX_VARIABLES, DAQP_ROW_ENTRIES
     assert auto_backend((2000, small), 2000 * 5) == "daqp"  # small: whatever its rows
     assert auto_backend((900, mid), 900 * per_row) == "daqp"  # mid-size, rows coupling many coefficients
@@ -121,14 +121,14 @@ def test_auto_backend_by_size(monkeypatch):
     assert auto_backend((100, mid + 1), 100 * mid) == "clarabel"  # beyond: however dense its rows
     rows = DAQPBackend.max_dense // 50 + 1  # too many rows for dense storage
     assert auto_backend((rows, 50), rows * 50) == "clarabel"
-    monkeypatch.setattr(select, "available_backends", lambda: ["osqp", "clarabel"])
+    monkeypatch.setattr(select, "persistent_backends", lambda: ["osqp", "clarabel"])
     assert auto_backend((10, 10), 100) == "clarabel"
-    monkeypatch.setattr(select, "available_backends", lambda: ["osqp"])
+    monkeypatch.setattr(select, "persistent_backends", lambda: ["osqp"])
     assert auto_backend((10, 10), 100) == "osqp"
 
 
 def test_backend_names(monkeypatch):
-    monkeypatch.setattr(select, "available_backends", lambda: ["auto", "osqp", "clarabel", "qpsolvers:highs"])
+    monkeypatch.setattr(select, "persistent_backends", lambda: ["auto", "osqp", "clarabel"])
     assert backend_names("OSQP") == ("OSQP", "clarabel")  # the others installed, persistent, not auto
     assert backend_names("auto") == ("auto", "osqp", "clarabel")
     assert backend_names(["daqp", "osqp"]) == ("daqp", "osqp")  # a sequence as it is

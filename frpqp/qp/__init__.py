@@ -13,7 +13,7 @@ import sys
 from ..errors import BackendError, BackendNotInstalledError
 from .base import QPBackend, QPResult
 
-__all__ = ["QPBackend", "QPResult", "make_backend", "available_backends", "QPSOLVERS_PACKAGES"]
+__all__ = ["QPBackend", "QPResult", "make_backend", "available_backends", "persistent_backends", "QPSOLVERS_PACKAGES"]
 
 # qpsolvers solver name -> the pip package that provides it.
 QPSOLVERS_PACKAGES: dict[str, str] = {
@@ -61,9 +61,14 @@ _FOUND: set[str] = set()
 _CLASSES: dict[str, type[QPBackend]] = {}  # persistent backend classes, by name, once imported
 
 
+def persistent_backends() -> list[str]:
+    """Names of the persistent backends installed on this machine (what "auto" and the fallbacks choose from)."""
+    return [n for n, (mod, _, _) in _PERSISTENT.items() if _installed(mod)]
+
+
 def available_backends() -> list[str]:
     """Names that :func:`make_backend` accepts on this machine (persistent ones first)."""
-    names = [n for n, (mod, _, _) in _PERSISTENT.items() if _installed(mod)]
+    names = persistent_backends()
     if _installed("qpsolvers"):
         import qpsolvers
 

@@ -73,7 +73,8 @@ class AutoBackend(QPBackend):
             raise ValueError(f"backend {self.name!r} takes no second-order cones")
         m, n = A.shape
         name = "clarabel" if self.left is not None else auto_backend((m, n), A.nnz)
-        self._inner = make_backend(name, **self._settings)
+        if self._inner is None or self._inner.name != name:  # the same backend takes the new pattern itself
+            self._inner = make_backend(name, **self._settings)
         self._inner.setup(P, q, A, l, u)
         self._share()
         self._ready = True
@@ -127,9 +128,9 @@ class AutoBackend(QPBackend):
         res = self._inner.solve(x0)
         if res.ok and res.x is not None:
             return res
-        from . import available_backends, make_backend
+        from . import make_backend, persistent_backends
 
-        if "clarabel" not in available_backends() or self._inner.name == "clarabel":
+        if "clarabel" not in persistent_backends() or self._inner.name == "clarabel":
             return res
         if self._checked is None:
             self._checked = make_backend("clarabel")

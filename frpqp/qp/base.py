@@ -8,7 +8,6 @@ calls to :meth:`QPBackend.update` pass ``Ax``, new values in the order of
 
 from __future__ import annotations
 
-import copy
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import lru_cache
@@ -176,9 +175,16 @@ class QPBackend(ABC):
         """
 
 
+def _clone(M: sp.csc_matrix) -> sp.csc_matrix:
+    """A new matrix object with M's attributes (arrays shared), as ``copy.copy`` makes it, without its protocol."""
+    out = M.__class__.__new__(M.__class__)
+    out.__dict__.update(M.__dict__)
+    return out
+
+
 def _copy_csc(M: sp.csc_matrix) -> sp.csc_matrix:
     """A copy of a CSC matrix without re-validating its structure (as ``M.copy()`` would, at a small solve's cost)."""
-    out = copy.copy(M)
+    out = _clone(M)
     out.data, out.indices, out.indptr = M.data.copy(), M.indices.copy(), M.indptr.copy()
     return out
 
@@ -187,8 +193,37 @@ def csc_with_values(template: sp.csc_matrix, data: Array) -> sp.csc_matrix:
     """``template``'s pattern (shared, not copied) with new values, without re-validating it."""
     if data.shape != template.data.shape:
         raise ValueError(f"expected {template.data.shape[0]} values for the pattern, got {data.shape}")
-    out = copy.copy(template)
+    out = _clone(template)
     out.data = data
+    return out
+
+
+_TEMPLATE = sp.csc_matrix((1, 1))  # never changed: what csc_pattern's matrices are cloned from
+
+
+def csc_pattern(indices: Array, indptr: Array, shape: tuple[int, int]) -> sp.csc_matrix:
+    """A CSC matrix of zeros on a pattern its maker guarantees canonical, not validated again.
+
+    The caller vouches for what scipy would check: ``indptr`` (n + 1,) non-decreasing from 0 to
+    ``len(indices)``, row ``indices`` below m and strictly increasing within every column, one index
+    dtype (int32 or int64) for both. The arrays are shared (read-only, so that every matrix made from
+    the pattern by :func:`csc_with_values` keeps it). A solver's own set-up of a new pattern then
+    costs no scipy validation (``scipy.sparse.csc_matrix`` checks every new pattern again).
+
+    Parameters
+    ----------
+    indices : ndarray of int, shape (nnz,)
+        Row of each stored entry, column by column.
+    indptr : ndarray of int, shape (n + 1,)
+        Where each column's entries start in ``indices``.
+    shape : tuple of int
+        ``(m, n)``.
+    """
+    out = _clone(_TEMPLATE)
+    indices.setflags(write=False)
+    indptr.setflags(write=False)
+    out.data, out.indices, out.indptr = np.zeros(len(indices)), indices, indptr
+    out._shape = (int(shape[0]), int(shape[1]))
     return out
 
 

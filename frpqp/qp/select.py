@@ -10,7 +10,7 @@ import scipy.sparse as sp
 
 from ..arrays import Array
 from ..errors import BackendError, BackendFallbackWarning, FrpqpError, SolverError
-from . import available_backends, make_backend
+from . import make_backend, persistent_backends
 from .base import QPBackend, SOCBlocks
 
 __all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_names"]
@@ -170,7 +170,7 @@ def auto_backend(shape: tuple[int, int], nnz: int) -> str:
     from .daqp_ import DAQPBackend
 
     m, n = shape
-    installed = available_backends()
+    installed = persistent_backends()
     fits = n <= DAQP_VARIABLES or (n <= DAQP_MAX_VARIABLES and nnz >= DAQP_ROW_ENTRIES * m)
     dense = fits and m * n <= DAQPBackend.max_dense
     if dense and "daqp" in installed:
@@ -199,7 +199,7 @@ def backend_names(backend: Any) -> tuple[str | QPBackend, ...]:
         raise BackendError(f"backend: expected a solver name, a QPBackend or a sequence of them, got {backend!r}")
     if isinstance(backend, str):
         first = backend.strip().lower()
-        others = [b for b in available_backends() if ":" not in b and b not in (first, "auto")]
+        others = [b for b in persistent_backends() if b not in (first, "auto")]
         return (backend, *others)
     names = tuple(backend)
     if not names:

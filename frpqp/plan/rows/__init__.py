@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...arrays import Array
-from ...qp.base import SOCBlocks, csc_with_values
+from ...qp.base import SOCBlocks, csc_pattern, csc_with_values
 from ..screening import Grid, Screen
 from .base import DIPS, MARGIN, SPLIT_SPREAD, SPREAD, Block, RowKind, VehicleRows
 from .limits import LimitRows, norm_directions
@@ -230,10 +230,8 @@ class Rows:
         Ax : ndarray, shape (nnz,)
             A's values in the fixed pattern's entry order.
         """
-        if self._pattern is None:
-            self._pattern = sp.csc_matrix((np.zeros(len(self.indices)), self.indices, self.indptr), shape=self.shape)
-            self._pattern.indices.setflags(write=False)  # shared by every matrix made from it
-            self._pattern.indptr.setflags(write=False)
+        if self._pattern is None:  # canonical by construction (build sorts the entries by column, then row)
+            self._pattern = csc_pattern(self.indices, self.indptr, self.shape)
         return csc_with_values(self._pattern, Ax)
 
     # ---- what per-vehicle steps read -------------------------------------------------------
