@@ -6,6 +6,7 @@ import pytest
 import frpqp
 from frpqp.errors import InfeasibleError
 from frpqp.hybrid.margin import MARGIN, loosened, tightened
+from frpqp.hybrid.rest import rest_problem
 from frpqp.hybrid.sampled import closest, sampled_breach
 from tests.test_replan import _check_certified
 
@@ -219,3 +220,51 @@ def test_a_resumable_replan_without_time_starts_no_solve(plan):
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
     r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=0.0, resumable=True)
     assert r.status == "fallback" and r.pending is None
+
+
+def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, monkeypatch):
+    # The deadline's accounting (no wall-clock bound: it holds on any CPU and load). A QP starts only
+    # when, expected to take _OVER times the longest of the last few, it ends before the deadline less
+    # the fallback's time: nothing before the first brake of a size (the brake comes first, measured),
+    # then _OVER times the last brake's. The solve stops at the first QP that would not end in time.
+    import time
+
+    from frpqp.hybrid import brake as brake_module
+    from frpqp.hybrid import replan as replan_module
+
+    zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
+    whole = min((frpqp.replan(plan, 8.0, obstacles=[zone]) for _ in range(3)), key=lambda r: r.solve_time)
+    assert whole.status == "replanned" and whole.solution.iterations >= 4
+    problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
+    decisions = []  # (the time, the next QP's expected time, the reserve, the deadline's end, went on)
+
+    class Watch(replan_module._Watch):
+        def start(self):
+            went_on = super().start()
+            decisions.append((time.perf_counter(), self.expected, self.reserve, self.t_end, went_on))
+            return went_on
+
+        def __call__(self, iteration, traj):
+            try:
+                super().__call__(iteration, traj)
+            except replan_module._OutOfTime:
+                decisions.append((self.time, self.expected, self.reserve, self.t_end, False))
+                raise
+            decisions.append((self.time, self.expected, self.reserve, self.t_end, True))
+
+    monkeypatch.setattr(replan_module, "_Watch", Watch)
+    monkeypatch.setattr(brake_module, "_BRAKE_TIME", {})
+    stopped = 0
+    for share in (0.7, 0.5, 0.8, 0.6):  # too short for the whole solve, long enough for some of its QPs
+        decisions.clear()
+        before = brake_module.brake_time(problem)
+        t0 = time.perf_counter()
+        r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=share * whole.solve_time)
+        assert r.solution.certificate.holds and r.status in ("replanned", "fallback")
+        assert brake_module.brake_time(problem) is not None  # measured, once braked (first or as the fallback)
+        for now, expected, reserve, t_end, went_on in decisions[1:]:
+            assert t_end == pytest.approx(t0 + share * whole.solve_time, abs=1e-3)
+            assert reserve == (0.0 if before is None else replan_module._OVER * before)
+            assert went_on == (now + expected + reserve <= t_end)
+        stopped += len(decisions) >= 2 and decisions[0][-1] and r.status == "fallback" and not decisions[-1][-1]
+    assert stopped  # some solve started, then stopped before a QP that would have ended late

@@ -3,8 +3,10 @@
 :func:`brake` brings every vehicle to rest from its state at the point where stopping costs the
 least energy, within one of a few braking times, the first whose minimum-energy stop certifies.
 Its end configuration is at rest: holding it keeps the separation and clearance its certificate
-states at its end. :func:`timed_certify` certifies and remembers how long a certificate of that
-size took (:func:`certify_time`): a replan's solve stops in time for the brake's certificates.
+states at its end. A replan's solve stops in time for its fallback: :func:`brake_time` is the
+last brake's own time (its stop points tried, its certificates) from a problem of that size, and
+:func:`timed_certify` certifies and remembers how long a certificate of that size took
+(:func:`certify_time`), for the last iterate's.
 """
 
 from __future__ import annotations
@@ -23,13 +25,15 @@ from ..problem import Configuration, Problem
 from ..solution import Certificate, Solution
 from ..trajectory import Trajectory
 
-__all__ = ["brake", "timed_certify", "certify_time"]
+__all__ = ["brake", "brake_time", "timed_certify", "certify_time"]
 
 # braking times tried, in units of the reference time; the hard stops last, for dense traffic whose
 # gentler stops' rest points come closer than eps
 _BRAKE_FACTORS = (1.0, 0.5, 2.0, 0.25, 4.0, 0.125, 8.0, 0.0625, 0.03125)
 
 _CERT_TIME: dict[tuple[int, int, int, bool], float] = {}  # the last certificate's time by problem size
+
+_BRAKE_TIME: dict[tuple[int, int, int, bool, bool], float] = {}  # the last brake's time by size, and at rest or not
 
 
 def _size(problem: Problem) -> tuple[int, int, int, bool]:
@@ -61,6 +65,25 @@ def certify_time(problem: Problem) -> float:
     return _CERT_TIME.get(_size(problem), 0.0)
 
 
+def _brake_key(problem: Problem) -> tuple[int, int, int, bool, bool]:
+    init = problem.initial
+    return (*_size(problem), not (np.any(init.v) or np.any(init.a)))
+
+
+def brake_time(problem: Problem) -> float | None:
+    """The last :func:`brake`'s time (s) from a problem of this size, at rest or not; None before the first.
+
+    The whole brake without its solve: every braking time tried (most of them, in dense traffic, with
+    stop points closer than eps, refused as the problem is built) and the certificates.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem braked from.
+    """
+    return _BRAKE_TIME.get(_brake_key(problem))
+
+
 def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> Solution | None:
     """A certified brake and hold from ``problem.initial``, or None when none certifies.
 
@@ -79,6 +102,7 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
     solve : bool, default False
         Solve for the shortest admissible stop when no tried braking time certifies.
     """
+    t0 = time.perf_counter()
     init = problem.initial
     a_ref = problem.a_max or a_ref or 1.0
     speed = float(np.max(np.linalg.norm(init.v, axis=-1)))
@@ -95,8 +119,10 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
         traj = Trajectory(pb, r @ b.particular.T)
         cert = timed_certify(traj)
         if cert.holds:
+            _BRAKE_TIME[_brake_key(problem)] = time.perf_counter() - t0
             return Solution(problem=pb, coef=traj.coef, certificate=cert, status="converged", backend="none")
         candidates.append(pb)
+    _BRAKE_TIME[_brake_key(problem)] = time.perf_counter() - t0
     if solve and candidates:
         try:
             return solve_problem(candidates[0])

@@ -418,17 +418,20 @@ class _Flight:
             extra = {"final": Configuration(*(np.asarray(x)[ids] for x in (self.goal.p, self.goal.v, self.goal.a)))}
             extra["T"] = max(self.end - t, self._min_time())
         why = ""
+        deadline = self._deadline(held)
         # From the flown state; should that admit no plan (vehicles a hair closer than eps, inside a
-        # zone), from the reference's, which the tracking loops are bringing the vehicles back to.
+        # zone), from the reference's, which the tracking loops are bringing the vehicles back to
+        # (in what is left of the deadline).
         for p, v in (flown, ref) if flown[0] is not ref[0] else (ref,):
             try:
                 state = Configuration(p[ids], v[ids], a[ids])
+                left = None if deadline is None else max(0.0, deadline - (time.perf_counter() - t_call))
                 r = _replan(
                     base,
                     at,
                     state,
                     obstacles=new,
-                    deadline=self._deadline(held),
+                    deadline=left,
                     vehicles=keep,
                     resumable=held and self.deadline is not None,
                     **extra,

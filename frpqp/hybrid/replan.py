@@ -43,7 +43,7 @@ from ..plan.certificate import certify
 from ..problem import Configuration, Problem, _number
 from ..solution import Solution
 from ..trajectory import Trajectory
-from .brake import brake, certify_time, timed_certify
+from .brake import brake, brake_time, certify_time, timed_certify
 from .margin import loosened, tightened
 from .rest import inherited, rest_problem, vehicle_rows
 from .sampled import sampled_breach as _sampled_breach
@@ -60,6 +60,13 @@ _STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is
 _STEPS = 3  # a paused solve expects its next QP to take as long as the longest of its last _STEPS
 
 _FIRST_QP: dict[tuple[int, int, int], float] = {}  # the last solve's setup and first QP (s), by N, D and K
+
+_OVER = 1.25
+"""The deadline's accounting takes every measured time (a QP, a brake, a certificate) this much longer.
+
+The next QP of a solve is expected to take as long as the longest of the last few, the brake as
+long as the last one of its size; one QP to the next varies by up to about a fifth (measured at
+N = 100: 30.5 ms then 37.0 ms, 33.1 then 40.7)."""
 
 
 class _OutOfTime(Exception):
@@ -198,8 +205,10 @@ def replan(
         Zones known now, kept out of besides the plan's own.
     deadline : float, optional
         Seconds for the replan. The solve stops before a QP it has no time for; then the last
-        iterate if it certifies, else the fallback. The fallback's own certification comes on
-        top when the deadline leaves no room for it (``solve_time`` says what it took).
+        iterate if it certifies, else the fallback, whose own time (the last brake's of this size,
+        measured) the solve leaves before the deadline; before the first brake of a size, the brake
+        comes first and the solve has what is left. What runs longer than measured before (a QP, a
+        brake) is what the replan can overrun by; ``solve_time`` says what it took.
     vehicles : sequence of int, optional
         The plan's vehicles that go on (the others have left); ``state`` and ``final`` then give
         only their rows.
@@ -264,29 +273,28 @@ def replan(
         breach = ("", False)
     why = "a new goal" if not same_goal else breach[0]
 
-    # 2. A solve warm-started from it, stopped in time
-    # for the fallback; with a margin when it corrects the plan to a measured state (no new zone, goal).
+    # 2. A solve warm-started from it, stopped in time for the fallback (the last brake's time of this
+    # size; before the first, the brake comes first: its time is measured, not guessed); with a margin
+    # when it corrects the plan to a measured state (no new zone, goal).
     margin = same and len(problem.obstacles) == len(plan.problem.obstacles)
-    new, why, sliced = _attempt(problem, warm, breach[1], t_end, why, solve_keywords, margin, resumable)
+    took = None if t_end is None else brake_time(problem)
+    early = t_end is not None and took is None
+    stop = brake(problem, a_ref=_accel_scale(plan)) if early else None
+    reserve = _OVER * took if took is not None else 0.0
+    new, why, sliced = _attempt(problem, warm, breach[1], t_end, reserve, why, solve_keywords, margin, resumable)
     if new is not None:
         return Replan("replanned", new, time.perf_counter() - t_start, t, why, rows)
 
     # 3. Brake and hold.
-    return _brake_and_hold(problem, plan, t_end, why, t, rows, t_start, sliced)
+    if not early:
+        stop = brake(problem, a_ref=_accel_scale(plan), solve=t_end is None)
+    return _brake_and_hold(stop, why, t, rows, t_start, sliced)
 
 
 def _brake_and_hold(
-    problem: Problem,
-    plan: Trajectory,
-    t_end: float | None,
-    why: str,
-    t: float,
-    rows: Array,
-    t_start: float,
-    sliced: Sliced | None,
+    stop: Solution | None, why: str, t: float, rows: Array, t_start: float, sliced: Sliced | None
 ) -> Replan:
-    """The fallback replan (carrying the solve that goes on, if any); InfeasibleError when no brake certifies."""
-    stop = brake(problem, a_ref=_accel_scale(plan), solve=t_end is None)
+    """The fallback replan with its brake (carrying the solve that goes on, if any); InfeasibleError without one."""
     if stop is None:
         if sliced is not None:
             sliced.cancel()
@@ -305,6 +313,7 @@ def _attempt(
     warm: Trajectory,
     deep: bool,
     t_end: float | None,
+    reserve: float,
     why: str,
     solve_keywords: dict[str, Any],
     margin: bool,
@@ -312,16 +321,16 @@ def _attempt(
 ) -> tuple[Solution | None, str, Sliced | None]:
     """The replan's solve (:func:`_solve`): (solution or None, why, the paused solve when it goes on).
 
-    Resumable with a deadline that leaves room for the fallback's certificates, it runs in slices
-    (:class:`~frpqp.hybrid.sliced.Sliced`), its first one until the deadline.
+    ``reserve``: the fallback's time, left before ``t_end``. Resumable with a deadline that leaves
+    room for it, the solve runs in slices (:class:`~frpqp.hybrid.sliced.Sliced`), its first one
+    until the deadline.
     """
-    t_cert = certify_time(problem)
-    room = t_end is not None and time.perf_counter() + (1.0 if _at_rest(problem) else 3.0) * t_cert < t_end
+    room = t_end is not None and time.perf_counter() + reserve < t_end
     if not (resumable and room):
-        new, why = _solve(problem, warm, deep, t_cert, t_end, why, solve_keywords, margin)
+        new, why = _solve(problem, warm, deep, reserve, t_end, why, solve_keywords, margin)
         return new, why, None
     assert t_end is not None
-    sliced = Sliced(lambda pause: _solve(problem, warm, deep, t_cert, None, why, solve_keywords, margin, pause))
+    sliced = Sliced(lambda pause: _solve(problem, warm, deep, reserve, None, why, solve_keywords, margin, pause))
     if sliced.run_until(t_end):
         new, why = sliced.outcome()
         return new, why, None
@@ -332,7 +341,7 @@ def _solve(
     problem: Problem,
     warm: Trajectory,
     deep: bool,
-    t_cert: float,
+    reserve: float,
     t_end: float | None,
     why: str,
     solve_keywords: dict[str, Any],
@@ -341,15 +350,15 @@ def _solve(
 ) -> tuple[Solution | None, str]:
     """The solve of a replan, warm-started, stopped in time for the fallback; (solution or None, why).
 
-    ``pause`` (a :class:`~frpqp.hybrid.sliced.Sliced` solve's): called after every QP with the
-    time the next one needs, the brake's certificates included, instead of the deadline's check.
+    ``reserve``: the fallback's time, left before the deadline. ``pause`` (a
+    :class:`~frpqp.hybrid.sliced.Sliced` solve's): called after every QP with the time the next
+    one needs, the fallback's included, instead of the deadline's check.
 
     ``deep``: the warm start runs deep into a zone (the cold start goes first). A solve whose
     iterate stops moving for :data:`_STALLED` QPs in a row (its slacks left as the penalty rises:
     no plan from this state, as a pair closing too fast to turn apart in time) is stopped too: the
     brake is the answer, at once rather than at the deadline.
     """
-    reserve = (1.0 if _at_rest(problem) else 3.0) * t_cert  # the brake's certificates
     watch = _Watch(problem, t_end, reserve, pause)
     if not watch.start():
         return None, why + "; no time to solve before the deadline"
@@ -380,7 +389,7 @@ def _solve(
         return loosened(sol, problem), why
     except _OutOfTime:
         iterate = None if watch.iterate is None else Trajectory(problem, watch.iterate.coef)
-        best = _certified(iterate, t_cert, t_end, reserve)
+        best = _certified(iterate, t_end, reserve)
         if best is not None:
             return best, f"{why}; deadline: last iterate"
         return None, why + "; the deadline came before a certified plan"
@@ -402,19 +411,19 @@ class _Watch:
         self.time = time.perf_counter()  # of the last QP's end (or the solve's start)
         self.unmoved = 0  # QPs in a row that returned the same iterate
         self.steps: list[float] = []  # the last QPs' times (s), after the first (which has the loop's setup)
+        self.expected = _OVER * _FIRST_QP.get(self.key, 0.0)  # the next QP's expected time (s)
 
     def start(self) -> bool:
         """Before the solve: False when its first QP would not end in time (a paused solve waits instead).
 
         The first QP (with the loop's setup) is expected to take as long as the last solve's of a problem of
-        this size; the brake's certificates come on top.
+        this size (:data:`_OVER` times); the fallback's time comes on top.
         """
         if self.pause is not None:  # a first QP (with the loop's setup) that would not fit waits for the next slice
-            self.pause(_FIRST_QP.get(self.key, 0.0) + self.reserve)
+            self.pause(self.expected + self.reserve)
             self.time = time.perf_counter()
             return True
-        first = _FIRST_QP.get(self.key, 0.0)
-        return self.t_end is None or time.perf_counter() + first + self.reserve < self.t_end
+        return self.t_end is None or time.perf_counter() + self.expected + self.reserve < self.t_end
 
     def __call__(self, iteration: int, traj: Trajectory) -> None:
         now = time.perf_counter()
@@ -427,23 +436,18 @@ class _Watch:
             raise _Stalled
         if prev is not None:
             self.steps = [*self.steps[1 - _STEPS :], step]
+        # The next QP: the longest of the last few (one that certifies costs a certificate more), _OVER times.
+        self.expected = _OVER * max(self.steps, default=step)
         if self.pause is not None:
-            # A slice's next QP: the longest of the last few (one that certifies costs a certificate more).
-            self.pause(max(self.steps, default=step) + self.reserve)
+            self.pause(self.expected + self.reserve)
             self.time = time.perf_counter()  # (a pause is not the next QP's time)
             self.reserve = 0.0  # resumed: the fallback is flying, its certificates are done
-        elif self.t_end is not None and now + step + self.reserve > self.t_end:
+        elif self.t_end is not None and now + self.expected + self.reserve > self.t_end:
             raise _OutOfTime
 
 
 def _size(problem: Problem) -> tuple[int, int, int]:
     return (problem.n_vehicles, problem.dim, problem.K)
-
-
-def _at_rest(problem: Problem) -> bool:
-    """Every vehicle starts at rest (held: the first brake, the rest itself, certifies)."""
-    init = problem.initial
-    return not (np.any(init.v) or np.any(init.a))
 
 
 def _kept_on_plan(plan: Trajectory, warm: Trajectory, t: float, rows: Array, t_start: float) -> Replan | None:
@@ -468,9 +472,11 @@ def _broken(cert: Any) -> str:
     return "the rest of the plan does not certify from this state"
 
 
-def _certified(traj: Trajectory | None, t_cert: float, t_end: float | None, reserve: float) -> Solution | None:
+def _certified(traj: Trajectory | None, t_end: float | None, reserve: float) -> Solution | None:
     """The solve's last iterate as a solution, if it certifies and there is time to check it."""
-    if traj is None or t_end is None or time.perf_counter() + t_cert + reserve > t_end:
+    if traj is None or t_end is None:
+        return None
+    if time.perf_counter() + _OVER * certify_time(traj.problem) + reserve > t_end:
         return None
     cert = certify(traj)
     if not cert.holds:
