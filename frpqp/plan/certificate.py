@@ -330,18 +330,36 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
 
 @dataclass(frozen=True)
 class _Constants:
-    """What the certificate needs of a problem, computed once per problem."""
+    """What the certificate needs of a problem, computed once per problem (arrays read-only)."""
 
+    n: int  # vehicles
+    dim: int
+    half_T: float  # t = (x + 1) T / 2
     ends: Array  # (n_p + n_v + n_a, 6): stacked Legendre series to p, v, a at x = -1 and x = 1
     target: Array  # (N, D, 6): the problem's p, v, a at t = 0 and t = T
     scale: Array  # (6,): 1 + their largest magnitude, per quantity and end
+    vehicles: Array  # (N,): the index of the speed and acceleration rows
+    no_dips: Array  # (N, 0): the dips of speed and acceleration rows (none)
+    pruned_max: Array  # (N,) of -inf: the maximum of a pruned speed or acceleration row
     region_vehicle: Array  # (R,)
     region_lower: Array  # (R * D,)
     region_upper: Array
+    region_edge: Array  # (R, D): max(|lower|, |upper|), the magnitude of the box edge of each axis
+    region_rows: Array  # (R,): 0 .. R-1
+    region_dips: Array  # (R, 0): the dips of region rows (none)
     position_scale: float  # 1 + the largest end-point coordinate: the region tolerance's scale
+    n_obs: int  # obstacle pairs N M
+    obstacle_radius: Array  # (N M,): the radius of obstacle pair q = i M + k
+    no_region: Extrema  # the region records without regions
+    no_obstacle: Extrema  # the obstacle records without obstacles (no dips)
 
 
 _CONSTANTS: weakref.WeakKeyDictionary[Problem, _Constants] = weakref.WeakKeyDictionary()
+
+
+def _read_only(a: Array) -> Array:
+    a.setflags(write=False)
+    return a
 
 
 def _constants(problem: Problem) -> _Constants:
@@ -349,47 +367,66 @@ def _constants(problem: Problem) -> _Constants:
     if got is not None:
         return got
     init, fin = problem.initial, problem.final
+    n, d = problem.n_vehicles, problem.dim
     target = np.stack([init.p, fin.p, init.v, fin.v, init.a, fin.a], axis=-1)
     n_p = problem.K + 3
     ends = np.zeros((3 * n_p - 3, 6))
     r0 = 0
-    for q, n in enumerate((n_p, n_p - 1, n_p - 2)):  # P_k(-1) = (-1)^k, P_k(1) = 1
-        ends[r0 : r0 + n, 2 * q] = (-1.0) ** np.arange(n)
-        ends[r0 : r0 + n, 2 * q + 1] = 1.0
-        r0 += n
+    for q, m in enumerate((n_p, n_p - 1, n_p - 2)):  # P_k(-1) = (-1)^k, P_k(1) = 1
+        ends[r0 : r0 + m, 2 * q] = (-1.0) ** np.arange(m)
+        ends[r0 : r0 + m, 2 * q + 1] = 1.0
+        r0 += m
     regions = problem.regions
     lower = np.array([r.lower for r in regions], dtype=float).ravel()
     upper = np.array([r.upper for r in regions], dtype=float).ravel()
+    geo = geometry(problem)
+    no_region = Extrema.empty()
+    no_obstacle = Extrema.empty()
+    for e in (no_region, no_obstacle):
+        for a in (e.value, e.time, e.index, e.bound, e.local):
+            a.setflags(write=False)
     out = _Constants(
-        ends=ends,
-        target=target,
-        scale=1.0 + np.abs(target).max(axis=(0, 1)),
-        region_vehicle=np.array([r.vehicle for r in regions], dtype=np.int64),
-        region_lower=lower,
-        region_upper=upper,
+        n=n,
+        dim=d,
+        half_T=problem.T / 2.0,
+        ends=_read_only(ends),
+        target=_read_only(target),
+        scale=_read_only(1.0 + np.abs(target).max(axis=(0, 1))),
+        vehicles=_read_only(np.arange(n)),
+        no_dips=_read_only(np.empty((n, 0))),
+        pruned_max=_read_only(_filled(n, -np.inf)),
+        region_vehicle=_read_only(np.array([r.vehicle for r in regions], dtype=np.int64)),
+        region_lower=_read_only(lower),
+        region_upper=_read_only(upper),
+        region_edge=_read_only(np.maximum(np.abs(lower), np.abs(upper)).reshape(-1, d)),
+        region_rows=_read_only(np.arange(len(regions))),
+        region_dips=_read_only(np.empty((len(regions), 0))),
         position_scale=1.0 + max(float(np.abs(init.p).max()), float(np.abs(fin.p).max())),
+        n_obs=n * geo.n_obstacles,
+        obstacle_radius=_read_only(_per_vehicle(geo.radius, n)),
+        no_region=no_region,
+        no_obstacle=no_obstacle,
     )
-    for a in (out.ends, out.target, out.scale, out.region_vehicle, out.region_lower, out.region_upper):
-        a.setflags(write=False)
     _CONSTANTS[problem] = out
     return out
 
 
-def _boundary_error(problem: Problem, series: tuple[Array, Array, Array]) -> float:
+def _boundary_error(c: _Constants, series: tuple[Array, Array, Array]) -> float:
     """Largest relative mismatch of p, v, a at t = 0 and T with the problem's."""
-    c = _constants(problem)
     got = np.concatenate(series, axis=-1) @ c.ends  # (N, D, 6)
-    return float((np.abs(got - c.target) / c.scale).max())
+    return float(np.maximum.reduce(np.abs(got - c.target) / c.scale, axis=None))
 
 
 def _pair_array(pairs: Array | None, n: int) -> Array:
     """(P, 2) int64 pairs; None gives all i < j."""
     if pairs is None:
         return all_pairs(n)
+    if isinstance(pairs, np.ndarray) and pairs.dtype == np.int64 and pairs.ndim == 2:
+        return pairs
     return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
 
 
-@dataclass(frozen=True)
+@dataclass
 class _Rows:
     """The polynomials in x of one certificate pass, stacked in one array ``f``.
 
@@ -403,25 +440,32 @@ class _Rows:
     region: slice
     obstacle: slice
     pairs: slice | None  # None: the pairs are taken chunk by chunk
+    obstacle_diff: Array | None  # (N M, D, n): the obstacle pairs' vectors in monomials (None without)
+    pair_diff: Array | None  # (P, D, n): the pairs' vectors in monomials (None: chunk by chunk)
 
 
-def _rows(traj: Trajectory, mono: tuple[Array, Array, Array], mono_s: Array, pairs: Array, few: bool) -> _Rows:
-    problem = traj.problem
-    n, d = problem.n_vehicles, problem.dim
-    c = _constants(problem)
-    n_reg = c.region_vehicle.size * d
-    n_obs = n * geometry(problem).n_obstacles
+def _rows(
+    problem: Problem, c: _Constants, mono: tuple[Array, Array, Array], mono_s: Array, pairs: Array, few: bool
+) -> _Rows:
+    n, n_obs = c.n, c.n_obs
+    n_reg = c.region_vehicle.size * c.dim
     mono_p, mono_v, mono_a = mono
-    sq = stacked_squares(
-        [mono_v, mono_a]
-        + ([obstacle_differences(problem, mono_p)] if n_obs else [])
-        + ([mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]] if few else [])
-    )
-    f = np.zeros((len(sq) + n_reg, sq.shape[1]))
-    f[: 2 * n] = sq[: 2 * n]
+    vectors = [mono_v, mono_a]
+    odiff = pdiff = None
+    if n_obs:
+        odiff = obstacle_differences(problem, mono_p)
+        vectors.append(odiff)
+    if few:
+        pdiff = mono_s[pairs[:, 0]] - mono_s[pairs[:, 1]]
+        vectors.append(pdiff)
+    sq = stacked_squares(vectors)
     if n_reg:
+        f = np.zeros((len(sq) + n_reg, sq.shape[1]))
+        f[: 2 * n] = sq[: 2 * n]
         f[2 * n : 2 * n + n_reg, : mono_p.shape[-1]] = mono_p[c.region_vehicle].reshape(n_reg, -1)
-    f[2 * n + n_reg :] = sq[2 * n :]
+        f[2 * n + n_reg :] = sq[2 * n :]
+    else:
+        f = sq
     obs = slice(2 * n + n_reg, 2 * n + n_reg + n_obs)
     return _Rows(
         f=f,
@@ -430,31 +474,40 @@ def _rows(traj: Trajectory, mono: tuple[Array, Array, Array], mono_s: Array, pai
         region=slice(2 * n, 2 * n + n_reg),
         obstacle=obs,
         pairs=slice(obs.stop, len(f)) if few else None,
+        obstacle_diff=odiff,
+        pair_diff=pdiff,
     )
 
 
-def _keep(problem: Problem, rows: _Rows) -> Array:
+def _keep(c: _Constants, rows: _Rows) -> Array:
     """Rows whose Bernstein bounds allow them to attain their quantity's extremum (the others cannot)."""
     f = rows.f
     lower, upper, end_min, end_max = bounds(f)
-    keep = _filled(len(f), True, bool)
-    for part in (rows.speed, rows.accel):  # may attain the maximum speed (acceleration)
-        keep[part] = upper[part] >= end_max[part].max(initial=-np.inf)
+    keep = np.empty(len(f), dtype=bool)  # every row is one quantity's
+    n = c.n
+    # May attain the maximum speed (acceleration): speeds and accelerations side by side.
+    attained = np.maximum.reduce(end_max[: 2 * n].reshape(2, n), axis=1, keepdims=True)
+    keep[: 2 * n] = (upper[: 2 * n].reshape(2, n) >= attained).ravel()
     reg = rows.region
     if reg.stop > reg.start:  # an axis whose excess bound stays below an excess that another axis of the region attains
-        c = _constants(problem)
-        bound = np.maximum(c.region_lower - lower[reg], upper[reg] - c.region_upper).reshape(-1, problem.dim)
-        attained = np.maximum(c.region_lower - end_min[reg], end_max[reg] - c.region_upper).reshape(-1, problem.dim)
-        keep[reg] = (bound >= attained.max(axis=1, keepdims=True)).ravel()
+        bound = np.maximum(c.region_lower - lower[reg], upper[reg] - c.region_upper).reshape(-1, c.dim)
+        excess = np.maximum(c.region_lower - end_min[reg], end_max[reg] - c.region_upper).reshape(-1, c.dim)
+        keep[reg] = (bound >= np.maximum.reduce(excess, axis=1, keepdims=True)).ravel()
     obs = rows.obstacle
     if obs.stop > obs.start:  # a clearance bound above a clearance that another obstacle pair attains
-        radius = _per_vehicle(geometry(problem).radius, problem.n_vehicles)
-        attained = (np.sqrt(np.maximum(end_min[obs], 0.0)) - radius).min()
-        keep[obs] = np.sqrt(np.maximum(lower[obs], 0.0)) - radius <= attained
+        radius = c.obstacle_radius
+        least = (np.sqrt(np.maximum(end_min[obs], 0.0)) - radius).min()
+        keep[obs] = np.sqrt(np.maximum(lower[obs], 0.0)) - radius <= least
     if rows.pairs is not None:
         pr = rows.pairs
         keep[pr] = lower[pr] <= end_min[pr].min(initial=np.inf)
     return keep
+
+
+@lru_cache(maxsize=64)
+def _row_key(m: int) -> Array:
+    """(m,): a fixed projection of rows of m coefficients, equal for equal rows (read-only)."""
+    return _read_only(np.cos(np.arange(m)))
 
 
 def _distinct_extrema(f: Array, keep_roots: bool) -> tuple[Array, ...]:
@@ -465,9 +518,9 @@ def _distinct_extrema(f: Array, keep_roots: bool) -> tuple[Array, ...]:
     rows keep the order of their first occurrence; a batch with few repeats is solved as it is.
     """
     b = len(f)
-    order = (f @ np.cos(np.arange(f.shape[1]))).argsort(kind="stable")  # equal rows: equal keys, side by side
-    same = (f[order[1:]] == f[order[:-1]]).all(axis=1)
-    if same.sum() < (1.0 - _DISTINCT) * b:  # few repeats: not worth the bookkeeping
+    order = (f @ _row_key(f.shape[1])).argsort(kind="stable")  # equal rows: equal keys, side by side
+    same = np.logical_and.reduce(f[order[1:]] == f[order[:-1]], axis=1)
+    if np.count_nonzero(same) < (1.0 - _DISTINCT) * b:  # few repeats: not worth the bookkeeping
         return extrema(f, keep_roots=keep_roots, isolate=False)
     group = np.empty(b, dtype=np.int64)
     group[order] = np.concatenate([[0], ~same]).cumsum()
@@ -478,6 +531,14 @@ def _distinct_extrema(f: Array, keep_roots: bool) -> tuple[Array, ...]:
     rank[by_row] = np.arange(first.size)
     out = extrema(f[first[by_row]], keep_roots=keep_roots, isolate=False)
     return tuple(o[rank[group]] for o in out)
+
+
+@lru_cache(maxsize=64)
+def _pruned_extrema(b: int) -> Array:
+    """(4, b): the extrema (min, where, max, where) of pruned rows: +inf, 0, -inf, 0 (read-only)."""
+    out = np.zeros((4, b))
+    out[0], out[2] = np.inf, -np.inf
+    return _read_only(out)
 
 
 def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, n_local: int = 0) -> Checks:
@@ -500,19 +561,20 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     if prune and n_local:
         raise ValueError("n_local needs the exhaustive check (prune=False)")
     problem = traj.problem
-    n, T = problem.n_vehicles, problem.T
-    pairs = _pair_array(pairs, n)
+    c = _constants(problem)
+    pairs = _pair_array(pairs, c.n)
     series = traj.series
-    mono = tuple(to_monomial(s) for s in series)
+    mono = (to_monomial(series[0]), to_monomial(series[1]), to_monomial(series[2]))
     scaled = scaled_series(problem, series[0])
     mono_s = mono[0] if scaled is series[0] else to_monomial(scaled)
     few = len(pairs) <= _CHUNK
-    rows = _rows(traj, mono, mono_s, pairs, few)  # type: ignore[arg-type]
+    rows = _rows(problem, c, mono, mono_s, pairs, few)
     f = rows.f
-    keep = _keep(problem, rows) if prune else _filled(len(f), True, bool)
+    keep = _keep(c, rows) if prune else _filled(len(f), True, bool)
     kept = keep.nonzero()[0]
     # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
-    fmin, xmin, fmax, xmax = _filled(len(f), np.inf), np.zeros(len(f)), _filled(len(f), -np.inf), np.zeros(len(f))
+    ext = _pruned_extrema(len(f)).copy()
+    fmin, xmin, fmax, xmax = ext
     roots = rvals = _NO_ROOTS
     if n_local:
         roots = _filled((len(f), max(f.shape[1] - 2, 1)), np.nan)
@@ -524,41 +586,48 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
         fmin[kept], xmin[kept], fmax[kept], xmax[kept] = out[:4]
         if n_local:
             roots[kept], rvals[kept] = out[4], out[5]
-    to_t = lambda x: (np.asarray(x) + 1.0) * (T / 2.0)  # noqa: E731
-    vehicles = np.arange(n)
-
-    def norm_max(part: slice, k: int) -> Extrema:
-        value = _filled(n, -np.inf)
-        ok = keep[part]
-        value[ok] = _distance_at(mono[k][ok], xmax[part][ok])
-        bound = np.zeros(n)
-        bound[ok] = _norm_bound(np.abs(series[k][ok]), value[ok])
-        return Extrema(value, to_t(xmax[part]), vehicles, bound, np.empty((n, 0)))
-
-    speed, accel = norm_max(rows.speed, 1), norm_max(rows.accel, 2)
-    region = _region(problem, series[0], fmin, xmin, fmax, xmax, rows.region, to_t)
-    obstacle = _obstacle(problem, series[0], mono[0], keep, xmin, rows.obstacle, roots, rvals, n_local, to_t)
+    t_min, t_max = (xmin + 1.0) * c.half_T, (xmax + 1.0) * c.half_T
+    speed = _norm_max(c, mono[1], series[1], keep[rows.speed], xmax[rows.speed], t_max[rows.speed])
+    accel = _norm_max(c, mono[2], series[2], keep[rows.accel], xmax[rows.accel], t_max[rows.accel])
+    region = _region(c, series[0], fmin, fmax, t_min, t_max, rows.region)
+    obstacle = _obstacle(problem, c, series[0], rows, keep, xmin, t_min, roots, rvals, n_local)
     if rows.pairs is not None:
         pr = rows.pairs
         ok = keep[pr]
         xs = xmin[pr]
         dist = _filled(len(pairs), np.inf)
-        dist[ok] = _distance_at(mono_s[pairs[ok, 0]] - mono_s[pairs[ok, 1]], xs[ok])
+        assert rows.pair_diff is not None
+        dist[ok] = _distance_at(rows.pair_diff[ok], xs[ok])
+        times = t_min[pr]
         local = _lowest(roots[pr], rvals[pr], xs, n_local) if n_local else np.empty((len(pairs), 0))
     else:
         dist, xs, local = _many_pairs(scaled, mono_s, pairs, prune, n_local)
         ok = np.isfinite(dist)
+        times = (xs + 1.0) * c.half_T
     bound = np.zeros(len(pairs))
     bound[ok] = _norm_bound(np.abs(scaled[pairs[ok, 0]]) + np.abs(scaled[pairs[ok, 1]]), dist[ok])
-    separation = Extrema(dist, to_t(xs), pairs, bound, to_t(local))
+    separation = Extrema(dist, times, pairs, bound, (local + 1.0) * c.half_T if n_local else local)
     return Checks(
         separation=separation,
         speed=speed,
         accel=accel,
         region=region,
         obstacle=obstacle,
-        boundary_error=_boundary_error(problem, series),
+        boundary_error=_boundary_error(c, series),
     )
+
+
+def _norm_max(c: _Constants, mono: Array, series: Array, ok: Array, x: Array, t: Array) -> Extrema:
+    """Per vehicle: the maximum norm of a vector polynomial (speed, acceleration) at its maximiser x, and its bound.
+
+    ``mono`` and ``series`` are its monomial and Legendre coefficients (N, D, n); rows not ``ok`` were pruned.
+    """
+    value = c.pruned_max.copy()
+    dist = _distance_at(mono[ok], x[ok])
+    value[ok] = dist
+    bound = np.zeros(c.n)
+    bound[ok] = _norm_bound(np.abs(series[ok]), dist)
+    return Extrema(value, t, c.vehicles, bound, c.no_dips)
 
 
 def _many_pairs(scaled: Array, mono_s: Array, pairs: Array, prune: bool, n_local: int) -> tuple[Array, Array, Array]:
@@ -577,57 +646,47 @@ def _many_pairs(scaled: Array, mono_s: Array, pairs: Array, prune: bool, n_local
     return dist, xs, np.empty((len(pairs), 0))
 
 
-def _region(
-    problem: Problem,
-    pos: Array,
-    fmin: Array,
-    xmin: Array,
-    fmax: Array,
-    xmax: Array,
-    part: slice,
-    to_t: Callable[[Array], Array],
-) -> Extrema:
+def _region(c: _Constants, pos: Array, fmin: Array, fmax: Array, t_min: Array, t_max: Array, part: slice) -> Extrema:
     """Per region, from its vehicle's axis extrema (R * D,): the largest excess, when, and its bound."""
-    c = _constants(problem)
     if not c.region_vehicle.size:
-        return Extrema.empty()
-    d = problem.dim
+        return c.no_region
+    d = c.dim
     below, above = c.region_lower - fmin[part], fmax[part] - c.region_upper
     exc = np.maximum(below, above).reshape(-1, d)
-    xs = np.where(below >= above, xmin[part], xmax[part]).reshape(-1, d)
+    ts = np.where(below >= above, t_min[part], t_max[part]).reshape(-1, d)
     k = exc.argmax(axis=1)
-    r = np.arange(exc.shape[0])
+    r = c.region_rows
     value = exc[r, k]
     n = pos.shape[-1]
     axis = _gamma(n) * (np.abs(pos[c.region_vehicle]) @ _weights(n))  # (R, D)
-    edge = np.maximum(np.abs(c.region_lower), np.abs(c.region_upper)).reshape(-1, d)
-    bound = axis[r, k] + UNIT_ROUNDOFF * (edge[r, k] + np.abs(np.where(np.isfinite(value), value, 0.0)))
-    return Extrema(value, to_t(xs[r, k]), c.region_vehicle, bound, np.empty((len(value), 0)))
+    bound = axis[r, k] + UNIT_ROUNDOFF * (c.region_edge[r, k] + np.abs(np.where(np.isfinite(value), value, 0.0)))
+    return Extrema(value, ts[r, k], c.region_vehicle, bound, c.region_dips)
 
 
 def _obstacle(
     problem: Problem,
+    c: _Constants,
     pos: Array,
-    mono_p: Array,
+    rows: _Rows,
     keep: Array,
     xmin: Array,
-    part: slice,
+    t_min: Array,
     roots: Array,
     rvals: Array,
     n_local: int,
-    to_t: Callable[[Array], Array],
 ) -> Extrema:
     """Per obstacle pair q = i M + k: the least clearance ``||mask (p_i - c_k)|| - r_k``, when, and its bound."""
+    if not c.n_obs:
+        return c.no_obstacle if not n_local else Extrema.empty(n_local=n_local)
     geo = geometry(problem)
-    if not geo.n_obstacles:
-        return Extrema.empty(n_local=n_local)
-    n, m = problem.n_vehicles, geo.n_obstacles
-    radius = _per_vehicle(geo.radius, n)
+    n, m = c.n, geo.n_obstacles
+    part = rows.obstacle
+    radius = c.obstacle_radius
     ok = keep[part]
     xo = xmin[part]
-    odiff = obstacle_differences(problem, mono_p)
+    assert rows.obstacle_diff is not None
     clear = _filled(n * m, np.inf)
-    dist = _distance_at(odiff[ok], xo[ok])
+    dist = _distance_at(rows.obstacle_diff[ok], xo[ok])
     clear[ok] = dist - radius[ok]
     # mask |A_i| with |c_k| added to the constant coefficient (P_0 = 1): the operands' magnitudes
     mag = obstacle_differences(problem, np.abs(pos))
@@ -635,36 +694,44 @@ def _obstacle(
     bound = np.zeros(n * m)
     bound[ok] = _norm_bound(mag[ok], dist) + UNIT_ROUNDOFF * (dist + radius[ok])
     local = _lowest(roots[part], rvals[part], xo, n_local) if n_local else np.empty((n * m, 0))
-    return Extrema(clear, to_t(xo), np.arange(n * m), bound, to_t(local))
+    return Extrema(clear, t_min[part], np.arange(n * m), bound, (local + 1.0) * c.half_T if n_local else local)
 
 
-def _worst(e: Extrema, lowest: bool, none: Extremum) -> Extremum:
-    """The row of ``e`` that attains the quantity's extremum; its bound makes ``value -+ bound`` the guaranteed one."""
-    if not e.value.size:
+def _worst(e: Extrema, lowest: bool, none: Extremum, bounded: bool = True) -> Extremum:
+    """The row of ``e`` that attains the quantity's extremum; its bound makes ``value -+ bound`` the guaranteed one.
+
+    ``bounded=False``: the bound is not wanted (0): a limit's or region's verdict keeps its relative tolerance.
+    """
+    v = e.value
+    if not v.size:
         return none
-    k = int(e.value.argmin()) if lowest else int(e.value.argmax())
-    value = float(e.value[k])
+    k = int(v.argmin()) if lowest else int(v.argmax())
+    value = float(v[k])
+    bound = 0.0
     if math.isfinite(value):
         # No NaN (it would be the arg-extremum) and no row beyond the value: the rows pruned to
         # +-inf (bound 0) cannot give the guaranteed extremum, so no mask is needed.
-        if lowest:
-            bound = value - float((e.value - e.bound).min())
-        else:
-            bound = float((e.value + e.bound).max()) - value
+        if bounded:
+            if lowest:
+                bound = value - float(np.minimum.reduce(v - e.bound))
+            else:
+                bound = float(np.maximum.reduce(v + e.bound)) - value
     else:
-        ok = np.isfinite(e.value)
+        ok = np.isfinite(v)
         if not ok.any():
-            return Extremum(float(e.value[0]), none.index, 0.0)
-        if lowest:
-            bound = value - float((e.value[ok] - e.bound[ok]).min())
-        else:
-            bound = float((e.value[ok] + e.bound[ok]).max()) - value
+            return Extremum(float(v[0]), none.index, 0.0)
+        if bounded:
+            if lowest:
+                bound = value - float((v[ok] - e.bound[ok]).min())
+            else:
+                bound = float((v[ok] + e.bound[ok]).max()) - value
     idx = e.index[k]
     index = (int(idx[0]), int(idx[1])) if idx.ndim else int(idx)
-    return Extremum(value, index, float(e.time[k]), max(bound, float(e.bound[k])))
+    return Extremum(value, index, float(e.time[k]), max(bound, float(e.bound[k])) if bounded else 0.0)
 
 
 _NO_PAIR = Extremum(float("inf"), (-1, -1), 0.0)
+_NO_LIMIT = Extremum(float("nan"), 0, 0.0)
 _NO_REGION = Extremum(float("-inf"), -1, 0.0)
 _NO_OBSTACLE = Extremum(float("inf"), -1, 0.0)
 
@@ -680,9 +747,10 @@ def summarise(problem: Problem, ch: Checks) -> Certificate:
         The per-row checks.
     """
     sep = _worst(ch.separation, True, _NO_PAIR)
-    speed = _worst(ch.speed, False, Extremum(float("nan"), 0, 0.0))
-    accel = _worst(ch.accel, False, Extremum(float("nan"), 0, 0.0))
-    region = _worst(ch.region, False, _NO_REGION)
+    # Limits and regions keep their relative tolerance: their rounding bounds are not read.
+    speed = _worst(ch.speed, False, _NO_LIMIT, bounded=False)
+    accel = _worst(ch.accel, False, _NO_LIMIT, bounded=False)
+    region = _worst(ch.region, False, _NO_REGION, bounded=False)
     obstacle = _worst(ch.obstacle, True, _NO_OBSTACLE)
     return _certificate(problem, sep, speed, accel, region, obstacle, ch.boundary_error)
 
