@@ -455,8 +455,9 @@ def eigen_roots(g: Array) -> Array:
 
     One batched companion-matrix eigenvalue call serves every row: rows of lower effective
     degree d are multiplied by x^(m-1-d), whose extra roots at x = 0 are points of the
-    interval and only add candidates. A companion entry that overflows (a leading
-    coefficient lost to rounding) is dropped rather than passed to LAPACK as inf.
+    interval and only add candidates. A coefficient below 1e-13 of a row's largest does not
+    count towards its degree, so no companion entry exceeds 1e13 in magnitude (no overflow);
+    a row with a non-finite coefficient has degree 0 (no roots).
 
     Parameters
     ----------
@@ -466,24 +467,36 @@ def eigen_roots(g: Array) -> Array:
     b, m = g.shape
     if m < 2:
         return np.full((b, 1), np.nan)
-    mag = np.abs(g)
-    top = mag.max(axis=1, keepdims=True)
-    significant = mag > 1e-13 * top
-    deg = np.where(significant.any(axis=1), m - 1 - significant[:, ::-1].argmax(axis=1), 0)
-    if (deg == m - 1).all():
-        shifted = g
-    else:
-        idx = np.arange(m) - (m - 1 - deg)[:, None]
-        shifted = np.where(idx >= 0, g[np.arange(b)[:, None], np.maximum(idx, 0)], 0.0)
-    lead = shifted[:, -1:]
     n = m - 1
+    mag = np.abs(g)
+    significant = mag > 1e-13 * np.maximum.reduce(mag, axis=1, keepdims=True)
+    deg = np.where(np.logical_or.reduce(significant, axis=1), n - significant[:, ::-1].argmax(axis=1), 0)
+    low = int(deg.min())
+    if low == n:
+        shifted = g
+    else:  # row r of degree d is g_r times x^(n - d): its coefficient j is g_r[j + d - n] (0 below)
+        padded = np.zeros((b, m + n))
+        padded[:, n:] = g
+        shifted = padded[np.arange(b)[:, None], deg[:, None] + _ramp(m, 0)]
+    lead = shifted[:, -1:]
     comp = _shift_matrix(n)[None].repeat(b, axis=0)  # ones below the diagonal; the last column follows
-    with np.errstate(over="ignore", invalid="ignore"):
-        ratio = -np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
-    comp[:, :, -1] = np.where(np.isfinite(ratio), ratio, 0.0)
+    ratio = np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
+    comp[:, :, -1] = np.where(np.isfinite(ratio), np.negative(ratio, out=ratio), 0.0)  # NaN: a non-finite row
     r = np.linalg.eigvals(comp)
-    keep = (np.abs(r.imag) <= 1e-6 * (1.0 + np.abs(r.real))) & (np.abs(r.real) <= 1.0 + 1e-9) & (deg >= 1)[:, None]
-    return np.where(keep, np.minimum(np.maximum(r.real, -1.0), 1.0), np.nan)
+    re = r.real
+    size = np.abs(re)
+    keep = (np.abs(r.imag) <= 1e-6 * (1.0 + size)) & (size <= 1.0 + 1e-9)
+    if low < 1:
+        keep &= (deg >= 1)[:, None]
+    return np.where(keep, np.minimum(np.maximum(re, -1.0), 1.0), np.nan)
+
+
+@lru_cache(maxsize=64)
+def _ramp(m: int, start: int) -> Array:
+    """``arange(start, m)`` (int64), read-only: the factors of a derivative's coefficients, or the column numbers."""
+    out = np.arange(start, m)
+    out.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=64)
@@ -523,7 +536,7 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False, isolate: bool | N
         none = np.full((b, 1), np.nan)
         out = (f[:, 0].copy(), x, f[:, 0].copy(), x.copy())
         return out + (none, none) if keep_roots else out
-    g = f[:, 1:] * np.arange(1, m)
+    g = f[:, 1:] * _ramp(m, 1)
     roots = real_roots(g, isolate)
     fixed, vander = _candidates(m, grid)
     # Missing roots stand in as x = 1, an end point and a candidate anyway: min and max stay.
@@ -532,8 +545,7 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False, isolate: bool | N
     cand[:, : filled.shape[1]], cand[:, filled.shape[1] :] = filled, fixed
     root_vals = horner(f[:, None, :], filled)
     vals = np.concatenate([root_vals, f @ vander], axis=1)
-    imin = vals.argmin(axis=1)
-    imax = vals.argmax(axis=1)
+    imin, imax = vals.argmin(axis=1), vals.argmax(axis=1)
     rows = np.arange(b)
     out = (vals[rows, imin], cand[rows, imin], vals[rows, imax], cand[rows, imax])
     return out + (roots, root_vals) if keep_roots else out

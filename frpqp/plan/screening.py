@@ -23,6 +23,10 @@ __all__ = ["Grid", "Screen"]
 _CHUNK = 2048  # pairs per chunk of the grid distances (bounds the reused buffers: 2 x chunk x D x G floats)
 _TRIPLE = np.arange(3)  # a grid point's left neighbour, itself and its right neighbour (in the padded row)
 _OBSTACLE_TIE = 0.25  # a path this many radii from an obstacle's center (or closer) asks for the tie-breaking start
+_NO_CLEARANCE = np.empty(0)  # a screen's obstacle records without obstacles (shared, read-only)
+_NO_DIPS = np.empty((0, 0))
+_NO_CLEARANCE.setflags(write=False)
+_NO_DIPS.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -58,8 +62,8 @@ class Screen:
     dips: Array
     feasible: bool
     over: list[tuple[str, Array, Array]]
-    obstacle_clear: Array = field(default_factory=lambda: np.empty(0))
-    obstacle_dips: Array = field(default_factory=lambda: np.empty((0, 0)))
+    obstacle_clear: Array = field(default_factory=lambda: _NO_CLEARANCE)
+    obstacle_dips: Array = field(default_factory=lambda: _NO_DIPS)
     obstacle_excess: float = float("-inf")
     obstacle_bend: Array | None = None
 
@@ -136,14 +140,14 @@ class Grid:
         pr = self.problem
         pos = self._base + z @ self._psi_t  # (N, D, G)
         padded = self._distances(pos, pairs)  # (P, G + 2)
-        pair_min = padded[:, 1:-1].min(axis=1) if len(pairs) else np.full(len(pairs), np.inf)
-        min_dist = float(pair_min.min()) if pair_min.size else np.inf
+        pair_min = np.minimum.reduce(padded[:, 1:-1], axis=1) if len(pairs) else np.full(len(pairs), np.inf)
+        min_dist = float(np.minimum.reduce(pair_min)) if pair_min.size else np.inf
         # Worst grid times of every region and limit that is broken: where refinement rows go.
         over: list[tuple[str, Array, Array]] = []
         if self.region_vehicle.size:
             p = pos[self.region_vehicle]  # (R, D, G)
-            excess = np.maximum(self._lower_t - p, p - self._upper_t).max(axis=1)  # (R, G)
-            if excess.max() > 0:
+            excess = np.maximum.reduce(np.maximum(self._lower_t - p, p - self._upper_t), axis=1)  # (R, G)
+            if np.maximum.reduce(excess, axis=None) > 0:
                 worst = excess.argmax(axis=1)
                 bad = (excess[np.arange(len(worst)), worst] > 0).nonzero()[0]
                 over.append(("reg", bad, self.s[worst[bad]]))
@@ -220,10 +224,12 @@ class Grid:
         r, c = ((mid <= padded[:, :-2]) & (mid <= padded[:, 2:])).nonzero()
         order = np.lexsort((mid[r, c], r))
         r, c = r[order], c[order]
-        rows = np.arange(n_pairs)
-        first, last = r.searchsorted(rows), r.searchsorted(rows, side="right") - 1
-        k = first[:, None] + np.arange(n_dips)
-        g = c[np.where(k <= last[:, None], k, first[:, None])]  # fewer dips: repeat the lowest
+        rows = np.arange(n_pairs + 1)
+        bounds = r.searchsorted(rows)  # row q's minima are bounds[q] .. bounds[q + 1] - 1 (one at least)
+        first = bounds[:-1, None]
+        k = first + np.arange(n_dips)
+        g = c[np.where(k < bounds[1:, None], k, first)]  # fewer dips: repeat the lowest
+        rows = rows[:-1]
         # Parabola through the dip and its neighbours: d0 <= dl, dr, so |dl - dr| <= curv and the
         # vertex lies within half a step (to rounding); a flat triple gives 0. An end point's offset
         # points out of [0, 1], where the final clip puts it back on the end.
