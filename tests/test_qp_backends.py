@@ -122,6 +122,27 @@ def test_daqp_adds_up_entries_stored_twice_and_rows_out_of_order():
     np.testing.assert_allclose(got.solve().x, want.solve().x, atol=1e-12)
 
 
+@pytest.mark.skipif("daqp" not in available_backends(), reason="needs daqp")
+def test_daqp_warm_start_puts_each_active_row_at_its_own_bound():
+    """min ||x - c||^2 with x_0 >= 1 (active at its lower bound) and x_1 <= -1 (at its upper one): the
+    warm start names each row's bound (DAQP: 1 upper, 1 | 2 lower), and from it DAQP starts at the optimum."""
+    import daqp
+
+    P = sp.csc_matrix(2.0 * np.eye(3))
+    q = -2.0 * np.array([0.0, 0.0, 5.0])  # c = (0, 0, 5)
+    A = sp.csc_matrix(np.eye(3))
+    l, u = np.array([1.0, -np.inf, -10.0]), np.array([np.inf, -1.0, 10.0])
+    b = make_backend("daqp")
+    b.setup(P, q, A, l, u)
+    res = b.solve()
+    np.testing.assert_allclose(res.x, [1.0, -1.0, 5.0], atol=1e-12)
+    np.testing.assert_array_equal(b._sense, [3, 1, 0])
+    sense = b._sense.copy()
+    _, _, flag, info = daqp.solve(b._H, b.q, b._A, b._up, b._lo, sense)
+    assert flag == 1 and info["iterations"] <= 1  # the working set given is the optimal one
+    np.testing.assert_allclose(b.solve(res.x).x, res.x, atol=1e-12)
+
+
 def test_csc_from_a_pattern_its_maker_guarantees_is_the_validated_one():
     from frpqp.qp.base import csc_pattern, csc_with_values
 

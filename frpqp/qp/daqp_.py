@@ -4,7 +4,8 @@ DAQP solves a QP of a few dozen variables and a few hundred rows in tens of
 microseconds, where an operator-splitting method needs thousands of iterations on
 the same degenerate separation rows. It works on dense matrices, so it suits
 problems up to a few hundred variables; the swarm scale is OSQP's. Warm start:
-the previous active set is passed back as DAQP's ``sense`` flags.
+the previous active set is passed back as DAQP's ``sense`` flags, each row at the bound its
+multiplier's sign names (the separation rows are active at their lower bounds).
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ __all__ = ["DAQPBackend"]
 
 NO_BOUND = 1e30
 """DAQP's "no bound": bounds at or beyond it are infinite (every caller of DAQP passes it)."""
-_ACTIVE = 1  # DAQP sense flag: start with this row in the working set
+_ACTIVE = 1  # DAQP sense flags: start with this row in the working set, at its upper bound ...
+_LOWER = 2  # ... or, with _ACTIVE, at its lower bound
 
 
 def _entries(M: Any) -> tuple[Array, bool]:
@@ -111,5 +113,6 @@ class DAQPBackend(QPBackend):
         ok = flag in (1, 2)  # optimal, or optimal with a soft-constraint violation
         lam = info.get("lam")
         if ok and lam is not None and len(lam) == self._sense.size:
-            self._sense = (np.asarray(lam) != 0).astype(np.int32) * _ACTIVE
+            lam = np.asarray(lam)  # > 0 at the upper bound, < 0 at the lower one
+            self._sense = (lam != 0).astype(np.int32) * _ACTIVE + (lam < 0).astype(np.int32) * _LOWER
         return QPResult(x=np.asarray(x) if ok else None, ok=ok, status=f"exitflag {flag}", infeasible=flag == -1)
