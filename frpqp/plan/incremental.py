@@ -163,11 +163,20 @@ class Incremental:
         z : ndarray, shape (N, D, nz)
             Free coefficients of the iterate.
         """
-        if not self.active:
-            cand = near_pairs_of(series, self.near)
-        else:
-            cand = self._screen.pairs_for(series, self.near)
+        cand = self.pairs_near(series)
         return cand, self.grid.screen(z, cand, DIPS)
+
+    def pairs_near(self, series: Array) -> Array:
+        """The pairs that :meth:`screen_near` screens (culled again first where vehicles moved far).
+
+        Parameters
+        ----------
+        series : ndarray, shape (N, D, n)
+            Legendre series in x of the iterate's positions (in the separation norm's coordinates).
+        """
+        if not self.active:
+            return near_pairs_of(series, self.near)
+        return self._screen.pairs_for(series, self.near)
 
     def certify(self, traj: Trajectory) -> Certificate:
         """The certificate of ``traj``: the one :func:`~frpqp.plan.certificate.certify` gives, for every pair.

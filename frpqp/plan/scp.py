@@ -397,24 +397,25 @@ class _Loop:
         ch: Checks | None = None
         cert: Certificate | None = None
         violation = np.inf
-        screened: tuple[Array, Screen] | None = None
+        near: Array | None = None  # the pairs a candidate answer was screened for
         if settled or it == self.options.max_iter:
             # A candidate answer, screened on the grid first: a grid distance short of eps by more
             # than its rounding proves that no certificate can hold (the exact minimum is no larger),
             # and the exact certificate, the dearer check, is then not computed (on the corpus, most
             # candidates that fail do so). Otherwise it is certified exactly; one that holds keeps the
-            # previous screen (its rows do not follow this one). Both cull pairs again only where
-            # vehicles moved far.
-            screened = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
-            if screened[1].min_dist < self.broken:
+            # previous screen (its rows do not follow this one), and needs only the grid's least
+            # distance. Both cull pairs again only where vehicles moved far.
+            near = self.incremental.pairs_near(scaled_series(self.problem, self.var.series(z)))
+            if self.grid.min_distance(z, near) < self.broken:
                 holds = False
             else:
                 cert = self.incremental.certify(traj)
                 holds = cert.holds
         if not holds:
-            if screened is None:
-                screened = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
-            cand, screen = screened
+            if near is None:
+                cand, screen = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
+            else:
+                cand, screen = near, self.grid.screen(z, near, DIPS)
             moving = _moving(rows, cand, screen.dips, moving)
             rows.follow_obstacles(screen.obstacle_dips)
             self.step.observe(screen)

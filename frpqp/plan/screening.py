@@ -163,6 +163,21 @@ class Grid:
             min_dist=min_dist, pair_min=pair_min, dips=self._dips(padded, n_dips), feasible=feasible, over=over, **extra
         )
 
+    def min_distance(self, z: Array, pairs: Array) -> float:
+        """The smallest distance of ``pairs`` on the grid: :meth:`screen`'s ``min_dist`` alone (inf without pairs).
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        pairs : ndarray of int, shape (P, 2)
+            Pairs (i, j), i < j.
+        """
+        if not len(pairs):
+            return np.inf
+        padded = self._distances(self._base + z @ self._psi_t, pairs)
+        return float(np.minimum.reduce(padded[:, 1:-1], axis=None))
+
     def _distances(self, pos: Array, pairs: Array) -> Array:
         """Pair distances on the grid (the separation norm), edge-padded: (P, G + 2), a view of a reused buffer.
 
