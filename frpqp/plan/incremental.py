@@ -35,7 +35,7 @@ from ..problem import Problem
 from ..solution import Certificate
 from ..trajectory import Trajectory
 from .certificate import certify, separation_series
-from .culling import ALL_PAIRS, near_pairs_of, swept_boxes
+from .culling import ALL_PAIRS, all_pairs, near_pairs_of, swept_boxes
 from .rows import DIPS
 from .screening import Grid, Screen
 
@@ -146,6 +146,7 @@ class Incremental:
         self.near = near
         n = problem.n_vehicles
         self.active = n * (n - 1) // 2 > ALL_PAIRS  # small groups: every pair, no culling to save
+        self.every_pair: Array | None = None if self.active else all_pairs(n)  # a small group's pairs (no positions)
         eps = problem.eps
         self._screen = _Culled(near + _SCREEN_PAD * eps)
         self._cert = _Culled(_CERT_RADIUS * eps)
@@ -174,8 +175,8 @@ class Incremental:
         series : ndarray, shape (N, D, n)
             Legendre series in x of the iterate's positions (in the separation norm's coordinates).
         """
-        if not self.active:
-            return near_pairs_of(series, self.near)
+        if self.every_pair is not None:
+            return self.every_pair
         return self._screen.pairs_for(series, self.near)
 
     def certify(self, traj: Trajectory) -> Certificate:

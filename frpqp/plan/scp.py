@@ -174,9 +174,18 @@ class _Loop:
         )
 
     def screen_near(self, z: Array) -> tuple[Array, Screen]:
-        """The pairs that may come near at iterate z, and the grid's screen of them."""
-        cand = near_pairs_of(scaled_series(self.problem, self.var.series(z)), self.near)
+        """The pairs that may come near at iterate z (culled afresh), and the grid's screen of them."""
+        cand = self.incremental.every_pair
+        if cand is None:
+            cand = near_pairs_of(scaled_series(self.problem, self.var.series(z)), self.near)
         return cand, self.grid.screen(z, cand, DIPS)
+
+    def pairs_near(self, z: Array) -> Array:
+        """The pairs the loop screens at iterate z: a small group's every pair, else the incremental cull's."""
+        cand = self.incremental.every_pair
+        if cand is None:
+            cand = self.incremental.pairs_near(scaled_series(self.problem, self.var.series(z)))
+        return cand
 
     def solution(self, z: Array, cert: Certificate, iterations: int, status: str) -> Solution:
         """The answer: a certified iterate."""
@@ -405,17 +414,15 @@ class _Loop:
             # candidates that fail do so). Otherwise it is certified exactly; one that holds keeps the
             # previous screen (its rows do not follow this one), and needs only the grid's least
             # distance. Both cull pairs again only where vehicles moved far.
-            near = self.incremental.pairs_near(scaled_series(self.problem, self.var.series(z)))
+            near = self.pairs_near(z)
             if self.grid.min_distance(z, near) < self.broken:
                 holds = False
             else:
                 cert = self.incremental.certify(traj)
                 holds = cert.holds
         if not holds:
-            if near is None:
-                cand, screen = self.incremental.screen_near(scaled_series(self.problem, self.var.series(z)), z)
-            else:
-                cand, screen = near, self.grid.screen(z, near, DIPS)
+            cand = self.pairs_near(z) if near is None else near
+            screen = self.grid.screen(z, cand, DIPS)
             moving = _moving(rows, cand, screen.dips, moving)
             rows.follow_obstacles(screen.obstacle_dips)
             self.step.observe(screen)
