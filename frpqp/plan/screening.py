@@ -21,7 +21,6 @@ from .geometry import geometry
 __all__ = ["Grid", "Screen"]
 
 _CHUNK = 2048  # pairs per chunk of the grid distances (bounds the reused buffers: 2 x chunk x D x G floats)
-_TRIPLE = np.arange(3)  # a grid point's left neighbour, itself and its right neighbour (in the padded row)
 _OBSTACLE_TIE = 0.25  # a path this many radii from an obstacle's center (or closer) asks for the tie-breaking start
 _NO_CLEARANCE = np.empty(0)  # a screen's obstacle records without obstacles (shared, read-only)
 _NO_DIPS = np.empty((0, 0))
@@ -239,16 +238,15 @@ class Grid:
         r, c = ((mid <= padded[:, :-2]) & (mid <= padded[:, 2:])).nonzero()
         order = np.lexsort((mid[r, c], r))
         r, c = r[order], c[order]
-        rows = np.arange(n_pairs + 1)
-        bounds = r.searchsorted(rows)  # row q's minima are bounds[q] .. bounds[q + 1] - 1 (one at least)
+        bounds = r.searchsorted(np.arange(n_pairs + 1))  # row q's minima: bounds[q] .. bounds[q + 1] - 1 (one at least)
         first = bounds[:-1, None]
         k = first + np.arange(n_dips)
         g = c[np.where(k < bounds[1:, None], k, first)]  # fewer dips: repeat the lowest
-        rows = rows[:-1]
         # Parabola through the dip and its neighbours: d0 <= dl, dr, so |dl - dr| <= curv and the
         # vertex lies within half a step (to rounding); a flat triple gives 0. An end point's offset
         # points out of [0, 1], where the final clip puts it back on the end.
-        near = padded[rows[:, None, None], g[:, :, None] + _TRIPLE]  # (P, n_dips, 3): dl, d0, dr
-        dl, d0, dr = near[..., 0], near[..., 1], near[..., 2]
+        flat = padded.ravel()  # the dip's left neighbour, itself and its right one, by flat index
+        left = (padded.shape[1] * np.arange(n_pairs))[:, None] + g
+        dl, d0, dr = flat[left], flat[left + 1], flat[left + 2]
         offset = (dl - dr) / np.maximum(2.0 * (dl + dr - 2.0 * d0), 1e-300)
         return np.minimum(np.maximum((g + offset) * self.h, 0.0), 1.0)
