@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -71,7 +71,7 @@ class Configuration:
         for name in ("v", "a"):
             value = getattr(self, name)
             if value is None:
-                arr = np.zeros_like(p)
+                arr = np.zeros(p.shape)
                 arr.setflags(write=False)
             else:
                 arr = _finite_array(value, name)
@@ -198,7 +198,7 @@ def _coerce_weights(W: Any, n: int, d: int) -> Array:
             w = np.array(arr)
         else:
             raise ShapeError(f"W: expected a scalar, shape ({n},) or ({n}, {d}), got {arr.shape}")
-    if np.any(w <= 0):
+    if (w <= 0).any():
         raise InputError(f"W: weights must be positive, got minimum {w.min()}")
     w.setflags(write=False)
     return w
@@ -212,12 +212,12 @@ def pairwise_min_distance(p: Array) -> tuple[float, int, int]:
     if n <= 2048:
         # Squares of coordinates scaled by a power of two neither overflow nor underflow, and
         # the scaling is exact: ties are broken as without it.
-        top = float(np.max(np.abs(p)))
+        top = float(abs(p).max())
         scale = math.ldexp(1.0, math.frexp(top)[1]) if 0.0 < top < np.inf else 1.0
         q = p / scale
-        d2 = np.sum((q[:, None, :] - q[None, :, :]) ** 2, axis=-1)
-        d2[np.diag_indices(n)] = np.inf
-        k = int(np.argmin(d2))
+        d2 = ((q[:, None, :] - q[None, :, :]) ** 2).sum(axis=-1)
+        d2.flat[:: n + 1] = np.inf  # the diagonal
+        k = int(d2.argmin())
         i, j = divmod(k, n)
         return float(np.sqrt(d2[i, j]) * scale), min(i, j), max(i, j)
     from scipy.spatial import cKDTree
@@ -275,13 +275,62 @@ class Problem:
     obstacles: tuple[Obstacle, ...] = ()
 
     def __post_init__(self) -> None:
+        self._validate(None)
+
+    def replace(self, **changes: Any) -> Problem:
+        """A copy with the fields ``changes`` names replaced, validated as a new problem would be.
+
+        What ``dataclasses.replace(problem, **changes)`` gives (the same problem, or the same error),
+        checking only what the changes can break: a new initial configuration, for one, is checked
+        for shape, magnitude and its own separation, obstacles and regions, not the final one, the
+        weights or the obstacles again. A change of N or D validates everything.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields of :class:`Problem` (``initial=...``, ``T=...``, ...), taken as the
+            constructor takes them.
+
+        Returns
+        -------
+        Problem
+            A new problem (this one is not changed).
+        """
+        unknown = sorted(set(changes) - set(_FIELDS))
+        if unknown:
+            raise TypeError(f"Problem.replace: unknown field(s) {unknown}; the fields are {list(_FIELDS)}")
+        new = object.__new__(Problem)
+        new.__dict__.update(self.__dict__)
+        for name, value in changes.items():
+            object.__setattr__(new, name, value)
+        new._validate(set(changes), self.initial.p.shape)
+        return new
+
+    def _validate(self, changed: set[str] | None, shape: tuple[int, ...] | None = None) -> None:
+        """Coerce and check the fields; only the ``changed`` ones and what depends on them (None: all).
+
+        ``shape`` is the (N, D) the unchanged fields were checked for: another one checks them all.
+        """
+        every = changed is None
+        if changed is None or changed & {"initial", "final"}:
+            every = self._coerce_ends(changed, shape) or every
+        touched = set(_FIELDS) if every or changed is None else changed
+        if touched & {"T", "eps", "K"}:
+            self._check_scalars()
+        self._coerce_fields(touched)
+        self._check_ends(touched)
+
+    def _coerce_ends(self, changed: set[str] | None, shape: tuple[int, ...] | None) -> bool:
+        """Both configurations coerced, the changed ones' coordinates checked; whether (N, D) is not ``shape``."""
         init = Configuration.coerce(self.initial, "initial")
         fin = Configuration.coerce(self.final, "final")
         if fin.p.shape != init.p.shape:
             raise ShapeError(f"final: expected shape {init.p.shape} (as initial), got {fin.p.shape}")
         for name, cfg in (("initial", init), ("final", fin)):
-            far = np.abs(cfg.p) > MAX_COORDINATE
-            if np.any(far):
+            if changed is not None and name not in changed:
+                continue
+            far = abs(cfg.p) > MAX_COORDINATE
+            if far.any():
                 at = _first_index(far)
                 raise InputError(
                     f"{name}: p: a coordinate of {cfg.p[at]:g} m (at index {at}) is beyond what frpqp accepts "
@@ -289,27 +338,31 @@ class Problem:
                 )
         object.__setattr__(self, "initial", init)
         object.__setattr__(self, "final", fin)
-        self._check_scalars()
-        n, d = init.p.shape
-        object.__setattr__(self, "W", _coerce_weights(self.W, n, d))
+        return init.p.shape != shape  # another N or D: every field is checked against it
+
+    def _coerce_fields(self, touched: set[str]) -> None:
+        """The ``touched`` fields besides the configurations and the scalars, coerced for this (N, D)."""
+        n, d = self.initial.p.shape
+        if "W" in touched:
+            object.__setattr__(self, "W", _coerce_weights(self.W, n, d))
         for name in ("a_max", "v_max"):
             value = getattr(self, name)
-            if value is not None:
+            if name in touched and value is not None:
                 x = _number(value, name)
                 if x <= 0:
                     raise InputError(f"{name}: must be positive, got {x}")
                 object.__setattr__(self, name, x)
-        object.__setattr__(self, "regions", _coerce_regions(self.regions, n, d))
-        if self.samples is not None:
+        if "regions" in touched:
+            object.__setattr__(self, "regions", _coerce_regions(self.regions, n, d))
+        if "samples" in touched and self.samples is not None:
             samples = _integer(self.samples, "samples", "an integer >= 2")
             if samples < 2:
                 raise InputError(f"samples: expected an integer >= 2, got {samples!r}")
             object.__setattr__(self, "samples", samples)
-        ellipsoid = _coerce_ellipsoid(self.ellipsoid, d)
-        object.__setattr__(self, "ellipsoid", ellipsoid)
-        obstacles = coerce_obstacles(self.obstacles, d, MAX_COORDINATE)
-        object.__setattr__(self, "obstacles", obstacles)
-        self._check_ends()
+        if "ellipsoid" in touched:
+            object.__setattr__(self, "ellipsoid", _coerce_ellipsoid(self.ellipsoid, d))
+        if "obstacles" in touched:
+            object.__setattr__(self, "obstacles", coerce_obstacles(self.obstacles, d, MAX_COORDINATE))
 
     def _check_scalars(self) -> None:
         """T, eps and K: numbers of the right kind, in the ranges frpqp works in."""
@@ -335,21 +388,30 @@ class Problem:
             raise InputError(f"K: must be <= 16 for a well-conditioned basis, got {K}")
         object.__setattr__(self, "K", K)
 
-    def _check_ends(self) -> None:
-        """Both configurations keep eps (in the ellipsoid norm), stay out of obstacles and in their regions."""
+    def _check_ends(self, touched: set[str]) -> None:
+        """Both configurations keep eps (in the ellipsoid norm), stay out of obstacles and in their regions.
+
+        Only what the ``touched`` fields can break: a configuration's separation when it, eps or the
+        ellipsoid changed, its obstacles when it or they did, the regions when a configuration or they did.
+        """
         init, fin, ellipsoid, obstacles = self.initial, self.final, self.ellipsoid, self.obstacles
-        for name, cfg in (("initial", init), ("final", fin)):
-            dmin, i, j = pairwise_min_distance(cfg.p if ellipsoid is None else cfg.p / np.asarray(ellipsoid))
-            if dmin < self.eps:
-                norm = "" if ellipsoid is None else f" in the ellipsoid norm (axis scales {list(ellipsoid)})"
-                raise SeparationError(
-                    f"{name}: vehicles {i} and {j} are {dmin:.6g} apart{norm}, less than eps = {self.eps:g}"
-                )
-            check_outside(obstacles, cfg.p, name)
+        ends = [(name, cfg) for name, cfg in (("initial", init), ("final", fin))]
+        for name, cfg in ends:
+            if touched & {name, "eps", "ellipsoid"}:
+                dmin, i, j = pairwise_min_distance(cfg.p if ellipsoid is None else cfg.p / np.asarray(ellipsoid))
+                if dmin < self.eps:
+                    norm = "" if ellipsoid is None else f" in the ellipsoid norm (axis scales {list(ellipsoid)})"
+                    raise SeparationError(
+                        f"{name}: vehicles {i} and {j} are {dmin:.6g} apart{norm}, less than eps = {self.eps:g}"
+                    )
+            if touched & {name, "obstacles"}:
+                check_outside(obstacles, cfg.p, name)
+        if not touched & {"initial", "final", "regions"}:
+            return
         for r in self.regions:
-            for name, cfg in (("initial", init), ("final", fin)):
+            for name, cfg in ends:
                 p = cfg.p[r.vehicle]
-                if np.any(p < r.lower) or np.any(p > r.upper):
+                if (p < r.lower).any() or (p > r.upper).any():
                     raise InputError(
                         f"regions: vehicle {r.vehicle} starts or ends outside its region "
                         f"({name} position {p.tolist()}, box {r.lower.tolist()}..{r.upper.tolist()})"
@@ -369,6 +431,9 @@ class Problem:
     def n_samples(self) -> int:
         """Number of uniform sample times used before lazy refinement."""
         return self.samples if self.samples is not None else max(16, 4 * (self.K + 2))
+
+
+_FIELDS = tuple(f.name for f in fields(Problem))
 
 
 def check_magnitudes(problem: Problem) -> None:
@@ -397,7 +462,7 @@ def check_magnitudes(problem: Problem) -> None:
     init, fin = problem.initial, problem.final
     if problem.n_vehicles >= 2:
         inv = 1.0 if problem.ellipsoid is None else 1.0 / np.asarray(problem.ellipsoid)  # eps is in the scaled norm
-        top = max(float(np.max(np.abs(init.p * inv))), float(np.max(np.abs(fin.p * inv))))
+        top = max(float(abs(init.p * inv).max()), float(abs(fin.p * inv).max()))
         floor = max(MIN_EPS, MIN_EPS_RATIO * top)
         if problem.eps < floor:
             raise InputError(
@@ -409,7 +474,7 @@ def check_magnitudes(problem: Problem) -> None:
         # Per vehicle: the largest of ||p(T) - p(0)||, ||v|| T and ||a|| T^2 at either end (one pass).
         moves = np.stack([fin.p - init.p, init.v * T, fin.v * T, init.a * T**2, fin.a * T**2])  # (5, N, D)
         reach = np.sqrt(np.einsum("knd,knd->kn", moves, moves)).max(axis=0)
-    i = int(np.argmax(reach))
+    i = int(reach.argmax())
     d = float(reach[i])
     speed, accel = d / T, d / T**2
     if not (speed <= MAX_MEAN_SPEED and accel <= MAX_MEAN_ACCEL):

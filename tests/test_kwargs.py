@@ -55,6 +55,7 @@ CALLS = {
     "frpqp.paper.run.paper_library": lambda **kw: __import__(
         "frpqp.paper.run", fromlist=["paper_library"]
     ).paper_library([("line", "diamond")], **kw),
+    "frpqp.problem.Problem.replace": lambda **kw: paper.problem("line", "diamond").replace(**kw),
     "frpqp.qp.make_backend": _qp("osqp"),
     "frpqp.qp.auto.AutoBackend": _qp("auto"),
     "frpqp.qp.clarabel_.ClarabelBackend": _qp("clarabel"),
