@@ -59,7 +59,7 @@ _STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is
 
 _STEPS = 3  # a paused solve expects its next QP to take as long as the longest of its last _STEPS
 
-_FIRST_QP: dict[tuple[int, int, int], float] = {}  # the last solve's setup and first QP (s), by N, D and K
+_FIRST_QP: dict[tuple[int, int, int, bool], float] = {}  # the last solve's setup and first QP (s), by N, D, K, cold
 
 _OVER = 1.25
 """The deadline's accounting takes every measured time (a QP, a brake, a certificate) this much longer.
@@ -359,7 +359,7 @@ def _solve(
     no plan from this state, as a pair closing too fast to turn apart in time) is stopped too: the
     brake is the answer, at once rather than at the deadline.
     """
-    watch = _Watch(problem, t_end, reserve, pause)
+    watch = _Watch(problem, t_end, reserve, pause, cold=deep)
     if not watch.start():
         return None, why + "; no time to solve before the deadline"
     # With the margin (tightened), the first QP's iterate is the answer when it certifies with the
@@ -405,8 +405,8 @@ class _Watch:
     Late: the next QP would end past the deadline (``pause``: the solve pauses instead, see :func:`_solve`).
     """
 
-    def __init__(self, problem: Problem, t_end: float | None, reserve: float, pause: Any) -> None:
-        self.key, self.t_end, self.reserve, self.pause = _size(problem), t_end, reserve, pause
+    def __init__(self, problem: Problem, t_end: float | None, reserve: float, pause: Any, cold: bool = False) -> None:
+        self.key, self.t_end, self.reserve, self.pause = (*_size(problem), cold), t_end, reserve, pause
         self.iterate: Trajectory | None = None
         self.time = time.perf_counter()  # of the last QP's end (or the solve's start)
         self.unmoved = 0  # QPs in a row that returned the same iterate
@@ -417,7 +417,8 @@ class _Watch:
         """Before the solve: False when its first QP would not end in time (a paused solve waits instead).
 
         The first QP (with the loop's setup) is expected to take as long as the last solve's of a problem of
-        this size (:data:`_OVER` times); the fallback's time comes on top.
+        this size from a start of the same kind (:data:`_OVER` times; a cold start's first point, bent around
+        the others, costs more than a warm one's); the fallback's time comes on top.
         """
         if self.pause is not None:  # a first QP (with the loop's setup) that would not fit waits for the next slice
             self.pause(self.expected + self.reserve)
