@@ -255,15 +255,17 @@ def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, mo
     monkeypatch.setattr(replan_module, "_Watch", Watch)
     monkeypatch.setattr(brake_module, "_BRAKE_TIME", {})
     stopped = 0
-    for share in (0.7, 0.5, 0.8, 0.6):  # too short for the whole solve, long enough for some of its QPs
+    for share in np.linspace(0.4, 1.2, 17):  # some too short for the whole solve, long enough for a QP or more
         decisions.clear()
+        monkeypatch.setattr(replan_module, "_FIRST_QP", {})  # no first QP measured: it starts (if the brake fits)
         before = brake_module.brake_time(problem)
         t0 = time.perf_counter()
         r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=share * whole.solve_time)
+        t1 = time.perf_counter()
         assert r.solution.certificate.holds and r.status in ("replanned", "fallback")
         assert brake_module.brake_time(problem) is not None  # measured, once braked (first or as the fallback)
         for now, expected, reserve, t_end, went_on in decisions[1:]:
-            assert t_end == pytest.approx(t0 + share * whole.solve_time, abs=1e-3)
+            assert t0 + share * whole.solve_time <= t_end <= t1 + share * whole.solve_time
             assert reserve == (0.0 if before is None else replan_module._OVER * before)
             assert went_on == (now + expected + reserve <= t_end)
         stopped += len(decisions) >= 2 and decisions[0][-1] and r.status == "fallback" and not decisions[-1][-1]
