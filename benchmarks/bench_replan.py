@@ -10,8 +10,10 @@ Cases:
 
 For each: the latencies (median, p99, max) and statuses of every replan, the flown minimum
 separation and clearance, the incursions, the flight's duration and how many replans found the
-group held at rest by a fallback (its solve going on over them); the same flight without
-replanning; a cold solve from the state of the zone's replan beside the warm one. Run:
+group held at rest by a fallback (its solve going on over them); the same flight with a deadline
+of one period instead of the default half period (``DEADLINE_SHARE``: what the policy costs); the
+same flight without replanning; a cold solve from the state of the zone's replan beside the warm
+one. Run:
 ``python benchmarks/bench_replan.py`` (``--quick``: N = 20 only). Writes
 ``benchmarks/results/bench_replan.json`` and prints Markdown. The machine is shared: the times
 are wall-clock and depend on its load (printed).
@@ -50,7 +52,7 @@ import numpy as np  # noqa: E402
 
 import frpqp  # noqa: E402
 from frpqp.hybrid.events import FormationCommanded, ZoneAppears  # noqa: E402
-from frpqp.hybrid.inflight import simulate_inflight  # noqa: E402
+from frpqp.hybrid.inflight import DEADLINE_SHARE, simulate_inflight  # noqa: E402
 from frpqp.hybrid.legs import library_legs  # noqa: E402
 from frpqp.hybrid.tracking import Wind  # noqa: E402
 from frpqp.paper.run import REAL_OMEGA_N, paper_library  # noqa: E402
@@ -61,13 +63,19 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from harness import git_commit, machine, versions  # noqa: E402
 
+PERIOD = 0.1  # the replan period of 10 Hz (s)
 
-def _stats(run: Any) -> dict[str, Any]:
+# (the case's suffix, simulate_inflight's deadline): the default, then one whole period beside it
+DEADLINES = (("", None), (", deadline one period", PERIOD))
+
+
+def _stats(run: Any, deadline: float | None = None) -> dict[str, Any]:
     lat = 1e3 * run.latencies()
     st = run.statuses()
     n = max(len(run.replans), 1)
     certified = st.get("kept", 0) + st.get("replanned", 0)
     return {
+        "deadline_ms": 1e3 * (DEADLINE_SHARE * PERIOD if deadline is None else deadline),
         "replans": len(run.replans),
         "statuses": st,
         "median_ms": float(np.median(lat)) if lat.size else None,
@@ -128,14 +136,16 @@ def paper_case() -> list[dict[str, Any]]:
     omega[0] = REAL_OMEGA_N
     common = dict(wind=wind, omega_n=omega, eta=frpqp.paper.eta, noise=np.array([0.02, 0, 0, 0]), modes=modes)
     out = []
-    for mode in ("measured", "reference"):
-        t0 = time.perf_counter()
-        run = simulate_inflight(leg, [ZoneAppears(t_zone, zone)], replan_from=mode, **common)
-        rec = {"case": f"paper, 4 vehicles, wind, pop-up zone, from the {mode} state", **_stats(run)}
-        rec["wall_s"] = time.perf_counter() - t0
-        if mode == "measured":
-            rec["cold_vs_warm"] = _cold_vs_warm(leg, run, t_zone)
-        out.append(rec)
+    for suffix, deadline in DEADLINES:
+        for mode in ("measured", "reference"):
+            t0 = time.perf_counter()
+            run = simulate_inflight(leg, [ZoneAppears(t_zone, zone)], replan_from=mode, deadline=deadline, **common)
+            case = f"paper, 4 vehicles, wind, pop-up zone, from the {mode} state{suffix}"
+            rec = {"case": case, **_stats(run, deadline)}
+            rec["wall_s"] = time.perf_counter() - t0
+            if mode == "measured" and deadline is None:
+                rec["cold_vs_warm"] = _cold_vs_warm(leg, run, t_zone)
+            out.append(rec)
     blind = simulate_inflight(leg, [ZoneAppears(t_zone, zone)], replan=False, **common)
     out.append({"case": "paper, same flight without replanning", **_stats(blind)})
     return out
@@ -154,15 +164,17 @@ def swarm_case(n: int, seed: int = 0) -> list[dict[str, Any]]:
     zone = frpqp.Sphere(center, radius)
     events = [ZoneAppears(3.0, zone), FormationCommanded(6.0, start, T=6.0, name="back to the start")]
     out = []
-    for mode in ("measured", "reference"):
-        t0 = time.perf_counter()
-        run = simulate_inflight(plan, events, replan_from=mode, hold=0.5)
-        rec = {"case": f"rho = 5, N = {n}, zone at 3 s + new goal at 6 s, from the {mode} state", **_stats(run)}
-        rec["wall_s"] = time.perf_counter() - t0
-        rec["plan_s"] = plan_s
-        if mode == "measured":
-            rec["cold_vs_warm"] = _cold_vs_warm(plan, run, 3.0)
-        out.append(rec)
+    for suffix, deadline in DEADLINES:
+        for mode in ("measured", "reference"):
+            t0 = time.perf_counter()
+            run = simulate_inflight(plan, events, replan_from=mode, hold=0.5, deadline=deadline)
+            case = f"rho = 5, N = {n}, zone at 3 s + new goal at 6 s, from the {mode} state{suffix}"
+            rec = {"case": case, **_stats(run, deadline)}
+            rec["wall_s"] = time.perf_counter() - t0
+            rec["plan_s"] = plan_s
+            if mode == "measured" and deadline is None:
+                rec["cold_vs_warm"] = _cold_vs_warm(plan, run, 3.0)
+            out.append(rec)
     blind = simulate_inflight(plan, events, replan=False, hold=0.5)
     out.append({"case": f"rho = 5, N = {n}, same flight without replanning", **_stats(blind)})
     return out
@@ -183,9 +195,13 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "- Latencies are wall-clock: a loaded 2-core machine stretches them (the load averages above say how "
         "loaded this one was; compare rows measured together).",
         "",
-        "| case | replans | median / p99 / max (ms) | kept / replanned / fallback / failed | certified | "
-        "flown min sep (eps - bound) | min clearance | incursions | flight (s), held replans |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"- Deadline: {1e3 * DEADLINE_SHARE * PERIOD:.0f} ms per replan by default (`DEADLINE_SHARE` "
+        f"{DEADLINE_SHARE:g} of the {1e3 * PERIOD:.0f} ms period); the rows ending in 'deadline one period' fly "
+        "the same flights with 100 ms, the cost of the default beside them (fallbacks, held replans, flight duration).",
+        "",
+        "| case | deadline (ms) | replans | median / p99 / max (ms) | kept / replanned / fallback / failed | "
+        "certified | flown min sep (eps - bound) | min clearance | incursions | flight (s), held replans |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in records:
         st = r["statuses"]
@@ -195,9 +211,10 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         sep = f"{r['min_separation']:.4g} ({r['eps'] - r['tracking_bound']:.4g})"
         clear = f"{r['min_clearance']:.3g}"
         flight = f"{r['flight_s']:.1f}, {r['held_replans']}"
+        dl = f"{r['deadline_ms']:.0f}" if r["replans"] else "-"
         lines.append(
-            f"| {r['case']} | {r['replans']} | {lat} | {counts} | {share} | {sep} | {clear} | {r['incursions']} "
-            f"| {flight} |"
+            f"| {r['case']} | {dl} | {r['replans']} | {lat} | {counts} | {share} | {sep} | {clear} | "
+            f"{r['incursions']} | {flight} |"
         )
     lines.append("")
     for r in records:

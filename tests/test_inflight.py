@@ -197,3 +197,20 @@ def test_a_held_group_s_solve_goes_on_over_its_replans(plan, zone, monkeypatch):
     assert (
         np.abs(sol.position(0.0) - p).max() < 1e-9 and np.abs(sol.position(sol.T) - plan.problem.final.p).max() < 1e-9
     )
+
+
+def test_the_default_deadline_is_half_a_period(plan, monkeypatch):
+    # a policy (DEADLINE_SHARE, its cost measured in bench_replan): the flight's replans get half a period
+    from frpqp.hybrid import inflight
+
+    class Made(Exception):
+        pass
+
+    def flight(*args, **kwargs):
+        raise Made(args[3])  # the deadline the flight is made with
+
+    monkeypatch.setattr(inflight, "_Flight", flight)
+    for hz, deadline, want in ((10.0, None, 0.05), (4.0, None, 0.125), (10.0, 0.2, 0.2)):
+        with pytest.raises(Made) as made:
+            simulate_inflight(plan, [], replan_hz=hz, deadline=deadline)
+        assert made.value.args[0] == pytest.approx(want)

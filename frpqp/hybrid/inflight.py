@@ -39,7 +39,12 @@ from .replan import replan as _replan
 from .simulator import Event
 from .tracking import Tracker, Wind, WindField, flown_separation, per_vehicle, sensor_noise
 
-__all__ = ["ReplanRecord", "InflightRun", "simulate_inflight"]
+__all__ = ["ReplanRecord", "InflightRun", "simulate_inflight", "DEADLINE_SHARE"]
+
+
+DEADLINE_SHARE = 0.5
+"""A replan's default deadline, a share of the period (the rest is the loop's own): a policy, its cost
+(fallbacks, held replans, flight duration) measured beside it by bench_replan.py (docs/replanning.md)."""
 
 
 def simulate_inflight(
@@ -82,11 +87,10 @@ def simulate_inflight(
         the tracking loops absorb small errors, and the rest of the plan is kept. The replans then
         keep out of the zones grown by the tolerance.
     deadline : float, optional
-        Seconds per replan (default: one period, ``1 / replan_hz``; ``inf``: none); ten times as
-        much for an event while the group brakes. Once a fallback has brought the group to rest
-        (certified at rest for good), a solve that needs more than one deadline goes on over the
-        next replans, one deadline each (``resumable`` of :func:`frpqp.replan`), until it finds a
-        plan or ends without one, or an event or a deviation calls for a new replan.
+        Seconds per replan (default half a period, :data:`DEADLINE_SHARE`; ``inf``: none); ten times
+        as much for an event while the group brakes. Once a fallback has brought the group to rest
+        (certified at rest for good), a longer solve goes on over the next replans, one deadline each
+        (``resumable`` of :func:`frpqp.replan`), until it ends, or an event or a deviation calls for a new replan.
     dt : float
         Simulation step (s).
     hold : float
@@ -124,7 +128,7 @@ def simulate_inflight(
         legs,
         check_events(events, n, d),
         replan,
-        1.0 / replan_hz if deadline is None else deadline,
+        DEADLINE_SHARE / replan_hz if deadline is None else deadline,
         hold,
         min_time,
         list(modes) if modes is not None else [f"leg {k}" for k in range(len(legs))],
@@ -301,10 +305,7 @@ class _Flight:
         return self.padded[k]
 
     def _deadline(self, held: bool = False) -> float | None:
-        """A group braking (certified at rest for good, so nothing is urgent): ten periods for an event's replan.
-
-        Held at rest, one period: a longer solve goes on over the next replans (:meth:`_go_on`).
-        """
+        """Braking (certified at rest for good: nothing urgent), ten deadlines for an event; held, one (_go_on)."""
         if self.deadline is None or not self.braking or held:
             return self.deadline
         return 10.0 * self.deadline
@@ -417,11 +418,9 @@ class _Flight:
         if not self.on_mission:
             extra = {"final": Configuration(*(np.asarray(x)[ids] for x in (self.goal.p, self.goal.v, self.goal.a)))}
             extra["T"] = max(self.end - t, self._min_time())
-        why = ""
-        deadline = self._deadline(held)
-        # From the flown state; should that admit no plan (vehicles a hair closer than eps, inside a
-        # zone), from the reference's, which the tracking loops are bringing the vehicles back to
-        # (in what is left of the deadline).
+        why, deadline = "", self._deadline(held)
+        # From the flown state; should that admit no plan (vehicles a hair closer than eps, inside a zone),
+        # from the reference's, which the tracking loops are bringing the vehicles back to (in what is left).
         for p, v in (flown, ref) if flown[0] is not ref[0] else (ref,):
             try:
                 state = Configuration(p[ids], v[ids], a[ids])
