@@ -220,7 +220,7 @@ def add_parser(verbs: Any, parents: dict[str, argparse.ArgumentParser]) -> None:
         "--replan-hz", type=float, default=None, help="replan in flight at this rate (default 10 with events)"
     )
     sim.add_argument("--replan-from", choices=("measured", "reference"), default="measured", help="replans start from")
-    sim.add_argument("--deadline", type=float, default=None, help="seconds per replan (default one period)")
+    sim.add_argument("--deadline", type=float, default=None, help="seconds per replan (default half a period)")
     sim.add_argument("--no-replan", action="store_true", help="fly the legs as planned whatever happens")
     sim.add_argument("-o", "--output", metavar="RUNS.json", help="write the run summaries (JSON)")
     sim.set_defaults(run=_cmd_simulate)
