@@ -234,11 +234,12 @@ def horner(c: Array, x: ArrayLike) -> Array:
         Where to evaluate.
     """
     xs = np.asarray(x)
-    out = np.empty(np.broadcast(c[..., -1], xs).shape, dtype=c.dtype)
-    out[...] = c[..., -1]
-    for k in range(c.shape[-1] - 2, -1, -1):
+    cols = c.transpose((c.ndim - 1, *range(c.ndim - 1)))  # (n, ...): the coefficients, one per degree
+    out = np.empty(np.broadcast(cols[-1], xs).shape, dtype=c.dtype)
+    out[...] = cols[-1]
+    for ck in cols[-2::-1]:
         out *= xs
-        out += c[..., k]
+        out += ck
     return out
 
 
@@ -444,8 +445,8 @@ def sign_changes(g: Array) -> tuple[Array, Array]:
 
 @lru_cache(maxsize=64)
 def _shift_matrix(n: int) -> Array:
-    """(n, n): ones just below the diagonal, the fixed part of every companion matrix of degree n."""
-    out = np.eye(n, k=-1)
+    """(1, n, n): ones just below the diagonal, the fixed part of every companion matrix of degree n."""
+    out = np.eye(n, k=-1)[None]
     out.setflags(write=False)
     return out
 
@@ -470,7 +471,7 @@ def eigen_roots(g: Array) -> Array:
     n = m - 1
     mag = np.abs(g)
     significant = mag > 1e-13 * np.maximum.reduce(mag, axis=1, keepdims=True)
-    deg = np.where(np.logical_or.reduce(significant, axis=1), n - significant[:, ::-1].argmax(axis=1), 0)
+    deg = np.maximum.reduce(significant * _ramp(m, 0), axis=1)  # the last significant coefficient (0: none)
     low = int(deg.min())
     if low == n:
         shifted = g
@@ -479,9 +480,12 @@ def eigen_roots(g: Array) -> Array:
         padded[:, n:] = g
         shifted = padded[np.arange(b)[:, None], deg[:, None] + _ramp(m, 0)]
     lead = shifted[:, -1:]
-    comp = _shift_matrix(n)[None].repeat(b, axis=0)  # ones below the diagonal; the last column follows
-    ratio = np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
-    comp[:, :, -1] = np.where(np.isfinite(ratio), np.negative(ratio, out=ratio), 0.0)  # NaN: a non-finite row
+    comp = _shift_matrix(n).repeat(b, axis=0)  # ones below the diagonal; the last column follows
+    if low > 0:  # every lead is significant: the ratios are finite
+        np.divide(shifted[:, :-1], -lead, out=comp[:, :, -1])
+    else:  # rows of degree 0 (constant, zero or non-finite): their last column 0
+        ratio = np.divide(shifted[:, :-1], lead, out=np.zeros((b, n)), where=lead != 0)
+        comp[:, :, -1] = np.where(np.isfinite(ratio), np.negative(ratio, out=ratio), 0.0)  # NaN: a non-finite row
     r = np.linalg.eigvals(comp)
     re = r.real
     size = np.abs(re)
