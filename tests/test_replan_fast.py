@@ -223,25 +223,33 @@ def test_a_resumable_replan_without_time_starts_no_solve(plan):
 
 
 def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, monkeypatch):
-    # The deadline's accounting (no wall-clock bound: it holds on any CPU and load). A QP starts only
-    # when, expected to take _OVER times the longest of the last few, it ends before the deadline less
-    # the fallback's time: nothing before the first brake of a size (the brake comes first, measured),
-    # then _OVER times the last brake's. The solve stops at the first QP that would not end in time.
-    import time
-
+    # The deadline's accounting, on a virtual clock (deterministic: no wall-clock time decides anything).
+    # A QP starts only when, expected to take _OVER times the longest of the last few, it ends before
+    # the deadline less the fallback's time: nothing before the first brake of a size (the brake comes
+    # first, measured), then _OVER times the last brake's. The solve stops at the first QP that would
+    # not end in time. The clock of replan and brake advances 1 ms at every reading.
     from frpqp.hybrid import brake as brake_module
     from frpqp.hybrid import replan as replan_module
 
+    class Clock:
+        now = 0.0
+
+        def perf_counter(self):
+            self.now += 1e-3
+            return self.now
+
+    clock = Clock()
+    monkeypatch.setattr(replan_module, "time", clock)
+    monkeypatch.setattr(brake_module, "time", clock)
+    monkeypatch.setattr(brake_module, "_BRAKE_TIME", {})
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
-    whole = min((frpqp.replan(plan, 8.0, obstacles=[zone]) for _ in range(3)), key=lambda r: r.solve_time)
-    assert whole.status == "replanned" and whole.solution.iterations >= 4
     problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
     decisions = []  # (the time, the next QP's expected time, the reserve, the deadline's end, went on)
 
     class Watch(replan_module._Watch):
         def start(self):
             went_on = super().start()
-            decisions.append((time.perf_counter(), self.expected, self.reserve, self.t_end, went_on))
+            decisions.append((clock.now, self.expected, self.reserve, self.t_end, went_on))
             return went_on
 
         def __call__(self, iteration, traj):
@@ -253,21 +261,20 @@ def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, mo
             decisions.append((self.time, self.expected, self.reserve, self.t_end, True))
 
     monkeypatch.setattr(replan_module, "_Watch", Watch)
-    monkeypatch.setattr(brake_module, "_BRAKE_TIME", {})
     stopped = 0
-    for share in np.linspace(0.4, 1.2, 17):  # some too short for the whole solve, long enough for a QP or more
+    for k, ms in enumerate(range(2, 22, 2)):  # (at this clock the whole solve needs about 16 ms)
         decisions.clear()
-        monkeypatch.setattr(replan_module, "_FIRST_QP", {})  # no first QP measured: it starts (if the brake fits)
+        monkeypatch.setattr(replan_module, "_FIRST_QP", {})  # no first QP measured: it starts if the reserve fits
         before = brake_module.brake_time(problem)
-        t0 = time.perf_counter()
-        r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=share * whole.solve_time)
-        t1 = time.perf_counter()
+        assert (before is None) == (k == 0)
+        t0 = clock.now
+        r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=1e-3 * ms)
         assert r.solution.certificate.holds and r.status in ("replanned", "fallback")
         assert brake_module.brake_time(problem) is not None  # measured, once braked (first or as the fallback)
-        for now, expected, reserve, t_end, went_on in decisions[1:]:
-            assert t0 + share * whole.solve_time <= t_end <= t1 + share * whole.solve_time
+        for m, (now, expected, reserve, t_end, went_on) in enumerate(decisions):  # the start, then every QP
+            assert t_end == pytest.approx(t0 + 1e-3 * (ms + 1))  # (the replan's first reading is t0 + 1 ms)
             assert reserve == (0.0 if before is None else replan_module._OVER * before)
-            assert went_on == (now + expected + reserve <= t_end)
+            assert went_on == (now + expected + reserve < t_end if m == 0 else now + expected + reserve <= t_end)
         stopped += len(decisions) >= 2 and decisions[0][-1] and r.status == "fallback" and not decisions[-1][-1]
     assert stopped  # some solve started, then stopped before a QP that would have ended late
 
