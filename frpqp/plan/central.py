@@ -52,6 +52,7 @@ class CentralStep:
     def __init__(self, var: Variables, backend: Any) -> None:
         self.var = var
         self.chain = BackendChain(backend_names(backend))
+        self._energy = (2.0 * var.problem.W)[:, :, None].repeat(var.basis.n_free, axis=2).ravel()  # P's z block
         self._x: Array | None = None
         self._need_setup = True
 
@@ -89,12 +90,12 @@ class CentralStep:
         """The variable scales, and each stored entry's factor ``sigma[column] / row_scale[row]``."""
         var = self.var
         n_var = rows.shape[1]
-        self._sigma = sigma = np.concatenate([np.full(var.n_z, var.z_scale), np.full(n_var - var.n_z, var.problem.eps)])
+        self._sigma = sigma = np.empty(n_var)
+        sigma[: var.n_z], sigma[var.n_z :] = var.z_scale, var.problem.eps
         self._cost_unit = var.z_scale**2
-        cols = np.repeat(np.arange(n_var), np.diff(rows.indptr))
         self._row_scale = rows.row_scale
         self._u = rows.u / rows.row_scale
-        self._factor = sigma[cols] / rows.row_scale[rows.indices]
+        self._factor = sigma[rows.cols] / rows.row_scale[rows.indices]
         self._rho: float | None = None  # the penalty P and q were last made for
         self._soc = None
         if rows.soc is not None:
@@ -124,12 +125,12 @@ class CentralStep:
         sigma, unit = self._sigma, self._cost_unit
         new_rho = rho != self._rho
         if new_rho:  # P and q change with the penalty only
-            self._P = diagonal_csc(
-                np.concatenate([np.repeat(2.0 * pr.W.ravel(), var.basis.n_free), np.full(n_pairs, rho / pr.eps)])
-                * sigma**2
-                / unit
-            )
-            self._q = np.concatenate([np.zeros(var.n_z), np.full(n_pairs, rho)]) * sigma / unit
+            diag = np.empty(var.n_z + n_pairs)
+            diag[: var.n_z], diag[var.n_z :] = self._energy, rho / pr.eps
+            self._P = diagonal_csc(diag * sigma**2 / unit)
+            q = np.zeros(var.n_z + n_pairs)
+            q[var.n_z :] = rho
+            self._q = q * sigma / unit
             self._rho = rho
         Ax, l = rows.linearise(z_lin, moving)
         Ax *= self._factor
@@ -154,4 +155,4 @@ class CentralStep:
         self._x = res.x  # in the backend's units, for the next warm start
         x = res.x * sigma
         z = x[: var.n_z].reshape(z_lin.shape)
-        return z, float(np.max(x[var.n_z :], initial=0.0))
+        return z, float(x[var.n_z :].max(initial=0.0))

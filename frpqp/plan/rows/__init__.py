@@ -168,36 +168,34 @@ class Rows:
         var = self.var
         n_z, n_slack = var.n_z, self.n_slacks
         n_var = n_z + n_slack
-        slack = Block(
-            rows=np.arange(n_slack),
-            cols=n_z + np.arange(n_slack),
-            vals=np.ones(n_slack),
-            lo=np.zeros(n_slack),
-            hi=np.full(n_slack, np.inf),
-        )
         sep = self.sep.block(n_z)
         obs = self.obstacles.block(n_z + len(self.sep.pairs))
-        blocks = [sep, obs, slack, self.limits.block(), self.regions.block()]
+        lim, reg = self.limits.block(), self.regions.block()
         self.soc = self.limits.cones(n_var)
-        r0, rows = 0, []
-        for blk in blocks:
-            rows.append(blk.rows + r0)
-            r0 += blk.n_rows
-        r = np.concatenate(rows)
-        c = np.concatenate([blk.cols for blk in blocks])
-        self.const_vals = np.concatenate([blk.vals for blk in blocks[2:]])
+        # Rows: separation, obstacles, the slacks' bounds (slack >= 0), limits, regions.
+        r_slack = sep.n_rows + obs.n_rows
+        r_lim = r_slack + n_slack
+        r_reg = r_lim + lim.n_rows
+        r0 = r_reg + reg.n_rows
+        slack = np.arange(n_slack)
+        r = np.concatenate([sep.rows, obs.rows + sep.n_rows, slack + r_slack, lim.rows + r_lim, reg.rows + r_reg])
+        c = np.concatenate([sep.cols, obs.cols, slack + n_z, lim.cols, reg.cols])
+        self.const_vals = np.concatenate([np.ones(n_slack), lim.vals, reg.vals])
         self.perm = np.lexsort((r, c))
         # int32 indices and pointers while they fit (scipy's own choice: a CSC made from them is not converted)
         index = np.dtype(np.int32 if max(len(r), r0) < _INT32_MAX else np.int64)
         self.indptr: Array = np.zeros(n_var + 1, dtype=index)
         np.bincount(c, minlength=n_var).cumsum(out=self.indptr[1:])
         self.indices: Array = r[self.perm].astype(index)
+        self.cols: Array = c[self.perm]  # each stored entry's column (CSC order)
         self.shape = (r0, n_var)
-        self._pattern: sp.csc_matrix | None = None  # A's pattern, validated once, for matrix()
-        self.l = np.concatenate([blk.lo for blk in blocks])
-        self.u = np.concatenate([blk.hi for blk in blocks])
-        eps = var.problem.eps
-        self.row_scale = np.concatenate([np.full(b.n_rows, eps) if b.scale is None else b.scale for b in blocks])
+        self._pattern: sp.csc_matrix | None = None  # A's pattern, made once, for matrix()
+        self.l = np.concatenate([sep.lo, obs.lo, np.zeros(n_slack), lim.lo, reg.lo])
+        self.u = np.concatenate([sep.hi, obs.hi, np.full(n_slack, np.inf), lim.hi, reg.hi])
+        self.row_scale = np.full(r0, var.problem.eps)  # lengths, but where a kind gives its rows' sizes
+        for blk, at in ((sep, 0), (obs, sep.n_rows), (lim, r_lim), (reg, r_reg)):
+            if blk.scale is not None:
+                self.row_scale[at : at + blk.n_rows] = blk.scale
         self.soc_scale = self.limits.cone_scale if self.soc is not None else np.empty(0)
         self.n_sep = sep.n_rows
         self.n_obstacle_rows = obs.n_rows

@@ -75,6 +75,7 @@ class LimitRows(RowKind):
             self.owner = np.repeat(np.arange(pr.n_vehicles), self.samples.size)
             self.s = np.tile(self.samples, pr.n_vehicles)
         self._vehicle: list[VehicleRows] = []
+        self._block: tuple[Array, Array, Block, list[VehicleRows]] | None = None  # the last block, and what it was of
 
     def _bounds(self) -> list[tuple[float, Array, Array]]:
         """(limit, phi, base) for speed and acceleration, the ones asked for."""
@@ -97,6 +98,15 @@ class LimitRows(RowKind):
         slack0 : int, default 0
             The QP column of this kind's first slack (unused: this kind has none).
         """
+        got = self._block
+        if got is not None and got[0] is self.owner and got[1] is self.s:  # constant rows, none added since
+            self._vehicle = got[3]
+            return got[2]
+        blk = self._make_block()
+        self._block = (self.owner, self.s, blk, self._vehicle)
+        return blk
+
+    def _make_block(self) -> Block:
         self._vehicle = []
         if not self.owner.size or self.use_soc:
             return Block.empty()

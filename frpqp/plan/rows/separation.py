@@ -123,15 +123,13 @@ class SeparationRows(RowKind):
         self.I, self.J = self.pairs[owner, 0], self.pairs[owner, 1]
         R = len(owner)
         rr = np.arange(R)
-        width = D * nz
+        each = rr.repeat(D * nz)
         col = var.col
         self._ones = np.ones(R)
         return Block(
-            rows=np.concatenate([np.repeat(rr, width), np.repeat(rr, width), rr]),
-            cols=np.concatenate(
-                [col[self.I].reshape(R, width).ravel(), col[self.J].reshape(R, width).ravel(), slack0 + owner]
-            ),
-            vals=np.zeros(2 * R * width + R),
+            rows=np.concatenate([each, each, rr]),
+            cols=np.concatenate([col[self.I].ravel(), col[self.J].ravel(), slack0 + owner]),
+            vals=np.zeros(2 * R * D * nz + R),
             lo=np.zeros(R),
             hi=np.full(R, np.inf),
         )
