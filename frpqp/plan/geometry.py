@@ -20,6 +20,7 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -211,12 +212,20 @@ def lateral(chord: Array, axis: Array | None = None) -> Array:
         The unit axis the vehicles turn about in 3-D (default z).
     """
     chord = np.asarray(chord, dtype=float)
-    out = np.zeros_like(chord)
+    out = np.zeros(chord.shape)
     if chord.shape[1] == 2:
         out = np.stack([chord[:, 1], -chord[:, 0]], axis=1)
     elif chord.shape[1] >= 3:
-        out[:, :3] = np.cross(chord[:, :3], np.array([0.0, 0.0, 1.0]) if axis is None else axis)
-        flat = np.linalg.norm(out, axis=1) < 1e-12 * (1 + np.linalg.norm(chord, axis=1))
-        out[flat, :3] = np.cross(chord[flat, :3], np.array([1.0, 0.0, 0.0]))
+        out[:, :3] = _cross(chord, (0.0, 0.0, 1.0) if axis is None else axis)
+        flat = np.sqrt((out * out).sum(axis=1)) < 1e-12 * (1 + np.sqrt((chord * chord).sum(axis=1)))
+        if flat.any():
+            out[flat, :3] = _cross(chord[flat], (1.0, 0.0, 0.0))
     norm = np.sqrt(np.einsum("nd,nd->n", out, out))[:, None]
-    return np.divide(out, norm, out=np.zeros_like(out), where=norm > 0)
+    return np.divide(out, norm, out=np.zeros(out.shape), where=norm > 0)
+
+
+def _cross(c: Array, axis: Any) -> Array:
+    """``np.cross(c[:, :3], axis)`` (N, 3), the same products and differences, without its general machinery."""
+    c0, c1, c2 = c[:, 0], c[:, 1], c[:, 2]
+    a0, a1, a2 = (float(x) for x in axis)
+    return np.stack([c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0], axis=1)

@@ -512,7 +512,9 @@ def _moving(rows: Rows, pairs: Array, dips: Array, previous: Array) -> Array:
     out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
     idx = rows.index_of(pairs)
     ok = idx >= 0
-    out[idx[ok]] = (dips[ok][:, :, None] + rows.spread).reshape(-1, rows.n_moving)
+    if not ok.all():
+        idx, dips = idx[ok], dips[ok]
+    out[idx] = (dips[:, :, None] + rows.spread).reshape(-1, rows.n_moving)
     return out
 
 

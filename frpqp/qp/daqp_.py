@@ -88,9 +88,12 @@ class DAQPBackend(QPBackend):
         dense.reshape(-1)[flat] = data
         return dense
 
-    def _bounds(self) -> None:
-        self._lo = np.where(np.isfinite(self.l), self.l, -NO_BOUND)
-        self._up = np.where(np.isfinite(self.u), self.u, NO_BOUND)
+    def _bounds(self, lower: bool = True, upper: bool = True) -> None:
+        # (-)NO_BOUND for an infinite side; a finite one beyond it DAQP takes as infinite too
+        if lower:
+            self._lo = np.maximum(self.l, -NO_BOUND)
+        if upper:
+            self._up = np.minimum(self.u, NO_BOUND)
 
     def _update(self, *, q: Array | None, Ax: Array | None, l: Array | None, u: Array | None, Px: Array | None) -> None:
         if Ax is not None:
@@ -98,7 +101,7 @@ class DAQPBackend(QPBackend):
         if Px is not None:
             self._H = self._refill(self._H, self._pflat, self._pdup, self.P.data)
         if l is not None or u is not None:
-            self._bounds()
+            self._bounds(l is not None, u is not None)
 
     def solve(self, x0: Array | None = None) -> QPResult:
         """Solve, starting from the previous active set.
