@@ -12,7 +12,6 @@ last brake's own time (its stop points tried, its certificates) from a problem o
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -111,7 +110,7 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
     for f in _BRAKE_FACTORS:
         T_b = f * t_ref
         try:
-            pb = replace(problem, final=Configuration(_stop_point(init, problem.K, T_b)), T=T_b)
+            pb = problem.replace(final=Configuration(_stop_point(init, problem.K, T_b)), T=T_b)
         except InputError:  # stop points too close, in a zone or out of a region
             continue
         b = basis(pb.K, pb.T)

@@ -23,7 +23,7 @@ separations are unchanged, speed and acceleration limits are not (use
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -345,8 +345,7 @@ class ScaledTrajectory:
         shift = at(0, 0.0)
         start = Configuration(init.p + shift, tau * init.v + at(1, 0.0), tau**2 * init.a + at(2, 0.0))
         end = Configuration(fin.p + at(0, T), tau * fin.v + at(1, T), tau**2 * fin.a + at(2, T))
-        scaled = replace(
-            problem,
+        scaled = problem.replace(
             initial=start,
             final=end,
             T=T,

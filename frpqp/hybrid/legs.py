@@ -78,8 +78,7 @@ def library_legs(
         tau = time_scale(entry, v_lim, a_lim) if v_lim is not None and a_lim is not None else 1.0
         pr = entry.problem
         init, fin = pr.initial, pr.final
-        problem = replace(
-            pr,
+        problem = pr.replace(
             initial=Configuration(init.p + c, init.v * tau, init.a * tau**2),
             final=Configuration(fin.p + c, fin.v * tau, fin.a * tau**2),
             T=pr.T / tau,

@@ -48,7 +48,7 @@ def tightened(problem: Problem) -> Problem:
     if not room > 1e-9 * problem.eps:
         return problem
     obstacles = tuple(replace(ob, radius=ob.radius + room) for ob in problem.obstacles)
-    return replace(problem, eps=problem.eps + room, obstacles=obstacles)
+    return problem.replace(eps=problem.eps + room, obstacles=obstacles)
 
 
 def loosened(sol: Solution, problem: Problem) -> Solution:

@@ -197,7 +197,7 @@ def _scaled(free: Solution, tau: float, v_max: float | None, a_max: float | None
     others the certificate says it does not hold, and that is an :class:`InfeasibleError`.
     """
     pr = free.problem
-    problem = replace(pr, T=pr.T / tau, v_max=v_max, a_max=a_max)
+    problem = pr.replace(T=pr.T / tau, v_max=v_max, a_max=a_max)
     # a(t) = tau^2 a_free(tau t): the Legendre coefficients in s = t / T are unchanged but for tau^2.
     traj = Solution(
         problem=problem,

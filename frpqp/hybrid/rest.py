@@ -97,17 +97,20 @@ def rest_problem(
     T_new = rest if T is None else _number(T, "T")
     if not T_new > 0:
         raise InputError(f"T: expected a positive time to the goal, got {T_new:g}")
-    index = {int(v): k for k, v in enumerate(rows)}
-    regions = tuple(Region(index[r.vehicle], r.lower, r.upper) for r in pr.regions if r.vehicle in index)
-    problem = replace(
-        pr,
-        initial=state_cfg,
-        final=final_cfg,
-        T=T_new,
-        W=pr.W[rows],
-        regions=regions,
-        obstacles=pr.obstacles + coerce_obstacles(obstacles, pr.dim),
-    )
+    # Only what changes is given (and so checked again): the state and the time; the goal, the
+    # vehicles (weights, regions) and the zones when they change.
+    changes: dict[str, Any] = {"initial": state_cfg, "T": T_new}
+    others = rows.size != pr.n_vehicles or bool(np.any(rows != np.arange(rows.size)))  # vehicles left or reordered
+    if final is not None or others:
+        changes["final"] = final_cfg
+    if others:
+        index = {int(v): k for k, v in enumerate(rows)}
+        changes["W"] = pr.W[rows]
+        changes["regions"] = tuple(Region(index[r.vehicle], r.lower, r.upper) for r in pr.regions if r.vehicle in index)
+    zones = coerce_obstacles(obstacles, pr.dim)
+    if zones:
+        changes["obstacles"] = pr.obstacles + zones
+    problem = pr.replace(**changes)
     if not ended and T_new != rest:
         coef = coef * (rest / T_new) ** 2  # the same path in normalised time, over the new duration
     same = (final is None or final_cfg == goal) and (T is None or T_new == rest)
