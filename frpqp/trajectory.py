@@ -9,7 +9,7 @@ Vandermonde products in x = 2 t / T - 1), which stay accurate for large K and T.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Protocol, runtime_checkable
 
@@ -210,7 +210,7 @@ class Trajectory:
             raise InputError(f"t: expected a time in [0, T) = [0, {T:g}), got {t:g}")
         state = Configuration(self.position(t), self.velocity(t), self.acceleration(t))
         rest = T - t
-        problem = replace(self.problem, initial=state, T=rest)
+        problem = self.problem.replace(initial=state, T=rest)
         return Trajectory(problem, legendre_affine(self.coef, rest / T, t / T))
 
     @cached_property
