@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 
 from frpqp.plan.certificate import certify, separation_series
-from frpqp.plan.culling import near_pairs_of
+from frpqp.plan.culling import all_pairs, near_pairs_of
 from frpqp.plan.incremental import Incremental, moved
 from frpqp.plan.screening import Grid
 from frpqp.plan.variables import Variables
@@ -61,6 +61,20 @@ def test_certificate_of_a_feasible_plan_equals_the_full_one():
     for scale in (1.0, 1.0 + 1e-6, 1.0 - 1e-6):
         traj = Trajectory(sol.problem, sol.coef * scale)
         assert dataclasses.asdict(inc.certify(traj)) == dataclasses.asdict(certify(traj))
+
+
+def test_a_small_group_screens_every_pair_without_its_positions():
+    """Groups small enough to check every pair: every_pair is all of them, whatever series is passed (none needed)."""
+    problem, var, grid = _setting(12)
+    inc = Incremental(problem, grid, 1.5 * problem.eps)
+    assert not inc.active and inc.every_pair is not None
+    assert np.array_equal(inc.every_pair, all_pairs(problem.n_vehicles))
+    assert inc.pairs_near(np.empty((0, 0, 0))) is inc.every_pair
+    z = np.zeros(var.shape)
+    cand, screen = inc.screen_near(separation_series(Trajectory(problem, var.coef(z))), z)
+    assert cand is inc.every_pair and screen.min_dist == grid.screen(z, all_pairs(problem.n_vehicles), 2).min_dist
+    big, _, big_grid = _setting()  # 150 vehicles, 11,175 pairs: culled (the tests below)
+    assert Incremental(big, big_grid, 1.5 * big.eps).every_pair is None
 
 
 def test_screen_pairs_cover_the_near_pairs():

@@ -46,6 +46,20 @@ def test_screen_reports_separation_and_region_excess():
     assert screen.feasible == (dist.min() >= problem.eps and not screen.over)
 
 
+def test_min_distance_is_the_screens_least_distance():
+    """Grid.min_distance (a candidate answer's check before its certificate) is the screen's min_dist, bit for bit."""
+    g = _grid()
+    problem = g.problem
+    rng = np.random.default_rng(4)
+    pairs = np.array([[0, 1], [0, 2], [1, 3], [2, 3]])
+    for _ in range(5):
+        z = rng.normal(0.0, 50.0, (problem.n_vehicles, problem.dim, problem.K - 3))
+        least = g.min_distance(z, pairs)
+        assert least == g.screen(z, pairs, 2).min_dist
+        assert least == np.min(np.linalg.norm(g.positions(z)[pairs[:, 0]] - g.positions(z)[pairs[:, 1]], axis=-1))
+    assert g.min_distance(z, pairs[:0]) == np.inf
+
+
 def test_csc_copy_is_independent_and_upper_triangle_of_a_diagonal_is_itself():
     A = sp.random(30, 8, density=0.3, format="csc", random_state=1)
     B = _copy_csc(A)
