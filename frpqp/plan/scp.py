@@ -175,10 +175,15 @@ class _Loop:
 
     def screen_near(self, z: Array) -> tuple[Array, Screen]:
         """The pairs that may come near at iterate z (culled afresh), and the grid's screen of them."""
+        cand = self.culled_pairs(z)
+        return cand, self.grid.screen(z, cand, DIPS)
+
+    def culled_pairs(self, z: Array) -> Array:
+        """The pairs that may come near at iterate z, culled afresh (a small group's every pair)."""
         cand = self.incremental.every_pair
         if cand is None:
             cand = near_pairs_of(scaled_series(self.problem, self.var.series(z)), self.near)
-        return cand, self.grid.screen(z, cand, DIPS)
+        return cand
 
     def pairs_near(self, z: Array) -> Array:
         """The pairs the loop screens at iterate z: a small group's every pair, else the incremental cull's."""
@@ -242,7 +247,10 @@ class _Loop:
             # turned 180 degrees: the normal's widest bend left few pairs with rows, and many QPs).
             chord = self.problem.final.p - self.problem.initial.p
             normal = plane_normal(chord) if symmetric and self.problem.dim == 3 else None
-            best: tuple[float, Array, Array, Screen] | None = None
+            # Without obstacles a trial needs the grid's least distance only; the start chosen is screened
+            # in full once, at the end (the same screen: both are the grid's distances of the same pairs).
+            probe = not self.grid.n_obstacles
+            best: tuple[float, Array, Array, Screen | None] | None = None
             for axis in (normal, None) if normal is not None else (None,):
                 best = None
                 fraction = _ROUNDABOUT[0]
@@ -250,17 +258,24 @@ class _Loop:
                 # for one pair's sake costs the whole group (measured: N = 100 protocol, > 60 s).
                 for _ in _ROUNDABOUT if symmetric or bend is not None else _ROUNDABOUT[:1]:
                     zf = var.perturbed_start(fraction, bend, axis)
-                    cf, sf = self.screen_near(zf)
-                    score = min(sf.min_dist - eps, -sf.obstacle_excess)  # >= 0: clear of each other and obstacles
+                    if probe:
+                        cf, sf = self.culled_pairs(zf), None
+                        least = self.grid.min_distance(zf, cf)
+                        score = least - eps  # >= 0: clear of each other
+                    else:
+                        cf, sf = self.screen_near(zf)
+                        least = sf.min_dist
+                        score = min(least - eps, -sf.obstacle_excess)  # >= 0: clear of each other and obstacles
                     if best is None or score > best[0]:
                         best = (score, zf, cf, sf)
                     if score >= 0:
                         break
-                    fraction *= min(4.0, max(1.25, 1.1 * eps / max(sf.min_dist, 1e-3 * eps)))
+                    fraction *= min(4.0, max(1.25, 1.1 * eps / max(least, 1e-3 * eps)))
                 if best is not None and best[0] >= 0:
                     break
             assert best is not None
-            _, z, cand, screen = best
+            _, z, cand, chosen = best
+            screen = chosen if chosen is not None else self.grid.screen(z, cand, DIPS)
             self.start_near = max(self.near, (1.0 + _NEAR) * screen.min_dist)
             self.perturbed = symmetric
         return z, cand, screen, None
