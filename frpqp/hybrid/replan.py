@@ -66,7 +66,7 @@ _OVER = 1.25
 
 The next QP of a solve is expected to take as long as the longest of the last few, the brake as
 long as the last one of its size; one QP to the next varies by up to about a fifth (measured at
-N = 100: 30.5 ms then 37.0 ms, 33.1 then 40.7)."""
+N = 100, one QP after another)."""
 
 
 class _OutOfTime(Exception):
