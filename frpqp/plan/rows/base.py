@@ -8,8 +8,9 @@ One class per kind (:mod:`~frpqp.plan.rows.separation`, :mod:`~frpqp.plan.rows.o
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -140,6 +141,18 @@ class RowKind(ABC):
         self.s_range = (float(self.samples[0]), float(self.samples[-1]))  # rows stay off the fixed end points
         self.owner = np.empty(0, dtype=np.int64)
         self.s = np.empty(0)
+        self._made: tuple[Array, Array, Block, Any] | None = None  # the last constant block, and what it was of
+
+    def _constant_block(self, make: Callable[[], tuple[Block, Any]]) -> tuple[Block, Any]:
+        """``make()``'s block and what it derived, made again only when rows were added (``owner`` replaced).
+
+        For kinds whose rows do not follow the iterate (``varying`` False): their values depend on
+        the static rows alone.
+        """
+        made = self._made
+        if made is None or made[0] is not self.owner or made[1] is not self.s:
+            made = self._made = (self.owner, self.s, *make())
+        return made[2], made[3]
 
     def add(self, index: Array, s: Array) -> int:
         """Add static rows (skipping times within 1e-9 of a row of the same owner); how many were added.

@@ -75,7 +75,6 @@ class LimitRows(RowKind):
             self.owner = np.repeat(np.arange(pr.n_vehicles), self.samples.size)
             self.s = np.tile(self.samples, pr.n_vehicles)
         self._vehicle: list[VehicleRows] = []
-        self._block: tuple[Array, Array, Block, list[VehicleRows]] | None = None  # the last block, and what it was of
 
     def _bounds(self) -> list[tuple[float, Array, Array]]:
         """(limit, phi, base) for speed and acceleration, the ones asked for."""
@@ -98,18 +97,14 @@ class LimitRows(RowKind):
         slack0 : int, default 0
             The QP column of this kind's first slack (unused: this kind has none).
         """
-        got = self._block
-        if got is not None and got[0] is self.owner and got[1] is self.s:  # constant rows, none added since
-            self._vehicle = got[3]
-            return got[2]
-        blk = self._make_block()
-        self._block = (self.owner, self.s, blk, self._vehicle)
+        blk, self._vehicle = self._constant_block(self._make_block)
         return blk
 
-    def _make_block(self) -> Block:
-        self._vehicle = []
+    def _make_block(self) -> tuple[Block, list[VehicleRows]]:
+        """The polytope rows, and the same rows per vehicle."""
+        vehicle: list[VehicleRows] = []
         if not self.owner.size or self.use_soc:
-            return Block.empty()
+            return Block.empty(), vehicle
         var = self.var
         D, nz = var.problem.dim, var.basis.n_free
         U, h = norm_directions(D)
@@ -122,9 +117,7 @@ class LimitRows(RowKind):
             scale.append(np.full(L * nu, limit))
             coef = U[None, :, :, None] * (phi @ Z)[:, None, None, :]  # (L, nu, D, nz)
             hi = (h * limit - base @ U.T).ravel()
-            self._vehicle.append(
-                VehicleRows(np.repeat(V, nu), coef.reshape(L * nu, width), np.full(L * nu, -np.inf), hi)
-            )
+            vehicle.append(VehicleRows(np.repeat(V, nu), coef.reshape(L * nu, width), np.full(L * nu, -np.inf), hi))
             parts.append((coef, hi))
         r0 = 0
         rows, cols, vals, lo, hi_all = [], [], [], [], []
@@ -135,7 +128,7 @@ class LimitRows(RowKind):
             lo.append(np.full(L * nu, -np.inf))
             hi_all.append(hi)
             r0 += L * nu
-        return Block(*(np.concatenate(a) for a in (rows, cols, vals, lo, hi_all, scale)))
+        return Block(*(np.concatenate(a) for a in (rows, cols, vals, lo, hi_all, scale))), vehicle
 
     def vehicle_rows(self) -> VehicleRows | None:
         """The polytope rows per vehicle (after :meth:`block`)."""

@@ -38,7 +38,6 @@ class RegionRows(RowKind):
         self.owner = np.arange(n_reg).repeat(self.samples.size)
         self.s = np.concatenate([self.samples] * n_reg) if n_reg else np.empty(0)
         self._rows: tuple[Array, Array, Array, Array] | None = None
-        self._block: tuple[Array, Array, Block, tuple[Array, Array, Array, Array] | None] | None = None
 
     def block(self, slack0: int = 0) -> Block:
         """One row per (region row, axis): ``psi z`` within the box less the base position.
@@ -48,18 +47,13 @@ class RegionRows(RowKind):
         slack0 : int, default 0
             The QP column of this kind's first slack (unused: this kind has none).
         """
-        got = self._block
-        if got is not None and got[0] is self.owner and got[1] is self.s:  # constant rows, none added since
-            self._rows = got[3]
-            return got[2]
-        blk = self._make_block()
-        self._block = (self.owner, self.s, blk, self._rows)
+        blk, self._rows = self._constant_block(self._make_block)
         return blk
 
-    def _make_block(self) -> Block:
-        self._rows = None
+    def _make_block(self) -> tuple[Block, tuple[Array, Array, Array, Array] | None]:
+        """The box rows, and what :meth:`vehicle_rows` makes them of (None without rows)."""
         if not self.owner.size:
-            return Block.empty()
+            return Block.empty(), None
         var, grid = self.var, self.grid
         D, nz = var.problem.dim, var.basis.n_free
         veh = grid.region_vehicle[self.owner]
@@ -71,14 +65,13 @@ class RegionRows(RowKind):
         base = (X[:, None, :] @ var.base_feat[veh])[:, 0, :]  # (G, D)
         G = len(veh)
         lo, hi = (lower - base).ravel(), (upper - base).ravel()
-        self._rows = (veh, psi, lo, hi)
         return Block(
             rows=np.repeat(np.arange(G * D), nz),
             cols=var.col[veh].ravel(),
             vals=np.repeat(psi, D, axis=0).ravel(),  # (G, D, nz): psi for every axis
             lo=lo,
             hi=hi,
-        )
+        ), (veh, psi, lo, hi)
 
     def vehicle_rows(self) -> VehicleRows | None:
         """The box rows per vehicle, one per axis (after :meth:`block`)."""
