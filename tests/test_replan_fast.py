@@ -216,6 +216,48 @@ def test_a_resumable_solve_goes_on_over_slices_to_the_same_answer(plan, monkeypa
     )
 
 
+def test_a_resumable_replan_s_first_slice_leaves_the_brake_s_time(plan, monkeypatch):
+    # The first slice runs while the group still flies its plan: it ends the fallback's measured time
+    # before the deadline (its QPs, each one's pause included, never reach into it); the later slices,
+    # the fallback flying, have their whole deadline. Virtual clock: 1 ms per reading.
+    from frpqp.hybrid import brake as brake_module
+    from frpqp.hybrid import replan as replan_module
+    from frpqp.hybrid.sliced import Sliced
+
+    class Clock:
+        now = 0.0
+
+        def perf_counter(self):
+            self.now += 1e-3
+            return self.now
+
+    clock = Clock()
+    monkeypatch.setattr(replan_module, "time", clock)
+    monkeypatch.setattr(brake_module, "time", clock)
+    zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
+    problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
+    brake_module.brake(problem)  # measured: the replan reserves it
+    reserve = replan_module._OVER * brake_module.brake_time(problem)
+    ends = []
+
+    class Recorded(Sliced):
+        def run_until(self, t_end):
+            ends.append(t_end)
+            return super().run_until(t_end)
+
+    monkeypatch.setattr(replan_module, "Sliced", Recorded)
+    t0 = clock.now
+    deadline = 1e-3 * 40  # (at this clock the whole solve needs more than its first slice)
+    r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=deadline, resumable=True)
+    assert r.solution.certificate.holds
+    assert ends and ends[0] == pytest.approx(t0 + 1e-3 + deadline - reserve)  # (the replan's first reading: t0 + 1 ms)
+    assert r.status == "fallback" and r.pending is not None
+    t1 = clock.now
+    r.pending.resume(deadline)
+    assert ends[1] == pytest.approx(t1 + 1e-3 + deadline)  # the whole deadline
+    r.pending.cancel()
+
+
 def test_a_resumable_replan_without_time_starts_no_solve(plan):
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
     r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=0.0, resumable=True)

@@ -323,15 +323,16 @@ def _attempt(
 
     ``reserve``: the fallback's time, left before ``t_end``. Resumable with a deadline that leaves
     room for it, the solve runs in slices (:class:`~frpqp.hybrid.sliced.Sliced`), its first one
-    until the deadline.
+    until the deadline less the reserve (the later ones, with the fallback flying, need none).
     """
     room = t_end is not None and time.perf_counter() + reserve < t_end
     if not (resumable and room):
         new, why = _solve(problem, warm, deep, reserve, t_end, why, solve_keywords, margin)
         return new, why, None
     assert t_end is not None
-    sliced = Sliced(lambda pause: _solve(problem, warm, deep, reserve, None, why, solve_keywords, margin, pause))
-    if sliced.run_until(t_end):
+    # The first slice ends the fallback's time before the deadline; later ones (the fallback flying) have it all.
+    sliced = Sliced(lambda pause: _solve(problem, warm, deep, 0.0, None, why, solve_keywords, margin, pause))
+    if sliced.run_until(t_end - reserve):
         new, why = sliced.outcome()
         return new, why, None
     return None, why + "; the deadline came before a certified plan (the solve goes on)", sliced
@@ -421,7 +422,7 @@ class _Watch:
         the others, costs more than a warm one's); the fallback's time comes on top.
         """
         if self.pause is not None:  # a first QP (with the loop's setup) that would not fit waits for the next slice
-            self.pause(self.expected + self.reserve)
+            self.pause(self.expected)
             self.time = time.perf_counter()
             return True
         return self.t_end is None or time.perf_counter() + self.expected + self.reserve < self.t_end
@@ -439,10 +440,9 @@ class _Watch:
             self.steps = [*self.steps[1 - _STEPS :], step]
         # The next QP: the longest of the last few (one that certifies costs a certificate more), _OVER times.
         self.expected = _OVER * max(self.steps, default=step)
-        if self.pause is not None:
-            self.pause(self.expected + self.reserve)
+        if self.pause is not None:  # (a slice's end leaves the fallback's time already: _attempt)
+            self.pause(self.expected)
             self.time = time.perf_counter()  # (a pause is not the next QP's time)
-            self.reserve = 0.0  # resumed: the fallback is flying, its certificates are done
         elif self.t_end is not None and now + self.expected + self.reserve > self.t_end:
             raise _OutOfTime
 
