@@ -101,10 +101,6 @@ class Basis:
 
     # ---- evaluation matrices at normalised times s ------------------------------------------
     @property
-    def _int1(self) -> Array:
-        return _integral(self.K, 1)
-
-    @property
     def _int2(self) -> Array:
         return _integral(self.K, 2)
 

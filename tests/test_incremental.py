@@ -7,6 +7,7 @@ import numpy as np
 from frpqp.plan.certificate import certify, separation_series
 from frpqp.plan.culling import all_pairs, near_pairs_of
 from frpqp.plan.incremental import Incremental, moved
+from frpqp.plan.rows import DIPS
 from frpqp.plan.screening import Grid
 from frpqp.plan.variables import Variables
 from frpqp.swarm import protocol_problem
@@ -71,7 +72,8 @@ def test_a_small_group_screens_every_pair_without_its_positions():
     assert np.array_equal(inc.every_pair, all_pairs(problem.n_vehicles))
     assert inc.pairs_near(np.empty((0, 0, 0))) is inc.every_pair
     z = np.zeros(var.shape)
-    cand, screen = inc.screen_near(separation_series(Trajectory(problem, var.coef(z))), z)
+    cand = inc.pairs_near(separation_series(Trajectory(problem, var.coef(z))))
+    screen = grid.screen(z, cand, DIPS)
     assert cand is inc.every_pair and screen.min_dist == grid.screen(z, all_pairs(problem.n_vehicles), 2).min_dist
     big, _, big_grid = _setting()  # 150 vehicles, 11,175 pairs: culled (the tests below)
     assert Incremental(big, big_grid, 1.5 * big.eps).every_pair is None
@@ -86,7 +88,8 @@ def test_screen_pairs_cover_the_near_pairs():
     for _ in range(6):
         z = z + rng.normal(0.0, 2e-4, var.shape)
         series = separation_series(Trajectory(problem, var.coef(z)))
-        cand, screen = inc.screen_near(series, z)
+        cand = inc.pairs_near(series)
+        screen = grid.screen(z, cand, DIPS)
         fresh = near_pairs_of(series, near)
         key = cand[:, 0] * problem.n_vehicles + cand[:, 1]
         assert np.isin(fresh[:, 0] * problem.n_vehicles + fresh[:, 1], key).all()
@@ -109,7 +112,7 @@ def test_vehicles_that_moved_far_are_culled_again_alone():
         z = z + step
         traj = Trajectory(problem, var.coef(z))
         series = separation_series(traj)
-        cand, _ = inc.screen_near(series, z)
+        cand = inc.pairs_near(series)
         for pairs, radius in ((cand, near), (inc._cert.pairs_for(series, 1.05 * problem.eps), 1.05 * problem.eps)):
             fresh = near_pairs_of(series, radius)  # what culling every pair anew keeps
             key = pairs[:, 0] * n + pairs[:, 1]

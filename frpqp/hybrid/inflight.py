@@ -17,6 +17,7 @@ are flown as planned, whatever happens (the comparison the benchmark makes).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import replace
@@ -88,7 +89,7 @@ def simulate_inflight(
         keep out of the zones grown by the tolerance.
     deadline : float, optional
         Seconds per replan (default half a period, :data:`DEADLINE_SHARE`; ``inf``: none); ten times
-        as much for an event while the group brakes. Once a fallback has brought the group to rest
+        as much for a replan while the group brakes. Once a fallback has brought the group to rest
         (certified at rest for good), a longer solve goes on over the next replans, one deadline each
         (``resumable`` of :func:`frpqp.replan`), until it ends, or an event or a deviation calls for a new replan.
     dt : float
@@ -305,7 +306,7 @@ class _Flight:
         return self.padded[k]
 
     def _deadline(self, held: bool = False) -> float | None:
-        """Braking (certified at rest for good: nothing urgent), ten deadlines for an event; held, one (_go_on)."""
+        """Braking (certified at rest for good: nothing urgent), ten deadlines for a replan; held, one (_go_on)."""
         if self.deadline is None or not self.braking or held:
             return self.deadline
         return 10.0 * self.deadline
@@ -316,7 +317,7 @@ class _Flight:
             self.pending.cancel()
             self.pending = None
 
-    def _go_on(self, t: float, trigger: str, held: bool, keep: Array) -> Replan | None | bool:
+    def _go_on(self, trigger: str, held: bool, keep: Array) -> Replan | None | bool:
         """The held group's solve that goes on, for one more period: its outcome, None while it goes on.
 
         False when there is none, or when it no longer applies (an event, a deviation, a vehicle
@@ -373,7 +374,7 @@ class _Flight:
         keep = np.flatnonzero(self.alive[self.rows])
         tau = min(t - self.t0, self.ref.T)
         held = self.braking and tau >= self.ref.T * (1.0 - 1e-9)
-        went_on = self._go_on(t, trigger, held, keep)
+        went_on = self._go_on(trigger, held, keep)
         if went_on is None:
             self._record_held(t, time.perf_counter() - t_call, trigger, "the held group's solve goes on")
             return
@@ -432,7 +433,7 @@ class _Flight:
                     obstacles=new,
                     deadline=left,
                     vehicles=keep,
-                    resumable=held and self.deadline is not None,
+                    resumable=held and self.deadline is not None and math.isfinite(self.deadline),
                     **extra,
                     **self.keywords,
                 )

@@ -27,7 +27,7 @@ of the dense problem, a lower bound on its optimum: :class:`Assignment` carries 
 Clouds of different shapes (a sphere to a grid) leave part of one cloud no one's near neighbour
 in the other (the candidate graph's coverage, :data:`_COVERED`), or most vehicles with a pair of
 negative reduced cost after the first round (:data:`_FAR`): the rounds would not close (or the
-first sparse matching alone runs for minutes). Those, and whatever :data:`_ROUNDS` rounds leave
+first sparse matching alone is slow). Those, and whatever :data:`_ROUNDS` rounds leave
 open, are solved coarse to fine (:func:`frpqp.plan.assignment_multiscale.multiscale_assignment`:
 groups of neighbours, a primal-dual matching on sparse candidates at each scale, pricing over all
 pairs), which stops with no pair priced below its tolerance: a relative gap of order 1e-9 or less,
@@ -63,7 +63,7 @@ _FAR = 0.5  # more vehicles than this share priced below after the first round: 
 # Candidate graphs whose coverage (the least share of one cloud's points that are some point's near
 # neighbour in the other) is below this are solved coarse to fine at once: normalised clouds of
 # different shapes (the show shapes in turn: well below it; the rho = 5 protocol: near 1), whose
-# sparse rounds do not close, or whose first sparse matching alone runs for minutes.
+# sparse rounds do not close, or whose first sparse matching alone is slow.
 _COVERED = 0.9
 
 
@@ -134,8 +134,7 @@ def _match(n: int, rows: Index, cols: Index, cost: Array, v: Array | None = None
     With slot potentials ``v`` (of an earlier round, nearly a dual), the costs are reduced first,
     ``c_ij - v_j - u_i`` with ``u_i`` the least ``c_ij - v_j`` of row i: every perfect matching's
     cost changes by the same constant, so the optimal matchings are the same, and a matcher that
-    starts from the zeros of the reduced costs has little left to do (measured at N = 10,000 on
-    the swarm protocol: 0.1 s instead of 3 s).
+    starts from the zeros of the reduced costs has little left to do (benchmarks/notes/shows.md).
     """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import min_weight_full_bipartite_matching
@@ -178,8 +177,9 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
     Assignment
         Dense (N <= :data:`DENSE_MAX`): exact. Sparse: exact (no pair of negative reduced cost is
         left). Multiscale (shapes apart, or what the sparse rounds leave open): within ``gap`` of
-        the optimum, a relative 1e-9 or less when it stops with nothing priced below its tolerance.
-        ``lower_bound`` is a feasible dual's value in every case.
+        the optimum, ``2 N tau`` when it stops with nothing priced below its tolerance ``tau``
+        (:mod:`~frpqp.plan.assignment_multiscale`). ``lower_bound`` is at most the optimum in every
+        case.
     """
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
@@ -206,8 +206,8 @@ def optimal_assignment(start: Array, goal: Array) -> Assignment:
             lower = float(np.sum(np.minimum(u, priced[:, 0])) + np.sum(v))
             return Assignment(perm, total, max(lower, total * (1.0 - 1e-12)), "sparse", k, int(rows.size))
         # Potentials that most pairs keep start the next matching; far from a dual they slow the
-        # matcher down by orders of magnitude (measured: sphere to grid, N = 2048, every vehicle
-        # with a pair of negative reduced cost: > 40 s instead of 1.3 s), and it starts afresh.
+        # matcher down by orders of magnitude (measured on shapes apart, where every vehicle has a
+        # pair of negative reduced cost), and it starts afresh.
         below = int(np.count_nonzero(violated.any(axis=1)))
         if below > _FAR * n:
             break  # shapes apart: coarse to fine, now

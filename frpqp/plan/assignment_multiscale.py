@@ -26,8 +26,9 @@ dense problem, so ``lower_bound = sum_i min_j (c_ij - v_j) + sum_j v_j`` (less a
 rounding of the blocked products) is at most the optimum, and ``cost - lower_bound`` bounds the
 distance to it. When pricing finds nothing below ``-tau`` every matched pair is within ``tau``
 of tight and every vehicle within ``tau`` of its least reduced cost, so the gap is at most
-``2 N tau`` with ``tau`` :data:`_TIGHT` times the mean candidate cost: a relative gap of order
-1e-9 or less (the show shapes measure 1e-16 to 1e-9, benchmarks/notes/shows.md).
+``2 N tau`` with ``tau`` :data:`_TIGHT` times the mean candidate cost (relative to the cost: 2e-9
+times the mean candidate cost over the mean matched one; the gaps measured on the show shapes are
+in benchmarks/notes/shows.md).
 """
 
 from __future__ import annotations

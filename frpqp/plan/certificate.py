@@ -421,7 +421,7 @@ def _pair_array(pairs: Array | None, n: int) -> Array:
     """(P, 2) int64 pairs; None gives all i < j."""
     if pairs is None:
         return all_pairs(n)
-    if isinstance(pairs, np.ndarray) and pairs.dtype == np.int64 and pairs.ndim == 2:
+    if isinstance(pairs, np.ndarray) and pairs.dtype == np.int64 and pairs.ndim == 2 and pairs.shape[1] == 2:
         return pairs
     return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
 

@@ -14,7 +14,7 @@ A pair culled at radius r at the reference is then at least ``r - delta_i - delt
 at, and culls again only once the vehicles moved so far that the pad no longer covers them (only
 the vehicles that moved far, see :class:`_Culled`):
 
-- the screen (:meth:`screen_near`) grids only the kept pairs, a superset of the pairs within the
+- the screen grids only the kept pairs (:meth:`pairs_near`), a superset of the pairs within the
   loop's near radius;
 - the certificate (:meth:`certify`) is :func:`~frpqp.plan.certificate.certify` of the kept pairs,
   whose contract (the others proved apart) the movement bound gives: when the minimum it finds is
@@ -36,8 +36,7 @@ from ..solution import Certificate
 from ..trajectory import Trajectory
 from .certificate import certify, separation_series
 from .culling import ALL_PAIRS, all_pairs, near_pairs_of, swept_boxes
-from .rows import DIPS
-from .screening import Grid, Screen
+from .screening import Grid
 
 __all__ = ["Incremental", "moved"]
 
@@ -145,30 +144,20 @@ class Incremental:
         self.grid = grid
         self.near = near
         n = problem.n_vehicles
-        self.active = n * (n - 1) // 2 > ALL_PAIRS  # small groups: every pair, no culling to save
-        self.every_pair: Array | None = None if self.active else all_pairs(n)  # a small group's pairs (no positions)
+        # a small group's pairs, every pair (no culling to save, no positions needed); None: culled
+        self.every_pair: Array | None = None if n * (n - 1) // 2 > ALL_PAIRS else all_pairs(n)
         eps = problem.eps
         self._screen = _Culled(near + _SCREEN_PAD * eps)
         self._cert = _Culled(_CERT_RADIUS * eps)
         self.full_certificates = 0  # certificates that needed every pair after all
 
-    def screen_near(self, series: Array, z: Array) -> tuple[Array, Screen]:
-        """The pairs that may come near at iterate z (scaled series ``series``), and the grid's screen of them.
-
-        The pairs are a superset of those the boxes cannot prove ``near`` apart.
-
-        Parameters
-        ----------
-        series : ndarray, shape (N, D, n)
-            Legendre series in x of the iterate's positions (in the separation norm's coordinates).
-        z : ndarray, shape (N, D, nz)
-            Free coefficients of the iterate.
-        """
-        cand = self.pairs_near(series)
-        return cand, self.grid.screen(z, cand, DIPS)
+    @property
+    def active(self) -> bool:
+        """Whether pairs are culled (a group too large to screen and certify every pair)."""
+        return self.every_pair is None
 
     def pairs_near(self, series: Array) -> Array:
-        """The pairs that :meth:`screen_near` screens (culled again first where vehicles moved far).
+        """The pairs the loop screens at an iterate (culled again first where vehicles moved far).
 
         Parameters
         ----------
@@ -187,7 +176,7 @@ class Incremental:
         traj : Trajectory
             The trajectories to certify (of this solve's problem).
         """
-        if not self.active:
+        if self.every_pair is not None:
             return certify(traj)
         series = separation_series(traj)
         eps = self.problem.eps

@@ -119,7 +119,11 @@ class Grid:
         z : ndarray, shape (N, D, nz)
             Free coefficients of the iterate.
         """
-        return (self._base + z @ self._psi_t).swapaxes(1, 2)
+        return self._positions(z).swapaxes(1, 2)
+
+    def _positions(self, z: Array) -> Array:
+        """Positions (N, D, G) on the grid for free coefficients z (N, D, nz)."""
+        return self._base + z @ self._psi_t
 
     def screen(self, z: Array, pairs: Array, n_dips: int) -> Screen:
         """Screen free coefficients z (N, D, nz) for ``pairs`` (P, 2); the lowest ``n_dips`` dips per pair.
@@ -137,10 +141,10 @@ class Grid:
             Dips kept per pair.
         """
         pr = self.problem
-        pos = self._base + z @ self._psi_t  # (N, D, G)
+        pos = self._positions(z)  # (N, D, G)
         padded = self._distances(pos, pairs)  # (P, G + 2)
-        pair_min = np.minimum.reduce(padded[:, 1:-1], axis=1) if len(pairs) else np.full(len(pairs), np.inf)
-        min_dist = float(np.minimum.reduce(pair_min)) if pair_min.size else np.inf
+        pair_min = np.minimum.reduce(padded[:, 1:-1], axis=1)
+        min_dist = float(np.minimum.reduce(pair_min, initial=np.inf))
         # Worst grid times of every region and limit that is broken: where refinement rows go.
         over: list[tuple[str, Array, Array]] = []
         if self.region_vehicle.size:
@@ -172,10 +176,8 @@ class Grid:
         pairs : ndarray of int, shape (P, 2)
             Pairs (i, j), i < j.
         """
-        if not len(pairs):
-            return np.inf
-        padded = self._distances(self._base + z @ self._psi_t, pairs)
-        return float(np.minimum.reduce(padded[:, 1:-1], axis=None))
+        padded = self._distances(self._positions(z), pairs)
+        return float(np.minimum.reduce(padded[:, 1:-1], axis=None, initial=np.inf))
 
     def _distances(self, pos: Array, pairs: Array) -> Array:
         """Pair distances on the grid (the separation norm), edge-padded: (P, G + 2), a view of a reused buffer.
