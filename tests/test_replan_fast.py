@@ -18,6 +18,25 @@ def plan():
     return frpqp.solve_problem(frpqp.paper.problem("line", "diamond"))
 
 
+@pytest.fixture
+def virtual_clock(monkeypatch):
+    """replan's and brake's perf_counter on a clock that advances 1 ms at every reading (deterministic)."""
+    from frpqp.hybrid import brake as brake_module
+    from frpqp.hybrid import replan as replan_module
+
+    class Clock:
+        now = 0.0
+
+        def perf_counter(self):
+            self.now += 1e-3
+            return self.now
+
+    clock = Clock()
+    monkeypatch.setattr(replan_module, "time", clock)
+    monkeypatch.setattr(brake_module, "time", clock)
+    return clock
+
+
 def _measured(plan, t, shift):
     return frpqp.Configuration(plan.position(t) + shift, plan.velocity(t), plan.acceleration(t))
 
@@ -216,7 +235,7 @@ def test_a_resumable_solve_goes_on_over_slices_to_the_same_answer(plan, monkeypa
     )
 
 
-def test_a_resumable_replan_s_first_slice_leaves_the_brake_s_time(plan, monkeypatch):
+def test_a_resumable_replan_s_first_slice_leaves_the_brake_s_time(plan, monkeypatch, virtual_clock):
     # The first slice runs while the group still flies its plan: it ends the fallback's measured time
     # before the deadline (its QPs, each one's pause included, never reach into it); the later slices,
     # the fallback flying, have their whole deadline. Virtual clock: 1 ms per reading.
@@ -224,16 +243,7 @@ def test_a_resumable_replan_s_first_slice_leaves_the_brake_s_time(plan, monkeypa
     from frpqp.hybrid import replan as replan_module
     from frpqp.hybrid.sliced import Sliced
 
-    class Clock:
-        now = 0.0
-
-        def perf_counter(self):
-            self.now += 1e-3
-            return self.now
-
-    clock = Clock()
-    monkeypatch.setattr(replan_module, "time", clock)
-    monkeypatch.setattr(brake_module, "time", clock)
+    clock = virtual_clock
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
     problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
     brake_module.brake(problem)  # measured: the replan reserves it
@@ -264,7 +274,7 @@ def test_a_resumable_replan_without_time_starts_no_solve(plan):
     assert r.status == "fallback" and r.pending is None
 
 
-def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, monkeypatch):
+def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, monkeypatch, virtual_clock):
     # The deadline's accounting, on a virtual clock (deterministic: no wall-clock time decides anything).
     # A QP starts only when, expected to take _OVER times the longest of the last few, it ends before
     # the deadline less the fallback's time: nothing before the first brake of a size (the brake comes
@@ -273,16 +283,7 @@ def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, mo
     from frpqp.hybrid import brake as brake_module
     from frpqp.hybrid import replan as replan_module
 
-    class Clock:
-        now = 0.0
-
-        def perf_counter(self):
-            self.now += 1e-3
-            return self.now
-
-    clock = Clock()
-    monkeypatch.setattr(replan_module, "time", clock)
-    monkeypatch.setattr(brake_module, "time", clock)
+    clock = virtual_clock
     monkeypatch.setattr(brake_module, "_BRAKE_TIME", {})
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
     problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
