@@ -212,7 +212,7 @@ def slot_potentials(n: int, perm: Index, rows: Index, cols: Index, cost: Array) 
     src = np.concatenate([r, n + perm, np.full(2 * n, 2 * n)])
     dst = np.concatenate([n + c, np.arange(n), np.arange(2 * n)])
     wt = np.concatenate([w, -match_cost, np.zeros(2 * n)])
-    graph = csr_matrix((np.where(wt == 0.0, np.finfo(float).tiny, wt), (src, dst)), shape=(2 * n + 1, 2 * n + 1))
+    graph = csr_matrix((np.where(wt == 0.0, _TINY, wt), (src, dst)), shape=(2 * n + 1, 2 * n + 1))
     return np.asarray(bellman_ford(graph, directed=True, indices=2 * n)[n : 2 * n])
 
 
