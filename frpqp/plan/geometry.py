@@ -52,12 +52,15 @@ class Geometry:
     mask, center : ndarray, shape (M, D)
         Axes that count per obstacle (0/1) and the centers (0 outside the axes).
     radius : ndarray, shape (M,)
+    pair_radius : ndarray, shape (N M,)
+        The radius of each obstacle pair q = i M + k (``radius[k]``; empty without obstacles).
     """
 
     inv_scale: Array | None
     mask: Array
     center: Array
     radius: Array
+    pair_radius: Array
 
     @property
     def n_obstacles(self) -> int:
@@ -72,7 +75,7 @@ _GEOMETRY: weakref.WeakKeyDictionary[Problem, Geometry] = weakref.WeakKeyDiction
 def _plain(dim: int) -> Geometry:
     """The geometry of every problem of dimension ``dim`` without an ellipsoid or obstacles."""
     mask, center, radius = obstacle_arrays((), dim)
-    return Geometry(inv_scale=None, mask=mask, center=center, radius=radius)
+    return Geometry(inv_scale=None, mask=mask, center=center, radius=radius, pair_radius=radius)
 
 
 def geometry(problem: Problem) -> Geometry:
@@ -92,7 +95,11 @@ def geometry(problem: Problem) -> Geometry:
             inv = 1.0 / np.asarray(problem.ellipsoid, dtype=float)
             inv.setflags(write=False)
         mask, center, radius = obstacle_arrays(problem.obstacles, problem.dim)
-        got = _GEOMETRY[problem] = Geometry(inv_scale=inv, mask=mask, center=center, radius=radius)
+        pair_radius = radius[np.arange(problem.n_vehicles * len(radius)) % len(radius)] if len(radius) else radius
+        pair_radius.setflags(write=False)
+        got = _GEOMETRY[problem] = Geometry(
+            inv_scale=inv, mask=mask, center=center, radius=radius, pair_radius=pair_radius
+        )
     return got
 
 

@@ -107,8 +107,7 @@ class Grid:
         self._inv = None if geo.inv_scale is None else geo.inv_scale[:, None]  # (D, 1): the separation norm
         self.n_obstacles = geo.n_obstacles
         self._omask, self._ocenter = geo.mask[:, :, None], geo.center[:, :, None]  # (M, D, 1)
-        m = geo.n_obstacles
-        self._oradius = geo.radius[np.arange(problem.n_vehicles * m) % m] if m else np.empty(0)  # (N * M,)
+        self._oradius = geo.pair_radius  # (N * M,)
         self._padded, self._pair_work = np.empty((0, n_grid + 2)), np.empty((2, 0, problem.dim, n_grid))  # _distances
 
     def positions(self, z: Array) -> Array:
