@@ -105,11 +105,6 @@ def _filled(shape: int | tuple[int, ...], value: float, dtype: type = float) -> 
     return out
 
 
-def _per_vehicle(a: Array, n: int) -> Array:
-    """``a`` (M, ...) repeated for n vehicles, (n M, ...): row q = i M + k is ``a[k]`` (``np.tile`` on axis 0)."""
-    return a[np.arange(n * len(a)) % len(a)]
-
-
 def _norm_bound(magnitude: Array, value: Array) -> Array:
     """Absolute rounding bound of ``||y(x)||`` for vectors y whose per-axis magnitudes are ``magnitude`` (R, D, n).
 
@@ -134,7 +129,8 @@ class Extrema:
     index : ndarray of int, shape (R,) or (R, 2)
         Whose: the pair (i, j), the vehicle, the region's vehicle, the obstacle pair q = i M + k.
     bound : ndarray, shape (R,)
-        Absolute bound on the rounding error of ``value``.
+        Absolute bound on the rounding error of ``value`` for pairs and obstacle pairs; 0 for speed,
+        acceleration and region rows (their verdicts keep a relative tolerance instead: :func:`summarise`).
     local : ndarray, shape (R, n_local)
         Times (s) of the row's lowest interior dips (pairs and obstacle pairs of an exhaustive
         check with ``n_local``; see :func:`pair_minima`).
@@ -339,19 +335,18 @@ class _Constants:
     target: Array  # (N, D, 6): the problem's p, v, a at t = 0 and t = T
     scale: Array  # (6,): 1 + their largest magnitude, per quantity and end
     vehicles: Array  # (N,): the index of the speed and acceleration rows
+    no_bound: Array  # (N,) of 0: the rounding bound of speed and acceleration rows (not computed)
     no_dips: Array  # (N, 0): the dips of speed and acceleration rows (none)
     pruned_max: Array  # (N,) of -inf: the maximum of a pruned speed or acceleration row
     region_vehicle: Array  # (R,)
     region_lower: Array  # (R * D,)
     region_upper: Array
-    region_edge: Array  # (R, D): max(|lower|, |upper|), the magnitude of the box edge of each axis
     region_rows: Array  # (R,): 0 .. R-1
     region_dips: Array  # (R, 0): the dips of region rows (none)
+    region_no_bound: Array  # (R,) of 0: the rounding bound of region rows (not computed)
     position_scale: float  # 1 + the largest end-point coordinate: the region tolerance's scale
     n_obs: int  # obstacle pairs N M
     obstacle_radius: Array  # (N M,): the radius of obstacle pair q = i M + k
-    no_region: Extrema  # the region records without regions
-    no_obstacle: Extrema  # the obstacle records without obstacles (no dips)
 
 
 _CONSTANTS: weakref.WeakKeyDictionary[Problem, _Constants] = weakref.WeakKeyDictionary()
@@ -362,50 +357,77 @@ def _read_only(a: Array) -> Array:
     return a
 
 
-def _constants(problem: Problem) -> _Constants:
-    got = _CONSTANTS.get(problem)
-    if got is not None:
-        return got
-    init, fin = problem.initial, problem.final
-    n, d = problem.n_vehicles, problem.dim
-    target = np.stack([init.p, fin.p, init.v, fin.v, init.a, fin.a], axis=-1)
-    n_p = problem.K + 3
+@lru_cache(maxsize=64)
+def _ends(K: int) -> Array:
+    """(3 n_p - 3, 6): stacked Legendre series of p, v, a (n_p = K + 3 coefficients) to their values at x = -1, 1."""
+    n_p = K + 3
     ends = np.zeros((3 * n_p - 3, 6))
     r0 = 0
     for q, m in enumerate((n_p, n_p - 1, n_p - 2)):  # P_k(-1) = (-1)^k, P_k(1) = 1
         ends[r0 : r0 + m, 2 * q] = (-1.0) ** np.arange(m)
         ends[r0 : r0 + m, 2 * q + 1] = 1.0
         r0 += m
+    return _read_only(ends)
+
+
+@lru_cache(maxsize=64)
+def _per_size(n: int) -> tuple[Array, Array, Array, Array]:
+    """The read-only arrays of N vehicles: their row indices, no dips (N, 0), pruned maxima (-inf), zeros."""
+    return tuple(_read_only(a) for a in (np.arange(n), np.empty((n, 0)), _filled(n, -np.inf), np.zeros(n)))  # type: ignore[return-value]
+
+
+def _no_rows() -> Extrema:
+    e = Extrema.empty()
+    for a in (e.value, e.time, e.index, e.bound, e.local):
+        a.setflags(write=False)
+    return e
+
+
+_NO_REGION_ROWS = _no_rows()  # the region records without regions (read-only)
+_NO_OBSTACLE_ROWS = _no_rows()  # the obstacle records without obstacles (no dips; read-only)
+_NO_REGIONS = (*(_read_only(np.empty(0, dtype=t)) for t in (np.int64, float, float)), np.arange(0))
+
+
+def _constants(problem: Problem) -> _Constants:
+    got = _CONSTANTS.get(problem)
+    if got is not None:
+        return got
+    init, fin = problem.initial, problem.final
+    n, d = problem.n_vehicles, problem.dim
+    target = np.empty((n, d, 6))
+    for k, x in enumerate((init.p, fin.p, init.v, fin.v, init.a, fin.a)):
+        target[..., k] = x
     regions = problem.regions
-    lower = np.array([r.lower for r in regions], dtype=float).ravel()
-    upper = np.array([r.upper for r in regions], dtype=float).ravel()
+    if regions:
+        vehicle = np.array([r.vehicle for r in regions], dtype=np.int64)
+        lower = np.array([r.lower for r in regions], dtype=float).ravel()
+        upper = np.array([r.upper for r in regions], dtype=float).ravel()
+        rows = np.arange(len(regions))
+    else:
+        vehicle, lower, upper, rows = _NO_REGIONS
+    scale = 1.0 + np.abs(target).max(axis=(0, 1))
     geo = geometry(problem)
-    no_region = Extrema.empty()
-    no_obstacle = Extrema.empty()
-    for e in (no_region, no_obstacle):
-        for a in (e.value, e.time, e.index, e.bound, e.local):
-            a.setflags(write=False)
+    vehicles, no_dips, pruned_max, no_bound = _per_size(n)
     out = _Constants(
         n=n,
         dim=d,
         half_T=problem.T / 2.0,
-        ends=_read_only(ends),
+        ends=_ends(problem.K),
         target=_read_only(target),
-        scale=_read_only(1.0 + np.abs(target).max(axis=(0, 1))),
-        vehicles=_read_only(np.arange(n)),
-        no_dips=_read_only(np.empty((n, 0))),
-        pruned_max=_read_only(_filled(n, -np.inf)),
-        region_vehicle=_read_only(np.array([r.vehicle for r in regions], dtype=np.int64)),
+        scale=_read_only(scale),
+        vehicles=vehicles,
+        no_bound=no_bound,
+        no_dips=no_dips,
+        pruned_max=pruned_max,
+        region_vehicle=_read_only(vehicle),
         region_lower=_read_only(lower),
         region_upper=_read_only(upper),
-        region_edge=_read_only(np.maximum(np.abs(lower), np.abs(upper)).reshape(-1, d)),
-        region_rows=_read_only(np.arange(len(regions))),
+        region_rows=_read_only(rows),
         region_dips=_read_only(np.empty((len(regions), 0))),
-        position_scale=1.0 + max(float(np.abs(init.p).max()), float(np.abs(fin.p).max())),
+        region_no_bound=_read_only(np.zeros(len(regions))),
+        position_scale=float(scale[:2].max()),  # 1 + max(|p|) (rounding is monotonic: the same float)
         n_obs=n * geo.n_obstacles,
-        obstacle_radius=_read_only(_per_vehicle(geo.radius, n)),
-        no_region=no_region,
-        no_obstacle=no_obstacle,
+        obstacle_radius=geo.pair_radius,
     )
     _CONSTANTS[problem] = out
     return out
@@ -587,9 +609,9 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
         if n_local:
             roots[kept], rvals[kept] = out[4], out[5]
     t_min, t_max = (xmin + 1.0) * c.half_T, (xmax + 1.0) * c.half_T
-    speed = _norm_max(c, mono[1], series[1], keep[rows.speed], xmax[rows.speed], t_max[rows.speed])
-    accel = _norm_max(c, mono[2], series[2], keep[rows.accel], xmax[rows.accel], t_max[rows.accel])
-    region = _region(c, series[0], fmin, fmax, t_min, t_max, rows.region)
+    speed = _norm_max(c, mono[1], keep[rows.speed], xmax[rows.speed], t_max[rows.speed])
+    accel = _norm_max(c, mono[2], keep[rows.accel], xmax[rows.accel], t_max[rows.accel])
+    region = _region(c, fmin, fmax, t_min, t_max, rows.region)
     obstacle = _obstacle(problem, c, series[0], rows, keep, xmin, t_min, roots, rvals, n_local)
     if rows.pairs is not None:
         pr = rows.pairs
@@ -617,17 +639,15 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     )
 
 
-def _norm_max(c: _Constants, mono: Array, series: Array, ok: Array, x: Array, t: Array) -> Extrema:
-    """Per vehicle: the maximum norm of a vector polynomial (speed, acceleration) at its maximiser x, and its bound.
+def _norm_max(c: _Constants, mono: Array, ok: Array, x: Array, t: Array) -> Extrema:
+    """Per vehicle: the maximum norm of a vector polynomial (speed, acceleration) at its maximiser x.
 
-    ``mono`` and ``series`` are its monomial and Legendre coefficients (N, D, n); rows not ``ok`` were pruned.
+    ``mono`` are its monomial coefficients (N, D, n); rows not ``ok`` were pruned. No rounding bound
+    (0): a limit's verdict keeps its relative tolerance.
     """
     value = c.pruned_max.copy()
-    dist = _distance_at(mono[ok], x[ok])
-    value[ok] = dist
-    bound = np.zeros(c.n)
-    bound[ok] = _norm_bound(np.abs(series[ok]), dist)
-    return Extrema(value, t, c.vehicles, bound, c.no_dips)
+    value[ok] = _distance_at(mono[ok], x[ok])
+    return Extrema(value, t, c.vehicles, c.no_bound, c.no_dips)
 
 
 def _many_pairs(scaled: Array, mono_s: Array, pairs: Array, prune: bool, n_local: int) -> tuple[Array, Array, Array]:
@@ -646,21 +666,17 @@ def _many_pairs(scaled: Array, mono_s: Array, pairs: Array, prune: bool, n_local
     return dist, xs, np.empty((len(pairs), 0))
 
 
-def _region(c: _Constants, pos: Array, fmin: Array, fmax: Array, t_min: Array, t_max: Array, part: slice) -> Extrema:
-    """Per region, from its vehicle's axis extrema (R * D,): the largest excess, when, and its bound."""
+def _region(c: _Constants, fmin: Array, fmax: Array, t_min: Array, t_max: Array, part: slice) -> Extrema:
+    """Per region, from its vehicle's axis extrema (R * D,): the largest excess and when (no rounding bound: 0)."""
     if not c.region_vehicle.size:
-        return c.no_region
+        return _NO_REGION_ROWS
     d = c.dim
     below, above = c.region_lower - fmin[part], fmax[part] - c.region_upper
     exc = np.maximum(below, above).reshape(-1, d)
     ts = np.where(below >= above, t_min[part], t_max[part]).reshape(-1, d)
     k = exc.argmax(axis=1)
     r = c.region_rows
-    value = exc[r, k]
-    n = pos.shape[-1]
-    axis = _gamma(n) * (np.abs(pos[c.region_vehicle]) @ _weights(n))  # (R, D)
-    bound = axis[r, k] + UNIT_ROUNDOFF * (c.region_edge[r, k] + np.abs(np.where(np.isfinite(value), value, 0.0)))
-    return Extrema(value, ts[r, k], c.region_vehicle, bound, c.region_dips)
+    return Extrema(exc[r, k], ts[r, k], c.region_vehicle, c.region_no_bound, c.region_dips)
 
 
 def _obstacle(
@@ -677,7 +693,7 @@ def _obstacle(
 ) -> Extrema:
     """Per obstacle pair q = i M + k: the least clearance ``||mask (p_i - c_k)|| - r_k``, when, and its bound."""
     if not c.n_obs:
-        return c.no_obstacle if not n_local else Extrema.empty(n_local=n_local)
+        return _NO_OBSTACLE_ROWS if not n_local else Extrema.empty(n_local=n_local)
     geo = geometry(problem)
     n, m = c.n, geo.n_obstacles
     part = rows.obstacle
