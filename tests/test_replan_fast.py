@@ -62,6 +62,16 @@ def test_sampled_breach_finds_a_zone_on_the_path_and_nothing_on_a_certified_plan
     assert not frpqp.certify(frpqp.trajectory.Trajectory(problem, plan.coef)).holds
 
 
+def test_sampled_breach_screens_the_positions_at_k_T_over_samples(plan, monkeypatch):
+    from frpqp.hybrid import sampled
+
+    seen = []
+    monkeypatch.setattr(sampled, "closest", lambda q: seen.append(q) or closest(q))
+    assert sampled_breach(plan) is None
+    ts = plan.T * np.arange(1, sampled.SAMPLES + 1) / sampled.SAMPLES
+    np.testing.assert_allclose(seen[0], plan.position(ts), rtol=0, atol=1e-12 * np.abs(plan.position(ts)).max())
+
+
 def test_a_measured_state_off_plan_is_repaired_by_one_qp(plan):
     # UAV1 pushed 0.1 m towards vehicle 1: the rest of the plan (which keeps eps with no margin) breaks
     shift = np.zeros((4, 2))

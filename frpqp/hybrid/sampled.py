@@ -7,7 +7,10 @@ the vehicles a local replan re-solves.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
+from numpy.polynomial import legendre as L
 from scipy.spatial import cKDTree
 
 from ..arrays import Array
@@ -23,7 +26,8 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
     """A separation or zone bound the trajectory breaks at one of :data:`SAMPLES` times, or None.
 
     (why, deep): ``deep`` when a vehicle runs more than half a zone's radius into it there. A breach
-    at a sample is a breach: the trajectory cannot certify. None says nothing: certify it.
+    at a sample is a breach: the trajectory cannot certify. None says nothing: certify it. The
+    samples are the times k T / SAMPLES, k = 1 .. SAMPLES (one Vandermonde matrix per degree).
 
     Parameters
     ----------
@@ -31,8 +35,8 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
         The trajectories to screen (the rest of a plan), against its problem's eps and obstacles.
     """
     pr = traj.problem
-    ts = np.linspace(0.0, pr.T, SAMPLES + 1)[1:]
-    pos = traj.position(ts)  # (M, N, D)
+    series = traj.series[0]
+    pos = np.einsum("mk,ndk->mnd", _vander(series.shape[-1]), series)  # (M, N, D)
     worst: tuple[float, str] | None = None
     deep = False
     for k, ob in enumerate(pr.obstacles):
@@ -40,13 +44,36 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
         m, i = (int(x) for x in np.unravel_index(int(np.argmin(gap)), gap.shape))
         if gap[m, i] < 0:
             deep = deep or bool(gap[m, i] < -0.5 * ob.radius)
-            worst = worst or (float(gap[m, i]), f"vehicle {i} would enter zone {k} at +{ts[m]:.3g} s")
+            worst = worst or (float(gap[m, i]), f"vehicle {i} would enter zone {k} at +{_time(pr.T, m):.3g} s")
     if pr.n_vehicles > 1:
         q = pos if pr.ellipsoid is None else pos / np.asarray(pr.ellipsoid)
         d, i, j, m = closest(q)
         if d < pr.eps and worst is None:
-            worst = (d, f"vehicles {i} and {j} would come {d:.3g} apart at +{ts[m]:.3g} s")
+            worst = (d, f"vehicles {i} and {j} would come {d:.3g} apart at +{_time(pr.T, m):.3g} s")
     return None if worst is None else (worst[1], deep)
+
+
+def _time(T: float, m: int) -> float:
+    """The time of sample m (s)."""
+    return T * (m + 1) / SAMPLES
+
+
+@lru_cache(maxsize=16)
+def _vander(n: int) -> Array:
+    """(SAMPLES, n): the Legendre polynomials P_0 .. P_{n-1} at the samples' x = 2 k / SAMPLES - 1 (read-only)."""
+    x = 2.0 * np.arange(1, SAMPLES + 1) / SAMPLES - 1.0
+    v = np.ascontiguousarray(L.legvander(x, n - 1))
+    v.setflags(write=False)
+    return v
+
+
+@lru_cache(maxsize=16)
+def _upper(n: int) -> tuple[Array, Array]:
+    """The pairs i < j of n vehicles (``np.triu_indices(n, 1)``, read-only)."""
+    iu = np.triu_indices(n, 1)
+    for a in iu:
+        a.setflags(write=False)
+    return iu
 
 
 def closest(q: Array) -> tuple[float, int, int, int]:
@@ -60,7 +87,7 @@ def closest(q: Array) -> tuple[float, int, int, int]:
     m_count, n, _ = q.shape
     if n <= 64:
         d2 = np.sum((q[:, :, None, :] - q[:, None, :, :]) ** 2, axis=-1)
-        iu = np.triu_indices(n, 1)
+        iu = _upper(n)
         flat = d2[:, iu[0], iu[1]]
         m, k = (int(x) for x in np.unravel_index(int(np.argmin(flat)), flat.shape))
         return float(np.sqrt(flat[m, k])), int(iu[0][k]), int(iu[1][k]), m
