@@ -192,6 +192,30 @@ class Trajectory:
         """
         return self._evaluate(2, t)
 
+    def state(self, t: float) -> tuple[Array, Array, Array]:
+        """Position, velocity and acceleration at one time t (s), each (N, D).
+
+        The same floats as ``position(t)``, ``velocity(t)`` and ``acceleration(t)``: one Legendre
+        Vandermonde row (numpy's recurrence, in the same operations) serves the three series, whose
+        lower degrees' columns are the leading ones of the higher's.
+
+        Parameters
+        ----------
+        t : float
+            A time in [0, T] (s).
+        """
+        T = self.T
+        t = float(_finite_array(t, "t"))
+        if not -1e-9 * T <= t <= T + 1e-9 * T:
+            raise InputError(f"t: times must lie in [0, T] = [0, {T:g}], got {t:g}")
+        x = min(max(2.0 * t / T - 1.0, -1.0), 1.0)
+        series = self.series
+        row = [1.0, x]
+        for i in range(2, series[0].shape[-1]):  # as numpy.polynomial.legendre.legvander
+            row.append((row[i - 1] * x * (2 * i - 1) - row[i - 2] * (i - 1)) / i)
+        p, v, a = (np.einsum("mk,ndk->mnd", np.array([row[: s.shape[-1]]]), s)[0] for s in series)
+        return p, v, a
+
     def tail(self, t: float) -> Trajectory:
         """The part of the trajectories after time t, as trajectories of their own over [0, T - t].
 
@@ -208,7 +232,7 @@ class Trajectory:
         t = float(t)
         if not 0.0 <= t < T:
             raise InputError(f"t: expected a time in [0, T) = [0, {T:g}), got {t:g}")
-        state = Configuration(self.position(t), self.velocity(t), self.acceleration(t))
+        state = Configuration(*self.state(t))
         rest = T - t
         problem = self.problem.replace(initial=state, T=rest)
         return Trajectory(problem, legendre_affine(self.coef, rest / T, t / T))

@@ -332,11 +332,9 @@ def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, mo
     assert stopped  # some solve started, then stopped before a QP that would have ended late
 
 
-def test_state_at_is_the_plan_s_own_evaluation_bit_for_bit(plan):
+def test_the_state_at_t_is_the_plan_s_own_evaluation_bit_for_bit(plan):
     # the replan's state at t and a reference state the simulator evaluates must compare equal
     # (rest_problem's "on plan": the plan's own certificate carries over)
-    from frpqp.hybrid.rest import state_at
-
     for t in np.r_[0.0, np.random.default_rng(1).uniform(0.0, plan.T, 50), plan.T]:
-        for got, f in zip(state_at(plan, t), (plan.position, plan.velocity, plan.acceleration), strict=True):
+        for got, f in zip(plan.state(t), (plan.position, plan.velocity, plan.acceleration), strict=True):
             np.testing.assert_array_equal(got, f(t))

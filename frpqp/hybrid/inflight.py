@@ -228,10 +228,10 @@ class _Flight:
         """(p, v, a) of every vehicle at t; vehicles not in the reference hold where they are."""
         rp, rv, ra = p.copy(), np.zeros_like(p), np.zeros_like(p)
         tau = min(t - self.t0, self.ref.T)
-        rp[self.rows] = self.ref.position(tau)
+        p_ref, v_ref, a_ref = self.ref.state(tau)
+        rp[self.rows] = p_ref
         if tau < self.ref.T:
-            rv[self.rows] = self.ref.velocity(tau)
-            ra[self.rows] = self.ref.acceleration(tau)
+            rv[self.rows], ra[self.rows] = v_ref, a_ref
         return rp, rv, ra
 
     def step(self, k: int, t: float, p: Array, v: Array, tick: bool) -> tuple[Array, Array, Array]:

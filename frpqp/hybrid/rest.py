@@ -15,7 +15,6 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from numpy.polynomial import legendre as L
 from numpy.typing import ArrayLike
 
 from ..arrays import Array
@@ -27,7 +26,7 @@ from ..problem import Configuration, Problem, Region, _number
 from ..solution import Certificate
 from ..trajectory import Trajectory
 
-__all__ = ["vehicle_rows", "rest_problem", "inherited", "corrected", "state_at"]
+__all__ = ["vehicle_rows", "rest_problem", "inherited", "corrected"]
 
 
 def vehicle_rows(vehicles: Sequence[int] | ArrayLike | None, n: int) -> Array:
@@ -84,7 +83,7 @@ def rest_problem(
         coef = np.zeros((rows.size, pr.dim, pr.K + 1))  # holding still
     else:
         # Trajectory.tail without its problem (one is built below): the state at t, the shifted input.
-        own = Configuration(*(_take(x, rows) for x in state_at(plan, t)))
+        own = Configuration(*(_take(x, rows) for x in plan.state(t)))
         coef = legendre_affine(plan.coef[rows], rest / pr.T, t / pr.T)
     state_cfg = own if state is None else Configuration.coerce(state, "state")
     goal = Configuration(*(_take(x, rows) for x in (pr.final.p, pr.final.v, pr.final.a)))
@@ -139,36 +138,12 @@ def inherited(plan: Trajectory, warm: Trajectory) -> Certificate | None:
     pr = warm.problem
     scale = 1.0 + float(np.max(np.abs(pr.initial.p)))
     worst = 0.0
-    for f, (a, b) in zip(
-        (warm.position, warm.velocity, warm.acceleration),
-        ((pr.initial.p, pr.final.p), (pr.initial.v, pr.final.v), (pr.initial.a, pr.final.a)),
-        strict=True,
-    ):
-        ends = f(np.array([0.0, pr.T]))
-        worst = max(worst, float(np.max(np.abs(ends[0] - a))), float(np.max(np.abs(ends[1] - b))))
+    for got, cfg in ((warm.state(0.0), pr.initial), (warm.state(pr.T), pr.final)):
+        for x, want in zip(got, (cfg.p, cfg.v, cfg.a), strict=True):
+            worst = max(worst, float(np.max(np.abs(x - want))))
     if worst / scale > 1e-9:
         return None
     return replace(cert, boundary_error=worst / scale)
-
-
-def state_at(plan: Trajectory, t: float) -> tuple[Array, Array, Array]:
-    """The plan's (p, v, a) at t, each (N, D): its position, velocity and acceleration there, bit for bit.
-
-    One Legendre Vandermonde row serves the three series (a lower degree's columns are the leading
-    ones of a higher degree's: the same recurrence), instead of one per evaluation.
-
-    Parameters
-    ----------
-    plan : Trajectory
-        The plan.
-    t : float
-        A time of it (s), in [0, T].
-    """
-    series = plan.series
-    x = np.clip(2.0 * np.array([t]) / plan.T - 1.0, -1.0, 1.0)
-    vander = L.legvander(x, series[0].shape[-1] - 1)
-    p, v, a = (np.einsum("mk,ndk->mnd", np.ascontiguousarray(vander[:, : s.shape[-1]]), s)[0] for s in series)
-    return p, v, a
 
 
 def _take(x: Array, rows: Array) -> Array:
