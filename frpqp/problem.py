@@ -7,11 +7,14 @@ Numbers follow the one rule of :mod:`frpqp.numbers` (Python and numpy ints and f
 arrays of them, are numbers; bools, strings and complex numbers are not). :class:`Problem`
 refuses a coordinate beyond :data:`MAX_COORDINATE`; :func:`check_magnitudes` (run by
 :func:`frpqp.solve_problem`) what the solver cannot certify.
+
+Longer than 500 lines: every field's check with its message, and Problem.replace's re-validation of what changes.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -303,8 +306,34 @@ class Problem:
         new.__dict__.update(self.__dict__)
         for name, value in changes.items():
             object.__setattr__(new, name, value)
+        known = _CLOSEST.get(self)
+        if known and "ellipsoid" not in changes:  # a configuration's closest pair stays while it and the norm do
+            kept = {name: pair for name, pair in known.items() if name not in changes}
+            if kept:
+                _CLOSEST[new] = kept
         new._validate(set(changes), self.initial.p.shape)
         return new
+
+    def closest_pair(self, name: str) -> tuple[float, int, int]:
+        """The closest pair (distance, i, j), i < j, of the ``"initial"`` or ``"final"`` configuration.
+
+        In the separation norm ``||(p_i - p_j) * (1 / ellipsoid)||``; (inf, -1, -1) for one vehicle.
+        Computed once (:meth:`replace` carries it while the configuration and the ellipsoid stay).
+
+        Parameters
+        ----------
+        name : {"initial", "final"}
+            The configuration.
+        """
+        known = _CLOSEST.get(self)
+        if known is None:
+            known = _CLOSEST[self] = {}
+        got = known.get(name)
+        if got is None:
+            p = getattr(self, name).p
+            scaled = p if self.ellipsoid is None else p * (1.0 / np.asarray(self.ellipsoid))
+            got = known[name] = pairwise_min_distance(scaled)
+        return got
 
     def _validate(self, changed: set[str] | None, shape: tuple[int, ...] | None = None) -> None:
         """Coerce and check the fields; only the ``changed`` ones and what depends on them (None: all).
@@ -398,7 +427,7 @@ class Problem:
         ends = [(name, cfg) for name, cfg in (("initial", init), ("final", fin))]
         for name, cfg in ends:
             if touched & {name, "eps", "ellipsoid"}:
-                dmin, i, j = pairwise_min_distance(cfg.p if ellipsoid is None else cfg.p / np.asarray(ellipsoid))
+                dmin, i, j = self.closest_pair(name)
                 if dmin < self.eps:
                     norm = "" if ellipsoid is None else f" in the ellipsoid norm (axis scales {list(ellipsoid)})"
                     raise SeparationError(
@@ -434,6 +463,7 @@ class Problem:
 
 
 _FIELDS = tuple(f.name for f in fields(Problem))
+_CLOSEST: weakref.WeakKeyDictionary[Problem, dict[str, tuple[float, int, int]]] = weakref.WeakKeyDictionary()
 
 
 def check_magnitudes(problem: Problem) -> None:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import frpqp
+from frpqp.errors import SeparationError
 from frpqp.problem import Problem, Region
 
 _BASE = dict(
@@ -129,4 +130,10 @@ def test_replace_checks_only_what_a_change_touches(monkeypatch):
     assert len(seen) == 1 and np.array_equal(seen[0], new)  # the new initial configuration alone
     seen.clear()
     base.replace(eps=0.9)
-    assert len(seen) == 2  # both ends against the new eps
+    assert not seen  # both ends against the new eps, from their closest pairs known already
+    with pytest.raises(SeparationError):
+        base.replace(eps=float(np.linalg.norm(base.initial.p[0] - base.initial.p[1])) * 1.01)
+    scaled = base.replace(ellipsoid=(1.0, 2.0))
+    assert len(seen) == 2  # another norm: both ends measured again
+    inv = 1.0 / np.array([1.0, 2.0])
+    assert scaled.closest_pair("initial") == problem_module.pairwise_min_distance(scaled.initial.p * inv)

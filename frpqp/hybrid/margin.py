@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..problem import Problem, pairwise_min_distance
+from ..problem import Problem
 from ..solution import Solution
 
 __all__ = ["MARGIN", "tightened", "loosened"]
@@ -38,11 +38,10 @@ def tightened(problem: Problem) -> Problem:
     """
     if MARGIN <= 0:
         return problem
-    scale = 1.0 if problem.ellipsoid is None else 1.0 / np.asarray(problem.ellipsoid)
     room = MARGIN * problem.eps
-    for cfg in (problem.initial, problem.final):
+    for name, cfg in (("initial", problem.initial), ("final", problem.final)):
         if problem.n_vehicles > 1:
-            room = min(room, 0.5 * (pairwise_min_distance(cfg.p * scale)[0] - problem.eps))
+            room = min(room, 0.5 * (problem.closest_pair(name)[0] - problem.eps))
         for ob in problem.obstacles:
             room = min(room, 0.5 * float(np.min(ob.distance(cfg.p) - ob.radius)))
     if not room > 1e-9 * problem.eps:
