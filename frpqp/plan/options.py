@@ -41,8 +41,9 @@ class SCPOptions:
     backend, tol, max_iter, method : optional
         Fields of ``solver`` given on their own (checked by :class:`~frpqp.options.SolverOptions`).
     callback : callable, optional
-        Called as ``callback(iteration, trajectory)`` after every QP (for progress
-        displays and tests); its return value is ignored.
+        Called as ``callback(iteration, trajectory)`` after every QP, before its iterate is
+        examined (for progress displays, tests, and hooks that end the solve by raising); its
+        return value is ignored.
     start : ndarray, shape (N, D, K+1), optional
         Input coefficients (normalised time) of a warm start, e.g. the rest of a plan being
         replanned: corrected to the boundary conditions (minimum energy), it is the first

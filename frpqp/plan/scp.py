@@ -316,6 +316,10 @@ class _Loop:
             converged = abs(change) <= tol or (rise and held and -change <= _RISE * abs(cost))
             settled = converged or rise
             traj = Trajectory(problem, var.coef(z))
+            # The hook first: one that ends the solve at this iterate (a replan accepting its first
+            # one) spares its examination.
+            if options.callback is not None:
+                options.callback(it, traj)
             ex = self._examine(z, it, cost, settled, traj, rows, moving, cand, screen)
             cand, screen, moving = ex.pairs, ex.screen, ex.moving
             self.history.append(
@@ -330,8 +334,6 @@ class _Loop:
                     rho=self.rho,
                 )
             )
-            if options.callback is not None:
-                options.callback(it, traj)
             first = self._warm_answer(z, traj, it, held, ex) if warm else None
             if first is not None:
                 return first
