@@ -92,6 +92,9 @@ def _stats(run: Any, deadline: float | None = None) -> dict[str, Any]:
         "incursions": run.incursions,
         "flight_s": float(run.t[-1]),
         "held_replans": sum(1 for r in run.replans if r.reason.startswith("braking already")),
+        # what the replans overran their own deadline by (a replan while braking has ten; see docs/replanning.md)
+        "overruns": sum(1 for r in run.replans if r.latency > r.deadline),
+        "max_overrun_ms": max((1e3 * (r.latency - r.deadline) for r in run.replans), default=None),
     }
 
 
@@ -198,10 +201,14 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         f"- Deadline: {1e3 * DEADLINE_SHARE * PERIOD:.0f} ms per replan by default (`DEADLINE_SHARE` "
         f"{DEADLINE_SHARE:g} of the {1e3 * PERIOD:.0f} ms period); the rows ending in 'deadline one period' fly "
         "the same flights with 100 ms, the cost of the default beside them (fallbacks, held replans, flight duration).",
+        "- Overruns: the replans whose latency passed their own deadline (a replan while braking has ten), and "
+        "the largest latency minus deadline (negative: every replan ended in time). Each flight calibrates the "
+        "replans' budget before t = 0 (`frpqp.hybrid.calibrate.calibrate`, outside any latency).",
         "",
         "| case | deadline (ms) | replans | median / p99 / max (ms) | kept / replanned / fallback / failed | "
-        "certified | flown min sep (eps - bound) | min clearance | incursions | flight (s), held replans |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "certified | flown min sep (eps - bound) | min clearance | incursions | flight (s), held replans | "
+        "overruns, max (ms) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in records:
         st = r["statuses"]
@@ -212,9 +219,10 @@ def markdown(records: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         clear = f"{r['min_clearance']:.3g}"
         flight = f"{r['flight_s']:.1f}, {r['held_replans']}"
         dl = f"{r['deadline_ms']:.0f}" if r["replans"] else "-"
+        over = f"{r['overruns']}, {r['max_overrun_ms']:+.1f}" if r["replans"] else "-"
         lines.append(
             f"| {r['case']} | {dl} | {r['replans']} | {lat} | {counts} | {share} | {sep} | {clear} | "
-            f"{r['incursions']} | {flight} |"
+            f"{r['incursions']} | {flight} | {over} |"
         )
     lines.append("")
     for r in records:

@@ -139,9 +139,12 @@ def test_no_time_to_replan_brakes_and_holds_short_of_the_zone(plan, zone):
     assert run.min_separation >= run.eps - run.tracking_bound
     late = run.actual[run.t > 25.0]
     assert np.max(np.ptp(late, axis=0)) < 1e-2  # at rest: holding
-    # One brake: a held replan that finds no plan keeps the brake it flies (the zone is known to
-    # it, though not to the plan it interrupted) and doubles the next deadline.
-    assert statuses["fallback"] == 1
+    # Two brakes: the first replan that has a check to make (the rest of the plan from the measured
+    # state: no time for it), and the zone's, which the first did not know. A held replan that finds
+    # no plan keeps the brake it flies.
+    fallbacks = [r for r in run.replans if r.status == "fallback"]
+    assert len(fallbacks) == 2 and fallbacks[1].trigger == "event" and fallbacks[1].time == pytest.approx(8.0)
+    assert all(r.reason.startswith("no time to check") for r in fallbacks)
     assert any(r.reason.startswith("braking already") for r in run.replans)
 
 

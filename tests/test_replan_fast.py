@@ -5,6 +5,7 @@ import pytest
 
 import frpqp
 from frpqp.errors import InfeasibleError
+from frpqp.hybrid import budget
 from frpqp.hybrid.margin import MARGIN, loosened, tightened
 from frpqp.hybrid.rest import rest_problem
 from frpqp.hybrid.sampled import closest, sampled_breach
@@ -20,8 +21,9 @@ def plan():
 
 @pytest.fixture
 def virtual_clock(monkeypatch):
-    """replan's and brake's perf_counter on a clock that advances 1 ms at every reading (deterministic)."""
+    """replan's, brake's and budget's perf_counter on a clock that advances 1 ms at every reading (deterministic)."""
     from frpqp.hybrid import brake as brake_module
+    from frpqp.hybrid import budget as budget_module
     from frpqp.hybrid import replan as replan_module
 
     class Clock:
@@ -34,6 +36,7 @@ def virtual_clock(monkeypatch):
     clock = Clock()
     monkeypatch.setattr(replan_module, "time", clock)
     monkeypatch.setattr(brake_module, "time", clock)
+    monkeypatch.setattr(budget_module, "time", clock)
     return clock
 
 
@@ -257,7 +260,7 @@ def test_a_resumable_replan_s_first_slice_leaves_the_brake_s_time(plan, monkeypa
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
     problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
     brake_module.brake(problem)  # measured: the replan reserves it
-    reserve = replan_module._OVER * brake_module.brake_time(problem)
+    reserve = budget.OVER * budget.estimate("brake", problem)
     ends = []
 
     class Recorded(Sliced):
@@ -286,15 +289,14 @@ def test_a_resumable_replan_without_time_starts_no_solve(plan):
 
 def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, monkeypatch, virtual_clock):
     # The deadline's accounting, on a virtual clock (deterministic: no wall-clock time decides anything).
-    # A QP starts only when, expected to take _OVER times the longest of the last few, it ends before
+    # A QP starts only when, expected to take OVER times the longest of the last few, it ends before
     # the deadline less the fallback's time: nothing before the first brake of a size (the brake comes
-    # first, measured), then _OVER times the last brake's. The solve stops at the first QP that would
+    # first, measured), then OVER times the last brake's. The solve stops at the first QP that would
     # not end in time. The clock of replan and brake advances 1 ms at every reading.
-    from frpqp.hybrid import brake as brake_module
     from frpqp.hybrid import replan as replan_module
 
     clock = virtual_clock
-    monkeypatch.setattr(brake_module, "_BRAKE_TIME", {})
+    monkeypatch.setattr(budget, "_TIMES", {})
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
     problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
     decisions = []  # (the time, the next QP's expected time, the reserve, the deadline's end, went on)
@@ -317,16 +319,17 @@ def test_a_replan_s_solve_leaves_its_deadline_the_brake_s_measured_time(plan, mo
     stopped = 0
     for k, ms in enumerate(range(2, 22, 2)):  # (at this clock the whole solve needs about 16 ms)
         decisions.clear()
-        monkeypatch.setattr(replan_module, "_FIRST_QP", {})  # no first QP measured: it starts if the reserve fits
-        before = brake_module.brake_time(problem)
+        for key in [key for key in budget._TIMES if key[0] in ("warm", "cold")]:
+            del budget._TIMES[key]  # no first QP measured: it starts if the reserve fits
+        before = budget.measured("brake", problem)
         assert (before is None) == (k == 0)
         t0 = clock.now
         r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=1e-3 * ms)
         assert r.solution.certificate.holds and r.status in ("replanned", "fallback")
-        assert brake_module.brake_time(problem) is not None  # measured, once braked (first or as the fallback)
+        assert budget.measured("brake", problem) is not None  # measured, once braked (first or as the fallback)
         for m, (now, expected, reserve, t_end, went_on) in enumerate(decisions):  # the start, then every QP
             assert t_end == pytest.approx(t0 + 1e-3 * (ms + 1))  # (the replan's first reading is t0 + 1 ms)
-            assert reserve == (0.0 if before is None else replan_module._OVER * before)
+            assert reserve == (0.0 if before is None else budget.OVER * before)
             assert went_on == (now + expected + reserve < t_end if m == 0 else now + expected + reserve <= t_end)
         stopped += len(decisions) >= 2 and decisions[0][-1] and r.status == "fallback" and not decisions[-1][-1]
     assert stopped  # some solve started, then stopped before a QP that would have ended late
@@ -338,3 +341,88 @@ def test_the_state_at_t_is_the_plan_s_own_evaluation_bit_for_bit(plan):
     for t in np.r_[0.0, np.random.default_rng(1).uniform(0.0, plan.T, 50), plan.T]:
         for got, f in zip(plan.state(t), (plan.position, plan.velocity, plan.acceleration), strict=True):
             np.testing.assert_array_equal(got, f(t))
+
+
+def test_a_replan_s_checks_start_only_when_they_fit_before_its_deadline(plan, monkeypatch, virtual_clock):
+    # The sampled screen and the certificate of the rest before any solve start only when, expected
+    # to take _OVER times their measured time, they end before the deadline less the fallback's time;
+    # otherwise the fallback at once. Virtual clock (1 ms per reading): accounting, not wall time.
+    from frpqp.hybrid import replan as replan_module
+
+    clock = virtual_clock
+    monkeypatch.setattr(budget, "_TIMES", {})
+    state = _measured(plan, 8.0, 1e-4)  # (off the plan's own state: the rest is screened and certified)
+    problem = rest_problem(plan, 8.0, np.arange(4), state, None, None, ())[0]
+    frpqp.replan(plan, 8.0, state, deadline=1.0)  # (measured once on this clock: brake, screen, certificate)
+    started = []  # (the part, when, its estimate)
+
+    def spying(kind, check):
+        def spy(traj):
+            started.append((kind, clock.now, budget.estimate(kind, traj.problem)))
+            return check(traj)
+
+        return spy
+
+    monkeypatch.setattr(replan_module, "_timed_screen", spying("screen", replan_module._timed_screen))
+    monkeypatch.setattr(replan_module, "timed_certify", spying("certify", replan_module.timed_certify))
+    outcomes = set()
+    for ms in range(1, 30):
+        started.clear()
+        reserve = budget.OVER * budget.estimate("brake", problem)
+        t0 = clock.now
+        r = frpqp.replan(plan, 8.0, state, deadline=1e-3 * ms)
+        assert r.solution.certificate.holds
+        t_end = t0 + 1e-3 * (ms + 1)  # (the replan's first reading is t0 + 1 ms)
+        for _, now, expected in started:
+            assert now + budget.OVER * expected + reserve <= t_end + 1e-12
+        kinds = [k for k, _, _ in started]
+        if r.status == "fallback":
+            assert r.reason.startswith("no time to check" if not kinds else "no time to certify")
+        else:
+            assert r.status == "kept" and kinds == ["screen", "certify"]
+        outcomes.add((r.status, len(kinds)))
+    assert outcomes == {("fallback", 0), ("fallback", 1), ("kept", 2)}  # no time to screen, to certify; kept
+
+
+def test_the_first_replan_of_a_size_is_budgeted_from_a_size_measured(plan, monkeypatch, virtual_clock):
+    # A zone's first replan (a size never measured: zones) reserves the brake measured without zones
+    # instead of braking first, and expects its first QP to take as long as one measured without zones.
+    from frpqp.hybrid import replan as replan_module
+
+    monkeypatch.setattr(budget, "_TIMES", {})
+    state = _measured(plan, 8.0, 1e-4)
+    frpqp.replan(plan, 8.0, state, final=plan.problem.final.p + 1e-3)  # a warm solve without a zone
+    frpqp.hybrid.brake.brake(rest_problem(plan, 8.0, np.arange(4), state, None, None, ())[0])
+    zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
+    zoned = rest_problem(plan, 8.0, np.arange(4), state, None, None, [zone])[0]
+    assert budget.measured("brake", zoned) is None and budget.measured("warm", zoned) is None
+    brakes, firsts = [], []
+    original = replan_module.brake
+    monkeypatch.setattr(replan_module, "brake", lambda *a, **k: brakes.append(1) or original(*a, **k))
+
+    class Watch(replan_module._Watch):
+        def start(self):
+            firsts.append((self.expected, self.reserve))
+            return super().start()
+
+    monkeypatch.setattr(replan_module, "_Watch", Watch)
+    r = frpqp.replan(plan, 8.0, state, obstacles=[zone], deadline=10.0)
+    assert r.status == "replanned" and r.solution.certificate.holds
+    assert not brakes  # no brake first: its time is estimated
+    (expected, reserve), *_ = firsts
+    assert expected == pytest.approx(budget.OVER * budget.estimate("warm", zoned)) and expected > 0
+    assert reserve > 0
+
+
+def test_calibrate_measures_every_part_of_the_plan_s_size(plan, monkeypatch):
+    from frpqp.hybrid.calibrate import calibrate
+
+    monkeypatch.setattr(budget, "_TIMES", {})
+    calibrate(plan)
+    got = {(kind, s[3:]) for kind, s in budget._TIMES if s[:3] == (4, 2, plan.problem.K)}
+    for zones in (False, True):
+        for rest in (False, True):
+            for kind in ("brake", "certify", "screen", "warm"):
+                assert (kind, (zones, rest)) in got
+    with pytest.raises(frpqp.InputError, match="t: expected"):
+        calibrate(plan, plan.T)

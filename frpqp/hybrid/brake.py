@@ -3,10 +3,9 @@
 :func:`brake` brings every vehicle to rest from its state at the point where stopping costs the
 least energy, within one of a few braking times, the first whose minimum-energy stop certifies.
 Its end configuration is at rest: holding it keeps the separation and clearance its certificate
-states at its end. A replan's solve stops in time for its fallback: :func:`brake_time` is the
-last brake's own time (its stop points tried, its certificates) from a problem of that size, and
-:func:`timed_certify` certifies and remembers how long a certificate of that size took
-(:func:`certify_time`), for the last iterate's.
+states at its end. A replan's solve stops in time for its fallback: every brake's time (its stop
+points tried, its certificates) is measured by :mod:`~frpqp.hybrid.budget` (kind ``"brake"``).
+:func:`accel_scale` is the braking acceleration of a plan's own size.
 """
 
 from __future__ import annotations
@@ -19,68 +18,17 @@ from ..api import solve_problem
 from ..arrays import Array
 from ..basis import basis
 from ..errors import InfeasibleError, InputError, SolverError
-from ..plan.certificate import certify
 from ..problem import Configuration, Problem
-from ..solution import Certificate, Solution
+from ..solution import Solution
 from ..trajectory import Trajectory
+from . import budget
+from .budget import timed_certify
 
-__all__ = ["brake", "brake_time", "timed_certify", "certify_time"]
+__all__ = ["brake", "accel_scale"]
 
 # braking times tried, in units of the reference time; the hard stops last, for dense traffic whose
 # gentler stops' rest points come closer than eps
 _BRAKE_FACTORS = (1.0, 0.5, 2.0, 0.25, 4.0, 0.125, 8.0, 0.0625, 0.03125)
-
-_CERT_TIME: dict[tuple[int, int, int, bool], float] = {}  # the last certificate's time by problem size
-
-_BRAKE_TIME: dict[tuple[int, int, int, bool, bool], float] = {}  # the last brake's time by size, and at rest or not
-
-
-def _size(problem: Problem) -> tuple[int, int, int, bool]:
-    return (problem.n_vehicles, problem.dim, problem.K, bool(problem.obstacles))
-
-
-def timed_certify(traj: Trajectory) -> Certificate:
-    """:func:`~frpqp.plan.certificate.certify`, its time remembered for problems of that size.
-
-    Parameters
-    ----------
-    traj : Trajectory
-        The trajectories to certify.
-    """
-    t0 = time.perf_counter()
-    cert = certify(traj)
-    _CERT_TIME[_size(traj.problem)] = time.perf_counter() - t0
-    return cert
-
-
-def certify_time(problem: Problem) -> float:
-    """The last certificate's time (s) of a problem of this size (vehicles, axes, K, zones or not); 0 if none.
-
-    Parameters
-    ----------
-    problem : Problem
-        The problem.
-    """
-    return _CERT_TIME.get(_size(problem), 0.0)
-
-
-def _brake_key(problem: Problem) -> tuple[int, int, int, bool, bool]:
-    init = problem.initial
-    return (*_size(problem), not (np.any(init.v) or np.any(init.a)))
-
-
-def brake_time(problem: Problem) -> float | None:
-    """The last :func:`brake`'s time (s) from a problem of this size, at rest or not; None before the first.
-
-    The whole brake without its solve: every braking time tried (most of them, in dense traffic, with
-    stop points closer than eps, refused as the problem is built) and the certificates.
-
-    Parameters
-    ----------
-    problem : Problem
-        The problem braked from.
-    """
-    return _BRAKE_TIME.get(_brake_key(problem))
 
 
 def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> Solution | None:
@@ -118,10 +66,10 @@ def brake(problem: Problem, a_ref: float | None = None, solve: bool = False) -> 
         traj = Trajectory(pb, r @ b.particular.T)
         cert = timed_certify(traj)
         if cert.holds:
-            _BRAKE_TIME[_brake_key(problem)] = time.perf_counter() - t0
+            budget.record("brake", problem, time.perf_counter() - t0)
             return Solution(problem=pb, coef=traj.coef, certificate=cert, status="converged", backend="none")
         candidates.append(pb)
-    _BRAKE_TIME[_brake_key(problem)] = time.perf_counter() - t0
+    budget.record("brake", problem, time.perf_counter() - t0)
     if solve and candidates:
         try:
             return solve_problem(candidates[0])
@@ -138,3 +86,18 @@ def _stop_point(init: Configuration, K: int, T_b: float) -> Array:
     r = b.boundary_data(init.p, init.v, init.a, init.p, zero, zero)
     r3 = -(r[..., :3] @ gram[3, :3]) / gram[3, 3]
     return init.p + init.v * T_b + r3 * T_b**2
+
+
+def accel_scale(plan: Trajectory) -> float:
+    """A braking acceleration of the plan's own size: its largest acceleration, certified or sampled.
+
+    Parameters
+    ----------
+    plan : Trajectory
+        The plan being flown (a Solution: its certificate's largest acceleration).
+    """
+    cert = getattr(plan, "certificate", None)
+    if cert is not None and np.isfinite(cert.max_accel) and cert.max_accel > 0:
+        return float(cert.max_accel)
+    acc = plan.acceleration(np.linspace(0.0, plan.T, 33))
+    return max(float(np.max(np.linalg.norm(acc, axis=-1))), 1e-6)

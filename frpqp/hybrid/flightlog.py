@@ -32,6 +32,8 @@ class ReplanRecord:
         Of the certified solution (nan when failed; clearance inf without zones).
     reason : str
         For people.
+    deadline : float
+        The replan's deadline (s; inf without one): ``latency - deadline`` is what it overran by.
     """
 
     time: float
@@ -42,6 +44,7 @@ class ReplanRecord:
     clearance: float
     cost: float
     reason: str
+    deadline: float = np.inf
 
 
 @dataclass(frozen=True, eq=False)

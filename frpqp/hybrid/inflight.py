@@ -33,6 +33,7 @@ from ..plan.certificate import certify
 from ..problem import Configuration
 from ..solution import Solution
 from ..trajectory import Trajectory
+from .calibrate import calibrate
 from .events import FlightEvent, FormationCommanded, OffPlan, VehicleLeaves, ZoneAppears, check_events
 from .flightlog import InflightRun, ReplanRecord
 from .replan import Pending, Replan
@@ -136,6 +137,9 @@ def simulate_inflight(
         solve_keywords,
         replan_from,
     )
+    if replan and flight.deadline is not None:  # a flight computer calibrates before takeoff (outside any latency)
+        for leg in {(p.n_vehicles, p.dim, p.problem.K): p for p in legs}.values():
+            calibrate(leg)
     tracker = Tracker(n, dt, omega_n, eta, a_max)
     rng = np.random.default_rng(seed)
     winds = WindField(wind, 1, n, d, dt, rng)
@@ -219,6 +223,7 @@ class _Flight:
         self.resume: tuple[Trajectory, float, Array] | None = None  # the plan a brake interrupted, its time, rows
         self.pending: Pending | None = None  # a held group's solve that goes on over its replans
         self.pending_zones = 0  # the zones known when it started
+        self.given = np.inf  # the deadline of the replan being made (s; inf: none), for its record
         self.next_leg_at = np.inf
         self.done = False
         self.log.append(Event(0.0, 0, "switch", f"-> {modes[0]}", to_mode=modes[0]))
@@ -355,25 +360,18 @@ class _Flight:
     # ---- replans -----------------------------------------------------------------------------
     def _record_held(self, t: float, latency: float, trigger: str, reason: str) -> None:
         """A held group's replan that keeps its brake and hold (certified for good)."""
-        held = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)
-        self.replans.append(
-            ReplanRecord(
-                t,
-                latency,
-                "kept",
-                trigger,
-                held.min_separation,
-                held.obstacle_clearance,
-                float(self.ref.cost),
-                "braking already: " + reason,
-            )
-        )
+        c = self.ref.certificate if isinstance(self.ref, Solution) else certify(self.ref)
+        why, cost = "braking already: " + reason, float(self.ref.cost)
+        rec = ReplanRecord(t, latency, "kept", trigger, c.min_separation, c.obstacle_clearance, cost, why, self.given)
+        self.replans.append(rec)
 
     def _replan(self, t: float, flown: tuple[Array, Array], ref: tuple[Array, Array], a: Array, trigger: str) -> None:
         t_call = time.perf_counter()
         keep = np.flatnonzero(self.alive[self.rows])
         tau = min(t - self.t0, self.ref.T)
         held = self.braking and tau >= self.ref.T * (1.0 - 1e-9)
+        given = self._deadline(held)  # (held: one deadline, a resumed solve's too)
+        self.given = np.inf if given is None else given
         went_on = self._go_on(trigger, held, keep)
         if went_on is None:
             self._record_held(t, time.perf_counter() - t_call, trigger, "the held group's solve goes on")
@@ -445,7 +443,7 @@ class _Flight:
                 r = replace(r, reason=reason, solve_time=time.perf_counter() - t_call)
             return r, p is ref[0], known
         failed = time.perf_counter() - t_call
-        self.replans.append(ReplanRecord(t, failed, "failed", trigger, np.nan, np.nan, np.nan, why))
+        self.replans.append(ReplanRecord(t, failed, "failed", trigger, np.nan, np.nan, np.nan, why, self.given))
         self.log.append(Event(t, 0, "replan", f"replan failed ({trigger}): {why}"))
         return None
 
@@ -463,9 +461,9 @@ class _Flight:
             return
         if r.pending is not None:
             r.pending.cancel()
-        cert = r.solution.certificate
+        c = r.solution.certificate
         rec = ReplanRecord(
-            t, r.solve_time, r.status, trigger, cert.min_separation, cert.obstacle_clearance, r.cost, r.reason
+            t, r.solve_time, r.status, trigger, c.min_separation, c.obstacle_clearance, r.cost, r.reason, self.given
         )
         self.replans.append(rec)
         if r.status != "kept" or trigger != "rate":

@@ -43,10 +43,13 @@ from ..plan.certificate import certify
 from ..problem import Configuration, Problem, _number
 from ..solution import Solution
 from ..trajectory import Trajectory
-from .brake import brake, brake_time, certify_time, timed_certify
+from . import budget
+from .brake import accel_scale as _accel_scale
+from .brake import brake
+from .budget import timed_certify
+from .budget import timed_screen as _timed_screen
 from .margin import loosened, tightened
 from .rest import inherited, rest_problem, vehicle_rows
-from .sampled import sampled_breach as _sampled_breach
 from .sliced import Sliced
 
 __all__ = ["Replan", "Pending", "replan"]
@@ -58,15 +61,6 @@ _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
 _STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is stuck (see _solve)
 
 _STEPS = 3  # a paused solve expects its next QP to take as long as the longest of its last _STEPS
-
-_FIRST_QP: dict[tuple[int, int, int, bool], float] = {}  # the last solve's setup and first QP (s), by N, D, K, cold
-
-_OVER = 1.25
-"""The deadline's accounting takes every measured time (a QP, a brake, a certificate) this much longer.
-
-The next QP of a solve is expected to take as long as the longest of the last few, the brake as
-long as the last one of its size; one QP to the next varies by up to about a fifth (measured at
-N = 100, one QP after another)."""
 
 
 class _OutOfTime(Exception):
@@ -250,6 +244,22 @@ def replan(
         if kept is not None:
             return kept
 
+    # The fallback's time, left before the deadline by every part before it: measured, or estimated
+    # from the sizes measured (frpqp.hybrid.budget); before any brake was measured, the brake comes
+    # first (measured, not guessed). A part whose estimate does not fit is not started: the fallback.
+    took = None if t_end is None else budget.estimate("brake", problem)
+    early = t_end is not None and took is None
+    stop = brake(problem, a_ref=_accel_scale(plan)) if early else None
+    reserve = budget.OVER * took if took is not None else 0.0
+
+    def fits(kind: str) -> bool:
+        expected = budget.estimate(kind, problem) or 0.0
+        return t_end is None or time.perf_counter() + budget.OVER * expected + reserve <= t_end
+
+    def fallback(why: str, sliced: Sliced | None = None) -> Replan:  # 3. (below) Brake and hold.
+        got = stop if early else brake(problem, a_ref=_accel_scale(plan), solve=t_end is None)
+        return _brake_and_hold(got, why, t, rows, t_start, sliced)
+
     # 1. The rest of the plan, corrected to the state: does it still certify? Samples that break a
     # bound answer "no" at once (a sampled breach is a breach); only a rest they keep is certified.
     # The same goal in another time (after a brake and hold): the rest retimed, checked alike.
@@ -257,38 +267,42 @@ def replan(
     same_goal = same or problem.final == Configuration(
         *(np.asarray(x)[rows] for x in (own_goal.p, own_goal.v, own_goal.a))
     )
-    breach = _sampled_breach(warm)
-    cert = None
-    if same_goal and breach is None:
-        cert = timed_certify(warm)
-        if cert.holds:
-            sol = Solution(problem=problem, coef=warm.coef, certificate=cert, status="converged", backend="none")
-            if same:
-                return Replan(
-                    "kept", sol, time.perf_counter() - t_start, t, "the rest of the plan still certifies", rows
-                )
-            return Replan("replanned", sol, time.perf_counter() - t_start, t, "the rest of the plan, retimed", rows)
-        breach = (_broken(cert), bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index)))
-    elif breach is None:
-        breach = ("", False)
+    checked = _check_rest(problem, warm, same_goal, fits)
+    if isinstance(checked, str):
+        return fallback(checked)
+    if isinstance(checked, Solution):
+        status = "kept" if same else "replanned"
+        why = "the rest of the plan still certifies" if same else "the rest of the plan, retimed"
+        return Replan(status, checked, time.perf_counter() - t_start, t, why, rows)
+    breach = checked
     why = "a new goal" if not same_goal else breach[0]
 
-    # 2. A solve warm-started from it, stopped in time for the fallback (the last brake's time of this
-    # size; before the first, the brake comes first: its time is measured, not guessed); with a margin
-    # when it corrects the plan to a measured state (no new zone, goal).
+    # 2. A solve warm-started from it, stopped in time for the fallback; with a margin when it
+    # corrects the plan to a measured state (no new zone, goal).
     margin = same and len(problem.obstacles) == len(plan.problem.obstacles)
-    took = None if t_end is None else brake_time(problem)
-    early = t_end is not None and took is None
-    stop = brake(problem, a_ref=_accel_scale(plan)) if early else None
-    reserve = _OVER * took if took is not None else 0.0
     new, why, sliced = _attempt(problem, warm, breach[1], t_end, reserve, why, solve_keywords, margin, resumable)
     if new is not None:
         return Replan("replanned", new, time.perf_counter() - t_start, t, why, rows)
 
-    # 3. Brake and hold.
-    if not early:
-        stop = brake(problem, a_ref=_accel_scale(plan), solve=t_end is None)
-    return _brake_and_hold(stop, why, t, rows, t_start, sliced)
+    return fallback(why, sliced)
+
+
+def _check_rest(problem: Problem, warm: Trajectory, same_goal: bool, fits: Any) -> Solution | str | tuple[str, bool]:
+    """The checks of the rest of the plan before any solve, each only when ``fits(kind)``.
+
+    The rest certified (a Solution); why there was no time for a check (str); else the breach (why, deep).
+    """
+    if not fits("screen"):
+        return "no time to check the rest of the plan before the deadline"
+    breach = _timed_screen(warm)
+    if breach is not None or not same_goal:
+        return breach or ("", False)
+    if not fits("certify"):
+        return "no time to certify the rest of the plan before the deadline"
+    cert = timed_certify(warm)
+    if cert.holds:
+        return Solution(problem=problem, coef=warm.coef, certificate=cert, status="converged", backend="none")
+    return (_broken(cert), bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index)))
 
 
 def _brake_and_hold(
@@ -407,19 +421,23 @@ class _Watch:
     """
 
     def __init__(self, problem: Problem, t_end: float | None, reserve: float, pause: Any, cold: bool = False) -> None:
-        self.key, self.t_end, self.reserve, self.pause = (*_size(problem), cold), t_end, reserve, pause
+        self.problem, self.kind = problem, "cold" if cold else "warm"
+        self.t_end, self.reserve, self.pause = t_end, reserve, pause
         self.iterate: Trajectory | None = None
         self.time = time.perf_counter()  # of the last QP's end (or the solve's start)
         self.unmoved = 0  # QPs in a row that returned the same iterate
         self.steps: list[float] = []  # the last QPs' times (s), after the first (which has the loop's setup)
-        self.expected = _OVER * _FIRST_QP.get(self.key, 0.0)  # the next QP's expected time (s)
+        # the next QP's expected time (s); a first QP from the other kind of start before any of this kind
+        first = budget.estimate(self.kind, problem) or budget.estimate("warm" if cold else "cold", problem)
+        self.expected = budget.OVER * (first or 0.0)
 
     def start(self) -> bool:
         """Before the solve: False when its first QP would not end in time (a paused solve waits instead).
 
         The first QP (with the loop's setup) is expected to take as long as the last solve's of a problem of
-        this size from a start of the same kind (:data:`_OVER` times; a cold start's first point, bent around
-        the others, costs more than a warm one's); the fallback's time comes on top.
+        this size from a start of the same kind (:func:`~frpqp.hybrid.budget.estimate`, OVER times; a cold
+        start's first point, bent around the others, costs more than a warm one's; before any of its kind, the
+        other kind's); the fallback's time comes on top.
         """
         if self.pause is not None:  # a first QP (with the loop's setup) that would not fit waits for the next slice
             self.pause(self.expected)
@@ -431,24 +449,20 @@ class _Watch:
         now = time.perf_counter()
         prev, step, self.iterate, self.time = self.iterate, now - self.time, traj, now
         if prev is None:
-            _FIRST_QP[self.key] = step
+            budget.record(self.kind, self.problem, step)
         same_point = prev is not None and np.allclose(prev.coef, traj.coef, rtol=1e-9, atol=1e-12)
         self.unmoved = self.unmoved + 1 if same_point else 0
         if self.unmoved >= _STALLED:
             raise _Stalled
         if prev is not None:
             self.steps = [*self.steps[1 - _STEPS :], step]
-        # The next QP: the longest of the last few (one that certifies costs a certificate more), _OVER times.
-        self.expected = _OVER * max(self.steps, default=step)
+        # The next QP: the longest of the last few (one that certifies costs a certificate more), OVER times.
+        self.expected = budget.OVER * max(self.steps, default=step)
         if self.pause is not None:  # (a slice's end leaves the fallback's time already: _attempt)
             self.pause(self.expected)
             self.time = time.perf_counter()  # (a pause is not the next QP's time)
         elif self.t_end is not None and now + self.expected + self.reserve > self.t_end:
             raise _OutOfTime
-
-
-def _size(problem: Problem) -> tuple[int, int, int]:
-    return (problem.n_vehicles, problem.dim, problem.K)
 
 
 def _kept_on_plan(plan: Trajectory, warm: Trajectory, t: float, rows: Array, t_start: float) -> Replan | None:
@@ -477,18 +491,9 @@ def _certified(traj: Trajectory | None, t_end: float | None, reserve: float) -> 
     """The solve's last iterate as a solution, if it certifies and there is time to check it."""
     if traj is None or t_end is None:
         return None
-    if time.perf_counter() + _OVER * certify_time(traj.problem) + reserve > t_end:
+    if time.perf_counter() + budget.OVER * (budget.estimate("certify", traj.problem) or 0.0) + reserve > t_end:
         return None
     cert = certify(traj)
     if not cert.holds:
         return None
     return Solution(problem=traj.problem, coef=traj.coef, certificate=cert, status="max_iter", backend="deadline")
-
-
-def _accel_scale(plan: Trajectory) -> float:
-    """A braking acceleration of the plan's own size: its largest acceleration, certified or sampled."""
-    cert = getattr(plan, "certificate", None)
-    if cert is not None and np.isfinite(cert.max_accel) and cert.max_accel > 0:
-        return float(cert.max_accel)
-    acc = plan.acceleration(np.linspace(0.0, plan.T, 33))
-    return max(float(np.max(np.linalg.norm(acc, axis=-1))), 1e-6)
