@@ -51,14 +51,13 @@ from .budget import timed_screen as _timed_screen
 from .margin import loosened, tightened
 from .rest import inherited, rest_problem, vehicle_rows
 from .sliced import Sliced
+from .stall import Stall
 
 __all__ = ["Replan", "Pending", "replan"]
 
 
 _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
 
-
-_STALLED = 4  # QPs in a row that return the same iterate: the replan's solve is stuck (see _solve)
 
 _STEPS = 3  # a paused solve expects its next QP to take as long as the longest of its last _STEPS
 
@@ -76,7 +75,7 @@ class _Accepted(Exception):
 
 
 class _Stalled(Exception):
-    """Raised from the solve's callback when the iterate has stopped moving without certifying."""
+    """Raised from the solve's callback when the solve cannot certify (:class:`~frpqp.hybrid.stall.Stall`: why)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -370,9 +369,9 @@ def _solve(
     one needs, the fallback's included, instead of the deadline's check.
 
     ``deep``: the warm start runs deep into a zone (the cold start goes first). A solve whose
-    iterate stops moving for :data:`_STALLED` QPs in a row (its slacks left as the penalty rises:
-    no plan from this state, as a pair closing too fast to turn apart in time) is stopped too: the
-    brake is the answer, at once rather than at the deadline.
+    iterate stops moving, or converges short of eps (:class:`~frpqp.hybrid.stall.Stall`; its slacks left
+    as the penalty rises: no plan from this state, as a pair closing too fast to turn apart in time) is
+    stopped too: the brake is the answer, at once rather than at the deadline.
     """
     watch = _Watch(problem, t_end, reserve, pause, cold=deep)
     if not watch.start():
@@ -408,8 +407,8 @@ def _solve(
         if best is not None:
             return best, f"{why}; deadline: last iterate"
         return None, why + "; the deadline came before a certified plan"
-    except _Stalled:
-        return None, why + f"; the solve stalled ({_STALLED} QPs without a move) with no certified plan"
+    except _Stalled as stalled:
+        return None, why + f"; the solve stalled ({stalled}) with no certified plan"
     except (InfeasibleError, SolverError) as exc:
         return None, why + f"; no plan certifies ({exc})"
 
@@ -425,7 +424,7 @@ class _Watch:
         self.t_end, self.reserve, self.pause = t_end, reserve, pause
         self.iterate: Trajectory | None = None
         self.time = time.perf_counter()  # of the last QP's end (or the solve's start)
-        self.unmoved = 0  # QPs in a row that returned the same iterate
+        self.stall = Stall(problem)
         self.steps: list[float] = []  # the last QPs' times (s), after the first (which has the loop's setup)
         # the next QP's expected time (s); a first QP from the other kind of start before any of this kind
         first = budget.estimate(self.kind, problem) or budget.estimate("warm" if cold else "cold", problem)
@@ -450,10 +449,12 @@ class _Watch:
         prev, step, self.iterate, self.time = self.iterate, now - self.time, traj, now
         if prev is None:
             budget.record(self.kind, self.problem, step)
-        same_point = prev is not None and np.allclose(prev.coef, traj.coef, rtol=1e-9, atol=1e-12)
-        self.unmoved = self.unmoved + 1 if same_point else 0
-        if self.unmoved >= _STALLED:
-            raise _Stalled
+        checks = self.stall.certified
+        stalled = "" if prev is None else self.stall(prev, traj)
+        if stalled:
+            raise _Stalled(stalled)
+        if self.stall.certified > checks:  # (a certificate of a converging iterate: after it, the deadline's check)
+            now = time.perf_counter()
         if prev is not None:
             self.steps = [*self.steps[1 - _STEPS :], step]
         # The next QP: the longest of the last few (one that certifies costs a certificate more), OVER times.
