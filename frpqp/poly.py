@@ -172,9 +172,16 @@ def legendre_affine(series: Array, a: float, b: float) -> Array:
     c = np.asarray(series, dtype=float)
     n = c.shape[-1]
     nodes, proj = _gauss_projection(n)
-    values = L.legvander(a * nodes + b, n - 1) @ np.moveaxis(c, -1, 0).reshape(n, -1)  # (n, batch)
+    x = a * nodes + b
+    rows = np.empty((n, n))  # rows[k] = P_k at the mapped nodes, numpy's legvander recurrence (its transpose)
+    rows[0] = 1.0
+    if n > 1:
+        rows[1] = x
+    for i in range(2, n):
+        rows[i] = (rows[i - 1] * x * (2 * i - 1) - rows[i - 2] * (i - 1)) / i
+    values = rows.T @ np.ascontiguousarray(c.reshape(-1, n).T)  # (n, batch)
     out = (proj @ values).reshape((n,) + c.shape[:-1])
-    return np.moveaxis(out, 0, -1)
+    return out.transpose((*range(1, out.ndim), 0))
 
 
 @lru_cache(maxsize=32)
