@@ -44,7 +44,7 @@ def vehicle_rows(vehicles: Sequence[int] | ArrayLike | None, n: int) -> Array:
     rows = np.asarray(vehicles)
     if rows.ndim != 1 or rows.size == 0 or rows.dtype.kind not in "iu":
         raise InputError(f"vehicles: expected a non-empty sequence of vehicle indices, got {vehicles!r}")
-    if np.unique(rows).size != rows.size or rows.min() < 0 or rows.max() >= n:
+    if len(set(rows.tolist())) != rows.size or rows.min() < 0 or rows.max() >= n:
         raise InputError(f"vehicles: expected distinct indices in 0..{n - 1}, got {rows.tolist()}")
     return rows.astype(np.int64)
 
