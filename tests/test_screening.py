@@ -60,6 +60,26 @@ def test_min_distance_is_the_screens_least_distance():
     assert g.min_distance(z, pairs[:0]) == np.inf
 
 
+def test_a_screen_takes_the_distances_of_its_check_only_while_they_are_current():
+    g = _grid()
+    problem = g.problem
+    rng = np.random.default_rng(5)
+    pairs = np.array([[0, 1], [0, 2], [1, 3], [2, 3]])
+    z, other = (rng.normal(0.0, 50.0, (problem.n_vehicles, problem.dim, problem.K - 3)) for _ in range(2))
+    fields = ("min_dist", "pair_min", "dips", "feasible")
+    plain = g.screen(z, pairs, 2)
+    known = g.distances(z, pairs)
+    assert known.least == plain.min_dist
+    taken = g.screen(z, pairs, 2, known)
+    for f in fields:
+        np.testing.assert_array_equal(getattr(taken, f), getattr(plain, f))
+    g.distances(other, pairs)  # the buffer is overwritten: the known distances are stale, computed again
+    again = g.screen(z, pairs, 2, known)
+    for f in fields:
+        np.testing.assert_array_equal(getattr(again, f), getattr(plain, f))
+    assert g.screen(other, pairs, 2, g.distances(z, pairs)).min_dist == g.min_distance(other, pairs)  # another z
+
+
 def test_csc_copy_is_independent_and_upper_triangle_of_a_diagonal_is_itself():
     A = sp.random(30, 8, density=0.3, format="csc", random_state=1)
     B = _copy_csc(A)

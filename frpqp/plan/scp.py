@@ -44,7 +44,7 @@ from .incremental import Incremental
 from .options import SCPOptions
 from .policy import CENTRAL_MAX, CLUSTERS, Plan, attempts, backend_label
 from .rows import DIPS, Rows
-from .screening import Grid, Screen
+from .screening import Grid, PairDistances, Screen
 from .split import SplitStep
 from .step import STEPS, Examined, Step, register_step
 from .variables import Variables
@@ -424,6 +424,7 @@ class _Loop:
         cert: Certificate | None = None
         violation = np.inf
         near: Array | None = None  # the pairs a candidate answer was screened for
+        known: PairDistances | None = None  # and their grid distances
         if settled or it == self.options.max_iter:
             # A candidate answer, screened on the grid first: a grid distance short of eps by more
             # than its rounding proves that no certificate can hold (the exact minimum is no larger),
@@ -432,14 +433,15 @@ class _Loop:
             # previous screen (its rows do not follow this one), and needs only the grid's least
             # distance. Both cull pairs again only where vehicles moved far.
             near = self.pairs_near(z)
-            if self.grid.min_distance(z, near) < self.broken:
+            known = self.grid.distances(z, near)
+            if known.least < self.broken:
                 holds = False
             else:
                 cert = self.incremental.certify(traj)
                 holds = cert.holds
         if not holds:
             cand = self.pairs_near(z) if near is None else near
-            screen = self.grid.screen(z, cand, DIPS)
+            screen = self.grid.screen(z, cand, DIPS, known)  # (the distances of the check, if still current)
             moving = _moving(rows, cand, screen.dips, moving)
             rows.follow_obstacles(screen.obstacle_dips)
             self.step.observe(screen)

@@ -18,7 +18,7 @@ from ..basis import Basis
 from ..problem import Problem
 from .geometry import geometry
 
-__all__ = ["Grid", "Screen"]
+__all__ = ["Grid", "Screen", "PairDistances"]
 
 _CHUNK = 2048  # pairs per chunk of the grid distances (bounds the reused buffers: 2 x chunk x D x G floats)
 _OBSTACLE_TIE = 0.25  # a path this many radii from an obstacle's center (or closer) asks for the tie-breaking start
@@ -67,6 +67,34 @@ class Screen:
     obstacle_bend: Array | None = None
 
 
+@dataclass(frozen=True, eq=False)
+class PairDistances:
+    """The grid distances of some pairs at one iterate (:meth:`Grid.distances`), for its screen to take.
+
+    Attributes
+    ----------
+    least : float
+        The smallest of them (:meth:`Grid.min_distance`; inf without pairs).
+    z : ndarray, shape (N, D, nz)
+        The iterate.
+    pairs : ndarray of int, shape (P, 2)
+        The pairs.
+    pos : ndarray, shape (N, D, G)
+        The positions on the grid.
+    padded : ndarray, shape (P, G + 2)
+        The distances, edge-padded: a view of the grid's buffer, valid while its ``generation`` is the grid's.
+    generation : int
+        The grid buffer's generation they were computed in.
+    """
+
+    least: float
+    z: Array = field(repr=False)
+    pairs: Array = field(repr=False)
+    pos: Array = field(repr=False)
+    padded: Array = field(repr=False)
+    generation: int = field(repr=False)
+
+
 class Grid:
     """Dense uniform grid of normalised times with the iterate-independent parts precomputed.
 
@@ -109,6 +137,7 @@ class Grid:
         self._omask, self._ocenter = geo.mask[:, :, None], geo.center[:, :, None]  # (M, D, 1)
         self._oradius = geo.pair_radius  # (N * M,)
         self._padded, self._pair_work = np.empty((0, n_grid + 2)), np.empty((2, 0, problem.dim, n_grid))  # _distances
+        self._generation = 0  # of the buffer's contents (see PairDistances)
 
     def positions(self, z: Array) -> Array:
         """Positions (N, G, D) on the grid for free coefficients z (N, D, nz).
@@ -124,7 +153,7 @@ class Grid:
         """Positions (N, D, G) on the grid for free coefficients z (N, D, nz)."""
         return self._base + z @ self._psi_t
 
-    def screen(self, z: Array, pairs: Array, n_dips: int) -> Screen:
+    def screen(self, z: Array, pairs: Array, n_dips: int, known: PairDistances | None = None) -> Screen:
         """Screen free coefficients z (N, D, nz) for ``pairs`` (P, 2); the lowest ``n_dips`` dips per pair.
 
         Pairs not given must be known apart by other means (culling); regions and limits
@@ -138,10 +167,16 @@ class Grid:
             Pairs (i, j), i < j.
         n_dips : int
             Dips kept per pair.
+        known : PairDistances, optional
+            This grid's :meth:`distances` of these z and pairs, taken instead of computed again
+            (while no other distances were computed since).
         """
         pr = self.problem
-        pos = self._positions(z)  # (N, D, G)
-        padded = self._distances(pos, pairs)  # (P, G + 2)
+        if known is not None and known.generation == self._generation and known.z is z and known.pairs is pairs:
+            pos, padded = known.pos, known.padded
+        else:
+            pos = self._positions(z)  # (N, D, G)
+            padded = self._distances(pos, pairs)  # (P, G + 2)
         pair_min = np.minimum.reduce(padded[:, 1:-1], axis=1)
         min_dist = float(np.minimum.reduce(pair_min, initial=np.inf))
         # Worst grid times of every region and limit that is broken: where refinement rows go.
@@ -175,8 +210,22 @@ class Grid:
         pairs : ndarray of int, shape (P, 2)
             Pairs (i, j), i < j.
         """
-        padded = self._distances(self._positions(z), pairs)
-        return float(np.minimum.reduce(padded[:, 1:-1], axis=None, initial=np.inf))
+        return self.distances(z, pairs).least
+
+    def distances(self, z: Array, pairs: Array) -> PairDistances:
+        """The grid distances of ``pairs`` at z, and their least: what :meth:`screen` of them computes first.
+
+        Parameters
+        ----------
+        z : ndarray, shape (N, D, nz)
+            Free coefficients of the iterate.
+        pairs : ndarray of int, shape (P, 2)
+            Pairs (i, j), i < j.
+        """
+        pos = self._positions(z)
+        padded = self._distances(pos, pairs)
+        least = float(np.minimum.reduce(padded[:, 1:-1], axis=None, initial=np.inf))
+        return PairDistances(least, z, pairs, pos, padded, self._generation)
 
     def _distances(self, pos: Array, pairs: Array) -> Array:
         """Pair distances on the grid (the separation norm), edge-padded: (P, G + 2), a view of a reused buffer.
@@ -185,6 +234,7 @@ class Grid:
         temporaries are large (P x D x G floats), and allocated anew at every call they were
         mapped and faulted in anew, which cost more than the arithmetic on them.
         """
+        self._generation += 1  # the buffer is overwritten: earlier PairDistances are stale
         n_pairs, (_, dim, G) = len(pairs), pos.shape
         if len(self._padded) < n_pairs:
             self._padded = np.empty((n_pairs, G + 2))
