@@ -282,7 +282,7 @@ def derivative(coeffs: Array) -> Array:
     n = coeffs.shape[-1]
     if n == 1:
         return np.zeros_like(coeffs)
-    return coeffs[..., 1:] * np.arange(1, n)
+    return coeffs[..., 1:] * _ramp(n, 1)
 
 
 # --------------------------------------------------------------------------- squared norms
@@ -419,7 +419,7 @@ def sign_changes(g: Array) -> tuple[Array, Array]:
         lo, hi = -1.0 + part * h, -1.0 + (part + 1) * h
         g_lo, g_hi = coef[row, part, 0], coef[row, part, -1]  # the values at the part's ends (signs at +-1)
         c = g[row]
-        dc = c[:, 1:] * np.arange(1, m)
+        dc = derivative(c)
         powers = np.arange(m)
         x = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)  # the secant through the ends, inside the bracket
         lo_positive = g_lo > 0
@@ -547,7 +547,7 @@ def extrema(f: Array, grid: int = 0, keep_roots: bool = False, isolate: bool | N
         none = np.full((b, 1), np.nan)
         out = (f[:, 0].copy(), x, f[:, 0].copy(), x.copy())
         return out + (none, none) if keep_roots else out
-    g = f[:, 1:] * _ramp(m, 1)
+    g = derivative(f)
     roots = real_roots(g, isolate)
     fixed, vander = _candidates(m, grid)
     # Missing roots stand in as x = 1, an end point and a candidate anyway: min and max stay.

@@ -40,6 +40,7 @@ import numpy as np
 from ..arrays import Array
 from ..poly import (
     bounds,
+    derivative,
     extrema,
     horner,
     legendre_x_to_monomial,
@@ -285,7 +286,7 @@ def obstacle_dips(traj: Trajectory, index: Array, threshold: float | Array) -> t
     """
     m = geometry(traj.problem).n_obstacles
     f = squared_norm(obstacle_differences(traj.problem, to_monomial(traj.series[0]))[index])
-    roots = real_roots(f[:, 1:] * np.arange(1, f.shape[1]))
+    roots = real_roots(derivative(f))
     vals = horner(f[:, None, :], np.where(np.isnan(roots), 0.0, roots))
     radius = geometry(traj.problem).radius[np.asarray(index) % m]
     below = ~np.isnan(roots) & (vals < (np.asarray(threshold) * radius)[:, None] ** 2)
@@ -316,7 +317,7 @@ def pair_dips(pos_series: Array, pairs: Array, threshold: float) -> tuple[Array,
     """
     mono = to_monomial(pos_series)
     f = squared_norm(mono[pairs[:, 0]] - mono[pairs[:, 1]])
-    g = f[:, 1:] * np.arange(1, f.shape[1])
+    g = derivative(f)
     roots = real_roots(g)
     vals = horner(f[:, None, :], np.where(np.isnan(roots), 0.0, roots))
     below = ~np.isnan(roots) & (vals < threshold**2)
