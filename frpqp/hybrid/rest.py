@@ -78,15 +78,17 @@ def rest_problem(
     ended = rest <= 1e-9 * pr.T
     if ended and T is None:
         raise InputError(f"T: the plan has ended at t = {t:g} s; give the time to the goal")
+    others = rows.size != pr.n_vehicles or bool(np.any(rows != np.arange(rows.size)))  # vehicles left or reordered
+    # The plan's goal for the vehicles that go on (its own configuration when they all do, in order).
+    goal = Configuration(*(_take(x, rows) for x in (pr.final.p, pr.final.v, pr.final.a))) if others else pr.final
     if ended:
-        own = Configuration(*(_take(x, rows) for x in (pr.final.p, pr.final.v, pr.final.a)))
+        own = goal
         coef = np.zeros((rows.size, pr.dim, pr.K + 1))  # holding still
     else:
         # Trajectory.tail without its problem (one is built below): the state at t, the shifted input.
-        own = Configuration(*(_take(x, rows) for x in plan.state(t)))
-        coef = legendre_affine(plan.coef[rows], rest / pr.T, t / pr.T)
+        own = Configuration(*((_take(x, rows) for x in plan.state(t)) if others else plan.state(t)))
+        coef = legendre_affine(plan.coef[rows] if others else plan.coef, rest / pr.T, t / pr.T)
     state_cfg = own if state is None else Configuration.coerce(state, "state")
-    goal = Configuration(*(_take(x, rows) for x in (pr.final.p, pr.final.v, pr.final.a)))
     final_cfg = goal if final is None else Configuration.coerce(final, "final")
     for name, cfg in (("state", state_cfg), ("final", final_cfg)):
         if cfg.p.shape != (rows.size, pr.dim):
@@ -99,7 +101,6 @@ def rest_problem(
     # Only what changes is given (and so checked again): the state and the time; the goal, the
     # vehicles (weights, regions) and the zones when they change.
     changes: dict[str, Any] = {"initial": state_cfg, "T": T_new}
-    others = rows.size != pr.n_vehicles or bool(np.any(rows != np.arange(rows.size)))  # vehicles left or reordered
     if final is not None or others:
         changes["final"] = final_cfg
     if others:
@@ -113,7 +114,7 @@ def rest_problem(
     if not ended and T_new != rest:
         coef = coef * (rest / T_new) ** 2  # the same path in normalised time, over the new duration
     same = (final is None or final_cfg == goal) and (T is None or T_new == rest)
-    on_plan = state_cfg == own and len(problem.obstacles) == len(pr.obstacles)
+    on_plan = len(problem.obstacles) == len(pr.obstacles) and (state_cfg is own or state_cfg == own)
     return problem, Trajectory(problem, corrected(problem, coef)), same, on_plan
 
 
