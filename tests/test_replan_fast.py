@@ -1,5 +1,7 @@
 """Fast replans (issue 17's latency): sampled screens, the warm start's one-QP repair, stalled solves, brakes."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -248,10 +250,10 @@ def test_a_resumable_solve_goes_on_over_slices_to_the_same_answer(plan, monkeypa
     )
 
 
-def test_a_resumable_replan_s_first_slice_leaves_the_brake_s_time(plan, monkeypatch, virtual_clock):
-    # The first slice runs while the group still flies its plan: it ends the fallback's measured time
-    # before the deadline (its QPs, each one's pause included, never reach into it); the later slices,
-    # the fallback flying, have their whole deadline. Virtual clock: 1 ms per reading.
+def test_a_resumable_replan_makes_its_fallback_before_its_first_slice(plan, monkeypatch, virtual_clock):
+    # The fallback (the brake) is made before the first slice, which then has the whole deadline less
+    # the hand-back (a QP still running at its end goes on in the worker, not beside the brake); a
+    # resumed slice has its whole deadline less the hand-back too. Virtual clock: 1 ms per reading.
     from frpqp.hybrid import brake as brake_module
     from frpqp.hybrid import replan as replan_module
     from frpqp.hybrid.sliced import Sliced
@@ -259,25 +261,34 @@ def test_a_resumable_replan_s_first_slice_leaves_the_brake_s_time(plan, monkeypa
     clock = virtual_clock
     zone = frpqp.Cylinder(plan.position(18.0)[1], 1.5)
     problem = rest_problem(plan, 8.0, np.arange(4), None, None, None, [zone])[0]
-    brake_module.brake(problem)  # measured: the replan reserves it
-    reserve = budget.OVER * budget.estimate("brake", problem)
-    ends = []
+    brake_module.brake(problem)  # measured: the replan's checks reserve it
+    ends, starts, brakes = [], [], []
 
     class Recorded(Sliced):
         def run_until(self, t_end):
+            # (a slice returns by its end, the worker's QP going on; here it waits for the worker's pause,
+            # so that only one thread reads the virtual clock at a time)
             ends.append(t_end)
-            return super().run_until(t_end)
+            starts.append(clock.now)
+            done = super().run_until(t_end)
+            while self._state.worker_runs and not self._state.done:
+                time.sleep(1e-4)
+            return done or self._state.done
 
+    original = replan_module.brake
+    monkeypatch.setattr(replan_module, "brake", lambda *a, **k: brakes.append(clock.now) or original(*a, **k))
     monkeypatch.setattr(replan_module, "Sliced", Recorded)
     t0 = clock.now
     deadline = 1e-3 * 40  # (at this clock the whole solve needs more than its first slice)
     r = frpqp.replan(plan, 8.0, obstacles=[zone], deadline=deadline, resumable=True)
     assert r.solution.certificate.holds
-    assert ends and ends[0] == pytest.approx(t0 + 1e-3 + deadline - reserve)  # (the replan's first reading: t0 + 1 ms)
     assert r.status == "fallback" and r.pending is not None
+    assert len(brakes) == 1 and brakes[0] < starts[0]  # the brake first
+    handback = replan_module._handback()
+    assert ends[0] == pytest.approx(t0 + 1e-3 + deadline - handback)  # (the replan's first reading: t0 + 1 ms)
     t1 = clock.now
     r.pending.resume(deadline)
-    assert ends[1] == pytest.approx(t1 + 1e-3 + deadline)  # the whole deadline
+    assert ends[1] == pytest.approx(t1 + 1e-3 + deadline - handback)
     r.pending.cancel()
 
 

@@ -94,3 +94,46 @@ def test_a_dropped_solve_is_cancelled():
 
     gc.collect()
     assert threading.active_count() == before
+
+
+def test_a_slice_returns_while_a_step_longer_than_it_goes_on_in_the_worker():
+    # the step cannot end before the test lets it (an event, not a time): the slice returns all the same
+    go, seen = threading.Event(), []
+
+    def solve(pause):
+        pause(0.0)
+        go.wait()  # a QP longer than the slice
+        seen.append("step")
+        pause(math.inf)  # the next one does not fit: a pause
+        return "answer"
+
+    s = Sliced(solve)
+    assert not s.run_until(time.perf_counter() + 0.05)
+    assert seen == [] and not s.done  # returned while the step runs on
+    go.set()
+    waited = time.perf_counter() + 10.0
+    while s._state.worker_runs and time.perf_counter() < waited:  # the step ends; the next does not fit: it pauses
+        time.sleep(1e-3)
+    assert seen == ["step"] and not s.done
+    assert s.run_until(time.perf_counter() + 10.0) and s.outcome() == "answer"
+
+
+def test_cancel_does_not_wait_for_a_running_step():
+    go, caught = threading.Event(), []
+
+    def solve(pause):
+        pause(0.0)
+        go.wait()
+        try:
+            pause(0.0)
+        except _Cancelled:
+            caught.append("unwound")
+            raise
+
+    s = Sliced(solve)
+    assert not s.run_until(time.perf_counter() + 0.05)
+    s.cancel()  # returns while the step runs
+    assert caught == []
+    go.set()
+    s._thread.join(timeout=10.0)
+    assert caught == ["unwound"] and not s._thread.is_alive()  # it unwound at its next pause

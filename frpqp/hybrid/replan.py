@@ -28,6 +28,7 @@ not change, spreads a long solve over several periods instead of paying it in on
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -57,8 +58,6 @@ __all__ = ["Replan", "Pending", "replan"]
 
 
 _SOLVE_KEYWORDS = ("backend", "tol", "max_iter", "method")
-
-
 _STEPS = 3  # a paused solve expects its next QP to take as long as the longest of its last _STEPS
 
 
@@ -141,7 +140,7 @@ class Pending:
         return self._sliced.done
 
     def resume(self, deadline: float) -> Replan | None:
-        """Go on with the solve for at most ``deadline`` seconds (to the end of a QP that fits).
+        """Go on with the solve for at most ``deadline`` seconds (a QP running then goes on in the worker).
 
         Returns None while it goes on; once it ends, a "replanned" :class:`Replan` with its certified
         solution (which starts at the state the replan was given), or the replan's fallback when it
@@ -153,7 +152,7 @@ class Pending:
             Seconds for this part of the solve.
         """
         t0 = time.perf_counter()
-        if not self._sliced.run_until(t0 + deadline):
+        if not self._sliced.run_until(t0 + deadline - _handback()):
             return None
         fb = self._fallback
         new, why = self._sliced.outcome()
@@ -243,17 +242,16 @@ def replan(
         if kept is not None:
             return kept
 
-    # The fallback's time, left before the deadline by every part before it: measured, or estimated
-    # from the sizes measured (frpqp.hybrid.budget); before any brake was measured, the brake comes
-    # first (measured, not guessed). A part whose estimate does not fit is not started: the fallback.
+    # The fallback's time, left before the deadline by every part before it: measured or estimated
+    # (frpqp.hybrid.budget); before any brake at all, the brake first. A part that does not fit: the fallback.
     took = None if t_end is None else budget.estimate("brake", problem)
     early = t_end is not None and took is None
     stop = brake(problem, a_ref=_accel_scale(plan)) if early else None
     reserve = budget.OVER * took if took is not None else 0.0
 
     def fits(kind: str) -> bool:
-        expected = budget.estimate(kind, problem) or 0.0
-        return t_end is None or time.perf_counter() + budget.OVER * expected + reserve <= t_end
+        expected = budget.OVER * (budget.estimate(kind, problem) or 0.0)
+        return t_end is None or time.perf_counter() + expected + reserve <= t_end
 
     def fallback(why: str, sliced: Sliced | None = None) -> Replan:  # 3. (below) Brake and hold.
         got = stop if early else brake(problem, a_ref=_accel_scale(plan), solve=t_end is None)
@@ -279,6 +277,8 @@ def replan(
     # 2. A solve warm-started from it, stopped in time for the fallback; with a margin when it
     # corrects the plan to a measured state (no new zone, goal).
     margin = same and len(problem.obstacles) == len(plan.problem.obstacles)
+    if resumable and t_end is not None and not early and time.perf_counter() + reserve < t_end:
+        stop, early, reserve = brake(problem, a_ref=_accel_scale(plan)), True, 0.0  # (then its first slice has it all)
     new, why, sliced = _attempt(problem, warm, breach[1], t_end, reserve, why, solve_keywords, margin, resumable)
     if new is not None:
         return Replan("replanned", new, time.perf_counter() - t_start, t, why, rows)
@@ -287,10 +287,7 @@ def replan(
 
 
 def _check_rest(problem: Problem, warm: Trajectory, same_goal: bool, fits: Any) -> Solution | str | tuple[str, bool]:
-    """The checks of the rest of the plan before any solve, each only when ``fits(kind)``.
-
-    The rest certified (a Solution); why there was no time for a check (str); else the breach (why, deep).
-    """
+    """The rest's checks before a solve, each if ``fits(kind)``: the rest certified, why no time, or the breach."""
     if not fits("screen"):
         return "no time to check the rest of the plan before the deadline"
     breach = _timed_screen(warm)
@@ -301,7 +298,8 @@ def _check_rest(problem: Problem, warm: Trajectory, same_goal: bool, fits: Any) 
     cert = timed_certify(warm)
     if cert.holds:
         return Solution(problem=problem, coef=warm.coef, certificate=cert, status="converged", backend="none")
-    return (_broken(cert), bool(cert.obstacle_clearance < -0.5 * _radius(problem, cert.obstacle_index)))
+    k = cert.obstacle_index  # deep: more than half a zone's radius into it
+    return (_broken(cert), bool(k >= 0 and cert.obstacle_clearance < -0.5 * problem.obstacles[k].radius))
 
 
 def _brake_and_hold(
@@ -336,16 +334,16 @@ def _attempt(
 
     ``reserve``: the fallback's time, left before ``t_end``. Resumable with a deadline that leaves
     room for it, the solve runs in slices (:class:`~frpqp.hybrid.sliced.Sliced`), its first one
-    until the deadline less the reserve (the later ones, with the fallback flying, need none).
+    until the deadline less the reserve (0 when the fallback was made first, as :func:`replan` does)
+    and :func:`_handback`.
     """
     room = t_end is not None and time.perf_counter() + reserve < t_end
     if not (resumable and room):
         new, why = _solve(problem, warm, deep, reserve, t_end, why, solve_keywords, margin)
         return new, why, None
     assert t_end is not None
-    # The first slice ends the fallback's time before the deadline; later ones (the fallback flying) have it all.
     sliced = Sliced(lambda pause: _solve(problem, warm, deep, 0.0, None, why, solve_keywords, margin, pause))
-    if sliced.run_until(t_end - reserve):
+    if sliced.run_until(t_end - reserve - _handback()):
         new, why = sliced.outcome()
         return new, why, None
     return None, why + "; the deadline came before a certified plan (the solve goes on)", sliced
@@ -466,6 +464,11 @@ class _Watch:
             raise _OutOfTime
 
 
+def _handback() -> float:
+    """Seconds a slice ends before its deadline: the switch interval (the caller's wait for the GIL) and 1 ms."""
+    return sys.getswitchinterval() + 1e-3  # (the hand-back after the slice takes 0.2-0.4 ms at N = 100)
+
+
 def _kept_on_plan(plan: Trajectory, warm: Trajectory, t: float, rows: Array, t_start: float) -> Replan | None:
     """A "kept" replan with the plan's own certificate, when it carries over (see :func:`inherited`)."""
     got = inherited(plan, warm)
@@ -473,10 +476,6 @@ def _kept_on_plan(plan: Trajectory, warm: Trajectory, t: float, rows: Array, t_s
         return None
     sol = Solution(problem=warm.problem, coef=warm.coef, certificate=got, status="converged", backend="none")
     return Replan("kept", sol, time.perf_counter() - t_start, t, "on plan, nothing new: the rest of the plan", rows)
-
-
-def _radius(problem: Problem, index: int) -> float:
-    return float(problem.obstacles[index].radius) if index >= 0 else 0.0
 
 
 def _broken(cert: Any) -> str:

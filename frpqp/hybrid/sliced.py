@@ -5,10 +5,13 @@ solving would otherwise pay it in one long replan. :class:`Sliced` runs the solv
 thread and hands control back at an iteration boundary whenever the next QP would not fit the
 current slice; :meth:`Sliced.run_until` resumes it for another slice. The solve keeps everything
 it has (rows, penalty, iterate, backend state) from one slice to the next: it is the same loop,
-only interleaved with the flight's ticks. Exactly one of the two threads runs at any time (each
-waits for the other's hand-off), so nothing is shared while both run. :meth:`Sliced.cancel`
-ends a solve that is no longer wanted (its worker unwinds and exits); a solve that is dropped
-without it is cancelled when collected.
+only interleaved with the flight's ticks. A slice ends by its time: a QP still running then (one
+longer than the slice, or longer than expected) goes on in the worker while the caller goes on
+with the flight, as a flight computer's solver on another core would, and the worker pauses at
+its end. The two threads share only the hand-off (under its lock); the solve's objects are the
+worker's, its outcome read once it has ended. :meth:`Sliced.cancel` ends a solve that is no longer
+wanted (a paused worker unwinds and exits; a running one at its next pause, on its own); a solve
+that is dropped without it is cancelled when collected.
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ def _cancel(state: _Handoff, thread: threading.Thread) -> None:
         if state.done or not thread.is_alive():
             return
         state.cancelled = True
+        if state.worker_runs:  # a QP past its slice: the worker unwinds at its next pause, on its own
+            return
         state.worker_runs = True
         state.turn.notify_all()
         while state.worker_runs:
@@ -103,9 +108,11 @@ class Sliced:
     def run_until(self, t_end: float) -> bool:
         """Run the solve until ``t_end`` (a ``time.perf_counter()`` time) or its end; True when it has ended.
 
-        The solve pauses before a QP that it expects to end after ``t_end``; a slice that has time
-        left when it starts runs at least up to the solve's next pause (one QP, or the solve's setup
-        and first QP), one with none makes no progress.
+        Returns by ``t_end``. The solve pauses before a QP that it expects to end after ``t_end``; a
+        slice that has time left when it starts runs at least one (the solve's setup and first QP,
+        or its next QP), and one still running at ``t_end`` goes on in the worker, pausing at its end
+        (or running on into the next slice, if that has begun and the QP after fits it). A slice with
+        no time left makes no progress.
 
         Parameters
         ----------
@@ -123,8 +130,11 @@ class Sliced:
                 self._thread.start()
             else:
                 state.turn.notify_all()
-            while state.worker_runs:
-                state.turn.wait()
+            while state.worker_runs and not state.done:
+                left = t_end - time.perf_counter()
+                if left <= 0.0:
+                    break
+                state.turn.wait(left)
         if state.done:
             self._thread.join()
         return state.done
