@@ -45,10 +45,10 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
         if gap[m, i] < 0:
             deep = deep or bool(gap[m, i] < -0.5 * ob.radius)
             worst = worst or (float(gap[m, i]), f"vehicle {i} would enter zone {k} at +{_time(pr.T, m):.3g} s")
-    if pr.n_vehicles > 1:
+    if pr.n_vehicles > 1 and worst is None:  # (a zone's breach is the answer already)
         q = pos if pr.ellipsoid is None else pos / np.asarray(pr.ellipsoid)
         d, i, j, m = closest(q)
-        if d < pr.eps and worst is None:
+        if d < pr.eps:
             worst = (d, f"vehicles {i} and {j} would come {d:.3g} apart at +{_time(pr.T, m):.3g} s")
     return None if worst is None else (worst[1], deep)
 
