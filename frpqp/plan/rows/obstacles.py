@@ -51,8 +51,7 @@ class ObstacleRows(RowKind):
         self.n_moving, self.spread = n_moving, spread
         self.n_obstacles = M = geo.n_obstacles
         self._mask, self._center = geo.mask, geo.center
-        # (N * M,): the radius of each obstacle pair q = i M + k
-        self._radius = geo.radius[np.arange(n * M) % M] if M else np.empty(0)
+        self._radius = geo.pair_radius  # (N * M,): the radius of each obstacle pair q = i M + k
         self.pairs = np.empty(0, dtype=np.int64)  # constrained obstacle pairs, in the order they came
         self._slot = np.full(n * M, -1, dtype=np.int64)  # their position in pairs
         self._moving = np.full((n * M, n_moving), 0.5)  # moving-row times of every obstacle pair
