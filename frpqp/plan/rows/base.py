@@ -10,6 +10,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,15 +30,18 @@ SPREAD = (-0.25, 0.0, 0.25)  # moving rows per dip, in grid steps around it (cen
 SPLIT_SPREAD = (-0.5, 0.0, 0.5)  # wider for split QPs: their iterates move more between linearisations
 
 
+@lru_cache(maxsize=64)
 def sample_times(n_samples: int) -> Array:
-    """The uniform sample times (normalised), off the fixed end points.
+    """The uniform sample times (normalised), off the fixed end points (read-only: shared by every kind).
 
     Parameters
     ----------
     n_samples : int
         Number of uniform samples.
     """
-    return (np.arange(n_samples) + 1.0) / (n_samples + 1.0)
+    out = (np.arange(n_samples) + 1.0) / (n_samples + 1.0)
+    out.setflags(write=False)
+    return out
 
 
 @dataclass(frozen=True)
