@@ -260,9 +260,9 @@ def replan(
     # 1. The rest of the plan, corrected to the state: does it still certify? Samples that break a
     # bound answer "no" at once (a sampled breach is a breach); only a rest they keep is certified.
     # The same goal in another time (after a brake and hold): the rest retimed, checked alike.
-    own_goal = plan.problem.final
-    same_goal = same or problem.final == Configuration(
-        *(np.asarray(x)[rows] for x in (own_goal.p, own_goal.v, own_goal.a))
+    own = plan.problem.final
+    same_goal = (
+        same or final is None or problem.final == Configuration(*(np.asarray(x)[rows] for x in (own.p, own.v, own.a)))
     )
     checked = _check_rest(problem, warm, same_goal, fits)
     if isinstance(checked, str):
