@@ -57,6 +57,22 @@ def test_closest_pair_matches_brute_force():
         assert i < j and dist[m, i, j] == pytest.approx(d, rel=1e-12)
 
 
+def test_the_sampled_screen_of_a_large_group_finds_the_closest_pair_among_its_culled_pairs():
+    from frpqp.hybrid import sampled
+    from frpqp.instances import protocol_problem
+    from frpqp.plan.variables import Variables
+
+    problem = protocol_problem(100, 5.0, 0)  # N > 64: culled before the samples' distances
+    var = Variables(problem)
+    traj = frpqp.trajectory.Trajectory(problem, var.coef(np.zeros(var.col.shape)))
+    series = traj.series[0]
+    q = np.einsum("mk,ndk->mnd", sampled._vander(series.shape[-1]), series)
+    d, i, j, m = closest(q)  # every pair at every sample (k-d trees)
+    got = sampled._closest_near(traj, q, 1.5 * d)
+    assert got[1:] == (i, j, m) and got[0] == pytest.approx(d, rel=1e-12)
+    assert sampled._closest_near(traj, q, 0.999 * d)[0] > 0.999 * d  # none closer than the closest
+
+
 def test_sampled_breach_finds_a_zone_on_the_path_and_nothing_on_a_certified_plan(plan):
     assert sampled_breach(plan) is None  # certified: no sample can break a bound
     zone = frpqp.Cylinder(plan.position(0.5 * plan.T)[3], 2.0)

@@ -14,12 +14,16 @@ from numpy.polynomial import legendre as L
 from scipy.spatial import cKDTree
 
 from ..arrays import Array
+from ..plan.certificate import separation_series
+from ..plan.culling import near_pairs_of
 from ..trajectory import Trajectory
 
 __all__ = ["SAMPLES", "sampled_breach", "closest"]
 
 
 SAMPLES = 64  # times at which the rest of a plan is screened before it is certified
+
+_DENSE = 64  # up to this many vehicles every pair is screened at every sample (beyond: culled first)
 
 
 def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
@@ -47,7 +51,7 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
             worst = worst or (float(gap[m, i]), f"vehicle {i} would enter zone {k} at +{_time(pr.T, m):.3g} s")
     if pr.n_vehicles > 1 and worst is None:  # (a zone's breach is the answer already)
         q = pos if pr.ellipsoid is None else pos / np.asarray(pr.ellipsoid)
-        d, i, j, m = closest(q)
+        d, i, j, m = closest(q) if pr.n_vehicles <= _DENSE else _closest_near(traj, q, pr.eps)
         if d < pr.eps:
             worst = (d, f"vehicles {i} and {j} would come {d:.3g} apart at +{_time(pr.T, m):.3g} s")
     return None if worst is None else (worst[1], deep)
@@ -79,6 +83,22 @@ def _upper(n: int) -> tuple[Array, Array]:
     for a in iu:
         a.setflags(write=False)
     return iu
+
+
+def _closest_near(traj: Trajectory, q: Array, radius: float) -> tuple[float, int, int, int]:
+    """:func:`closest` among the pairs that may come within ``radius`` (the certificate's culling); inf without.
+
+    Culling is conservative (a pair left out stays ``radius`` apart at all times), so a pair closer
+    than ``radius`` at a sample is among them. Ties go to the earliest sample, then the lowest pair.
+    """
+    pairs = near_pairs_of(separation_series(traj), radius)
+    if not len(pairs):
+        return (np.inf, -1, -1, -1)
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    diff = q[:, pairs[:, 0]] - q[:, pairs[:, 1]]  # (M, P, D)
+    dist = np.sqrt(np.einsum("mpd,mpd->mp", diff, diff))
+    m, k = (int(x) for x in np.unravel_index(int(np.argmin(dist)), dist.shape))
+    return float(dist[m, k]), int(pairs[k, 0]), int(pairs[k, 1]), m
 
 
 def closest(q: Array) -> tuple[float, int, int, int]:
