@@ -17,8 +17,8 @@ as the iteration finds them. Every candidate answer is certified in continuous t
 times become static rows (lazy constraint generation). Each QP is the central one
 (:mod:`frpqp.plan.central`) or one small QP per vehicle (:mod:`frpqp.plan.split`).
 
-Longer than 500 lines: the loop's acceptance rules (rejected steps, the warm start's first
-iterate, the endgame's feasible iterate) read and change its state together.
+Where the loop adds rows and moves them (an iterate's dips and broken bounds) is
+:mod:`frpqp.plan.refine`; the perturbed first point is :mod:`frpqp.plan.start`.
 """
 
 from __future__ import annotations
@@ -34,18 +34,20 @@ from ..problem import Problem
 from ..solution import Attempt, Certificate, Iteration, Solution
 from ..trajectory import Trajectory
 from .central import CentralStep
-from .certificate import Checks, certify, check_all, obstacle_dips, pair_dips, separation_series
+from .certificate import Checks, certify, check_all
 from .clusters import clustered
 from .consensus import ConsensusStep
 from .culling import near_pairs_of
 from .diagnosis import diagnose
-from .geometry import plane_normal, scaled_series
+from .geometry import scaled_series
 from .incremental import Incremental
 from .options import SCPOptions
 from .policy import CENTRAL_MAX, CLUSTERS, Plan, attempts, backend_label
+from .refine import follow_dips, refine, settle
 from .rows import DIPS, Rows
 from .screening import Grid, PairDistances, Screen
 from .split import SplitStep
+from .start import roundabout
 from .step import STEPS, Examined, Step, register_step
 from .variables import Variables
 
@@ -55,7 +57,6 @@ _SAMPLE_TOL = 1e-7  # relative: an iterate this close to the rows counts as feas
 _NEAR = 0.5  # pairs closer than eps (1 + near) at an iterate get rows
 _MAX_REJECT = 20  # rejected steps per solve at most (each one adds rows)
 _START_MIN = 0.25  # below this many eps apart at z = 0, the first linearisation uses the perturbed start
-_ROUNDABOUT = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # perturbed-start amplitudes: the first (eps), and how many are tried
 _RISE = 0.01  # a certified rise up to this (relative), every row held, ends the iteration
 _POLISH_SHARE = 0.6  # consensus polishes by this share of max_iter at the latest (its polish needs QPs of its own)
 _PROOF = 1e-9  # relative (to eps, and to the coordinates' scale): the grid's rounding, with a wide margin
@@ -235,47 +236,8 @@ class _Loop:
         symmetric = symmetric and (getattr(self.step, "roundabout", True) or self.plan.centralise)
         bend = screen.obstacle_bend  # radii of the obstacles whose centers the paths nearly cross (or None)
         if screen.min_dist < _START_MIN * eps or bend is not None:
-            # A roundabout: every vehicle bent to its right at mid-time, by the smallest of the
-            # amplitudes that keeps the grid's separations (the widest one reached otherwise).
-            # Symmetric swaps then start near their optimum's topology, with few near pairs.
-            # The amplitude grows by the ratio still missing (1.25x to 4x a step, secant-like), so
-            # that it stops near the smallest one that holds; the start's nearest pairs get rows.
-            # A symmetric swap in a tilted plane turns about that plane's normal first: about z, its
-            # bends bunch where the plane is steep, and the first QP from them brought pairs without
-            # rows together (tilted K 10-12 swaps of 24-30 vehicles did not settle). Where that
-            # roundabout clears no amplitude, the one about z is tried as before (a random formation
-            # turned 180 degrees: the normal's widest bend left few pairs with rows, and many QPs).
-            chord = self.problem.final.p - self.problem.initial.p
-            normal = plane_normal(chord) if symmetric and self.problem.dim == 3 else None
-            # Without obstacles a trial needs the grid's least distance only; the start chosen is screened
-            # in full once, at the end (the same screen: both are the grid's distances of the same pairs).
-            probe = not self.grid.n_obstacles
-            best: tuple[float, Array, Array, Screen | None] | None = None
-            for axis in (normal, None) if normal is not None else (None,):
-                best = None
-                fraction = _ROUNDABOUT[0]
-                # A chance encounter in a swarm keeps the plain eps/4 bend: growing every vehicle's bend
-                # for one pair's sake costs the whole group (measured: N = 100 protocol, > 60 s).
-                for _ in _ROUNDABOUT if symmetric or bend is not None else _ROUNDABOUT[:1]:
-                    zf = var.perturbed_start(fraction, bend, axis)
-                    if probe:
-                        cf, sf = self.culled_pairs(zf), None
-                        least = self.grid.min_distance(zf, cf)
-                        score = least - eps  # >= 0: clear of each other
-                    else:
-                        cf, sf = self.screen_near(zf)
-                        least = sf.min_dist
-                        score = min(least - eps, -sf.obstacle_excess)  # >= 0: clear of each other and obstacles
-                    if best is None or score > best[0]:
-                        best = (score, zf, cf, sf)
-                    if score >= 0:
-                        break
-                    fraction *= min(4.0, max(1.25, 1.1 * eps / max(least, 1e-3 * eps)))
-                if best is not None and best[0] >= 0:
-                    break
-            assert best is not None
-            _, z, cand, chosen = best
-            screen = chosen if chosen is not None else self.grid.screen(z, cand, DIPS)
+            # A roundabout (every vehicle bent to its right at mid-time); the start's nearest pairs get rows.
+            z, cand, screen = roundabout(self.problem, var, self.grid, self.culled_pairs, symmetric, bend)
             self.start_near = max(self.near, (1.0 + _NEAR) * screen.min_dist)
             self.perturbed = symmetric
         return z, cand, screen, None
@@ -365,16 +327,16 @@ class _Loop:
                     break
             elif ex.checks is not None:
                 # Settled, yet a violation the moving rows do not reach: add static rows there.
-                grow += _refine(rows, problem, ex.checks, traj)
+                grow += refine(rows, problem, ex.checks, traj)
             elif (settled or guard or getattr(step, "settles_always", False)) and not screen.feasible:
                 # (A step with settles_always: rows at the violating dips of every infeasible iterate.)
-                grow += _settle(rows, cand, screen, eps)
+                grow += settle(rows, cand, screen, eps)
             if grow:
                 n_old = len(moving)
                 rows.build()
                 step.reset(rows)
                 fresh = np.full((len(rows.pairs) - n_old, rows.n_moving), 0.5)  # until their dips are seen
-                moving = _moving(rows, cand, screen.dips, np.concatenate([moving, fresh]))
+                moving = follow_dips(rows, cand, screen.dips, np.concatenate([moving, fresh]))
             if guard and grow > 0:
                 rejected += 1
                 continue
@@ -403,7 +365,7 @@ class _Loop:
             screen=screen,
         )
         step.reset(rows)
-        return rows, _moving(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
+        return rows, follow_dips(rows, cand, screen.dips, np.full((len(rows.pairs), rows.n_moving), 0.5))
 
     def _examine(
         self,
@@ -442,7 +404,7 @@ class _Loop:
         if not holds:
             cand = self.pairs_near(z) if near is None else near
             screen = self.grid.screen(z, cand, DIPS, known)  # (the distances of the check, if still current)
-            moving = _moving(rows, cand, screen.dips, moving)
+            moving = follow_dips(rows, cand, screen.dips, moving)
             rows.follow_obstacles(screen.obstacle_dips)
             self.step.observe(screen)
             violation = max(eps - screen.min_dist, screen.obstacle_excess)
@@ -451,7 +413,7 @@ class _Loop:
                 if cert is not None:  # certified and failed: every pair's lowest dips, for rows
                     ch, cert = check_all(traj, n_local=DIPS)
                     sep = ch.separation
-                    moving = _moving(rows, sep.index, np.clip(sep.local / T, *rows.s_range), moving)
+                    moving = follow_dips(rows, sep.index, np.clip(sep.local / T, *rows.s_range), moving)
                     rows.follow_obstacles(np.clip(ch.obstacle.local / T, *rows.s_range))
         if cert is not None and (holds or ch is not None):
             violation = max(eps - cert.min_separation, -cert.obstacle_clearance)
@@ -504,70 +466,3 @@ class _Loop:
             if cert.holds:
                 return self.solution(z, cert, iterations, "max_iter")
         raise diagnose(self.problem, self.var, self.closest, iterations)
-
-
-def _settle(rows: Rows, cand: Array, screen: Screen, eps: float) -> int:
-    """Rows where a settled iterate is still infeasible on the grid; how many were added.
-
-    A limit or region broken between samples, or iterates that alternate between
-    linearisations: rows at the worst grid times (limits, regions) and at the violating
-    dips (pairs) settle both.
-    """
-    bad = screen.pair_min < eps
-    owner = rows.index_of(cand[bad])
-    ok = owner >= 0
-    grow = rows.add("sep", np.repeat(owner[ok], DIPS), screen.dips[bad][ok].ravel())
-    for kind, owners, times in screen.over:
-        grow += rows.add(kind, owners, times)
-    return grow
-
-
-def _moving(rows: Rows, pairs: Array, dips: Array, previous: Array) -> Array:
-    """Moving-row times (P_rows, n_moving) from dips (P, DIPS) found for ``pairs``; others keep theirs.
-
-    Each dip gets rows at the dip and at ``rows.spread`` around it, so that a dip
-    that shifts a little in the next iterate still meets a half-space.
-    """
-    out = np.array(previous, dtype=float).reshape(len(rows.pairs), rows.n_moving)
-    idx = rows.index_of(pairs)
-    ok = idx >= 0
-    if not ok.all():
-        idx, dips = idx[ok], dips[ok]
-    out[idx] = (dips[:, :, None] + rows.spread).reshape(-1, rows.n_moving)
-    return out
-
-
-def _refine(rows: Rows, problem: Problem, ch: Checks, traj: Trajectory) -> int:
-    """Add rows where bounds are violated; return how many were added.
-
-    A violating pair gets a row at every dip of its distance below eps (1 + 1e-4),
-    not only at its worst one, so one round usually settles it.
-    """
-    T = problem.T
-    added = 0
-    sep = ch.separation
-    bad = np.flatnonzero(sep.value < problem.eps)
-    if bad.size:
-        pairs = sep.index[bad]
-        added += rows.add_pairs(pairs)
-        idx, x = pair_dips(separation_series(traj), pairs, problem.eps * (1.0 + 1e-4))
-        owner = rows.index_of(pairs)
-        added += rows.add(
-            "sep", np.concatenate([owner, owner[idx]]), np.concatenate([sep.time[bad] / T, (x + 1.0) / 2.0])
-        )
-    for limit, e in ((problem.v_max, ch.speed), (problem.a_max, ch.accel)):
-        if limit is not None and np.any(e.value > limit):
-            over = np.flatnonzero(e.value > limit)
-            added += rows.add("lim", over, e.time[over] / T)
-    reg_bad = np.flatnonzero(ch.region.value > 0)
-    if reg_bad.size:
-        added += rows.add("reg", reg_bad, ch.region.time[reg_bad] / T)
-    obs_bad = np.flatnonzero(ch.obstacle.value < 0)
-    if obs_bad.size:  # obstacle pairs (q = i M + k): rows at the worst time and at every dip inside
-        idx, x = obstacle_dips(traj, obs_bad, 1.0 + 1e-4)
-        added += rows.add(
-            "obs",
-            np.concatenate([obs_bad, obs_bad[idx]]),
-            np.concatenate([ch.obstacle.time[obs_bad] / T, (x + 1.0) / 2.0]),
-        )
-    return added
