@@ -215,9 +215,9 @@ class Basis:
         """
         T = self.T
         A = np.asarray(c, dtype=float)
-        V = T * (A @ _integral_t(self.K, 1))
+        V = T * (A @ _integral(self.K, 1).T)
         V[..., 0] += v0
-        P = T**2 * (A @ _integral_t(self.K, 2))
+        P = T**2 * (A @ _integral(self.K, 2).T)
         half = 0.5 * v0 * T  # v0 T s = (v0 T / 2) (P_0 + P_1) in x
         P[..., 0] += p0 + half
         P[..., 1] += half
@@ -266,12 +266,6 @@ def _integral(K: int, m: int) -> Array:
     out = L.legint(np.eye(K + 1), m=m, lbnd=-1, scl=0.5, axis=0)
     out.setflags(write=False)
     return out
-
-
-@lru_cache(maxsize=64)
-def _integral_t(K: int, m: int) -> Array:
-    """``_integral(K, m).T`` (a read-only view): ``c @ it`` gives the integral's series of input coefficients c."""
-    return _integral(K, m).T
 
 
 def _unscaled(K: int, s: Array) -> tuple[Array, Array, Array]:

@@ -81,30 +81,14 @@ def _binomials(n: int) -> Array:
     return out
 
 
-_LEGENDRE_AHEAD = 4  # orders computed beyond the one asked for: one K asks for K + 1, K + 2 and K + 3
-_legendre_table: list[Array] = [np.zeros((0, 0))]  # the largest conversion computed so far
-
-
 @lru_cache(maxsize=64)
 def legendre_x_to_monomial(n: int) -> Array:
     """Matrix (n, n) from Legendre to monomial coefficients in x (column k = P_k); read-only.
 
     The values of :func:`numpy.polynomial.legendre.leg2poly` of each unit series, bit for bit
     (its Clenshaw recurrence, run for every column at once: column k takes part from step i = k
-    down), without its n Python-level series operations per column. A column's recurrence does
-    not depend on n, so every order is the leading block of the largest one computed (bit for bit:
-    tests compare them); that one is computed a few orders ahead.
+    down), without its n Python-level series operations per column.
     """
-    table = _legendre_table[0]
-    if len(table) < n:
-        table = _legendre_table[0] = _leg2poly_columns(n + _LEGENDRE_AHEAD)
-    out = table[:n, :n].copy()
-    out.setflags(write=False)
-    return out
-
-
-def _leg2poly_columns(n: int) -> Array:
-    """:func:`legendre_x_to_monomial` of order n, computed (its recurrence for every column at once)."""
     m = np.zeros((n, n))
     m[0, 0] = 1.0
     if n > 1:

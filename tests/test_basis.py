@@ -162,15 +162,6 @@ def test_legendre_to_monomial_in_x_is_leg2poly_bit_for_bit_and_near_the_exact_co
     assert not m.flags.writeable
 
 
-def test_legendre_to_monomial_orders_are_leading_blocks_of_larger_ones_bit_for_bit():
-    """Every order is served as the leading block of the largest table computed: the recurrence allows it."""
-    from frpqp.poly import _leg2poly_columns
-
-    big = _leg2poly_columns(40)
-    for n in range(1, 41):
-        np.testing.assert_array_equal(big[:n, :n].view(np.int64), _leg2poly_columns(n).view(np.int64))
-
-
 @pytest.mark.parametrize("n, a, b", [(1, 0.5, 2.0), (6, 0.125, -0.875), (12, -1.7, 0.3)])
 def test_affine_composition_is_the_binomial_expansion(n, a, b):
     from math import comb

@@ -384,8 +384,7 @@ def _no_rows() -> Extrema:
     return e
 
 
-_NO_REGION_ROWS = _no_rows()  # the region records without regions (read-only)
-_NO_OBSTACLE_ROWS = _no_rows()  # the obstacle records without obstacles (no dips; read-only)
+_NO_ROWS = _no_rows()  # the records of absent regions or obstacles (no dips; read-only)
 _NO_REGIONS = (*(_read_only(np.empty(0, dtype=t)) for t in (np.int64, float, float)), np.arange(0))
 
 
@@ -556,14 +555,6 @@ def _distinct_extrema(f: Array, keep_roots: bool) -> tuple[Array, ...]:
     return tuple(o[rank[group]] for o in out)
 
 
-@lru_cache(maxsize=64)
-def _pruned_extrema(b: int) -> Array:
-    """(4, b): the extrema (min, where, max, where) of pruned rows: +inf, 0, -inf, 0 (read-only)."""
-    out = np.zeros((4, b))
-    out[0], out[2] = np.inf, -np.inf
-    return _read_only(out)
-
-
 def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, n_local: int = 0) -> Checks:
     """Extrema over [0, T] of every row: the given pairs (default all), every vehicle, region and obstacle pair.
 
@@ -596,8 +587,9 @@ def check(traj: Trajectory, pairs: Array | None = None, *, prune: bool = False, 
     keep = _keep(c, rows) if prune else _filled(len(f), True, bool)
     kept = keep.nonzero()[0]
     # Exact extrema of the kept rows; the others get extrema that cannot win (+-inf).
-    ext = _pruned_extrema(len(f)).copy()
-    fmin, xmin, fmax, xmax = ext
+    fmin, xmin, fmax, xmax = np.zeros((4, len(f)))
+    fmin.fill(np.inf)
+    fmax.fill(-np.inf)
     roots = rvals = _NO_ROOTS
     if n_local:
         roots = _filled((len(f), max(f.shape[1] - 2, 1)), np.nan)
@@ -670,7 +662,7 @@ def _many_pairs(scaled: Array, mono_s: Array, pairs: Array, prune: bool, n_local
 def _region(c: _Constants, fmin: Array, fmax: Array, t_min: Array, t_max: Array, part: slice) -> Extrema:
     """Per region, from its vehicle's axis extrema (R * D,): the largest excess and when (no rounding bound: 0)."""
     if not c.region_vehicle.size:
-        return _NO_REGION_ROWS
+        return _NO_ROWS
     d = c.dim
     below, above = c.region_lower - fmin[part], fmax[part] - c.region_upper
     exc = np.maximum(below, above).reshape(-1, d)
@@ -694,7 +686,7 @@ def _obstacle(
 ) -> Extrema:
     """Per obstacle pair q = i M + k: the least clearance ``||mask (p_i - c_k)|| - r_k``, when, and its bound."""
     if not c.n_obs:
-        return _NO_OBSTACLE_ROWS if not n_local else Extrema.empty(n_local=n_local)
+        return _NO_ROWS if not n_local else Extrema.empty(n_local=n_local)
     geo = geometry(problem)
     n, m = c.n, geo.n_obstacles
     part = rows.obstacle
