@@ -11,6 +11,8 @@ from frpqp.hybrid import budget
 from frpqp.hybrid.margin import MARGIN, loosened, tightened
 from frpqp.hybrid.rest import rest_problem
 from frpqp.hybrid.sampled import closest, sampled_breach
+from frpqp.plan.certificate import separation_series
+from frpqp.plan.culling import near_pairs_of
 from tests.test_replan import _check_certified
 
 T_REPLAN = 10.0
@@ -68,9 +70,32 @@ def test_the_sampled_screen_of_a_large_group_finds_the_closest_pair_among_its_cu
     series = traj.series[0]
     q = np.einsum("mk,ndk->mnd", sampled._vander(series.shape[-1]), series)
     d, i, j, m = closest(q)  # every pair at every sample (k-d trees)
-    got = sampled._closest_near(traj, q, 1.5 * d)
+    near = lambda r: near_pairs_of(separation_series(traj), r)  # noqa: E731
+    got = sampled._closest_among(q, near(1.5 * d))
     assert got[1:] == (i, j, m) and got[0] == pytest.approx(d, rel=1e-12)
-    assert sampled._closest_near(traj, q, 0.999 * d)[0] > 0.999 * d  # none closer than the closest
+    assert sampled._closest_among(q, near(0.999 * d))[0] > 0.999 * d  # none closer than the closest
+    assert sampled._closest_among(q, np.zeros((0, 2), dtype=int))[0] == np.inf
+
+
+def test_the_screen_of_a_large_group_hands_the_certificate_its_first_culling(plan):
+    """N > 64: the screen's pairs are those certify culls first; timed_certify over them is certify's answer."""
+    from frpqp.hybrid import budget, sampled
+    from frpqp.instances import protocol_problem
+    from frpqp.plan import certificate
+
+    swarm = frpqp.solve_problem(protocol_problem(100, 5.0, 0))
+    breach, pairs = sampled.sampled_screen(swarm)
+    assert breach is None and pairs is not None
+    np.testing.assert_array_equal(
+        pairs, near_pairs_of(separation_series(swarm), swarm.problem.eps * certificate.FIRST_RADIUS)
+    )
+    assert budget.timed_certify(swarm, pairs) == frpqp.certify(swarm)
+    # A least separation beyond the first radius: the pairs left out are not proved that far; every pair then.
+    wide = frpqp.trajectory.Trajectory(swarm.problem.replace(eps=0.5 * swarm.certificate.min_separation), swarm.coef)
+    _, few = sampled.sampled_screen(wide)
+    assert len(few) < len(pairs) and certificate.certify(wide, few) != certificate.certify(wide)
+    assert budget.timed_certify(wide, few) == frpqp.certify(wide)
+    assert sampled.sampled_screen(plan)[1] is None  # a small group: every pair screened, none culled
 
 
 def test_sampled_breach_finds_a_zone_on_the_path_and_nothing_on_a_certified_plan(plan):
@@ -384,9 +409,9 @@ def test_a_replan_s_checks_start_only_when_they_fit_before_its_deadline(plan, mo
     started = []  # (the part, when, its estimate)
 
     def spying(kind, check):
-        def spy(traj):
+        def spy(traj, *pairs):
             started.append((kind, clock.now, budget.estimate(kind, traj.problem)))
-            return check(traj)
+            return check(traj, *pairs)
 
         return spy
 

@@ -24,11 +24,12 @@ import time
 
 import numpy as np
 
-from ..plan.certificate import certify
+from ..arrays import Array
+from ..plan.certificate import FIRST_RADIUS, certify
 from ..problem import Problem
 from ..solution import Certificate
 from ..trajectory import Trajectory
-from .sampled import sampled_breach
+from .sampled import sampled_screen
 
 __all__ = ["OVER", "KINDS", "size", "record", "measured", "estimate", "timed_certify", "timed_screen"]
 
@@ -127,29 +128,44 @@ def _scale(measured_size: Size, size: Size) -> float:
     return max(r, r * r) * (size[1] * (size[2] + 1)) / (measured_size[1] * (measured_size[2] + 1))
 
 
-def timed_certify(traj: Trajectory) -> Certificate:
+def timed_certify(traj: Trajectory, pairs: Array | None = None) -> Certificate:
     """:func:`~frpqp.plan.certificate.certify`, its time measured (kind ``"certify"``).
 
     Parameters
     ----------
     traj : Trajectory
         The trajectories to certify.
+    pairs : ndarray of int, shape (P, 2), optional
+        The pairs the certificate would cull first (the sampled screen's,
+        :func:`~frpqp.hybrid.sampled.sampled_screen`): certified over them, the certificate's own
+        culling is not computed again; where the least separation lies beyond that culling's radius,
+        the certificate over every pair (its culling widened).
     """
     t0 = time.perf_counter()
-    cert = certify(traj)
+    cert = certify(traj) if pairs is None else certify(traj, pairs)
+    n = traj.problem.n_vehicles
+    if pairs is not None and cert.min_separation > traj.problem.eps * FIRST_RADIUS and len(pairs) < n * (n - 1) // 2:
+        cert = certify(traj)  # (the pairs left out are proved only that radius apart)
     record("certify", traj.problem, time.perf_counter() - t0)
     return cert
 
 
-def timed_screen(traj: Trajectory) -> tuple[str, bool] | None:
-    """:func:`~frpqp.hybrid.sampled.sampled_breach`, its time measured (kind ``"screen"``).
+def timed_screen(traj: Trajectory) -> tuple[tuple[str, bool] | None, Array | None]:
+    """:func:`~frpqp.hybrid.sampled.sampled_screen`, its time measured (kind ``"screen"``).
 
     Parameters
     ----------
     traj : Trajectory
         The rest of a plan, screened against its problem's eps and obstacles.
+
+    Returns
+    -------
+    breach : (str, bool) or None
+        A bound broken at a sample (why, deep), or None.
+    pairs : ndarray of int, shape (P, 2), or None
+        The pairs the screen culled, for :func:`timed_certify`.
     """
     t0 = time.perf_counter()
-    got = sampled_breach(traj)
+    got = sampled_screen(traj)
     record("screen", traj.problem, time.perf_counter() - t0)
     return got

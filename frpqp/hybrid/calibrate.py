@@ -59,8 +59,8 @@ def calibrate(plan: Trajectory, t: float | None = None, *, a_ref: float | None =
     for zones in ((), (_far_zone(plan),)):
         for state in (None, rest):
             problem, warm, _, _ = rest_problem(plan, t, rows, state, None, None, zones)
-            timed_screen(warm)
-            timed_certify(warm)
+            _, pairs = timed_screen(warm)
+            timed_certify(warm, pairs)
             brake(problem, a_ref=a_ref)
             for cold in (False, True):
                 _first_qp(problem, warm, cold)

@@ -290,12 +290,12 @@ def _check_rest(problem: Problem, warm: Trajectory, same_goal: bool, fits: Any) 
     """The rest's checks before a solve, each if ``fits(kind)``: the rest certified, why no time, or the breach."""
     if not fits("screen"):
         return "no time to check the rest of the plan before the deadline"
-    breach = _timed_screen(warm)
+    breach, pairs = _timed_screen(warm)
     if breach is not None or not same_goal:
         return breach or ("", False)
     if not fits("certify"):
         return "no time to certify the rest of the plan before the deadline"
-    cert = timed_certify(warm)
+    cert = timed_certify(warm, pairs)  # (the screen's culled pairs: the certificate's own culling)
     if cert.holds:
         return Solution(problem=problem, coef=warm.coef, certificate=cert, status="converged", backend="none")
     k = cert.obstacle_index  # deep: more than half a zone's radius into it

@@ -14,11 +14,11 @@ from numpy.polynomial import legendre as L
 from scipy.spatial import cKDTree
 
 from ..arrays import Array
-from ..plan.certificate import separation_series
+from ..plan.certificate import FIRST_RADIUS, separation_series
 from ..plan.culling import near_pairs_of
 from ..trajectory import Trajectory
 
-__all__ = ["SAMPLES", "sampled_breach", "closest"]
+__all__ = ["SAMPLES", "sampled_breach", "sampled_screen", "closest"]
 
 
 SAMPLES = 64  # times at which the rest of a plan is screened before it is certified
@@ -38,11 +38,37 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
     traj : Trajectory
         The trajectories to screen (the rest of a plan), against its problem's eps and obstacles.
     """
+    return sampled_screen(traj)[0]
+
+
+def sampled_screen(traj: Trajectory) -> tuple[tuple[str, bool] | None, Array | None]:
+    """:func:`sampled_breach`, and the pairs its screen culled (for the certificate), or None.
+
+    A group of more than 64 vehicles is screened on the pairs that :func:`~frpqp.plan.certificate.certify`
+    certifies first: those that may come within eps times
+    :data:`~frpqp.plan.certificate.FIRST_RADIUS` (a pair left out stays that far apart at all
+    times, so a pair closer than eps at a sample is among them). ``certify(traj, pairs)`` over them is
+    the certificate of ``traj`` whenever its least separation is within that radius. The pairs are
+    None where the screen did not cull (a smaller group, or a zone's breach found first).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectories to screen (the rest of a plan), against its problem's eps and obstacles.
+
+    Returns
+    -------
+    breach : (str, bool) or None
+        As :func:`sampled_breach` returns it.
+    pairs : ndarray of int, shape (P, 2), or None
+        The culled pairs.
+    """
     pr = traj.problem
     series = traj.series[0]
     pos = np.einsum("mk,ndk->mnd", _vander(series.shape[-1]), series)  # (M, N, D)
     worst: tuple[float, str] | None = None
     deep = False
+    pairs = None
     for k, ob in enumerate(pr.obstacles):
         gap = ob.distance(pos) - ob.radius  # (M, N)
         m, i = (int(x) for x in np.unravel_index(int(np.argmin(gap)), gap.shape))
@@ -51,10 +77,14 @@ def sampled_breach(traj: Trajectory) -> tuple[str, bool] | None:
             worst = worst or (float(gap[m, i]), f"vehicle {i} would enter zone {k} at +{_time(pr.T, m):.3g} s")
     if pr.n_vehicles > 1 and worst is None:  # (a zone's breach is the answer already)
         q = pos if pr.ellipsoid is None else pos / np.asarray(pr.ellipsoid)
-        d, i, j, m = closest(q) if pr.n_vehicles <= _DENSE else _closest_near(traj, q, pr.eps)
+        if pr.n_vehicles <= _DENSE:
+            d, i, j, m = closest(q)
+        else:
+            pairs = near_pairs_of(separation_series(traj), pr.eps * FIRST_RADIUS)
+            d, i, j, m = _closest_among(q, pairs)
         if d < pr.eps:
             worst = (d, f"vehicles {i} and {j} would come {d:.3g} apart at +{_time(pr.T, m):.3g} s")
-    return None if worst is None else (worst[1], deep)
+    return (None if worst is None else (worst[1], deep)), pairs
 
 
 def _time(T: float, m: int) -> float:
@@ -85,13 +115,11 @@ def _upper(n: int) -> tuple[Array, Array]:
     return iu
 
 
-def _closest_near(traj: Trajectory, q: Array, radius: float) -> tuple[float, int, int, int]:
-    """:func:`closest` among the pairs that may come within ``radius`` (the certificate's culling); inf without.
+def _closest_among(q: Array, pairs: Array) -> tuple[float, int, int, int]:
+    """:func:`closest` among the given pairs (culled: those that may come near); inf without.
 
-    Culling is conservative (a pair left out stays ``radius`` apart at all times), so a pair closer
-    than ``radius`` at a sample is among them. Ties go to the earliest sample, then the lowest pair.
+    Ties go to the earliest sample, then the lowest pair.
     """
-    pairs = near_pairs_of(separation_series(traj), radius)
     if not len(pairs):
         return (np.inf, -1, -1, -1)
     pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]

@@ -68,11 +68,14 @@ __all__ = [
     "separation_series",
     "obstacle_dips",
     "UNIT_ROUNDOFF",
+    "FIRST_RADIUS",
 ]
 
 _CHUNK = 16384  # pairs per batch: bounds memory at (chunk x degree^2) floats
 _DISTINCT = 0.875  # rows to root: below this fraction of them distinct, each distinct one is rooted once
-_FIRST_RADIUS = 1.01  # the certificate's first culling radius, in eps
+FIRST_RADIUS = 1.01
+"""The first culling radius of :func:`certify`, in eps: the pairs it certifies first are those that may come
+this near (certified answers keep a little over eps: one culling, not two)."""
 UNIT_ROUNDOFF = float(np.finfo(float).eps) / 2.0
 """u = 2**-53, the relative rounding error of one float64 operation."""
 
@@ -863,7 +866,7 @@ def check_all(traj: Trajectory, n_local: int = 0) -> tuple[Checks, Certificate]:
 def _over_all_pairs(traj: Trajectory, run: Callable[[Array], tuple[Any, Certificate]]) -> tuple[Any, Certificate]:
     """``run`` on the pairs within the culling radius, widened until the minimum found lies within it."""
     problem = traj.problem
-    radius = problem.eps * _FIRST_RADIUS  # certified answers keep a little over eps: one culling, not two
+    radius = problem.eps * FIRST_RADIUS
     n = problem.n_vehicles
     sep = separation_series(traj)
     while True:
