@@ -466,7 +466,7 @@ class _Watch:
 
 def _handback() -> float:
     """Seconds a slice ends before its deadline: the switch interval (the caller's wait for the GIL) and 1 ms."""
-    return sys.getswitchinterval() + 1e-3  # (the hand-back after the slice takes 0.2-0.4 ms at N = 100)
+    return sys.getswitchinterval() + 1e-3  # (1 ms: the hand-back after the slice, measured at N = 100, with room)
 
 
 def _kept_on_plan(plan: Trajectory, warm: Trajectory, t: float, rows: Array, t_start: float) -> Replan | None:

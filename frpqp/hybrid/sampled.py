@@ -98,7 +98,7 @@ def _vander(n: int) -> Array:
 
     Sample-major in memory (legvander's own layout, a transposed view): the positions evaluated
     with it come out sample-fastest, the layout the pair distances of :func:`closest` run fast on
-    (measured at N = 20: 0.17 ms against 0.91 ms from a row-major matrix).
+    (a row-major matrix made them several times slower).
     """
     x = 2.0 * np.arange(1, SAMPLES + 1) / SAMPLES - 1.0
     v = np.ascontiguousarray(L.legvander(x, n - 1).T)
