@@ -46,18 +46,18 @@ def test_screen_reports_separation_and_region_excess():
     assert screen.feasible == (dist.min() >= problem.eps and not screen.over)
 
 
-def test_min_distance_is_the_screens_least_distance():
-    """Grid.min_distance (a candidate answer's check before its certificate) is the screen's min_dist, bit for bit."""
+def test_the_distances_least_is_the_screens_least_distance():
+    """Grid.distances(...).least (a candidate's check before its certificate) is the screen's min_dist, exactly."""
     g = _grid()
     problem = g.problem
     rng = np.random.default_rng(4)
     pairs = np.array([[0, 1], [0, 2], [1, 3], [2, 3]])
     for _ in range(5):
         z = rng.normal(0.0, 50.0, (problem.n_vehicles, problem.dim, problem.K - 3))
-        least = g.min_distance(z, pairs)
+        least = g.distances(z, pairs).least
         assert least == g.screen(z, pairs, 2).min_dist
         assert least == np.min(np.linalg.norm(g.positions(z)[pairs[:, 0]] - g.positions(z)[pairs[:, 1]], axis=-1))
-    assert g.min_distance(z, pairs[:0]) == np.inf
+    assert g.distances(z, pairs[:0]).least == np.inf
 
 
 def test_a_screen_takes_the_distances_of_its_check_only_while_they_are_current():
@@ -77,7 +77,7 @@ def test_a_screen_takes_the_distances_of_its_check_only_while_they_are_current()
     again = g.screen(z, pairs, 2, known)
     for f in fields:
         np.testing.assert_array_equal(getattr(again, f), getattr(plain, f))
-    assert g.screen(other, pairs, 2, g.distances(z, pairs)).min_dist == g.min_distance(other, pairs)  # another z
+    assert g.screen(other, pairs, 2, g.distances(z, pairs)).min_dist == g.distances(other, pairs).least  # another z
 
 
 def test_csc_copy_is_independent_and_upper_triangle_of_a_diagonal_is_itself():

@@ -36,7 +36,7 @@ def test_a_symmetric_swap_gets_the_smallest_tried_amplitude_that_clears(make_pie
         if f >= tried[0]:
             break
         zf = var.perturbed_start(f, None, None)
-        assert grid.min_distance(zf, culled(zf)) < eps
+        assert grid.distances(zf, culled(zf)).least < eps
 
 
 def _amplitudes(pieces, culled, axis=None):
@@ -46,7 +46,7 @@ def _amplitudes(pieces, culled, axis=None):
     for _ in ROUNDABOUT:
         out.append(fraction)
         zf = var.perturbed_start(fraction, None, axis)
-        least = grid.min_distance(zf, culled(zf))
+        least = grid.distances(zf, culled(zf)).least
         if least >= eps:
             break
         fraction *= min(4.0, max(1.25, 1.1 * eps / max(least, 1e-3 * eps)))

@@ -74,7 +74,7 @@ class PairDistances:
     Attributes
     ----------
     least : float
-        The smallest of them (:meth:`Grid.min_distance`; inf without pairs).
+        The smallest of them (inf without pairs).
     z : ndarray, shape (N, D, nz)
         The iterate.
     pairs : ndarray of int, shape (P, 2)
@@ -200,20 +200,8 @@ class Grid:
             min_dist=min_dist, pair_min=pair_min, dips=self._dips(padded, n_dips), feasible=feasible, over=over, **extra
         )
 
-    def min_distance(self, z: Array, pairs: Array) -> float:
-        """The smallest distance of ``pairs`` on the grid: :meth:`screen`'s ``min_dist`` alone (inf without pairs).
-
-        Parameters
-        ----------
-        z : ndarray, shape (N, D, nz)
-            Free coefficients of the iterate.
-        pairs : ndarray of int, shape (P, 2)
-            Pairs (i, j), i < j.
-        """
-        return self.distances(z, pairs).least
-
     def distances(self, z: Array, pairs: Array) -> PairDistances:
-        """The grid distances of ``pairs`` at z, and their least: what :meth:`screen` of them computes first.
+        """The grid distances of ``pairs`` at z and their least (inf without pairs), what :meth:`screen` computes first.
 
         Parameters
         ----------

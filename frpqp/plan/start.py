@@ -82,7 +82,7 @@ def roundabout(
             zf = var.perturbed_start(fraction, bend, axis)
             if probe:
                 cf, sf = culled(zf), None
-                least = grid.min_distance(zf, cf)
+                least = grid.distances(zf, cf).least
                 score = least - eps  # >= 0: clear of each other
             else:
                 cf = culled(zf)
