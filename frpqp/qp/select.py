@@ -20,7 +20,7 @@ __all__ = ["BackendFallbackWarning", "BackendChain", "auto_backend", "backend_na
 # DAQP_MAX_VARIABLES whose rows couple DAQP_ROW_ENTRIES coefficients or more on average (both while
 # A fits DAQP's dense storage).
 DAQP_VARIABLES = 300
-DAQP_MAX_VARIABLES = 500
+DAQP_MAX_VARIABLES = 600
 DAQP_ROW_ENTRIES = 30
 
 
@@ -159,6 +159,10 @@ def auto_backend(shape: tuple[int, int], nnz: int) -> str:
     first bound DAQP was the faster one on nearly every QP; between the bounds, on most QPs whose
     rows couple 30 or more (3-D at K >= 9, 2-D at K >= 11), and not on the others (2-D swaps of
     many vehicles at K <= 10, 3-D at K <= 7), whose solves DAQP also led to other local optima.
+    The second bound, on the held-out corpus draw (``bench_corpus.py --seed 7``): weights-07's
+    central QPs (580 variables, 43 entries a row) took Clarabel 0.21-0.27 s each, the whole solve
+    by DAQP 2.1 s of CPU for the same 34 QPs (9-11 s by Clarabel); weights-13's (850 variables,
+    37 a row) took DAQP longer than Clarabel (28 s against 20 s).
 
     Parameters
     ----------
