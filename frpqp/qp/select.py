@@ -159,10 +159,9 @@ def auto_backend(shape: tuple[int, int], nnz: int) -> str:
     first bound DAQP was the faster one on nearly every QP; between the bounds, on most QPs whose
     rows couple 30 or more (3-D at K >= 9, 2-D at K >= 11), and not on the others (2-D swaps of
     many vehicles at K <= 10, 3-D at K <= 7), whose solves DAQP also led to other local optima.
-    The second bound, on the held-out corpus draw (``bench_corpus.py --seed 7``): weights-07's
-    central QPs (580 variables, 43 entries a row) took Clarabel 0.21-0.27 s each, the whole solve
-    by DAQP 2.1 s of CPU for the same 34 QPs (9-11 s by Clarabel); weights-13's (850 variables,
-    37 a row) took DAQP longer than Clarabel (28 s against 20 s).
+    The second bound, on the held-out corpus draw (``bench_corpus.py --seed 7``): DAQP was the
+    faster on weights-07's central QPs (580 variables, 43 entries a row) and the slower on
+    weights-13's (850 variables, 37 a row); the figures are in benchmarks/notes/head.md.
 
     Parameters
     ----------
