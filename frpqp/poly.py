@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from math import comb
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as L
@@ -29,6 +30,7 @@ __all__ = [
     "legendre_x_to_monomial",
     "affine_composition",
     "legendre_affine",
+    "legendre_rows",
     "bernstein_on_parts",
     "horner",
     "polyval",
@@ -137,6 +139,25 @@ def _affine_stack(n: int, a: Array, b: Array) -> Array:
     return np.where(lower, _binomials(n) * pa[:, None, :] * pb[:, diff], 0.0)
 
 
+def legendre_rows(x: Any, n: int) -> list[Any]:
+    """P_0 .. P_{n-1} at x (a float or an array), by numpy's ``legvander`` recurrence in the same operations.
+
+    The same floats as ``legvander(x, n - 1)``'s columns; a float gives Python floats (no array
+    per term: a single time's row costs a few microseconds).
+
+    Parameters
+    ----------
+    x : float or ndarray
+        Where (in [-1, 1]).
+    n : int
+        How many polynomials (>= 1).
+    """
+    rows = [np.ones_like(x) if isinstance(x, np.ndarray) else 1.0, x]
+    for i in range(2, n):
+        rows.append((rows[i - 1] * x * (2 * i - 1) - rows[i - 2] * (i - 1)) / i)
+    return rows[:n]
+
+
 def legendre_affine(series: Array, a: float, b: float) -> Array:
     """Legendre series (..., n) in x of ``f(a x + b)``, f a Legendre series (..., n) in x.
 
@@ -157,12 +178,7 @@ def legendre_affine(series: Array, a: float, b: float) -> Array:
     n = c.shape[-1]
     nodes, proj = _gauss_projection(n)
     x = a * nodes + b
-    rows = np.empty((n, n))  # rows[k] = P_k at the mapped nodes, numpy's legvander recurrence (its transpose)
-    rows[0] = 1.0
-    if n > 1:
-        rows[1] = x
-    for i in range(2, n):
-        rows[i] = (rows[i - 1] * x * (2 * i - 1) - rows[i - 2] * (i - 1)) / i
+    rows = np.array(legendre_rows(x, n))  # rows[k] = P_k at the mapped nodes (legvander's transpose)
     values = rows.T @ np.ascontiguousarray(c.reshape(-1, n).T)  # (n, batch)
     out = (proj @ values).reshape((n,) + c.shape[:-1])
     return out.transpose((*range(1, out.ndim), 0))

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 from .arrays import Array
 from .basis import Basis, basis, to_paper
 from .errors import InputError
-from .poly import derivative, legendre_affine, polyval
+from .poly import derivative, legendre_affine, legendre_rows, polyval
 from .problem import Configuration, Problem, _finite_array
 
 __all__ = ["Trajectory", "TrajectoryLike"]
@@ -210,9 +210,7 @@ class Trajectory:
             raise InputError(f"t: times must lie in [0, T] = [0, {T:g}], got {t:g}")
         x = min(max(2.0 * t / T - 1.0, -1.0), 1.0)
         series = self.series
-        row = [1.0, x]
-        for i in range(2, series[0].shape[-1]):  # as numpy.polynomial.legendre.legvander
-            row.append((row[i - 1] * x * (2 * i - 1) - row[i - 2] * (i - 1)) / i)
+        row = legendre_rows(x, series[0].shape[-1])
         p, v, a = (np.einsum("mk,ndk->mnd", np.array([row[: s.shape[-1]]]), s)[0] for s in series)
         return p, v, a
 

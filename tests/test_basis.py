@@ -174,3 +174,17 @@ def test_affine_composition_is_the_binomial_expansion(n, a, b):
     t = np.linspace(-1.0, 1.0, 7)
     P = np.polynomial.polynomial.polyval
     np.testing.assert_allclose(P(t, c @ affine_composition(n, a, b)), P(a * t + b, c), rtol=1e-11, atol=1e-11)
+
+
+def test_legendre_rows_are_legvanders_columns_bit_for_bit():
+    """poly.legendre_rows (Trajectory.state's row, legendre_affine's rows): numpy's own floats, float or array."""
+    from frpqp.poly import legendre_rows
+
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-1.0, 1.0, 9)
+    for n in (1, 2, 5, 13):
+        want = L.legvander(x, n - 1)
+        got = np.array(legendre_rows(x, n))
+        assert got.shape == (n, x.size) and got.T.tobytes() == np.ascontiguousarray(want).tobytes()
+        row = legendre_rows(float(x[0]), n)
+        assert all(isinstance(r, float) for r in row) and np.array(row).tobytes() == want[0].tobytes()
