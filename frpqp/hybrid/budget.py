@@ -103,7 +103,7 @@ def estimate(kind: str, problem: Problem) -> float | None:
         The problem.
     """
     key = size(problem)
-    own = _TIMES.get((kind, key))
+    own = measured(kind, problem)
     if own is not None:
         return own
     near = [(s, t) for (k, s), t in _TIMES.items() if k == kind]

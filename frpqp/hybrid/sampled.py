@@ -138,7 +138,7 @@ def closest(q: Array) -> tuple[float, int, int, int]:
         Positions of N vehicles at M sample times.
     """
     m_count, n, _ = q.shape
-    if n <= 64:
+    if n <= _DENSE:
         d2 = np.sum((q[:, :, None, :] - q[:, None, :, :]) ** 2, axis=-1)
         iu = _upper(n)
         flat = d2[:, iu[0], iu[1]]
